@@ -1,0 +1,100 @@
+"""One explicit, idempotent ``ti.init`` and safe probing of Taichi backends.
+
+Nothing here runs at import.  ``init`` starts Taichi once; calling it again with
+the same arch and precision does nothing, with another it resets Taichi (every
+Taichi field and ndarray made before becomes invalid).  Probing an arch runs in a
+child process, since some backends (OpenGL on a machine without a GPU) kill the
+process that tries them.
+"""
+
+import functools
+import json
+import os
+import subprocess
+import sys
+
+from .errors import LbbcError
+
+ARCHS = ("cpu", "vulkan", "cuda", "metal", "opengl")
+PRECISIONS = ("f64", "f32")
+
+_state = {"arch": None, "precision": None}
+
+
+@functools.lru_cache(maxsize=None)
+def probe(arch):
+    """Whether ``arch`` works here, in a child process.
+
+    Returns
+    -------
+    dict
+        ``{"arch", "available", "f64", "reason"}``; ``reason`` says why an arch
+        is unavailable (a crash, a fallback to another arch, an error).
+    """
+    if arch not in ARCHS:
+        raise LbbcError(f"arch: unknown arch {arch!r}; expected one of {', '.join(ARCHS)}")
+    cmd = [sys.executable, "-m", "lbbc_taichi._probe", arch]
+    env = dict(os.environ, TI_LOG_LEVEL="error")
+    try:
+        done = subprocess.run(cmd, capture_output=True, text=True, timeout=120, env=env)
+    except subprocess.TimeoutExpired:
+        return {"arch": arch, "available": False, "f64": False, "reason": "probe timed out"}
+    lines = [ln for ln in done.stdout.splitlines() if ln.startswith("{")]
+    if done.returncode != 0 or not lines:
+        why = f"probe process died (exit code {done.returncode})"
+        return {"arch": arch, "available": False, "f64": False, "reason": why}
+    return json.loads(lines[-1])
+
+
+def available_archs():
+    """The archs that work here (``cpu`` first)."""
+    return [a for a in ARCHS if a == "cpu" or probe(a)["available"]]
+
+
+def _ti_arch(arch):
+    import taichi as ti
+
+    return {"cpu": ti.cpu, "vulkan": ti.vulkan, "cuda": ti.cuda,
+            "metal": ti.metal, "opengl": ti.opengl}[arch]
+
+
+def init(arch="cpu", precision="f64", *, offline_cache=True):
+    """Start Taichi on ``arch`` with ``precision`` (``"f64"`` or ``"f32"``).
+
+    Idempotent: a second call with the same arguments does nothing.  Asking for
+    an arch that is not available raises :class:`LbbcError` listing those that
+    are; so does ``precision="f64"`` on an arch without float64.
+    """
+    if arch not in ARCHS:
+        raise LbbcError(f"arch: unknown arch {arch!r}; expected one of {', '.join(ARCHS)}")
+    if precision not in PRECISIONS:
+        raise LbbcError(f"precision: unknown precision {precision!r}; expected f64 or f32")
+    if _state["arch"] == arch and _state["precision"] == precision:
+        return
+    if arch != "cpu":
+        found = probe(arch)
+        if not found["available"]:
+            raise LbbcError(f"arch: {arch} is not available here ({found['reason']}); "
+                            f"available: {', '.join(available_archs())}")
+        if precision == "f64" and not found["f64"]:
+            raise LbbcError(f"precision: {arch} has no float64 here; use precision='f32'")
+    import taichi as ti
+
+    if _state["arch"] is not None:
+        ti.reset()
+    fp = ti.f64 if precision == "f64" else ti.f32
+    ti.init(arch=_ti_arch(arch), default_fp=fp, default_ip=ti.i32,
+            offline_cache=offline_cache, log_level=ti.WARN)
+    _state.update(arch=arch, precision=precision)
+
+
+def current():
+    """``(arch, precision)`` of the running Taichi, or ``(None, None)``."""
+    return _state["arch"], _state["precision"]
+
+
+def require():
+    """The running ``(arch, precision)``; starts the CPU in f64 when nothing runs yet."""
+    if _state["arch"] is None:
+        init()
+    return current()

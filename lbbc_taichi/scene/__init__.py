@@ -1,0 +1,56 @@
+"""Scenes: the grid model, shapes, TOML scene files, scene scripting and map loaders."""
+
+from pathlib import Path
+
+from ..errors import LbbcError
+from .builder import SceneBuilder
+from .maps import Scenario, cell_to_world, load_image, load_movingai_map, load_ros_yaml, load_scenarios
+from .model import FREE, GOAL, WALL, Scene, check_fits
+from .toml_scene import read_scene_file
+
+LOADERS = {
+    ".toml": "scene file",
+    ".map": "Moving AI map",
+    ".yaml": "ROS map_server map",
+    ".yml": "ROS map_server map",
+    ".png": "occupancy image",
+    ".pgm": "occupancy image",
+}
+
+
+def load_scene(path, size=None, *, threshold=128, unknown="blocked"):
+    """Load a scene or map, chosen by suffix.
+
+    Parameters
+    ----------
+    path : str or Path
+        ``.toml`` scene file, Moving AI ``.map``, ROS ``.yaml`` (+ image), ``.png`` / ``.pgm``.
+    size : int, optional
+        Draw a scene file at this many cells along its longer side (scene files only;
+        maps keep their own cells so that their queries stay valid).
+    threshold : int
+        For plain images: pixels darker than this are blocked.
+    unknown : {"blocked", "free"}
+        For ROS maps: what unknown cells become.
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in LOADERS:
+        raise LbbcError(f"{path}: unknown file type {suffix or '(none)'!r}; expected one of "
+                        f"{', '.join(LOADERS)}")
+    if not path.is_file():
+        raise LbbcError(f"{path}: no such file; expected a {LOADERS[suffix]}")
+    if size is not None and suffix != ".toml":
+        raise LbbcError(f"{path}: size: only scene files (.toml) rescale; a map keeps its own cells")
+    if suffix == ".toml":
+        return read_scene_file(path).build(size)
+    if suffix == ".map":
+        return load_movingai_map(path)
+    if suffix in (".yaml", ".yml"):
+        return load_ros_yaml(path, unknown=unknown)
+    return load_image(path, threshold=threshold)
+
+
+__all__ = ["FREE", "WALL", "GOAL", "Scene", "SceneBuilder", "Scenario", "load_scene",
+           "load_scenarios", "load_movingai_map", "load_ros_yaml", "load_image",
+           "read_scene_file", "cell_to_world", "check_fits", "LOADERS"]

@@ -1,0 +1,243 @@
+"""Map loaders: Moving AI ``.map`` / ``.scen``, ROS map_server ``.yaml``, occupancy images.
+
+Every loader is vectorised (no per-cell Python) and raises :class:`LbbcError`
+naming the file, the line or key, and what was expected.  Format notes:
+``shared/maps/README.md``.
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import LbbcError
+from .model import WALL, Scene, check_fits
+
+PASSABLE = b".GS"
+BLOCKED = b"@OTW"
+
+
+def _read_bytes(path, what):
+    try:
+        return Path(path).read_bytes()
+    except OSError as e:
+        raise LbbcError(f"{path}: cannot read the file ({e.strerror}); expected {what}") from None
+
+
+def _blocked_scene(blocked, path, wall=1.0, meta=None):
+    kind = np.where(blocked, WALL, 0).astype(np.uint8)
+    values = np.where(blocked, wall, 0.0)
+    return Scene(kind, values, name=Path(path).stem, outside=wall,
+                 meta={"source": str(path), **(meta or {})})
+
+
+# --- Moving AI -------------------------------------------------------------
+
+_LUT = np.full(256, 2, dtype=np.uint8)          # 0 passable, 1 blocked, 2 invalid
+_LUT[np.frombuffer(PASSABLE, np.uint8)] = 0
+_LUT[np.frombuffer(BLOCKED, np.uint8)] = 1
+
+
+def load_movingai_map(path):
+    """A Moving AI ``.map`` (``type octile``, ``height``, ``width``, ``map``, rows)."""
+    lines = _read_bytes(path, "a Moving AI .map file").split(b"\n")
+    lines = [ln[:-1] if ln.endswith(b"\r") else ln for ln in lines]
+    header = {}
+    i = 0
+    for i, ln in enumerate(lines[:5]):
+        words = ln.split()
+        if words == [b"map"]:
+            break
+        if len(words) != 2 or words[0] not in (b"type", b"height", b"width"):
+            raise LbbcError(f"{path}: line {i + 1}: expected 'type octile', 'height H', 'width W' "
+                            f"or 'map', got {ln[:40].decode('latin-1')!r}")
+        header[words[0].decode()] = words[1].decode("latin-1")
+    else:
+        raise LbbcError(f"{path}: header: expected a 'map' line after type, height and width")
+    for key in ("height", "width"):
+        if key not in header or not header[key].isdigit() or int(header[key]) < 1:
+            raise LbbcError(f"{path}: {key}: expected a positive integer in the header, "
+                            f"got {header.get(key)!r}")
+    h, w = int(header["height"]), int(header["width"])
+    check_fits(h, w, path)
+    rows = lines[i + 1:]
+    while rows and rows[-1].strip() == b"":
+        rows.pop()
+    if len(rows) != h:
+        raise LbbcError(f"{path}: header says height {h} but the map has {len(rows)} rows")
+    lengths = np.fromiter((len(r) for r in rows), dtype=np.int64, count=h)
+    bad = np.flatnonzero(lengths != w)
+    if bad.size:
+        r = int(bad[0])
+        raise LbbcError(f"{path}: line {i + 2 + r}: expected {w} characters (header width), got {lengths[r]}")
+    grid = np.frombuffer(b"".join(rows), dtype=np.uint8).reshape(h, w)
+    code = _LUT[grid]
+    if (code == 2).any():
+        r, c = np.argwhere(code == 2)[0]
+        raise LbbcError(f"{path}: line {i + 2 + r}: column {c + 1}: unknown terrain "
+                        f"{chr(grid[r, c])!r}; expected one of . G S @ O T W")
+    return _blocked_scene(code == 1, path, meta={"format": "movingai"})
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One Moving AI query; cells are ``(row, col)``."""
+
+    bucket: int
+    map_name: str
+    start: tuple
+    goal: tuple
+    optimal_length: float
+
+
+def load_scenarios(path, shape=None):
+    """Read a Moving AI ``.scen`` file into a list of :class:`Scenario`.
+
+    ``shape`` (rows, cols), when given, is checked against each query's map size.
+    """
+    text = _read_bytes(path, "a Moving AI .scen file")
+    try:
+        lines = text.decode("utf-8").splitlines()
+    except UnicodeDecodeError:
+        raise LbbcError(f"{path}: line 1: expected text (a Moving AI .scen file)") from None
+    if not lines or lines[0].split()[:1] != ["version"]:
+        raise LbbcError(f"{path}: line 1: expected 'version 1'")
+    out = []
+    for n, ln in enumerate(lines[1:], start=2):
+        if not ln.strip():
+            continue
+        f = ln.split("\t") if "\t" in ln else ln.split()
+        if len(f) != 9:
+            raise LbbcError(f"{path}: line {n}: expected 9 fields (bucket map width height "
+                            f"start_x start_y goal_x goal_y optimal_length), got {len(f)}")
+        try:
+            bucket, w, h, sx, sy, gx, gy = (int(f[k]) for k in (0, 2, 3, 4, 5, 6, 7))
+            opt = float(f[8])
+        except ValueError:
+            raise LbbcError(f"{path}: line {n}: expected integers in fields 1, 3-8 and a "
+                            f"number in field 9, got {ln.strip()!r}") from None
+        if shape is not None and (h, w) != tuple(shape):
+            raise LbbcError(f"{path}: line {n}: query is for a {w}x{h} map (width x height); "
+                            f"expected {shape[1]}x{shape[0]}")
+        for name, x, y in (("start", sx, sy), ("goal", gx, gy)):
+            if not (0 <= x < w and 0 <= y < h):
+                raise LbbcError(f"{path}: line {n}: {name} ({x}, {y}) is outside the {w}x{h} map")
+        out.append(Scenario(bucket, f[1], (sy, sx), (gy, gx), opt))
+    return out
+
+
+# --- images and ROS map_server ---------------------------------------------
+
+def _read_image(path):
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with Image.open(path) as im:
+            im.load()
+            if im.mode in ("I;16", "I;16B", "I"):
+                a = np.asarray(im, dtype=np.float64)
+                return np.clip(a * (255.0 / max(a.max(), 1.0)), 0, 255)
+            return np.asarray(im.convert("L"), dtype=np.float64)
+    except FileNotFoundError:
+        raise LbbcError(f"{path}: no such file; expected an occupancy image") from None
+    except (UnidentifiedImageError, OSError, ValueError) as e:
+        raise LbbcError(f"{path}: not a readable image ({str(e).splitlines()[0] if str(e) else 'unknown format'}); "
+                        "expected a PNG or PGM occupancy image") from None
+
+
+def load_image(path, threshold=128):
+    """A plain occupancy image: pixels darker than ``threshold`` (0-255) are blocked."""
+    if not 0 < threshold <= 256:
+        raise LbbcError(f"{path}: threshold: expected a value in (0, 256], got {threshold!r}")
+    img = _read_image(path)
+    check_fits(*img.shape, path)
+    return _blocked_scene(img < threshold, path, meta={"format": "image"})
+
+
+ROS_REQUIRED = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh")
+
+
+def _parse_simple_yaml(path, text):
+    """The flat ``key: value`` YAML that map_server writes (scalars and ``[a, b, c]`` lists)."""
+    out = {}
+    for n, raw in enumerate(text.splitlines(), start=1):
+        ln = raw.split("#", 1)[0].rstrip() if not raw.lstrip().startswith(("'", '"')) else raw
+        if not ln.strip():
+            continue
+        if ":" not in ln or ln[0].isspace():
+            raise LbbcError(f"{path}: line {n}: expected 'key: value', got {raw.strip()!r}")
+        key, val = (s.strip() for s in ln.split(":", 1))
+        if val.startswith("["):
+            if not val.endswith("]"):
+                raise LbbcError(f"{path}: line {n}: {key}: expected a list [a, b, c]")
+            out[key] = [v.strip() for v in val[1:-1].split(",") if v.strip()]
+        else:
+            out[key] = val.strip("'\"")
+    return out
+
+
+def _float(path, key, text):
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        raise LbbcError(f"{path}: {key}: expected a number, got {text!r}") from None
+
+
+def load_ros_yaml(path, unknown="blocked"):
+    """A ROS map_server map: the YAML file and the image it names.
+
+    ``unknown`` says what cells between ``free_thresh`` and ``occupied_thresh``
+    become: ``"blocked"`` (default, safe for planning) or ``"free"``.
+    """
+    if unknown not in ("blocked", "free"):
+        raise LbbcError(f"{path}: unknown: expected 'blocked' or 'free', got {unknown!r}")
+    raw = _read_bytes(path, "a ROS map_server YAML file")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise LbbcError(f"{path}: line 1: expected a text YAML file") from None
+    y = _parse_simple_yaml(path, text)
+    for key in ROS_REQUIRED:
+        if key not in y:
+            raise LbbcError(f"{path}: {key}: missing; a map_server YAML needs {', '.join(ROS_REQUIRED)}")
+    mode = y.get("mode", "trinary")
+    if mode not in ("trinary", "scale", "raw"):
+        raise LbbcError(f"{path}: mode: expected trinary, scale or raw, got {mode!r}")
+    res = _float(path, "resolution", y["resolution"])
+    if isinstance(y["origin"], str) or len(y["origin"]) != 3:
+        raise LbbcError(f"{path}: origin: expected [x, y, yaw], got {y['origin']!r}")
+    origin = [_float(path, "origin", v) for v in y["origin"]]
+    occ = _float(path, "occupied_thresh", y["occupied_thresh"])
+    free = _float(path, "free_thresh", y["free_thresh"])
+    negate = y["negate"].lower()
+    if negate not in ("0", "1", "true", "false"):
+        raise LbbcError(f"{path}: negate: expected 0 or 1, got {y['negate']!r}")
+    if not 0 <= free <= occ <= 1:
+        raise LbbcError(f"{path}: free_thresh, occupied_thresh: expected 0 <= free_thresh <= "
+                        f"occupied_thresh <= 1, got {free} and {occ}")
+    image = Path(path).parent / y["image"]
+    if not image.exists():
+        raise LbbcError(f"{path}: image: {y['image']!r} does not exist (looked for {image})")
+    v = _read_image(image)
+    check_fits(*v.shape, path)
+    if mode == "raw":
+        p = v / 100.0
+        known = v <= 100
+    else:
+        p = v / 255.0 if negate in ("1", "true") else (255.0 - v) / 255.0
+        known = np.ones(v.shape, dtype=bool)
+    occupied = known & (p > occ)
+    is_free = known & (p < free)
+    blocked = occupied | (~is_free if unknown == "blocked" else np.zeros_like(occupied))
+    meta = {"format": "ros", "resolution": res, "origin": origin, "mode": mode,
+            "unknown_cells": int((~occupied & ~is_free).sum())}
+    return _blocked_scene(blocked, path, meta=meta)
+
+
+def cell_to_world(scene, cell):
+    """World ``(x, y)`` in metres of a cell's centre in a ROS map (row 0 at the top)."""
+    res = scene.meta["resolution"]
+    ox, oy, _ = scene.meta["origin"]
+    r, c = cell
+    h = scene.shape[0]
+    return (ox + (c + 0.5) * res, oy + (h - 1 - r + 0.5) * res)

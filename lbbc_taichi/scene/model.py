@@ -1,0 +1,147 @@
+"""The scene: a grid of cell kinds and the fixed temperatures (no Taichi here)."""
+
+import os
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..errors import LbbcError
+
+FREE, WALL, GOAL = 0, 1, 2
+
+#: Bytes a cell costs across a scene, a solve and its results (kinds, values,
+#: padded solver arrays, the result, plotting copies): used to refuse sizes
+#: that cannot fit in memory before any array is made.
+BYTES_PER_CELL = 64
+
+
+def check_fits(rows, cols, source=None):
+    """Refuse a grid of ``rows x cols`` that would not fit in this machine's memory."""
+    if rows < 1 or cols < 1:
+        raise LbbcError(f"{source or 'scene'}: size: expected at least 1x1 cells, got {rows}x{cols}")
+    need = int(rows) * int(cols) * BYTES_PER_CELL
+    try:
+        have = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        have = 2**34
+    if need > have:
+        raise LbbcError(f"{source or 'scene'}: size: {rows}x{cols} cells need about "
+                        f"{need / 2**30:.1f} GiB, more than this machine's "
+                        f"{have / 2**30:.1f} GiB; expected a smaller size")
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """A grid map with its fixed temperatures, goal and start points.
+
+    Attributes
+    ----------
+    kind : ndarray of uint8, shape (H, W)
+        ``FREE`` 0, ``WALL`` 1 (walls and obstacles), ``GOAL`` 2, indexed ``[row, col]``.
+    values : ndarray of float64, shape (H, W)
+        Fixed temperatures of wall and goal cells; free cells hold the initial 0.0.
+    goal : (row, col) or None
+    starts : tuple of (row, col)
+    name : str
+    outside : float
+        Temperature of everything outside the grid (which counts as wall).
+    goal_value : float
+        Temperature a goal set by :meth:`with_goal` gets.
+    meta : dict
+        Where the scene came from (file, resolution and origin of a ROS map, ...).
+    """
+
+    kind: np.ndarray
+    values: np.ndarray
+    goal: tuple = None
+    starts: tuple = ()
+    name: str = ""
+    outside: float = 1.0
+    goal_value: float = 0.0
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        kind = np.ascontiguousarray(self.kind, dtype=np.uint8)
+        values = np.ascontiguousarray(self.values, dtype=np.float64)
+        if kind.ndim != 2 or kind.shape != values.shape:
+            raise LbbcError(f"{self.name or 'scene'}: kind and values must be 2-D arrays "
+                            f"of one shape, got {kind.shape} and {values.shape}")
+        kind.setflags(write=False)
+        values.setflags(write=False)
+        object.__setattr__(self, "kind", kind)
+        object.__setattr__(self, "values", values)
+        if self.goal is not None:
+            object.__setattr__(self, "goal", self._cell(self.goal, "goal"))
+        object.__setattr__(self, "starts",
+                           tuple(self._cell(s, f"starts[{i}]") for i, s in enumerate(self.starts)))
+        for i, s in enumerate(self.starts):
+            if self.kind[s] == WALL:
+                raise LbbcError(f"{self.name or 'scene'}: starts[{i}]: {list(s)} is on a wall; "
+                                "expected a free cell")
+
+    @property
+    def shape(self):
+        return self.kind.shape
+
+    @property
+    def free(self):
+        """Boolean mask of the cells the solver updates."""
+        return self.kind == FREE
+
+    def _cell(self, cell, key):
+        try:
+            r, c = (int(v) for v in cell)
+        except (TypeError, ValueError):
+            raise LbbcError(f"{self.name or 'scene'}: {key}: expected [row, col], got {cell!r}") from None
+        h, w = self.kind.shape
+        if not (0 <= r < h and 0 <= c < w):
+            raise LbbcError(f"{self.name or 'scene'}: {key}: [{r}, {c}] is outside the "
+                            f"{h}x{w} grid; expected 0 <= row < {h}, 0 <= col < {w}")
+        return (r, c)
+
+    def with_goal(self, cell, value=None):
+        """A new scene whose only goal is ``cell`` (a free or goal cell)."""
+        r, c = self._cell(cell, "goal")
+        if self.kind[r, c] == WALL:
+            raise LbbcError(f"{self.name or 'scene'}: goal: [{r}, {c}] is on a wall; expected a free cell")
+        value = self.goal_value if value is None else float(value)
+        kind = self.kind.copy()
+        values = self.values.copy()
+        was = kind == GOAL
+        kind[was] = FREE
+        values[was] = 0.0
+        kind[r, c] = GOAL
+        values[r, c] = value
+        return replace(self, kind=kind, values=values, goal=(r, c), goal_value=value)
+
+    def with_starts(self, cells):
+        """A new scene with these start points."""
+        return replace(self, starts=tuple(cells))
+
+    def require_goal(self):
+        """The goal cell; a clear error when the scene has none."""
+        if self.goal is None and not (self.kind == GOAL).any():
+            raise LbbcError(f"{self.name or 'scene'}: goal: the scene has no goal; expected one "
+                            "(set it in the scene file or with --goal ROW COL)")
+        return self.goal
+
+    def summary(self):
+        """One paragraph describing the scene."""
+        h, w = self.shape
+        n_free = int((self.kind == FREE).sum())
+        n_wall = int((self.kind == WALL).sum())
+        n_goal = int((self.kind == GOAL).sum())
+        starts = ", ".join(str(list(s)) for s in self.starts) or "none"
+        goal = list(self.goal) if self.goal is not None else "none"
+        src = self.meta.get("source", "")
+        return (f"Scene {self.name!r}{' from ' + src if src else ''}: {h} rows x {w} cols, "
+                f"{n_free} free cells ({100 * n_free / (h * w):.1f} %), {n_wall} wall cells, "
+                f"{n_goal} goal cell(s); goal {goal}; {len(self.starts)} start point(s): {starts}. "
+                f"Wall temperatures {_temps(self)}, outside {self.outside:g}.")
+
+
+def _temps(scene):
+    vals = np.unique(scene.values[scene.kind == WALL])
+    if vals.size == 0:
+        return "none"
+    return "/".join(f"{v:g}" for v in vals[:4]) + (" ..." if vals.size > 4 else "")

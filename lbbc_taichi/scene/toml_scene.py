@@ -1,0 +1,158 @@
+"""Scene files: declarative TOML read into a :class:`SceneBuilder`.
+
+Format (every key checked; unknown keys are errors)::
+
+    name = "fig3a"                  # optional, defaults to the file's stem
+    description = "what it shows"   # optional
+    size = 128                      # or [rows, cols]: the grid the coordinates refer to
+    outer_wall = 1                  # border thickness in cells (0: none); default 1
+    goal = [100, 64]                # [row, col], optional
+    starts = [[10, 10], [10, 64]]   # optional
+
+    [temperatures]                  # optional; these are the defaults
+    wall = 1.0
+    obstacle = 1.0
+    goal = 0.0
+    outside = 1.0                   # beyond the grid; defaults to wall
+
+    [[shapes]]
+    type = "rectangle"              # from = [r, c], to = [r, c] (both included)
+    type = "segment"                # from, to, thickness (cells, default 1)
+    type = "circle"                 # center = [r, c], radius
+    type = "polygon"                # points = [[r, c], ...] (at least 3)
+    role = "wall"                   # or "obstacle" (default: wall for segments)
+"""
+
+import math
+import tomllib
+
+from ..errors import LbbcError
+from .builder import SceneBuilder
+
+TOP_KEYS = {"name", "description", "size", "outer_wall", "goal", "starts", "temperatures", "shapes"}
+TEMP_KEYS = {"wall", "obstacle", "goal", "outside"}
+SHAPE_KEYS = {
+    "rectangle": {"from", "to"},
+    "segment": {"from", "to", "thickness"},
+    "circle": {"center", "radius"},
+    "polygon": {"points"},
+}
+REQUIRED = {"rectangle": {"from", "to"}, "segment": {"from", "to"},
+            "circle": {"center", "radius"}, "polygon": {"points"}}
+
+
+class _Reader:
+    def __init__(self, path):
+        self.path = str(path)
+
+    def fail(self, key, expected):
+        raise LbbcError(f"{self.path}: {key}: {expected}")
+
+    def keys(self, table, allowed, key_prefix=""):
+        for k in table:
+            if k not in allowed:
+                self.fail(f"{key_prefix}{k}", f"unknown key; expected one of {', '.join(sorted(allowed))}")
+
+    def number(self, value, key, positive=False):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            self.fail(key, f"expected a number, got {value!r}")
+        if positive and value <= 0:
+            self.fail(key, f"expected a positive number, got {value!r}")
+        return float(value)
+
+    def integer(self, value, key, low):
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            self.fail(key, f"expected an integer >= {low}, got {value!r}")
+        return value
+
+    def cell(self, value, key, size):
+        if (not isinstance(value, list) or len(value) != 2
+                or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value)):
+            self.fail(key, f"expected [row, col], got {value!r}")
+        r, c = value
+        if not (0 <= r < size[0] and 0 <= c < size[1]):
+            self.fail(key, f"[{r}, {c}] is outside the {size[0]}x{size[1]} grid; "
+                           f"expected 0 <= row < {size[0]}, 0 <= col < {size[1]}")
+        return (r, c)
+
+    def size(self, value):
+        if isinstance(value, int) and not isinstance(value, bool):
+            value = [value, value]
+        if (not isinstance(value, list) or len(value) != 2
+                or any(isinstance(v, bool) or not isinstance(v, int) or v < 4 for v in value)):
+            self.fail("size", f"expected an integer >= 4 or [rows, cols], got {value!r}")
+        return tuple(value)
+
+
+def read_scene_file(path):
+    """Parse a TOML scene file into a :class:`SceneBuilder` (nothing drawn yet)."""
+    rd = _Reader(path)
+    try:
+        with open(path, "rb") as f:
+            data = tomllib.load(f)
+    except OSError as e:
+        raise LbbcError(f"{path}: cannot read the file ({e.strerror}); expected a readable TOML scene") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise LbbcError(f"{path}: not valid TOML ({e})") from None
+    rd.keys(data, TOP_KEYS)
+    if "size" not in data:
+        rd.fail("size", "missing; expected the grid size, e.g. size = 128")
+    size = rd.size(data["size"])
+    name = data.get("name", _stem(path))
+    if not isinstance(name, str):
+        rd.fail("name", f"expected a string, got {name!r}")
+    if not isinstance(data.get("description", ""), str):
+        rd.fail("description", "expected a string")
+    temps = data.get("temperatures", {})
+    if not isinstance(temps, dict):
+        rd.fail("temperatures", "expected a table")
+    rd.keys(temps, TEMP_KEYS, "temperatures.")
+    t = {k: rd.number(v, f"temperatures.{k}") for k, v in temps.items()}
+    b = SceneBuilder(size, name=name, wall=t.get("wall", 1.0), obstacle=t.get("obstacle", 1.0),
+                     goal_value=t.get("goal", 0.0), outside=t.get("outside"), source=path)
+    b.outer_wall(rd.integer(data.get("outer_wall", 1), "outer_wall", 0))
+    shapes = data.get("shapes", [])
+    if not isinstance(shapes, list):
+        rd.fail("shapes", "expected an array of tables ([[shapes]])")
+    for i, s in enumerate(shapes):
+        _add_shape(rd, b, s, f"shapes[{i}]", size)
+    if "goal" in data:
+        b.goal(rd.cell(data["goal"], "goal", size))
+    starts = data.get("starts", [])
+    if not isinstance(starts, list):
+        rd.fail("starts", "expected a list of [row, col]")
+    b.starts([rd.cell(s, f"starts[{i}]", size) for i, s in enumerate(starts)])
+    return b
+
+
+def _add_shape(rd, b, s, key, size):
+    if not isinstance(s, dict):
+        rd.fail(key, "expected a table with a type")
+    kind = s.get("type")
+    if kind not in SHAPE_KEYS:
+        rd.fail(f"{key}.type", f"expected one of {', '.join(SHAPE_KEYS)}, got {kind!r}")
+    rd.keys(s, SHAPE_KEYS[kind] | {"type", "role"}, f"{key}.")
+    for k in sorted(REQUIRED[kind] - set(s)):
+        rd.fail(f"{key}.{k}", f"missing; a {kind} needs {', '.join(sorted(REQUIRED[kind]))}")
+    role = s.get("role", "wall" if kind == "segment" else "obstacle")
+    if role not in ("wall", "obstacle"):
+        rd.fail(f"{key}.role", f"expected 'wall' or 'obstacle', got {role!r}")
+    if kind == "rectangle":
+        b.rectangle(rd.cell(s["from"], f"{key}.from", size), rd.cell(s["to"], f"{key}.to", size), role)
+    elif kind == "segment":
+        thick = rd.number(s.get("thickness", 1), f"{key}.thickness", positive=True)
+        b.segment(rd.cell(s["from"], f"{key}.from", size), rd.cell(s["to"], f"{key}.to", size), thick, role)
+    elif kind == "circle":
+        b.circle(rd.cell(s["center"], f"{key}.center", size),
+                 rd.number(s["radius"], f"{key}.radius", positive=True), role)
+    else:
+        pts = s["points"]
+        if not isinstance(pts, list) or len(pts) < 3:
+            rd.fail(f"{key}.points", "expected at least 3 [row, col] points")
+        b.polygon([rd.cell(p, f"{key}.points[{j}]", size) for j, p in enumerate(pts)], role)
+
+
+def _stem(path):
+    from pathlib import Path
+
+    return Path(path).stem

@@ -1,0 +1,102 @@
+"""Harmonic-field solvers: Jacobi, GS, SOR, EGSOR and 4EGSOR as red-black Taichi kernels."""
+
+import math
+
+import numpy as np
+
+from ..errors import LbbcError
+from . import block, point  # noqa: F401  (register the methods)
+from .driver import run
+from .omega import AdaptiveOmega, box_radius, check_omega, optimal_omega
+from .registry import METHODS, Method, available_methods
+from .result import SolveResult
+
+#: float32 resolves about 1e-7 of the field's range: a tolerance below this cannot be met.
+F32_TOL_FLOOR = 1e-6
+
+
+def get_method(name):
+    """The registered :class:`Method` called ``name``."""
+    if name not in METHODS:
+        raise LbbcError(f"method: unknown method {name!r}; expected one of {', '.join(METHODS)}")
+    return METHODS[name]
+
+
+def default_max_iter(scene):
+    """Enough sweeps for Gauss-Seidel on this grid to reach 1e-10 (about 3 N^2 for N^2)."""
+    h, w = scene.shape
+    return max(10_000, 4 * max(h, w) ** 2)
+
+
+def solve(scene, method="4egsor", *, omega="auto", tol=1e-10, max_iter=None, initial=None,
+          progress=None):
+    """Solve Laplace's equation on ``scene``: walls and goal fixed, free cells harmonic.
+
+    Parameters
+    ----------
+    scene : Scene
+    method : str
+        One of :func:`available_methods` (``jacobi``, ``gs``, ``sor``, ``egsor``, ``4egsor``).
+    omega : float in (0, 2) or "auto"
+        Relaxation factor; ``"auto"`` adapts it to the scene during the solve.
+        Ignored (1) by ``jacobi`` and ``gs``.
+    tol : float
+        Stop after the first iteration whose largest change is below ``tol``.
+    max_iter : int, optional
+        Bound on iterations; reaching it returns ``converged=False``.
+    initial : ndarray, optional
+        Start values of the free cells (default 0, as in the paper).
+    progress : callable, optional
+        ``progress(iterations, max_change)`` after every read-back.
+
+    Returns
+    -------
+    SolveResult
+
+    Notes
+    -----
+    The stopping rule bounds the last change, not the error: the error is about
+    ``rho / (1 - rho)`` times the change, ``rho`` the iteration's convergence
+    rate, so Jacobi and Gauss-Seidel (rho near 1) stop far from the solution
+    at a tolerance that leaves SOR and the block methods within 1e-8.
+    """
+    from .. import backend
+
+    m = get_method(method)
+    omega = check_omega(omega)
+    if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (tol > 0 and math.isfinite(tol)):
+        raise LbbcError(f"tol: expected a positive number, got {tol!r}")
+    _, precision = backend.require()
+    if precision == "f32" and tol < F32_TOL_FLOOR:
+        raise LbbcError(f"tol: {tol:g} is below what float32 can resolve; expected tol >= "
+                        f"{F32_TOL_FLOOR:g} with precision f32 (use f64 for smaller)")
+    if max_iter is None:
+        max_iter = default_max_iter(scene)
+    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
+        raise LbbcError(f"max_iter: expected a positive integer, got {max_iter!r}")
+    if initial is not None and np.shape(initial) != scene.shape:
+        raise LbbcError(f"initial: expected an array of shape {scene.shape}, got {np.shape(initial)}")
+    if not m.relaxed:
+        omega = 1.0
+    elif omega == "auto":
+        omega = AdaptiveOmega()
+    return run(scene, m, omega, float(tol), int(max_iter), initial=initial, progress=progress)
+
+
+def omega_scan(scene, method, omegas, *, tol=1e-10, max_iter=None):
+    """The paper's procedure: iterations to converge for each omega.
+
+    Returns
+    -------
+    dict
+        ``{omega: iterations}`` (``None`` where ``max_iter`` was reached).
+    """
+    out = {}
+    for w in omegas:
+        r = solve(scene, method, omega=float(w), tol=tol, max_iter=max_iter)
+        out[float(w)] = r.iterations if r.converged else None
+    return out
+
+
+__all__ = ["solve", "omega_scan", "available_methods", "get_method", "SolveResult", "Method",
+           "METHODS", "optimal_omega", "box_radius", "check_omega"]

@@ -1,0 +1,64 @@
+"""What a solve returns."""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True, eq=False)
+class SolveResult:
+    """A harmonic field and how it was computed.
+
+    Attributes
+    ----------
+    u : ndarray of float64, shape (H, W)
+        The field; fixed cells hold exactly the scene's values.
+    iterations : int
+        Number of the first iteration whose largest change fell below ``tol``
+        (or the iterations run, when not converged).
+    converged : bool
+        False when ``max_iter`` was reached first.
+    max_change : float
+        ``max |u^k - u^(k-1)|`` of that last iteration (Table I's "maximum error").
+    omega : float
+        The relaxation factor of the last iteration (``"auto"`` adapts it).
+    method, arch, precision : str
+    seconds : float
+        The solve, compilation excluded.
+    compile_seconds : float
+        Compiling (or loading from Taichi's cache) the kernels of this solve.
+    history : ndarray of float64
+        ``max_change`` of every iteration, in order.
+    omegas : ndarray of float64
+        ``omega`` of every iteration.
+    tol : float
+    free_cells : int
+        Cells the solver updates.
+    """
+
+    u: np.ndarray
+    iterations: int
+    converged: bool
+    max_change: float
+    omega: float
+    method: str
+    arch: str
+    precision: str
+    seconds: float
+    compile_seconds: float
+    history: np.ndarray
+    omegas: np.ndarray
+    tol: float
+    free_cells: int
+
+    @property
+    def cell_updates_per_second(self):
+        """Free-cell updates per second of solve time."""
+        return self.iterations * self.free_cells / self.seconds if self.seconds > 0 else float("nan")
+
+    def summary(self):
+        state = "converged" if self.converged else "NOT converged"
+        return (f"{self.method}: {state} after {self.iterations} iterations, max change "
+                f"{self.max_change:.4g} (tol {self.tol:g}), omega {self.omega:.4f}, "
+                f"{self.seconds:.3f} s on {self.arch}/{self.precision} "
+                f"(+{self.compile_seconds:.2f} s compile)")

@@ -1,0 +1,74 @@
+"""The 5-point stencil and the exact block solves, written once for every method.
+
+A method updates units of ``bh x bw`` cells (1x1 point, 1x2 EG, 2x2 4EG).  Each
+unit solves its own equations exactly, the values of its neighbours (and of its
+fixed cells) moved to the right-hand side; with ``p`` the pattern of free cells
+in the unit (bit ``k`` for cell ``k = a*bw + b``), ``TABLE[p]`` is the inverse of
+the free cells' matrix embedded in a ``n x n`` matrix, zero on fixed cells.
+For the full 2x2 unit it is the paper's ``(1/24)[[7,2,2,1], ...]`` (Eq. 6).
+"""
+
+import functools
+
+import numpy as np
+import taichi as ti
+
+NEIGHBOURS = ((-1, 0), (1, 0), (0, -1), (0, 1))
+
+
+@functools.lru_cache(maxsize=None)
+def block_table(bh, bw):
+    """``(2**n, n, n)`` float64 inverses of every free-cell pattern of a ``bh x bw`` unit."""
+    n = bh * bw
+    a = 4.0 * np.eye(n)
+    for k in range(n):
+        r, c = divmod(k, bw)
+        for dr, dc in NEIGHBOURS:
+            rr, cc = r + dr, c + dc
+            if 0 <= rr < bh and 0 <= cc < bw:
+                a[k, rr * bw + cc] = -1.0
+    table = np.zeros((2**n, n, n))
+    for p in range(1, 2**n):
+        free = [k for k in range(n) if p >> k & 1]
+        table[p][np.ix_(free, free)] = np.linalg.inv(a[np.ix_(free, free)])
+    table.setflags(write=False)
+    return table
+
+
+@ti.func
+def unit_update(src: ti.template(), dst: ti.template(), tab: ti.template(), p, r0, c0,
+                omega, bh: ti.template(), bw: ti.template()):
+    """Relax the unit with top-left ``(r0, c0)`` and free pattern ``p``.
+
+    Reads neighbours from ``src``, writes the relaxed free cells to ``dst``
+    (``u_new = omega * u_exact + (1 - omega) * u_old``, Eq. 8) and returns the
+    largest change and the sum of squared changes.  For red-black methods
+    ``src`` and ``dst`` are one array; Jacobi passes two.
+    """
+    n = ti.static(bh * bw)
+    s = ti.Vector([0.0] * n)
+    for k in ti.static(range(n)):
+        a, b = ti.static(k // bw, k % bw)
+        for d in ti.static(NEIGHBOURS):
+            ra, cb = ti.static(a + d[0], b + d[1])
+            if ti.static(0 <= ra < bh and 0 <= cb < bw):
+                if (p >> ti.static(ra * bw + cb)) & 1 == 0:
+                    s[k] += src[r0 + ra, c0 + cb]
+            else:
+                s[k] += src[r0 + ra, c0 + cb]
+    big = 0.0
+    sq = 0.0
+    for k in ti.static(range(n)):
+        a, b = ti.static(k // bw, k % bw)
+        old = src[r0 + a, c0 + b]
+        new = old
+        if (p >> k) & 1:
+            x = 0.0
+            for m in ti.static(range(n)):
+                x += tab[p, k, m] * s[m]
+            new = omega * x + (1.0 - omega) * old
+            change = ti.abs(new - old)
+            big = ti.max(big, change)
+            sq += change * change
+        dst[r0 + a, c0 + b] = new
+    return big, sq
