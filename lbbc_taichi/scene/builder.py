@@ -50,6 +50,7 @@ class SceneBuilder:
         self._outer = 0
         self._shapes = []
         self._goal = None
+        self._goal_size = 1
         self._starts = []
 
     def _role(self, role):
@@ -80,8 +81,10 @@ class SceneBuilder:
         self._shapes.append((self._role(role), shapes.polygon, (list(points),)))
         return self
 
-    def goal(self, cell):
+    def goal(self, cell, size=1):
+        """The goal cell; ``size`` (odd) makes it a ``size x size`` square at every grid size."""
         self._goal = tuple(cell)
+        self._goal_size = size
         return self
 
     def starts(self, cells):
@@ -121,7 +124,7 @@ class SceneBuilder:
         place = (lambda cell: _scale_cell(cell, scale, (h, w)))
         try:
             if self._goal is not None:
-                scene = scene.with_goal(place(self._goal))
+                scene = scene.with_goal(place(self._goal), size=self._goal_size)
             scene = scene.with_starts([place(s) for s in self._starts])
         except LbbcError as e:
             raise LbbcError(f"{src}: {str(e).split(': ', 1)[-1]}") from None

@@ -47,6 +47,8 @@ class Scene:
         Temperature of everything outside the grid (which counts as wall).
     goal_value : float
         Temperature a goal set by :meth:`with_goal` gets.
+    goal_size : int
+        Side of the square of goal cells centred on ``goal`` (odd; 1 is one cell).
     meta : dict
         Where the scene came from (file, resolution and origin of a ROS map, ...).
     """
@@ -58,6 +60,7 @@ class Scene:
     name: str = ""
     outside: float = 1.0
     goal_value: float = 0.0
+    goal_size: int = 1
     meta: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -99,20 +102,31 @@ class Scene:
                             f"{h}x{w} grid; expected 0 <= row < {h}, 0 <= col < {w}")
         return (r, c)
 
-    def with_goal(self, cell, value=None):
-        """A new scene whose only goal is ``cell`` (a free or goal cell)."""
+    def with_goal(self, cell, value=None, size=None):
+        """A new scene whose only goal is ``cell`` (a free or goal cell).
+
+        ``size`` (odd, default the scene's ``goal_size``) makes the goal the free
+        cells of a ``size x size`` square centred on ``cell``.
+        """
         r, c = self._cell(cell, "goal")
         if self.kind[r, c] == WALL:
             raise LbbcError(f"{self.name or 'scene'}: goal: [{r}, {c}] is on a wall; expected a free cell")
         value = self.goal_value if value is None else float(value)
+        size = self.goal_size if size is None else size
+        if isinstance(size, bool) or not isinstance(size, int) or size < 1 or size % 2 == 0:
+            raise LbbcError(f"{self.name or 'scene'}: goal_size: expected an odd integer >= 1, got {size!r}")
         kind = self.kind.copy()
         values = self.values.copy()
         was = kind == GOAL
         kind[was] = FREE
         values[was] = 0.0
-        kind[r, c] = GOAL
-        values[r, c] = value
-        return replace(self, kind=kind, values=values, goal=(r, c), goal_value=value)
+        k = size // 2
+        box = (slice(max(r - k, 0), r + k + 1), slice(max(c - k, 0), c + k + 1))
+        square = kind[box] != WALL
+        kind[box][square] = GOAL
+        values[box][square] = value
+        return replace(self, kind=kind, values=values, goal=(r, c), goal_value=value,
+                       goal_size=size)
 
     def with_starts(self, cells):
         """A new scene with these start points."""

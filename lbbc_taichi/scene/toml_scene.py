@@ -7,6 +7,7 @@ Format (every key checked; unknown keys are errors)::
     size = 128                      # or [rows, cols]: the grid the coordinates refer to
     outer_wall = 1                  # border thickness in cells (0: none); default 1
     goal = [100, 64]                # [row, col], optional
+    goal_size = 1                   # odd side of a square goal (cells, at every size)
     starts = [[10, 10], [10, 64]]   # optional
 
     [temperatures]                  # optional; these are the defaults
@@ -29,7 +30,8 @@ import tomllib
 from ..errors import LbbcError
 from .builder import SceneBuilder
 
-TOP_KEYS = {"name", "description", "size", "outer_wall", "goal", "starts", "temperatures", "shapes"}
+TOP_KEYS = {"name", "description", "size", "outer_wall", "goal", "goal_size", "starts",
+            "temperatures", "shapes"}
 TEMP_KEYS = {"wall", "obstacle", "goal", "outside"}
 SHAPE_KEYS = {
     "rectangle": {"from", "to"},
@@ -116,8 +118,13 @@ def read_scene_file(path):
         rd.fail("shapes", "expected an array of tables ([[shapes]])")
     for i, s in enumerate(shapes):
         _add_shape(rd, b, s, f"shapes[{i}]", size)
+    goal_size = rd.integer(data.get("goal_size", 1), "goal_size", 1)
+    if goal_size % 2 == 0:
+        rd.fail("goal_size", f"expected an odd integer, got {goal_size}")
     if "goal" in data:
-        b.goal(rd.cell(data["goal"], "goal", size))
+        b.goal(rd.cell(data["goal"], "goal", size), goal_size)
+    elif "goal_size" in data:
+        rd.fail("goal_size", "given without a goal; expected goal = [row, col] too")
     starts = data.get("starts", [])
     if not isinstance(starts, list):
         rd.fail("starts", "expected a list of [row, col]")

@@ -6,6 +6,7 @@ import numpy as np
 
 from ..errors import LbbcError
 from . import block, point  # noqa: F401  (register the methods)
+from .bounds import rectangle_radius
 from .driver import run
 from .omega import AdaptiveOmega, box_radius, check_omega, optimal_omega
 from .registry import METHODS, Method, available_methods
@@ -79,7 +80,9 @@ def solve(scene, method="4egsor", *, omega="auto", tol=1e-10, max_iter=None, ini
     if not m.relaxed:
         omega = 1.0
     elif omega == "auto":
-        omega = AdaptiveOmega()
+        mu, _ = rectangle_radius(scene, precision)
+        omega = AdaptiveOmega(optimal_omega(1.0 - (1.0 - mu) * m.radius_factor / 0.5),
+                              settle=max(scene.shape) // 2)
     return run(scene, m, omega, float(tol), int(max_iter), initial=initial, progress=progress)
 
 

@@ -20,8 +20,10 @@ from .stencil import block_table
 
 #: Iterations per kernel launch (unrolled in the kernel; even, for Jacobi).
 UNROLL = 4
-#: Iterations between read-backs of the convergence state and the history.
-CHECK = 16
+#: Iterations between read-backs of the convergence state and the history
+#: (``ADAPT_CHECK`` while omega adapts); the history buffer holds ``CHECK``.
+CHECK = 32
+ADAPT_CHECK = 8
 
 
 def _nd(array, dtype):
@@ -46,8 +48,10 @@ def run(scene, method, omega, tol, max_iter, initial=None, progress=None):
     state = ti.ndarray(ti.i32, shape=2)
     adaptive = omega if isinstance(omega, AdaptiveOmega) else None
 
+    it_start = [0]
+
     def launch(it0, it_end, w):
-        kernels.sweep(u, v, tab, pat, hmax, hsq, state, it0, it_end, it0 % CHECK, w, tol,
+        kernels.sweep(u, v, tab, pat, hmax, hsq, state, it0, it_end, it0 - it_start[0], w, tol,
                       bh, bw, UNROLL, method.jacobi)
 
     t0 = time.perf_counter()
@@ -62,7 +66,9 @@ def run(scene, method, omega, tol, max_iter, initial=None, progress=None):
     t0 = time.perf_counter()
     while it < max_iter and not done:
         w = adaptive.omega if adaptive else omega
-        stop = min(it + CHECK, max_iter)
+        step = ADAPT_CHECK if adaptive and not adaptive.frozen else CHECK
+        stop = min(it + step, max_iter)
+        it_start[0] = it
         for it0 in range(it, stop, UNROLL):
             launch(it0, stop, w)
         st = state.to_numpy()

@@ -48,38 +48,45 @@ def box_radius(method, rows, cols):
 class AdaptiveOmega:
     """Carre's adaptive omega, fed with each iteration's sum of squared changes.
 
-    Starts at ``omega = 1``.  Every ``period`` iterations the observed rate
-    ``lam = (d_k / d_(k-m))^(1/m)`` (``d`` the 2-norm of the change) gives an
-    estimate of ``mu`` and so of ``omega_opt``; omega only moves up, and stops
-    adapting once the rate shows it is at or past the optimum
-    (``lam <= omega - 1``).
+    Starts at ``omega0``, a lower bound of the optimum (from the scene's largest
+    free rectangle, :mod:`.bounds`).  After each change of omega it lets one
+    ``period`` of transient pass, then measures the rate
+    ``lam = (d_k / d_(k-period))^(1/period)`` (``d`` the 2-norm of the change)
+    over the next; ``lam`` gives ``mu`` and so ``omega_opt``.  Omega only moves
+    up, and adapting stops once two measurements show the rate at the optimum's
+    (``lam <= omega - 1``: every eigenvalue then has modulus ``omega - 1``), but
+    not before ``settle`` iterations: until the boundary values have crossed the
+    grid (about half its width), the rate is below its asymptotic value.
     """
 
-    def __init__(self, period=16, window=8):
-        self.omega = 1.0
+    def __init__(self, omega0=1.0, period=8, settle=0):
+        self.omega = float(omega0)
         self.period = period
-        self.window = window
-        self._since = 0
+        self.settle = settle
         self.frozen = False
+        self._changed_at = 0
+        self._at_optimum = 0
 
     def observe(self, sq, omegas):
-        """Update from the full history of squared-change sums; returns the omega to use next."""
-        self._since += 1
-        if self.frozen or len(sq) < self.window + 2:
-            return self.omega
-        tail = np.asarray(sq[-(self.window + 1):])
-        used = np.asarray(omegas[-(self.window + 1):])
-        if not np.all(used == self.omega) or np.any(tail <= 0):
-            return self.omega
-        lam = math.sqrt(tail[-1] / tail[0]) ** (1.0 / self.window)
-        w = self.omega
+        """Update from the history of squared-change sums; returns the omega to use next."""
+        n, w, p = len(sq), self.omega, self.period
+        if self.frozen or n - self._changed_at < 2 * p:
+            return w
+        a, b = sq[-1 - p], sq[-1]
+        if not (a > 0 and b > 0):
+            return w
+        lam = math.sqrt(b / a) ** (1.0 / p)
         if lam >= 1.0:
             return w
-        if lam <= (w - 1.0) * 1.02:
-            self.frozen = True
+        if lam <= (w - 1.0) * 1.01:
+            if n >= self.settle:
+                self._at_optimum += 1
+                self.frozen = self._at_optimum >= 2
             return w
+        self._at_optimum = 0
         mu2 = (lam + w - 1.0) ** 2 / (lam * w * w)
         new = optimal_omega(math.sqrt(min(mu2, 1.0)))
-        if new > w:
+        if new > w + 1e-4:
             self.omega = new
+            self._changed_at = n
         return self.omega
