@@ -7,6 +7,7 @@ child process, since some backends (OpenGL on a machine without a GPU) kill the
 process that tries them.
 """
 
+import contextlib
 import functools
 import json
 import os
@@ -83,8 +84,9 @@ def init(arch="cpu", precision="f64", *, offline_cache=True):
     if _state["arch"] is not None:
         ti.reset()
     fp = ti.f64 if precision == "f64" else ti.f32
-    ti.init(arch=_ti_arch(arch), default_fp=fp, default_ip=ti.i32,
-            offline_cache=offline_cache, log_level=ti.WARN)
+    with contextlib.redirect_stdout(sys.stderr):     # ti.init prints its arch on stdout
+        ti.init(arch=_ti_arch(arch), default_fp=fp, default_ip=ti.i32,
+                offline_cache=offline_cache, log_level=ti.WARN)
     _state.update(arch=arch, precision=precision)
 
 

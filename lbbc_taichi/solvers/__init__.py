@@ -5,7 +5,7 @@ import math
 import numpy as np
 
 from ..errors import LbbcError
-from . import block, point  # noqa: F401  (register the methods)
+from . import point, block  # noqa: F401,I001  (registers the methods, in this order)
 from .bounds import rectangle_radius
 from .driver import run
 from .omega import AdaptiveOmega, box_radius, check_omega, optimal_omega

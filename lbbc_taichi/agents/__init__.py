@@ -1,0 +1,8 @@
+"""Agents: LBBC and plain descent, every robot stepped together in Taichi; path metrics."""
+
+from .metrics import octile_length, path_metrics
+from .regions import clearance, label_regions
+from .swarm import CONTROLLERS, Params, PlanResult, plan
+
+__all__ = ["plan", "Params", "PlanResult", "CONTROLLERS", "label_regions", "clearance",
+           "octile_length", "path_metrics"]

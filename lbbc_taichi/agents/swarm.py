@@ -1,0 +1,231 @@
+"""Every agent stepped together: one kernel launch advances all of them by ``CHUNK`` steps.
+
+Python only loops over launches and stops when no agent is moving; paths go to
+bounded per-agent buffers and come back with one copy.
+"""
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import taichi as ti
+
+from .. import backend
+from ..errors import LbbcError
+from ..scene import WALL
+from .behaviours import (BEST, CLEAR, COL, HEAD, LENGTH, MOVING, N_FLOAT, N_INT, REACHED, RNG, ROW,
+                         STATUS, STATUS_NAMES, STEPS, TIMEOUT, TURNS, UNREACHABLE, coldest,
+                         descent_step, lbbc_step)
+from .regions import clearance, label_regions
+
+CONTROLLERS = ("lbbc", "descent")
+#: Steps per agent per launch.
+CHUNK = 64
+
+nd1 = ti.types.ndarray(ndim=1)
+nd2 = ti.types.ndarray(ndim=2)
+
+
+@dataclass(frozen=True)
+class Params:
+    """LBBC's parameters (defaults scale with the grid: ``None`` means "from the scene").
+
+    Attributes
+    ----------
+    max_steps : int
+        Steps before an agent times out (default ``8 * (H + W)``).
+    follow_steps : int
+        Steps of follow-wall after avoid-obstacle (default ``max(H, W)``).
+    turn_prob : float
+        Chance per wandering step (find-slope on a flat) to turn 45 degrees.
+    """
+
+    max_steps: int = None
+    follow_steps: int = None
+    turn_prob: float = 0.2
+
+    def resolved(self, shape):
+        h, w = shape
+        return Params(max_steps=self.max_steps or 8 * (h + w),
+                      follow_steps=self.follow_steps or max(h, w), turn_prob=self.turn_prob)
+
+
+@dataclass(frozen=True, eq=False)
+class PlanResult:
+    """Paths and outcome of every agent.
+
+    Attributes
+    ----------
+    paths : list of ndarray (k, 2) int, ``[row, col]`` cells, start first (empty list when
+        paths were not recorded)
+    status : list of str (``reached``, ``stuck``, ``timeout``, ``unreachable``)
+    lengths : ndarray of float (octile length of each walk)
+    steps, turns : ndarray of int
+    clearance : ndarray of float (smallest distance to a wall along each walk)
+    starts : ndarray (n, 2)
+    seconds : float (stepping only; compile and set-up apart in ``setup_seconds``)
+    controller : str
+    params : Params
+    """
+
+    paths: list
+    status: list
+    lengths: np.ndarray
+    steps: np.ndarray
+    turns: np.ndarray
+    clearance: np.ndarray
+    starts: np.ndarray
+    seconds: float
+    setup_seconds: float
+    controller: str
+    params: Params
+    seed: int
+    launches: int = 0
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def reached(self):
+        return np.array([s == "reached" for s in self.status])
+
+    @property
+    def agent_steps_per_second(self):
+        return float(self.steps.sum()) / self.seconds if self.seconds > 0 else float("nan")
+
+
+@ti.kernel
+def _advance(kind: nd2, cost: nd2, clear: nd2, st: nd2, fs: nd2, paths: nd2, moving: nd1,
+             budget: ti.i32, max_steps: ti.i32, follow_steps: ti.i32, turn_prob: ti.f32,
+             controller: ti.template()):
+    for i in range(st.shape[0]):
+        for _ in range(budget):
+            if st[i, STATUS] == MOVING:
+                if st[i, STEPS] >= max_steps:
+                    st[i, STATUS] = TIMEOUT
+                elif ti.static(controller == "descent"):
+                    descent_step(kind, cost, st, fs, clear, paths, i)
+                else:
+                    lbbc_step(kind, cost, st, fs, clear, paths, i, follow_steps, turn_prob)
+        if st[i, STATUS] == MOVING:
+            moving[0] += 1
+
+
+@ti.kernel
+def _start(kind: nd2, cost: nd2, st: nd2, paths: nd2):
+    for i in range(st.shape[0]):
+        r, c = st[i, ROW], st[i, COL]
+        d, _v = coldest(kind, cost, r, c)
+        st[i, HEAD] = ti.max(d, 0)                      # face the coldest neighbour
+        paths[i, 0] = r * kind.shape[1] + c
+
+
+def _seed_states(n, seed):
+    """Per-agent xorshift states from ``(seed, index)`` (SplitMix-style), never zero."""
+    with np.errstate(over="ignore"):
+        return _splitmix(n, seed)
+
+
+def _splitmix(n, seed):
+    x = (np.arange(n, dtype=np.uint64) + np.uint64(seed) * np.uint64(0x9E3779B97F4A7C15)
+         + np.uint64(0x632BE59BD9B4E019))
+    x ^= x >> np.uint64(30)
+    x *= np.uint64(0xBF58476D1CE4E5B9)
+    x ^= x >> np.uint64(27)
+    x *= np.uint64(0x94D049BB133111EB)
+    x ^= x >> np.uint64(31)
+    s = (x & np.uint64(0xFFFFFFFF)).astype(np.uint32)
+    s[s == 0] = 1
+    return s.view(np.int32)
+
+
+def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, params=None,
+         record_paths=True, regions=None):
+    """Move every start down the field ``u`` (lower is closer to the goal) to the goal.
+
+    Parameters
+    ----------
+    scene : Scene
+    u : ndarray (H, W) or SolveResult
+    starts : sequence of (row, col), optional (default: the scene's)
+    controller : {"lbbc", "descent"}
+    seed : int
+        Agent ``k``'s randomness depends only on ``(seed, k)``.
+    max_steps : int, optional
+    params : Params, optional
+    record_paths : bool
+        Keep every path (memory ``4 * n * (max_steps + 1)`` bytes); off for huge batches.
+    regions : ndarray, optional
+        Labels from :func:`label_regions`, to reuse across calls on one scene.
+    """
+    if controller not in CONTROLLERS:
+        raise LbbcError(f"controller: unknown controller {controller!r}; expected one of {', '.join(CONTROLLERS)}")
+    cost = np.ascontiguousarray(getattr(u, "u", u), dtype=np.float64)
+    if cost.shape != scene.shape:
+        raise LbbcError(f"field: expected shape {scene.shape}, got {cost.shape}")
+    scene.require_goal()
+    starts = np.asarray(scene.starts if starts is None else starts, dtype=np.int64).reshape(-1, 2)
+    n = len(starts)
+    h, w = scene.shape
+    if n and ((starts < 0).any() or (starts[:, 0] >= h).any() or (starts[:, 1] >= w).any()):
+        raise LbbcError(f"{scene.name}: starts: a start is outside the {h}x{w} grid")
+    if n and (scene.kind[starts[:, 0], starts[:, 1]] == WALL).any():
+        bad = starts[scene.kind[starts[:, 0], starts[:, 1]] == WALL][0]
+        raise LbbcError(f"{scene.name}: starts: {bad.tolist()} is on a wall; expected a free cell")
+    p = (params or Params()).resolved(scene.shape)
+    if max_steps is not None:
+        p = Params(max_steps=int(max_steps), follow_steps=p.follow_steps, turn_prob=p.turn_prob)
+    backend.require()
+    t0 = time.perf_counter()
+    labels = label_regions(scene) if regions is None else regions
+    goal_labels = np.unique(labels[scene.kind == 2])
+    reachable = np.isin(labels[starts[:, 0], starts[:, 1]], goal_labels) if n else np.zeros(0, bool)
+    st = np.zeros((max(n, 1), N_INT), dtype=np.int32)
+    st[:n, ROW], st[:n, COL] = starts[:, 0], starts[:, 1]
+    st[:n, RNG] = _seed_states(n, seed)
+    st[:n, STATUS] = np.where(reachable, MOVING, UNREACHABLE)
+    st[n:, STATUS] = UNREACHABLE
+    at_goal = scene.kind[starts[:, 0], starts[:, 1]] == 2 if n else np.zeros(0, bool)
+    st[:n, STATUS][at_goal] = REACHED
+    fs = np.zeros((max(n, 1), N_FLOAT))
+    clear_map = clearance(scene)
+    if n:
+        fs[:n, CLEAR] = clear_map[starts[:, 0], starts[:, 1]]
+        fs[:n, BEST] = cost[starts[:, 0], starts[:, 1]]
+    buf_len = p.max_steps + 1 if record_paths else 1
+    k_nd = _nd(np.ascontiguousarray(scene.kind), ti.u8)
+    c_nd, cl_nd = _nd(cost, ti.f64), _nd(clear_map, ti.f64)
+    st_nd, fs_nd = _nd(st, ti.i32), _nd(fs, ti.f64)
+    paths = ti.ndarray(ti.i32, shape=(max(n, 1), buf_len))
+    moving = ti.ndarray(ti.i32, shape=1)
+    _start(k_nd, c_nd, st_nd, paths)
+    ti.sync()
+    setup = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    launches = 0
+    while launches * CHUNK < p.max_steps + 1:
+        moving.fill(0)
+        _advance(k_nd, c_nd, cl_nd, st_nd, fs_nd, paths, moving, CHUNK, p.max_steps,
+                 p.follow_steps, p.turn_prob, controller)
+        launches += 1
+        if moving.to_numpy()[0] == 0:
+            break
+    st = st_nd.to_numpy()[:n]
+    fs = fs_nd.to_numpy()[:n]
+    seconds = time.perf_counter() - t0
+    out_paths = []
+    if record_paths:
+        flat = paths.to_numpy()[:n]
+        for i in range(n):
+            k = min(int(st[i, STEPS]) + 1, buf_len)
+            cells = flat[i, :k]
+            out_paths.append(np.stack([cells // w, cells % w], axis=1))
+    return PlanResult(paths=out_paths, status=[STATUS_NAMES[s] for s in st[:, STATUS]],
+                      lengths=fs[:, LENGTH].copy(), steps=st[:, STEPS].astype(np.int64),
+                      turns=st[:, TURNS].astype(np.int64), clearance=fs[:, CLEAR].copy(),
+                      starts=starts, seconds=seconds, setup_seconds=setup,
+                      controller=controller, params=p, seed=seed, launches=launches)
+
+
+def _nd(a, dtype):
+    out = ti.ndarray(dtype, shape=a.shape)
+    out.from_numpy(np.ascontiguousarray(a))
+    return out

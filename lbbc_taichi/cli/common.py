@@ -1,0 +1,39 @@
+"""Options and output shared by the subcommands."""
+
+import json
+import sys
+
+from ..backend import ARCHS
+
+
+def add_scene_args(p):
+    p.add_argument("scene", help="scene file (.toml) or map (.map, .yaml, .png, .pgm)")
+    p.add_argument("--size", type=int, help="draw a scene file at this many cells per side")
+    p.add_argument("--goal", type=int, nargs=2, metavar=("ROW", "COL"), help="set the goal cell")
+
+
+def add_backend_args(p):
+    p.add_argument("--arch", default="cpu", choices=ARCHS, help="Taichi backend (default cpu)")
+    p.add_argument("--precision", default="f64", choices=("f64", "f32"))
+
+
+def add_json_arg(p):
+    p.add_argument("--json", action="store_true", help="print only JSON on stdout")
+
+
+def load(args):
+    from ..scene import load_scene
+
+    scene = load_scene(args.scene, size=args.size)
+    if getattr(args, "goal", None):
+        scene = scene.with_goal(tuple(args.goal))
+    return scene
+
+
+def emit(args, data, text):
+    """Print ``data`` as JSON with ``--json``, else ``text``."""
+    if getattr(args, "json", False):
+        json.dump(data, sys.stdout, indent=2, default=float)
+        sys.stdout.write("\n")
+    else:
+        print(text)

@@ -1,0 +1,43 @@
+"""``lbbc plan SCENE``: solve (or load) the field and move the scene's robots to the goal."""
+
+from .common import add_backend_args, add_json_arg, add_scene_args, emit, load
+
+HELP = "plan paths from the scene's start points to its goal"
+
+
+def add_args(p):
+    add_scene_args(p)
+    p.add_argument("--field", help="use a field saved by 'lbbc solve --save' instead of solving")
+    p.add_argument("--controller", default="lbbc", choices=("lbbc", "descent"))
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--max-steps", type=int, default=None)
+    p.add_argument("--method", default="4egsor")
+    add_backend_args(p)
+    add_json_arg(p)
+
+
+def run(args):
+    from .. import backend
+    from ..agents import plan
+    from ..solvers import solve
+
+    scene = load(args)
+    scene.require_goal()
+    backend.init(args.arch, args.precision)
+    if args.field:
+        from ..fieldio import load_field
+
+        u, _ = load_field(args.field, scene)
+    else:
+        u = solve(scene, args.method).u
+    r = plan(scene, u, controller=args.controller, seed=args.seed, max_steps=args.max_steps)
+    agents = [{"start": list(map(int, s)), "status": st, "length": float(ln), "steps": int(n),
+               "turns": int(t), "clearance": float(c), "path": p.tolist()}
+              for s, st, ln, n, t, c, p in zip(r.starts, r.status, r.lengths, r.steps, r.turns,
+                                               r.clearance, r.paths)]
+    lines = [f"{scene.name}: {args.controller}, {sum(s == 'reached' for s in r.status)}/"
+             f"{len(r.status)} reached in {r.seconds:.3f} s"]
+    lines += [f"  start {a['start']}: {a['status']}, length {a['length']:.1f}, {a['steps']} steps, "
+              f"{a['turns']} turns, clearance {a['clearance']:.1f}" for a in agents]
+    emit(args, {"scene": scene.name, "controller": args.controller, "seed": args.seed,
+                "agents": agents, "seconds": r.seconds}, "\n".join(lines))

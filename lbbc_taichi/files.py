@@ -1,0 +1,32 @@
+"""Writing outputs whole or not at all: a temporary name in the same folder, then a rename."""
+
+import contextlib
+import os
+import tempfile
+from pathlib import Path
+
+from .errors import LbbcError
+
+
+@contextlib.contextmanager
+def atomic_path(dest):
+    """Yield a temporary path beside ``dest``; rename it to ``dest`` only if the block succeeds."""
+    dest = Path(dest)
+    folder = dest.parent if str(dest.parent) else Path(".")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{dest.stem}.", suffix=dest.suffix, dir=folder)
+    except OSError as e:
+        raise LbbcError(f"{dest}: cannot write here ({e.strerror})") from None
+    os.close(fd)
+    try:
+        yield tmp
+        os.replace(tmp, dest)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def write_text(dest, text):
+    with atomic_path(dest) as tmp:
+        Path(tmp).write_text(text)

@@ -1,0 +1,170 @@
+"""Figures with matplotlib (Agg), from NumPy arrays and results only.
+
+Every figure is written through :func:`files.atomic_path`, as PNG or SVG by suffix.
+"""
+
+import numpy as np
+
+from .files import atomic_path
+from .scene import GOAL, WALL
+
+PATH_COLOURS = ("tab:red", "tab:blue", "tab:orange", "tab:purple", "tab:brown", "tab:pink")
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, dest, dpi=110):
+    with atomic_path(dest) as tmp:
+        fig.savefig(tmp, dpi=dpi, bbox_inches="tight", format=str(dest).rsplit(".", 1)[-1])
+    _plt().close(fig)
+    return dest
+
+
+def readable(u, scene):
+    """``log10(1 - u)`` of free cells (values next to 1 stay apart), clipped to float64's floor."""
+    gap = np.clip(1.0 - np.asarray(u, dtype=np.float64), 1e-300, None)
+    out = np.log10(gap)
+    out[scene.kind == WALL] = np.nan
+    return out
+
+
+def _decorate(ax, scene, paths=(), statuses=()):
+    h, w = scene.shape
+    walls = np.ma.masked_where(scene.kind != WALL, np.ones(scene.shape))
+    ax.imshow(walls, cmap="Greys", vmin=0, vmax=1.2, interpolation="nearest")
+    gr, gc = np.nonzero(scene.kind == GOAL)
+    if gr.size:
+        ax.plot(gc, gr, "s", color="lime", markersize=5, markeredgecolor="k", label="goal")
+    for k, p in enumerate(paths):
+        p = np.asarray(p)
+        col = PATH_COLOURS[k % len(PATH_COLOURS)]
+        label = statuses[k] if k < len(statuses) else None
+        ax.plot(p[:, 1], p[:, 0], "-", color=col, linewidth=1.2, label=label)
+    for r, c in scene.starts:
+        ax.plot(c, r, "o", color="yellow", markersize=6, markeredgecolor="k")
+    ax.set_xlim(-0.5, w - 0.5)
+    ax.set_ylim(h - 0.5, -0.5)
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
+def save_scene_picture(scene, dest):
+    """The grid: walls, goal, starts."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5, 5 * scene.shape[0] / max(scene.shape[1], 1) + 0.3))
+    _decorate(ax, scene)
+    ax.set_title(f"{scene.name}: {scene.shape[0]}x{scene.shape[1]}")
+    return _save(fig, dest)
+
+
+def save_field(scene, u, dest, paths=(), statuses=(), title=None):
+    """Fig. 3(a)-(c): the field as ``log10(1 - u)`` with walls, goal, starts and paths."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 6 * scene.shape[0] / max(scene.shape[1], 1)))
+    im = ax.imshow(readable(u, scene), cmap="viridis_r", interpolation="nearest")
+    fig.colorbar(im, ax=ax, shrink=0.8, label="log10(1 - u)")
+    _decorate(ax, scene, paths, statuses)
+    if statuses:
+        ax.legend(loc="lower right", fontsize=7)
+    ax.set_title(title or scene.name)
+    return _save(fig, dest)
+
+
+def save_surface(scene, u, dest, paths=(), title=None):
+    """Fig. 3(d): the field as a 3-D surface, walls raised, paths drawn on it."""
+    plt = _plt()
+    h, w = scene.shape
+    step = max(1, max(h, w) // 128)
+    z = np.asarray(u, dtype=np.float64).copy()
+    z[scene.kind == WALL] = 1.05
+    zz = z[::step, ::step]
+    rr, cc = np.mgrid[0:h:step, 0:w:step]
+    fig = plt.figure(figsize=(7, 5))
+    ax = fig.add_subplot(projection="3d")
+    ax.plot_surface(cc, rr, zz, cmap="viridis", linewidth=0, antialiased=False, alpha=0.8)
+    for k, p in enumerate(paths):
+        p = np.asarray(p)
+        ax.plot(p[:, 1], p[:, 0], z[p[:, 0], p[:, 1]] + 0.02, color=PATH_COLOURS[k % 6], linewidth=2)
+    ax.set_xlabel("col")
+    ax.set_ylabel("row")
+    ax.set_zlabel("u")
+    ax.invert_yaxis()
+    ax.set_title(title or f"{scene.name}: temperature surface")
+    return _save(fig, dest)
+
+
+def save_convergence(histories, dest, title="Convergence"):
+    """Max change per iteration (log scale), one line per method: ``{label: history}``."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for label, h in histories.items():
+        ax.semilogy(np.arange(1, len(h) + 1), h, label=label)
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("max |u(k) - u(k-1)|")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    ax.set_title(title)
+    return _save(fig, dest)
+
+
+def save_iterations_vs_size(rows, dest, title="Fig. 2: iterations against size"):
+    """Fig. 2: ``rows`` of ``{"method", "size", "iterations"}``, one line per method."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    for m in methods:
+        pts = sorted((r["size"], r["iterations"]) for r in rows if r["method"] == m)
+        ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", label=m)
+    ax.set_xlabel("size (cells per side)")
+    ax.set_ylabel("iterations")
+    ax.set_yscale("log")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    ax.set_title(title)
+    return _save(fig, dest)
+
+
+def save_scan(scan, dest, title="iterations against omega"):
+    """``{omega: iterations}`` from an omega scan."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    pts = sorted((w, n) for w, n in scan.items() if n is not None)
+    ax.plot([p[0] for p in pts], [p[1] for p in pts], ".-")
+    ax.set_xlabel("omega")
+    ax.set_ylabel("iterations")
+    ax.grid(True, alpha=0.3)
+    ax.set_title(title)
+    return _save(fig, dest)
+
+
+def save_animation(scene, u, paths, dest, frames=60, fps=15):
+    """An animated GIF of many agents moving along their paths (Pillow writer)."""
+    plt = _plt()
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    longest = max((len(p) for p in paths), default=1)
+    fig, ax = plt.subplots(figsize=(5, 5))
+    ax.imshow(readable(u, scene), cmap="viridis_r", interpolation="nearest")
+    _decorate(ax, scene)
+    dots = ax.plot([], [], ".", color="red", markersize=3)[0]
+    ticks = np.linspace(0, longest - 1, frames).astype(int)
+
+    def draw(k):
+        t = ticks[k]
+        pos = np.array([p[min(t, len(p) - 1)] for p in paths]) if paths else np.zeros((0, 2))
+        dots.set_data(pos[:, 1], pos[:, 0])
+        ax.set_title(f"{scene.name}: {len(paths)} agents, step {t}")
+        return (dots,)
+
+    anim = FuncAnimation(fig, draw, frames=frames, blit=False)
+    with atomic_path(dest) as tmp:
+        anim.save(tmp, writer=PillowWriter(fps=fps))
+    plt.close(fig)
+    return dest

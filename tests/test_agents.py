@@ -1,0 +1,98 @@
+"""Agents: the paper's Fig. 3 outcome, move invariants, unreachable queries, reproducibility."""
+
+import numpy as np
+import pytest
+from conftest import MAPS, SCENES
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from lbbc_taichi import GOAL, WALL, LbbcError, Scene, load_scenarios, load_scene, solve
+from lbbc_taichi.agents import label_regions, octile_length, plan
+
+
+def check_path(scene, path, status):
+    path = np.asarray(path)
+    assert (scene.kind[path[:, 0], path[:, 1]] != WALL).all()           # never in a wall
+    d = np.diff(path, axis=0)
+    assert (np.abs(d).max(axis=1) == 1).all() if len(d) else True       # 8-neighbour steps
+    diag = (d[:, 0] != 0) & (d[:, 1] != 0)
+    prev = path[:-1][diag]
+    assert (scene.kind[prev[:, 0] + d[diag, 0], prev[:, 1]] != WALL).all()   # no corner cutting
+    assert (scene.kind[prev[:, 0], prev[:, 1] + d[diag, 1]] != WALL).all()
+    if status == "reached":
+        assert scene.kind[tuple(path[-1])] == GOAL
+
+
+@pytest.mark.parametrize("size", [128, 256])
+def test_fig3_descent_fails_where_lbbc_escapes(size):
+    a = load_scene(SCENES / "fig3a.toml", size=size)
+    b = load_scene(SCENES / "fig3b.toml", size=size)
+    ua, ub = solve(a), solve(b)
+    for ctrl in ("descent", "lbbc"):
+        r = plan(a, ua, controller=ctrl)
+        assert r.status == ["reached"] * 3, (ctrl, r.status)
+    d = plan(b, ub, controller="descent")
+    assert d.status.count("stuck") >= 1 and "reached" in d.status
+    lb = plan(b, ub, controller="lbbc")
+    assert lb.status == ["reached"] * 3
+    for r, s in ((d, b), (lb, b)):
+        for p, stt, length in zip(r.paths, r.status, r.lengths):
+            check_path(s, p, stt)
+            assert abs(octile_length(p) - length) < 1e-9
+
+
+def test_runs_are_reproducible_and_agents_independent():
+    s = load_scene(SCENES / "fig3b.toml")
+    u = solve(s)
+    one = plan(s, u, seed=7)
+    again = plan(s, u, seed=7)
+    more = plan(s, u, seed=7, starts=list(s.starts) + [(60, 60), (100, 100)])
+    for k in range(3):
+        assert np.array_equal(one.paths[k], again.paths[k])
+        assert np.array_equal(one.paths[k], more.paths[k])
+
+
+def test_unreachable_starts_are_reported_at_once():
+    s = load_scene(MAPS["rmtst01"][0])
+    queries = load_scenarios(MAPS["rmtst01"][1])
+    odd = [q for q in queries if q.optimal_length == 0 and q.start != q.goal]
+    labels = label_regions(s)
+    for q in odd:
+        assert labels[q.start] != labels[q.goal]
+        g = s.with_goal(q.goal)
+        r = plan(g, solve(g, tol=1e-8), starts=[q.start])
+        assert r.status == ["unreachable"] and r.steps[0] == 0
+    solvable = [q for q in queries if q.optimal_length > 0][:50]
+    assert all(labels[q.start] == labels[q.goal] for q in solvable)
+
+
+def test_descent_stops_stuck_on_a_flat_field():
+    s = load_scene(SCENES / "empty.toml", size=32)
+    flat = np.where(s.kind == GOAL, 0.0, 1.0)
+    r = plan(s, flat, controller="descent")
+    assert r.status == ["stuck"] * 3 and (r.steps == 0).all()
+    with pytest.raises(LbbcError, match="controller"):
+        plan(s, flat, controller="astar")
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.integers(0, 10_000), st.sampled_from(["lbbc", "descent"]))
+def test_invariants_on_random_scenes(seed, controller):
+    rng = np.random.default_rng(seed)
+    h, w = rng.integers(8, 40, size=2)
+    kind = np.where(rng.random((h, w)) < 0.3, WALL, 0).astype(np.uint8)
+    free = np.argwhere(kind != WALL)
+    if len(free) < 3:
+        return
+    g = tuple(free[rng.integers(len(free))])
+    kind[g] = GOAL
+    values = np.where(kind == WALL, 1.0, 0.0)
+    scene = Scene(kind, values, goal=g)
+    starts = [tuple(free[k]) for k in rng.integers(len(free), size=5)]
+    u = solve(scene, tol=1e-9)
+    r = plan(scene, u, starts=starts, controller=controller, seed=seed, max_steps=300)
+    labels = label_regions(scene)
+    for p, status, s0 in zip(r.paths, r.status, starts):
+        assert tuple(p[0]) == s0
+        check_path(scene, p, status)
+        assert (status == "unreachable") == (labels[s0] != labels[g])

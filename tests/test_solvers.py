@@ -1,0 +1,161 @@
+"""Every solver against an independent direct solve, exact polynomials, invariants and Table I."""
+
+import numpy as np
+import pytest
+from conftest import MAPS, SCENES, direct_solve
+
+import lbbc_taichi as lt
+from lbbc_taichi import FREE, GOAL, WALL, LbbcError, Scene, SceneBuilder, load_scene, solve
+from lbbc_taichi.solvers import omega_scan
+from lbbc_taichi.solvers.grid import pad
+from lbbc_taichi.solvers.stencil import block_table
+
+METHODS = lt.available_methods()
+
+
+def test_registry_lists_the_five_methods():
+    assert METHODS == ["jacobi", "gs", "sor", "egsor", "4egsor"]
+
+
+def test_block_tables_are_the_papers_inverses():
+    assert np.allclose(block_table(2, 2)[15] * 24, [[7, 2, 2, 1], [2, 7, 1, 2], [2, 1, 7, 2], [1, 2, 2, 7]])
+    assert np.allclose(block_table(1, 2)[3] * 15, [[4, 1], [1, 4]])
+    assert np.allclose(block_table(1, 1)[1], [[0.25]])
+    # a fixed cell's row and column are zero; the rest is the smaller system's inverse
+    t = block_table(2, 2)[0b0111]
+    assert np.allclose(t[3], 0) and np.allclose(t[:, 3], 0)
+    assert np.allclose(t[:3, :3] @ np.array([[4, -1, -1], [-1, 4, 0], [-1, 0, 4]]), np.eye(3))
+
+
+def _random_scene(h, w, seed, density=0.25):
+    rng = np.random.default_rng(seed)
+    kind = np.where(rng.random((h, w)) < density, WALL, FREE).astype(np.uint8)
+    values = np.where(kind == WALL, rng.uniform(0.5, 1.0, (h, w)), 0.0)
+    kind[h // 2, w // 2] = GOAL
+    values[h // 2, w // 2] = 0.0
+    return Scene(kind, values, goal=(h // 2, w // 2), name=f"random{h}x{w}")
+
+
+def test_random_scene_has_every_block_pattern():
+    p = pad(_random_scene(61, 47, 3), 2, 2).pattern
+    assert set(np.unique(p)) == set(range(16))
+
+
+SCENES_FOR_DIRECT = {
+    "fig3b-64": lambda: load_scene(SCENES / "fig3b.toml", size=64),
+    "random-61x47": lambda: _random_scene(61, 47, 3),
+    "odd-37x53": lambda: SceneBuilder((37, 53)).outer_wall().circle((18, 20), 6).goal((30, 45)).build(),
+    "movingai-random32": lambda: load_scene(MAPS["random"][0]).with_goal((5, 16)),
+}
+
+
+@pytest.fixture(scope="module")
+def references():
+    return {k: (f(), direct_solve(f())) for k, f in SCENES_FOR_DIRECT.items()}
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("case", sorted(SCENES_FOR_DIRECT))
+def test_every_method_matches_the_direct_solve_at_1e_12(references, method, case):
+    scene, exact = references[case]
+    r = solve(scene, method, omega="auto", tol=1e-12)
+    assert r.converged and r.max_change < 1e-12
+    assert np.abs(r.u - exact).max() <= 1e-8
+    fixed = scene.kind != FREE
+    assert np.array_equal(r.u[fixed], scene.values[fixed])          # bit-identical
+    lo, hi = scene.values[fixed].min(), max(scene.values[fixed].max(), scene.outside)
+    assert (r.u[~fixed] >= lo).all() and (r.u[~fixed] <= hi).all()
+
+
+@pytest.mark.parametrize("method", ["sor", "egsor", "4egsor"])
+@pytest.mark.parametrize("case", sorted(SCENES_FOR_DIRECT))
+def test_over_relaxed_methods_are_within_1e_8_at_the_default_tol(references, method, case):
+    scene, exact = references[case]
+    r = solve(scene, method)
+    assert r.converged and np.abs(r.u - exact).max() <= 1e-8
+
+
+@pytest.mark.parametrize("poly", ["x2-y2", "xy"])
+@pytest.mark.parametrize("method", METHODS)
+def test_harmonic_polynomials_are_reproduced(method, poly):
+    h, w = 23, 30
+    r, c = np.mgrid[0:h, 0:w].astype(float)
+    exact = (c * c - r * r) / 900.0 if poly == "x2-y2" else (r * c) / 700.0
+    kind = np.zeros((h, w), dtype=np.uint8)
+    kind[0, :] = kind[-1, :] = kind[:, 0] = kind[:, -1] = WALL
+    values = np.where(kind == WALL, exact, 0.0)
+    scene = Scene(kind, values, name=poly, outside=0.0)
+    res = solve(scene, method, tol=1e-13)
+    assert np.abs(res.u - exact).max() <= 1e-9
+
+
+def test_mirror_symmetric_scene_gives_a_mirror_symmetric_field():
+    s = SceneBuilder((40, 41)).outer_wall().circle((12, 20), 4).goal((30, 20)).build()
+    assert np.array_equal(s.kind, s.kind[:, ::-1])
+    r = solve(s, "4egsor", tol=1e-13)
+    assert np.abs(r.u - r.u[:, ::-1]).max() <= 1e-10
+
+
+def test_stopping_rule_and_history_are_exact():
+    s = load_scene(SCENES / "fig3a.toml", size=64)
+    r = solve(s, "sor", omega=1.7)
+    assert len(r.history) == r.iterations and r.history[-1] == r.max_change < 1e-10
+    assert (r.history[:-1] >= 1e-10).all()
+    again = solve(s, "sor", omega=1.7, max_iter=r.iterations - 1)
+    assert not again.converged and again.iterations == r.iterations - 1
+    assert np.array_equal(again.history, r.history[:-1])
+    assert isinstance(r.seconds, float) and r.compile_seconds >= 0 and r.method == "sor"
+
+
+def test_omega_and_tolerance_are_checked():
+    s = load_scene(SCENES / "fig3a.toml", size=32)
+    for bad in (0.0, 2.0, -1, float("nan"), "fast", True):
+        with pytest.raises(LbbcError, match="omega"):
+            solve(s, "sor", omega=bad)
+    with pytest.raises(LbbcError, match="method"):
+        solve(s, "multigrid")
+    with pytest.raises(LbbcError, match="tol"):
+        solve(s, tol=-1)
+
+
+# The paper's Table I: SOR 1314 / EGSOR 962 / 4EGSOR 640 at 128x128 (omega = 1.88).
+PAPER_128 = {"sor": 1314, "egsor": 962, "4egsor": 640}
+
+
+def test_table_one_counts_and_ratios_at_128():
+    s = load_scene(SCENES / "empty.toml", size=128)
+    its = {m: solve(s, m, omega=1.88).iterations for m in PAPER_128}
+    for m, n in PAPER_128.items():
+        assert abs(its[m] - n) <= 0.15 * n, (m, its[m], n)
+    assert 0.72 <= its["egsor"] / its["sor"] <= 0.80
+    assert 0.47 <= its["4egsor"] / its["sor"] <= 0.55
+
+
+def test_table_one_ratios_at_256():
+    s = load_scene(SCENES / "empty.toml", size=256)
+    its = {m: solve(s, m, omega=1.88).iterations for m in PAPER_128}
+    assert 0.72 <= its["egsor"] / its["sor"] <= 0.80
+    assert 0.47 <= its["4egsor"] / its["sor"] <= 0.55
+
+
+def _auto_vs_scan(scene, method="4egsor"):
+    auto = solve(scene, method, omega="auto")
+    coarse = omega_scan(scene, method, np.arange(1.0, 1.995, 0.02))
+    best = min((n, w) for w, n in coarse.items() if n is not None)[1]
+    fine = omega_scan(scene, method, np.arange(best - 0.03, min(best + 0.03, 1.999), 0.002))
+    return auto.iterations, min(n for n in fine.values() if n is not None)
+
+
+@pytest.mark.parametrize("name", ["fig3a", "rooms"])
+def test_auto_omega_is_within_10_percent_of_the_best_scanned(name):
+    auto, best = _auto_vs_scan(load_scene(SCENES / f"{name}.toml", size=64))
+    assert auto <= 1.10 * best, (auto, best)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(p.stem for p in SCENES.glob("*.toml")) + ["movingai-maze"])
+def test_auto_omega_on_every_scene(name):
+    scene = (load_scene(MAPS["maze"][0]).with_goal((68, 68)) if name == "movingai-maze"
+             else load_scene(SCENES / f"{name}.toml"))
+    auto, best = _auto_vs_scan(scene)
+    assert auto <= 1.10 * best, (auto, best)
