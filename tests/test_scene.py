@@ -59,8 +59,8 @@ def test_shapes_cover_the_cells_they_name_at_scale_one():
 def test_with_goal_and_with_starts_return_new_scenes():
     s = load_scene(SCENES / "fig3a.toml")
     t = s.with_goal((30, 30)).with_starts([(40, 40)])
-    assert s.goal == (100, 24) and t.goal == (30, 30) and t.starts == ((40, 40),)
-    assert (t.kind == GOAL).sum() == 1 and t.kind[100, 24] == FREE
+    assert s.goal == (110, 20) and t.goal == (30, 30) and t.starts == ((40, 40),)
+    assert (t.kind == GOAL).sum() == 1 and t.kind[s.goal] == FREE and s.kind[s.goal] == GOAL
     with pytest.raises(LbbcError, match="goal"):
         s.with_goal((0, 0))
     with pytest.raises(LbbcError, match="outside"):

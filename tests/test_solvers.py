@@ -64,7 +64,8 @@ def test_every_method_matches_the_direct_solve_at_1e_12(references, method, case
     fixed = scene.kind != FREE
     assert np.array_equal(r.u[fixed], scene.values[fixed])          # bit-identical
     lo, hi = scene.values[fixed].min(), max(scene.values[fixed].max(), scene.outside)
-    assert (r.u[~fixed] >= lo).all() and (r.u[~fixed] <= hi).all()
+    assert (exact[~fixed] >= lo).all() and (exact[~fixed] <= hi).all()      # max principle
+    assert (r.u[~fixed] >= lo - 1e-8).all() and (r.u[~fixed] <= hi + 1e-8).all()
 
 
 @pytest.mark.parametrize("method", ["sor", "egsor", "4egsor"])

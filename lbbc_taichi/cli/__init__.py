@@ -8,13 +8,14 @@ import sys
 
 from .. import __version__
 from ..errors import LbbcError
-from . import backends_cmd, plan_cmd, scene_cmd, solve_cmd
+from . import backends_cmd, plan_cmd, scenarios_cmd, scene_cmd, solve_cmd
 
 COMMANDS = {
     "backends": backends_cmd,
     "scene": scene_cmd,
     "solve": solve_cmd,
     "plan": plan_cmd,
+    "scenarios": scenarios_cmd,
 }
 
 

@@ -1,0 +1,43 @@
+"""``lbbc scenarios MAP SCEN``: plan a Moving AI scenario file, one field per goal."""
+
+import sys
+
+from .common import add_backend_args, add_json_arg, emit
+
+HELP = "plan every query of a Moving AI .scen file"
+
+
+def add_args(p):
+    p.add_argument("map", help="the .map file")
+    p.add_argument("scen", help="the .scen file")
+    p.add_argument("--limit", type=int, default=None, help="only the first K queries")
+    p.add_argument("--controller", default="lbbc", choices=("lbbc", "descent"))
+    p.add_argument("--method", default="4egsor")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--quiet", action="store_true")
+    add_backend_args(p)
+    add_json_arg(p)
+
+
+def run(args):
+    from .. import backend
+    from ..scenarios import run_scenarios
+    from ..scene import load_scene
+
+    scene = load_scene(args.map)
+    backend.init(args.arch, args.precision)
+
+    def show(done, total):
+        if not (args.quiet or args.json):
+            print(f"\rgoal {done}/{total}", end="" if done < total else "\n", file=sys.stderr, flush=True)
+
+    queries, s = run_scenarios(scene, args.scen, limit=args.limit, controller=args.controller,
+                               method=args.method, seed=args.seed, progress=show)
+    text = [f"{o['start']} -> {o['goal']}: {o['status']}, length {o['length']:.2f}, optimal "
+            f"{o['optimal']:.2f}" + (f", ratio {o['ratio']:.3f}" if o["ratio"] else "") for o in queries]
+    fmt = (lambda v: f"{v:.3f}" if v is not None else "n/a")
+    text.append(f"{s['queries']} queries, {s['goals']} goals, {args.controller}: reached "
+                f"{s['reached_percent']:.1f} % of solvable; unreachable reported "
+                f"{s['unreachable_reported']}/{s['unreachable_queries']}; length ratio median "
+                f"{fmt(s['median_ratio'])}, p90 {fmt(s['p90_ratio'])}; {s['seconds']:.1f} s")
+    emit(args, {"summary": s, "queries": queries}, "\n".join(text))
