@@ -165,17 +165,29 @@ def find_slope(kind: ti.template(), cost: ti.template(), st: ti.template(), fs: 
 
 
 @ti.func
+def colder_ahead(cost: ti.template(), st: ti.template(), fs: ti.template(), i, r, c, h):
+    """Whether the (legal) cell ahead is colder than here and than any ground reached."""
+    return cost[r + d_row(h), c + d_col(h)] < ti.min(cost[r, c], fs[i, BEST])
+
+
+@ti.func
 def lbbc_step(kind: ti.template(), cost: ti.template(), st: ti.template(), fs: ti.template(),
               clear: ti.template(), paths: ti.template(), i, follow_steps, turn_prob):
-    """The arbiter: one behaviour per step, highest priority first (DESIGN section 4)."""
+    """The arbiter: one behaviour per step, highest priority first (DESIGN section 4).
+
+    A wall ahead hands over to avoid-obstacle only when no neighbour leads to colder
+    ground; otherwise find-slope simply turns toward that neighbour.
+    """
     r, c = st[i, ROW], st[i, COL]
     h = st[i, HEAD]
     blocked = not can_move(kind, r, c, h)
+    d, v = coldest(kind, cost, r, c)
+    slope = d >= 0 and v < ti.min(cost[r, c], fs[i, BEST])
     if st[i, BEHAVIOUR] == FOLLOW_WALL:
         follow_wall(kind, cost, st, fs, clear, paths, i)
-    elif blocked:
+    elif blocked and not slope:
         avoid_obstacle(kind, cost, st, fs, clear, paths, i, follow_steps)
-    elif cost[r + d_row(h), c + d_col(h)] < ti.min(cost[r, c], fs[i, BEST]):
+    elif not blocked and colder_ahead(cost, st, fs, i, r, c, h):
         move(kind, cost, st, fs, clear, paths, i, h)              # keep-forward
         st[i, BEHAVIOUR] = KEEP_FORWARD
     else:
