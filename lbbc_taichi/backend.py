@@ -100,3 +100,13 @@ def require():
     if _state["arch"] is None:
         init()
     return current()
+
+
+def to_device(array, dtype):
+    """A Taichi ndarray of ``dtype`` holding a copy of ``array``."""
+    import numpy as np
+    import taichi as ti
+
+    out = ti.ndarray(dtype, shape=array.shape)
+    out.from_numpy(np.ascontiguousarray(array))
+    return out

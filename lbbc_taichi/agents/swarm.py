@@ -191,9 +191,9 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
         fs[:n, CLEAR] = clear_map[starts[:, 0], starts[:, 1]]
         fs[:n, BEST] = cost[starts[:, 0], starts[:, 1]]
     buf_len = p.max_steps + 1 if record_paths else 1
-    k_nd = _nd(np.ascontiguousarray(scene.kind), ti.u8)
-    c_nd, cl_nd = _nd(cost, ti.f64), _nd(clear_map, ti.f64)
-    st_nd, fs_nd = _nd(st, ti.i32), _nd(fs, ti.f64)
+    k_nd = backend.to_device(np.ascontiguousarray(scene.kind), ti.u8)
+    c_nd, cl_nd = backend.to_device(cost, ti.f64), backend.to_device(clear_map, ti.f64)
+    st_nd, fs_nd = backend.to_device(st, ti.i32), backend.to_device(fs, ti.f64)
     paths = ti.ndarray(ti.i32, shape=(max(n, 1), buf_len))
     moving = ti.ndarray(ti.i32, shape=1)
     _start(k_nd, c_nd, st_nd, paths)
@@ -223,9 +223,3 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
                       turns=st[:, TURNS].astype(np.int64), clearance=fs[:, CLEAR].copy(),
                       starts=starts, seconds=seconds, setup_seconds=setup,
                       controller=controller, params=p, seed=seed, launches=launches)
-
-
-def _nd(a, dtype):
-    out = ti.ndarray(dtype, shape=a.shape)
-    out.from_numpy(np.ascontiguousarray(a))
-    return out

@@ -26,12 +26,6 @@ CHECK = 32
 ADAPT_CHECK = 8
 
 
-def _nd(array, dtype):
-    out = ti.ndarray(dtype, shape=array.shape)
-    out.from_numpy(array)
-    return out
-
-
 def run(scene, method, omega, tol, max_iter, initial=None, progress=None):
     """Solve ``scene`` with ``method``; ``omega`` is a float or an :class:`AdaptiveOmega`."""
     arch, precision = backend.require()
@@ -39,10 +33,10 @@ def run(scene, method, omega, tol, max_iter, initial=None, progress=None):
     npdt = np.float64 if precision == "f64" else np.float32
     bh, bw = method.unit
     grid = pad(scene, bh, bw, initial)
-    u = _nd(grid.u.astype(npdt), fdt)
-    v = _nd(grid.u.astype(npdt), fdt) if method.jacobi else u
-    tab = _nd(block_table(bh, bw).astype(npdt), fdt)
-    pat = _nd(grid.pattern, ti.u8)
+    u = backend.to_device(grid.u.astype(npdt), fdt)
+    v = backend.to_device(grid.u.astype(npdt), fdt) if method.jacobi else u
+    tab = backend.to_device(block_table(bh, bw).astype(npdt), fdt)
+    pat = backend.to_device(grid.pattern, ti.u8)
     hmax = ti.ndarray(fdt, shape=CHECK)
     hsq = ti.ndarray(fdt, shape=CHECK)
     state = ti.ndarray(ti.i32, shape=2)
