@@ -25,10 +25,9 @@ def taichi_cpu():
     yield
 
 
-def direct_solve(scene):
-    """Independent reference: the same 5-point system solved by SuperLU (scipy)."""
+def _laplacian(scene):
+    """The 5-point matrix of the free cells (4 on the diagonal) and the free cells' indices."""
     import scipy.sparse as sp
-    import scipy.sparse.linalg as spl
 
     h, w = scene.shape
     free = scene.kind == 0
@@ -37,17 +36,41 @@ def direct_solve(scene):
     fr, fc = np.nonzero(free)
     n = fr.size
     rows, cols, vals = [np.arange(n)], [np.arange(n)], [np.full(n, 4.0)]
-    b = np.zeros(n)
     for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)):
         r, c = fr + dr, fc + dc
         inside = (r >= 0) & (r < h) & (c >= 0) & (c < w)
         rr, cc = np.where(inside, r, 0), np.where(inside, c, 0)
-        nb_free = inside & free[rr, cc]
-        rows.append(np.arange(n)[nb_free])
-        cols.append(idx[rr, cc][nb_free])
-        vals.append(-np.ones(int(nb_free.sum())))
-        b += np.where(nb_free, 0.0, np.where(inside, scene.values[rr, cc], scene.outside))
-    a = sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
+        nb = inside & free[rr, cc]
+        rows.append(np.arange(n)[nb])
+        cols.append(idx[rr, cc][nb])
+        vals.append(-np.ones(int(nb.sum())))
+    a = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                      shape=(n, n))
+    return a, fr, fc
+
+
+def block_jacobi_radius(scene, bh, bw):
+    """Independent reference for the (block) Jacobi radius: ``1 - theta``, ``theta`` the
+    smallest eigenvalue of ``A x = theta D x`` (``D`` the ``bh x bw`` tiles' blocks of ``A``,
+    tiles from the top-left cell), by ARPACK shift-invert (scipy)."""
+    import scipy.sparse.linalg as spl
+
+    a, fr, fc = _laplacian(scene)
+    coo = a.tocoo()
+    same = ((fr[coo.row] // bh == fr[coo.col] // bh) & (fc[coo.row] // bw == fc[coo.col] // bw))
+    d = type(a)((coo.data[same], (coo.row[same], coo.col[same])), shape=a.shape)
+    theta = spl.eigsh(a.tocsc(), k=1, M=d.tocsc(), sigma=0, which="LM",
+                      return_eigenvectors=False)[0]
+    return 1.0 - theta
+
+
+def direct_solve(scene):
+    """Independent reference: the same 5-point system solved by SuperLU (scipy)."""
+    import scipy.sparse.linalg as spl
+
+    a, fr, fc = _laplacian(scene)
+    fixed = np.pad(np.where(scene.kind == 0, 0.0, scene.values), 1, constant_values=scene.outside)
+    b = sum(fixed[fr + 1 + dr, fc + 1 + dc] for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)))
     u = scene.values.copy()
-    u[free] = spl.spsolve(a, b)
+    u[fr, fc] = spl.spsolve(a.tocsc(), b)
     return u

@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
-from conftest import MAPS, SCENES, direct_solve
+from conftest import MAPS, SCENES, block_jacobi_radius, direct_solve
 
 import lbbc_taichi as lt
 from lbbc_taichi import FREE, GOAL, WALL, LbbcError, Scene, SceneBuilder, load_scene, solve
-from lbbc_taichi.solvers import omega_scan
+from lbbc_taichi.solvers import get_method, jacobi_radius, omega_scan, optimal_omega
 from lbbc_taichi.solvers.grid import pad
 from lbbc_taichi.solvers.stencil import block_table
 
@@ -147,10 +147,26 @@ def _auto_vs_scan(scene, method="4egsor"):
     return auto.iterations, min(n for n in fine.values() if n is not None)
 
 
-@pytest.mark.parametrize("name", ["fig3a", "rooms"])
+@pytest.mark.parametrize("name", ["fig3a", "rooms", "empty", "movingai-maze"])
 def test_auto_omega_is_within_10_percent_of_the_best_scanned(name):
-    auto, best = _auto_vs_scan(load_scene(SCENES / f"{name}.toml", size=64))
+    scene = (load_scene(MAPS["maze"][0]).with_goal((68, 68)) if name == "movingai-maze"
+             else load_scene(SCENES / f"{name}.toml", size=64))
+    auto, best = _auto_vs_scan(scene)
     assert auto <= 1.10 * best, (auto, best)
+
+
+@pytest.mark.parametrize("method", ["sor", "egsor", "4egsor"])
+@pytest.mark.parametrize("name", ["fig3b", "cluttered", "movingai-maze"])
+def test_lanczos_radius_matches_arpack_from_below(name, method):
+    scene = (load_scene(MAPS["maze"][0]).with_goal((68, 68)) if name == "movingai-maze"
+             else load_scene(SCENES / f"{name}.toml", size=96))
+    m = get_method(method)
+    est = jacobi_radius(scene, m)
+    exact = block_jacobi_radius(scene, *m.unit)
+    assert est.mu <= exact + 1e-12                      # Ritz values rise to it from below
+    assert abs(optimal_omega(est.mu) - optimal_omega(exact)) < 1e-3, (est.mu, exact)
+    auto = solve(scene, method)
+    assert auto.omega == optimal_omega(est.mu) and auto.radius == est.mu
 
 
 @pytest.mark.slow

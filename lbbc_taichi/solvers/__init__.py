@@ -1,16 +1,17 @@
 """Harmonic-field solvers: Jacobi, GS, SOR, EGSOR and 4EGSOR as red-black Taichi kernels."""
 
 import math
+import time
 
 import numpy as np
 
 from ..errors import LbbcError
 from . import point, block  # noqa: F401,I001  (registers the methods, in this order)
-from .bounds import rectangle_radius
 from .driver import run
-from .omega import AdaptiveOmega, box_radius, check_omega, optimal_omega
+from .omega import check_omega, optimal_omega
 from .registry import METHODS, Method, available_methods
 from .result import SolveResult
+from .spectrum import jacobi_radius
 
 #: float32 resolves about 1e-7 of the field's range: a tolerance below this cannot be met.
 F32_TOL_FLOOR = 1e-6
@@ -39,7 +40,9 @@ def solve(scene, method="4egsor", *, omega="auto", tol=1e-10, max_iter=None, ini
     method : str
         One of :func:`available_methods` (``jacobi``, ``gs``, ``sor``, ``egsor``, ``4egsor``).
     omega : float in (0, 2) or "auto"
-        Relaxation factor; ``"auto"`` adapts it to the scene during the solve.
+        Relaxation factor; ``"auto"`` uses ``2 / (1 + sqrt(1 - mu^2))`` with ``mu``
+        the scene's (block) Jacobi spectral radius, estimated by Lanczos first
+        (:mod:`.spectrum`; its time is part of ``seconds``, reported in ``omega_seconds``).
         Ignored (1) by ``jacobi`` and ``gs``.
     tol : float
         Stop after the first iteration whose largest change is below ``tol``.
@@ -77,13 +80,25 @@ def solve(scene, method="4egsor", *, omega="auto", tol=1e-10, max_iter=None, ini
         raise LbbcError(f"max_iter: expected a positive integer, got {max_iter!r}")
     if initial is not None and np.shape(initial) != scene.shape:
         raise LbbcError(f"initial: expected an array of shape {scene.shape}, got {np.shape(initial)}")
+    t0 = time.perf_counter()
+    radius, omega_seconds, compile_seconds = float("nan"), 0.0, 0.0
     if not m.relaxed:
         omega = 1.0
     elif omega == "auto":
-        mu, _ = rectangle_radius(scene, precision)
-        omega = AdaptiveOmega(optimal_omega(1.0 - (1.0 - mu) * m.radius_factor / 0.5),
-                              settle=max(scene.shape) // 2)
-    return run(scene, m, omega, float(tol), int(max_iter), initial=initial, progress=progress)
+        est = jacobi_radius(scene, m)
+        radius, omega_seconds, compile_seconds = est.mu, est.seconds, est.compile_seconds
+        omega = optimal_omega(est.mu)
+    field, history, converged, sweep_compile = run(scene, m, omega, float(tol), int(max_iter),
+                                                    initial=initial, progress=progress)
+    compile_seconds += sweep_compile
+    arch, precision = backend.require()
+    return SolveResult(
+        u=field, iterations=len(history), converged=converged,
+        max_change=float(history[-1]) if len(history) else float("nan"), omega=float(omega),
+        method=m.name, arch=arch, precision=precision,
+        seconds=time.perf_counter() - t0 - compile_seconds, compile_seconds=compile_seconds,
+        history=history, tol=float(tol), free_cells=int(np.count_nonzero(scene.free)),
+        radius=radius, omega_seconds=omega_seconds)
 
 
 def omega_scan(scene, method, omegas, *, tol=1e-10, max_iter=None):
@@ -102,4 +117,4 @@ def omega_scan(scene, method, omegas, *, tol=1e-10, max_iter=None):
 
 
 __all__ = ["solve", "omega_scan", "available_methods", "get_method", "SolveResult", "Method",
-           "METHODS", "optimal_omega", "box_radius", "check_omega"]
+           "METHODS", "optimal_omega", "check_omega", "jacobi_radius"]

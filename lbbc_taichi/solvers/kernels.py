@@ -3,8 +3,7 @@
 One iteration is one sweep over every unit.  Red-black methods relax the units of
 colour 0, then colour 1 (unit ``(I, J)`` has colour ``(I + J) % 2``), each colour
 one parallel loop over unit rows; Jacobi relaxes every unit from one buffer into
-the other.  Each iteration records its largest change and sum of squared changes
-in ``hmax`` / ``hsq`` and, on the device, stops the run after the first iteration
+the other.  Each iteration records its largest change in ``hmax`` and, on the device, stops the run after the first iteration
 whose largest change is below ``tol`` (``state = [done, iterations]``), so the
 field and the count are exactly those of that iteration however rarely the host
 reads them back.
@@ -25,14 +24,13 @@ nd3 = ti.types.ndarray(ndim=3)
 
 @ti.func
 def _row_pass(src: ti.template(), dst: ti.template(), tab: ti.template(), pat: ti.template(),
-              hmax: ti.template(), hsq: ti.template(), state: ti.template(), j, active,
+              hmax: ti.template(), state: ti.template(), j, active,
               omega, colour: ti.template(), bh: ti.template(), bw: ti.template()):
     """Relax the units of one colour (``colour < 0``: all units) row by row, in parallel."""
     ti.loop_config(block_dim=ROWS_PER_TASK)
     for I in range(pat.shape[0]):
         if state[0] == 0 and active:
             big = 0.0
-            sq = 0.0
             start = 0
             step = 1
             if ti.static(colour >= 0):
@@ -42,20 +40,18 @@ def _row_pass(src: ti.template(), dst: ti.template(), tab: ti.template(), pat: t
                 J = start + t * step
                 p = ti.cast(pat[I, J], ti.i32)
                 if p != 0:
-                    m, s = unit_update(src, dst, tab, p, 1 + I * bh, 1 + J * bw, omega, bh, bw)
-                    big = ti.max(big, m)
-                    sq += s
+                    big = ti.max(big, unit_update(src, dst, tab, p, 1 + I * bh, 1 + J * bw,
+                                                  omega, bh, bw))
             ti.atomic_max(hmax[j], big)
-            ti.atomic_add(hsq[j], sq)
 
 
 @ti.kernel
-def sweep(u: nd2, v: nd2, tab: nd3, pat: nd2, hmax: nd1, hsq: nd1, state: nd1,
+def sweep(u: nd2, v: nd2, tab: nd3, pat: nd2, hmax: nd1, state: nd1,
           it0: ti.i32, it_end: ti.i32, j0: ti.i32, omega: float, tol: float,
           bh: ti.template(), bw: ti.template(), n: ti.template(), jacobi: ti.template()):
     """Run iterations ``it0 .. it0+n-1`` (those below ``it_end``) unless already done.
 
-    Iteration ``it0 + s`` records into ``hmax[j0 + s]`` / ``hsq[j0 + s]``.  Jacobi
+    Iteration ``it0 + s`` records its largest change into ``hmax[j0 + s]``.  Jacobi
     reads ``u`` and writes ``v`` on even iterations and the other way on odd ones
     (``it0`` must be even).
     """
@@ -63,15 +59,14 @@ def sweep(u: nd2, v: nd2, tab: nd3, pat: nd2, hmax: nd1, hsq: nd1, state: nd1,
         active = it0 + s < it_end
         if state[0] == 0 and active:
             hmax[j0 + s] = 0.0
-            hsq[j0 + s] = 0.0
         if ti.static(jacobi):
             if ti.static(s % 2 == 0):
-                _row_pass(u, v, tab, pat, hmax, hsq, state, j0 + s, active, omega, -1, bh, bw)
+                _row_pass(u, v, tab, pat, hmax, state, j0 + s, active, omega, -1, bh, bw)
             else:
-                _row_pass(v, u, tab, pat, hmax, hsq, state, j0 + s, active, omega, -1, bh, bw)
+                _row_pass(v, u, tab, pat, hmax, state, j0 + s, active, omega, -1, bh, bw)
         else:
-            _row_pass(u, u, tab, pat, hmax, hsq, state, j0 + s, active, omega, 0, bh, bw)
-            _row_pass(u, u, tab, pat, hmax, hsq, state, j0 + s, active, omega, 1, bh, bw)
+            _row_pass(u, u, tab, pat, hmax, state, j0 + s, active, omega, 0, bh, bw)
+            _row_pass(u, u, tab, pat, hmax, state, j0 + s, active, omega, 1, bh, bw)
         if state[0] == 0 and active:
             if hmax[j0 + s] < tol:
                 state[0] = 1

@@ -21,19 +21,21 @@ class SolveResult:
     max_change : float
         ``max |u^k - u^(k-1)|`` of that last iteration (Table I's "maximum error").
     omega : float
-        The relaxation factor of the last iteration (``"auto"`` adapts it).
+        The relaxation factor used.
     method, arch, precision : str
     seconds : float
-        The solve, compilation excluded.
+        The solve (the estimate of omega included), compilation excluded.
     compile_seconds : float
         Compiling (or loading from Taichi's cache) the kernels of this solve.
     history : ndarray of float64
         ``max_change`` of every iteration, in order.
-    omegas : ndarray of float64
-        ``omega`` of every iteration.
     tol : float
     free_cells : int
         Cells the solver updates.
+    radius : float
+        The (block) Jacobi spectral radius behind ``omega="auto"`` (NaN otherwise).
+    omega_seconds : float
+        Part of ``seconds`` spent estimating it.
     """
 
     u: np.ndarray
@@ -47,9 +49,10 @@ class SolveResult:
     seconds: float
     compile_seconds: float
     history: np.ndarray
-    omegas: np.ndarray
     tol: float
     free_cells: int
+    radius: float = float("nan")
+    omega_seconds: float = 0.0
 
     @property
     def cell_updates_per_second(self):

@@ -36,14 +36,13 @@ def block_table(bh, bw):
 
 
 @ti.func
-def unit_update(src: ti.template(), dst: ti.template(), tab: ti.template(), p, r0, c0,
-                omega, bh: ti.template(), bw: ti.template()):
-    """Relax the unit with top-left ``(r0, c0)`` and free pattern ``p``.
+def unit_solve(src: ti.template(), tab: ti.template(), p, r0, c0, bh: ti.template(),
+               bw: ti.template()):
+    """``(s, x)`` for the unit with top-left ``(r0, c0)`` and free pattern ``p``.
 
-    Reads neighbours from ``src``, writes the relaxed free cells to ``dst``
-    (``u_new = omega * u_exact + (1 - omega) * u_old``, Eq. 8) and returns the
-    largest change and the sum of squared changes.  For red-black methods
-    ``src`` and ``dst`` are one array; Jacobi passes two.
+    ``s`` is the right-hand side of the unit's free cells: the values of their
+    neighbours outside the unit and of the fixed cells inside it, read from
+    ``src``; ``x = TABLE[p] s`` solves the unit exactly (zero on fixed cells).
     """
     n = ti.static(bh * bw)
     s = ti.Vector([0.0] * n)
@@ -56,19 +55,49 @@ def unit_update(src: ti.template(), dst: ti.template(), tab: ti.template(), p, r
                     s[k] += src[r0 + ra, c0 + cb]
             else:
                 s[k] += src[r0 + ra, c0 + cb]
-    big = 0.0
-    sq = 0.0
+    x = ti.Vector([0.0] * n)
     for k in ti.static(range(n)):
+        for m in ti.static(range(n)):
+            x[k] += tab[p, k, m] * s[m]
+    return s, x
+
+
+@ti.func
+def unit_energy(x, p, bh: ti.template(), bw: ti.template()):
+    """``x . D_p x``: the unit's own equations (4 on the diagonal, -1 between its free
+    cells) as a quadratic form of the unit vector ``x``, zero on fixed cells."""
+    e = 0.0
+    for k in ti.static(range(bh * bw)):
+        a, b = ti.static(k // bw, k % bw)
+        if (p >> k) & 1:
+            d = 4.0 * x[k]
+            for dd in ti.static(NEIGHBOURS):
+                ra, cb = ti.static(a + dd[0], b + dd[1])
+                if ti.static(0 <= ra < bh and 0 <= cb < bw):
+                    if (p >> ti.static(ra * bw + cb)) & 1:
+                        d -= x[ti.static(ra * bw + cb)]
+            e += x[k] * d
+    return e
+
+
+@ti.func
+def unit_update(src: ti.template(), dst: ti.template(), tab: ti.template(), p, r0, c0,
+                omega, bh: ti.template(), bw: ti.template()):
+    """Relax the unit with top-left ``(r0, c0)`` and free pattern ``p``.
+
+    Reads neighbours from ``src``, writes the relaxed free cells to ``dst``
+    (``u_new = omega * u_exact + (1 - omega) * u_old``, Eq. 8) and returns the
+    largest change.  For red-black methods
+    ``src`` and ``dst`` are one array; Jacobi passes two.
+    """
+    _, x = unit_solve(src, tab, p, r0, c0, bh, bw)
+    big = 0.0
+    for k in ti.static(range(bh * bw)):
         a, b = ti.static(k // bw, k % bw)
         old = src[r0 + a, c0 + b]
         new = old
         if (p >> k) & 1:
-            x = 0.0
-            for m in ti.static(range(n)):
-                x += tab[p, k, m] * s[m]
-            new = omega * x + (1.0 - omega) * old
-            change = ti.abs(new - old)
-            big = ti.max(big, change)
-            sq += change * change
+            new = omega * x[k] + (1.0 - omega) * old
+            big = ti.max(big, ti.abs(new - old))
         dst[r0 + a, c0 + b] = new
-    return big, sq
+    return big

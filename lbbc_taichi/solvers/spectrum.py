@@ -1,0 +1,183 @@
+"""The (block) Jacobi spectral radius of a scene, by red-black Lanczos on the device.
+
+``omega="auto"`` needs ``mu``, the spectral radius of the block Jacobi matrix
+``B = D^-1 N`` of the scene's free cells (``D`` the units' own equations, ``N``
+the couplings between units), for ``omega_opt = 2 / (1 + sqrt(1 - mu^2))``.
+
+``B`` is self-adjoint in the ``D`` inner product, so Lanczos applies, and it
+couples each unit only to units of the other colour.  Started on the units of
+one colour, the Lanczos vectors then alternate colours: every diagonal
+coefficient is zero, and a step computes one colour from the other through
+the same exact unit solve the sweeps use (``stencil.unit_solve``) -- half a
+sweep.  The largest Ritz value rises monotonically to ``mu`` from below, so a
+stopped estimate errs toward the safe side (an omega below the optimum).
+"""
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import taichi as ti
+
+from .. import backend
+from .grid import pad
+from .kernels import ROWS_PER_TASK, nd1, nd2, nd3
+from .omega import optimal_omega
+from .stencil import block_table, unit_energy, unit_solve
+
+#: Lanczos steps per kernel launch.
+UNROLL = 4
+#: Stop when the implied optimal omega moved by less than this since the last check.
+OMEGA_TOL = 2e-4
+
+
+@dataclass(frozen=True)
+class RadiusEstimate:
+    """``mu`` and what it cost: Lanczos ``steps`` (half sweeps each) and ``seconds``."""
+
+    mu: float
+    steps: int
+    seconds: float
+    compile_seconds: float
+
+
+@ti.func
+def _units_of(pat: ti.template(), colour, I):
+    """Start and count of the units of ``colour`` in unit row ``I``."""
+    start = (colour + I) % 2
+    return start, (pat.shape[1] - start + 1) // 2
+
+
+@ti.kernel
+def _start(v: nd2, tab: nd3, pat: nd2, beta: nd1, bh: ti.template(), bw: ti.template()):
+    """``v = D^-1 1`` on the units of colour 1, zero elsewhere, normalised in the D norm."""
+    n = ti.static(bh * bw)
+    beta[0] = 0.0
+    ti.loop_config(block_dim=ROWS_PER_TASK)
+    for I in range(pat.shape[0]):
+        start, count = _units_of(pat, 1, I)
+        acc = 0.0
+        for t in range(count):
+            J = start + 2 * t
+            p = ti.cast(pat[I, J], ti.i32)
+            if p != 0:
+                for k in ti.static(range(n)):
+                    x = 0.0
+                    for m in ti.static(range(n)):
+                        x += tab[p, k, m]
+                    v[1 + I * bh + k // bw, 1 + J * bw + k % bw] = x
+                    acc += x                  # <D^-1 1, D^-1 1>_D = 1 . D^-1 1
+        ti.atomic_add(beta[0], acc)
+    norm = ti.sqrt(beta[0])
+    for I in range(pat.shape[0]):
+        start, count = _units_of(pat, 1, I)
+        for t in range(count):
+            J = start + 2 * t
+            for k in ti.static(range(n)):
+                v[1 + I * bh + k // bw, 1 + J * bw + k % bw] /= norm
+
+
+@ti.kernel
+def _steps(v: nd2, tab: nd3, pat: nd2, beta: nd1, k0: ti.i32, k_end: ti.i32,
+           bh: ti.template(), bw: ti.template(), n: ti.template()):
+    """Lanczos steps ``k0 .. k0+n-1`` (those below ``k_end``); ``beta[k+1]`` is step k's.
+
+    Step ``k`` holds ``q_k`` on colour ``(k + 1) % 2`` and ``q_(k-1)`` on colour
+    ``k % 2`` of ``v``; it overwrites the latter with
+    ``q_(k+1) = (B q_k - beta_k q_(k-1)) / beta_(k+1)``.
+    """
+    for s in ti.static(range(n)):
+        k = k0 + s
+        if k < k_end:
+            colour = k % 2
+            beta[k + 1] = 0.0
+            b_k = beta[k]
+            ti.loop_config(block_dim=ROWS_PER_TASK)
+            for I in range(pat.shape[0]):
+                start, count = _units_of(pat, colour, I)
+                acc = 0.0
+                for t in range(count):
+                    J = start + 2 * t
+                    p = ti.cast(pat[I, J], ti.i32)
+                    if p != 0:
+                        r0, c0 = 1 + I * bh, 1 + J * bw
+                        _, x = unit_solve(v, tab, p, r0, c0, bh, bw)
+                        for m in ti.static(range(bh * bw)):
+                            if (p >> m) & 1:
+                                x[m] -= b_k * v[r0 + m // bw, c0 + m % bw]
+                                v[r0 + m // bw, c0 + m % bw] = x[m]
+                        acc += unit_energy(x, p, bh, bw)
+                ti.atomic_add(beta[k + 1], acc)
+            norm = ti.sqrt(ti.max(beta[k + 1], 0.0))
+            beta[k + 1] = norm
+            if norm > 0:
+                for I in range(pat.shape[0]):
+                    start, count = _units_of(pat, colour, I)
+                    for t in range(count):
+                        J = start + 2 * t
+                        for m in ti.static(range(bh * bw)):
+                            v[1 + I * bh + m // bw, 1 + J * bw + m % bw] /= norm
+
+
+def largest_ritz_value(beta):
+    """Largest eigenvalue of the tridiagonal matrix with zero diagonal and ``beta`` beside it.
+
+    Its square is the largest eigenvalue of ``T^2``, whose even rows form a
+    tridiagonal matrix of half the size.
+    """
+    b = np.asarray(beta, dtype=np.float64)
+    if len(b) == 0:
+        return 0.0
+    c = np.concatenate([[0.0], b, [0.0]])        # c[i] = T[i-1, i], zero beyond the ends
+    even = (len(b) + 2) // 2                     # rows 0, 2, 4, ... of T (size len(b) + 1)
+    diag = c[0:2 * even:2] ** 2 + c[1:2 * even:2] ** 2
+    off = c[1:2 * even - 2:2] * c[2:2 * even - 1:2]
+    t2 = np.diag(diag) + np.diag(off, 1) + np.diag(off, -1)
+    return float(np.sqrt(max(np.linalg.eigvalsh(t2)[-1], 0.0)))
+
+
+def jacobi_radius(scene, method, max_steps=None):
+    """Estimate the block Jacobi spectral radius of ``scene`` for ``method``'s unit.
+
+    Returns
+    -------
+    RadiusEstimate
+    """
+    _, precision = backend.require()
+    fdt = ti.f64 if precision == "f64" else ti.f32
+    npdt = np.float64 if precision == "f64" else np.float32
+    bh, bw = method.unit
+    grid = pad(scene, bh, bw)
+    if not grid.pattern.any():
+        return RadiusEstimate(0.0, 0, 0.0, 0.0)
+    if max_steps is None:
+        max_steps = 8 * max(scene.shape) + 64
+    v = backend.to_device(np.zeros(grid.u.shape, dtype=npdt), fdt)
+    tab = backend.to_device(block_table(bh, bw).astype(npdt), fdt)
+    pat = backend.to_device(grid.pattern, ti.u8)
+    beta = ti.ndarray(fdt, shape=max_steps + 1)
+
+    t0 = time.perf_counter()
+    _steps(v, tab, pat, beta, 0, 0, bh, bw, UNROLL)   # compiles, changes nothing
+    ti.sync()
+    compile_seconds = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    _start(v, tab, pat, beta, bh, bw)
+    k, mu, last_omega, check = 0, 0.0, 1.0, 16
+    while k < max_steps:
+        stop = min(k + check, max_steps)
+        for k0 in range(k, stop, UNROLL):
+            _steps(v, tab, pat, beta, k0, stop, bh, bw, UNROLL)
+        b = beta.to_numpy()[1:stop + 1].astype(np.float64)
+        k = stop
+        done = not np.all(b > 1e-12)              # an invariant subspace: the Ritz values are exact
+        if done:
+            b = b[: int(np.argmin(b > 1e-12))]
+        mu = largest_ritz_value(b)
+        omega = optimal_omega(mu)
+        if done or omega - last_omega < OMEGA_TOL:
+            break
+        last_omega = omega
+        check = max(16, k // 8)                  # fewer checks as the estimate settles
+    return RadiusEstimate(min(mu, 1.0), k, time.perf_counter() - t0, compile_seconds)
