@@ -9,6 +9,7 @@ process that tries them.
 
 import contextlib
 import functools
+import io
 import json
 import os
 import subprocess
@@ -84,7 +85,7 @@ def init(arch="cpu", precision="f64", *, offline_cache=True):
     if _state["arch"] is not None:
         ti.reset()
     fp = ti.f64 if precision == "f64" else ti.f32
-    with contextlib.redirect_stdout(sys.stderr):     # ti.init prints its arch on stdout
+    with contextlib.redirect_stdout(io.StringIO()):  # ti.init prints its arch on stdout
         ti.init(arch=_ti_arch(arch), default_fp=fp, default_ip=ti.i32,
                 offline_cache=offline_cache, log_level=ti.WARN)
     _state.update(arch=arch, precision=precision)

@@ -14,8 +14,8 @@ def run_scenarios(scene, scen_path, *, limit=None, controller="lbbc", method="4e
                   progress=None):
     """Plan every query of ``scen_path`` on ``scene``.
 
-    Returns ``(queries, summary)``: per query ``{start, goal, optimal, status, length, ratio}``
-    and the totals (reached %, unreachable reported correctly, median / p90 length ratio).
+    Returns ``(queries, summary)``: per query ``{start, goal, optimal, status, length, ratio,
+    turns, clearance}`` (clearance: the smallest distance to a wall along the walk) and the totals (reached %, unreachable reported correctly, median / p90 length ratio).
     """
     queries = load_scenarios(scen_path, shape=scene.shape)[:limit]
     labels = label_regions(scene)
@@ -36,7 +36,8 @@ def run_scenarios(scene, scen_path, *, limit=None, controller="lbbc", method="4e
             length = float(r.lengths[j])
             ratio = length / q.optimal_length if (r.status[j] == "reached" and q.optimal_length > 0) else None
             out[k] = {"start": list(q.start), "goal": list(q.goal), "optimal": q.optimal_length,
-                      "status": r.status[j], "length": length, "ratio": ratio}
+                      "status": r.status[j], "length": length, "ratio": ratio,
+                      "turns": int(r.turns[j]), "clearance": float(r.clearance[j])}
         if progress:
             progress(done, len(by_goal))
     solvable = [o for o in out if not (o["optimal"] == 0 and o["start"] != o["goal"])]

@@ -8,14 +8,19 @@ import sys
 
 from .. import __version__
 from ..errors import LbbcError
-from . import backends_cmd, plan_cmd, scenarios_cmd, scene_cmd, solve_cmd
+from . import (backends_cmd, bench_cmd, demo_cmd, plan_cmd, run_cmd, scan_cmd, scenarios_cmd,
+               scene_cmd, solve_cmd)
 
 COMMANDS = {
+    "demo": demo_cmd,
+    "run": run_cmd,
     "backends": backends_cmd,
     "scene": scene_cmd,
     "solve": solve_cmd,
     "plan": plan_cmd,
     "scenarios": scenarios_cmd,
+    "scan": scan_cmd,
+    "bench": bench_cmd,
 }
 
 

@@ -1,6 +1,7 @@
 """Options and output shared by the subcommands."""
 
 import json
+import math
 import sys
 
 from ..backend import ARCHS
@@ -30,10 +31,21 @@ def load(args):
     return scene
 
 
+def plain(data):
+    """``data`` with NaN and infinities as ``None``, so that it is strict JSON."""
+    if isinstance(data, dict):
+        return {k: plain(v) for k, v in data.items()}
+    if isinstance(data, (list, tuple)):
+        return [plain(v) for v in data]
+    if isinstance(data, float) and not math.isfinite(data):
+        return None
+    return data
+
+
 def emit(args, data, text):
     """Print ``data`` as JSON with ``--json``, else ``text``."""
     if getattr(args, "json", False):
-        json.dump(data, sys.stdout, indent=2, default=float)
+        json.dump(plain(data), sys.stdout, indent=2, default=float)
         sys.stdout.write("\n")
     else:
         print(text)

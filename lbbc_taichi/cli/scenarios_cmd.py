@@ -1,7 +1,5 @@
 """``lbbc scenarios MAP SCEN``: plan a Moving AI scenario file, one field per goal."""
 
-import sys
-
 from .common import add_backend_args, add_json_arg, emit
 
 HELP = "plan every query of a Moving AI .scen file"
@@ -24,17 +22,17 @@ def run(args):
     from ..scenarios import run_scenarios
     from ..scene import load_scene
 
+    from ..progress import Progress
+
     scene = load_scene(args.map)
     backend.init(args.arch, args.precision)
-
-    def show(done, total):
-        if not (args.quiet or args.json):
-            print(f"\rgoal {done}/{total}", end="" if done < total else "\n", file=sys.stderr, flush=True)
-
-    queries, s = run_scenarios(scene, args.scen, limit=args.limit, controller=args.controller,
-                               method=args.method, seed=args.seed, progress=show)
+    with Progress(f"{scene.name} goals", quiet=args.quiet or args.json) as bar:
+        queries, s = run_scenarios(scene, args.scen, limit=args.limit, controller=args.controller,
+                                   method=args.method, seed=args.seed,
+                                   progress=lambda done, total: bar.update(done, f"of {total}"))
     text = [f"{o['start']} -> {o['goal']}: {o['status']}, length {o['length']:.2f}, optimal "
-            f"{o['optimal']:.2f}" + (f", ratio {o['ratio']:.3f}" if o["ratio"] else "") for o in queries]
+            f"{o['optimal']:.2f}" + (f", ratio {o['ratio']:.3f}" if o["ratio"] else "")
+            + f", {o['turns']} turns, clearance {o['clearance']:.1f}" for o in queries]
     fmt = (lambda v: f"{v:.3f}" if v is not None else "n/a")
     text.append(f"{s['queries']} queries, {s['goals']} goals, {args.controller}: reached "
                 f"{s['reached_percent']:.1f} % of solvable; unreachable reported "

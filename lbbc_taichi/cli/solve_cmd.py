@@ -1,7 +1,5 @@
 """``lbbc solve SCENE``: compute the harmonic field and report the solve."""
 
-import sys
-
 from .common import add_backend_args, add_json_arg, add_scene_args, emit, load
 
 HELP = "solve Laplace's equation on a scene"
@@ -19,43 +17,25 @@ def add_args(p):
     add_json_arg(p)
 
 
-def progress_printer(quiet, label):
-    """A ``progress(it, change)`` callback printing to stderr at most every second."""
-    import time
-
-    if quiet:
-        return None
-    state = {"last": time.perf_counter(), "shown": False}
-
-    def show(it, change):
-        now = time.perf_counter()
-        if now - state["last"] >= 1.0:
-            state["last"], state["shown"] = now, True
-            print(f"\r{label}: iteration {it}, max change {change:.3g}", end="", file=sys.stderr, flush=True)
-
-    show.done = lambda: state["shown"] and print(file=sys.stderr)
-    return show
-
-
 def result_dict(r):
     return {"method": r.method, "iterations": r.iterations, "converged": r.converged,
             "max_change": r.max_change, "omega": r.omega, "tol": r.tol, "arch": r.arch,
             "precision": r.precision, "seconds": r.seconds, "compile_seconds": r.compile_seconds,
-            "cell_updates_per_second": r.cell_updates_per_second}
+            "cell_updates_per_second": r.cell_updates_per_second, "radius": r.radius,
+            "omega_seconds": r.omega_seconds}
 
 
 def run(args):
     from .. import backend
+    from ..progress import Progress
     from ..solvers import solve
 
     scene = load(args)
     scene.require_goal()
     backend.init(args.arch, args.precision)
-    prog = progress_printer(args.quiet or args.json, f"{args.method} on {scene.name}")
-    r = solve(scene, args.method, omega=args.omega, tol=args.tol, max_iter=args.max_iter,
-              progress=prog)
-    if prog:
-        prog.done()
+    with Progress(f"{args.method} on {scene.name}", quiet=args.quiet or args.json) as bar:
+        r = solve(scene, args.method, omega=args.omega, tol=args.tol, max_iter=args.max_iter,
+                  progress=bar.solver_callback())
     if args.save:
         from ..fieldio import save_field
 

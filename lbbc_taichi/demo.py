@@ -1,0 +1,133 @@
+"""``lbbc demo``: the paper's story on fig3a and fig3b, written to a folder with ``report.md``.
+
+Table I in both omega regimes and Fig. 2 (from :mod:`.bench`, in a child
+process), Fig. 3(a)-(d) with descent against LBBC (:mod:`.pipeline`), the
+convergence of every method, and a swarm of LBBC agents.
+"""
+
+import time
+from pathlib import Path
+
+from . import bench
+from .files import write_text
+from .pipeline import run_scene
+
+FIGURE_SIZE = 128
+METHODS = ("gs", "sor", "egsor", "4egsor")
+
+
+def settings(quick):
+    """Scenes and sizes of the solver table: ``--quick`` keeps it under 30 s."""
+    if quick:
+        return {"scenes": ("fig3a", "fig3b"), "sizes": (64, 128), "gs_up_to": 64, "swarm": 100}
+    return {"scenes": bench.DEFAULT_SCENES, "sizes": (128, 256), "gs_up_to": 128, "swarm": 300}
+
+
+def convergence(scene, out, quiet):
+    """Every method's max change per iteration on ``scene``, at omega 1.88 and auto."""
+    from . import plot
+    from .solvers import solve
+
+    histories = {}
+    for m in METHODS:
+        for w in ((1.0,) if m == "gs" else (bench.PAPER_OMEGA, "auto")):
+            r = solve(scene, m, omega=w)
+            histories[f"{m} omega {r.omega:.3f}" + (" (auto)" if w == "auto" else "")] = r.history
+    for ext in ("png", "svg"):
+        plot.save_convergence(histories, out / f"convergence.{ext}",
+                              title=f"{scene.name} {scene.shape[0]}x{scene.shape[1]}: "
+                                    "max change per iteration")
+    return "convergence.png"
+
+
+def demo(out, quick=False, quiet=False):
+    """Write the demo to ``out``; returns the path of ``report.md``."""
+    from . import backend
+    from .scene import load_scene
+
+    t0 = time.perf_counter()
+    cfg = settings(quick)
+    out = Path(out)
+    backend.init("cpu")
+    scenes = {name: load_scene(bench.scene_path(name), size=FIGURE_SIZE) for name in ("fig3a", "fig3b")}
+    runs = {name: run_scene(s, out, seed=0, swarm=cfg["swarm"] if name == "fig3b" else 0,
+                            quiet=quiet, prefix=f"{name}-") for name, s in scenes.items()}
+    conv = convergence(load_scene(bench.scene_path("fig3b"), size=cfg["sizes"][0]), out, quiet)
+    cases = bench.plan(cfg["scenes"], cfg["sizes"], METHODS, (bench.PAPER_OMEGA, "auto"),
+                       skip_gs_above=cfg["gs_up_to"])
+    rows = bench.run(cases, ("cpu",), repeats=1, out=out / "bench", quiet=quiet)
+    report = out / "report.md"
+    write_text(report, report_markdown(cfg, runs, rows, conv, time.perf_counter() - t0, quick))
+    return report
+
+
+def _fig3_table(runs):
+    lines = ["| scene | start | descent | LBBC | LBBC length |", "|---|---|---|---|---|"]
+    for name, s in runs.items():
+        d, l = (s["controllers"][c]["agents"] for c in ("descent", "lbbc"))
+        for a, b in zip(d, l):
+            lines.append(f"| {name} | {tuple(a['start'])} | {a['status']} | {b['status']} | "
+                         f"{b['length']:.1f} |")
+    return lines
+
+
+def report_markdown(cfg, runs, rows, conv, seconds, quick):
+    a, b = runs["fig3a"], runs["fig3b"]
+    table = bench.table1_markdown(rows).split("\n", 1)[1].replace("\n## ", "\n### ")
+    lines = [
+        "# lbbc demo: harmonic fields by 4EGSOR and robots by LBBC",
+        "",
+        f"Made by `lbbc demo{' --quick' if quick else ''}` in {seconds:.0f} s on the CPU backend. "
+        "Every number below was measured in this run.",
+        "",
+        "## Table I: the solvers, in the paper's regime (omega 1.88) and with auto omega",
+        "",
+        f"Scenes {', '.join(cfg['scenes'])}; sizes {', '.join(map(str, cfg['sizes']))}; "
+        f"Gauss-Seidel up to {cfg['gs_up_to']}. One run each (`lbbc bench` takes medians and "
+        "goes to 512 and other backends). Also in `bench/table1.md`, `bench/bench.csv` and "
+        "`bench/bench.json`.",
+        table,
+        "## Fig. 2: iterations against size",
+        "",
+        "![Fig. 2, omega 1.88](bench/fig2-paper-omega.png)",
+        "",
+        "![Fig. 2, auto omega](bench/fig2-auto-omega.png)",
+        "",
+        "## Fig. 3: plain descent against LBBC",
+        "",
+        *_fig3_table(runs),
+        "",
+        f"(a) fig3a, plain descent ({a['controllers']['descent']['reached']}/3 reached)",
+        "",
+        f"![Fig. 3(a)]({a['figures']['field-descent']})",
+        "",
+        f"(b) fig3b, the wall extended: plain descent ({b['controllers']['descent']['reached']}/3 "
+        "reached; the others stop on the flat)",
+        "",
+        f"![Fig. 3(b)]({b['figures']['field-descent']})",
+        "",
+        f"(c) fig3b with LBBC ({b['controllers']['lbbc']['reached']}/3 reached)",
+        "",
+        f"![Fig. 3(c)]({b['figures']['field-lbbc']})",
+        "",
+        "(d) the temperature surface, walls raised, with the LBBC paths",
+        "",
+        f"![Fig. 3(d)]({b['figures']['surface']})",
+        "",
+        "The colour is log10(1 - u): the paper's field is within 1e-10 of 1 in most of the "
+        "room, which is why descent stalls there.",
+        "",
+        "## Convergence on fig3b",
+        "",
+        f"![convergence]({conv})",
+        "",
+    ]
+    if b["swarm"]:
+        sw = b["swarm"]
+        lines += ["## A swarm", "",
+                  f"{sw['agents']} LBBC agents from random free cells of fig3b, all stepped "
+                  f"together by one kernel: {sw['reached']} reached the goal.", "",
+                  f"![swarm]({b['figures']['swarm']})", ""]
+    lines += ["## Per scene", "", "Summaries: `fig3a-summary.md`, `fig3b-summary.md`; fields: "
+              "`fig3a-field.npz`, `fig3b-field.npz` (load with `lbbc plan SCENE --field FILE`).", ""]
+    return "\n".join(lines)

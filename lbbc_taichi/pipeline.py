@@ -1,0 +1,116 @@
+"""``lbbc run``: one scene end to end -- solve, plan with both controllers, figures, summary."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .files import write_text
+from .progress import Progress
+from .scene import FREE, GOAL
+
+CONTROLLERS = ("descent", "lbbc")
+
+
+def swarm_starts(scene, count, seed=0):
+    """``count`` distinct free cells connected to the goal, drawn with ``seed``."""
+    from .agents.regions import label_regions
+
+    labels = label_regions(scene)
+    goal_labels = sorted(set(labels[scene.kind == GOAL].tolist()) - {-1})
+    ok = np.isin(labels, goal_labels) & (scene.kind == FREE)
+    cells = np.argwhere(ok)
+    rng = np.random.default_rng(seed)
+    pick = rng.choice(len(cells), size=min(count, len(cells)), replace=False) if len(cells) else []
+    return cells[np.sort(pick)] if len(cells) else np.zeros((0, 2), dtype=int)
+
+
+def agent_rows(r):
+    return [{"start": [int(s[0]), int(s[1])], "status": st, "length": round(float(ln), 3),
+             "steps": int(n), "turns": int(t), "clearance": round(float(c), 3)}
+            for s, st, ln, n, t, c in zip(r.starts, r.status, r.lengths, r.steps, r.turns,
+                                          r.clearance)]
+
+
+def run_scene(scene, out, method="4egsor", omega="auto", seed=0, swarm=300, quiet=False,
+              prefix=""):
+    """Solve ``scene``, plan its starts with descent and LBBC, draw Fig. 3(a)-(d), the
+    convergence and a swarm GIF, and write ``summary.json`` and ``summary.md`` to ``out``.
+
+    Returns
+    -------
+    dict
+        The summary (also in ``summary.json``); ``figures`` maps names to files.
+    """
+    from . import plot
+    from .agents import plan
+    from .fieldio import save_field
+    from .solvers import solve
+
+    scene.require_goal()
+    out = Path(out)
+    with Progress(f"solve {scene.name}", quiet=quiet) as bar:
+        field = solve(scene, method, omega=omega, progress=bar.solver_callback())
+    save_field(out / f"{prefix}field.npz", scene, field)
+    plans = {c: plan(scene, field.u, controller=c, seed=seed) for c in CONTROLLERS}
+    figures = {}
+
+    def fig(name, draw, *a, **k):
+        for ext in ("png", "svg"):
+            draw(*a, dest=out / f"{prefix}{name}.{ext}", **k)
+        figures[name] = f"{prefix}{name}.png"
+
+    for c, r in plans.items():
+        fig(f"field-{c}", plot.save_field, scene, field.u, paths=r.paths, statuses=r.status,
+            title=f"{scene.name}: {c} ({sum(s == 'reached' for s in r.status)}/"
+                  f"{len(r.status)} reached)")
+    fig("surface", plot.save_surface, scene, field.u, paths=plans["lbbc"].paths,
+        title=f"{scene.name}: temperature surface, walls raised, LBBC paths")
+    fig("convergence", plot.save_convergence, {f"{field.method} (omega {field.omega:.4f})":
+                                               field.history},
+        title=f"{scene.name}: convergence")
+    if swarm:
+        starts = swarm_starts(scene, swarm, seed)
+        many = plan(scene, field.u, starts=starts, controller="lbbc", seed=seed)
+        plot.save_animation(scene, field.u, many.paths, out / f"{prefix}swarm.gif")
+        figures["swarm"] = f"{prefix}swarm.gif"
+        swarm_summary = {"agents": len(starts),
+                         "reached": int(sum(s == "reached" for s in many.status)),
+                         "agent_steps_per_second": many.agent_steps_per_second}
+    else:
+        swarm_summary = None
+    summary = {
+        "scene": scene.name, "shape": list(scene.shape), "goal": list(map(int, scene.goal)),
+        "solve": {"method": field.method, "omega": field.omega, "iterations": field.iterations,
+                  "converged": field.converged, "max_change": field.max_change,
+                  "seconds": field.seconds, "compile_seconds": field.compile_seconds},
+        "controllers": {c: {"reached": int(sum(s == "reached" for s in r.status)),
+                            "agents": agent_rows(r)} for c, r in plans.items()},
+        "swarm": swarm_summary, "field": f"{prefix}field.npz", "figures": figures}
+    write_text(out / f"{prefix}summary.json", json.dumps(summary, indent=1))
+    write_text(out / f"{prefix}summary.md", summary_markdown(summary))
+    return summary
+
+
+def summary_markdown(s, heading="#"):
+    sv = s["solve"]
+    lines = [f"{heading} {s['scene']} ({s['shape'][0]}x{s['shape'][1]}, goal {tuple(s['goal'])})", "",
+             f"Field: {sv['method']}, omega {sv['omega']:.4f}, {sv['iterations']} iterations to max "
+             f"change {sv['max_change']:.3g}, {sv['seconds']:.3f} s (+{sv['compile_seconds']:.2f} s "
+             f"compile). Saved as `{s['field']}`.", "",
+             "| controller | start | status | length | steps | turns | clearance |",
+             "|---|---|---|---|---|---|---|"]
+    for c, res in s["controllers"].items():
+        for a in res["agents"]:
+            lines.append(f"| {c} | {tuple(a['start'])} | {a['status']} | {a['length']:.1f} | "
+                         f"{a['steps']} | {a['turns']} | {a['clearance']:.1f} |")
+    lines.append("")
+    names = {"field-descent": "Fig. 3(a)/(b): plain descent", "field-lbbc": "Fig. 3(c): LBBC",
+             "surface": "Fig. 3(d): surface", "convergence": "convergence", "swarm": "swarm"}
+    for key, f in s["figures"].items():
+        lines += [f"![{names.get(key, key)}]({f})", ""]
+    if s["swarm"]:
+        sw = s["swarm"]
+        lines += [f"Swarm: {sw['reached']}/{sw['agents']} LBBC agents from random free cells "
+                  f"reached the goal ({sw['agent_steps_per_second']:.3g} agent-steps/s).", ""]
+    return "\n".join(lines)

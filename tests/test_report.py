@@ -1,0 +1,132 @@
+"""demo, run, scan and bench through main(argv): files, figures, JSON keys, interrupts."""
+
+import csv
+import json
+
+import pytest
+from conftest import SCENES
+from PIL import Image
+
+from lbbc_taichi import bench
+from lbbc_taichi.cli import main
+
+
+def _png(path, min_side=200):
+    with Image.open(path) as im:
+        assert im.format == "PNG" and min(im.size) >= min_side, (path, im.size)
+        return im.size
+
+
+def _no_temporaries(folder):
+    assert not [p for p in folder.rglob(".*") if p.is_file()], list(folder.rglob(".*"))
+
+
+def test_demo_quick_writes_the_report_and_every_figure_it_links(tmp_path, capsys):
+    assert main(["demo", "--quick", "--quiet", "--out", str(tmp_path), "--json"]) == 0
+    report = tmp_path / "report.md"
+    assert json.loads(capsys.readouterr().out) == {"report": str(report)}
+    text = report.read_text()
+    links = [line.split("](", 1)[1].rstrip(")") for line in text.splitlines() if line.startswith("![")]
+    assert len(links) >= 8
+    for link in links:
+        f = tmp_path / link
+        assert f.is_file() and f.stat().st_size > 1000, link
+        if f.suffix == ".png":
+            _png(f)
+    with Image.open(tmp_path / "fig3b-swarm.gif") as gif:
+        assert gif.n_frames > 10
+    # Fig. 3's story: descent stalls on fig3b, LBBC reaches every start
+    fig3b = json.loads((tmp_path / "fig3b-summary.json").read_text())
+    assert fig3b["controllers"]["descent"]["reached"] < 3 == fig3b["controllers"]["lbbc"]["reached"]
+    assert "| 128 | 4egsor | 1.88 | " in text and "| 128 | 4egsor | auto (" in text
+    _no_temporaries(tmp_path)
+
+
+def test_run_writes_summary_and_figures(tmp_path, capsys):
+    out = tmp_path / "r"
+    assert main(["run", str(SCENES / "fig3a.toml"), "--size", "64", "--swarm", "20", "--out",
+                 str(out), "--json", "--quiet"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert {"scene", "shape", "goal", "solve", "controllers", "swarm", "figures", "field"} <= set(s)
+    assert s["solve"]["converged"] and set(s["controllers"]) == {"descent", "lbbc"}
+    assert json.loads((out / "summary.json").read_text())["solve"] == s["solve"]
+    assert (out / "summary.md").read_text().startswith("# fig3a")
+    for name in ("field-descent", "field-lbbc", "surface", "convergence"):
+        _png(out / f"{name}.png")
+        assert (out / f"{name}.svg").read_text().lstrip().startswith("<?xml")
+    _no_temporaries(out)
+
+
+def test_scan_finds_the_best_omega_and_plots_it(tmp_path, capsys):
+    plot = tmp_path / "scan.png"
+    assert main(["scan", str(SCENES / "rooms.toml"), "--size", "48", "--method", "sor",
+                 "--omegas", "1.5:1.95:0.05", "--plot", str(plot), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert [p["omega"] for p in data["scan"]] == pytest.approx([1.5 + 0.05 * k for k in range(10)])
+    its = {p["omega"]: p["iterations"] for p in data["scan"]}
+    assert data["best"]["iterations"] == min(its.values())
+    assert data["auto"]["iterations"] <= 1.1 * data["best"]["iterations"]
+    _png(plot)
+
+
+def test_scan_rejects_a_bad_range(capsys):
+    assert main(["scan", str(SCENES / "rooms.toml"), "--omegas", "1.9:1.5:0.1"]) == 2
+    assert "--omegas" in capsys.readouterr().err
+    assert main(["scan", str(SCENES / "rooms.toml"), "--omegas", "1.5:2.5:0.5"]) == 2
+
+
+def test_bench_rows_files_and_unavailable_arch(tmp_path, capsys):
+    out = tmp_path / "b"
+    code = main(["bench", "--scenes", "fig3a", "--sizes", "32", "40", "--methods", "gs", "4egsor",
+                 "--arch", "cpu", "opengl", "--repeats", "2", "--out", str(out), "--json", "--quiet"])
+    data = json.loads(capsys.readouterr().out)
+    assert code == 0
+    rows = data["rows"]
+    assert len(rows) == 2 * 2 * 3                    # archs x sizes x (gs, 4egsor 1.88, 4egsor auto)
+    cpu = [r for r in rows if r["arch"] == "cpu"]
+    assert all(r["status"] == "ok" and r["converged"] and r["max_change"] < 1e-10 for r in cpu)
+    assert {r["repeats"] for r in cpu} == {2}
+    assert set(bench.FIELDS) == set(rows[0])
+    gl = [r for r in rows if r["arch"] == "opengl"]
+    assert all(r["status"].startswith("unavailable") or r["status"] == "ok" for r in gl)
+    with open(out / "bench.csv") as f:
+        assert len(list(csv.DictReader(f))) == len(rows)
+    assert json.loads((out / "bench.json").read_text()) == json.loads(json.dumps(rows))
+    assert "## fig3a on cpu" in (out / "table1.md").read_text()
+    _png(out / "fig2-paper-omega.png")
+    _png(out / "fig2-auto-omega.png")
+
+
+def test_bench_keeps_finished_rows_when_interrupted(tmp_path, monkeypatch):
+    written = []
+    real = bench.write_results
+
+    def write_then_interrupt(rows, out, figures=True):
+        real(rows, out, figures)
+        written.append(len(rows))
+        if len(rows) == 2 and not figures:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(bench, "write_results", write_then_interrupt)
+    cases = bench.plan(["fig3a"], [32], ["sor", "4egsor"], [1.5, "auto"])
+    with pytest.raises(KeyboardInterrupt):
+        bench.run(cases, ["cpu"], repeats=1, out=tmp_path, quiet=True)
+    with open(tmp_path / "bench.csv") as f:
+        assert len(list(csv.DictReader(f))) == 2
+    assert len(json.loads((tmp_path / "bench.json").read_text())) == 2
+    _no_temporaries(tmp_path)
+
+
+def test_bench_plan_rejects_bad_input():
+    from lbbc_taichi import LbbcError
+
+    with pytest.raises(LbbcError, match="nosuch"):
+        bench.plan(["nosuch"], [32], ["sor"], ["auto"])
+    with pytest.raises(LbbcError, match="method"):
+        bench.plan(["fig3a"], [32], ["multigrid"], ["auto"])
+    with pytest.raises(LbbcError, match="omega"):
+        bench.plan(["fig3a"], [32], ["sor"], ["2.5"])
+    with pytest.raises(LbbcError, match="sizes"):
+        bench.plan(["fig3a"], [4], ["sor"], ["auto"])
+    with pytest.raises(LbbcError, match="starts"):           # too small for the scene's starts
+        bench.plan(["fig3a"], [16], ["sor"], ["auto"])
