@@ -28,7 +28,7 @@ def run(scene, method, omega, tol, max_iter, initial=None, progress=None):
     Returns ``(field, history, converged, compile_seconds)``: the H x W float64
     field and the largest change of every iteration run.
     """
-    _, precision = backend.require()
+    arch, precision = backend.require()
     fdt = ti.f64 if precision == "f64" else ti.f32
     npdt = np.float64 if precision == "f64" else np.float32
     bh, bw = method.unit
@@ -39,10 +39,11 @@ def run(scene, method, omega, tol, max_iter, initial=None, progress=None):
     pat = backend.to_device(grid.pattern, ti.u8)
     hmax = ti.ndarray(fdt, shape=CHECK)
     state = ti.ndarray(ti.i32, shape=2)
+    serial = kernels.serial_sweeps(arch, grid.u.size)
 
     def launch(it0, chunk_start, it_end):
         kernels.sweep(u, v, tab, pat, hmax, state, it0, it_end, it0 - chunk_start, omega, tol,
-                      bh, bw, UNROLL, method.jacobi)
+                      bh, bw, UNROLL, method.jacobi, serial)
 
     t0 = time.perf_counter()
     state.from_numpy(np.array([1, 0], dtype=np.int32))     # done: compiles, changes nothing

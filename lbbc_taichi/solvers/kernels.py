@@ -9,6 +9,8 @@ field and the count are exactly those of that iteration however rarely the host
 reads them back.
 """
 
+import os
+
 import taichi as ti
 
 from .stencil import unit_update
@@ -16,6 +18,18 @@ from .stencil import unit_update
 #: Unit rows per CPU task: Taichi's default of 512 would put a whole 512^2 grid
 #: on one thread.
 ROWS_PER_TASK = 4
+
+#: On the CPU backend, grids with fewer cells than this sweep on one thread.  Taichi 1.7.4
+#: spends about 100 us starting each parallel loop here (2 threads; 200 us for a kernel of
+#: two 128-row loops against 23 us serialized), and on this 2-thread machine two threads
+#: sweep no faster than one up to 1024^2 (bench/results/profile.md).
+SERIAL_CELLS = 1_500_000 if (os.cpu_count() or 1) <= 2 else 65_536
+
+
+def serial_sweeps(arch, cells):
+    """Whether a sweep over ``cells`` cells runs its loops serialized."""
+    return arch == "cpu" and cells < SERIAL_CELLS
+
 
 nd1 = ti.types.ndarray(ndim=1)
 nd2 = ti.types.ndarray(ndim=2)
@@ -25,9 +39,11 @@ nd3 = ti.types.ndarray(ndim=3)
 @ti.func
 def _row_pass(src: ti.template(), dst: ti.template(), tab: ti.template(), pat: ti.template(),
               hmax: ti.template(), state: ti.template(), j, active,
-              omega, colour: ti.template(), bh: ti.template(), bw: ti.template()):
-    """Relax the units of one colour (``colour < 0``: all units) row by row, in parallel."""
-    ti.loop_config(block_dim=ROWS_PER_TASK)
+              omega, colour: ti.template(), bh: ti.template(), bw: ti.template(),
+              serial: ti.template()):
+    """Relax the units of one colour (``colour < 0``: all units) row by row, in parallel
+    unless ``serial``."""
+    ti.loop_config(block_dim=ROWS_PER_TASK, serialize=serial)
     for I in range(pat.shape[0]):
         if state[0] == 0 and active:
             big = 0.0
@@ -48,7 +64,8 @@ def _row_pass(src: ti.template(), dst: ti.template(), tab: ti.template(), pat: t
 @ti.kernel
 def sweep(u: nd2, v: nd2, tab: nd3, pat: nd2, hmax: nd1, state: nd1,
           it0: ti.i32, it_end: ti.i32, j0: ti.i32, omega: float, tol: float,
-          bh: ti.template(), bw: ti.template(), n: ti.template(), jacobi: ti.template()):
+          bh: ti.template(), bw: ti.template(), n: ti.template(), jacobi: ti.template(),
+          serial: ti.template()):
     """Run iterations ``it0 .. it0+n-1`` (those below ``it_end``) unless already done.
 
     Iteration ``it0 + s`` records its largest change into ``hmax[j0 + s]``.  Jacobi
@@ -61,12 +78,12 @@ def sweep(u: nd2, v: nd2, tab: nd3, pat: nd2, hmax: nd1, state: nd1,
             hmax[j0 + s] = 0.0
         if ti.static(jacobi):
             if ti.static(s % 2 == 0):
-                _row_pass(u, v, tab, pat, hmax, state, j0 + s, active, omega, -1, bh, bw)
+                _row_pass(u, v, tab, pat, hmax, state, j0 + s, active, omega, -1, bh, bw, serial)
             else:
-                _row_pass(v, u, tab, pat, hmax, state, j0 + s, active, omega, -1, bh, bw)
+                _row_pass(v, u, tab, pat, hmax, state, j0 + s, active, omega, -1, bh, bw, serial)
         else:
-            _row_pass(u, u, tab, pat, hmax, state, j0 + s, active, omega, 0, bh, bw)
-            _row_pass(u, u, tab, pat, hmax, state, j0 + s, active, omega, 1, bh, bw)
+            _row_pass(u, u, tab, pat, hmax, state, j0 + s, active, omega, 0, bh, bw, serial)
+            _row_pass(u, u, tab, pat, hmax, state, j0 + s, active, omega, 1, bh, bw, serial)
         if state[0] == 0 and active:
             if hmax[j0 + s] < tol:
                 state[0] = 1

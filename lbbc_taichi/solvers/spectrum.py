@@ -21,7 +21,7 @@ import taichi as ti
 
 from .. import backend
 from .grid import pad
-from .kernels import ROWS_PER_TASK, nd1, nd2, nd3
+from .kernels import ROWS_PER_TASK, nd1, nd2, nd3, serial_sweeps
 from .omega import optimal_omega
 from .stencil import block_table, unit_energy, unit_solve
 
@@ -49,11 +49,12 @@ def _units_of(pat: ti.template(), colour, I):
 
 
 @ti.kernel
-def _start(v: nd2, tab: nd3, pat: nd2, beta: nd1, bh: ti.template(), bw: ti.template()):
+def _start(v: nd2, tab: nd3, pat: nd2, beta: nd1, bh: ti.template(), bw: ti.template(),
+           serial: ti.template()):
     """``v = D^-1 1`` on the units of colour 1, zero elsewhere, normalised in the D norm."""
     n = ti.static(bh * bw)
     beta[0] = 0.0
-    ti.loop_config(block_dim=ROWS_PER_TASK)
+    ti.loop_config(block_dim=ROWS_PER_TASK, serialize=serial)
     for I in range(pat.shape[0]):
         start, count = _units_of(pat, 1, I)
         acc = 0.0
@@ -69,6 +70,7 @@ def _start(v: nd2, tab: nd3, pat: nd2, beta: nd1, bh: ti.template(), bw: ti.temp
                     acc += x                  # <D^-1 1, D^-1 1>_D = 1 . D^-1 1
         ti.atomic_add(beta[0], acc)
     norm = ti.sqrt(beta[0])
+    ti.loop_config(serialize=serial)
     for I in range(pat.shape[0]):
         start, count = _units_of(pat, 1, I)
         for t in range(count):
@@ -79,7 +81,7 @@ def _start(v: nd2, tab: nd3, pat: nd2, beta: nd1, bh: ti.template(), bw: ti.temp
 
 @ti.kernel
 def _steps(v: nd2, tab: nd3, pat: nd2, beta: nd1, k0: ti.i32, k_end: ti.i32,
-           bh: ti.template(), bw: ti.template(), n: ti.template()):
+           bh: ti.template(), bw: ti.template(), n: ti.template(), serial: ti.template()):
     """Lanczos steps ``k0 .. k0+n-1`` (those below ``k_end``); ``beta[k+1]`` is step k's.
 
     Step ``k`` holds ``q_k`` on colour ``(k + 1) % 2`` and ``q_(k-1)`` on colour
@@ -92,7 +94,7 @@ def _steps(v: nd2, tab: nd3, pat: nd2, beta: nd1, k0: ti.i32, k_end: ti.i32,
             colour = k % 2
             beta[k + 1] = 0.0
             b_k = beta[k]
-            ti.loop_config(block_dim=ROWS_PER_TASK)
+            ti.loop_config(block_dim=ROWS_PER_TASK, serialize=serial)
             for I in range(pat.shape[0]):
                 start, count = _units_of(pat, colour, I)
                 acc = 0.0
@@ -111,6 +113,7 @@ def _steps(v: nd2, tab: nd3, pat: nd2, beta: nd1, k0: ti.i32, k_end: ti.i32,
             norm = ti.sqrt(ti.max(beta[k + 1], 0.0))
             beta[k + 1] = norm
             if norm > 0:
+                ti.loop_config(serialize=serial)
                 for I in range(pat.shape[0]):
                     start, count = _units_of(pat, colour, I)
                     for t in range(count):
@@ -158,17 +161,18 @@ def jacobi_radius(scene, method, max_steps=None):
     beta = ti.ndarray(fdt, shape=max_steps + 1)
 
     t0 = time.perf_counter()
-    _steps(v, tab, pat, beta, 0, 0, bh, bw, UNROLL)   # compiles, changes nothing
+    serial = serial_sweeps(backend.current()[0], grid.u.size)
+    _steps(v, tab, pat, beta, 0, 0, bh, bw, UNROLL, serial)   # compiles, changes nothing
     ti.sync()
     compile_seconds = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    _start(v, tab, pat, beta, bh, bw)
+    _start(v, tab, pat, beta, bh, bw, serial)
     k, mu, last_omega, check = 0, 0.0, 1.0, 16
     while k < max_steps:
         stop = min(k + check, max_steps)
         for k0 in range(k, stop, UNROLL):
-            _steps(v, tab, pat, beta, k0, stop, bh, bw, UNROLL)
+            _steps(v, tab, pat, beta, k0, stop, bh, bw, UNROLL, serial)
         b = beta.to_numpy()[1:stop + 1].astype(np.float64)
         k = stop
         done = not np.all(b > 1e-12)              # an invariant subspace: the Ritz values are exact

@@ -43,22 +43,35 @@ def unit_solve(src: ti.template(), tab: ti.template(), p, r0, c0, bh: ti.templat
     ``s`` is the right-hand side of the unit's free cells: the values of their
     neighbours outside the unit and of the fixed cells inside it, read from
     ``src``; ``x = TABLE[p] s`` solves the unit exactly (zero on fixed cells).
+    A unit with every cell free -- nearly all of them -- takes a branch whose
+    inverse is compiled in as constants.
     """
     n = ti.static(bh * bw)
+    full = ti.static((1 << n) - 1)
+    inverse = ti.static(block_table(bh, bw)[(1 << n) - 1].tolist())
     s = ti.Vector([0.0] * n)
+    x = ti.Vector([0.0] * n)
     for k in ti.static(range(n)):
         a, b = ti.static(k // bw, k % bw)
         for d in ti.static(NEIGHBOURS):
             ra, cb = ti.static(a + d[0], b + d[1])
-            if ti.static(0 <= ra < bh and 0 <= cb < bw):
-                if (p >> ti.static(ra * bw + cb)) & 1 == 0:
-                    s[k] += src[r0 + ra, c0 + cb]
-            else:
+            if ti.static(not (0 <= ra < bh and 0 <= cb < bw)):
                 s[k] += src[r0 + ra, c0 + cb]
-    x = ti.Vector([0.0] * n)
-    for k in ti.static(range(n)):
-        for m in ti.static(range(n)):
-            x[k] += tab[p, k, m] * s[m]
+    if p == full:
+        for k in ti.static(range(n)):
+            for m in ti.static(range(n)):
+                x[k] += ti.static(inverse[k][m]) * s[m]
+    else:
+        for k in ti.static(range(n)):
+            a, b = ti.static(k // bw, k % bw)
+            for d in ti.static(NEIGHBOURS):
+                ra, cb = ti.static(a + d[0], b + d[1])
+                if ti.static(0 <= ra < bh and 0 <= cb < bw):
+                    if (p >> ti.static(ra * bw + cb)) & 1 == 0:
+                        s[k] += src[r0 + ra, c0 + cb]
+        for k in ti.static(range(n)):
+            for m in ti.static(range(n)):
+                x[k] += tab[p, k, m] * s[m]
     return s, x
 
 
