@@ -33,7 +33,7 @@ def agent_rows(r):
 
 
 def run_scene(scene, out, method="4egsor", omega="auto", seed=0, swarm=300, quiet=False,
-              prefix=""):
+              prefix="", representation="temperature"):
     """Solve ``scene``, plan its starts with descent and LBBC, draw Fig. 3(a)-(d), the
     convergence and a swarm GIF, and write ``summary.json`` and ``summary.md`` to ``out``.
 
@@ -50,9 +50,10 @@ def run_scene(scene, out, method="4egsor", omega="auto", seed=0, swarm=300, quie
     scene.require_goal()
     out = Path(out)
     with Progress(f"solve {scene.name}", quiet=quiet) as bar:
-        field = solve(scene, method, omega=omega, progress=bar.solver_callback())
+        field = solve(scene, method, omega=omega, progress=bar.solver_callback(),
+                      representation=representation)
     save_field(out / f"{prefix}field.npz", scene, field)
-    plans = {c: plan(scene, field.u, controller=c, seed=seed) for c in CONTROLLERS}
+    plans = {c: plan(scene, field, controller=c, seed=seed) for c in CONTROLLERS}
     figures = {}
 
     def fig(name, draw, *a, **k):
@@ -61,18 +62,18 @@ def run_scene(scene, out, method="4egsor", omega="auto", seed=0, swarm=300, quie
         figures[name] = f"{prefix}{name}.png"
 
     for c, r in plans.items():
-        fig(f"field-{c}", plot.save_field, scene, field.u, paths=r.paths, statuses=r.status,
+        fig(f"field-{c}", plot.save_field, scene, field, paths=r.paths, statuses=r.status,
             title=f"{scene.name}: {c} ({sum(s == 'reached' for s in r.status)}/"
                   f"{len(r.status)} reached)")
-    fig("surface", plot.save_surface, scene, field.u, paths=plans["lbbc"].paths,
+    fig("surface", plot.save_surface, scene, field, paths=plans["lbbc"].paths,
         title=f"{scene.name}: temperature surface, walls raised, LBBC paths")
     fig("convergence", plot.save_convergence, {f"{field.method} (omega {field.omega:.4f})":
                                                field.history},
         title=f"{scene.name}: convergence")
     if swarm:
         starts = swarm_starts(scene, swarm, seed)
-        many = plan(scene, field.u, starts=starts, controller="lbbc", seed=seed)
-        plot.save_animation(scene, field.u, many.paths, out / f"{prefix}swarm.gif")
+        many = plan(scene, field, starts=starts, controller="lbbc", seed=seed)
+        plot.save_animation(scene, field, many.paths, out / f"{prefix}swarm.gif")
         figures["swarm"] = f"{prefix}swarm.gif"
         swarm_summary = {"agents": len(starts),
                          "reached": int(sum(s == "reached" for s in many.status)),
@@ -81,7 +82,8 @@ def run_scene(scene, out, method="4egsor", omega="auto", seed=0, swarm=300, quie
         swarm_summary = None
     summary = {
         "scene": scene.name, "shape": list(scene.shape), "goal": list(map(int, scene.goal)),
-        "solve": {"method": field.method, "omega": field.omega, "iterations": field.iterations,
+        "solve": {"method": field.method, "representation": field.representation,
+                  "omega": field.omega, "iterations": field.iterations,
                   "converged": field.converged, "max_change": field.max_change,
                   "seconds": field.seconds, "compile_seconds": field.compile_seconds},
         "controllers": {c: {"reached": int(sum(s == "reached" for s in r.status)),

@@ -6,6 +6,7 @@ Every figure is written through :func:`files.atomic_path`, as PNG or SVG by suff
 import numpy as np
 
 from .files import atomic_path
+from .representation import to_temperature
 from .scene import GOAL, WALL
 
 PATH_COLOURS = ("tab:red", "tab:blue", "tab:orange", "tab:purple", "tab:brown", "tab:pink")
@@ -27,10 +28,22 @@ def _save(fig, dest, dpi=110):
     return dest
 
 
-def readable(u, scene):
-    """``log10(1 - u)`` of free cells (values next to 1 stay apart), clipped to float64's floor."""
-    gap = np.clip(1.0 - np.asarray(u, dtype=np.float64), 1e-300, None)
-    out = np.log10(gap)
+def _values(field, representation):
+    """``(array, representation)`` of a SolveResult or of an array in ``representation``."""
+    return (np.asarray(getattr(field, "u", field), dtype=np.float64),
+            getattr(field, "representation", representation))
+
+
+def readable(field, scene, representation="temperature"):
+    """``log10 w = log10(1 - u)`` of the free cells, so that values next to 1 stay apart:
+    from the temperature or the complement clipped at 1e-300, from the log field exact."""
+    u, rep = _values(field, representation)
+    if rep == "log":
+        out = u / np.log(10.0)
+    else:
+        gap = u if rep == "complement" else 1.0 - u
+        out = np.log10(np.clip(gap, 1e-300, None))
+    out = np.where(np.isfinite(out), out, np.nan)
     out[scene.kind == WALL] = np.nan
     return out
 
@@ -64,11 +77,12 @@ def save_scene_picture(scene, dest):
     return _save(fig, dest)
 
 
-def save_field(scene, u, dest, paths=(), statuses=(), title=None):
-    """Fig. 3(a)-(c): the field as ``log10(1 - u)`` with walls, goal, starts and paths."""
+def save_field(scene, u, dest, paths=(), statuses=(), title=None, representation="temperature"):
+    """Fig. 3(a)-(c): the field as ``log10(1 - u)`` with walls, goal, starts and paths;
+    ``u`` is a SolveResult or an array in ``representation``."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 6 * scene.shape[0] / max(scene.shape[1], 1)))
-    im = ax.imshow(readable(u, scene), cmap="viridis_r", interpolation="nearest")
+    im = ax.imshow(readable(u, scene, representation), cmap="viridis", interpolation="nearest")
     fig.colorbar(im, ax=ax, shrink=0.8, label="log10(1 - u)")
     _decorate(ax, scene, paths, statuses)
     if statuses:
@@ -77,12 +91,12 @@ def save_field(scene, u, dest, paths=(), statuses=(), title=None):
     return _save(fig, dest)
 
 
-def save_surface(scene, u, dest, paths=(), title=None):
-    """Fig. 3(d): the field as a 3-D surface, walls raised, paths drawn on it."""
+def save_surface(scene, u, dest, paths=(), title=None, representation="temperature"):
+    """Fig. 3(d): the temperature as a 3-D surface, walls raised, paths drawn on it."""
     plt = _plt()
     h, w = scene.shape
     step = max(1, max(h, w) // 128)
-    z = np.asarray(u, dtype=np.float64).copy()
+    z = to_temperature(*_values(u, representation)).copy()
     z[scene.kind == WALL] = 1.05
     zz = z[::step, ::step]
     rr, cc = np.mgrid[0:h:step, 0:w:step]
@@ -144,14 +158,14 @@ def save_scan(scan, dest, title="iterations against omega"):
     return _save(fig, dest)
 
 
-def save_animation(scene, u, paths, dest, frames=60, fps=15):
+def save_animation(scene, u, paths, dest, frames=60, fps=15, representation="temperature"):
     """An animated GIF of many agents moving along their paths (Pillow writer)."""
     plt = _plt()
     from matplotlib.animation import FuncAnimation, PillowWriter
 
     longest = max((len(p) for p in paths), default=1)
     fig, ax = plt.subplots(figsize=(5, 5))
-    ax.imshow(readable(u, scene), cmap="viridis_r", interpolation="nearest")
+    ax.imshow(readable(u, scene, representation), cmap="viridis", interpolation="nearest")
     _decorate(ax, scene)
     dots = ax.plot([], [], ".", color="red", markersize=3)[0]
     ticks = np.linspace(0, longest - 1, frames).astype(int)

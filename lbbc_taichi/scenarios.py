@@ -11,7 +11,7 @@ from .solvers import solve
 
 
 def run_scenarios(scene, scen_path, *, limit=None, controller="lbbc", method="4egsor", seed=0,
-                  progress=None):
+                  progress=None, representation="temperature"):
     """Plan every query of ``scen_path`` on ``scene``.
 
     Returns ``(queries, summary)``: per query ``{start, goal, optimal, status, length, ratio,
@@ -27,7 +27,7 @@ def run_scenarios(scene, scen_path, *, limit=None, controller="lbbc", method="4e
     solve_seconds = 0.0
     for done, (goal, ks) in enumerate(by_goal.items(), start=1):
         g = scene.with_goal(goal)
-        field = solve(g, method)
+        field = solve(g, method, representation=representation)
         solve_seconds += field.seconds
         r = plan(g, field, starts=[queries[k].start for k in ks], controller=controller,
                  seed=seed, regions=labels, record_paths=False)
@@ -45,6 +45,7 @@ def run_scenarios(scene, scen_path, *, limit=None, controller="lbbc", method="4e
     ratios = np.array([o["ratio"] for o in out if o["ratio"] is not None])
     summary = {
         "queries": len(out), "goals": len(by_goal), "controller": controller,
+        "representation": representation,
         "reached_percent": 100.0 * sum(o["status"] == "reached" for o in solvable) / max(len(solvable), 1),
         "unreachable_queries": len(impossible),
         "unreachable_reported": sum(o["status"] == "unreachable" for o in impossible),

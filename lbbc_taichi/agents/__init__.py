@@ -3,6 +3,7 @@
 from .metrics import octile_length, path_metrics
 from .regions import clearance, label_regions
 from .swarm import CONTROLLERS, Params, PlanResult, plan
+from .valid import descent_ends, percent_valid
 
 __all__ = ["plan", "Params", "PlanResult", "CONTROLLERS", "label_regions", "clearance",
-           "octile_length", "path_metrics"]
+           "octile_length", "path_metrics", "percent_valid", "descent_ends"]

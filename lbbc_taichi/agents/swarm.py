@@ -13,6 +13,7 @@ import taichi as ti
 from .. import backend
 from ..errors import LbbcError
 from ..scene import WALL
+from ..representation import descent_key
 from .behaviours import (BEST, CLEAR, COL, HEAD, LENGTH, MOVING, N_FLOAT, N_INT, REACHED, RNG, ROW,
                          STATUS, STATUS_NAMES, STEPS, TIMEOUT, TURNS, UNREACHABLE, coldest,
                          descent_step, lbbc_step)
@@ -138,13 +139,15 @@ def _splitmix(n, seed):
 
 
 def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, params=None,
-         record_paths=True, regions=None):
-    """Move every start down the field ``u`` (lower is closer to the goal) to the goal.
+         record_paths=True, regions=None, representation="temperature"):
+    """Move every start down the field ``u`` toward the goal.
 
     Parameters
     ----------
     scene : Scene
-    u : ndarray (H, W) or SolveResult
+    u : SolveResult, or ndarray (H, W) in ``representation``
+        "Down" is toward the goal in every representation: lower ``u``, higher ``w``
+        or ``log w``.
     starts : sequence of (row, col), optional (default: the scene's)
     controller : {"lbbc", "descent"}
     seed : int
@@ -155,10 +158,14 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
         Keep every path (memory ``4 * n * (max_steps + 1)`` bytes); off for huge batches.
     regions : ndarray, optional
         Labels from :func:`label_regions`, to reuse across calls on one scene.
+    representation : str
+        Of a plain array ``u`` (a SolveResult carries its own).
     """
     if controller not in CONTROLLERS:
         raise LbbcError(f"controller: unknown controller {controller!r}; expected one of {', '.join(CONTROLLERS)}")
-    cost = np.ascontiguousarray(getattr(u, "u", u), dtype=np.float64)
+    rep = getattr(u, "representation", representation)
+    cost = np.array(descent_key(np.asarray(getattr(u, "u", u), dtype=np.float64), rep))
+    cost = np.ascontiguousarray(np.nan_to_num(cost, posinf=1e300, neginf=-1e300))
     if cost.shape != scene.shape:
         raise LbbcError(f"field: expected shape {scene.shape}, got {cost.shape}")
     scene.require_goal()

@@ -9,7 +9,7 @@ import sys
 from .. import __version__
 from ..errors import LbbcError
 from . import (backends_cmd, bench_cmd, demo_cmd, plan_cmd, run_cmd, scan_cmd, scenarios_cmd,
-               scene_cmd, solve_cmd)
+               scene_cmd, solve_cmd, valid_cmd)
 
 COMMANDS = {
     "demo": demo_cmd,
@@ -19,6 +19,7 @@ COMMANDS = {
     "solve": solve_cmd,
     "plan": plan_cmd,
     "scenarios": scenarios_cmd,
+    "valid": valid_cmd,
     "scan": scan_cmd,
     "bench": bench_cmd,
 }

@@ -18,6 +18,14 @@ def add_backend_args(p):
     p.add_argument("--precision", default="f64", choices=("f64", "f32"))
 
 
+def add_representation_arg(p):
+    from ..representation import REPRESENTATIONS
+
+    p.add_argument("--representation", default="temperature", choices=REPRESENTATIONS,
+                   help="field stored as the paper's temperature (default), its complement "
+                        "1 - u, or log(1 - u)")
+
+
 def add_json_arg(p):
     p.add_argument("--json", action="store_true", help="print only JSON on stdout")
 

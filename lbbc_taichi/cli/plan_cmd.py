@@ -1,6 +1,7 @@
 """``lbbc plan SCENE``: solve (or load) the field and move the scene's robots to the goal."""
 
-from .common import add_backend_args, add_json_arg, add_scene_args, emit, load
+from .common import (add_backend_args, add_json_arg, add_representation_arg, add_scene_args, emit,
+                     load)
 
 HELP = "plan paths from the scene's start points to its goal"
 
@@ -12,6 +13,7 @@ def add_args(p):
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-steps", type=int, default=None)
     p.add_argument("--method", default="4egsor")
+    add_representation_arg(p)
     add_backend_args(p)
     add_json_arg(p)
 
@@ -26,11 +28,14 @@ def run(args):
     backend.init(args.arch, args.precision)
     if args.field:
         from ..fieldio import load_field
+        from ..representation import check_representation
 
-        u, _ = load_field(args.field, scene)
+        u, meta = load_field(args.field, scene)
+        rep = check_representation(meta.get("representation", "temperature"))
     else:
-        u = solve(scene, args.method).u
-    r = plan(scene, u, controller=args.controller, seed=args.seed, max_steps=args.max_steps)
+        u, rep = solve(scene, args.method, representation=args.representation).u, args.representation
+    r = plan(scene, u, controller=args.controller, seed=args.seed, max_steps=args.max_steps,
+             representation=rep)
     agents = [{"start": list(map(int, s)), "status": st, "length": float(ln), "steps": int(n),
                "turns": int(t), "clearance": float(c), "path": p.tolist()}
               for s, st, ln, n, t, c, p in zip(r.starts, r.status, r.lengths, r.steps, r.turns,

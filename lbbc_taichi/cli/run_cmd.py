@@ -1,6 +1,7 @@
 """``lbbc run SCENE``: solve, plan with descent and LBBC, draw the figures, write a summary."""
 
-from .common import add_backend_args, add_json_arg, add_scene_args, emit, load
+from .common import (add_backend_args, add_json_arg, add_representation_arg, add_scene_args, emit,
+                     load)
 
 HELP = "one scene end to end: field, descent and LBBC paths, figures, summary.json/.md"
 
@@ -12,6 +13,7 @@ def add_args(p):
     p.add_argument("--omega", default="auto")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--swarm", type=int, default=300, help="agents in the swarm GIF (0: none)")
+    add_representation_arg(p)
     add_backend_args(p)
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     add_json_arg(p)
@@ -25,7 +27,8 @@ def run(args):
     scene.require_goal()
     backend.init(args.arch, args.precision)
     s = run_scene(scene, args.out, method=args.method, omega=args.omega, seed=args.seed,
-                  swarm=args.swarm, quiet=args.quiet or args.json)
+                  swarm=args.swarm, quiet=args.quiet or args.json,
+                  representation=args.representation)
     reached = ", ".join(f"{c} {v['reached']}/{len(v['agents'])}" for c, v in s["controllers"].items())
     emit(args, s | {"out": args.out},
          f"{scene.name}: {s['solve']['iterations']} iterations; reached: {reached}\n"

@@ -1,6 +1,6 @@
 """``lbbc scenarios MAP SCEN``: plan a Moving AI scenario file, one field per goal."""
 
-from .common import add_backend_args, add_json_arg, emit
+from .common import add_backend_args, add_json_arg, add_representation_arg, emit
 
 HELP = "plan every query of a Moving AI .scen file"
 
@@ -13,6 +13,7 @@ def add_args(p):
     p.add_argument("--method", default="4egsor")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quiet", action="store_true")
+    add_representation_arg(p)
     add_backend_args(p)
     add_json_arg(p)
 
@@ -29,6 +30,7 @@ def run(args):
     with Progress(f"{scene.name} goals", quiet=args.quiet or args.json) as bar:
         queries, s = run_scenarios(scene, args.scen, limit=args.limit, controller=args.controller,
                                    method=args.method, seed=args.seed,
+                                   representation=args.representation,
                                    progress=lambda done, total: bar.update(done, f"of {total}"))
     text = [f"{o['start']} -> {o['goal']}: {o['status']}, length {o['length']:.2f}, optimal "
             f"{o['optimal']:.2f}" + (f", ratio {o['ratio']:.3f}" if o["ratio"] else "")

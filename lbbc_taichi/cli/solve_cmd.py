@@ -1,6 +1,7 @@
 """``lbbc solve SCENE``: compute the harmonic field and report the solve."""
 
-from .common import add_backend_args, add_json_arg, add_scene_args, emit, load
+from .common import (add_backend_args, add_json_arg, add_representation_arg, add_scene_args, emit,
+                     load)
 
 HELP = "solve Laplace's equation on a scene"
 
@@ -11,6 +12,7 @@ def add_args(p):
     p.add_argument("--omega", default="auto", help="'auto' (default) or a number in (0, 2)")
     p.add_argument("--tol", type=float, default=1e-10, help="stop below this max change (1e-10)")
     p.add_argument("--max-iter", type=int, default=None)
+    add_representation_arg(p)
     add_backend_args(p)
     p.add_argument("--save", help="write the field to this .npz")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
@@ -22,7 +24,7 @@ def result_dict(r):
             "max_change": r.max_change, "omega": r.omega, "tol": r.tol, "arch": r.arch,
             "precision": r.precision, "seconds": r.seconds, "compile_seconds": r.compile_seconds,
             "cell_updates_per_second": r.cell_updates_per_second, "radius": r.radius,
-            "omega_seconds": r.omega_seconds}
+            "omega_seconds": r.omega_seconds, "representation": r.representation}
 
 
 def run(args):
@@ -35,7 +37,7 @@ def run(args):
     backend.init(args.arch, args.precision)
     with Progress(f"{args.method} on {scene.name}", quiet=args.quiet or args.json) as bar:
         r = solve(scene, args.method, omega=args.omega, tol=args.tol, max_iter=args.max_iter,
-                  progress=bar.solver_callback())
+                  progress=bar.solver_callback(), representation=args.representation)
     if args.save:
         from ..fieldio import save_field
 

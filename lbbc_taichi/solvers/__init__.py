@@ -6,6 +6,7 @@ import time
 import numpy as np
 
 from ..errors import LbbcError
+from ..representation import REPRESENTATIONS, check_representation
 from . import point, block  # noqa: F401,I001  (registers the methods, in this order)
 from .driver import run
 from .omega import check_omega, optimal_omega
@@ -31,7 +32,7 @@ def default_max_iter(scene):
 
 
 def solve(scene, method="4egsor", *, omega="auto", tol=1e-10, max_iter=None, initial=None,
-          progress=None):
+          progress=None, representation="temperature"):
     """Solve Laplace's equation on ``scene``: walls and goal fixed, free cells harmonic.
 
     Parameters
@@ -49,9 +50,18 @@ def solve(scene, method="4egsor", *, omega="auto", tol=1e-10, max_iter=None, ini
     max_iter : int, optional
         Bound on iterations; reaching it returns ``converged=False``.
     initial : ndarray, optional
-        Start values of the free cells (default 0, as in the paper).
+        Start values of the free cells, in the representation (default 0, as in the
+        paper; ``-inf`` for ``log``).
     progress : callable, optional
         ``progress(iterations, max_change)`` after every read-back.
+    representation : {"temperature", "complement", "log"}
+        What is stored and iterated: the paper's ``u`` (walls 1, goal 0); its complement
+        ``w = 1 - u`` (walls 0, goal 1), which keeps relative precision down to ~1e-308
+        where ``1 - u`` is lost next to 1.0; or ``p = log w``, which never underflows.
+        ``max_change`` is ``max |u' - u|``, ``max |w' - w| / |w'|`` and ``max |p' - p|``
+        (the change of ``log w``) respectively.  With ``omega="auto"`` the complement
+        and log fields are solved in two phases (over-relaxed to an absolute ``tol``,
+        then exact block Gauss-Seidel to the relative one; see ``_two_phases``).
 
     Returns
     -------
@@ -68,6 +78,7 @@ def solve(scene, method="4egsor", *, omega="auto", tol=1e-10, max_iter=None, ini
 
     m = get_method(method)
     omega = check_omega(omega)
+    check_representation(representation)
     if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (tol > 0 and math.isfinite(tol)):
         raise LbbcError(f"tol: expected a positive number, got {tol!r}")
     _, precision = backend.require()
@@ -88,8 +99,13 @@ def solve(scene, method="4egsor", *, omega="auto", tol=1e-10, max_iter=None, ini
         est = jacobi_radius(scene, m)
         radius, omega_seconds, compile_seconds = est.mu, est.seconds, est.compile_seconds
         omega = optimal_omega(est.mu)
-    field, history, converged, sweep_compile = run(scene, m, omega, float(tol), int(max_iter),
-                                                    initial=initial, progress=progress)
+    if representation != "temperature" and not math.isnan(radius):
+        field, history, converged, sweep_compile = _two_phases(
+            scene, m, omega, float(tol), int(max_iter), initial, progress, representation)
+    else:
+        field, history, converged, sweep_compile = run(
+            scene, m, omega, float(tol), int(max_iter), initial=initial, progress=progress,
+            representation=representation)
     compile_seconds += sweep_compile
     arch, precision = backend.require()
     return SolveResult(
@@ -98,10 +114,38 @@ def solve(scene, method="4egsor", *, omega="auto", tol=1e-10, max_iter=None, ini
         method=m.name, arch=arch, precision=precision,
         seconds=time.perf_counter() - t0 - compile_seconds, compile_seconds=compile_seconds,
         history=history, tol=float(tol), free_cells=int(np.count_nonzero(scene.free)),
-        radius=radius, omega_seconds=omega_seconds)
+        radius=radius, omega_seconds=omega_seconds, representation=representation)
 
 
-def omega_scan(scene, method, omegas, *, tol=1e-10, max_iter=None):
+def _two_phases(scene, m, omega, tol, max_iter, initial, progress, representation):
+    """``auto`` for the complement and log fields: over-relax, then relax exactly.
+
+    Over-relaxation converges in the absolute sense but not in the relative one: its
+    iteration matrix has negative entries, so the rounding noise of large values
+    (about 1e-16 of them) reaches cells whose values are far smaller and never dies
+    out there.  Phase 1 therefore solves the complement at ``omega`` to an absolute
+    ``tol``; phase 2 continues at omega 1 (block Gauss-Seidel, all weights positive,
+    exact in log space) to the representation's relative ``tol``.  ``history`` holds
+    both phases' changes, in order.
+    """
+    if initial is not None and representation == "log":
+        initial = np.exp(initial)
+    w, h1, ok, c1 = run(scene, m, omega, tol, max_iter, initial=initial, progress=progress,
+                        representation="complement", absolute=True)
+    w = np.where(scene.free, np.maximum(w, 0.0), w)
+    if representation == "log":
+        with np.errstate(divide="ignore"):
+            w = np.log(w)
+    left = max_iter - len(h1)
+    if not ok or left < 1:
+        return w, h1, False, c1
+    shown = None if progress is None else (lambda it, ch: progress(len(h1) + it, ch))
+    field, h2, ok, c2 = run(scene, m, 1.0, tol, left, initial=w, progress=shown,
+                            representation=representation)
+    return field, np.concatenate([h1, h2]), ok, c1 + c2
+
+
+def omega_scan(scene, method, omegas, *, tol=1e-10, max_iter=None, representation="temperature"):
     """The paper's procedure: iterations to converge for each omega.
 
     Returns
@@ -111,10 +155,12 @@ def omega_scan(scene, method, omegas, *, tol=1e-10, max_iter=None):
     """
     out = {}
     for w in omegas:
-        r = solve(scene, method, omega=float(w), tol=tol, max_iter=max_iter)
+        r = solve(scene, method, omega=float(w), tol=tol, max_iter=max_iter,
+                  representation=representation)
         out[float(w)] = r.iterations if r.converged else None
     return out
 
 
 __all__ = ["solve", "omega_scan", "available_methods", "get_method", "SolveResult", "Method",
-           "METHODS", "optimal_omega", "check_omega", "jacobi_radius"]
+           "METHODS", "optimal_omega", "check_omega", "jacobi_radius",
+           "REPRESENTATIONS"]

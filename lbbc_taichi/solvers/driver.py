@@ -14,7 +14,7 @@ import taichi as ti
 from .. import backend
 from . import kernels
 from .grid import pad
-from .stencil import block_table
+from .stencil import CODES, LOG_ZERO, block_table, log_block_table
 
 #: Iterations per kernel launch (unrolled in the kernel; even, for Jacobi).
 UNROLL = 4
@@ -22,20 +22,44 @@ UNROLL = 4
 CHECK = 32
 
 
-def run(scene, method, omega, tol, max_iter, initial=None, progress=None):
-    """Sweep ``scene`` with ``method`` at a fixed ``omega``.
+def start_values(grid, representation):
+    """The padded start array in ``representation``: fixed cells ``1 - u`` for the
+    complement and ``log(1 - u)`` for the log field; free cells start at 0 (``-inf``)."""
+    if representation == "temperature":
+        return grid.u
+    free = grid.free
+    w = 1.0 - grid.u
+    w[free] = 0.0
+    if representation == "log":
+        out = np.full(w.shape, LOG_ZERO)
+        return np.log(w, out=out, where=w > 0)
+    return w
 
+
+def run(scene, method, omega, tol, max_iter, initial=None, progress=None,
+        representation="temperature", absolute=False):
+    """Sweep ``scene`` with ``method`` at a fixed ``omega`` in ``representation``.
+
+    ``absolute`` measures a complement's change absolutely (as for the temperature).
     Returns ``(field, history, converged, compile_seconds)``: the H x W float64
-    field and the largest change of every iteration run.
+    field (in the representation) and the largest change of every iteration run.
     """
     arch, precision = backend.require()
     fdt = ti.f64 if precision == "f64" else ti.f32
     npdt = np.float64 if precision == "f64" else np.float32
     bh, bw = method.unit
-    grid = pad(scene, bh, bw, initial)
-    u = backend.to_device(grid.u.astype(npdt), fdt)
-    v = backend.to_device(grid.u.astype(npdt), fdt) if method.jacobi else u
-    tab = backend.to_device(block_table(bh, bw).astype(npdt), fdt)
+    grid = pad(scene, bh, bw)
+    start = start_values(grid, representation)
+    if initial is not None:
+        inner = grid.crop(start)
+        inner[scene.free] = np.asarray(initial, dtype=np.float64)[scene.free]
+        if representation == "log":
+            inner[scene.free & ~(inner > LOG_ZERO)] = LOG_ZERO
+    u = backend.to_device(start.astype(npdt), fdt)
+    v = backend.to_device(start.astype(npdt), fdt) if method.jacobi else u
+    table = log_block_table(bh, bw) if representation == "log" else block_table(bh, bw)
+    tab = backend.to_device(table.astype(npdt), fdt)
+    rep = CODES["temperature" if absolute and representation == "complement" else representation]
     pat = backend.to_device(grid.pattern, ti.u8)
     hmax = ti.ndarray(fdt, shape=CHECK)
     state = ti.ndarray(ti.i32, shape=2)
@@ -43,7 +67,7 @@ def run(scene, method, omega, tol, max_iter, initial=None, progress=None):
 
     def launch(it0, chunk_start, it_end):
         kernels.sweep(u, v, tab, pat, hmax, state, it0, it_end, it0 - chunk_start, omega, tol,
-                      bh, bw, UNROLL, method.jacobi, serial)
+                      bh, bw, UNROLL, method.jacobi, serial, rep)
 
     t0 = time.perf_counter()
     state.from_numpy(np.array([1, 0], dtype=np.int32))     # done: compiles, changes nothing
@@ -66,4 +90,6 @@ def run(scene, method, omega, tol, max_iter, initial=None, progress=None):
             progress(it, history[-1] if history else float("nan"))
     final = v if (method.jacobi and it % 2 == 1) else u
     field = np.ascontiguousarray(grid.crop(final.to_numpy()), dtype=np.float64)
+    if representation == "log":
+        field[field <= LOG_ZERO / 2] = -np.inf
     return field, np.asarray(history, dtype=np.float64), done, compile_seconds

@@ -40,7 +40,7 @@ nd3 = ti.types.ndarray(ndim=3)
 def _row_pass(src: ti.template(), dst: ti.template(), tab: ti.template(), pat: ti.template(),
               hmax: ti.template(), state: ti.template(), j, active,
               omega, colour: ti.template(), bh: ti.template(), bw: ti.template(),
-              serial: ti.template()):
+              serial: ti.template(), rep: ti.template()):
     """Relax the units of one colour (``colour < 0``: all units) row by row, in parallel
     unless ``serial``."""
     ti.loop_config(block_dim=ROWS_PER_TASK, serialize=serial)
@@ -57,7 +57,7 @@ def _row_pass(src: ti.template(), dst: ti.template(), tab: ti.template(), pat: t
                 p = ti.cast(pat[I, J], ti.i32)
                 if p != 0:
                     big = ti.max(big, unit_update(src, dst, tab, p, 1 + I * bh, 1 + J * bw,
-                                                  omega, bh, bw))
+                                                  omega, bh, bw, rep))
             ti.atomic_max(hmax[j], big)
 
 
@@ -65,7 +65,7 @@ def _row_pass(src: ti.template(), dst: ti.template(), tab: ti.template(), pat: t
 def sweep(u: nd2, v: nd2, tab: nd3, pat: nd2, hmax: nd1, state: nd1,
           it0: ti.i32, it_end: ti.i32, j0: ti.i32, omega: float, tol: float,
           bh: ti.template(), bw: ti.template(), n: ti.template(), jacobi: ti.template(),
-          serial: ti.template()):
+          serial: ti.template(), rep: ti.template()):
     """Run iterations ``it0 .. it0+n-1`` (those below ``it_end``) unless already done.
 
     Iteration ``it0 + s`` records its largest change into ``hmax[j0 + s]``.  Jacobi
@@ -78,12 +78,12 @@ def sweep(u: nd2, v: nd2, tab: nd3, pat: nd2, hmax: nd1, state: nd1,
             hmax[j0 + s] = 0.0
         if ti.static(jacobi):
             if ti.static(s % 2 == 0):
-                _row_pass(u, v, tab, pat, hmax, state, j0 + s, active, omega, -1, bh, bw, serial)
+                _row_pass(u, v, tab, pat, hmax, state, j0 + s, active, omega, -1, bh, bw, serial, rep)
             else:
-                _row_pass(v, u, tab, pat, hmax, state, j0 + s, active, omega, -1, bh, bw, serial)
+                _row_pass(v, u, tab, pat, hmax, state, j0 + s, active, omega, -1, bh, bw, serial, rep)
         else:
-            _row_pass(u, u, tab, pat, hmax, state, j0 + s, active, omega, 0, bh, bw, serial)
-            _row_pass(u, u, tab, pat, hmax, state, j0 + s, active, omega, 1, bh, bw, serial)
+            _row_pass(u, u, tab, pat, hmax, state, j0 + s, active, omega, 0, bh, bw, serial, rep)
+            _row_pass(u, u, tab, pat, hmax, state, j0 + s, active, omega, 1, bh, bw, serial, rep)
         if state[0] == 0 and active:
             if hmax[j0 + s] < tol:
                 state[0] = 1

@@ -4,6 +4,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..representation import descent_key, to_temperature
+
 
 @dataclass(frozen=True, eq=False)
 class SolveResult:
@@ -12,7 +14,8 @@ class SolveResult:
     Attributes
     ----------
     u : ndarray of float64, shape (H, W)
-        The field; fixed cells hold exactly the scene's values.
+        The field in its ``representation``: the temperature ``u`` (fixed cells hold
+        exactly the scene's values), ``w = 1 - u`` or ``log w``.
     iterations : int
         Number of the first iteration whose largest change fell below ``tol``
         (or the iterations run, when not converged).
@@ -36,6 +39,8 @@ class SolveResult:
         The (block) Jacobi spectral radius behind ``omega="auto"`` (NaN otherwise).
     omega_seconds : float
         Part of ``seconds`` spent estimating it.
+    representation : str
+        ``"temperature"``, ``"complement"`` or ``"log"`` (see :func:`solve`).
     """
 
     u: np.ndarray
@@ -53,6 +58,16 @@ class SolveResult:
     free_cells: int
     radius: float = float("nan")
     omega_seconds: float = 0.0
+    representation: str = "temperature"
+
+    def descent_key(self):
+        """The field as a cost that falls toward the goal in every representation
+        (``u``, ``-w`` or ``-log w``; negation is exact)."""
+        return descent_key(self.u, self.representation)
+
+    def temperature(self):
+        """The paper's ``u`` (``1 - w`` or ``1 - exp(p)``: what float64 keeps of it)."""
+        return to_temperature(self.u, self.representation)
 
     @property
     def cell_updates_per_second(self):

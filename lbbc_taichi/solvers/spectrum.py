@@ -23,7 +23,7 @@ from .. import backend
 from .grid import pad
 from .kernels import ROWS_PER_TASK, nd1, nd2, nd3, serial_sweeps
 from .omega import optimal_omega
-from .stencil import block_table, unit_energy, unit_solve
+from .stencil import TEMPERATURE, block_table, unit_energy, unit_solve
 
 #: Lanczos steps per kernel launch.
 UNROLL = 4
@@ -103,7 +103,7 @@ def _steps(v: nd2, tab: nd3, pat: nd2, beta: nd1, k0: ti.i32, k_end: ti.i32,
                     p = ti.cast(pat[I, J], ti.i32)
                     if p != 0:
                         r0, c0 = 1 + I * bh, 1 + J * bw
-                        _, x = unit_solve(v, tab, p, r0, c0, bh, bw)
+                        _, x = unit_solve(v, tab, p, r0, c0, bh, bw, TEMPERATURE)
                         for m in ti.static(range(bh * bw)):
                             if (p >> m) & 1:
                                 x[m] -= b_k * v[r0 + m // bw, c0 + m % bw]

@@ -6,6 +6,15 @@ fixed cells) moved to the right-hand side; with ``p`` the pattern of free cells
 in the unit (bit ``k`` for cell ``k = a*bw + b``), ``TABLE[p]`` is the inverse of
 the free cells' matrix embedded in a ``n x n`` matrix, zero on fixed cells.
 For the full 2x2 unit it is the paper's ``(1/24)[[7,2,2,1], ...]`` (Eq. 6).
+
+The same stencil serves three representations of the field (``rep``, static):
+``TEMPERATURE`` (the paper's u) and ``COMPLEMENT`` (w = 1 - u) add and multiply;
+``LOG`` (p = log w) does the same sums in log space -- a sum becomes a
+log-sum-exp and a product by a table entry an addition of its log, which is
+exact because every entry of every inverse is non-negative (zero entries,
+fixed cells and ``w = 0`` walls are ``log 0`` and drop out).  On the device
+``log 0`` is the finite ``LOG_ZERO`` (Taichi compiles with fast math, which
+assumes no infinities); the driver maps it to and from ``-inf``.
 """
 
 import functools
@@ -14,6 +23,10 @@ import numpy as np
 import taichi as ti
 
 NEIGHBOURS = ((-1, 0), (1, 0), (0, -1), (0, 1))
+TEMPERATURE, COMPLEMENT, LOG = 0, 1, 2
+CODES = {"temperature": TEMPERATURE, "complement": COMPLEMENT, "log": LOG}
+#: ``log 0`` on the device: any value at or below ``LOG_ZERO / 2`` is zero.
+LOG_ZERO = -1e300
 
 
 @functools.lru_cache(maxsize=None)
@@ -35,32 +48,67 @@ def block_table(bh, bw):
     return table
 
 
+@functools.lru_cache(maxsize=None)
+def log_block_table(bh, bw):
+    """``log`` of :func:`block_table` (``LOG_ZERO`` where an entry is zero)."""
+    t = block_table(bh, bw)
+    table = np.full(t.shape, LOG_ZERO)
+    np.log(t, out=table, where=t > 0)
+    table.setflags(write=False)
+    return table
+
+
+@ti.func
+def _plus(a, b, rep: ti.template()):
+    """``a + b``, or in log space ``log(exp a + exp b)`` (``-inf`` is zero)."""
+    out = a + b
+    if ti.static(rep == LOG):
+        hi, lo = ti.max(a, b), ti.min(a, b)
+        out = hi
+        if lo > ti.static(LOG_ZERO / 2):
+            out = hi + ti.log(1.0 + ti.exp(lo - hi))
+    return out
+
+
+@ti.func
+def _times(t, x, rep: ti.template()):
+    """A table entry times a value (in log space: their sum)."""
+    out = 0.0
+    if ti.static(rep == LOG):
+        out = ti.max(t + x, LOG_ZERO)
+    else:
+        out = t * x
+    return out
+
+
 @ti.func
 def unit_solve(src: ti.template(), tab: ti.template(), p, r0, c0, bh: ti.template(),
-               bw: ti.template()):
+               bw: ti.template(), rep: ti.template()):
     """``(s, x)`` for the unit with top-left ``(r0, c0)`` and free pattern ``p``.
 
     ``s`` is the right-hand side of the unit's free cells: the values of their
     neighbours outside the unit and of the fixed cells inside it, read from
     ``src``; ``x = TABLE[p] s`` solves the unit exactly (zero on fixed cells).
-    A unit with every cell free -- nearly all of them -- takes a branch whose
-    inverse is compiled in as constants.
+    In log space (``rep == LOG``, ``tab`` the log table) both are logs.  A unit
+    with every cell free -- nearly all of them -- takes a branch whose inverse
+    is compiled in as constants.
     """
     n = ti.static(bh * bw)
+    zero = ti.static(LOG_ZERO if rep == LOG else 0.0)
     full = ti.static((1 << n) - 1)
-    inverse = ti.static(block_table(bh, bw)[(1 << n) - 1].tolist())
-    s = ti.Vector([0.0] * n)
-    x = ti.Vector([0.0] * n)
+    inverse = ti.static((log_block_table if rep == LOG else block_table)(bh, bw)[full].tolist())
+    s = ti.Vector([zero] * n)
+    x = ti.Vector([zero] * n)
     for k in ti.static(range(n)):
         a, b = ti.static(k // bw, k % bw)
         for d in ti.static(NEIGHBOURS):
             ra, cb = ti.static(a + d[0], b + d[1])
             if ti.static(not (0 <= ra < bh and 0 <= cb < bw)):
-                s[k] += src[r0 + ra, c0 + cb]
+                s[k] = _plus(s[k], src[r0 + ra, c0 + cb], rep)
     if p == full:
         for k in ti.static(range(n)):
             for m in ti.static(range(n)):
-                x[k] += ti.static(inverse[k][m]) * s[m]
+                x[k] = _plus(x[k], _times(ti.static(inverse[k][m]), s[m], rep), rep)
     else:
         for k in ti.static(range(n)):
             a, b = ti.static(k // bw, k % bw)
@@ -68,11 +116,52 @@ def unit_solve(src: ti.template(), tab: ti.template(), p, r0, c0, bh: ti.templat
                 ra, cb = ti.static(a + d[0], b + d[1])
                 if ti.static(0 <= ra < bh and 0 <= cb < bw):
                     if (p >> ti.static(ra * bw + cb)) & 1 == 0:
-                        s[k] += src[r0 + ra, c0 + cb]
+                        s[k] = _plus(s[k], src[r0 + ra, c0 + cb], rep)
         for k in ti.static(range(n)):
-            for m in ti.static(range(n)):
-                x[k] += tab[p, k, m] * s[m]
+            if (p >> k) & 1:
+                for m in ti.static(range(n)):
+                    if (p >> m) & 1:
+                        x[k] = _plus(x[k], _times(tab[p, k, m], s[m], rep), rep)
     return s, x
+
+
+@ti.func
+def relax(x, old, omega, rep: ti.template()):
+    """``omega * x + (1 - omega) * old`` (Eq. 8).
+
+    In log space with ``omega > 1`` the second term is negative: the update is
+    ``x + log(omega - (omega - 1) exp(old - x))``, and where that argument is not
+    positive -- linear SOR would step below zero -- the value is projected onto
+    ``w = 0``.  That is projected SOR for ``w >= 0`` (Cryer 1971), which converges
+    for ``0 < omega < 2`` to the same solution, since the solution is positive.
+    """
+    out = omega * x + (1.0 - omega) * old
+    if ti.static(rep == LOG):
+        out = LOG_ZERO
+        if x > ti.static(LOG_ZERO / 2):
+            if old <= ti.static(LOG_ZERO / 2):
+                out = x + ti.log(omega)
+            else:
+                arg = omega - (omega - 1.0) * ti.exp(ti.min(old - x, 700.0))
+                if arg > 0.0:
+                    out = x + ti.log(arg)
+    return out
+
+
+@ti.func
+def change(new, old, rep: ti.template()):
+    """The stopping rule's measure: ``|new - old|``; relative to ``|new|`` for the
+    complement (to ``1e-300`` below it: subnormal numbers carry too few digits);
+    of the logs for the log field (``log 0`` to ``log 0`` is no change)."""
+    out = ti.abs(new - old)
+    if ti.static(rep == COMPLEMENT):
+        out = out / ti.max(ti.abs(new), 1e-300)
+    if ti.static(rep == LOG):
+        if new == old:
+            out = 0.0
+        elif ti.min(new, old) <= ti.static(LOG_ZERO / 2):
+            out = 1e300
+    return out
 
 
 @ti.func
@@ -95,7 +184,7 @@ def unit_energy(x, p, bh: ti.template(), bw: ti.template()):
 
 @ti.func
 def unit_update(src: ti.template(), dst: ti.template(), tab: ti.template(), p, r0, c0,
-                omega, bh: ti.template(), bw: ti.template()):
+                omega, bh: ti.template(), bw: ti.template(), rep: ti.template()):
     """Relax the unit with top-left ``(r0, c0)`` and free pattern ``p``.
 
     Reads neighbours from ``src``, writes the relaxed free cells to ``dst``
@@ -103,14 +192,14 @@ def unit_update(src: ti.template(), dst: ti.template(), tab: ti.template(), p, r
     largest change.  For red-black methods
     ``src`` and ``dst`` are one array; Jacobi passes two.
     """
-    _, x = unit_solve(src, tab, p, r0, c0, bh, bw)
+    _, x = unit_solve(src, tab, p, r0, c0, bh, bw, rep)
     big = 0.0
     for k in ti.static(range(bh * bw)):
         a, b = ti.static(k // bw, k % bw)
         old = src[r0 + a, c0 + b]
         new = old
         if (p >> k) & 1:
-            new = omega * x[k] + (1.0 - omega) * old
-            big = ti.max(big, ti.abs(new - old))
+            new = relax(x[k], old, omega, rep)
+            big = ti.max(big, change(new, old, rep))
         dst[r0 + a, c0 + b] = new
     return big

@@ -1,0 +1,78 @@
+"""The share of cells from which plain descent reaches the goal, for every cell at once.
+
+Each cell's descent successor is the plain-descent step (``behaviours.coldest``,
+strictly colder, no corner cutting) or the cell itself where descent stops.
+Pointer doubling then follows every walk at once: after ``k`` rounds each cell
+points ``2^k`` steps ahead, so ``log2(cells)`` rounds reach every walk's end.
+"""
+
+import numpy as np
+import taichi as ti
+
+from .. import backend
+from ..representation import descent_key
+from ..scene import FREE, GOAL
+from .behaviours import coldest, d_col, d_row
+from .regions import label_regions
+
+nd1 = ti.types.ndarray(ndim=1)
+nd2 = ti.types.ndarray(ndim=2)
+
+
+@ti.kernel
+def _successors(kind: nd2, cost: nd2, succ: nd1):
+    w = kind.shape[1]
+    for r, c in kind:
+        nxt = r * w + c
+        if kind[r, c] == FREE:
+            d, v = coldest(kind, cost, r, c)
+            if d >= 0 and v < cost[r, c]:
+                nxt = (r + d_row(d)) * w + c + d_col(d)
+        succ[r * w + c] = nxt
+
+
+@ti.kernel
+def _double(succ: nd1, out: nd1):
+    for i in succ:
+        out[i] = succ[succ[i]]
+
+
+def descent_ends(scene, field, representation="temperature"):
+    """The cell (flat index) where plain descent from each cell stops."""
+    backend.require()
+    cost = np.nan_to_num(descent_key(getattr(field, "u", field),
+                                     getattr(field, "representation", representation)),
+                         posinf=1e300, neginf=-1e300)
+    kind = backend.to_device(np.ascontiguousarray(scene.kind), ti.u8)
+    c = backend.to_device(np.ascontiguousarray(cost), ti.f64)
+    a = ti.ndarray(ti.i32, shape=scene.kind.size)
+    b = ti.ndarray(ti.i32, shape=scene.kind.size)
+    _successors(kind, c, a)
+    for _ in range(max(1, int(np.ceil(np.log2(scene.kind.size))))):
+        _double(a, b)
+        a, b = b, a
+    return a.to_numpy().reshape(scene.shape)
+
+
+def percent_valid(scene, field, representation="temperature", regions=None):
+    """Percent of the free cells connected to the goal whose descent walk reaches it.
+
+    Parameters
+    ----------
+    scene : Scene
+    field : SolveResult, or ndarray in ``representation``
+    regions : ndarray, optional
+        Labels from :func:`label_regions`.
+
+    Returns
+    -------
+    float
+    """
+    scene.require_goal()
+    labels = label_regions(scene) if regions is None else regions
+    connected = np.isin(labels, np.unique(labels[scene.kind == GOAL])) & (scene.kind == FREE)
+    if not connected.any():
+        return 100.0
+    ends = descent_ends(scene, field, representation).ravel()
+    reached = scene.kind.ravel()[ends] == GOAL
+    return 100.0 * np.count_nonzero(reached & connected.ravel()) / np.count_nonzero(connected)
