@@ -96,3 +96,41 @@ def test_invariants_on_random_scenes(seed, controller):
         assert tuple(p[0]) == s0
         check_path(scene, p, status)
         assert (status == "unreachable") == (labels[s0] != labels[g])
+
+
+def test_one_call_plans_100k_agents_in_bounded_memory():
+    s = load_scene(SCENES / "rooms.toml", size=96)
+    field = solve(s)
+    free = np.argwhere(s.kind == 0)
+    starts = free[np.random.default_rng(3).integers(len(free), size=100_000)]
+    r = plan(s, field, starts=starts, controller="lbbc", record_paths=False)
+    assert len(r.status) == 100_000 and r.paths == []
+    assert r.launches <= -(-int(r.steps.max()) // 64) + 1          # one launch per 64 steps
+    reached = np.array(r.status) == "reached"
+    assert reached.mean() > 0.95
+    # agent k's outcome does not depend on the batch: the first ten, planned alone
+    alone = plan(s, field, starts=starts[:10], controller="lbbc")
+    assert alone.status == r.status[:10] and np.array_equal(alone.steps, r.steps[:10])
+    assert np.allclose(alone.lengths, r.lengths[:10])
+    for p, st_ in zip(alone.paths, alone.status):
+        check_path(s, p, st_)
+
+
+@pytest.mark.parametrize("controller", ["descent", "lbbc"])
+@pytest.mark.parametrize("name", sorted(MAPS))
+def test_scenarios_on_every_shared_map(name, controller):
+    from lbbc_taichi.scenarios import run_scenarios
+
+    m, scen = MAPS[name]
+    queries, summary = run_scenarios(load_scene(m), scen, limit=25, controller=controller)
+    assert summary["queries"] == len(queries) == 25
+    assert summary["unreachable_reported"] == summary["unreachable_queries"]
+    for q in queries:
+        assert {"start", "goal", "optimal", "status", "length", "ratio", "turns",
+                "clearance"} <= set(q)
+        if q["status"] == "reached":
+            # no walk beats the benchmark's optimal octile length; clearance >= 1 off the walls
+            assert q["length"] >= q["optimal"] * (1 - 1e-5)        # .scen rounds to 6 digits
+            assert q["clearance"] >= 1.0 and q["turns"] >= 0
+    if controller == "lbbc":
+        assert summary["reached_percent"] >= (25.0 if name != "random" else 95.0)
