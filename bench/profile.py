@@ -1,0 +1,127 @@
+"""Where a solve's time goes, per method: sweeps, kernel launches, read-backs, the omega estimate.
+
+    python bench/profile.py [--sizes 128 512] [--repeats 3] [--out bench/results]
+
+For each method on ``scenes/peers.toml`` at omega 1.9 (auto omega's estimate timed
+apart): ``solve`` is ``SolveResult.seconds`` for 400 iterations; ``sweeps`` the
+same 400 iterations launched back to back with no read-back; ``launch`` the cost of
+that many launches of a kernel that does nothing (``sweep`` with ``done`` set);
+``read-back`` what remains of ``solve``.  Also the cost of one parallel loop against
+a serialized one, the reason sweeps on small CPU grids are serialized.  Medians of
+``--repeats``.  Writes profile.md.
+"""
+
+import argparse
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+import taichi as ti
+
+import lbbc_taichi as lt
+from lbbc_taichi.files import write_text
+from lbbc_taichi.solvers import driver, get_method, jacobi_radius, kernels
+from lbbc_taichi.solvers.grid import pad
+from lbbc_taichi.solvers.stencil import block_table
+
+ROOT = Path(__file__).resolve().parent.parent
+ITERS = 400
+
+
+def median_time(fn, repeats):
+    ts = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        ti.sync()
+        ts.append(time.perf_counter() - t)
+    return statistics.median(ts)
+
+
+def sweeps_only(scene, m, done, repeats):
+    """Seconds for ITERS iterations (``done``: as many launches that return at once)."""
+    bh, bw = m.unit
+    grid = pad(scene, bh, bw)
+    u = lt.backend.to_device(grid.u, ti.f64)
+    v = lt.backend.to_device(grid.u, ti.f64) if m.jacobi else u
+    tab = lt.backend.to_device(block_table(bh, bw), ti.f64)
+    pat = lt.backend.to_device(grid.pattern, ti.u8)
+    hmax = ti.ndarray(ti.f64, shape=driver.CHECK)
+    state = ti.ndarray(ti.i32, shape=2)
+    serial = kernels.serial_sweeps("cpu", grid.u.size)
+
+    def go():
+        state.from_numpy(np.array([int(done), 0], dtype=np.int32))
+        for it0 in range(0, ITERS, driver.UNROLL):
+            kernels.sweep(u, v, tab, pat, hmax, state, it0, ITERS, it0 % driver.CHECK, 1.9, 0.0,
+                          bh, bw, driver.UNROLL, m.jacobi, serial, 0)
+    go()
+    return median_time(go, repeats)
+
+
+@ti.kernel
+def _two_loops(a: ti.types.ndarray(ndim=1)):
+    for i in range(256):
+        a[i] += 1.0
+    for i in range(256):
+        a[i] += 1.0
+
+
+@ti.kernel
+def _two_serial_loops(a: ti.types.ndarray(ndim=1)):
+    ti.loop_config(serialize=True)
+    for i in range(256):
+        a[i] += 1.0
+    ti.loop_config(serialize=True)
+    for i in range(256):
+        a[i] += 1.0
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--sizes", type=int, nargs="+", default=[128, 512])
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--out", default=str(ROOT / "bench" / "results"))
+    a = ap.parse_args(argv)
+    lt.init("cpu")
+    arr = ti.ndarray(ti.f64, shape=256)
+    loops = {}
+    for name, k in (("two parallel loops", _two_loops), ("two serialized loops", _two_serial_loops)):
+        k(arr)
+        loops[name] = median_time(lambda k=k: [k(arr) for _ in range(1000)], a.repeats) / 1000
+    lines = ["# Where the time goes (cpu, float64)", "",
+             f"Command: `python bench/profile.py --sizes {' '.join(map(str, a.sizes))} "
+             f"--repeats {a.repeats}`. Scene peers, omega 1.9, {ITERS} iterations; "
+             "milliseconds per iteration (median).", "",
+             "| size | method | solve | sweeps | launches | read-back | Mcell-updates/s (sweeps) "
+             "| auto-omega estimate, ms total |", "|---|---|---|---|---|---|---|---|"]
+    for n in a.sizes:
+        scene = lt.load_scene(ROOT / "scenes" / "peers.toml", size=n)
+        cells = int(np.count_nonzero(scene.free))
+        for name in lt.available_methods():
+            m = get_method(name)
+            lt.solve(scene, name, omega=1.9, max_iter=8)
+            solve = statistics.median(lt.solve(scene, name, omega=1.9, max_iter=ITERS, tol=1e-300).seconds
+                                      for _ in range(a.repeats))
+            sweeps = sweeps_only(scene, m, False, a.repeats)
+            launch = sweeps_only(scene, m, True, a.repeats)
+            est = (statistics.median(jacobi_radius(scene, m).seconds for _ in range(a.repeats))
+                   if m.relaxed else float("nan"))
+            ms = 1e3 / ITERS
+            lines.append(f"| {n} | {name} | {solve * ms:.3f} | {(sweeps - launch) * ms:.3f} | "
+                         f"{launch * ms:.3f} | {max(solve - sweeps, 0.0) * ms:.3f} | "
+                         f"{cells * ITERS / max(sweeps - launch, 1e-12) / 1e6:.0f} | "
+                         f"{est * 1e3:.1f} |")
+            print(lines[-1])
+    lines += ["", "A kernel of two 256-iteration loops: "
+              + "; ".join(f"{k} {v * 1e6:.0f} us" for k, v in loops.items())
+              + ". Taichi's CPU backend starts each parallel loop on its thread pool; that "
+                "costs more than a pass over a small grid, so sweeps of grids under "
+                f"{kernels.SERIAL_CELLS:,} cells run serialized on this machine."]
+    write_text(Path(a.out) / "profile.md", "\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
