@@ -40,6 +40,29 @@ def convergence(scene, out, quiet):
     return "convergence.png"
 
 
+def flat_free(scene, out):
+    """Percent valid per representation on ``scene``, and plain descent on the log field."""
+    from . import plot
+    from .agents import label_regions, percent_valid, plan
+    from .representation import REPRESENTATIONS
+    from .solvers import solve
+
+    labels = label_regions(scene)
+    rows = []
+    for rep in REPRESENTATIONS:
+        field = solve(scene, "4egsor", representation=rep)
+        r = plan(scene, field, controller="descent")
+        rows.append({"representation": rep, "percent_valid": percent_valid(scene, field, regions=labels),
+                     "iterations": field.iterations, "seconds": field.seconds,
+                     "descent": list(r.status)})
+        if rep == "log":
+            for ext in ("png", "svg"):
+                plot.save_field(scene, field, out / f"fig3b-log-descent.{ext}", paths=r.paths,
+                                statuses=r.status, title=f"{scene.name}: plain descent on the log "
+                                f"field ({r.status.count('reached')}/{len(r.status)} reached)")
+    return rows
+
+
 def demo(out, quick=False, quiet=False):
     """Write the demo to ``out``; returns the path of ``report.md``."""
     from . import backend
@@ -53,11 +76,12 @@ def demo(out, quick=False, quiet=False):
     runs = {name: run_scene(s, out, seed=0, swarm=cfg["swarm"] if name == "fig3b" else 0,
                             quiet=quiet, prefix=f"{name}-") for name, s in scenes.items()}
     conv = convergence(load_scene(bench.scene_path("fig3b"), size=cfg["sizes"][0]), out, quiet)
+    flat = flat_free(scenes["fig3b"], out)
     cases = bench.plan(cfg["scenes"], cfg["sizes"], METHODS, (bench.PAPER_OMEGA, "auto"),
                        skip_gs_above=cfg["gs_up_to"])
     rows = bench.run(cases, ("cpu",), repeats=1, out=out / "bench", quiet=quiet)
     report = out / "report.md"
-    write_text(report, report_markdown(cfg, runs, rows, conv, time.perf_counter() - t0, quick))
+    write_text(report, report_markdown(cfg, runs, rows, conv, flat, time.perf_counter() - t0, quick))
     return report
 
 
@@ -71,7 +95,7 @@ def _fig3_table(runs):
     return lines
 
 
-def report_markdown(cfg, runs, rows, conv, seconds, quick):
+def report_markdown(cfg, runs, rows, conv, flat, seconds, quick):
     a, b = runs["fig3a"], runs["fig3b"]
     table = bench.table1_markdown(rows).split("\n", 1)[1].replace("\n## ", "\n### ")
     lines = [
@@ -122,6 +146,16 @@ def report_markdown(cfg, runs, rows, conv, seconds, quick):
         f"![convergence]({conv})",
         "",
     ]
+    lines += ["## Beyond the paper: a field that never goes flat", "",
+              "A harmonic field has no local minima, so the flat that stops plain descent in "
+              "Fig. 3(b) is float64's: there `u` lies within about 1e-16 of 1.0 and neighbours "
+              "compare equal. Stored as `w = 1 - u` or as `log w` (`--representation`), the "
+              "same field keeps its slope everywhere.", "",
+              "| representation | % of cells descent gets home from | plain descent from the 3 starts "
+              "| iterations | seconds |", "|---|---|---|---|---|"]
+    lines += [f"| {r['representation']} | {r['percent_valid']:.1f} | {', '.join(r['descent'])} | "
+              f"{r['iterations']} | {r['seconds']:.3f} |" for r in flat]
+    lines += ["", "![plain descent on the log field](fig3b-log-descent.png)", ""]
     if b["swarm"]:
         sw = b["swarm"]
         lines += ["## A swarm", "",
