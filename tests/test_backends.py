@@ -34,16 +34,29 @@ def test_vulkan_gives_the_cpu_fields():
     if not lt.probe("vulkan")["available"]:
         pytest.skip(f"vulkan unavailable here: {lt.probe('vulkan')['reason']}")
     scene = load_scene(SCENES / "fig3b.toml", size=64)
-    cpu = {m: solve(scene, m, omega=1.8, tol=1e-11) for m in ("sor", "4egsor")}
+    small = load_scene(SCENES / "rooms.toml", size=32)
+    runs = {(m, 1.8): (scene, {"omega": 1.8, "tol": 1e-11}) for m in ("sor", "4egsor")}
+    runs |= {(m, "auto"): (scene, {}) for m in ("sor", "egsor", "4egsor")}
+    runs[("4egsor", "complement")] = (small, {"representation": "complement"})
+
+    def solve_all():
+        return {k: solve(s, k[0], **kw) for k, (s, kw) in runs.items()}
+
+    cpu = solve_all()
     try:
         lt.init("vulkan", "f64")
-        vk = {m: solve(scene, m, omega=1.8, tol=1e-11) for m in cpu}
+        vk = solve_all()
+        with pytest.raises(LbbcError, match="64-bit Exp"):
+            solve(small, representation="log")
     finally:
         lt.init("cpu", "f64")
-    for m in cpu:
-        assert vk[m].arch == "vulkan"
-        assert np.abs(vk[m].u - cpu[m].u).max() <= 1e-9
-        assert abs(vk[m].iterations - cpu[m].iterations) <= 1
+    for k in cpu:
+        assert vk[k].arch == "vulkan"
+        assert vk[k].omega == pytest.approx(cpu[k].omega, abs=1e-9), k   # Lanczos agrees
+        fin = np.isfinite(cpu[k].u)
+        assert np.array_equal(fin, np.isfinite(vk[k].u))
+        assert np.abs(vk[k].u[fin] - cpu[k].u[fin]).max() <= 1e-9, k
+        assert abs(vk[k].iterations - cpu[k].iterations) <= 1, k
 
 
 def test_float32_refuses_tolerances_it_cannot_reach():

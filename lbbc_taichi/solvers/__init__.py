@@ -14,6 +14,8 @@ from .registry import METHODS, Method, available_methods
 from .result import SolveResult
 from .spectrum import jacobi_radius
 
+#: Archs whose Taichi backend has no float64 exp/log (SPIR-V's GLSL.std.450 is 32-bit only).
+NO_F64_EXP = ("vulkan", "opengl", "metal")
 #: float32 resolves about 1e-7 of the field's range: a tolerance below this cannot be met.
 F32_TOL_FLOOR = 1e-6
 
@@ -81,7 +83,11 @@ def solve(scene, method="4egsor", *, omega="auto", tol=1e-10, max_iter=None, ini
     check_representation(representation)
     if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (tol > 0 and math.isfinite(tol)):
         raise LbbcError(f"tol: expected a positive number, got {tol!r}")
-    _, precision = backend.require()
+    arch, precision = backend.require()
+    if representation == "log" and arch in NO_F64_EXP and precision == "f64":
+        raise LbbcError(f"representation: 'log' needs float64 exp and log on the device, which "
+                        f"Taichi's {arch} backend lacks (SPIR-V has no 64-bit Exp); expected "
+                        "'complement', precision f32, or the cpu or cuda arch")
     if precision == "f32" and tol < F32_TOL_FLOOR:
         raise LbbcError(f"tol: {tol:g} is below what float32 can resolve; expected tol >= "
                         f"{F32_TOL_FLOOR:g} with precision f32 (use f64 for smaller)")
@@ -107,7 +113,6 @@ def solve(scene, method="4egsor", *, omega="auto", tol=1e-10, max_iter=None, ini
             scene, m, omega, float(tol), int(max_iter), initial=initial, progress=progress,
             representation=representation)
     compile_seconds += sweep_compile
-    arch, precision = backend.require()
     return SolveResult(
         u=field, iterations=len(history), converged=converged,
         max_change=float(history[-1]) if len(history) else float("nan"), omega=float(omega),

@@ -90,12 +90,14 @@ def _steps(v: nd2, tab: nd3, pat: nd2, beta: nd1, k0: ti.i32, k_end: ti.i32,
     """
     for s in ti.static(range(n)):
         k = k0 + s
-        if k < k_end:
-            colour = k % 2
+        active = k < k_end
+        colour = k % 2
+        if active:
             beta[k + 1] = 0.0
-            b_k = beta[k]
-            ti.loop_config(block_dim=ROWS_PER_TASK, serialize=serial)
-            for I in range(pat.shape[0]):
+        ti.loop_config(block_dim=ROWS_PER_TASK, serialize=serial)
+        for I in range(pat.shape[0]):
+            if active:
+                b_k = beta[k]
                 start, count = _units_of(pat, colour, I)
                 acc = 0.0
                 for t in range(count):
@@ -110,16 +112,17 @@ def _steps(v: nd2, tab: nd3, pat: nd2, beta: nd1, k0: ti.i32, k_end: ti.i32,
                                 v[r0 + m // bw, c0 + m % bw] = x[m]
                         acc += unit_energy(x, p, bh, bw)
                 ti.atomic_add(beta[k + 1], acc)
-            norm = ti.sqrt(ti.max(beta[k + 1], 0.0))
-            beta[k + 1] = norm
-            if norm > 0:
-                ti.loop_config(serialize=serial)
-                for I in range(pat.shape[0]):
-                    start, count = _units_of(pat, colour, I)
-                    for t in range(count):
-                        J = start + 2 * t
-                        for m in ti.static(range(bh * bw)):
-                            v[1 + I * bh + m // bw, 1 + J * bw + m % bw] /= norm
+        if active:
+            beta[k + 1] = ti.sqrt(ti.max(beta[k + 1], 0.0))
+        ti.loop_config(block_dim=ROWS_PER_TASK, serialize=serial)
+        for I in range(pat.shape[0]):
+            norm = beta[k + 1]
+            if active and norm > 0:
+                start, count = _units_of(pat, colour, I)
+                for t in range(count):
+                    J = start + 2 * t
+                    for m in ti.static(range(bh * bw)):
+                        v[1 + I * bh + m // bw, 1 + J * bw + m % bw] /= norm
 
 
 def largest_ritz_value(beta):
