@@ -6,7 +6,7 @@ For each method on ``scenes/peers.toml`` at omega 1.9 (auto omega's estimate tim
 apart): ``solve`` is ``SolveResult.seconds`` for 400 iterations; ``sweeps`` the
 same 400 iterations launched back to back with no read-back; ``launch`` the cost of
 that many launches of a kernel that does nothing (``sweep`` with ``done`` set);
-``read-back`` what remains of ``solve``.  Also the cost of one parallel loop against
+``rest`` what remains of ``solve``: padding, copies to and from the device, read-backs.  Also the cost of one parallel loop against
 a serialized one, the reason sweeps on small CPU grids are serialized.  Medians of
 ``--repeats``.  Writes profile.md.
 """
@@ -94,7 +94,7 @@ def main(argv=None):
              f"Command: `python bench/profile.py --sizes {' '.join(map(str, a.sizes))} "
              f"--repeats {a.repeats}`. Scene peers, omega 1.9, {ITERS} iterations; "
              "milliseconds per iteration (median).", "",
-             "| size | method | solve | sweeps | launches | read-back | Mcell-updates/s (sweeps) "
+             "| size | method | solve | sweeps | launches | rest | Mcell-updates/s (sweeps) "
              "| auto-omega estimate, ms total |", "|---|---|---|---|---|---|---|---|"]
     for n in a.sizes:
         scene = lt.load_scene(ROOT / "scenes" / "peers.toml", size=n)

@@ -55,7 +55,7 @@ def run(scene, method, omega, tol, max_iter, initial=None, progress=None,
         inner[scene.free] = np.asarray(initial, dtype=np.float64)[scene.free]
         if representation == "log":
             inner[scene.free & ~(inner > LOG_ZERO)] = LOG_ZERO
-    u = backend.to_device(start.astype(npdt), fdt)
+    u = backend.to_device(np.asarray(start, dtype=npdt), fdt)
     v = backend.to_device(start.astype(npdt), fdt) if method.jacobi else u
     table = log_block_table(bh, bw) if representation == "log" else block_table(bh, bw)
     tab = backend.to_device(table.astype(npdt), fdt)
