@@ -4,8 +4,8 @@
     python bench/peers.py [--size 512] [--repeats 3] [--out bench/results]
 
 Scene ``scenes/peers.toml`` (outer walls, a 3/4-width wall, a square obstacle, a goal)
-at ``--size``.  Iterative peers run red-black SOR at the optimal omega for the point
-Jacobi radius (our Lanczos estimate, so every SOR uses the same omega) to the paper's
+at ``--size``.  Iterative peers run red-black SOR at the omega our ``sor`` picks for
+itself (``auto_omega`` of the point Jacobi radius, so every SOR runs alike) to the paper's
 stopping rule, max change < 1e-10; scipy's SuperLU and pyamg solve the same system
 (pyamg to a relative residual of 1e-12).  Every field is compared with SuperLU's.
 Seconds are medians of ``--repeats`` runs, compile and set-up (matrix assembly,
@@ -24,7 +24,8 @@ import numpy as np
 
 import lbbc_taichi as lt
 from lbbc_taichi.files import write_text
-from lbbc_taichi.solvers import get_method, jacobi_radius, optimal_omega
+from lbbc_taichi.solvers import get_method, jacobi_radius
+from lbbc_taichi.solvers.omega import auto_omega
 
 ROOT = Path(__file__).resolve().parent.parent
 TOL = 1e-10
@@ -129,7 +130,7 @@ def main(argv=None):
     lt.init("cpu")
     scene = lt.load_scene(ROOT / "scenes" / "peers.toml", size=a.size)
     free = scene.kind == lt.FREE
-    omega = optimal_omega(jacobi_radius(scene, get_method("sor")).mu)
+    omega = auto_omega(jacobi_radius(scene, get_method("sor")).mu)     # the omega ours uses
     t = time.perf_counter()
     mat, rhs, fr, fc = system(scene)
     assembly = time.perf_counter() - t

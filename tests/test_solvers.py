@@ -7,6 +7,7 @@ from conftest import MAPS, SCENES, block_jacobi_radius, direct_solve
 import lbbc_taichi as lt
 from lbbc_taichi import FREE, GOAL, WALL, LbbcError, Scene, SceneBuilder, load_scene, solve
 from lbbc_taichi.solvers import get_method, jacobi_radius, omega_scan, optimal_omega
+from lbbc_taichi.solvers.omega import auto_omega
 from lbbc_taichi.solvers.grid import pad
 from lbbc_taichi.solvers.stencil import block_table
 
@@ -166,7 +167,7 @@ def test_lanczos_radius_matches_arpack_from_below(name, method):
     assert est.mu <= exact + 1e-12                      # Ritz values rise to it from below
     assert abs(optimal_omega(est.mu) - optimal_omega(exact)) < 1e-3, (est.mu, exact)
     auto = solve(scene, method)
-    assert auto.omega == optimal_omega(est.mu) and auto.radius == est.mu
+    assert auto.omega == auto_omega(est.mu) and auto.radius == est.mu
 
 
 @pytest.mark.slow

@@ -9,7 +9,7 @@ from ..errors import LbbcError
 from ..representation import REPRESENTATIONS, check_representation
 from . import point, block  # noqa: F401,I001  (registers the methods, in this order)
 from .driver import run
-from .omega import check_omega, optimal_omega
+from .omega import auto_omega, check_omega, optimal_omega
 from .registry import METHODS, Method, available_methods
 from .result import SolveResult
 from .spectrum import jacobi_radius
@@ -43,9 +43,10 @@ def solve(scene, method="4egsor", *, omega="auto", tol=1e-10, max_iter=None, ini
     method : str
         One of :func:`available_methods` (``jacobi``, ``gs``, ``sor``, ``egsor``, ``4egsor``).
     omega : float in (0, 2) or "auto"
-        Relaxation factor; ``"auto"`` uses ``2 / (1 + sqrt(1 - mu^2))`` with ``mu``
-        the scene's (block) Jacobi spectral radius, estimated by Lanczos first
-        (:mod:`.spectrum`; its time is part of ``seconds``, reported in ``omega_seconds``).
+        Relaxation factor; ``"auto"`` uses Young's ``2 / (1 + sqrt(1 - mu^2))``, raised by
+        2 % of its distance to 2 (:func:`.omega.auto_omega`), with ``mu`` the scene's
+        (block) Jacobi spectral radius, estimated by Lanczos first (:mod:`.spectrum`;
+        its time is part of ``seconds``, reported in ``omega_seconds``).
         Ignored (1) by ``jacobi`` and ``gs``.
     tol : float
         Stop after the first iteration whose largest change is below ``tol``.
@@ -104,7 +105,7 @@ def solve(scene, method="4egsor", *, omega="auto", tol=1e-10, max_iter=None, ini
     elif omega == "auto":
         est = jacobi_radius(scene, m)
         radius, omega_seconds, compile_seconds = est.mu, est.seconds, est.compile_seconds
-        omega = optimal_omega(est.mu)
+        omega = auto_omega(est.mu)
     if representation != "temperature" and not math.isnan(radius):
         field, history, converged, sweep_compile = _two_phases(
             scene, m, omega, float(tol), int(max_iter), initial, progress, representation)

@@ -33,3 +33,21 @@ def optimal_omega(mu):
     """``2 / (1 + sqrt(1 - mu^2))`` for a Jacobi spectral radius ``mu`` in [0, 1)."""
     mu = min(max(mu, 0.0), 1.0 - 1e-15)
     return 2.0 / (1.0 + math.sqrt(1.0 - mu * mu))
+
+
+#: ``"auto"`` aims this fraction of ``2 - omega_opt`` above the optimum.
+ABOVE_OPTIMUM = 0.02
+
+
+def auto_omega(mu):
+    """The omega ``"auto"`` uses: a little above Young's optimum for ``mu``.
+
+    Iterations to the stopping rule fall steeply as omega rises to the optimum and
+    rise gently past it (at the optimum the iteration matrix is defective, so the
+    error decays like ``k (omega - 1)^k``).  Scans at 0.0005 steps on every scene put
+    the fewest iterations 1-2.5 % of ``2 - omega_opt`` above the optimum
+    (bench/results/auto-omega.md); aiming 2 % above also covers a slightly low
+    Lanczos estimate.
+    """
+    w = optimal_omega(mu)
+    return w + ABOVE_OPTIMUM * (2.0 - w)
