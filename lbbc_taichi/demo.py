@@ -51,7 +51,7 @@ def flat_free(scene, out):
     rows = []
     for rep in REPRESENTATIONS:
         field = solve(scene, "4egsor", representation=rep)
-        r = plan(scene, field, controller="descent")
+        r = plan(scene, field, controller="descent", regions=labels)
         rows.append({"representation": rep, "percent_valid": percent_valid(scene, field, regions=labels),
                      "iterations": field.iterations, "seconds": field.seconds,
                      "descent": list(r.status)})

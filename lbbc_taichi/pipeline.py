@@ -12,11 +12,11 @@ from .scene import FREE, GOAL
 CONTROLLERS = ("descent", "lbbc")
 
 
-def swarm_starts(scene, count, seed=0):
+def swarm_starts(scene, count, seed=0, regions=None):
     """``count`` distinct free cells connected to the goal, drawn with ``seed``."""
     from .agents.regions import label_regions
 
-    labels = label_regions(scene)
+    labels = label_regions(scene) if regions is None else regions
     goal_labels = sorted(set(labels[scene.kind == GOAL].tolist()) - {-1})
     ok = np.isin(labels, goal_labels) & (scene.kind == FREE)
     cells = np.argwhere(ok)
@@ -43,7 +43,7 @@ def run_scene(scene, out, method="4egsor", omega="auto", seed=0, swarm=300, quie
         The summary (also in ``summary.json``); ``figures`` maps names to files.
     """
     from . import plot
-    from .agents import plan
+    from .agents import label_regions, plan
     from .fieldio import save_field
     from .solvers import solve
 
@@ -53,7 +53,8 @@ def run_scene(scene, out, method="4egsor", omega="auto", seed=0, swarm=300, quie
         field = solve(scene, method, omega=omega, progress=bar.solver_callback(),
                       representation=representation)
     save_field(out / f"{prefix}field.npz", scene, field)
-    plans = {c: plan(scene, field, controller=c, seed=seed) for c in CONTROLLERS}
+    labels = label_regions(scene)
+    plans = {c: plan(scene, field, controller=c, seed=seed, regions=labels) for c in CONTROLLERS}
     figures = {}
 
     def fig(name, draw, *a, **k):
@@ -71,8 +72,8 @@ def run_scene(scene, out, method="4egsor", omega="auto", seed=0, swarm=300, quie
                                                field.history},
         title=f"{scene.name}: convergence")
     if swarm:
-        starts = swarm_starts(scene, swarm, seed)
-        many = plan(scene, field, starts=starts, controller="lbbc", seed=seed)
+        starts = swarm_starts(scene, swarm, seed, regions=labels)
+        many = plan(scene, field, starts=starts, controller="lbbc", seed=seed, regions=labels)
         plot.save_animation(scene, field, many.paths, out / f"{prefix}swarm.gif")
         figures["swarm"] = f"{prefix}swarm.gif"
         swarm_summary = {"agents": len(starts),

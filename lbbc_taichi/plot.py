@@ -114,18 +114,24 @@ def save_surface(scene, u, dest, paths=(), title=None, representation="temperatu
     return _save(fig, dest)
 
 
+def _finish_chart(fig, ax, dest, xlabel, ylabel, title, legend=True, grid="major"):
+    """Labels, grid, legend and title of a line chart; writes it to ``dest``."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(True, which=grid, alpha=0.3)
+    if legend:
+        ax.legend()
+    ax.set_title(title)
+    return _save(fig, dest)
+
+
 def save_convergence(histories, dest, title="Convergence"):
     """Max change per iteration (log scale), one line per method: ``{label: history}``."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 4))
     for label, h in histories.items():
         ax.semilogy(np.arange(1, len(h) + 1), h, label=label)
-    ax.set_xlabel("iteration")
-    ax.set_ylabel("max |u(k) - u(k-1)|")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
-    ax.set_title(title)
-    return _save(fig, dest)
+    return _finish_chart(fig, ax, dest, "iteration", "max |u(k) - u(k-1)|", title, grid="both")
 
 
 def save_iterations_vs_size(rows, dest, title="Fig. 2: iterations against size"):
@@ -136,13 +142,8 @@ def save_iterations_vs_size(rows, dest, title="Fig. 2: iterations against size")
     for m in methods:
         pts = sorted((r["size"], r["iterations"]) for r in rows if r["method"] == m)
         ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", label=m)
-    ax.set_xlabel("size (cells per side)")
-    ax.set_ylabel("iterations")
     ax.set_yscale("log")
-    ax.grid(True, alpha=0.3)
-    ax.legend()
-    ax.set_title(title)
-    return _save(fig, dest)
+    return _finish_chart(fig, ax, dest, "size (cells per side)", "iterations", title)
 
 
 def save_scan(scan, dest, title="iterations against omega"):
@@ -151,11 +152,7 @@ def save_scan(scan, dest, title="iterations against omega"):
     fig, ax = plt.subplots(figsize=(6, 4))
     pts = sorted((w, n) for w, n in scan.items() if n is not None)
     ax.plot([p[0] for p in pts], [p[1] for p in pts], ".-")
-    ax.set_xlabel("omega")
-    ax.set_ylabel("iterations")
-    ax.grid(True, alpha=0.3)
-    ax.set_title(title)
-    return _save(fig, dest)
+    return _finish_chart(fig, ax, dest, "omega", "iterations", title, legend=False)
 
 
 def save_animation(scene, u, paths, dest, frames=60, fps=15, representation="temperature"):

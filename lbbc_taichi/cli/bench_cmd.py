@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from .common import add_json_arg, emit
+from .common import add_json_arg, add_quiet_arg, emit
 
 HELP = "benchmark the solvers: Table I and Fig. 2, per arch, size, method and omega"
 
@@ -22,7 +22,7 @@ def add_args(p):
     p.add_argument("--skip-gs-above", type=int, metavar="N",
                    help="leave out Gauss-Seidel at sizes above N (it takes long)")
     p.add_argument("--out", default="bench-results", help="folder for the results")
-    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    add_quiet_arg(p)
     add_json_arg(p)
 
 

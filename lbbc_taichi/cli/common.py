@@ -26,6 +26,10 @@ def add_representation_arg(p):
                         "1 - u, or log(1 - u)")
 
 
+def add_quiet_arg(p):
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+
+
 def add_json_arg(p):
     p.add_argument("--json", action="store_true", help="print only JSON on stdout")
 

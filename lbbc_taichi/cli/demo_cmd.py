@@ -1,6 +1,6 @@
 """``lbbc demo``: the paper's story -- Table I, Fig. 2, Fig. 3(a)-(d) -- with a report."""
 
-from .common import add_json_arg, emit
+from .common import add_json_arg, add_quiet_arg, emit
 
 HELP = "the paper's story on fig3a/fig3b: solver table, Fig. 2, Fig. 3, report.md"
 
@@ -8,7 +8,7 @@ HELP = "the paper's story on fig3a/fig3b: solver table, Fig. 2, Fig. 3, report.m
 def add_args(p):
     p.add_argument("--out", default="lbbc-demo", help="folder for the report (lbbc-demo)")
     p.add_argument("--quick", action="store_true", help="smaller sizes: under 30 s")
-    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    add_quiet_arg(p)
     add_json_arg(p)
 
 

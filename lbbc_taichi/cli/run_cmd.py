@@ -1,7 +1,7 @@
 """``lbbc run SCENE``: solve, plan with descent and LBBC, draw the figures, write a summary."""
 
-from .common import (add_backend_args, add_json_arg, add_representation_arg, add_scene_args, emit,
-                     load)
+from .common import (add_backend_args, add_json_arg, add_quiet_arg, add_representation_arg,
+                     add_scene_args, emit, load)
 
 HELP = "one scene end to end: field, descent and LBBC paths, figures, summary.json/.md"
 
@@ -15,7 +15,7 @@ def add_args(p):
     p.add_argument("--swarm", type=int, default=300, help="agents in the swarm GIF (0: none)")
     add_representation_arg(p)
     add_backend_args(p)
-    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    add_quiet_arg(p)
     add_json_arg(p)
 
 

@@ -1,6 +1,6 @@
 """``lbbc scan SCENE --method M --omegas START:STOP:STEP``: the paper's trials of omega."""
 
-from .common import add_backend_args, add_json_arg, add_scene_args, emit, load
+from .common import add_backend_args, add_json_arg, add_quiet_arg, add_scene_args, emit, load
 
 HELP = "iterations against omega (the paper's procedure), with a plot"
 
@@ -31,7 +31,7 @@ def add_args(p):
     p.add_argument("--max-iter", type=int, default=None)
     p.add_argument("--plot", help="write the plot here (.png or .svg)")
     add_backend_args(p)
-    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    add_quiet_arg(p)
     add_json_arg(p)
 
 

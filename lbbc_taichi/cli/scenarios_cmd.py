@@ -1,6 +1,6 @@
 """``lbbc scenarios MAP SCEN``: plan a Moving AI scenario file, one field per goal."""
 
-from .common import add_backend_args, add_json_arg, add_representation_arg, emit
+from .common import add_backend_args, add_json_arg, add_quiet_arg, add_representation_arg, emit
 
 HELP = "plan every query of a Moving AI .scen file"
 
@@ -12,7 +12,7 @@ def add_args(p):
     p.add_argument("--controller", default="lbbc", choices=("lbbc", "descent"))
     p.add_argument("--method", default="4egsor")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--quiet", action="store_true")
+    add_quiet_arg(p)
     add_representation_arg(p)
     add_backend_args(p)
     add_json_arg(p)

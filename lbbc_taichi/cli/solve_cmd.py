@@ -1,7 +1,7 @@
 """``lbbc solve SCENE``: compute the harmonic field and report the solve."""
 
-from .common import (add_backend_args, add_json_arg, add_representation_arg, add_scene_args, emit,
-                     load)
+from .common import (add_backend_args, add_json_arg, add_quiet_arg, add_representation_arg,
+                     add_scene_args, emit, load)
 
 HELP = "solve Laplace's equation on a scene"
 
@@ -15,7 +15,7 @@ def add_args(p):
     add_representation_arg(p)
     add_backend_args(p)
     p.add_argument("--save", help="write the field to this .npz")
-    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    add_quiet_arg(p)
     add_json_arg(p)
 
 

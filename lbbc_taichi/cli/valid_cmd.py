@@ -1,7 +1,7 @@
 """``lbbc valid SCENE``: the share of cells from which plain descent reaches the goal."""
 
-from .common import (add_backend_args, add_json_arg, add_representation_arg, add_scene_args, emit,
-                     load)
+from .common import (add_backend_args, add_json_arg, add_quiet_arg, add_representation_arg,
+                     add_scene_args, emit, load)
 
 HELP = "percent of goal-connected free cells whose steepest descent reaches the goal"
 
@@ -13,7 +13,7 @@ def add_args(p):
     p.add_argument("--method", default="4egsor")
     add_representation_arg(p)
     add_backend_args(p)
-    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    add_quiet_arg(p)
     add_json_arg(p)
 
 
@@ -25,6 +25,8 @@ def run(args):
     from ..scene import load_scenarios
     from ..solvers import solve
 
+    if args.limit is not None and args.limit < 1:
+        raise LbbcError(f"--limit: expected a positive integer, got {args.limit}")
     scene = load(args)
     if args.scen:
         goals = list(dict.fromkeys(q.goal for q in load_scenarios(args.scen, shape=scene.shape)))
@@ -32,8 +34,6 @@ def run(args):
     else:
         scene.require_goal()
         goals = [scene.goal]
-    if args.limit is not None and args.limit < 1:
-        raise LbbcError(f"--limit: expected a positive integer, got {args.limit}")
     backend.init(args.arch, args.precision)
     labels = label_regions(scene)
     rows = []
