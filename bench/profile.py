@@ -22,7 +22,7 @@ import taichi as ti
 import lbbc_taichi as lt
 from lbbc_taichi.files import write_text
 from lbbc_taichi.solvers import driver, get_method, jacobi_radius, kernels
-from lbbc_taichi.solvers.grid import pad
+from lbbc_taichi.solvers.grid import tile
 from lbbc_taichi.solvers.stencil import block_table
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -42,14 +42,15 @@ def median_time(fn, repeats):
 def sweeps_only(scene, m, done, repeats):
     """Seconds for ITERS iterations (``done``: as many launches that return at once)."""
     bh, bw = m.unit
-    grid = pad(scene, bh, bw)
-    u = lt.backend.to_device(grid.u, ti.f64)
-    v = lt.backend.to_device(grid.u, ti.f64) if m.jacobi else u
+    grid = tile(scene, bh, bw)
+    vector = ti.types.vector(bh * bw, ti.f64)
+    u = lt.backend.to_device(grid.values, vector)
+    v = lt.backend.to_device(grid.values, vector) if m.jacobi else u
     tab = lt.backend.to_device(block_table(bh, bw), ti.f64)
     pat = lt.backend.to_device(grid.pattern, ti.u8)
     hmax = ti.ndarray(ti.f64, shape=driver.CHECK)
     state = ti.ndarray(ti.i32, shape=2)
-    serial = kernels.serial_sweeps("cpu", grid.u.size)
+    serial = kernels.serial_sweeps("cpu", grid.values.size)
 
     def go():
         state.from_numpy(np.array([int(done), 0], dtype=np.int32))

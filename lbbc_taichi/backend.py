@@ -104,10 +104,12 @@ def require():
 
 
 def to_device(array, dtype):
-    """A Taichi ndarray of ``dtype`` holding a copy of ``array``."""
+    """A Taichi ndarray of ``dtype`` holding a copy of ``array`` (for a vector ``dtype``,
+    the last axis of ``array`` holds the vectors)."""
     import numpy as np
     import taichi as ti
 
-    out = ti.ndarray(dtype, shape=array.shape)
+    vector = isinstance(dtype, ti.lang.matrix.MatrixType)
+    out = ti.ndarray(dtype, shape=array.shape[:-1] if vector else array.shape)
     out.from_numpy(np.ascontiguousarray(array))
     return out

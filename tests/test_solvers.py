@@ -8,7 +8,7 @@ import lbbc_taichi as lt
 from lbbc_taichi import FREE, GOAL, WALL, LbbcError, Scene, SceneBuilder, load_scene, solve
 from lbbc_taichi.solvers import get_method, jacobi_radius, omega_scan, optimal_omega
 from lbbc_taichi.solvers.omega import auto_omega
-from lbbc_taichi.solvers.grid import pad
+from lbbc_taichi.solvers.grid import tile
 from lbbc_taichi.solvers.stencil import block_table
 
 METHODS = lt.available_methods()
@@ -38,7 +38,7 @@ def _random_scene(h, w, seed, density=0.25):
 
 
 def test_random_scene_has_every_block_pattern():
-    p = pad(_random_scene(61, 47, 3), 2, 2).pattern
+    p = tile(_random_scene(61, 47, 3), 2, 2).pattern
     assert set(np.unique(p)) == set(range(16))
 
 

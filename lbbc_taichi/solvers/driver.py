@@ -13,7 +13,7 @@ import taichi as ti
 
 from .. import backend
 from . import kernels
-from .grid import pad
+from .grid import tile
 from .stencil import CODES, LOG_ZERO, block_table, log_block_table
 
 #: Iterations per kernel launch (unrolled in the kernel; even, for Jacobi).
@@ -23,12 +23,12 @@ CHECK = 32
 
 
 def start_values(grid, representation):
-    """The padded start array in ``representation``: fixed cells ``1 - u`` for the
-    complement and ``log(1 - u)`` for the log field; free cells start at 0 (``-inf``)."""
+    """The start array (``grid``'s layout) in ``representation``: fixed cells ``1 - u`` for
+    the complement and ``log(1 - u)`` for the log field; free cells start at 0 (``-inf``)."""
     if representation == "temperature":
-        return grid.u
+        return grid.values
     free = grid.free
-    w = 1.0 - grid.u
+    w = 1.0 - grid.values
     w[free] = 0.0
     if representation == "log":
         out = np.full(w.shape, LOG_ZERO)
@@ -48,22 +48,24 @@ def run(scene, method, omega, tol, max_iter, initial=None, progress=None,
     fdt = ti.f64 if precision == "f64" else ti.f32
     npdt = np.float64 if precision == "f64" else np.float32
     bh, bw = method.unit
-    grid = pad(scene, bh, bw)
+    grid = tile(scene, bh, bw)
     start = start_values(grid, representation)
     if initial is not None:
-        inner = grid.crop(start)
+        inner = grid.unpack(start)
         inner[scene.free] = np.asarray(initial, dtype=np.float64)[scene.free]
         if representation == "log":
             inner[scene.free & ~(inner > LOG_ZERO)] = LOG_ZERO
-    u = backend.to_device(np.asarray(start, dtype=npdt), fdt)
-    v = backend.to_device(start.astype(npdt), fdt) if method.jacobi else u
+        start = grid.pack(inner, start)
+    vector = ti.types.vector(bh * bw, fdt)
+    u = backend.to_device(np.asarray(start, dtype=npdt), vector)
+    v = backend.to_device(start.astype(npdt), vector) if method.jacobi else u
     table = log_block_table(bh, bw) if representation == "log" else block_table(bh, bw)
     tab = backend.to_device(table.astype(npdt), fdt)
     rep = CODES["temperature" if absolute and representation == "complement" else representation]
     pat = backend.to_device(grid.pattern, ti.u8)
     hmax = ti.ndarray(fdt, shape=CHECK)
     state = ti.ndarray(ti.i32, shape=2)
-    serial = kernels.serial_sweeps(arch, grid.u.size)
+    serial = kernels.serial_sweeps(arch, grid.values.size)
 
     def launch(it0, chunk_start, it_end):
         kernels.sweep(u, v, tab, pat, hmax, state, it0, it_end, it0 - chunk_start, omega, tol,
@@ -89,7 +91,7 @@ def run(scene, method, omega, tol, max_iter, initial=None, progress=None,
         if progress is not None:
             progress(it, history[-1] if history else float("nan"))
     final = v if (method.jacobi and it % 2 == 1) else u
-    field = np.ascontiguousarray(grid.crop(final.to_numpy()), dtype=np.float64)
+    field = np.ascontiguousarray(grid.unpack(final.to_numpy()), dtype=np.float64)
     if representation == "log":
         field[field <= LOG_ZERO / 2] = -np.inf
     return field, np.asarray(history, dtype=np.float64), done, compile_seconds

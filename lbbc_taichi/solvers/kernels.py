@@ -1,9 +1,9 @@
 """The sweep kernel shared by every method: several iterations per launch.
 
-One iteration is one sweep over every unit.  Red-black methods relax the units of
-colour 0, then colour 1 (unit ``(I, J)`` has colour ``(I + J) % 2``), each colour
-one parallel loop over unit rows; Jacobi relaxes every unit from one buffer into
-the other.  Each iteration records its largest change in ``hmax`` and, on the device, stops the run after the first iteration
+One iteration is one sweep over every unit, stored by colour (:mod:`.grid`).
+Red-black methods relax the units of colour 0, then colour 1 (unit ``(I, J)`` has
+colour ``(I + J) % 2``), each colour one parallel loop over unit rows; Jacobi
+relaxes every unit from one buffer into the other.  Each iteration records its largest change in ``hmax`` and, on the device, stops the run after the first iteration
 whose largest change is below ``tol`` (``state = [done, iterations]``), so the
 field and the count are exactly those of that iteration however rarely the host
 reads them back.
@@ -32,8 +32,15 @@ def serial_sweeps(arch, cells):
 
 
 nd1 = ti.types.ndarray(ndim=1)
-nd2 = ti.types.ndarray(ndim=2)
 nd3 = ti.types.ndarray(ndim=3)
+
+
+@ti.func
+def unit_row(colour, I, width):
+    """``(s, lo, hi)``: unit ``[colour, I, t]`` is unit ``J = 2 t + s`` of its row, and
+    ``lo <= t < hi`` are the row's units inside the ghost ring and their neighbours."""
+    s = (I + colour) % 2
+    return s, 1 - s, width - s
 
 
 @ti.func
@@ -41,28 +48,22 @@ def _row_pass(src: ti.template(), dst: ti.template(), tab: ti.template(), pat: t
               hmax: ti.template(), state: ti.template(), j, active,
               omega, colour: ti.template(), bh: ti.template(), bw: ti.template(),
               serial: ti.template(), rep: ti.template()):
-    """Relax the units of one colour (``colour < 0``: all units) row by row, in parallel
-    unless ``serial``."""
+    """Relax the units of one colour row by row, in parallel unless ``serial``."""
     ti.loop_config(block_dim=ROWS_PER_TASK, serialize=serial)
-    for I in range(pat.shape[0]):
+    for I in range(1, pat.shape[1] - 1):
         if state[0] == 0 and active:
             big = 0.0
-            start = 0
-            step = 1
-            if ti.static(colour >= 0):
-                start = (colour + I) % 2
-                step = 2
-            for t in range((pat.shape[1] - start + step - 1) // step):
-                J = start + t * step
-                p = ti.cast(pat[I, J], ti.i32)
+            s, lo, hi = unit_row(colour, I, pat.shape[2])
+            for t in range(lo, hi):
+                p = ti.cast(pat[colour, I, t], ti.i32)
                 if p != 0:
-                    big = ti.max(big, unit_update(src, dst, tab, p, 1 + I * bh, 1 + J * bw,
+                    big = ti.max(big, unit_update(src, dst, tab, p, colour, I, t, s,
                                                   omega, bh, bw, rep))
             ti.atomic_max(hmax[j], big)
 
 
 @ti.kernel
-def sweep(u: nd2, v: nd2, tab: nd3, pat: nd2, hmax: nd1, state: nd1,
+def sweep(u: nd3, v: nd3, tab: nd3, pat: nd3, hmax: nd1, state: nd1,
           it0: ti.i32, it_end: ti.i32, j0: ti.i32, omega: float, tol: float,
           bh: ti.template(), bw: ti.template(), n: ti.template(), jacobi: ti.template(),
           serial: ti.template(), rep: ti.template()):
@@ -76,14 +77,13 @@ def sweep(u: nd2, v: nd2, tab: nd3, pat: nd2, hmax: nd1, state: nd1,
         active = it0 + s < it_end
         if state[0] == 0 and active:
             hmax[j0 + s] = 0.0
-        if ti.static(jacobi):
-            if ti.static(s % 2 == 0):
-                _row_pass(u, v, tab, pat, hmax, state, j0 + s, active, omega, -1, bh, bw, serial, rep)
+        for colour in ti.static(range(2)):
+            if ti.static(not jacobi):
+                _row_pass(u, u, tab, pat, hmax, state, j0 + s, active, omega, colour, bh, bw, serial, rep)
+            elif ti.static(s % 2 == 0):
+                _row_pass(u, v, tab, pat, hmax, state, j0 + s, active, omega, colour, bh, bw, serial, rep)
             else:
-                _row_pass(v, u, tab, pat, hmax, state, j0 + s, active, omega, -1, bh, bw, serial, rep)
-        else:
-            _row_pass(u, u, tab, pat, hmax, state, j0 + s, active, omega, 0, bh, bw, serial, rep)
-            _row_pass(u, u, tab, pat, hmax, state, j0 + s, active, omega, 1, bh, bw, serial, rep)
+                _row_pass(v, u, tab, pat, hmax, state, j0 + s, active, omega, colour, bh, bw, serial, rep)
         if state[0] == 0 and active:
             if hmax[j0 + s] < tol:
                 state[0] = 1

@@ -20,8 +20,8 @@ import numpy as np
 import taichi as ti
 
 from .. import backend
-from .grid import pad
-from .kernels import ROWS_PER_TASK, nd1, nd2, nd3, serial_sweeps
+from .grid import tile
+from .kernels import ROWS_PER_TASK, nd1, nd3, serial_sweeps, unit_row
 from .omega import optimal_omega
 from .stencil import TEMPERATURE, block_table, unit_energy, unit_solve
 
@@ -41,46 +41,36 @@ class RadiusEstimate:
     compile_seconds: float
 
 
-@ti.func
-def _units_of(pat: ti.template(), colour, I):
-    """Start and count of the units of ``colour`` in unit row ``I``."""
-    start = (colour + I) % 2
-    return start, (pat.shape[1] - start + 1) // 2
-
-
 @ti.kernel
-def _start(v: nd2, tab: nd3, pat: nd2, beta: nd1, bh: ti.template(), bw: ti.template(),
+def _start(v: nd3, tab: nd3, pat: nd3, beta: nd1, bh: ti.template(), bw: ti.template(),
            serial: ti.template()):
     """``v = D^-1 1`` on the units of colour 1, zero elsewhere, normalised in the D norm."""
     n = ti.static(bh * bw)
     beta[0] = 0.0
     ti.loop_config(block_dim=ROWS_PER_TASK, serialize=serial)
-    for I in range(pat.shape[0]):
-        start, count = _units_of(pat, 1, I)
+    for I in range(1, pat.shape[1] - 1):
+        _, lo, hi = unit_row(1, I, pat.shape[2])
         acc = 0.0
-        for t in range(count):
-            J = start + 2 * t
-            p = ti.cast(pat[I, J], ti.i32)
+        for t in range(lo, hi):
+            p = ti.cast(pat[1, I, t], ti.i32)
             if p != 0:
+                x = ti.Vector([0.0] * n)
                 for k in ti.static(range(n)):
-                    x = 0.0
                     for m in ti.static(range(n)):
-                        x += tab[p, k, m]
-                    v[1 + I * bh + k // bw, 1 + J * bw + k % bw] = x
-                    acc += x                  # <D^-1 1, D^-1 1>_D = 1 . D^-1 1
+                        x[k] += tab[p, k, m]
+                    acc += x[k]               # <D^-1 1, D^-1 1>_D = 1 . D^-1 1
+                v[1, I, t] = x
         ti.atomic_add(beta[0], acc)
     norm = ti.sqrt(beta[0])
     ti.loop_config(serialize=serial)
-    for I in range(pat.shape[0]):
-        start, count = _units_of(pat, 1, I)
-        for t in range(count):
-            J = start + 2 * t
-            for k in ti.static(range(n)):
-                v[1 + I * bh + k // bw, 1 + J * bw + k % bw] /= norm
+    for I in range(1, pat.shape[1] - 1):
+        _, lo, hi = unit_row(1, I, pat.shape[2])
+        for t in range(lo, hi):
+            v[1, I, t] /= norm
 
 
 @ti.kernel
-def _steps(v: nd2, tab: nd3, pat: nd2, beta: nd1, k0: ti.i32, k_end: ti.i32,
+def _steps(v: nd3, tab: nd3, pat: nd3, beta: nd1, k0: ti.i32, k_end: ti.i32,
            bh: ti.template(), bw: ti.template(), n: ti.template(), serial: ti.template()):
     """Lanczos steps ``k0 .. k0+n-1`` (those below ``k_end``); ``beta[k+1]`` is step k's.
 
@@ -88,41 +78,38 @@ def _steps(v: nd2, tab: nd3, pat: nd2, beta: nd1, k0: ti.i32, k_end: ti.i32,
     ``k % 2`` of ``v``; it overwrites the latter with
     ``q_(k+1) = (B q_k - beta_k q_(k-1)) / beta_(k+1)``.
     """
-    for s in ti.static(range(n)):
-        k = k0 + s
+    for st in ti.static(range(n)):
+        k = k0 + st
         active = k < k_end
         colour = k % 2
         if active:
             beta[k + 1] = 0.0
         ti.loop_config(block_dim=ROWS_PER_TASK, serialize=serial)
-        for I in range(pat.shape[0]):
+        for I in range(1, pat.shape[1] - 1):
             if active:
                 b_k = beta[k]
-                start, count = _units_of(pat, colour, I)
+                s, lo, hi = unit_row(colour, I, pat.shape[2])
                 acc = 0.0
-                for t in range(count):
-                    J = start + 2 * t
-                    p = ti.cast(pat[I, J], ti.i32)
+                for t in range(lo, hi):
+                    p = ti.cast(pat[colour, I, t], ti.i32)
                     if p != 0:
-                        r0, c0 = 1 + I * bh, 1 + J * bw
-                        _, x = unit_solve(v, tab, p, r0, c0, bh, bw, TEMPERATURE)
+                        _, x = unit_solve(v, tab, p, colour, I, t, s, bh, bw, TEMPERATURE)
+                        old = v[colour, I, t]
                         for m in ti.static(range(bh * bw)):
                             if (p >> m) & 1:
-                                x[m] -= b_k * v[r0 + m // bw, c0 + m % bw]
-                                v[r0 + m // bw, c0 + m % bw] = x[m]
+                                x[m] -= b_k * old[m]
+                        v[colour, I, t] = x
                         acc += unit_energy(x, p, bh, bw)
                 ti.atomic_add(beta[k + 1], acc)
         if active:
             beta[k + 1] = ti.sqrt(ti.max(beta[k + 1], 0.0))
         ti.loop_config(block_dim=ROWS_PER_TASK, serialize=serial)
-        for I in range(pat.shape[0]):
+        for I in range(1, pat.shape[1] - 1):
             norm = beta[k + 1]
             if active and norm > 0:
-                start, count = _units_of(pat, colour, I)
-                for t in range(count):
-                    J = start + 2 * t
-                    for m in ti.static(range(bh * bw)):
-                        v[1 + I * bh + m // bw, 1 + J * bw + m % bw] /= norm
+                _, lo, hi = unit_row(colour, I, pat.shape[2])
+                for t in range(lo, hi):
+                    v[colour, I, t] /= norm
 
 
 def largest_ritz_value(beta):
@@ -153,18 +140,18 @@ def jacobi_radius(scene, method, max_steps=None):
     fdt = ti.f64 if precision == "f64" else ti.f32
     npdt = np.float64 if precision == "f64" else np.float32
     bh, bw = method.unit
-    grid = pad(scene, bh, bw)
+    grid = tile(scene, bh, bw)
     if not grid.pattern.any():
         return RadiusEstimate(0.0, 0, 0.0, 0.0)
     if max_steps is None:
         max_steps = 8 * max(scene.shape) + 64
-    v = backend.to_device(np.zeros(grid.u.shape, dtype=npdt), fdt)
+    v = backend.to_device(np.zeros(grid.values.shape, dtype=npdt), ti.types.vector(bh * bw, fdt))
     tab = backend.to_device(block_table(bh, bw).astype(npdt), fdt)
     pat = backend.to_device(grid.pattern, ti.u8)
     beta = ti.ndarray(fdt, shape=max_steps + 1)
 
     t0 = time.perf_counter()
-    serial = serial_sweeps(backend.current()[0], grid.u.size)
+    serial = serial_sweeps(backend.current()[0], grid.values.size)
     _steps(v, tab, pat, beta, 0, 0, bh, bw, UNROLL, serial)   # compiles, changes nothing
     ti.sync()
     compile_seconds = time.perf_counter() - t0

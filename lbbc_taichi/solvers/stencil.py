@@ -82,9 +82,26 @@ def _times(t, x, rep: ti.template()):
 
 
 @ti.func
-def unit_solve(src: ti.template(), tab: ti.template(), p, r0, c0, bh: ti.template(),
+def near(src: ti.template(), colour, I, t, s, d: ti.template()):
+    """The vector of the unit beside unit ``[colour, I, t]`` in direction ``NEIGHBOURS[d]``
+    (``s = (I + colour) % 2``; see :mod:`.grid` for the layout)."""
+    o = 1 - colour
+    out = src[o, I, t]
+    if ti.static(d == 0):
+        out = src[o, I - 1, t]
+    elif ti.static(d == 1):
+        out = src[o, I + 1, t]
+    elif ti.static(d == 2):
+        out = src[o, I, t - 1 + s]
+    else:
+        out = src[o, I, t + s]
+    return out
+
+
+@ti.func
+def unit_solve(src: ti.template(), tab: ti.template(), p, colour, I, t, s, bh: ti.template(),
                bw: ti.template(), rep: ti.template()):
-    """``(s, x)`` for the unit with top-left ``(r0, c0)`` and free pattern ``p``.
+    """``(s, x)`` for unit ``[colour, I, t]`` with free pattern ``p``.
 
     ``s`` is the right-hand side of the unit's free cells: the values of their
     neighbours outside the unit and of the fixed cells inside it, read from
@@ -97,32 +114,34 @@ def unit_solve(src: ti.template(), tab: ti.template(), p, r0, c0, bh: ti.templat
     zero = ti.static(LOG_ZERO if rep == LOG else 0.0)
     full = ti.static((1 << n) - 1)
     inverse = ti.static((log_block_table if rep == LOG else block_table)(bh, bw)[full].tolist())
-    s = ti.Vector([zero] * n)
+    rhs = ti.Vector([zero] * n)
     x = ti.Vector([zero] * n)
-    for k in ti.static(range(n)):
-        a, b = ti.static(k // bw, k % bw)
-        for d in ti.static(NEIGHBOURS):
-            ra, cb = ti.static(a + d[0], b + d[1])
+    for d in ti.static(range(4)):
+        side = near(src, colour, I, t, s, d)
+        for k in ti.static(range(n)):
+            a, b = ti.static(k // bw, k % bw)
+            ra, cb = ti.static(a + NEIGHBOURS[d][0], b + NEIGHBOURS[d][1])
             if ti.static(not (0 <= ra < bh and 0 <= cb < bw)):
-                s[k] = _plus(s[k], src[r0 + ra, c0 + cb], rep)
+                rhs[k] = _plus(rhs[k], side[ti.static((ra % bh) * bw + cb % bw)], rep)
     if p == full:
         for k in ti.static(range(n)):
             for m in ti.static(range(n)):
-                x[k] = _plus(x[k], _times(ti.static(inverse[k][m]), s[m], rep), rep)
+                x[k] = _plus(x[k], _times(ti.static(inverse[k][m]), rhs[m], rep), rep)
     else:
+        own = src[colour, I, t]
         for k in ti.static(range(n)):
             a, b = ti.static(k // bw, k % bw)
             for d in ti.static(NEIGHBOURS):
                 ra, cb = ti.static(a + d[0], b + d[1])
                 if ti.static(0 <= ra < bh and 0 <= cb < bw):
                     if (p >> ti.static(ra * bw + cb)) & 1 == 0:
-                        s[k] = _plus(s[k], src[r0 + ra, c0 + cb], rep)
+                        rhs[k] = _plus(rhs[k], own[ti.static(ra * bw + cb)], rep)
         for k in ti.static(range(n)):
             if (p >> k) & 1:
                 for m in ti.static(range(n)):
                     if (p >> m) & 1:
-                        x[k] = _plus(x[k], _times(tab[p, k, m], s[m], rep), rep)
-    return s, x
+                        x[k] = _plus(x[k], _times(tab[p, k, m], rhs[m], rep), rep)
+    return rhs, x
 
 
 @ti.func
@@ -183,23 +202,22 @@ def unit_energy(x, p, bh: ti.template(), bw: ti.template()):
 
 
 @ti.func
-def unit_update(src: ti.template(), dst: ti.template(), tab: ti.template(), p, r0, c0,
+def unit_update(src: ti.template(), dst: ti.template(), tab: ti.template(), p, colour, I, t, s,
                 omega, bh: ti.template(), bw: ti.template(), rep: ti.template()):
-    """Relax the unit with top-left ``(r0, c0)`` and free pattern ``p``.
+    """Relax unit ``[colour, I, t]`` with free pattern ``p``.
 
-    Reads neighbours from ``src``, writes the relaxed free cells to ``dst``
+    Reads from ``src``, writes the relaxed free cells to ``dst``
     (``u_new = omega * u_exact + (1 - omega) * u_old``, Eq. 8) and returns the
-    largest change.  For red-black methods
-    ``src`` and ``dst`` are one array; Jacobi passes two.
+    largest change.  For red-black methods ``src`` and ``dst`` are one array;
+    Jacobi passes two.
     """
-    _, x = unit_solve(src, tab, p, r0, c0, bh, bw, rep)
+    _, x = unit_solve(src, tab, p, colour, I, t, s, bh, bw, rep)
+    old = src[colour, I, t]
+    new = old
     big = 0.0
     for k in ti.static(range(bh * bw)):
-        a, b = ti.static(k // bw, k % bw)
-        old = src[r0 + a, c0 + b]
-        new = old
         if (p >> k) & 1:
-            new = relax(x[k], old, omega, rep)
-            big = ti.max(big, change(new, old, rep))
-        dst[r0 + a, c0 + b] = new
+            new[k] = relax(x[k], old[k], omega, rep)
+            big = ti.max(big, change(new[k], old[k], rep))
+    dst[colour, I, t] = new
     return big
