@@ -13,7 +13,7 @@ import os
 
 import taichi as ti
 
-from .stencil import unit_update
+from .stencil import FULL, unit_update
 
 #: Unit rows per CPU task: Taichi's default of 512 would put a whole 512^2 grid
 #: on one thread.
@@ -56,9 +56,12 @@ def _row_pass(src: ti.template(), dst: ti.template(), tab: ti.template(), pat: t
             s, lo, hi = unit_row(colour, I, pat.shape[2])
             for t in range(lo, hi):
                 p = ti.cast(pat[colour, I, t], ti.i32)
-                if p != 0:
+                if p == ti.static(FULL[bh * bw]):
                     big = ti.max(big, unit_update(src, dst, tab, p, colour, I, t, s,
-                                                  omega, bh, bw, rep))
+                                                  omega, bh, bw, rep, True))
+                elif p != 0:
+                    big = ti.max(big, unit_update(src, dst, tab, p, colour, I, t, s,
+                                                  omega, bh, bw, rep, False))
             ti.atomic_max(hmax[j], big)
 
 

@@ -23,7 +23,7 @@ from .. import backend
 from .grid import tile
 from .kernels import ROWS_PER_TASK, nd1, nd3, serial_sweeps, unit_row
 from .omega import optimal_omega
-from .stencil import TEMPERATURE, block_table, unit_energy, unit_solve
+from .stencil import FULL, TEMPERATURE, block_table, unit_energy, unit_solve
 
 #: Lanczos steps per kernel launch.
 UNROLL = 4
@@ -44,7 +44,7 @@ class RadiusEstimate:
 @ti.kernel
 def _start(v: nd3, tab: nd3, pat: nd3, beta: nd1, bh: ti.template(), bw: ti.template(),
            serial: ti.template()):
-    """``v = D^-1 1`` on the units of colour 1, zero elsewhere, normalised in the D norm."""
+    """``w_0 = D^-1 1`` on the units of colour 1, zero elsewhere; ``beta[0]`` its D norm."""
     n = ti.static(bh * bw)
     beta[0] = 0.0
     ti.loop_config(block_dim=ROWS_PER_TASK, serialize=serial)
@@ -61,55 +61,54 @@ def _start(v: nd3, tab: nd3, pat: nd3, beta: nd1, bh: ti.template(), bw: ti.temp
                     acc += x[k]               # <D^-1 1, D^-1 1>_D = 1 . D^-1 1
                 v[1, I, t] = x
         ti.atomic_add(beta[0], acc)
-    norm = ti.sqrt(beta[0])
-    ti.loop_config(serialize=serial)
-    for I in range(1, pat.shape[1] - 1):
-        _, lo, hi = unit_row(1, I, pat.shape[2])
-        for t in range(lo, hi):
-            v[1, I, t] /= norm
+    beta[0] = ti.sqrt(beta[0])
+
+
+@ti.func
+def _unit_step(v: ti.template(), tab: ti.template(), p, colour: ti.template(), I, t, s, a, b,
+               bh: ti.template(), bw: ti.template(), full: ti.template()):
+    """Overwrite unit ``[colour, I, t]`` of ``v`` with ``a B w - b w_old`` there (``w`` the
+    other colour's vector, ``w_old`` this one's); return its share of the squared D norm."""
+    _, x = unit_solve(v, tab, p, colour, I, t, s, bh, bw, TEMPERATURE, full)
+    x = a * x - b * v[colour, I, t]      # zero on fixed cells, as both terms are
+    v[colour, I, t] = x
+    return unit_energy(x, p, bh, bw)
 
 
 @ti.kernel
 def _steps(v: nd3, tab: nd3, pat: nd3, beta: nd1, k0: ti.i32, k_end: ti.i32,
            bh: ti.template(), bw: ti.template(), n: ti.template(), serial: ti.template()):
-    """Lanczos steps ``k0 .. k0+n-1`` (those below ``k_end``); ``beta[k+1]`` is step k's.
+    """Lanczos steps ``k0 .. k0+n-1`` (those below ``k_end``; ``k0`` even).
 
-    Step ``k`` holds ``q_k`` on colour ``(k + 1) % 2`` and ``q_(k-1)`` on colour
-    ``k % 2`` of ``v``; it overwrites the latter with
-    ``q_(k+1) = (B q_k - beta_k q_(k-1)) / beta_(k+1)``.
+    ``v`` holds unnormalised Lanczos vectors ``w_j = beta[j] q_j``: before step ``k``,
+    ``w_k`` on colour ``(k + 1) % 2`` and ``w_(k-1)`` on colour ``k % 2``.  Step ``k``
+    overwrites the latter with ``w_(k+1) = B q_k - beta_k q_(k-1)`` and stores its
+    D norm in ``beta[k + 1]``, so no pass divides by a norm.
     """
     for st in ti.static(range(n)):
         k = k0 + st
-        active = k < k_end
-        colour = k % 2
+        colour = ti.static(st % 2)
+        active = k < k_end and beta[k] > 0
+        a, b = 0.0, 0.0
         if active:
+            a = 1.0 / beta[k]
+            if k > 0:
+                b = beta[k] / beta[k - 1]
             beta[k + 1] = 0.0
         ti.loop_config(block_dim=ROWS_PER_TASK, serialize=serial)
         for I in range(1, pat.shape[1] - 1):
             if active:
-                b_k = beta[k]
                 s, lo, hi = unit_row(colour, I, pat.shape[2])
                 acc = 0.0
                 for t in range(lo, hi):
                     p = ti.cast(pat[colour, I, t], ti.i32)
-                    if p != 0:
-                        _, x = unit_solve(v, tab, p, colour, I, t, s, bh, bw, TEMPERATURE)
-                        old = v[colour, I, t]
-                        for m in ti.static(range(bh * bw)):
-                            if (p >> m) & 1:
-                                x[m] -= b_k * old[m]
-                        v[colour, I, t] = x
-                        acc += unit_energy(x, p, bh, bw)
+                    if p == ti.static(FULL[bh * bw]):
+                        acc += _unit_step(v, tab, p, colour, I, t, s, a, b, bh, bw, True)
+                    elif p != 0:
+                        acc += _unit_step(v, tab, p, colour, I, t, s, a, b, bh, bw, False)
                 ti.atomic_add(beta[k + 1], acc)
         if active:
             beta[k + 1] = ti.sqrt(ti.max(beta[k + 1], 0.0))
-        ti.loop_config(block_dim=ROWS_PER_TASK, serialize=serial)
-        for I in range(1, pat.shape[1] - 1):
-            norm = beta[k + 1]
-            if active and norm > 0:
-                _, lo, hi = unit_row(colour, I, pat.shape[2])
-                for t in range(lo, hi):
-                    v[colour, I, t] /= norm
 
 
 def largest_ritz_value(beta):
@@ -173,5 +172,5 @@ def jacobi_radius(scene, method, max_steps=None):
         if done or omega - last_omega < OMEGA_TOL:
             break
         last_omega = omega
-        check = max(16, k // 8)                  # fewer checks as the estimate settles
+        check = max(16, k // 8 // UNROLL * UNROLL)   # fewer checks as the estimate settles; k stays even
     return RadiusEstimate(min(mu, 1.0), k, time.perf_counter() - t0, compile_seconds)

@@ -25,6 +25,8 @@ import taichi as ti
 NEIGHBOURS = ((-1, 0), (1, 0), (0, -1), (0, 1))
 TEMPERATURE, COMPLEMENT, LOG = 0, 1, 2
 CODES = {"temperature": TEMPERATURE, "complement": COMPLEMENT, "log": LOG}
+#: The pattern of a unit of ``n`` cells that are all free.
+FULL = {n: (1 << n) - 1 for n in (1, 2, 4)}
 #: ``log 0`` on the device: any value at or below ``LOG_ZERO / 2`` is zero.
 LOG_ZERO = -1e300
 
@@ -100,20 +102,19 @@ def near(src: ti.template(), colour, I, t, s, d: ti.template()):
 
 @ti.func
 def unit_solve(src: ti.template(), tab: ti.template(), p, colour, I, t, s, bh: ti.template(),
-               bw: ti.template(), rep: ti.template()):
+               bw: ti.template(), rep: ti.template(), full: ti.template()):
     """``(s, x)`` for unit ``[colour, I, t]`` with free pattern ``p``.
 
     ``s`` is the right-hand side of the unit's free cells: the values of their
     neighbours outside the unit and of the fixed cells inside it, read from
     ``src``; ``x = TABLE[p] s`` solves the unit exactly (zero on fixed cells).
-    In log space (``rep == LOG``, ``tab`` the log table) both are logs.  A unit
-    with every cell free -- nearly all of them -- takes a branch whose inverse
-    is compiled in as constants.
+    In log space (``rep == LOG``, ``tab`` the log table) both are logs.  With
+    ``full`` (static) every cell of the unit is free -- nearly all units are --
+    and the code has no branch: the inverse is compiled in as constants.
     """
     n = ti.static(bh * bw)
     zero = ti.static(LOG_ZERO if rep == LOG else 0.0)
-    full = ti.static((1 << n) - 1)
-    inverse = ti.static((log_block_table if rep == LOG else block_table)(bh, bw)[full].tolist())
+    inverse = ti.static((log_block_table if rep == LOG else block_table)(bh, bw)[-1].tolist())
     rhs = ti.Vector([zero] * n)
     x = ti.Vector([zero] * n)
     for d in ti.static(range(4)):
@@ -123,7 +124,7 @@ def unit_solve(src: ti.template(), tab: ti.template(), p, colour, I, t, s, bh: t
             ra, cb = ti.static(a + NEIGHBOURS[d][0], b + NEIGHBOURS[d][1])
             if ti.static(not (0 <= ra < bh and 0 <= cb < bw)):
                 rhs[k] = _plus(rhs[k], side[ti.static((ra % bh) * bw + cb % bw)], rep)
-    if p == full:
+    if ti.static(full):
         for k in ti.static(range(n)):
             for m in ti.static(range(n)):
                 x[k] = _plus(x[k], _times(ti.static(inverse[k][m]), rhs[m], rep), rep)
@@ -203,20 +204,24 @@ def unit_energy(x, p, bh: ti.template(), bw: ti.template()):
 
 @ti.func
 def unit_update(src: ti.template(), dst: ti.template(), tab: ti.template(), p, colour, I, t, s,
-                omega, bh: ti.template(), bw: ti.template(), rep: ti.template()):
-    """Relax unit ``[colour, I, t]`` with free pattern ``p``.
+                omega, bh: ti.template(), bw: ti.template(), rep: ti.template(),
+                full: ti.template()):
+    """Relax unit ``[colour, I, t]`` with free pattern ``p`` (``full``: see :func:`unit_solve`).
 
     Reads from ``src``, writes the relaxed free cells to ``dst``
     (``u_new = omega * u_exact + (1 - omega) * u_old``, Eq. 8) and returns the
     largest change.  For red-black methods ``src`` and ``dst`` are one array;
     Jacobi passes two.
     """
-    _, x = unit_solve(src, tab, p, colour, I, t, s, bh, bw, rep)
+    _, x = unit_solve(src, tab, p, colour, I, t, s, bh, bw, rep, full)
     old = src[colour, I, t]
     new = old
     big = 0.0
     for k in ti.static(range(bh * bw)):
-        if (p >> k) & 1:
+        free = 1
+        if ti.static(not full):
+            free = (p >> k) & 1
+        if free:
             new[k] = relax(x[k], old[k], omega, rep)
             big = ti.max(big, change(new[k], old[k], rep))
     dst[colour, I, t] = new
