@@ -51,11 +51,12 @@ def sweeps_only(scene, m, done, repeats):
     hmax = ti.ndarray(ti.f64, shape=driver.CHECK)
     state = ti.ndarray(ti.i32, shape=2)
     serial = kernels.serial_sweeps("cpu", grid.values.size)
+    segments = kernels.segments_per_row("cpu", *grid.pattern.shape[1:], serial)
 
     def go():
         state.from_numpy(np.array([int(done), 0], dtype=np.int32))
         for it0 in range(0, ITERS, driver.UNROLL):
-            kernels.sweep(u, v, tab, pat, hmax, state, it0, ITERS, it0 % driver.CHECK, 1.9, 0.0,
+            kernels.sweep(u, v, tab, pat, hmax, state, it0, ITERS, it0 % driver.CHECK, 1.9, 0.0, segments,
                           bh, bw, driver.UNROLL, m.jacobi, serial, 0)
     go()
     return median_time(go, repeats)

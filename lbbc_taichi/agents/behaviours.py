@@ -146,11 +146,11 @@ def follow_wall(kind: ti.template(), cost: ti.template(), st: ti.template(), fs:
 
 @ti.func
 def find_slope(kind: ti.template(), cost: ti.template(), st: ti.template(), fs: ti.template(),
-               clear: ti.template(), paths: ti.template(), i, turn_prob):
-    """Turn toward a colder neighbour if there is one; else wander, hoping to meet a slope."""
+               clear: ti.template(), paths: ti.template(), i, turn_prob, d, slope):
+    """Turn toward a colder neighbour if there is one (``slope``: the coldest neighbour ``d``
+    is colder than here and than any ground reached); else wander, hoping to meet a slope."""
     r, c = st[i, ROW], st[i, COL]
-    d, v = coldest(kind, cost, r, c)
-    if d >= 0 and v < cost[r, c] and v < fs[i, BEST]:
+    if slope:
         move(kind, cost, st, fs, clear, paths, i, d)
         st[i, BEHAVIOUR] = KEEP_FORWARD
     else:
@@ -178,17 +178,18 @@ def lbbc_step(kind: ti.template(), cost: ti.template(), st: ti.template(), fs: t
     A wall ahead hands over to avoid-obstacle only when no neighbour leads to colder
     ground; otherwise find-slope simply turns toward that neighbour.
     """
-    r, c = st[i, ROW], st[i, COL]
-    h = st[i, HEAD]
-    blocked = not can_move(kind, r, c, h)
-    d, v = coldest(kind, cost, r, c)
-    slope = d >= 0 and v < ti.min(cost[r, c], fs[i, BEST])
     if st[i, BEHAVIOUR] == FOLLOW_WALL:
         follow_wall(kind, cost, st, fs, clear, paths, i)
-    elif blocked and not slope:
-        avoid_obstacle(kind, cost, st, fs, clear, paths, i, follow_steps)
-    elif not blocked and colder_ahead(cost, st, fs, i, r, c, h):
-        move(kind, cost, st, fs, clear, paths, i, h)              # keep-forward
-        st[i, BEHAVIOUR] = KEEP_FORWARD
     else:
-        find_slope(kind, cost, st, fs, clear, paths, i, turn_prob)
+        r, c = st[i, ROW], st[i, COL]
+        h = st[i, HEAD]
+        blocked = not can_move(kind, r, c, h)
+        d, v = coldest(kind, cost, r, c)
+        slope = d >= 0 and v < ti.min(cost[r, c], fs[i, BEST])
+        if blocked and not slope:
+            avoid_obstacle(kind, cost, st, fs, clear, paths, i, follow_steps)
+        elif not blocked and colder_ahead(cost, st, fs, i, r, c, h):
+            move(kind, cost, st, fs, clear, paths, i, h)              # keep-forward
+            st[i, BEHAVIOUR] = KEEP_FORWARD
+        else:
+            find_slope(kind, cost, st, fs, clear, paths, i, turn_prob, d, slope)

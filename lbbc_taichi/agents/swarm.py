@@ -99,13 +99,14 @@ def _advance(kind: nd2, cost: nd2, clear: nd2, st: nd2, fs: nd2, paths: nd2, mov
              controller: ti.template()):
     for i in range(st.shape[0]):
         for _ in range(budget):
-            if st[i, STATUS] == MOVING:
-                if st[i, STEPS] >= max_steps:
-                    st[i, STATUS] = TIMEOUT
-                elif ti.static(controller == "descent"):
-                    descent_step(kind, cost, st, fs, clear, paths, i)
-                else:
-                    lbbc_step(kind, cost, st, fs, clear, paths, i, follow_steps, turn_prob)
+            if st[i, STATUS] != MOVING:
+                break
+            if st[i, STEPS] >= max_steps:
+                st[i, STATUS] = TIMEOUT
+            elif ti.static(controller == "descent"):
+                descent_step(kind, cost, st, fs, clear, paths, i)
+            else:
+                lbbc_step(kind, cost, st, fs, clear, paths, i, follow_steps, turn_prob)
         if st[i, STATUS] == MOVING:
             moving[0] += 1
 

@@ -66,10 +66,11 @@ def run(scene, method, omega, tol, max_iter, initial=None, progress=None,
     hmax = ti.ndarray(fdt, shape=CHECK)
     state = ti.ndarray(ti.i32, shape=2)
     serial = kernels.serial_sweeps(arch, grid.values.size)
+    segments = kernels.segments_per_row(arch, *grid.pattern.shape[1:], serial)
 
     def launch(it0, chunk_start, it_end):
         kernels.sweep(u, v, tab, pat, hmax, state, it0, it_end, it0 - chunk_start, omega, tol,
-                      bh, bw, UNROLL, method.jacobi, serial, rep)
+                      segments, bh, bw, UNROLL, method.jacobi, serial, rep)
 
     t0 = time.perf_counter()
     state.from_numpy(np.array([1, 0], dtype=np.int32))     # done: compiles, changes nothing

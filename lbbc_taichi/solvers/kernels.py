@@ -15,20 +15,34 @@ import taichi as ti
 
 from .stencil import FULL, unit_update
 
-#: Unit rows per CPU task: Taichi's default of 512 would put a whole 512^2 grid
-#: on one thread.
-ROWS_PER_TASK = 4
+#: Taichi 1.7.4's CPU backend runs a parallel loop of ``n`` iterations on at most
+#: ``n // 512`` threads (a loop over the 256 unit rows of a 512^2 grid ran on one), so the
+#: sweeps loop over row segments, enough to give each thread 512.
+ITERATIONS_PER_THREAD = 512
+#: Units per segment on the other backends, where each iteration is one GPU thread.
+UNITS_PER_SEGMENT = 16
 
 #: On the CPU backend, grids with fewer cells than this sweep on one thread.  Taichi 1.7.4
-#: spends about 100 us starting each parallel loop here (2 threads; 200 us for a kernel of
-#: two 128-row loops against 23 us serialized), and on this 2-thread machine two threads
-#: sweep no faster than one up to 1024^2 (bench/results/profile.md).
+#: spends 100-200 us starting each parallel loop here (2 threads), and on this 2-thread
+#: machine two threads sweep no faster than one up to 1024^2 (bench/results/profile.md).
 SERIAL_CELLS = 1_500_000 if (os.cpu_count() or 1) <= 2 else 65_536
 
 
 def serial_sweeps(arch, cells):
     """Whether a sweep over ``cells`` cells runs its loops serialized."""
     return arch == "cpu" and cells < SERIAL_CELLS
+
+
+def segments_per_row(arch, rows, width, serial):
+    """How many segments the loops cut each of ``rows`` unit rows of ``width`` into: one
+    when ``serial``, else a power of two (a compile-time constant: few variants)."""
+    if serial:
+        return 1
+    if arch == "cpu":
+        want = -(-ITERATIONS_PER_THREAD * (os.cpu_count() or 1) // rows)
+    else:
+        want = width // UNITS_PER_SEGMENT
+    return 1 << (min(max(want, 1), width) - 1).bit_length()
 
 
 nd1 = ti.types.ndarray(ndim=1)
@@ -44,30 +58,56 @@ def unit_row(colour, I, width):
 
 
 @ti.func
-def _row_pass(src: ti.template(), dst: ti.template(), tab: ti.template(), pat: ti.template(),
-              hmax: ti.template(), state: ti.template(), j, active,
-              omega, colour: ti.template(), bh: ti.template(), bw: ti.template(),
-              serial: ti.template(), rep: ti.template()):
-    """Relax the units of one colour row by row, in parallel unless ``serial``."""
-    ti.loop_config(block_dim=ROWS_PER_TASK, serialize=serial)
-    for I in range(1, pat.shape[1] - 1):
-        if state[0] == 0 and active:
-            big = 0.0
-            s, lo, hi = unit_row(colour, I, pat.shape[2])
-            for t in range(lo, hi):
-                p = ti.cast(pat[colour, I, t], ti.i32)
-                if p == ti.static(FULL[bh * bw]):
-                    big = ti.max(big, unit_update(src, dst, tab, p, colour, I, t, s,
-                                                  omega, bh, bw, rep, True))
-                elif p != 0:
-                    big = ti.max(big, unit_update(src, dst, tab, p, colour, I, t, s,
-                                                  omega, bh, bw, rep, False))
-            ti.atomic_max(hmax[j], big)
+def unit_segment(colour, q, segments, width):
+    """``(I, s, lo, hi)`` of iteration ``q`` of a loop over ``segments`` segments per row:
+    the units ``lo <= t < hi`` of unit row ``I`` (see :func:`unit_row`)."""
+    I = 1 + q // segments
+    k = q % segments
+    s, lo, hi = unit_row(colour, I, width)
+    return I, s, lo + (hi - lo) * k // segments, lo + (hi - lo) * (k + 1) // segments
+
+
+@ti.func
+def _relax_units(src: ti.template(), dst: ti.template(), tab: ti.template(), pat: ti.template(),
+                 hmax: ti.template(), j, omega, colour: ti.template(), I, s, lo, hi,
+                 bh: ti.template(), bw: ti.template(), rep: ti.template()):
+    """Relax units ``lo <= t < hi`` of unit row ``I`` of ``colour``; fold their largest
+    change into ``hmax[j]``."""
+    big = 0.0
+    for t in range(lo, hi):
+        p = ti.cast(pat[colour, I, t], ti.i32)
+        if p == ti.static(FULL[bh * bw]):
+            big = ti.max(big, unit_update(src, dst, tab, p, colour, I, t, s, omega, bh, bw, rep, True))
+        elif p != 0:
+            big = ti.max(big, unit_update(src, dst, tab, p, colour, I, t, s, omega, bh, bw, rep, False))
+    ti.atomic_max(hmax[j], big)
+
+
+@ti.func
+def _colour_pass(src: ti.template(), dst: ti.template(), tab: ti.template(), pat: ti.template(),
+                 hmax: ti.template(), state: ti.template(), j, active,
+                 omega, colour: ti.template(), bh: ti.template(), bw: ti.template(),
+                 segments: ti.template(), serial: ti.template(), rep: ti.template()):
+    """Relax the units of one colour, a row (or ``segments`` pieces of one) per loop
+    iteration, in parallel unless ``serial``.  (The plain loop over rows is kept for one
+    segment: it sweeps a quarter faster than the segment loop with one segment.)"""
+    if ti.static(segments == 1):
+        ti.loop_config(serialize=serial)
+        for I in range(1, pat.shape[1] - 1):
+            if state[0] == 0 and active:
+                s, lo, hi = unit_row(colour, I, pat.shape[2])
+                _relax_units(src, dst, tab, pat, hmax, j, omega, colour, I, s, lo, hi, bh, bw, rep)
+    else:
+        ti.loop_config(serialize=serial)
+        for q in range((pat.shape[1] - 2) * segments):
+            if state[0] == 0 and active:
+                I, s, lo, hi = unit_segment(colour, q, segments, pat.shape[2])
+                _relax_units(src, dst, tab, pat, hmax, j, omega, colour, I, s, lo, hi, bh, bw, rep)
 
 
 @ti.kernel
 def sweep(u: nd3, v: nd3, tab: nd3, pat: nd3, hmax: nd1, state: nd1,
-          it0: ti.i32, it_end: ti.i32, j0: ti.i32, omega: float, tol: float,
+          it0: ti.i32, it_end: ti.i32, j0: ti.i32, omega: float, tol: float, segments: ti.template(),
           bh: ti.template(), bw: ti.template(), n: ti.template(), jacobi: ti.template(),
           serial: ti.template(), rep: ti.template()):
     """Run iterations ``it0 .. it0+n-1`` (those below ``it_end``) unless already done.
@@ -82,11 +122,11 @@ def sweep(u: nd3, v: nd3, tab: nd3, pat: nd3, hmax: nd1, state: nd1,
             hmax[j0 + s] = 0.0
         for colour in ti.static(range(2)):
             if ti.static(not jacobi):
-                _row_pass(u, u, tab, pat, hmax, state, j0 + s, active, omega, colour, bh, bw, serial, rep)
+                _colour_pass(u, u, tab, pat, hmax, state, j0 + s, active, omega, colour, bh, bw, segments, serial, rep)
             elif ti.static(s % 2 == 0):
-                _row_pass(u, v, tab, pat, hmax, state, j0 + s, active, omega, colour, bh, bw, serial, rep)
+                _colour_pass(u, v, tab, pat, hmax, state, j0 + s, active, omega, colour, bh, bw, segments, serial, rep)
             else:
-                _row_pass(v, u, tab, pat, hmax, state, j0 + s, active, omega, colour, bh, bw, serial, rep)
+                _colour_pass(v, u, tab, pat, hmax, state, j0 + s, active, omega, colour, bh, bw, segments, serial, rep)
         if state[0] == 0 and active:
             if hmax[j0 + s] < tol:
                 state[0] = 1

@@ -21,7 +21,7 @@ import taichi as ti
 
 from .. import backend
 from .grid import tile
-from .kernels import ROWS_PER_TASK, nd1, nd3, serial_sweeps, unit_row
+from .kernels import nd1, nd3, segments_per_row, serial_sweeps, unit_row, unit_segment
 from .omega import optimal_omega
 from .stencil import FULL, TEMPERATURE, block_table, unit_energy, unit_solve
 
@@ -42,14 +42,14 @@ class RadiusEstimate:
 
 
 @ti.kernel
-def _start(v: nd3, tab: nd3, pat: nd3, beta: nd1, bh: ti.template(), bw: ti.template(),
-           serial: ti.template()):
+def _start(v: nd3, tab: nd3, pat: nd3, beta: nd1, segments: ti.template(), bh: ti.template(),
+           bw: ti.template(), serial: ti.template()):
     """``w_0 = D^-1 1`` on the units of colour 1, zero elsewhere; ``beta[0]`` its D norm."""
     n = ti.static(bh * bw)
     beta[0] = 0.0
-    ti.loop_config(block_dim=ROWS_PER_TASK, serialize=serial)
-    for I in range(1, pat.shape[1] - 1):
-        _, lo, hi = unit_row(1, I, pat.shape[2])
+    ti.loop_config(serialize=serial)
+    for q in range((pat.shape[1] - 2) * segments):
+        I, _, lo, hi = unit_segment(1, q, segments, pat.shape[2])
         acc = 0.0
         for t in range(lo, hi):
             p = ti.cast(pat[1, I, t], ti.i32)
@@ -75,8 +75,22 @@ def _unit_step(v: ti.template(), tab: ti.template(), p, colour: ti.template(), I
     return unit_energy(x, p, bh, bw)
 
 
+@ti.func
+def _step_units(v: ti.template(), tab: ti.template(), pat: ti.template(), beta: ti.template(), k,
+                a, b, colour: ti.template(), I, s, lo, hi, bh: ti.template(), bw: ti.template()):
+    """Step ``k`` on units ``lo <= t < hi`` of unit row ``I``; add their norm to ``beta[k + 1]``."""
+    acc = 0.0
+    for t in range(lo, hi):
+        p = ti.cast(pat[colour, I, t], ti.i32)
+        if p == ti.static(FULL[bh * bw]):
+            acc += _unit_step(v, tab, p, colour, I, t, s, a, b, bh, bw, True)
+        elif p != 0:
+            acc += _unit_step(v, tab, p, colour, I, t, s, a, b, bh, bw, False)
+    ti.atomic_add(beta[k + 1], acc)
+
+
 @ti.kernel
-def _steps(v: nd3, tab: nd3, pat: nd3, beta: nd1, k0: ti.i32, k_end: ti.i32,
+def _steps(v: nd3, tab: nd3, pat: nd3, beta: nd1, k0: ti.i32, k_end: ti.i32, segments: ti.template(),
            bh: ti.template(), bw: ti.template(), n: ti.template(), serial: ti.template()):
     """Lanczos steps ``k0 .. k0+n-1`` (those below ``k_end``; ``k0`` even).
 
@@ -95,18 +109,18 @@ def _steps(v: nd3, tab: nd3, pat: nd3, beta: nd1, k0: ti.i32, k_end: ti.i32,
             if k > 0:
                 b = beta[k] / beta[k - 1]
             beta[k + 1] = 0.0
-        ti.loop_config(block_dim=ROWS_PER_TASK, serialize=serial)
-        for I in range(1, pat.shape[1] - 1):
-            if active:
-                s, lo, hi = unit_row(colour, I, pat.shape[2])
-                acc = 0.0
-                for t in range(lo, hi):
-                    p = ti.cast(pat[colour, I, t], ti.i32)
-                    if p == ti.static(FULL[bh * bw]):
-                        acc += _unit_step(v, tab, p, colour, I, t, s, a, b, bh, bw, True)
-                    elif p != 0:
-                        acc += _unit_step(v, tab, p, colour, I, t, s, a, b, bh, bw, False)
-                ti.atomic_add(beta[k + 1], acc)
+        if ti.static(segments == 1):                  # as in kernels._colour_pass
+            ti.loop_config(serialize=serial)
+            for I in range(1, pat.shape[1] - 1):
+                if active:
+                    s, lo, hi = unit_row(colour, I, pat.shape[2])
+                    _step_units(v, tab, pat, beta, k, a, b, colour, I, s, lo, hi, bh, bw)
+        else:
+            ti.loop_config(serialize=serial)
+            for q in range((pat.shape[1] - 2) * segments):
+                if active:
+                    I, s, lo, hi = unit_segment(colour, q, segments, pat.shape[2])
+                    _step_units(v, tab, pat, beta, k, a, b, colour, I, s, lo, hi, bh, bw)
         if active:
             beta[k + 1] = ti.sqrt(ti.max(beta[k + 1], 0.0))
 
@@ -150,18 +164,20 @@ def jacobi_radius(scene, method, max_steps=None):
     beta = ti.ndarray(fdt, shape=max_steps + 1)
 
     t0 = time.perf_counter()
-    serial = serial_sweeps(backend.current()[0], grid.values.size)
-    _steps(v, tab, pat, beta, 0, 0, bh, bw, UNROLL, serial)   # compiles, changes nothing
+    arch = backend.current()[0]
+    serial = serial_sweeps(arch, grid.values.size)
+    segments = segments_per_row(arch, *grid.pattern.shape[1:], serial)
+    _steps(v, tab, pat, beta, 0, 0, segments, bh, bw, UNROLL, serial)   # compiles, changes nothing
     ti.sync()
     compile_seconds = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    _start(v, tab, pat, beta, bh, bw, serial)
+    _start(v, tab, pat, beta, segments, bh, bw, serial)
     k, mu, last_omega, check = 0, 0.0, 1.0, 16
     while k < max_steps:
         stop = min(k + check, max_steps)
         for k0 in range(k, stop, UNROLL):
-            _steps(v, tab, pat, beta, k0, stop, bh, bw, UNROLL, serial)
+            _steps(v, tab, pat, beta, k0, stop, segments, bh, bw, UNROLL, serial)
         b = beta.to_numpy()[1:stop + 1].astype(np.float64)
         k = stop
         done = not np.all(b > 1e-12)              # an invariant subspace: the Ritz values are exact
