@@ -16,7 +16,7 @@ from ..scene import WALL
 from ..representation import descent_key
 from .behaviours import (BEST, CLEAR, COL, HEAD, LENGTH, MOVING, N_FLOAT, N_INT, REACHED, RNG, ROW,
                          STATUS, STATUS_NAMES, STEPS, TIMEOUT, TURNS, UNREACHABLE, coldest,
-                         descent_step, lbbc_step)
+                         descent_step, lbbc_step, legal_moves, load_agent, store_agent)
 from .regions import clearance, label_regions
 
 CONTROLLERS = ("lbbc", "descent")
@@ -94,30 +94,32 @@ class PlanResult:
 
 
 @ti.kernel
-def _advance(kind: nd2, cost: nd2, clear: nd2, st: nd2, fs: nd2, paths: nd2, moving: nd1,
+def _advance(kind: nd2, moves: nd2, cost: nd2, clear: nd2, st: nd2, fs: nd2, paths: nd2, moving: nd1,
              budget: ti.i32, max_steps: ti.i32, follow_steps: ti.i32, turn_prob: ti.f32,
              controller: ti.template()):
     for i in range(st.shape[0]):
+        a = load_agent(st, fs, i)
         for _ in range(budget):
-            if st[i, STATUS] != MOVING:
+            if a.status != MOVING:
                 break
-            if st[i, STEPS] >= max_steps:
-                st[i, STATUS] = TIMEOUT
+            if a.steps >= max_steps:
+                a.status = TIMEOUT
             elif ti.static(controller == "descent"):
-                descent_step(kind, cost, st, fs, clear, paths, i)
+                descent_step(kind, moves, cost, a, clear, paths, i)
             else:
-                lbbc_step(kind, cost, st, fs, clear, paths, i, follow_steps, turn_prob)
-        if st[i, STATUS] == MOVING:
+                lbbc_step(kind, moves, cost, a, clear, paths, i, follow_steps, turn_prob)
+        store_agent(st, fs, i, a)
+        if a.status == MOVING:
             moving[0] += 1
 
 
 @ti.kernel
-def _start(kind: nd2, cost: nd2, st: nd2, paths: nd2):
+def _start(moves: nd2, cost: nd2, st: nd2, paths: nd2):
     for i in range(st.shape[0]):
         r, c = st[i, ROW], st[i, COL]
-        d, _v = coldest(kind, cost, r, c)
+        d, _v = coldest(moves, cost, r, c)
         st[i, HEAD] = ti.max(d, 0)                      # face the coldest neighbour
-        paths[i, 0] = r * kind.shape[1] + c
+        paths[i, 0] = r * moves.shape[1] + c
 
 
 def _seed_states(n, seed):
@@ -200,18 +202,20 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
         fs[:n, BEST] = cost[starts[:, 0], starts[:, 1]]
     buf_len = p.max_steps + 1 if record_paths else 1
     k_nd = backend.to_device(np.ascontiguousarray(scene.kind), ti.u8)
+    m_nd = ti.ndarray(ti.u8, shape=scene.shape)
+    legal_moves(k_nd, m_nd)
     c_nd, cl_nd = backend.to_device(cost, ti.f64), backend.to_device(clear_map, ti.f64)
     st_nd, fs_nd = backend.to_device(st, ti.i32), backend.to_device(fs, ti.f64)
     paths = ti.ndarray(ti.i32, shape=(max(n, 1), buf_len))
     moving = ti.ndarray(ti.i32, shape=1)
-    _start(k_nd, c_nd, st_nd, paths)
+    _start(m_nd, c_nd, st_nd, paths)
     ti.sync()
     setup = time.perf_counter() - t0
     t0 = time.perf_counter()
     launches = 0
     while launches * CHUNK < p.max_steps + 1:
         moving.fill(0)
-        _advance(k_nd, c_nd, cl_nd, st_nd, fs_nd, paths, moving, CHUNK, p.max_steps,
+        _advance(k_nd, m_nd, c_nd, cl_nd, st_nd, fs_nd, paths, moving, CHUNK, p.max_steps,
                  p.follow_steps, p.turn_prob, controller)
         launches += 1
         if moving.to_numpy()[0] == 0:

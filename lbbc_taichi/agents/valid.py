@@ -12,7 +12,7 @@ import taichi as ti
 from .. import backend
 from ..representation import descent_key
 from ..scene import FREE, GOAL
-from .behaviours import coldest, d_col, d_row
+from .behaviours import coldest, d_col, d_row, legal_moves
 from .regions import label_regions
 
 nd1 = ti.types.ndarray(ndim=1)
@@ -20,12 +20,12 @@ nd2 = ti.types.ndarray(ndim=2)
 
 
 @ti.kernel
-def _successors(kind: nd2, cost: nd2, succ: nd1):
+def _successors(kind: nd2, moves: nd2, cost: nd2, succ: nd1):
     w = kind.shape[1]
     for r, c in kind:
         nxt = r * w + c
         if kind[r, c] == FREE:
-            d, v = coldest(kind, cost, r, c)
+            d, v = coldest(moves, cost, r, c)
             if d >= 0 and v < cost[r, c]:
                 nxt = (r + d_row(d)) * w + c + d_col(d)
         succ[r * w + c] = nxt
@@ -44,10 +44,12 @@ def descent_ends(scene, field, representation="temperature"):
                                      getattr(field, "representation", representation)),
                          posinf=1e300, neginf=-1e300)
     kind = backend.to_device(np.ascontiguousarray(scene.kind), ti.u8)
+    moves = ti.ndarray(ti.u8, shape=scene.shape)
+    legal_moves(kind, moves)
     c = backend.to_device(np.ascontiguousarray(cost), ti.f64)
     a = ti.ndarray(ti.i32, shape=scene.kind.size)
     b = ti.ndarray(ti.i32, shape=scene.kind.size)
-    _successors(kind, c, a)
+    _successors(kind, moves, c, a)
     for _ in range(max(1, int(np.ceil(np.log2(scene.kind.size))))):
         _double(a, b)
         a, b = b, a
