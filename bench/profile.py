@@ -55,9 +55,10 @@ def sweeps_only(scene, m, done, repeats):
 
     def go():
         state.from_numpy(np.array([int(done), 0], dtype=np.int32))
-        for it0 in range(0, ITERS, driver.UNROLL):
-            kernels.sweep(u, v, tab, pat, hmax, state, it0, ITERS, it0 % driver.CHECK, 1.9, 0.0, segments,
-                          bh, bw, driver.UNROLL, m.jacobi, serial, 0)
+        per_launch = driver.CHECK if serial else kernels.PARALLEL_UNROLL
+        for it0 in range(0, ITERS, per_launch):
+            kernels.sweep(u, v, tab, pat, hmax, state, it0, ITERS, it0 % driver.CHECK, 1.9, 0.0,
+                          per_launch, segments, bh, bw, m.jacobi, serial, 0)
     go()
     return median_time(go, repeats)
 

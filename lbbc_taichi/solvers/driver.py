@@ -16,9 +16,9 @@ from . import kernels
 from .grid import tile
 from .stencil import CODES, LOG_ZERO, block_table, log_block_table
 
-#: Iterations per kernel launch (unrolled in the kernel; even, for Jacobi).
-UNROLL = 4
 #: Iterations between read-backs of the convergence state; the history buffer holds as many.
+#: A serial sweep runs them in one launch; a parallel one in launches of
+#: ``kernels.PARALLEL_UNROLL``.
 CHECK = 32
 
 
@@ -68,9 +68,11 @@ def run(scene, method, omega, tol, max_iter, initial=None, progress=None,
     serial = kernels.serial_sweeps(arch, grid.values.size)
     segments = kernels.segments_per_row(arch, *grid.pattern.shape[1:], serial)
 
+    per_launch = CHECK if serial else kernels.PARALLEL_UNROLL
+
     def launch(it0, chunk_start, it_end):
         kernels.sweep(u, v, tab, pat, hmax, state, it0, it_end, it0 - chunk_start, omega, tol,
-                      segments, bh, bw, UNROLL, method.jacobi, serial, rep)
+                      per_launch, segments, bh, bw, method.jacobi, serial, rep)
 
     t0 = time.perf_counter()
     state.from_numpy(np.array([1, 0], dtype=np.int32))     # done: compiles, changes nothing
@@ -82,7 +84,7 @@ def run(scene, method, omega, tol, max_iter, initial=None, progress=None,
     history, done, it = [], False, 0
     while it < max_iter and not done:
         stop = min(it + CHECK, max_iter)
-        for it0 in range(it, stop, UNROLL):
+        for it0 in range(it, stop, per_launch):
             launch(it0, it, stop)
         st = state.to_numpy()
         done = bool(st[0])

@@ -19,6 +19,8 @@ from .stencil import FULL, unit_update
 #: ``n // 512`` threads (a loop over the 256 unit rows of a 512^2 grid ran on one), so the
 #: sweeps loop over row segments, enough to give each thread 512.
 ITERATIONS_PER_THREAD = 512
+#: Iterations per launch of a parallel sweep (unrolled in the kernel; even, for Jacobi).
+PARALLEL_UNROLL = 4
 #: Units per segment on the other backends, where each iteration is one GPU thread.
 UNITS_PER_SEGMENT = 16
 
@@ -87,47 +89,65 @@ def _relax_units(src: ti.template(), dst: ti.template(), tab: ti.template(), pat
 def _colour_pass(src: ti.template(), dst: ti.template(), tab: ti.template(), pat: ti.template(),
                  hmax: ti.template(), state: ti.template(), j, active,
                  omega, colour: ti.template(), bh: ti.template(), bw: ti.template(),
-                 segments: ti.template(), serial: ti.template(), rep: ti.template()):
+                 segments: ti.template(), rep: ti.template()):
     """Relax the units of one colour, a row (or ``segments`` pieces of one) per loop
-    iteration, in parallel unless ``serial``.  (The plain loop over rows is kept for one
-    segment: it sweeps a quarter faster than the segment loop with one segment.)"""
+    iteration: a parallel loop at the kernel's top level, an inner loop in a serial
+    kernel.  (The plain loop over rows is kept for one segment: it sweeps a quarter
+    faster than the segment loop with one segment.)"""
     if ti.static(segments == 1):
-        ti.loop_config(serialize=serial)
         for I in range(1, pat.shape[1] - 1):
             if state[0] == 0 and active:
                 s, lo, hi = unit_row(colour, I, pat.shape[2])
                 _relax_units(src, dst, tab, pat, hmax, j, omega, colour, I, s, lo, hi, bh, bw, rep)
     else:
-        ti.loop_config(serialize=serial)
         for q in range((pat.shape[1] - 2) * segments):
             if state[0] == 0 and active:
                 I, s, lo, hi = unit_segment(colour, q, segments, pat.shape[2])
                 _relax_units(src, dst, tab, pat, hmax, j, omega, colour, I, s, lo, hi, bh, bw, rep)
 
 
+@ti.func
+def _iteration(u: ti.template(), v: ti.template(), tab: ti.template(), pat: ti.template(),
+               hmax: ti.template(), state: ti.template(), it, it_end, j, omega, tol,
+               forward, segments: ti.template(), bh: ti.template(), bw: ti.template(),
+               jacobi: ti.template(), rep: ti.template()):
+    """Iteration ``it`` (if below ``it_end`` and not done), its largest change into
+    ``hmax[j]``.  Jacobi reads ``u`` and writes ``v`` when ``forward``, else the reverse."""
+    active = it < it_end
+    if state[0] == 0 and active:
+        hmax[j] = 0.0
+    for colour in ti.static(range(2)):
+        if ti.static(not jacobi):
+            _colour_pass(u, u, tab, pat, hmax, state, j, active, omega, colour, bh, bw, segments, rep)
+        elif forward:
+            _colour_pass(u, v, tab, pat, hmax, state, j, active, omega, colour, bh, bw, segments, rep)
+        else:
+            _colour_pass(v, u, tab, pat, hmax, state, j, active, omega, colour, bh, bw, segments, rep)
+    if state[0] == 0 and active:
+        if hmax[j] < tol:
+            state[0] = 1
+            state[1] = it + 1
+
+
 @ti.kernel
 def sweep(u: nd3, v: nd3, tab: nd3, pat: nd3, hmax: nd1, state: nd1,
-          it0: ti.i32, it_end: ti.i32, j0: ti.i32, omega: float, tol: float, segments: ti.template(),
-          bh: ti.template(), bw: ti.template(), n: ti.template(), jacobi: ti.template(),
+          it0: ti.i32, it_end: ti.i32, j0: ti.i32, omega: float, tol: float, n: ti.i32,
+          segments: ti.template(), bh: ti.template(), bw: ti.template(), jacobi: ti.template(),
           serial: ti.template(), rep: ti.template()):
     """Run iterations ``it0 .. it0+n-1`` (those below ``it_end``) unless already done.
 
     Iteration ``it0 + s`` records its largest change into ``hmax[j0 + s]``.  Jacobi
     reads ``u`` and writes ``v`` on even iterations and the other way on odd ones
-    (``it0`` must be even).
+    (``it0`` must be even).  ``serial``: one serial loop over the iterations (the code
+    of one iteration, compiled once); else ``PARALLEL_UNROLL`` (``n``) iterations
+    unrolled, each colour one parallel loop.
     """
-    for s in ti.static(range(n)):
-        active = it0 + s < it_end
-        if state[0] == 0 and active:
-            hmax[j0 + s] = 0.0
-        for colour in ti.static(range(2)):
-            if ti.static(not jacobi):
-                _colour_pass(u, u, tab, pat, hmax, state, j0 + s, active, omega, colour, bh, bw, segments, serial, rep)
-            elif ti.static(s % 2 == 0):
-                _colour_pass(u, v, tab, pat, hmax, state, j0 + s, active, omega, colour, bh, bw, segments, serial, rep)
-            else:
-                _colour_pass(v, u, tab, pat, hmax, state, j0 + s, active, omega, colour, bh, bw, segments, serial, rep)
-        if state[0] == 0 and active:
-            if hmax[j0 + s] < tol:
-                state[0] = 1
-                state[1] = it0 + s + 1
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+        for s in range(n):
+            _iteration(u, v, tab, pat, hmax, state, it0 + s, it_end, j0 + s, omega, tol,
+                       s % 2 == 0, segments, bh, bw, jacobi, rep)
+    else:
+        for s in ti.static(range(PARALLEL_UNROLL)):
+            _iteration(u, v, tab, pat, hmax, state, it0 + s, it_end, j0 + s, omega, tol,
+                       s % 2 == 0, segments, bh, bw, jacobi, rep)

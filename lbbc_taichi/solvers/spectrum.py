@@ -21,12 +21,11 @@ import taichi as ti
 
 from .. import backend
 from .grid import tile
-from .kernels import nd1, nd3, segments_per_row, serial_sweeps, unit_row, unit_segment
+from .kernels import (PARALLEL_UNROLL, nd1, nd3, segments_per_row, serial_sweeps, unit_row,
+                      unit_segment)
 from .omega import optimal_omega
 from .stencil import FULL, TEMPERATURE, block_table, unit_energy, unit_solve
 
-#: Lanczos steps per kernel launch.
-UNROLL = 4
 #: Stop when the implied optimal omega moved by less than this since the last check.
 OMEGA_TOL = 2e-4
 
@@ -89,40 +88,51 @@ def _step_units(v: ti.template(), tab: ti.template(), pat: ti.template(), beta: 
     ti.atomic_add(beta[k + 1], acc)
 
 
+@ti.func
+def _step(v: ti.template(), tab: ti.template(), pat: ti.template(), beta: ti.template(), k, k_end,
+          colour: ti.template(), segments: ti.template(), bh: ti.template(), bw: ti.template()):
+    """Lanczos step ``k`` (on colour ``k % 2``) unless ``k >= k_end`` or the last vector was 0."""
+    active = k < k_end and beta[k] > 0
+    a, b = 0.0, 0.0
+    if active:
+        a = 1.0 / beta[k]
+        if k > 0:
+            b = beta[k] / beta[k - 1]
+        beta[k + 1] = 0.0
+    if ti.static(segments == 1):                  # as in kernels._colour_pass
+        for I in range(1, pat.shape[1] - 1):
+            if active:
+                s, lo, hi = unit_row(colour, I, pat.shape[2])
+                _step_units(v, tab, pat, beta, k, a, b, colour, I, s, lo, hi, bh, bw)
+    else:
+        for q in range((pat.shape[1] - 2) * segments):
+            if active:
+                I, s, lo, hi = unit_segment(colour, q, segments, pat.shape[2])
+                _step_units(v, tab, pat, beta, k, a, b, colour, I, s, lo, hi, bh, bw)
+    if active:
+        beta[k + 1] = ti.sqrt(ti.max(beta[k + 1], 0.0))
+
+
 @ti.kernel
-def _steps(v: nd3, tab: nd3, pat: nd3, beta: nd1, k0: ti.i32, k_end: ti.i32, segments: ti.template(),
-           bh: ti.template(), bw: ti.template(), n: ti.template(), serial: ti.template()):
-    """Lanczos steps ``k0 .. k0+n-1`` (those below ``k_end``; ``k0`` even).
+def _steps(v: nd3, tab: nd3, pat: nd3, beta: nd1, k0: ti.i32, k_end: ti.i32, n: ti.i32,
+           segments: ti.template(), bh: ti.template(), bw: ti.template(), serial: ti.template()):
+    """Lanczos steps ``k0 .. k0+n-1`` (those below ``k_end``; ``k0`` and ``n`` even).
 
     ``v`` holds unnormalised Lanczos vectors ``w_j = beta[j] q_j``: before step ``k``,
     ``w_k`` on colour ``(k + 1) % 2`` and ``w_(k-1)`` on colour ``k % 2``.  Step ``k``
     overwrites the latter with ``w_(k+1) = B q_k - beta_k q_(k-1)`` and stores its
-    D norm in ``beta[k + 1]``, so no pass divides by a norm.
+    D norm in ``beta[k + 1]``, so no pass divides by a norm.  ``serial``: one serial
+    loop over pairs of steps; else ``PARALLEL_UNROLL`` (``n``) steps unrolled, each one
+    parallel loop (as in ``kernels.sweep``).
     """
-    for st in ti.static(range(n)):
-        k = k0 + st
-        colour = ti.static(st % 2)
-        active = k < k_end and beta[k] > 0
-        a, b = 0.0, 0.0
-        if active:
-            a = 1.0 / beta[k]
-            if k > 0:
-                b = beta[k] / beta[k - 1]
-            beta[k + 1] = 0.0
-        if ti.static(segments == 1):                  # as in kernels._colour_pass
-            ti.loop_config(serialize=serial)
-            for I in range(1, pat.shape[1] - 1):
-                if active:
-                    s, lo, hi = unit_row(colour, I, pat.shape[2])
-                    _step_units(v, tab, pat, beta, k, a, b, colour, I, s, lo, hi, bh, bw)
-        else:
-            ti.loop_config(serialize=serial)
-            for q in range((pat.shape[1] - 2) * segments):
-                if active:
-                    I, s, lo, hi = unit_segment(colour, q, segments, pat.shape[2])
-                    _step_units(v, tab, pat, beta, k, a, b, colour, I, s, lo, hi, bh, bw)
-        if active:
-            beta[k + 1] = ti.sqrt(ti.max(beta[k + 1], 0.0))
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+        for pair in range((n + 1) // 2):          # a last odd step stops at k_end
+            _step(v, tab, pat, beta, k0 + 2 * pair, k_end, 0, segments, bh, bw)
+            _step(v, tab, pat, beta, k0 + 2 * pair + 1, k_end, 1, segments, bh, bw)
+    else:
+        for st in ti.static(range(PARALLEL_UNROLL)):
+            _step(v, tab, pat, beta, k0 + st, k_end, st % 2, segments, bh, bw)
 
 
 def largest_ritz_value(beta):
@@ -167,7 +177,7 @@ def jacobi_radius(scene, method, max_steps=None):
     arch = backend.current()[0]
     serial = serial_sweeps(arch, grid.values.size)
     segments = segments_per_row(arch, *grid.pattern.shape[1:], serial)
-    _steps(v, tab, pat, beta, 0, 0, segments, bh, bw, UNROLL, serial)   # compiles, changes nothing
+    _steps(v, tab, pat, beta, 0, 0, 2, segments, bh, bw, serial)   # compiles, changes nothing
     ti.sync()
     compile_seconds = time.perf_counter() - t0
 
@@ -176,8 +186,9 @@ def jacobi_radius(scene, method, max_steps=None):
     k, mu, last_omega, check = 0, 0.0, 1.0, 16
     while k < max_steps:
         stop = min(k + check, max_steps)
-        for k0 in range(k, stop, UNROLL):
-            _steps(v, tab, pat, beta, k0, stop, segments, bh, bw, UNROLL, serial)
+        per_launch = stop - k if serial else PARALLEL_UNROLL
+        for k0 in range(k, stop, per_launch):
+            _steps(v, tab, pat, beta, k0, stop, per_launch, segments, bh, bw, serial)
         b = beta.to_numpy()[1:stop + 1].astype(np.float64)
         k = stop
         done = not np.all(b > 1e-12)              # an invariant subspace: the Ritz values are exact
@@ -188,5 +199,5 @@ def jacobi_radius(scene, method, max_steps=None):
         if done or omega - last_omega < OMEGA_TOL:
             break
         last_omega = omega
-        check = max(16, k // 8 // UNROLL * UNROLL)   # fewer checks as the estimate settles; k stays even
+        check = max(16, k // 8 // PARALLEL_UNROLL * PARALLEL_UNROLL)   # fewer checks as it settles
     return RadiusEstimate(min(mu, 1.0), k, time.perf_counter() - t0, compile_seconds)
