@@ -12,6 +12,7 @@ a serialized one, the reason sweeps on small CPU grids are serialized.  Medians 
 """
 
 import argparse
+import os
 import statistics
 import time
 from pathlib import Path
@@ -39,8 +40,9 @@ def median_time(fn, repeats):
     return statistics.median(ts)
 
 
-def sweeps_only(scene, m, done, repeats):
-    """Seconds for ITERS iterations (``done``: as many launches that return at once)."""
+def sweeps_only(scene, m, done, repeats, serial=None):
+    """Seconds for ITERS iterations (``done``: as many launches that return at once);
+    ``serial`` forces the loop form (default: the driver's choice)."""
     bh, bw = m.unit
     grid = tile(scene, bh, bw)
     vector = ti.types.vector(bh * bw, ti.f64)
@@ -50,7 +52,8 @@ def sweeps_only(scene, m, done, repeats):
     pat = lt.backend.to_device(grid.pattern, ti.u8)
     hmax = ti.ndarray(ti.f64, shape=driver.CHECK)
     state = ti.ndarray(ti.i32, shape=2)
-    serial = kernels.serial_sweeps("cpu", grid.values.size)
+    if serial is None:
+        serial = kernels.serial_sweeps("cpu", grid.values.size)
     segments = kernels.segments_per_row("cpu", *grid.pattern.shape[1:], serial)
 
     def go():
@@ -65,36 +68,38 @@ def sweeps_only(scene, m, done, repeats):
 
 @ti.kernel
 def _two_loops(a: ti.types.ndarray(ndim=1)):
-    for i in range(256):
+    for i in range(a.shape[0]):
         a[i] += 1.0
-    for i in range(256):
+    for i in range(a.shape[0]):
         a[i] += 1.0
 
 
 @ti.kernel
 def _two_serial_loops(a: ti.types.ndarray(ndim=1)):
     ti.loop_config(serialize=True)
-    for i in range(256):
+    for i in range(a.shape[0]):
         a[i] += 1.0
     ti.loop_config(serialize=True)
-    for i in range(256):
+    for i in range(a.shape[0]):
         a[i] += 1.0
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", type=int, nargs="+", default=[128, 512])
+    ap.add_argument("--parallel-sizes", type=int, nargs="+", default=[512, 1024, 2048])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--out", default=str(ROOT / "bench" / "results"))
     a = ap.parse_args(argv)
     lt.init("cpu")
-    arr = ti.ndarray(ti.f64, shape=256)
+    arr = ti.ndarray(ti.f64, shape=2048)      # 2048 iterations: Taichi gives them 2 threads
     loops = {}
     for name, k in (("two parallel loops", _two_loops), ("two serialized loops", _two_serial_loops)):
         k(arr)
         loops[name] = median_time(lambda k=k: [k(arr) for _ in range(1000)], a.repeats) / 1000
     lines = ["# Where the time goes (cpu, float64)", "",
              f"Command: `python bench/profile.py --sizes {' '.join(map(str, a.sizes))} "
+             f"--parallel-sizes {' '.join(map(str, a.parallel_sizes))} "
              f"--repeats {a.repeats}`. Scene peers, omega 1.9, {ITERS} iterations; "
              "milliseconds per iteration (median).", "",
              "| size | method | solve | sweeps | launches | rest | Mcell-updates/s (sweeps) "
@@ -117,7 +122,18 @@ def main(argv=None):
                          f"{cells * ITERS / max(sweeps - launch, 1e-12) / 1e6:.0f} | "
                          f"{est * 1e3:.1f} |")
             print(lines[-1])
-    lines += ["", "A kernel of two 256-iteration loops: "
+    lines += ["", "4EGSOR sweeps, one thread against the parallel loops (row segments, "
+              f"{os.cpu_count()} threads), milliseconds per iteration:", "",
+              "| size | serial | parallel | serial / parallel |", "|---|---|---|---|"]
+    m = get_method("4egsor")
+    for n in a.parallel_sizes:
+        scene = lt.load_scene(ROOT / "scenes" / "peers.toml", size=n)
+        one, par = (1e3 / ITERS * (sweeps_only(scene, m, False, a.repeats, serial)
+                                   - sweeps_only(scene, m, True, a.repeats, serial))
+                    for serial in (True, False))
+        lines.append(f"| {n} | {one:.3f} | {par:.3f} | {one / par:.2f} |")
+        print(lines[-1])
+    lines += ["", "A kernel of two 2048-iteration loops that add 1 to an array: "
               + "; ".join(f"{k} {v * 1e6:.0f} us" for k, v in loops.items())
               + ". Taichi's CPU backend starts each parallel loop on its thread pool; that "
                 "costs more than a pass over a small grid, so sweeps of grids under "
