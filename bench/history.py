@@ -72,7 +72,8 @@ def main(argv=None):
         summary[c] = {"subject": git("log", "-1", "--format=%s", c), "median": med, "runs": runs[c]}
         subject = summary[c]["subject"].replace("|", "/")
         subject = subject if len(subject) <= 100 else subject[:99] + "…"
-        lines.append(f"| {git('rev-parse', '--short', c)} | {subject} | "
+        start = "(the starting point) " if c == a.commits[0] else ""
+        lines.append(f"| {git('rev-parse', '--short', c)} | {start}{subject} | "
                      + " | ".join(f.format(med[k]) for k, _, f in COLUMNS) + " |")
     out = Path(a.out)
     write_text(out / "changes.json", json.dumps(summary, indent=1))

@@ -8,7 +8,8 @@ at ``--size``.  Iterative peers run red-black SOR at the omega our ``sor`` picks
 itself (``auto_omega`` of the point Jacobi radius, so every SOR runs alike) to the paper's
 stopping rule, max change < 1e-10; scipy's SuperLU and pyamg solve the same system
 (pyamg to a relative residual of 1e-12).  Every field is compared with SuperLU's.
-Seconds are medians of ``--repeats`` runs, compile and set-up (matrix assembly,
+Seconds are medians of ``--repeats`` runs, taken round-robin over the solvers so that a
+slow spell of a noisy machine falls on all of them; compile and set-up (matrix assembly,
 AMG hierarchy) excluded and shown apart; ``cpu/wall`` is process CPU time over wall
 time.  Writes peers.md and peers.json.
 """
@@ -106,16 +107,12 @@ def numba_sor_factory(parallel):
     return run
 
 
-def timed(fn, repeats):
-    """``(result, median wall s, cpu/wall of the median run)``."""
-    runs = []
-    for _ in range(repeats):
-        w0, c0 = time.perf_counter(), time.process_time()
-        out = fn()
-        runs.append((time.perf_counter() - w0, time.process_time() - c0, out))
-    runs.sort(key=lambda r: r[0])
-    wall, cpu, out = runs[len(runs) // 2]
-    return out, wall, cpu / wall if wall > 0 else float("nan")
+def timed(fn):
+    """``(result, wall s, cpu/wall)`` of one run."""
+    w0, c0 = time.perf_counter(), time.process_time()
+    out = fn()
+    wall = time.perf_counter() - w0
+    return out, wall, (time.process_time() - c0) / wall if wall > 0 else float("nan")
 
 
 def main(argv=None):
@@ -136,11 +133,10 @@ def main(argv=None):
     assembly = time.perf_counter() - t
     rows = []
 
+    jobs = []
+
     def add(name, fn, setup=0.0, field_of=lambda x: x[0], its_of=lambda x: x[1]):
-        out, wall, par = timed(fn, a.repeats)
-        rows.append({"solver": name, "iterations": its_of(out), "seconds": wall, "setup_seconds": setup,
-                     "cpu_per_wall": par, "_field": field_of(out)})
-        print(f"{name}: {wall:.3f} s", file=sys.stderr)
+        jobs.append((name, fn, setup, field_of, its_of))
 
     def as_grid(x):
         u = scene.values.astype(np.float64).copy()
@@ -169,6 +165,15 @@ def main(argv=None):
         lt.solve(scene, method)                                 # compile
         add(f"lbbc_taichi {method}, auto omega", lambda m=method: lt.solve(scene, m),
             field_of=lambda r: r.u, its_of=lambda r: r.iterations)
+    times = {name: [] for name, *_ in jobs}
+    for _ in range(a.repeats):                 # round-robin: a slow spell hits every solver
+        for name, fn, *_ in jobs:
+            times[name].append(timed(fn))
+    for name, fn, setup, field_of, its_of in jobs:
+        out, wall, par = sorted(times[name], key=lambda t: t[1])[a.repeats // 2]
+        rows.append({"solver": name, "iterations": its_of(out), "seconds": wall, "setup_seconds": setup,
+                     "cpu_per_wall": par, "_field": field_of(out)})
+        print(f"{name}: {wall:.3f} s", file=sys.stderr)
     reference = rows[0]["_field"]
     ours = next(r for r in rows if r["solver"].startswith("lbbc_taichi 4egsor"))
     best_peer = min((r for r in rows if not r["solver"].startswith("lbbc_taichi")),

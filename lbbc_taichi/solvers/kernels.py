@@ -2,11 +2,13 @@
 
 One iteration is one sweep over every unit, stored by colour (:mod:`.grid`).
 Red-black methods relax the units of colour 0, then colour 1 (unit ``(I, J)`` has
-colour ``(I + J) % 2``), each colour one parallel loop over unit rows; Jacobi
-relaxes every unit from one buffer into the other.  Each iteration records its largest change in ``hmax`` and, on the device, stops the run after the first iteration
-whose largest change is below ``tol`` (``state = [done, iterations]``), so the
-field and the count are exactly those of that iteration however rarely the host
-reads them back.
+colour ``(I + J) % 2``), each colour one parallel loop over unit rows (or row
+segments); Jacobi relaxes every unit from one buffer into the other.  On the CPU a
+grid too small to gain from threads sweeps in one serial loop over its iterations.
+Each iteration records its largest change in ``hmax`` and, on the device, stops the
+run after the first iteration whose largest change is below ``tol``
+(``state = [done, iterations]``), so the field and the count are exactly those of
+that iteration however rarely the host reads them back.
 """
 
 import os

@@ -199,5 +199,5 @@ def jacobi_radius(scene, method, max_steps=None):
         if done or omega - last_omega < OMEGA_TOL:
             break
         last_omega = omega
-        check = max(16, k // 8 // PARALLEL_UNROLL * PARALLEL_UNROLL)   # fewer checks as it settles
+        check = max(16, k // 16 * 2)      # fewer checks as it settles; k stays even
     return RadiusEstimate(min(mu, 1.0), k, time.perf_counter() - t0, compile_seconds)
