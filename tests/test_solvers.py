@@ -42,6 +42,40 @@ def test_random_scene_has_every_block_pattern():
     assert set(np.unique(p)) == set(range(16))
 
 
+@pytest.mark.parametrize("unit", [(1, 1), (1, 2), (2, 2)])
+@pytest.mark.parametrize("shape", [(7, 9), (8, 8), (61, 47)])
+def test_colour_split_layout_round_trips_and_finds_each_units_neighbours(unit, shape):
+    """grid.py's layout against its definition: unit (I, J) of colour (I + J) % 2 at
+    [c, I, t], J = 2t + (I + c) % 2, its neighbours at the offsets the sweeps read."""
+    scene = _random_scene(*shape, seed=5)
+    grid = tile(scene, *unit)
+    assert np.array_equal(grid.unpack(grid.values), scene.values)
+    assert np.array_equal(grid.unpack(grid.free), scene.kind == FREE)
+    index = np.arange(1.0, scene.kind.size + 1).reshape(shape)
+    split = grid.pack(index, np.zeros_like(grid.values))            # ghosts and padding 0
+    assert np.array_equal(grid.unpack(split), index)
+    bh, bw = unit
+
+    def unit_cells(i, j):                   # scene cells of unit (i, j), 0 outside the scene
+        out = []
+        for a in range(bh):
+            for b in range(bw):
+                r, q = bh * (i - 1) + a, bw * (j - 1) + b
+                out.append(index[r, q] if 0 <= r < shape[0] and 0 <= q < shape[1] else 0.0)
+        return out
+
+    for c in (0, 1):
+        for i in range(1, split.shape[1] - 1):
+            s = (i + c) % 2
+            for t in range(1 - s, split.shape[2] - s):
+                j = 2 * t + s
+                assert list(split[c, i, t]) == unit_cells(i, j)
+                assert list(split[1 - c, i - 1, t]) == unit_cells(i - 1, j)
+                assert list(split[1 - c, i + 1, t]) == unit_cells(i + 1, j)
+                assert list(split[1 - c, i, t - 1 + s]) == unit_cells(i, j - 1)
+                assert list(split[1 - c, i, t + s]) == unit_cells(i, j + 1)
+
+
 SCENES_FOR_DIRECT = {
     "fig3b-64": lambda: load_scene(SCENES / "fig3b.toml", size=64),
     "random-61x47": lambda: _random_scene(61, 47, 3),
