@@ -53,8 +53,9 @@ def sweeps_only(scene, m, done, repeats, serial=None):
     hmax = ti.ndarray(ti.f64, shape=driver.CHECK)
     state = ti.ndarray(ti.i32, shape=2)
     if serial is None:
-        serial = kernels.serial_sweeps("cpu", grid.values.size)
-    segments = kernels.segments_per_row("cpu", *grid.pattern.shape[1:], serial)
+        serial, segments = kernels.loop_form("cpu", grid)
+    else:
+        segments = kernels.segments_per_row("cpu", *grid.pattern.shape[1:], serial)
 
     def go():
         state.from_numpy(np.array([int(done), 0], dtype=np.int32))

@@ -9,6 +9,7 @@ from ..errors import LbbcError
 from ..representation import REPRESENTATIONS, check_representation
 from . import point, block  # noqa: F401,I001  (registers the methods, in this order)
 from .driver import run
+from .grid import tile
 from .omega import auto_omega, check_omega, optimal_omega
 from .registry import METHODS, Method, available_methods
 from .result import SolveResult
@@ -99,20 +100,21 @@ def solve(scene, method="4egsor", *, omega="auto", tol=1e-10, max_iter=None, ini
     if initial is not None and np.shape(initial) != scene.shape:
         raise LbbcError(f"initial: expected an array of shape {scene.shape}, got {np.shape(initial)}")
     t0 = time.perf_counter()
+    grid = tile(scene, *m.unit)                       # one tiling for the estimate and the sweeps
     radius, omega_seconds, compile_seconds = float("nan"), 0.0, 0.0
     if not m.relaxed:
         omega = 1.0
     elif omega == "auto":
-        est = jacobi_radius(scene, m)
+        est = jacobi_radius(scene, m, grid=grid)
         radius, omega_seconds, compile_seconds = est.mu, est.seconds, est.compile_seconds
         omega = auto_omega(est.mu)
     if representation != "temperature" and not math.isnan(radius):
         field, history, converged, sweep_compile = _two_phases(
-            scene, m, omega, float(tol), int(max_iter), initial, progress, representation)
+            scene, m, omega, float(tol), int(max_iter), initial, progress, representation, grid)
     else:
         field, history, converged, sweep_compile = run(
             scene, m, omega, float(tol), int(max_iter), initial=initial, progress=progress,
-            representation=representation)
+            representation=representation, grid=grid)
     compile_seconds += sweep_compile
     return SolveResult(
         u=field, iterations=len(history), converged=converged,
@@ -123,7 +125,7 @@ def solve(scene, method="4egsor", *, omega="auto", tol=1e-10, max_iter=None, ini
         radius=radius, omega_seconds=omega_seconds, representation=representation)
 
 
-def _two_phases(scene, m, omega, tol, max_iter, initial, progress, representation):
+def _two_phases(scene, m, omega, tol, max_iter, initial, progress, representation, grid):
     """``auto`` for the complement and log fields: over-relax, then relax exactly.
 
     Over-relaxation converges in the absolute sense but not in the relative one: its
@@ -137,7 +139,7 @@ def _two_phases(scene, m, omega, tol, max_iter, initial, progress, representatio
     if initial is not None and representation == "log":
         initial = np.exp(initial)
     w, h1, ok, c1 = run(scene, m, omega, tol, max_iter, initial=initial, progress=progress,
-                        representation="complement", absolute=True)
+                        representation="complement", absolute=True, grid=grid)
     w = np.where(scene.free, np.maximum(w, 0.0), w)
     if representation == "log":
         with np.errstate(divide="ignore"):
@@ -147,7 +149,7 @@ def _two_phases(scene, m, omega, tol, max_iter, initial, progress, representatio
         return w, h1, False, c1
     shown = None if progress is None else (lambda it, ch: progress(len(h1) + it, ch))
     field, h2, ok, c2 = run(scene, m, 1.0, tol, left, initial=w, progress=shown,
-                            representation=representation)
+                            representation=representation, grid=grid)
     return field, np.concatenate([h1, h2]), ok, c1 + c2
 
 

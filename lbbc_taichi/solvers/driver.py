@@ -37,10 +37,11 @@ def start_values(grid, representation):
 
 
 def run(scene, method, omega, tol, max_iter, initial=None, progress=None,
-        representation="temperature", absolute=False):
+        representation="temperature", absolute=False, grid=None):
     """Sweep ``scene`` with ``method`` at a fixed ``omega`` in ``representation``.
 
-    ``absolute`` measures a complement's change absolutely (as for the temperature).
+    ``absolute`` measures a complement's change absolutely (as for the temperature);
+    ``grid`` is the scene tiled for the method's unit (:func:`.grid.tile`), if at hand.
     Returns ``(field, history, converged, compile_seconds)``: the H x W float64
     field (in the representation) and the largest change of every iteration run.
     """
@@ -48,7 +49,7 @@ def run(scene, method, omega, tol, max_iter, initial=None, progress=None,
     fdt = ti.f64 if precision == "f64" else ti.f32
     npdt = np.float64 if precision == "f64" else np.float32
     bh, bw = method.unit
-    grid = tile(scene, bh, bw)
+    grid = tile(scene, bh, bw) if grid is None else grid
     start = start_values(grid, representation)
     if initial is not None:
         inner = grid.unpack(start)
@@ -65,8 +66,7 @@ def run(scene, method, omega, tol, max_iter, initial=None, progress=None,
     pat = backend.to_device(grid.pattern, ti.u8)
     hmax = ti.ndarray(fdt, shape=CHECK)
     state = ti.ndarray(ti.i32, shape=2)
-    serial = kernels.serial_sweeps(arch, grid.values.size)
-    segments = kernels.segments_per_row(arch, *grid.pattern.shape[1:], serial)
+    serial, segments = kernels.loop_form(arch, grid)
 
     per_launch = CHECK if serial else kernels.PARALLEL_UNROLL
 

@@ -37,6 +37,12 @@ def serial_sweeps(arch, cells):
     return arch == "cpu" and cells < SERIAL_CELLS
 
 
+def loop_form(arch, grid):
+    """``(serial, segments)`` for sweeping ``grid`` (a :class:`.grid.UnitGrid`) on ``arch``."""
+    serial = serial_sweeps(arch, grid.values.size)
+    return serial, segments_per_row(arch, *grid.pattern.shape[1:], serial)
+
+
 def segments_per_row(arch, rows, width, serial):
     """How many segments the loops cut each of ``rows`` unit rows of ``width`` into: one
     when ``serial``, else a power of two (a compile-time constant: few variants)."""

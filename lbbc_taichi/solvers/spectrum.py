@@ -21,8 +21,7 @@ import taichi as ti
 
 from .. import backend
 from .grid import tile
-from .kernels import (PARALLEL_UNROLL, nd1, nd3, segments_per_row, serial_sweeps, unit_row,
-                      unit_segment)
+from .kernels import PARALLEL_UNROLL, loop_form, nd1, nd3, unit_row, unit_segment
 from .omega import optimal_omega
 from .stencil import FULL, TEMPERATURE, block_table, unit_energy, unit_solve
 
@@ -68,7 +67,7 @@ def _unit_step(v: ti.template(), tab: ti.template(), p, colour: ti.template(), I
                bh: ti.template(), bw: ti.template(), full: ti.template()):
     """Overwrite unit ``[colour, I, t]`` of ``v`` with ``a B w - b w_old`` there (``w`` the
     other colour's vector, ``w_old`` this one's); return its share of the squared D norm."""
-    _, x = unit_solve(v, tab, p, colour, I, t, s, bh, bw, TEMPERATURE, full)
+    x = unit_solve(v, tab, p, colour, I, t, s, bh, bw, TEMPERATURE, full)
     x = a * x - b * v[colour, I, t]      # zero on fixed cells, as both terms are
     v[colour, I, t] = x
     return unit_energy(x, p, bh, bw)
@@ -152,8 +151,9 @@ def largest_ritz_value(beta):
     return float(np.sqrt(max(np.linalg.eigvalsh(t2)[-1], 0.0)))
 
 
-def jacobi_radius(scene, method, max_steps=None):
-    """Estimate the block Jacobi spectral radius of ``scene`` for ``method``'s unit.
+def jacobi_radius(scene, method, max_steps=None, grid=None):
+    """Estimate the block Jacobi spectral radius of ``scene`` for ``method``'s unit
+    (``grid``: the scene tiled for that unit, :func:`.grid.tile`, if at hand).
 
     Returns
     -------
@@ -163,7 +163,7 @@ def jacobi_radius(scene, method, max_steps=None):
     fdt = ti.f64 if precision == "f64" else ti.f32
     npdt = np.float64 if precision == "f64" else np.float32
     bh, bw = method.unit
-    grid = tile(scene, bh, bw)
+    grid = tile(scene, bh, bw) if grid is None else grid
     if not grid.pattern.any():
         return RadiusEstimate(0.0, 0, 0.0, 0.0)
     if max_steps is None:
@@ -174,9 +174,7 @@ def jacobi_radius(scene, method, max_steps=None):
     beta = ti.ndarray(fdt, shape=max_steps + 1)
 
     t0 = time.perf_counter()
-    arch = backend.current()[0]
-    serial = serial_sweeps(arch, grid.values.size)
-    segments = segments_per_row(arch, *grid.pattern.shape[1:], serial)
+    serial, segments = loop_form(backend.current()[0], grid)
     _steps(v, tab, pat, beta, 0, 0, 2, segments, bh, bw, serial)   # compiles, changes nothing
     ti.sync()
     compile_seconds = time.perf_counter() - t0

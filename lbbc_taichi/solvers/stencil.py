@@ -103,11 +103,11 @@ def near(src: ti.template(), colour, I, t, s, d: ti.template()):
 @ti.func
 def unit_solve(src: ti.template(), tab: ti.template(), p, colour, I, t, s, bh: ti.template(),
                bw: ti.template(), rep: ti.template(), full: ti.template()):
-    """``(s, x)`` for unit ``[colour, I, t]`` with free pattern ``p``.
+    """``x``, the exact solve of unit ``[colour, I, t]`` with free pattern ``p``.
 
-    ``s`` is the right-hand side of the unit's free cells: the values of their
+    The right-hand side ``s`` of the unit's free cells is the values of their
     neighbours outside the unit and of the fixed cells inside it, read from
-    ``src``; ``x = TABLE[p] s`` solves the unit exactly (zero on fixed cells).
+    ``src``; ``x = TABLE[p] s`` (zero on fixed cells).
     In log space (``rep == LOG``, ``tab`` the log table) both are logs.  With
     ``full`` (static) every cell of the unit is free -- nearly all units are --
     and the code has no branch: the inverse is compiled in as constants.
@@ -142,7 +142,7 @@ def unit_solve(src: ti.template(), tab: ti.template(), p, colour, I, t, s, bh: t
                 for m in ti.static(range(n)):
                     if (p >> m) & 1:
                         x[k] = _plus(x[k], _times(tab[p, k, m], rhs[m], rep), rep)
-    return rhs, x
+    return x
 
 
 @ti.func
@@ -213,7 +213,7 @@ def unit_update(src: ti.template(), dst: ti.template(), tab: ti.template(), p, c
     largest change.  For red-black methods ``src`` and ``dst`` are one array;
     Jacobi passes two.
     """
-    _, x = unit_solve(src, tab, p, colour, I, t, s, bh, bw, rep, full)
+    x = unit_solve(src, tab, p, colour, I, t, s, bh, bw, rep, full)
     old = src[colour, I, t]
     new = old
     big = 0.0
