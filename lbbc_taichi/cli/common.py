@@ -43,6 +43,16 @@ def load(args):
     return scene
 
 
+def load_for_solving(args):
+    """The scene of ``args``, which must have a goal, with Taichi started on ``args``' backend."""
+    from .. import backend
+
+    scene = load(args)
+    scene.require_goal()
+    backend.init(args.arch, args.precision)
+    return scene
+
+
 def plain(data):
     """``data`` with NaN and infinities as ``None``, so that it is strict JSON."""
     if isinstance(data, dict):

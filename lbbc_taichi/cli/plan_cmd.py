@@ -1,7 +1,7 @@
 """``lbbc plan SCENE``: solve (or load) the field and move the scene's robots to the goal."""
 
 from .common import (add_backend_args, add_json_arg, add_representation_arg, add_scene_args, emit,
-                     load)
+                     load_for_solving)
 
 HELP = "plan paths from the scene's start points to its goal"
 
@@ -19,13 +19,10 @@ def add_args(p):
 
 
 def run(args):
-    from .. import backend
     from ..agents import plan
     from ..solvers import solve
 
-    scene = load(args)
-    scene.require_goal()
-    backend.init(args.arch, args.precision)
+    scene = load_for_solving(args)
     if args.field:
         from ..fieldio import load_field
         from ..representation import check_representation

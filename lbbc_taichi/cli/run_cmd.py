@@ -1,7 +1,7 @@
 """``lbbc run SCENE``: solve, plan with descent and LBBC, draw the figures, write a summary."""
 
 from .common import (add_backend_args, add_json_arg, add_quiet_arg, add_representation_arg,
-                     add_scene_args, emit, load)
+                     add_scene_args, emit, load_for_solving)
 
 HELP = "one scene end to end: field, descent and LBBC paths, figures, summary.json/.md"
 
@@ -20,12 +20,9 @@ def add_args(p):
 
 
 def run(args):
-    from .. import backend
     from ..pipeline import run_scene
 
-    scene = load(args)
-    scene.require_goal()
-    backend.init(args.arch, args.precision)
+    scene = load_for_solving(args)
     s = run_scene(scene, args.out, method=args.method, omega=args.omega, seed=args.seed,
                   swarm=args.swarm, quiet=args.quiet or args.json,
                   representation=args.representation)

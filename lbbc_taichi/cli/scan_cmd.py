@@ -1,6 +1,7 @@
 """``lbbc scan SCENE --method M --omegas START:STOP:STEP``: the paper's trials of omega."""
 
-from .common import add_backend_args, add_json_arg, add_quiet_arg, add_scene_args, emit, load
+from .common import (add_backend_args, add_json_arg, add_quiet_arg, add_scene_args, emit,
+                     load_for_solving)
 
 HELP = "iterations against omega (the paper's procedure), with a plot"
 
@@ -36,15 +37,12 @@ def add_args(p):
 
 
 def run(args):
-    from .. import backend
     from ..progress import Progress
     from ..solvers import check_omega, get_method, solve
 
     omegas = [check_omega(w) for w in parse_range(args.omegas)]
     get_method(args.method)
-    scene = load(args)
-    scene.require_goal()
-    backend.init(args.arch, args.precision)
+    scene = load_for_solving(args)
     auto = solve(scene, args.method, tol=args.tol, max_iter=args.max_iter)
     scan = {}
     with Progress(f"scan {scene.name} {args.method}", total=len(omegas),

@@ -1,7 +1,7 @@
 """``lbbc solve SCENE``: compute the harmonic field and report the solve."""
 
 from .common import (add_backend_args, add_json_arg, add_quiet_arg, add_representation_arg,
-                     add_scene_args, emit, load)
+                     add_scene_args, emit, load_for_solving)
 
 HELP = "solve Laplace's equation on a scene"
 
@@ -28,13 +28,10 @@ def result_dict(r):
 
 
 def run(args):
-    from .. import backend
     from ..progress import Progress
     from ..solvers import solve
 
-    scene = load(args)
-    scene.require_goal()
-    backend.init(args.arch, args.precision)
+    scene = load_for_solving(args)
     with Progress(f"{args.method} on {scene.name}", quiet=args.quiet or args.json) as bar:
         r = solve(scene, args.method, omega=args.omega, tol=args.tol, max_iter=args.max_iter,
                   progress=bar.solver_callback(), representation=args.representation)
