@@ -130,7 +130,8 @@ def measure(case, arch, repeats=3, quiet=False):
     runs = []
     for _ in range(max(1, repeats)):
         with Progress(label, quiet=quiet) as bar:
-            runs.append(solve(scene, case.method, omega=case.omega, progress=bar.solver_callback()))
+            runs.append(solve(scene, case.method, omega=case.omega, progress=bar.solver_callback(),
+                              representation="temperature"))
         if runs[-1].seconds > REPEAT_BELOW_SECONDS:
             break
     r = runs[0]

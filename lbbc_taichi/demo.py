@@ -31,7 +31,7 @@ def convergence(scene, out, quiet):
     histories = {}
     for m in METHODS:
         for w in ((1.0,) if m == "gs" else (bench.PAPER_OMEGA, "auto")):
-            r = solve(scene, m, omega=w)
+            r = solve(scene, m, omega=w, representation="temperature")
             histories[f"{m} omega {r.omega:.3f}" + (" (auto)" if w == "auto" else "")] = r.history
     for ext in ("png", "svg"):
         plot.save_convergence(histories, out / f"convergence.{ext}",
@@ -50,7 +50,7 @@ def flat_free(scene, out):
     labels = label_regions(scene)
     rows = []
     for rep in REPRESENTATIONS:
-        field = solve(scene, "4egsor", representation=rep)
+        field = solve(scene, representation=rep)
         r = plan(scene, field, controller="descent", regions=labels)
         rows.append({"representation": rep, "percent_valid": percent_valid(scene, field, regions=labels),
                      "iterations": field.iterations, "seconds": field.seconds,
@@ -73,7 +73,8 @@ def demo(out, quick=False, quiet=False):
     out = Path(out)
     backend.init("cpu")
     scenes = {name: load_scene(bench.scene_path(name), size=FIGURE_SIZE) for name in ("fig3a", "fig3b")}
-    runs = {name: run_scene(s, out, seed=0, swarm=cfg["swarm"] if name == "fig3b" else 0,
+    runs = {name: run_scene(s, out, "4egsor", seed=0, representation="temperature",
+                            swarm=cfg["swarm"] if name == "fig3b" else 0,
                             quiet=quiet, prefix=f"{name}-") for name, s in scenes.items()}
     conv = convergence(load_scene(bench.scene_path("fig3b"), size=cfg["sizes"][0]), out, quiet)
     flat = flat_free(scenes["fig3b"], out)

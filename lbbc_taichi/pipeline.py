@@ -7,6 +7,7 @@ import numpy as np
 
 from .files import write_text
 from .progress import Progress
+from .representation import DEFAULT
 from .scene import FREE, GOAL
 
 CONTROLLERS = ("descent", "lbbc")
@@ -32,8 +33,8 @@ def agent_rows(r):
                                           r.clearance)]
 
 
-def run_scene(scene, out, method="4egsor", omega="auto", seed=0, swarm=300, quiet=False,
-              prefix="", representation="temperature"):
+def run_scene(scene, out, method=None, omega="auto", seed=0, swarm=300, quiet=False,
+              prefix="", representation=DEFAULT):
     """Solve ``scene``, plan its starts with descent and LBBC, draw Fig. 3(a)-(d), the
     convergence and a swarm GIF, and write ``summary.json`` and ``summary.md`` to ``out``.
 
@@ -68,9 +69,10 @@ def run_scene(scene, out, method="4egsor", omega="auto", seed=0, swarm=300, quie
                   f"{len(r.status)} reached)")
     fig("surface", plot.save_surface, scene, field, paths=plans["lbbc"].paths,
         title=f"{scene.name}: temperature surface, walls raised, LBBC paths")
-    fig("convergence", plot.save_convergence, {f"{field.method} (omega {field.omega:.4f})":
-                                               field.history},
-        title=f"{scene.name}: convergence")
+    if len(field.history):                            # the direct method has no iterations
+        fig("convergence", plot.save_convergence, {f"{field.method} (omega {field.omega:.4f})":
+                                                   field.history},
+            title=f"{scene.name}: convergence")
     if swarm:
         starts = swarm_starts(scene, swarm, seed, regions=labels)
         many = plan(scene, field, starts=starts, controller="lbbc", seed=seed, regions=labels)
@@ -97,10 +99,11 @@ def run_scene(scene, out, method="4egsor", omega="auto", seed=0, swarm=300, quie
 
 def summary_markdown(s, heading="#"):
     sv = s["solve"]
+    how = (f"{sv['method']}, omega {sv['omega']:.4f}, {sv['iterations']} iterations to max change "
+           f"{sv['max_change']:.3g}" if sv["iterations"] else f"{sv['method']} (no iterations)")
     lines = [f"{heading} {s['scene']} ({s['shape'][0]}x{s['shape'][1]}, goal {tuple(s['goal'])})", "",
-             f"Field: {sv['method']}, omega {sv['omega']:.4f}, {sv['iterations']} iterations to max "
-             f"change {sv['max_change']:.3g}, {sv['seconds']:.3f} s (+{sv['compile_seconds']:.2f} s "
-             f"compile). Saved as `{s['field']}`.", "",
+             f"Field: {sv['representation']}, {how}, {sv['seconds']:.3f} s "
+             f"(+{sv['compile_seconds']:.2f} s compile). Saved as `{s['field']}`.", "",
              "| controller | start | status | length | steps | turns | clearance |",
              "|---|---|---|---|---|---|---|"]
     for c, res in s["controllers"].items():

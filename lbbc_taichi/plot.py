@@ -6,7 +6,7 @@ Every figure is written through :func:`files.atomic_path`, as PNG or SVG by suff
 import numpy as np
 
 from .files import atomic_path
-from .representation import to_temperature
+from .representation import field_values, to_temperature
 from .scene import GOAL, WALL
 
 PATH_COLOURS = ("tab:red", "tab:blue", "tab:orange", "tab:purple", "tab:brown", "tab:pink")
@@ -28,16 +28,10 @@ def _save(fig, dest, dpi=110):
     return dest
 
 
-def _values(field, representation):
-    """``(array, representation)`` of a SolveResult or of an array in ``representation``."""
-    return (np.asarray(getattr(field, "u", field), dtype=np.float64),
-            getattr(field, "representation", representation))
-
-
-def readable(field, scene, representation="temperature"):
+def readable(field, scene, representation=None):
     """``log10 w = log10(1 - u)`` of the free cells, so that values next to 1 stay apart:
     from the temperature or the complement clipped at 1e-300, from the log field exact."""
-    u, rep = _values(field, representation)
+    u, rep = field_values(field, representation)
     if rep == "log":
         out = u / np.log(10.0)
     else:
@@ -77,7 +71,7 @@ def save_scene_picture(scene, dest):
     return _save(fig, dest)
 
 
-def save_field(scene, u, dest, paths=(), statuses=(), title=None, representation="temperature"):
+def save_field(scene, u, dest, paths=(), statuses=(), title=None, representation=None):
     """Fig. 3(a)-(c): the field as ``log10(1 - u)`` with walls, goal, starts and paths;
     ``u`` is a SolveResult or an array in ``representation``."""
     plt = _plt()
@@ -91,12 +85,12 @@ def save_field(scene, u, dest, paths=(), statuses=(), title=None, representation
     return _save(fig, dest)
 
 
-def save_surface(scene, u, dest, paths=(), title=None, representation="temperature"):
+def save_surface(scene, u, dest, paths=(), title=None, representation=None):
     """Fig. 3(d): the temperature as a 3-D surface, walls raised, paths drawn on it."""
     plt = _plt()
     h, w = scene.shape
     step = max(1, max(h, w) // 128)
-    z = to_temperature(*_values(u, representation)).copy()
+    z = to_temperature(*field_values(u, representation)).copy()
     z[scene.kind == WALL] = 1.05
     zz = z[::step, ::step]
     rr, cc = np.mgrid[0:h:step, 0:w:step]
@@ -155,7 +149,7 @@ def save_scan(scan, dest, title="iterations against omega"):
     return _finish_chart(fig, ax, dest, "omega", "iterations", title, legend=False)
 
 
-def save_animation(scene, u, paths, dest, frames=60, fps=15, representation="temperature"):
+def save_animation(scene, u, paths, dest, frames=60, fps=15, representation=None):
     """An animated GIF of many agents moving along their paths (Pillow writer)."""
     plt = _plt()
     from matplotlib.animation import FuncAnimation, PillowWriter

@@ -3,8 +3,14 @@
 ``temperature``: ``u``, walls 1 and goal 0 (the paper).  ``complement``: ``w = 1 - u``,
 walls 0 and goal 1; the same field, but the quantity that decides where to go, ``1 - u``,
 keeps its relative precision down to ~1e-308 instead of vanishing next to 1.0.  ``log``:
-``p = log w``, which never underflows.  Every representation has a descent key that is
-lowest at the goal (``u``, ``-w``, ``-p``; negation is exact).
+``p = log w``, which never underflows (it is solved in scaled storage, see
+:mod:`.solvers.ordered`).  Every representation has a descent key that is lowest at the
+goal (``u``, ``-w``, ``-p``; negation is exact).
+
+``log`` is the default: on real maps the temperature is exactly flat on most cells
+(``1 - u`` below 1e-16) and the complement underflows in mazes, while the log field
+guides plain descent home from every connected cell.  The paper's reproductions ask
+for ``temperature`` by name.
 """
 
 import numpy as np
@@ -12,6 +18,8 @@ import numpy as np
 from .errors import LbbcError
 
 REPRESENTATIONS = ("temperature", "complement", "log")
+#: What ``solve``, ``plan`` and the CLI use unless told otherwise.
+DEFAULT = "log"
 
 
 def check_representation(name):
@@ -19,6 +27,23 @@ def check_representation(name):
         raise LbbcError(f"representation: unknown representation {name!r}; expected one of "
                         f"{', '.join(REPRESENTATIONS)}")
     return name
+
+
+def field_values(field, representation=None):
+    """``(array, representation)`` of a field: a :class:`SolveResult` (or anything with
+    ``u`` and ``representation``) carries its own; a plain array needs ``representation``.
+    A result whose representation differs from a given one is an error, never a silent
+    reinterpretation."""
+    own = getattr(field, "representation", None)
+    if own is not None:
+        if representation is not None and check_representation(representation) != own:
+            raise LbbcError(f"representation: the field is a {own} field; expected "
+                            f"representation={own!r} or none")
+        return np.asarray(field.u, dtype=np.float64), own
+    if representation is None:
+        raise LbbcError("representation: a plain array does not say what it holds; expected "
+                        "representation='temperature', 'complement' or 'log'")
+    return np.asarray(field, dtype=np.float64), check_representation(representation)
 
 
 def descent_key(field, representation):

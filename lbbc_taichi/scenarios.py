@@ -6,16 +6,19 @@ from collections import defaultdict
 import numpy as np
 
 from .agents import label_regions, plan
+from .representation import DEFAULT
 from .scene import load_scenarios
-from .solvers import solve
+from .solvers import solve_many
 
 
-def run_scenarios(scene, scen_path, *, limit=None, controller="lbbc", method="4egsor", seed=0,
-                  progress=None, representation="temperature"):
+def run_scenarios(scene, scen_path, *, limit=None, controller="lbbc", method=None, seed=0,
+                  progress=None, representation=DEFAULT):
     """Plan every query of ``scen_path`` on ``scene``.
 
-    Returns ``(queries, summary)``: per query ``{start, goal, optimal, status, length, ratio,
-    turns, clearance}`` (clearance: the smallest distance to a wall along the walk) and the totals (reached %, unreachable reported correctly, median / p90 length ratio).
+    The fields of the queries' distinct goals come from one :func:`solve_many`.  Returns
+    ``(queries, summary)``: per query ``{start, goal, optimal, status, length, ratio,
+    turns, clearance}`` (clearance: the smallest distance to a wall along the walk) and
+    the totals (reached %, unreachable reported correctly, median / p90 length ratio).
     """
     queries = load_scenarios(scen_path, shape=scene.shape)[:limit]
     labels = label_regions(scene)
@@ -24,11 +27,10 @@ def run_scenarios(scene, scen_path, *, limit=None, controller="lbbc", method="4e
         by_goal[q.goal].append(k)
     out = [None] * len(queries)
     t0 = time.perf_counter()
-    solve_seconds = 0.0
-    for done, (goal, ks) in enumerate(by_goal.items(), start=1):
+    fields = solve_many(scene, list(by_goal), method, representation=representation)
+    solve_seconds = sum(f.seconds for f in fields)
+    for done, ((goal, ks), field) in enumerate(zip(by_goal.items(), fields), start=1):
         g = scene.with_goal(goal)
-        field = solve(g, method, representation=representation)
-        solve_seconds += field.seconds
         r = plan(g, field, starts=[queries[k].start for k in ks], controller=controller,
                  seed=seed, regions=labels, record_paths=False)
         for j, k in enumerate(ks):

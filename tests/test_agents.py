@@ -27,7 +27,7 @@ def check_path(scene, path, status):
 def test_fig3_descent_fails_where_lbbc_escapes(size):
     a = load_scene(SCENES / "fig3a.toml", size=size)
     b = load_scene(SCENES / "fig3b.toml", size=size)
-    ua, ub = solve(a), solve(b)
+    ua, ub = solve(a, representation="temperature"), solve(b, representation="temperature")
     for ctrl in ("descent", "lbbc"):
         r = plan(a, ua, controller=ctrl)
         assert r.status == ["reached"] * 3, (ctrl, r.status)
@@ -60,7 +60,7 @@ def test_unreachable_starts_are_reported_at_once():
     for q in odd:
         assert labels[q.start] != labels[q.goal]
         g = s.with_goal(q.goal)
-        r = plan(g, solve(g, tol=1e-8), starts=[q.start])
+        r = plan(g, solve(g), starts=[q.start])
         assert r.status == ["unreachable"] and r.steps[0] == 0
     solvable = [q for q in queries if q.optimal_length > 0][:50]
     assert all(labels[q.start] == labels[q.goal] for q in solvable)
@@ -69,10 +69,12 @@ def test_unreachable_starts_are_reported_at_once():
 def test_descent_stops_stuck_on_a_flat_field():
     s = load_scene(SCENES / "empty.toml", size=32)
     flat = np.where(s.kind == GOAL, 0.0, 1.0)
-    r = plan(s, flat, controller="descent")
+    r = plan(s, flat, controller="descent", representation="temperature")
     assert r.status == ["stuck"] * 3 and (r.steps == 0).all()
     with pytest.raises(LbbcError, match="controller"):
-        plan(s, flat, controller="astar")
+        plan(s, flat, controller="astar", representation="temperature")
+    with pytest.raises(LbbcError, match="plain array"):
+        plan(s, flat, controller="descent")
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -89,7 +91,7 @@ def test_invariants_on_random_scenes(seed, controller):
     values = np.where(kind == WALL, 1.0, 0.0)
     scene = Scene(kind, values, goal=g)
     starts = [tuple(free[k]) for k in rng.integers(len(free), size=5)]
-    u = solve(scene, tol=1e-9)
+    u = solve(scene)
     r = plan(scene, u, starts=starts, controller=controller, seed=seed, max_steps=300)
     labels = label_regions(scene)
     for p, status, s0 in zip(r.paths, r.status, starts):

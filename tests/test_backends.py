@@ -35,9 +35,12 @@ def test_vulkan_gives_the_cpu_fields():
         pytest.skip(f"vulkan unavailable here: {lt.probe('vulkan')['reason']}")
     scene = load_scene(SCENES / "fig3b.toml", size=64)
     small = load_scene(SCENES / "rooms.toml", size=32)
-    runs = {(m, 1.8): (scene, {"omega": 1.8, "tol": 1e-11}) for m in ("sor", "4egsor")}
-    runs |= {(m, "auto"): (scene, {}) for m in ("sor", "egsor", "4egsor")}
+    temperature = {"representation": "temperature"}
+    runs = {(m, 1.8): (scene, {"omega": 1.8, "tol": 1e-11} | temperature) for m in ("sor", "4egsor")}
+    runs |= {(m, "auto"): (scene, temperature) for m in ("sor", "egsor", "4egsor")}
     runs[("4egsor", "complement")] = (small, {"representation": "complement"})
+    runs[("4egsor", "log")] = (small, {"representation": "log"})           # red-black there
+    runs[("direct", "log")] = (small, {"representation": "log"})
 
     def solve_all():
         return {k: solve(s, k[0], **kw) for k, (s, kw) in runs.items()}
@@ -46,17 +49,16 @@ def test_vulkan_gives_the_cpu_fields():
     try:
         lt.init("vulkan", "f64")
         vk = solve_all()
-        with pytest.raises(LbbcError, match="64-bit Exp"):
-            solve(small, representation="log")
     finally:
         lt.init("cpu", "f64")
     for k in cpu:
         assert vk[k].arch == "vulkan"
-        assert vk[k].omega == pytest.approx(cpu[k].omega, abs=1e-9), k   # Lanczos agrees
+        assert vk[k].omega == pytest.approx(cpu[k].omega, abs=1e-9, nan_ok=True), k   # Lanczos
         fin = np.isfinite(cpu[k].u)
         assert np.array_equal(fin, np.isfinite(vk[k].u))
         assert np.abs(vk[k].u[fin] - cpu[k].u[fin]).max() <= 1e-9, k
-        assert abs(vk[k].iterations - cpu[k].iterations) <= 1, k
+        if k != ("4egsor", "log"):                      # ordered on the CPU, red-black there
+            assert abs(vk[k].iterations - cpu[k].iterations) <= 1, k
 
 
 def test_float32_refuses_tolerances_it_cannot_reach():
@@ -64,8 +66,8 @@ def test_float32_refuses_tolerances_it_cannot_reach():
     try:
         lt.init("cpu", "f32")
         with pytest.raises(LbbcError, match="float32"):
-            solve(scene, tol=1e-10)
-        r = solve(scene, "sor", tol=1e-5)
+            solve(scene, "sor", tol=1e-10, representation="temperature")
+        r = solve(scene, "sor", tol=1e-5, representation="temperature")
         assert r.converged and r.precision == "f32"
     finally:
         lt.init("cpu", "f64")

@@ -15,7 +15,7 @@ def test_solve_json_and_saved_field(tmp_path, capsys):
     data = json.loads(capsys.readouterr().out)
     assert {"method", "iterations", "converged", "max_change", "omega", "seconds",
             "compile_seconds", "arch", "precision"} <= set(data)
-    assert data["converged"] and data["max_change"] < 1e-10
+    assert data["converged"] and data["method"] == "direct" and data["representation"] == "log"
     from lbbc_taichi import load_scene
 
     u, meta = load_field(out, load_scene(SCENES / "fig3a.toml", size=64))
@@ -25,11 +25,14 @@ def test_solve_json_and_saved_field(tmp_path, capsys):
 
 
 def test_plan_json(capsys):
-    assert main(["plan", str(SCENES / "fig3b.toml"), "--controller", "descent", "--json"]) == 0
+    assert main(["plan", str(SCENES / "fig3b.toml"), "--controller", "descent", "--json",
+                 "--representation", "temperature"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert [a["status"] for a in data["agents"]].count("stuck") >= 1
     path = np.array(data["agents"][2]["path"])
     assert path.shape[1] == 2 and data["agents"][2]["status"] == "reached"
+    assert main(["plan", str(SCENES / "fig3b.toml"), "--controller", "descent", "--json"]) == 0
+    assert [a["status"] for a in json.loads(capsys.readouterr().out)["agents"]] == ["reached"] * 3
 
 
 def test_scenarios_report_unreachable_queries(capsys):

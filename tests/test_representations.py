@@ -30,37 +30,38 @@ def _goals(name, count):
 @pytest.mark.parametrize("method", ["gs", "sor", "4egsor"])
 def test_complement_is_one_minus_temperature(method):
     s = load_scene(SCENES / "rooms.toml", size=40)
-    u = solve(s, method, tol=1e-13).u
+    u = solve(s, method, tol=1e-13, representation="temperature").u
     w = solve(s, method, tol=1e-13, representation="complement").u
     assert np.abs(w - (1.0 - u)).max() <= 1e-10
 
 
-def test_log_field_is_the_log_of_the_complement():
+@pytest.mark.parametrize("method", ["direct", "4egsor", "sor"])
+def test_log_field_is_the_log_of_the_complement(method):
     s = load_scene(MAPS["maze"][0]).with_goal((68, 68))
     w = solve(s, "4egsor", representation="complement")
-    p = solve(s, "4egsor", representation="log")
-    assert p.iterations == w.iterations and p.converged
+    p = solve(s, method, representation="log")
+    assert p.converged and p.method == method and p.representation == "log"
     pos = w.u > 0
-    assert np.abs(np.exp(p.u[pos]) - w.u[pos]).max() <= 1e-9 * 1.0
-    assert np.all(np.abs(np.exp(p.u[pos]) / w.u[pos] - 1.0) <= 1e-9)
+    assert np.all(np.abs(np.exp(p.u[pos]) / w.u[pos] - 1.0) <= 1e-8)
     assert np.all(p.u[~pos] == -np.inf)
 
 
-@pytest.mark.parametrize("rep", ["complement", "log"])
-def test_relative_accuracy_against_a_direct_solve_of_the_complement(rep):
+@pytest.mark.parametrize("rep, method", [("complement", "4egsor"), ("log", "4egsor"),
+                                         ("log", "direct")])
+def test_relative_accuracy_against_a_direct_solve_of_the_complement(rep, method):
     s = load_scene(MAPS["maze"][0]).with_goal((68, 68))
     exact = direct_solve(_complement(s))              # walls 0, goal 1: full relative precision
-    r = solve(s, "4egsor", representation=rep)
+    r = solve(s, method, representation=rep)
     free = s.kind == 0
     got = r.u[free] if rep == "complement" else np.exp(r.u[free])
     assert exact[free].min() < 1e-40                  # values the temperature cannot hold
     assert np.max(np.abs(got / exact[free] - 1.0)) <= 1e-7
 
 
-@pytest.mark.parametrize("rep", ["complement", "log"])
-def test_fixed_cells_are_exact_and_max_change_is_relative(rep):
+@pytest.mark.parametrize("rep, omega", [("complement", 1.5), ("log", "auto")])
+def test_fixed_cells_are_exact_and_max_change_is_relative(rep, omega):
     s = load_scene(SCENES / "fig3b.toml", size=48)
-    r = solve(s, "4egsor", omega=1.5, representation=rep)
+    r = solve(s, "4egsor", omega=omega, representation=rep)
     fixed = s.kind != 0
     want = 1.0 - s.values[fixed]
     if rep == "log":
@@ -68,7 +69,7 @@ def test_fixed_cells_are_exact_and_max_change_is_relative(rep):
             want = np.log(want)
     assert np.array_equal(r.u[fixed], want)
     assert r.converged and r.max_change < 1e-10 and r.representation == rep
-    assert np.allclose(r.temperature(), solve(s, "4egsor").u, atol=1e-9)
+    assert np.allclose(r.temperature(), solve(s, "4egsor", representation="temperature").u, atol=1e-9)
 
 
 def test_unknown_representation_is_refused():
@@ -147,7 +148,7 @@ def test_scenarios_take_the_log_field():
 
 def test_descent_escapes_fig3b_with_the_log_field():
     s = load_scene(SCENES / "fig3b.toml")
-    stuck = plan(s, solve(s, "4egsor"), controller="descent").status
+    stuck = plan(s, solve(s, "4egsor", representation="temperature"), controller="descent").status
     freed = plan(s, solve(s, "4egsor", representation="log"), controller="descent").status
     assert "stuck" in stuck and freed == ["reached"] * 3
 

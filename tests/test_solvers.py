@@ -1,21 +1,31 @@
-"""Every solver against an independent direct solve, exact polynomials, invariants and Table I."""
+"""Every solver against an independent direct solve, exact polynomials, invariants and Table I.
+
+These are the paper's solvers of the paper's field: every solve here asks for the
+temperature (the library's default is the log field, tested in test_representations).
+"""
+
+from functools import partial
 
 import numpy as np
 import pytest
 from conftest import MAPS, SCENES, block_jacobi_radius, direct_solve
 
 import lbbc_taichi as lt
-from lbbc_taichi import FREE, GOAL, WALL, LbbcError, Scene, SceneBuilder, load_scene, solve
-from lbbc_taichi.solvers import get_method, jacobi_radius, omega_scan, optimal_omega
+from lbbc_taichi import FREE, GOAL, WALL, LbbcError, Scene, SceneBuilder, load_scene
+from lbbc_taichi.solvers import get_method, jacobi_radius, optimal_omega
 from lbbc_taichi.solvers.omega import auto_omega
 from lbbc_taichi.solvers.grid import tile
 from lbbc_taichi.solvers.stencil import block_table
 
-METHODS = lt.available_methods()
+solve = partial(lt.solve, representation="temperature")
+omega_scan = partial(lt.omega_scan, representation="temperature")
+METHODS = [m for m in lt.available_methods() if get_method(m).iterative]
 
 
-def test_registry_lists_the_five_methods():
+def test_registry_lists_the_relaxations_and_the_direct_method():
+    assert lt.available_methods() == ["jacobi", "gs", "sor", "egsor", "4egsor", "direct"]
     assert METHODS == ["jacobi", "gs", "sor", "egsor", "4egsor"]
+    assert get_method("direct").solver is not None and get_method("4egsor").solver is None
 
 
 def test_block_tables_are_the_papers_inverses():

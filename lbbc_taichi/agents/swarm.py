@@ -13,7 +13,7 @@ import taichi as ti
 from .. import backend
 from ..errors import LbbcError
 from ..scene import WALL
-from ..representation import descent_key
+from ..representation import descent_key, field_values
 from .behaviours import (BEST, CLEAR, COL, HEAD, LENGTH, MOVING, N_FLOAT, N_INT, REACHED, RNG, ROW,
                          STATUS, STATUS_NAMES, STEPS, TIMEOUT, TURNS, UNREACHABLE, coldest,
                          descent_step, lbbc_step, legal_moves, load_agent, store_agent)
@@ -142,7 +142,7 @@ def _splitmix(n, seed):
 
 
 def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, params=None,
-         record_paths=True, regions=None, representation="temperature"):
+         record_paths=True, regions=None, representation=None):
     """Move every start down the field ``u`` toward the goal.
 
     Parameters
@@ -161,13 +161,13 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
         Keep every path (memory ``4 * n * (max_steps + 1)`` bytes); off for huge batches.
     regions : ndarray, optional
         Labels from :func:`label_regions`, to reuse across calls on one scene.
-    representation : str
-        Of a plain array ``u`` (a SolveResult carries its own).
+    representation : str, optional
+        What a plain array ``u`` holds (required for one; a SolveResult carries its own,
+        and a different one given here is an error).
     """
     if controller not in CONTROLLERS:
         raise LbbcError(f"controller: unknown controller {controller!r}; expected one of {', '.join(CONTROLLERS)}")
-    rep = getattr(u, "representation", representation)
-    cost = np.array(descent_key(np.asarray(getattr(u, "u", u), dtype=np.float64), rep))
+    cost = np.array(descent_key(*field_values(u, representation)))
     cost = np.ascontiguousarray(np.nan_to_num(cost, posinf=1e300, neginf=-1e300))
     if cost.shape != scene.shape:
         raise LbbcError(f"field: expected shape {scene.shape}, got {cost.shape}")

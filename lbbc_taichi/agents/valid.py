@@ -10,7 +10,7 @@ import numpy as np
 import taichi as ti
 
 from .. import backend
-from ..representation import descent_key
+from ..representation import descent_key, field_values
 from ..scene import FREE, GOAL
 from .behaviours import coldest, d_col, d_row, legal_moves
 from .regions import label_regions
@@ -37,11 +37,10 @@ def _double(succ: nd1, out: nd1):
         out[i] = succ[succ[i]]
 
 
-def descent_ends(scene, field, representation="temperature"):
+def descent_ends(scene, field, representation=None):
     """The cell (flat index) where plain descent from each cell stops."""
     backend.require()
-    cost = np.nan_to_num(descent_key(getattr(field, "u", field),
-                                     getattr(field, "representation", representation)),
+    cost = np.nan_to_num(descent_key(*field_values(field, representation)),
                          posinf=1e300, neginf=-1e300)
     kind = backend.to_device(np.ascontiguousarray(scene.kind), ti.u8)
     moves = ti.ndarray(ti.u8, shape=scene.shape)
@@ -56,7 +55,7 @@ def descent_ends(scene, field, representation="temperature"):
     return a.to_numpy().reshape(scene.shape)
 
 
-def percent_valid(scene, field, representation="temperature", regions=None):
+def percent_valid(scene, field, representation=None, regions=None):
     """Percent of the free cells connected to the goal whose descent walk reaches it.
 
     Parameters

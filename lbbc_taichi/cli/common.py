@@ -19,11 +19,24 @@ def add_backend_args(p):
 
 
 def add_representation_arg(p):
-    from ..representation import REPRESENTATIONS
+    from ..representation import DEFAULT, REPRESENTATIONS
 
-    p.add_argument("--representation", default="temperature", choices=REPRESENTATIONS,
-                   help="field stored as the paper's temperature (default), its complement "
-                        "1 - u, or log(1 - u)")
+    p.add_argument("--representation", default=None, choices=REPRESENTATIONS,
+                   help=f"the field as log(1 - u) ({DEFAULT}, the default: guides from every "
+                        "connected cell), the paper's temperature u, or its complement 1 - u")
+
+
+def representation(args):
+    """The representation asked for, or the default."""
+    from ..representation import DEFAULT
+
+    return args.representation or DEFAULT
+
+
+def add_method_arg(p):
+    p.add_argument("--method", default=None,
+                   help="direct, jacobi, gs, sor, egsor or 4egsor (default: direct for the log "
+                        "field, 4egsor for the temperature and the complement)")
 
 
 def add_quiet_arg(p):

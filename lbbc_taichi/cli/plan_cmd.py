@@ -1,7 +1,7 @@
 """``lbbc plan SCENE``: solve (or load) the field and move the scene's robots to the goal."""
 
-from .common import (add_backend_args, add_json_arg, add_representation_arg, add_scene_args, emit,
-                     load_for_solving)
+from .common import (add_backend_args, add_json_arg, add_method_arg, add_representation_arg,
+                     add_scene_args, emit, load_for_solving, representation)
 
 HELP = "plan paths from the scene's start points to its goal"
 
@@ -12,7 +12,7 @@ def add_args(p):
     p.add_argument("--controller", default="lbbc", choices=("lbbc", "descent"))
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-steps", type=int, default=None)
-    p.add_argument("--method", default="4egsor")
+    add_method_arg(p)
     add_representation_arg(p)
     add_backend_args(p)
     add_json_arg(p)
@@ -20,6 +20,7 @@ def add_args(p):
 
 def run(args):
     from ..agents import plan
+    from ..errors import LbbcError
     from ..solvers import solve
 
     scene = load_for_solving(args)
@@ -29,8 +30,11 @@ def run(args):
 
         u, meta = load_field(args.field, scene)
         rep = check_representation(meta.get("representation", "temperature"))
+        if args.representation not in (None, rep):
+            raise LbbcError(f"{args.field}: --representation: the saved field is a {rep} field; "
+                            f"expected --representation {rep} or none")
     else:
-        u, rep = solve(scene, args.method, representation=args.representation).u, args.representation
+        u, rep = solve(scene, args.method, representation=representation(args)).u, representation(args)
     r = plan(scene, u, controller=args.controller, seed=args.seed, max_steps=args.max_steps,
              representation=rep)
     agents = [{"start": list(map(int, s)), "status": st, "length": float(ln), "steps": int(n),

@@ -1,7 +1,7 @@
 """``lbbc run SCENE``: solve, plan with descent and LBBC, draw the figures, write a summary."""
 
-from .common import (add_backend_args, add_json_arg, add_quiet_arg, add_representation_arg,
-                     add_scene_args, emit, load_for_solving)
+from .common import (add_backend_args, add_json_arg, add_method_arg, add_quiet_arg,
+                     add_representation_arg, add_scene_args, emit, load_for_solving, representation)
 
 HELP = "one scene end to end: field, descent and LBBC paths, figures, summary.json/.md"
 
@@ -9,7 +9,7 @@ HELP = "one scene end to end: field, descent and LBBC paths, figures, summary.js
 def add_args(p):
     add_scene_args(p)
     p.add_argument("--out", default="lbbc-run", help="folder for the results (lbbc-run)")
-    p.add_argument("--method", default="4egsor")
+    add_method_arg(p)
     p.add_argument("--omega", default="auto")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--swarm", type=int, default=300, help="agents in the swarm GIF (0: none)")
@@ -25,7 +25,7 @@ def run(args):
     scene = load_for_solving(args)
     s = run_scene(scene, args.out, method=args.method, omega=args.omega, seed=args.seed,
                   swarm=args.swarm, quiet=args.quiet or args.json,
-                  representation=args.representation)
+                  representation=representation(args))
     reached = ", ".join(f"{c} {v['reached']}/{len(v['agents'])}" for c, v in s["controllers"].items())
     emit(args, s | {"out": args.out},
          f"{scene.name}: {s['solve']['iterations']} iterations; reached: {reached}\n"

@@ -3,7 +3,7 @@
 from .common import (add_backend_args, add_json_arg, add_quiet_arg, add_scene_args, emit,
                      load_for_solving)
 
-HELP = "iterations against omega (the paper's procedure), with a plot"
+HELP = "iterations against omega (the paper's procedure, on its temperature field), with a plot"
 
 
 def parse_range(text):
@@ -43,12 +43,14 @@ def run(args):
     omegas = [check_omega(w) for w in parse_range(args.omegas)]
     get_method(args.method)
     scene = load_for_solving(args)
-    auto = solve(scene, args.method, tol=args.tol, max_iter=args.max_iter)
+    auto = solve(scene, args.method, tol=args.tol, max_iter=args.max_iter,
+                 representation="temperature")
     scan = {}
     with Progress(f"scan {scene.name} {args.method}", total=len(omegas),
                   quiet=args.quiet or args.json) as bar:
         for k, w in enumerate(omegas):
-            r = solve(scene, args.method, omega=w, tol=args.tol, max_iter=args.max_iter)
+            r = solve(scene, args.method, omega=w, tol=args.tol, max_iter=args.max_iter,
+                      representation="temperature")
             scan[w] = r.iterations if r.converged else None
             bar.update(k + 1, f"omega {w}: {scan[w]}")
     ok = {w: n for w, n in scan.items() if n is not None}

@@ -1,6 +1,7 @@
 """``lbbc scenarios MAP SCEN``: plan a Moving AI scenario file, one field per goal."""
 
-from .common import add_backend_args, add_json_arg, add_quiet_arg, add_representation_arg, emit
+from .common import (add_backend_args, add_json_arg, add_method_arg, add_quiet_arg,
+                     add_representation_arg, emit, representation)
 
 HELP = "plan every query of a Moving AI .scen file"
 
@@ -10,7 +11,7 @@ def add_args(p):
     p.add_argument("scen", help="the .scen file")
     p.add_argument("--limit", type=int, default=None, help="only the first K queries")
     p.add_argument("--controller", default="lbbc", choices=("lbbc", "descent"))
-    p.add_argument("--method", default="4egsor")
+    add_method_arg(p)
     p.add_argument("--seed", type=int, default=0)
     add_quiet_arg(p)
     add_representation_arg(p)
@@ -30,7 +31,7 @@ def run(args):
     with Progress(f"{scene.name} goals", quiet=args.quiet or args.json) as bar:
         queries, s = run_scenarios(scene, args.scen, limit=args.limit, controller=args.controller,
                                    method=args.method, seed=args.seed,
-                                   representation=args.representation,
+                                   representation=representation(args),
                                    progress=lambda done, total: bar.update(done, f"of {total}"))
     text = [f"{o['start']} -> {o['goal']}: {o['status']}, length {o['length']:.2f}, optimal "
             f"{o['optimal']:.2f}" + (f", ratio {o['ratio']:.3f}" if o["ratio"] else "")

@@ -1,16 +1,17 @@
 """``lbbc solve SCENE``: compute the harmonic field and report the solve."""
 
-from .common import (add_backend_args, add_json_arg, add_quiet_arg, add_representation_arg,
-                     add_scene_args, emit, load_for_solving)
+from .common import (add_backend_args, add_json_arg, add_method_arg, add_quiet_arg,
+                     add_representation_arg, add_scene_args, emit, load_for_solving, representation)
 
 HELP = "solve Laplace's equation on a scene"
 
 
 def add_args(p):
     add_scene_args(p)
-    p.add_argument("--method", default="4egsor", help="jacobi, gs, sor, egsor or 4egsor (default)")
+    add_method_arg(p)
     p.add_argument("--omega", default="auto", help="'auto' (default) or a number in (0, 2)")
-    p.add_argument("--tol", type=float, default=1e-10, help="stop below this max change (1e-10)")
+    p.add_argument("--tol", type=float, default=None,
+                   help="iterative methods: stop below this max change (default 1e-10)")
     p.add_argument("--max-iter", type=int, default=None)
     add_representation_arg(p)
     add_backend_args(p)
@@ -34,7 +35,7 @@ def run(args):
     scene = load_for_solving(args)
     with Progress(f"{args.method} on {scene.name}", quiet=args.quiet or args.json) as bar:
         r = solve(scene, args.method, omega=args.omega, tol=args.tol, max_iter=args.max_iter,
-                  progress=bar.solver_callback(), representation=args.representation)
+                  progress=bar.solver_callback(), representation=representation(args))
     if args.save:
         from ..fieldio import save_field
 

@@ -1,4 +1,5 @@
-"""Harmonic-field solvers: Jacobi, GS, SOR, EGSOR and 4EGSOR as red-black Taichi kernels."""
+"""Harmonic-field solvers: Jacobi, GS, SOR, EGSOR and 4EGSOR as red-black Taichi kernels,
+the log field's ordered sweeps (:mod:`.ordered`) and the direct method (:mod:`.direct`)."""
 
 import math
 import time
@@ -6,19 +7,26 @@ import time
 import numpy as np
 
 from ..errors import LbbcError
-from ..representation import REPRESENTATIONS, check_representation
-from . import point, block  # noqa: F401,I001  (registers the methods, in this order)
+from ..representation import DEFAULT, REPRESENTATIONS, check_representation
+from . import point, block, direct  # noqa: F401,I001  (registers the methods, in this order)
+from . import ordered
 from .driver import run
 from .grid import tile
 from .omega import auto_omega, check_omega, optimal_omega
-from .registry import METHODS, Method, available_methods
+from .registry import METHODS, Method, SolveOptions, available_methods
 from .result import SolveResult
 from .spectrum import jacobi_radius
 
-#: Archs whose Taichi backend has no float64 exp/log (SPIR-V's GLSL.std.450 is 32-bit only).
-NO_F64_EXP = ("vulkan", "opengl", "metal")
 #: float32 resolves about 1e-7 of the field's range: a tolerance below this cannot be met.
 F32_TOL_FLOOR = 1e-6
+#: The default tolerance of an iterative method, per representation: the paper's 1e-10
+#: (an absolute change for the temperature, a relative one for the complement and log).
+DEFAULT_TOL = {"temperature": 1e-10, "complement": 1e-10, "log": 1e-10}
+#: The method ``method=None`` picks: exact and fastest for the log field; the paper's for
+#: the temperature and its complement.
+DEFAULT_METHOD = {"log": "direct", "temperature": "4egsor", "complement": "4egsor"}
+#: The memory a batch of fields (``solve_many``) may take unless the caller says otherwise.
+BATCH_MEMORY = 1 << 29
 
 
 def get_method(name):
@@ -34,38 +42,102 @@ def default_max_iter(scene):
     return max(10_000, 4 * max(h, w) ** 2)
 
 
-def solve(scene, method="4egsor", *, omega="auto", tol=1e-10, max_iter=None, initial=None,
-          progress=None, representation="temperature"):
+def _options(scene, method, omega, tol, max_iter, initial, progress, representation,
+             memory=None):
+    """Check a solve's arguments against ``scene``; the :class:`SolveOptions`, or a one-line
+    :class:`LbbcError` naming the argument."""
+    from .. import backend
+
+    check_representation(representation)
+    m = get_method(DEFAULT_METHOD[representation] if method is None else method)
+    omega = check_omega(omega)
+    if m.iterative:
+        tol = DEFAULT_TOL[representation] if tol is None else tol
+        if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (tol > 0 and math.isfinite(tol)):
+            raise LbbcError(f"tol: expected a positive number, got {tol!r}")
+        max_iter = default_max_iter(scene) if max_iter is None else max_iter
+        if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
+            raise LbbcError(f"max_iter: expected a positive integer, got {max_iter!r}")
+        tol, max_iter = float(tol), int(max_iter)
+    else:
+        for key, value in (("tol", tol), ("max_iter", max_iter), ("initial", initial)):
+            if value is not None:
+                raise LbbcError(f"{key}: the {m.name} method has no iterations; expected no "
+                                f"{key}, or an iterative method (gs, sor, egsor, 4egsor)")
+        if omega != "auto":
+            raise LbbcError(f"omega: the {m.name} method does not relax; expected 'auto', got {omega!r}")
+    if representation == "log" and m.iterative:
+        if m.jacobi:
+            raise LbbcError("method: the log field is solved by ordered Gauss-Seidel over a "
+                            "method's unit, and 'jacobi' has no order; expected gs, sor, egsor, "
+                            "4egsor or direct")
+        if omega not in ("auto", 1.0):
+            raise LbbcError(f"omega: the log field is solved exactly (omega 1), which keeps every "
+                            f"value's relative precision; over-relaxation does not; expected "
+                            f"'auto' or 1, got {omega!r}")
+    if representation == "log" or not m.iterative:
+        fixed = scene.values[scene.kind != 0]
+        if (fixed > 1.0).any() or scene.outside > 1.0:
+            raise LbbcError(f"{scene.name or 'scene'}: representation: the {m.name} method on the "
+                            f"{representation} field works with w = 1 - u >= 0, which needs every "
+                            "fixed temperature <= 1; expected a relaxation method on the "
+                            "temperature or the complement for hotter walls")
+        if not (fixed < 1.0).any():
+            raise LbbcError(f"{scene.name or 'scene'}: goal: w = 1 - u is zero everywhere on a "
+                            "scene without a cell colder than 1; expected a goal")
+    arch, precision = backend.require()
+    if m.iterative and precision == "f32" and tol < F32_TOL_FLOOR:
+        raise LbbcError(f"tol: {tol:g} is below what float32 can resolve; expected tol >= "
+                        f"{F32_TOL_FLOOR:g} with precision f32 (use f64 for smaller)")
+    if initial is not None and np.shape(initial) != scene.shape:
+        raise LbbcError(f"initial: expected an array of shape {scene.shape}, got {np.shape(initial)}")
+    memory = BATCH_MEMORY if memory is None else memory
+    if isinstance(memory, bool) or not isinstance(memory, (int, np.integer)) or memory < 1:
+        raise LbbcError(f"memory: expected a positive number of bytes, got {memory!r}")
+    return SolveOptions(method=m, representation=representation, omega=omega, tol=tol,
+                        max_iter=max_iter, initial=initial, progress=progress, arch=arch,
+                        precision=precision, memory=int(memory))
+
+
+def solve(scene, method=None, *, omega="auto", tol=None, max_iter=None, initial=None,
+          progress=None, representation=DEFAULT):
     """Solve Laplace's equation on ``scene``: walls and goal fixed, free cells harmonic.
 
     Parameters
     ----------
     scene : Scene
-    method : str
-        One of :func:`available_methods` (``jacobi``, ``gs``, ``sor``, ``egsor``, ``4egsor``).
+    method : str, optional
+        One of :func:`available_methods`: the relaxations ``jacobi``, ``gs``, ``sor``,
+        ``egsor``, ``4egsor`` (the paper's), or ``direct`` (one sparse factorization and
+        exact triangular solves, :mod:`.direct`).  Default: ``direct`` for the log
+        field, ``4egsor`` for the temperature and the complement (``DEFAULT_METHOD``).
+        For the log field a relaxation names the unit that its ordered Gauss-Seidel
+        solves exactly (1x1, 1x2, 2x2; :mod:`.ordered`).
     omega : float in (0, 2) or "auto"
         Relaxation factor; ``"auto"`` uses Young's ``2 / (1 + sqrt(1 - mu^2))``, raised by
         2 % of its distance to 2 (:func:`.omega.auto_omega`), with ``mu`` the scene's
         (block) Jacobi spectral radius, estimated by Lanczos first (:mod:`.spectrum`;
         its time is part of ``seconds``, reported in ``omega_seconds``).
-        Ignored (1) by ``jacobi`` and ``gs``.
-    tol : float
-        Stop after the first iteration whose largest change is below ``tol``.
+        Ignored (1) by ``jacobi`` and ``gs``; the log field's sweeps take ``"auto"`` or 1
+        only, and ``direct`` ``"auto"`` only.
+    tol : float, optional
+        Stop after the first iteration whose largest change is below ``tol`` (default
+        ``DEFAULT_TOL``, 1e-10).  Not for ``direct``.
     max_iter : int, optional
-        Bound on iterations; reaching it returns ``converged=False``.
+        Bound on iterations; reaching it returns ``converged=False``.  Not for ``direct``.
     initial : ndarray, optional
         Start values of the free cells, in the representation (default 0, as in the
-        paper; ``-inf`` for ``log``).
+        paper; ``-inf`` for ``log``).  Not for ``direct``.
     progress : callable, optional
         ``progress(iterations, max_change)`` after every read-back.
-    representation : {"temperature", "complement", "log"}
-        What is stored and iterated: the paper's ``u`` (walls 1, goal 0); its complement
-        ``w = 1 - u`` (walls 0, goal 1), which keeps relative precision down to ~1e-308
-        where ``1 - u`` is lost next to 1.0; or ``p = log w``, which never underflows.
-        ``max_change`` is ``max |u' - u|``, ``max |w' - w| / |w'|`` and ``max |p' - p|``
-        (the change of ``log w``) respectively.  With ``omega="auto"`` the complement
-        and log fields are solved in two phases (over-relaxed to an absolute ``tol``,
-        then exact block Gauss-Seidel to the relative one; see ``_two_phases``).
+    representation : {"log", "temperature", "complement"}
+        What is stored and iterated: ``p = log w`` of the complement ``w = 1 - u``, which
+        never underflows and guides from every connected cell (the default); the paper's
+        ``u`` (walls 1, goal 0); or ``w`` itself (walls 0, goal 1), which keeps relative
+        precision down to ~1e-308 where ``1 - u`` is lost next to 1.0.  ``max_change`` is
+        ``max |w' - w| / w'`` for the log field and the complement, ``max |u' - u|`` for
+        the temperature.  With ``omega="auto"`` or a fixed omega above 1 the complement
+        is solved in two phases (``_two_phases``).
 
     Returns
     -------
@@ -78,27 +150,22 @@ def solve(scene, method="4egsor", *, omega="auto", tol=1e-10, max_iter=None, ini
     rate, so Jacobi and Gauss-Seidel (rho near 1) stop far from the solution
     at a tolerance that leaves SOR and the block methods within 1e-8.
     """
-    from .. import backend
+    opts = _options(scene, method, omega, tol, max_iter, initial, progress, representation)
+    return _solve([scene], opts)[0]
 
-    m = get_method(method)
-    omega = check_omega(omega)
-    check_representation(representation)
-    if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (tol > 0 and math.isfinite(tol)):
-        raise LbbcError(f"tol: expected a positive number, got {tol!r}")
-    arch, precision = backend.require()
-    if representation == "log" and arch in NO_F64_EXP and precision == "f64":
-        raise LbbcError(f"representation: 'log' needs float64 exp and log on the device, which "
-                        f"Taichi's {arch} backend lacks (SPIR-V has no 64-bit Exp); expected "
-                        "'complement', precision f32, or the cpu or cuda arch")
-    if precision == "f32" and tol < F32_TOL_FLOOR:
-        raise LbbcError(f"tol: {tol:g} is below what float32 can resolve; expected tol >= "
-                        f"{F32_TOL_FLOOR:g} with precision f32 (use f64 for smaller)")
-    if max_iter is None:
-        max_iter = default_max_iter(scene)
-    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
-        raise LbbcError(f"max_iter: expected a positive integer, got {max_iter!r}")
-    if initial is not None and np.shape(initial) != scene.shape:
-        raise LbbcError(f"initial: expected an array of shape {scene.shape}, got {np.shape(initial)}")
+
+def _solve(scenes, opts):
+    """One :class:`SolveResult` per scene (one shape), by the method's family."""
+    if opts.method.solver is not None:
+        return opts.method.solver(scenes, opts)
+    if opts.representation == "log":
+        return ordered.solve_many(scenes, opts)
+    return [_relax(scene, opts) for scene in scenes]
+
+
+def _relax(scene, opts):
+    """A relaxation's temperature or complement field: red-black sweeps (:mod:`.driver`)."""
+    m, omega, tol, max_iter = opts.method, opts.omega, opts.tol, opts.max_iter
     t0 = time.perf_counter()
     grid = tile(scene, *m.unit)                       # one tiling for the estimate and the sweeps
     radius, omega_seconds, compile_seconds = float("nan"), 0.0, 0.0
@@ -108,52 +175,94 @@ def solve(scene, method="4egsor", *, omega="auto", tol=1e-10, max_iter=None, ini
         est = jacobi_radius(scene, m, grid=grid)
         radius, omega_seconds, compile_seconds = est.mu, est.seconds, est.compile_seconds
         omega = auto_omega(est.mu)
-    if representation != "temperature" and not math.isnan(radius):
+    if opts.representation == "complement" and omega > 1.0:
         field, history, converged, sweep_compile = _two_phases(
-            scene, m, omega, float(tol), int(max_iter), initial, progress, representation, grid)
+            scene, m, omega, tol, max_iter, opts.initial, opts.progress, grid)
     else:
         field, history, converged, sweep_compile = run(
-            scene, m, omega, float(tol), int(max_iter), initial=initial, progress=progress,
-            representation=representation, grid=grid)
+            scene, m, omega, tol, max_iter, initial=opts.initial, progress=opts.progress,
+            representation=opts.representation, grid=grid)
     compile_seconds += sweep_compile
     return SolveResult(
         u=field, iterations=len(history), converged=converged,
         max_change=float(history[-1]) if len(history) else float("nan"), omega=float(omega),
-        method=m.name, arch=arch, precision=precision,
+        method=m.name, arch=opts.arch, precision=opts.precision,
         seconds=time.perf_counter() - t0 - compile_seconds, compile_seconds=compile_seconds,
-        history=history, tol=float(tol), free_cells=int(np.count_nonzero(scene.free)),
-        radius=radius, omega_seconds=omega_seconds, representation=representation)
+        history=history, tol=tol, free_cells=int(np.count_nonzero(scene.free)),
+        radius=radius, omega_seconds=omega_seconds, representation=opts.representation)
 
 
-def _two_phases(scene, m, omega, tol, max_iter, initial, progress, representation, grid):
-    """``auto`` for the complement and log fields: over-relax, then relax exactly.
+def _two_phases(scene, m, omega, tol, max_iter, initial, progress, grid):
+    """The complement at an omega above 1: over-relax, then relax exactly.
 
     Over-relaxation converges in the absolute sense but not in the relative one: its
     iteration matrix has negative entries, so the rounding noise of large values
     (about 1e-16 of them) reaches cells whose values are far smaller and never dies
     out there.  Phase 1 therefore solves the complement at ``omega`` to an absolute
-    ``tol``; phase 2 continues at omega 1 (block Gauss-Seidel, all weights positive,
-    exact in log space) to the representation's relative ``tol``.  ``history`` holds
-    both phases' changes, in order.
+    ``tol``; phase 2 continues at omega 1 (block Gauss-Seidel, all weights positive)
+    to the relative ``tol``.  ``history`` holds both phases' changes, in order.
     """
-    if initial is not None and representation == "log":
-        initial = np.exp(initial)
     w, h1, ok, c1 = run(scene, m, omega, tol, max_iter, initial=initial, progress=progress,
                         representation="complement", absolute=True, grid=grid)
     w = np.where(scene.free, np.maximum(w, 0.0), w)
-    if representation == "log":
-        with np.errstate(divide="ignore"):
-            w = np.log(w)
     left = max_iter - len(h1)
     if not ok or left < 1:
         return w, h1, False, c1
     shown = None if progress is None else (lambda it, ch: progress(len(h1) + it, ch))
     field, h2, ok, c2 = run(scene, m, 1.0, tol, left, initial=w, progress=shown,
-                            representation=representation, grid=grid)
+                            representation="complement", grid=grid)
     return field, np.concatenate([h1, h2]), ok, c1 + c2
 
 
-def omega_scan(scene, method, omegas, *, tol=1e-10, max_iter=None, representation="temperature"):
+def solve_many(scene, goals, method=None, *, memory=None, **options):
+    """One :class:`SolveResult` per goal of ``goals`` on ``scene``'s walls.
+
+    Each result equals ``solve(scene.with_goal(goal), method, **options)``, computed
+    together: ``direct`` factors the map once and solves every goal from it; the log
+    field's sweeps advance a batch of fields in the same kernel launches; both run the
+    fields of a batch side by side, one per thread on the CPU.  A batch holds as many
+    fields as ``memory`` bytes allow (default ``BATCH_MEMORY``, 512 MiB).  The
+    temperature and the complement are solved one goal after the other.
+
+    Parameters
+    ----------
+    goals : sequence of (row, col)
+        Distinct free cells.
+    memory : int, optional
+        Bytes a batch may take.
+    **options
+        As for :func:`solve` (``omega``, ``tol``, ``max_iter``, ``representation``,
+        ``progress``).
+    """
+    scenes = _goal_scenes(scene, goals)
+    known = {"omega", "tol", "max_iter", "representation", "progress"}
+    if set(options) - known:
+        raise LbbcError(f"{sorted(set(options) - known)[0]}: not an option of solve_many; "
+                        f"expected {', '.join(sorted(known))} or memory")
+    opts = _options(scenes[0], method, options.get("omega", "auto"), options.get("tol"),
+                    options.get("max_iter"), None, options.get("progress"),
+                    options.get("representation", DEFAULT), memory)
+    return _solve(scenes, opts)
+
+
+def _goal_scenes(scene, goals):
+    """``scene`` with each of ``goals`` (distinct free cells) as its goal, or a one-line error."""
+    try:
+        goals = [tuple(g) for g in goals]
+    except TypeError:
+        raise LbbcError(f"goals: expected a sequence of [row, col] cells, got {goals!r}") from None
+    if not goals:
+        raise LbbcError("goals: the list is empty; expected at least one [row, col] cell")
+    scenes = [scene.with_goal(g) for g in goals]              # each: in the grid, not a wall
+    seen = set()
+    for s in scenes:
+        if s.goal in seen:
+            raise LbbcError(f"goals: [{s.goal[0]}, {s.goal[1]}] appears twice; expected distinct goals")
+        seen.add(s.goal)
+    return scenes
+
+
+def omega_scan(scene, method, omegas, *, tol=None, max_iter=None, representation="temperature"):
     """The paper's procedure: iterations to converge for each omega.
 
     Returns
@@ -169,6 +278,6 @@ def omega_scan(scene, method, omegas, *, tol=1e-10, max_iter=None, representatio
     return out
 
 
-__all__ = ["solve", "omega_scan", "available_methods", "get_method", "SolveResult", "Method",
-           "METHODS", "optimal_omega", "check_omega", "jacobi_radius",
-           "REPRESENTATIONS"]
+__all__ = ["solve", "solve_many", "omega_scan", "available_methods", "get_method", "SolveResult",
+           "Method", "METHODS", "optimal_omega", "check_omega", "jacobi_radius",
+           "REPRESENTATIONS", "DEFAULT_TOL"]

@@ -6,7 +6,7 @@ Both are red-black over blocks; each block solves its free cells exactly
 
 from .registry import Method, register
 
-register(Method("egsor", (1, 2), radius_factor=2.0 / 3.0,
+register(Method("egsor", (1, 2),
                 description="two-point explicit group SOR, 1x2 blocks"))
-register(Method("4egsor", (2, 2), radius_factor=1.0,
+register(Method("4egsor", (2, 2),
                 description="Four Point-EGSOR, 2x2 blocks, Eq. (8)"))

@@ -14,7 +14,7 @@ import taichi as ti
 from .. import backend
 from . import kernels
 from .grid import tile
-from .stencil import CODES, LOG_ZERO, block_table, log_block_table
+from .stencil import CODES, block_table
 
 #: Iterations between read-backs of the convergence state; the history buffer holds as many.
 #: A serial sweep runs them in one launch; a parallel one in launches of
@@ -24,15 +24,11 @@ CHECK = 32
 
 def start_values(grid, representation):
     """The start array (``grid``'s layout) in ``representation``: fixed cells ``1 - u`` for
-    the complement and ``log(1 - u)`` for the log field; free cells start at 0 (``-inf``)."""
+    the complement; free cells start at 0."""
     if representation == "temperature":
         return grid.values
-    free = grid.free
     w = 1.0 - grid.values
-    w[free] = 0.0
-    if representation == "log":
-        out = np.full(w.shape, LOG_ZERO)
-        return np.log(w, out=out, where=w > 0)
+    w[grid.free] = 0.0
     return w
 
 
@@ -40,7 +36,9 @@ def run(scene, method, omega, tol, max_iter, initial=None, progress=None,
         representation="temperature", absolute=False, grid=None):
     """Sweep ``scene`` with ``method`` at a fixed ``omega`` in ``representation``.
 
-    ``absolute`` measures a complement's change absolutely (as for the temperature);
+    ``representation`` is ``"temperature"`` or ``"complement"`` (the log field has its own
+    sweeps, :mod:`.ordered`); ``absolute`` measures a complement's change absolutely (as for
+    the temperature);
     ``grid`` is the scene tiled for the method's unit (:func:`.grid.tile`), if at hand.
     Returns ``(field, history, converged, compile_seconds)``: the H x W float64
     field (in the representation) and the largest change of every iteration run.
@@ -54,14 +52,11 @@ def run(scene, method, omega, tol, max_iter, initial=None, progress=None,
     if initial is not None:
         inner = grid.unpack(start)
         inner[scene.free] = np.asarray(initial, dtype=np.float64)[scene.free]
-        if representation == "log":
-            inner[scene.free & ~(inner > LOG_ZERO)] = LOG_ZERO
         start = grid.pack(inner, start)
     vector = ti.types.vector(bh * bw, fdt)
     u = backend.to_device(np.asarray(start, dtype=npdt), vector)
     v = backend.to_device(start.astype(npdt), vector) if method.jacobi else u
-    table = log_block_table(bh, bw) if representation == "log" else block_table(bh, bw)
-    tab = backend.to_device(table.astype(npdt), fdt)
+    tab = backend.to_device(block_table(bh, bw).astype(npdt), fdt)
     rep = CODES["temperature" if absolute and representation == "complement" else representation]
     pat = backend.to_device(grid.pattern, ti.u8)
     hmax = ti.ndarray(fdt, shape=CHECK)
@@ -95,6 +90,4 @@ def run(scene, method, omega, tol, max_iter, initial=None, progress=None,
             progress(it, history[-1] if history else float("nan"))
     final = v if (method.jacobi and it % 2 == 1) else u
     field = np.ascontiguousarray(grid.unpack(final.to_numpy()), dtype=np.float64)
-    if representation == "log":
-        field[field <= LOG_ZERO / 2] = -np.inf
     return field, np.asarray(history, dtype=np.float64), done, compile_seconds

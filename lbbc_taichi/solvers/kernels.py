@@ -87,9 +87,9 @@ def _relax_units(src: ti.template(), dst: ti.template(), tab: ti.template(), pat
     for t in range(lo, hi):
         p = ti.cast(pat[colour, I, t], ti.i32)
         if p == ti.static(FULL[bh * bw]):
-            big = ti.max(big, unit_update(src, dst, tab, p, colour, I, t, s, omega, bh, bw, rep, True))
+            big = ti.max(big, unit_update(src, dst, tab, p, 0, colour, I, t, s, omega, bh, bw, rep, True))
         elif p != 0:
-            big = ti.max(big, unit_update(src, dst, tab, p, colour, I, t, s, omega, bh, bw, rep, False))
+            big = ti.max(big, unit_update(src, dst, tab, p, 0, colour, I, t, s, omega, bh, bw, rep, False))
     ti.atomic_max(hmax[j], big)
 
 

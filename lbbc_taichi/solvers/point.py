@@ -2,9 +2,9 @@
 
 from .registry import Method, register
 
-register(Method("jacobi", (1, 1), jacobi=True, relaxed=False, radius_factor=0.5,
+register(Method("jacobi", (1, 1), jacobi=True, relaxed=False,
                 description="Jacobi, two buffers"))
-register(Method("gs", (1, 1), relaxed=False, radius_factor=0.5,
+register(Method("gs", (1, 1), relaxed=False,
                 description="red-black Gauss-Seidel"))
-register(Method("sor", (1, 1), radius_factor=0.5,
+register(Method("sor", (1, 1),
                 description="red-black SOR, Eq. (4)"))

@@ -7,14 +7,14 @@ in the unit (bit ``k`` for cell ``k = a*bw + b``), ``TABLE[p]`` is the inverse o
 the free cells' matrix embedded in a ``n x n`` matrix, zero on fixed cells.
 For the full 2x2 unit it is the paper's ``(1/24)[[7,2,2,1], ...]`` (Eq. 6).
 
-The same stencil serves three representations of the field (``rep``, static):
-``TEMPERATURE`` (the paper's u) and ``COMPLEMENT`` (w = 1 - u) add and multiply;
-``LOG`` (p = log w) does the same sums in log space -- a sum becomes a
-log-sum-exp and a product by a table entry an addition of its log, which is
-exact because every entry of every inverse is non-negative (zero entries,
-fixed cells and ``w = 0`` walls are ``log 0`` and drop out).  On the device
-``log 0`` is the finite ``LOG_ZERO`` (Taichi compiles with fast math, which
-assumes no infinities); the driver maps it to and from ``-inf``.
+The same stencil serves every representation of the field (``rep``, static):
+``TEMPERATURE`` (the paper's u) and ``COMPLEMENT`` (w = 1 - u) are plain values;
+``SCALED`` stores ``w`` as a float mantissa and an integer exponent per cell
+(``w = m 2^e``), so that ``w`` never underflows: a unit is solved at a reference
+exponent, every term rescaled by ``2^(e - reference)`` (an exponent difference, no
+exp or log), and every sum stays a sum of non-negative terms, exact to the last bits
+whatever the magnitudes.  Units are addressed ``[base + colour, I, t]`` (:mod:`.grid`), ``base``
+the first colour of a field in a batch of fields stacked along the first axis.
 """
 
 import functools
@@ -22,13 +22,16 @@ import functools
 import numpy as np
 import taichi as ti
 
+from .scaled import ZERO_EXPONENT, power_of_two, split_float
+
 NEIGHBOURS = ((-1, 0), (1, 0), (0, -1), (0, 1))
-TEMPERATURE, COMPLEMENT, LOG = 0, 1, 2
-CODES = {"temperature": TEMPERATURE, "complement": COMPLEMENT, "log": LOG}
+TEMPERATURE, COMPLEMENT, SCALED = 0, 1, 2
+CODES = {"temperature": TEMPERATURE, "complement": COMPLEMENT, "log": SCALED}
 #: The pattern of a unit of ``n`` cells that are all free.
 FULL = {n: (1 << n) - 1 for n in (1, 2, 4)}
-#: ``log 0`` on the device: any value at or below ``LOG_ZERO / 2`` is zero.
-LOG_ZERO = -1e300
+#: Patterns whose free cells are not connected inside the unit (the two diagonals of a
+#: 2x2 unit): each cell is its own problem, and the two may differ by any factor.
+SPLIT = {1: (), 2: (), 4: (0b0110, 0b1001)}
 
 
 @functools.lru_cache(maxsize=None)
@@ -50,44 +53,11 @@ def block_table(bh, bw):
     return table
 
 
-@functools.lru_cache(maxsize=None)
-def log_block_table(bh, bw):
-    """``log`` of :func:`block_table` (``LOG_ZERO`` where an entry is zero)."""
-    t = block_table(bh, bw)
-    table = np.full(t.shape, LOG_ZERO)
-    np.log(t, out=table, where=t > 0)
-    table.setflags(write=False)
-    return table
-
-
 @ti.func
-def _plus(a, b, rep: ti.template()):
-    """``a + b``, or in log space ``log(exp a + exp b)`` (``-inf`` is zero)."""
-    out = a + b
-    if ti.static(rep == LOG):
-        hi, lo = ti.max(a, b), ti.min(a, b)
-        out = hi
-        if lo > ti.static(LOG_ZERO / 2):
-            out = hi + ti.log(1.0 + ti.exp(lo - hi))
-    return out
-
-
-@ti.func
-def _times(t, x, rep: ti.template()):
-    """A table entry times a value (in log space: their sum)."""
-    out = 0.0
-    if ti.static(rep == LOG):
-        out = ti.max(t + x, LOG_ZERO)
-    else:
-        out = t * x
-    return out
-
-
-@ti.func
-def near(src: ti.template(), colour, I, t, s, d: ti.template()):
-    """The vector of the unit beside unit ``[colour, I, t]`` in direction ``NEIGHBOURS[d]``
-    (``s = (I + colour) % 2``; see :mod:`.grid` for the layout)."""
-    o = 1 - colour
+def near(src: ti.template(), base, colour, I, t, s, d: ti.template()):
+    """The entry of the unit beside unit ``[base + colour, I, t]`` in direction
+    ``NEIGHBOURS[d]`` (``s = (I + colour) % 2``; see :mod:`.grid` for the layout)."""
+    o = base + 1 - colour
     out = src[o, I, t]
     if ti.static(d == 0):
         out = src[o, I - 1, t]
@@ -101,87 +71,58 @@ def near(src: ti.template(), colour, I, t, s, d: ti.template()):
 
 
 @ti.func
-def unit_solve(src: ti.template(), tab: ti.template(), p, colour, I, t, s, bh: ti.template(),
-               bw: ti.template(), rep: ti.template(), full: ti.template()):
-    """``x``, the exact solve of unit ``[colour, I, t]`` with free pattern ``p``.
+def unit_solve(src: ti.template(), ex: ti.template(), tab: ti.template(), p, base, colour, I, t,
+               s, bh: ti.template(), bw: ti.template(), full: ti.template(), ref,
+               scaled: ti.template(), f64: ti.template()):
+    """``x``, the exact solve of unit ``[base + colour, I, t]`` with free pattern ``p``.
 
-    The right-hand side ``s`` of the unit's free cells is the values of their
+    The right-hand side ``r`` of the unit's free cells is the values of their
     neighbours outside the unit and of the fixed cells inside it, read from
-    ``src``; ``x = TABLE[p] s`` (zero on fixed cells).
-    In log space (``rep == LOG``, ``tab`` the log table) both are logs.  With
-    ``full`` (static) every cell of the unit is free -- nearly all units are --
-    and the code has no branch: the inverse is compiled in as constants.
+    ``src``; ``x = TABLE[p] r`` (zero on fixed cells).  With ``scaled`` (static) the
+    values are mantissas whose exponents ``ex`` holds, and each term of cell ``k`` is
+    rescaled to ``2^ref[k]`` (``x[k]`` is then relative to ``2^ref[k]``; cells that
+    the inverse couples must share their ``ref``).  With ``full`` (static) every cell
+    of the unit is free -- nearly all units are -- and the code has no branch: the
+    inverse is compiled in as constants.
     """
     n = ti.static(bh * bw)
-    zero = ti.static(LOG_ZERO if rep == LOG else 0.0)
-    inverse = ti.static((log_block_table if rep == LOG else block_table)(bh, bw)[-1].tolist())
-    rhs = ti.Vector([zero] * n)
-    x = ti.Vector([zero] * n)
+    inverse = ti.static(block_table(bh, bw)[-1].tolist())
+    rhs = ti.Vector([0.0] * n)
+    x = ti.Vector([0.0] * n)
     for d in ti.static(range(4)):
-        side = near(src, colour, I, t, s, d)
+        side = near(src, base, colour, I, t, s, d)
         for k in ti.static(range(n)):
             a, b = ti.static(k // bw, k % bw)
             ra, cb = ti.static(a + NEIGHBOURS[d][0], b + NEIGHBOURS[d][1])
             if ti.static(not (0 <= ra < bh and 0 <= cb < bw)):
-                rhs[k] = _plus(rhs[k], side[ti.static((ra % bh) * bw + cb % bw)], rep)
+                j = ti.static((ra % bh) * bw + cb % bw)
+                term = side[j]
+                if ti.static(scaled):
+                    term *= power_of_two(near(ex, base, colour, I, t, s, d)[j] - ref[k], f64)
+                rhs[k] += term
     if ti.static(full):
         for k in ti.static(range(n)):
             for m in ti.static(range(n)):
-                x[k] = _plus(x[k], _times(ti.static(inverse[k][m]), rhs[m], rep), rep)
+                x[k] += ti.static(inverse[k][m]) * rhs[m]
     else:
-        own = src[colour, I, t]
+        own = src[base + colour, I, t]
         for k in ti.static(range(n)):
             a, b = ti.static(k // bw, k % bw)
             for d in ti.static(NEIGHBOURS):
                 ra, cb = ti.static(a + d[0], b + d[1])
                 if ti.static(0 <= ra < bh and 0 <= cb < bw):
-                    if (p >> ti.static(ra * bw + cb)) & 1 == 0:
-                        rhs[k] = _plus(rhs[k], own[ti.static(ra * bw + cb)], rep)
+                    j = ti.static(ra * bw + cb)
+                    if (p >> j) & 1 == 0:
+                        term = own[j]
+                        if ti.static(scaled):
+                            term *= power_of_two(ex[base + colour, I, t][j] - ref[k], f64)
+                        rhs[k] += term
         for k in ti.static(range(n)):
             if (p >> k) & 1:
                 for m in ti.static(range(n)):
                     if (p >> m) & 1:
-                        x[k] = _plus(x[k], _times(tab[p, k, m], rhs[m], rep), rep)
+                        x[k] += tab[p, k, m] * rhs[m]
     return x
-
-
-@ti.func
-def relax(x, old, omega, rep: ti.template()):
-    """``omega * x + (1 - omega) * old`` (Eq. 8).
-
-    In log space with ``omega > 1`` the second term is negative: the update is
-    ``x + log(omega - (omega - 1) exp(old - x))``, and where that argument is not
-    positive -- linear SOR would step below zero -- the value is projected onto
-    ``w = 0``.  That is projected SOR for ``w >= 0`` (Cryer 1971), which converges
-    for ``0 < omega < 2`` to the same solution, since the solution is positive.
-    """
-    out = omega * x + (1.0 - omega) * old
-    if ti.static(rep == LOG):
-        out = LOG_ZERO
-        if x > ti.static(LOG_ZERO / 2):
-            if old <= ti.static(LOG_ZERO / 2):
-                out = x + ti.log(omega)
-            else:
-                arg = omega - (omega - 1.0) * ti.exp(ti.min(old - x, 700.0))
-                if arg > 0.0:
-                    out = x + ti.log(arg)
-    return out
-
-
-@ti.func
-def change(new, old, rep: ti.template()):
-    """The stopping rule's measure: ``|new - old|``; relative to ``|new|`` for the
-    complement (to ``1e-300`` below it: subnormal numbers carry too few digits);
-    of the logs for the log field (``log 0`` to ``log 0`` is no change)."""
-    out = ti.abs(new - old)
-    if ti.static(rep == COMPLEMENT):
-        out = out / ti.max(ti.abs(new), 1e-300)
-    if ti.static(rep == LOG):
-        if new == old:
-            out = 0.0
-        elif ti.min(new, old) <= ti.static(LOG_ZERO / 2):
-            out = 1e300
-    return out
 
 
 @ti.func
@@ -203,26 +144,109 @@ def unit_energy(x, p, bh: ti.template(), bw: ti.template()):
 
 
 @ti.func
-def unit_update(src: ti.template(), dst: ti.template(), tab: ti.template(), p, colour, I, t, s,
-                omega, bh: ti.template(), bw: ti.template(), rep: ti.template(),
+def unit_update(src: ti.template(), dst: ti.template(), tab: ti.template(), p, base, colour, I,
+                t, s, omega, bh: ti.template(), bw: ti.template(), rep: ti.template(),
                 full: ti.template()):
-    """Relax unit ``[colour, I, t]`` with free pattern ``p`` (``full``: see :func:`unit_solve`).
+    """Relax unit ``[base + colour, I, t]`` with free pattern ``p`` (``full``: see
+    :func:`unit_solve`) in the temperature or the complement.
 
     Reads from ``src``, writes the relaxed free cells to ``dst``
     (``u_new = omega * u_exact + (1 - omega) * u_old``, Eq. 8) and returns the
-    largest change.  For red-black methods ``src`` and ``dst`` are one array;
-    Jacobi passes two.
+    largest change: ``|u_new - u_old|``, relative to ``|u_new|`` for the complement
+    (to ``1e-300`` below it: subnormal numbers carry too few digits).  For red-black
+    methods ``src`` and ``dst`` are one array; Jacobi passes two.
     """
-    x = unit_solve(src, tab, p, colour, I, t, s, bh, bw, rep, full)
-    old = src[colour, I, t]
+    x = unit_solve(src, src, tab, p, base, colour, I, t, s, bh, bw, full, 0, False, True)
+    old = src[base + colour, I, t]
     new = old
     big = 0.0
     for k in ti.static(range(bh * bw)):
-        free = 1
+        if is_free(p, k, full):
+            new[k] = omega * x[k] + (1.0 - omega) * old[k]
+            step = ti.abs(new[k] - old[k])
+            if ti.static(rep == COMPLEMENT):
+                step = step / ti.max(ti.abs(new[k]), 1e-300)
+            big = ti.max(big, step)
+    dst[base + colour, I, t] = new
+    return big
+
+
+@ti.func
+def is_free(p, k: ti.template(), full: ti.template()):
+    """Whether cell ``k`` of a unit with free pattern ``p`` is free (always, when ``full``)."""
+    free = True
+    if ti.static(not full):
+        free = (p >> k) & 1 == 1
+    return free
+
+
+@ti.func
+def term_exponents(ex: ti.template(), p, base, colour, I, t, s, bh: ti.template(),
+                   bw: ti.template(), full: ti.template()):
+    """For each cell of unit ``[base + colour, I, t]``, the largest exponent among the
+    terms of its right-hand side (``ZERO_EXPONENT`` where all are zero)."""
+    n = ti.static(bh * bw)
+    out = ti.Vector([ZERO_EXPONENT] * n, dt=ti.i32)
+    for d in ti.static(range(4)):
+        side = near(ex, base, colour, I, t, s, d)
+        for k in ti.static(range(n)):
+            a, b = ti.static(k // bw, k % bw)
+            ra, cb = ti.static(a + NEIGHBOURS[d][0], b + NEIGHBOURS[d][1])
+            if ti.static(not (0 <= ra < bh and 0 <= cb < bw)):
+                out[k] = ti.max(out[k], side[ti.static((ra % bh) * bw + cb % bw)])
+    if ti.static(not full):
+        own = ex[base + colour, I, t]
+        for k in ti.static(range(n)):
+            a, b = ti.static(k // bw, k % bw)
+            for d in ti.static(NEIGHBOURS):
+                ra, cb = ti.static(a + d[0], b + d[1])
+                if ti.static(0 <= ra < bh and 0 <= cb < bw):
+                    if (p >> ti.static(ra * bw + cb)) & 1 == 0:
+                        out[k] = ti.max(out[k], own[ti.static(ra * bw + cb)])
+    return out
+
+
+@ti.func
+def scaled_update(m: ti.template(), ex: ti.template(), tab: ti.template(), p, base, colour, I,
+                  t, s, bh: ti.template(), bw: ti.template(), full: ti.template(),
+                  f64: ti.template()):
+    """Solve unit ``[base + colour, I, t]`` exactly (block Gauss-Seidel, omega 1) in the
+    scaled field ``w = m 2^e`` (mantissas ``m``, exponents ``ex``, one per cell).
+
+    A unit whose free cells are connected is solved at one reference, the largest
+    exponent among the terms of its free cells' right-hand sides: every term is
+    rescaled by a power of two ``<= 1`` (a term below the smallest normal number next
+    to the largest is dropped; it is below the rounding of the largest).  The cells of
+    a split pattern (``SPLIT``) are separate problems, each at its own reference.
+    Each new value is stored with its mantissa in [1, 2); fixed cells keep theirs.
+    Returns the largest relative change ``|w_new - w_old| / w_new`` of the free cells
+    (1 for a cell that was zero).
+    """
+    n = ti.static(bh * bw)
+    ref = term_exponents(ex, p, base, colour, I, t, s, bh, bw, full)
+    split = False
+    for q in ti.static(SPLIT[n]):
         if ti.static(not full):
-            free = (p >> k) & 1
-        if free:
-            new[k] = relax(x[k], old[k], omega, rep)
-            big = ti.max(big, change(new[k], old[k], rep))
-    dst[colour, I, t] = new
+            if p == q:
+                split = True
+    if not split:
+        top = ZERO_EXPONENT
+        for k in ti.static(range(n)):
+            if is_free(p, k, full):
+                top = ti.max(top, ref[k])
+        ref = ti.Vector([top] * n, dt=ti.i32)
+    x = unit_solve(m, ex, tab, p, base, colour, I, t, s, bh, bw, full, ref, True, f64)
+    old, old_e = m[base + colour, I, t], ex[base + colour, I, t]
+    new, new_e = old, old_e
+    big = 0.0
+    for k in ti.static(range(n)):
+        if is_free(p, k, full):
+            if x[k] > 0.0:
+                mantissa, shift = split_float(x[k], f64)
+                new[k] = mantissa
+                new_e[k] = ref[k] + shift
+                before = old[k] * power_of_two(old_e[k] - new_e[k], f64)
+                big = ti.max(big, ti.abs(new[k] - before) / new[k])
+    m[base + colour, I, t] = new
+    ex[base + colour, I, t] = new_e
     return big

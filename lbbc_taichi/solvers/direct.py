@@ -1,0 +1,224 @@
+"""The direct method: one sparse factorization, then exact triangular solves in scaled storage.
+
+The complement ``w = 1 - u`` solves ``A w = b`` on the free cells, ``A`` the 5-point
+matrix (4 on the diagonal, -1 between free neighbours), an M-matrix.  SuperLU
+factors it with a symmetric fill-reducing order and pivots on the diagonal, so
+``P A P^T = L U`` with every off-diagonal entry of ``L`` and ``U`` at most zero: the
+fill of an M-matrix is a sum of non-positive products, and the pivots stay at or
+above 2.  Both triangular solves are then sums of non-negative terms only.  Run in
+scaled arithmetic (:mod:`.scaled`, one Taichi kernel), they give every value to its
+last bits of relative precision however small it is -- 1e-4000 in a 512^2 maze --
+where float64 underflows below 1e-308 and an iteration needs thousands of sweeps to
+carry the goal's value out to the far cells.
+
+Many goals on one map share one factorization: with the walls at ``w = 0`` and a
+one-cell goal ``g``, the field is the Green's function ``G = A^-1 e_g`` of the map
+(every non-wall cell free), divided by ``G[g]`` -- one pair of triangular solves per
+goal, the goals of a batch side by side, one per thread (:func:`solve_goals`).
+Any other scene (hot or warm walls, a goal of several cells) is factored itself
+(:func:`solve_scene`).
+"""
+
+import time
+
+import numpy as np
+import taichi as ti
+
+from .. import backend
+from ..scene import GOAL, WALL
+from . import scaled
+from .registry import Method, register
+from .result import SolveResult
+
+#: Taichi 1.7.4's CPU backend hands a parallel loop to threads in runs of 512 iterations.
+THREAD_STRIDE = 512
+
+nd1 = ti.types.ndarray(ndim=1)
+nd2 = ti.types.ndarray(ndim=2)
+
+
+class Factor:
+    """``P A P^T = L U`` of the 5-point matrix of the cells ``free`` (a mask), on the device.
+
+    ``index[r, c]`` is a free cell's row of ``A`` (-1 elsewhere); ``order[i]`` is the
+    position of row ``i`` in the factors.
+    """
+
+    def __init__(self, free):
+        import scipy.sparse as sp
+        import scipy.sparse.linalg as spl
+
+        h, w = free.shape
+        self.shape = free.shape
+        self.index = np.full(free.shape, -1, dtype=np.int64)
+        self.n = int(np.count_nonzero(free))
+        self.index[free] = np.arange(self.n)
+        rows, cols = _couplings(free, self.index)
+        a = sp.csc_matrix((np.concatenate([np.full(self.n, 4.0), -np.ones(rows.size)]),
+                           (np.concatenate([np.arange(self.n), rows]),
+                            np.concatenate([np.arange(self.n), cols]))), shape=(self.n, self.n))
+        f = spl.splu(a, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                     options={"SymmetricMode": True})
+        assert np.array_equal(f.perm_r, f.perm_c), "SuperLU left the diagonal"
+        self.order = f.perm_r
+        lower = f.L                               # CSC, unit diagonal; U = diag(U) L^T
+        assert np.count_nonzero(lower.data > 0) == self.n, "a factor entry above zero"
+        rows = lower.tocsr()                      # the forward solve reads L by rows, the
+        _, precision = backend.require()          # backward one by columns (rows of L^T)
+        fdt = ti.f64 if precision == "f64" else ti.f32
+        npdt = np.float64 if precision == "f64" else np.float32
+        self.f64 = precision == "f64"
+        self.arrays = [backend.to_device(np.ascontiguousarray(x, dtype=dt), t) for x, dt, t in (
+            (rows.indptr, np.int32, ti.i32), (rows.indices, np.int32, ti.i32),
+            (-rows.data, npdt, fdt), (lower.indptr, np.int32, ti.i32),
+            (lower.indices, np.int32, ti.i32), (-lower.data, npdt, fdt),
+            (1.0 / f.U.diagonal(), npdt, fdt))]
+        self.nnz = int(lower.nnz - self.n)
+
+    def solve(self, rhs):
+        """``A^-1 b`` for each row ``b`` of ``rhs`` (B x n, non-negative), as ``log`` values
+        (B x n, ``-inf`` for zeros)."""
+        _, precision = backend.require()
+        fdt = ti.f64 if precision == "f64" else ti.f32
+        npdt = np.float64 if precision == "f64" else np.float32
+        batch = rhs.shape[0]
+        permuted = np.zeros_like(rhs)
+        permuted[:, self.order] = rhs
+        mant, exps = scaled.from_float(permuted)
+        m = backend.to_device(mant.astype(npdt), fdt)
+        e = backend.to_device(exps, ti.i32)
+        t0 = time.perf_counter()
+        _substitute(*self.arrays, m, e, 0, self.f64)          # compiles, changes nothing
+        ti.sync()
+        self.compile_seconds = time.perf_counter() - t0
+        _substitute(*self.arrays, m, e, batch, self.f64)
+        logx = scaled.to_log(m.to_numpy().astype(np.float64), e.to_numpy())
+        return logx[:, self.order]
+
+
+def _couplings(free, index):
+    """``(rows, cols)`` of the -1 entries of ``A``: each ordered pair of free 4-neighbours."""
+    down = free[1:, :] & free[:-1, :]
+    right = free[:, 1:] & free[:, :-1]
+    i = np.concatenate([index[1:, :][down], index[:, 1:][right]])
+    j = np.concatenate([index[:-1, :][down], index[:, :-1][right]])
+    return np.concatenate([i, j]), np.concatenate([j, i])
+
+
+@ti.func
+def _row(indptr: ti.template(), indices: ti.template(), coef: ti.template(), m: ti.template(),
+         e: ti.template(), b, i, am, ae, f64: ti.template()):
+    """``a + sum_j coef_ij x_j`` over row ``i`` of a factor but its diagonal, in scaled
+    arithmetic (``a`` is ``(am, ae)``)."""
+    sm, se = am, ae
+    for k in range(indptr[i], indptr[i + 1]):
+        j = indices[k]
+        if j != i:
+            sm, se = scaled.add(sm, se, coef[k] * m[b, j], e[b, j], f64)
+    return sm, se
+
+
+@ti.kernel
+def _substitute(lp: nd1, li: nd1, lc: nd1, up: nd1, ui: nd1, uc: nd1, dinv: nd1, m: nd2, e: nd2,
+                batch: ti.i32, f64: ti.template()):
+    """Overwrite each right-hand side ``b`` (a row of ``m``, ``e``) with ``U^-1 L^-1 b``: the
+    forward solve row by row (``L`` has a unit diagonal), then the backward one with
+    ``U = D L^T`` (``x_i = y_i / d_i + sum_j (-l_ji) x_j``); every term is non-negative
+    (``lc``, ``uc`` hold minus the off-diagonal entries of ``L`` and ``L^T``)."""
+    n = dinv.shape[0]
+    for q in range(batch * THREAD_STRIDE):
+        if q % THREAD_STRIDE == 0:
+            b = q // THREAD_STRIDE
+            for i in range(n):
+                am, ae = _row(lp, li, lc, m, e, b, i, m[b, i], e[b, i], f64)
+                xm, xe = scaled.normalised(am, ae, f64)
+                m[b, i] = xm
+                e[b, i] = xe
+            for r in range(n):
+                i = n - 1 - r
+                am, ae = _row(up, ui, uc, m, e, b, i, m[b, i] * dinv[i], e[b, i], f64)
+                xm, xe = scaled.normalised(am, ae, f64)
+                m[b, i] = xm
+                e[b, i] = xe
+
+
+def green_applies(scene):
+    """Whether ``scene``'s field is a normalised Green's function of its map: one goal
+    cell, and every wall and the outside at temperature 1 (``w = 0``)."""
+    walls = scene.kind == WALL
+    return (np.count_nonzero(scene.kind == GOAL) == 1 and scene.outside == 1.0
+            and bool(np.all(scene.values[walls] == 1.0)))
+
+
+def green_fields(scenes, memory):
+    """Log fields of one-goal scenes on one map (each ``green_applies``) from one
+    factorization of the map: ``log w = log G_g - log G_g[g] + log(1 - u_goal)``, the
+    goals' solves in batches of as many as ``memory`` bytes allow.  Returns the fields and
+    the seconds spent compiling."""
+    base = scenes[0].kind != WALL
+    factor = Factor(base)
+    size = max(1, memory // (16 * factor.n + 8 * base.size))
+    out = []
+    for k in range(0, len(scenes), size):
+        batch = scenes[k:k + size]
+        goals = [factor.index[tuple(np.argwhere(s.kind == GOAL)[0])] for s in batch]
+        rhs = np.zeros((len(batch), factor.n))
+        rhs[np.arange(len(batch)), goals] = 1.0
+        for s, g, row in zip(batch, goals, factor.solve(rhs)):
+            field = np.full(s.shape, -np.inf)
+            field[base] = row - row[g] + np.log(1.0 - s.values[s.kind == GOAL][0])
+            out.append(field)
+    return out, factor.compile_seconds
+
+
+def scene_field(scene):
+    """The log field of any scene whose fixed temperatures are at most 1: its free cells
+    factored, the fixed cells' ``w = 1 - u`` on the right-hand side.  Returns the field and
+    the seconds spent compiling."""
+    free = scene.kind == 0
+    factor = Factor(free)
+    w = np.pad(1.0 - scene.values, 1, constant_values=1.0 - scene.outside)
+    w[1:-1, 1:-1][free] = 0.0
+    rhs = np.zeros(factor.n)
+    rows, cols = np.nonzero(free)
+    for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+        rhs += w[rows + 1 + dr, cols + 1 + dc]
+    field = np.empty(scene.shape)
+    with np.errstate(divide="ignore"):
+        field[~free] = np.log(1.0 - scene.values[~free])
+    field[free] = factor.solve(rhs[None, :])[0]
+    return field, factor.compile_seconds
+
+
+def convert(logw, scene, representation):
+    """A log field as ``representation``: ``log w``, ``w`` (zero below float64's range) or
+    ``u = 1 - w`` (fixed cells exactly the scene's temperatures)."""
+    if representation == "log":
+        return logw
+    w = np.exp(logw)
+    if representation == "complement":
+        return w
+    return np.where(scene.kind == 0, 1.0 - w, scene.values)
+
+
+def solve_family(scenes, opts):
+    """The direct method's results for ``scenes`` (one map): one factorization for all of
+    them when each is a one-goal scene with cold walls, else one per scene."""
+    t0 = time.perf_counter()
+    if len(scenes) > 1 and all(green_applies(s) for s in scenes):
+        fields, compile_seconds = green_fields(scenes, opts.memory)
+    else:
+        done = [scene_field(s) for s in scenes]
+        fields, compile_seconds = [f for f, _ in done], sum(c for _, c in done)
+    seconds = (time.perf_counter() - t0 - compile_seconds) / len(scenes)
+    return [SolveResult(
+        u=convert(f, s, opts.representation), iterations=0, converged=True,
+        max_change=float("nan"), omega=float("nan"), method="direct", arch=opts.arch,
+        precision=opts.precision, seconds=seconds, compile_seconds=compile_seconds,
+        history=np.zeros(0), tol=float("nan"), free_cells=int(np.count_nonzero(s.free)),
+        representation=opts.representation) for s, f in zip(scenes, fields)]
+
+
+register(Method("direct", iterative=False, relaxed=False, solver=solve_family,
+                description="sparse factorization (SuperLU) and exact triangular solves in "
+                            "scaled storage"))
