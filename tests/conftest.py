@@ -14,6 +14,11 @@ MAPS = {
     "warehouse": (MOVINGAI / "warehouse-10-20-10-2-1.map", MOVINGAI / "warehouse-10-20-10-2-1-even-3.scen"),
     "rmtst01": (MOVINGAI / "rmtst01.map", MOVINGAI / "rmtst01.map.scen"),
 }
+#: The 512^2 maps: real maps at the size of the paper's largest grid.
+LARGE_MAPS = {
+    "maze512": (MOVINGAI / "maze512-1-1.map", MOVINGAI / "maze512-1-1.map.scen"),
+    "random512": (MOVINGAI / "random512-20-0.map", MOVINGAI / "random512-20-0.map.scen"),
+}
 ROS_YAML = DATA / "ros" / "nav2_tb3_sandbox" / "tb3_sandbox.yaml"
 
 

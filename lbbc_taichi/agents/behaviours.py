@@ -224,20 +224,33 @@ def colder_ahead(cost: ti.template(), a: ti.template(), r, c, h):
 
 @ti.func
 def lbbc_step(kind: ti.template(), moves: ti.template(), cost: ti.template(), a: ti.template(),
-              clear: ti.template(), paths: ti.template(), i, follow_steps, turn_prob):
+              clear: ti.template(), paths: ti.template(), i, follow_steps, turn_prob,
+              paper: ti.template()):
     """The arbiter: one behaviour per step, highest priority first (DESIGN section 4).
 
     A wall ahead hands over to avoid-obstacle only when no neighbour leads to colder
     ground; otherwise find-slope simply turns toward that neighbour.
+
+    ``paper`` (static) is the paper's arbitration: keep-forward moves ahead whenever the
+    cell ahead is colder, and follow-wall runs its course.  Otherwise (``lbbc``) a
+    descending slope comes first: where a neighbour is colder than here and than any
+    ground reached, the agent steps to the coldest, as plain descent does; keep-forward
+    decides the ties (the cell ahead as cold as the coldest), and the behaviours take
+    over where the field gives no slope (flats, spurious minima).
     """
-    if a.behaviour == FOLLOW_WALL:
+    r, c = a.row, a.col
+    h = a.head
+    d, v = coldest(moves, cost, r, c)
+    slope = d >= 0 and v < ti.min(cost[r, c], a.best)
+    if ti.static(not paper) and slope:
+        if can_move(moves, r, c, h) and cost[r + d_row(h), c + d_col(h)] == v:
+            d = h                                                # keep-forward on a tie
+        move(kind, cost, a, clear, paths, i, d)
+        a.behaviour = KEEP_FORWARD
+    elif a.behaviour == FOLLOW_WALL:
         follow_wall(kind, moves, cost, a, clear, paths, i)
     else:
-        r, c = a.row, a.col
-        h = a.head
         blocked = not can_move(moves, r, c, h)
-        d, v = coldest(moves, cost, r, c)
-        slope = d >= 0 and v < ti.min(cost[r, c], a.best)
         if blocked and not slope:
             avoid_obstacle(kind, moves, cost, a, clear, paths, i, follow_steps)
         elif not blocked and colder_ahead(cost, a, r, c, h):

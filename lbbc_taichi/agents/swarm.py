@@ -19,7 +19,10 @@ from .behaviours import (BEST, CLEAR, COL, HEAD, LENGTH, MOVING, N_FLOAT, N_INT,
                          descent_step, lbbc_step, legal_moves, load_agent, store_agent)
 from .regions import clearance, label_regions
 
-CONTROLLERS = ("lbbc", "descent")
+#: ``lbbc`` steps down a descending slope first and uses the behaviours where the field has
+#: none; ``lbbc-paper`` is the paper's arbitration (:func:`.behaviours.lbbc_step`);
+#: ``descent`` is plain steepest descent.
+CONTROLLERS = ("lbbc", "lbbc-paper", "descent")
 #: Steps per agent per launch.
 CHUNK = 64
 
@@ -107,7 +110,8 @@ def _advance(kind: nd2, moves: nd2, cost: nd2, clear: nd2, st: nd2, fs: nd2, pat
             elif ti.static(controller == "descent"):
                 descent_step(kind, moves, cost, a, clear, paths, i)
             else:
-                lbbc_step(kind, moves, cost, a, clear, paths, i, follow_steps, turn_prob)
+                lbbc_step(kind, moves, cost, a, clear, paths, i, follow_steps, turn_prob,
+                          controller == "lbbc-paper")
         store_agent(st, fs, i, a)
         if a.status == MOVING:
             moving[0] += 1
@@ -152,7 +156,8 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
         "Down" is toward the goal in every representation: lower ``u``, higher ``w``
         or ``log w``.
     starts : sequence of (row, col), optional (default: the scene's)
-    controller : {"lbbc", "descent"}
+    controller : {"lbbc", "lbbc-paper", "descent"}
+        See ``CONTROLLERS``.
     seed : int
         Agent ``k``'s randomness depends only on ``(seed, k)``.
     max_steps : int, optional

@@ -9,7 +9,9 @@ HELP = "plan paths from the scene's start points to its goal"
 def add_args(p):
     add_scene_args(p)
     p.add_argument("--field", help="use a field saved by 'lbbc solve --save' instead of solving")
-    p.add_argument("--controller", default="lbbc", choices=("lbbc", "descent"))
+    p.add_argument("--controller", default="lbbc", choices=("lbbc", "lbbc-paper", "descent"),
+                   help="lbbc (default: down the slope first, behaviours where there is "
+                        "none), lbbc-paper (the paper's arbitration) or descent")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-steps", type=int, default=None)
     add_method_arg(p)

@@ -10,7 +10,9 @@ def add_args(p):
     p.add_argument("map", help="the .map file")
     p.add_argument("scen", help="the .scen file")
     p.add_argument("--limit", type=int, default=None, help="only the first K queries")
-    p.add_argument("--controller", default="lbbc", choices=("lbbc", "descent"))
+    p.add_argument("--controller", default="lbbc", choices=("lbbc", "lbbc-paper", "descent"),
+                   help="lbbc (default: down the slope first, behaviours where there is "
+                        "none), lbbc-paper (the paper's arbitration) or descent")
     add_method_arg(p)
     p.add_argument("--seed", type=int, default=0)
     add_quiet_arg(p)

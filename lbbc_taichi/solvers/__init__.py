@@ -25,6 +25,9 @@ DEFAULT_TOL = {"temperature": 1e-10, "complement": 1e-10, "log": 1e-10}
 #: The method ``method=None`` picks: exact and fastest for the log field; the paper's for
 #: the temperature and its complement.
 DEFAULT_METHOD = {"log": "direct", "temperature": "4egsor", "complement": "4egsor"}
+#: Above this many free cells the log field's default is the ordered sweeps of 4EGSOR's
+#: unit: a factorization grows as N^1.5 in time (0.6 s for 512^2) and N log N in memory.
+DIRECT_MAX_CELLS = 1 << 22
 #: The memory a batch of fields (``solve_many``) may take unless the caller says otherwise.
 BATCH_MEMORY = 1 << 29
 
@@ -49,7 +52,11 @@ def _options(scene, method, omega, tol, max_iter, initial, progress, representat
     from .. import backend
 
     check_representation(representation)
-    m = get_method(DEFAULT_METHOD[representation] if method is None else method)
+    if method is None:
+        method = DEFAULT_METHOD[representation]
+        if method == "direct" and np.count_nonzero(scene.kind == 0) > DIRECT_MAX_CELLS:
+            method = "4egsor"
+    m = get_method(method)
     omega = check_omega(omega)
     if m.iterative:
         tol = DEFAULT_TOL[representation] if tol is None else tol
@@ -110,7 +117,8 @@ def solve(scene, method=None, *, omega="auto", tol=None, max_iter=None, initial=
         One of :func:`available_methods`: the relaxations ``jacobi``, ``gs``, ``sor``,
         ``egsor``, ``4egsor`` (the paper's), or ``direct`` (one sparse factorization and
         exact triangular solves, :mod:`.direct`).  Default: ``direct`` for the log
-        field, ``4egsor`` for the temperature and the complement (``DEFAULT_METHOD``).
+        field (``4egsor`` above ``DIRECT_MAX_CELLS`` free cells), ``4egsor`` for the
+        temperature and the complement (``DEFAULT_METHOD``).
         For the log field a relaxation names the unit that its ordered Gauss-Seidel
         solves exactly (1x1, 1x2, 2x2; :mod:`.ordered`).
     omega : float in (0, 2) or "auto"

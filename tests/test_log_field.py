@@ -1,0 +1,223 @@
+"""The log field: scaled storage, the direct method and the ordered sweeps against exact
+references far below float64's range; validity on every shared map; solve_many; defaults."""
+
+import json
+from collections import deque
+
+import numpy as np
+import pytest
+from conftest import LARGE_MAPS, MAPS, SCENES, direct_solve
+
+import lbbc_taichi as lt
+from lbbc_taichi import LbbcError, load_scenarios, load_scene, solve
+from lbbc_taichi.agents import label_regions, percent_valid, plan
+from lbbc_taichi.cli import main
+from lbbc_taichi.solvers import solve_many
+
+
+def tree_log_field(scene):
+    """Exact ``log w`` where the free cells form a tree (a perfect maze) and one goal cell:
+    leaf to root, a cell's ratio to its parent is ``1 / (4 - sum of its children's
+    ratios)`` (its equation ``4 w = w_parent + sum w_child``); root to leaf, ``log w`` adds
+    the logs of the ratios.  No solver, no iteration, nothing below float64's range."""
+    free = scene.kind == 0
+    h, w = scene.shape
+    goal = tuple(np.argwhere(scene.kind == 2)[0])
+    parent, order = {goal: None}, []
+    queue = deque([goal])
+    while queue:
+        r, c = queue.popleft()
+        for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+            nb = (r + dr, c + dc)
+            if 0 <= nb[0] < h and 0 <= nb[1] < w and free[nb] and nb not in parent:
+                parent[nb] = (r, c)
+                order.append(nb)
+                queue.append(nb)
+    children_sum = {cell: 0.0 for cell in parent}
+    ratio = {}
+    for cell in reversed(order):
+        ratio[cell] = 1.0 / (4.0 - children_sum[cell])
+        children_sum[parent[cell]] += ratio[cell]
+    logw = np.full(scene.shape, -np.inf)
+    logw[goal] = 0.0
+    for cell in order:
+        logw[cell] = np.log(ratio[cell]) + logw[parent[cell]]
+    return logw
+
+
+@pytest.fixture(scope="module")
+def maze512():
+    scene = load_scene(LARGE_MAPS["maze512"][0])
+    f = scene.kind == 0
+    edges = np.count_nonzero(f[1:] & f[:-1]) + np.count_nonzero(f[:, 1:] & f[:, :-1])
+    assert edges == np.count_nonzero(f) - 1 and len(np.unique(label_regions(scene)[f])) == 1
+    return scene
+
+
+@pytest.mark.parametrize("goal", [(1, 1), (255, 255), (511, 509)])
+def test_direct_log_field_is_exact_on_a_perfect_maze(maze512, goal):
+    g = maze512.with_goal(goal)
+    exact = tree_log_field(g)
+    r = solve(g)
+    assert r.method == "direct" and r.representation == "log" and r.converged
+    fin = np.isfinite(exact)
+    assert np.array_equal(fin, np.isfinite(r.u))
+    assert exact[fin].min() < -2000                   # w below 1e-868: float64 holds none of it
+    # log w to 1e-9 (w to 1e-9 relative): the reference's own sum of ~7,000 logs rounds by 1e-10
+    assert np.abs(r.u[fin] - exact[fin]).max() <= 1e-9
+
+
+def test_ordered_sweeps_reach_the_same_exact_field_on_a_maze():
+    scene = SCENES / "maze.toml"
+    g = load_scene(scene, size=96)
+    # the scene's maze has loops; the reference here is the direct method, checked above
+    ref = solve(g)
+    for method in ("4egsor", "egsor", "gs"):
+        r = solve(g, method)
+        fin = np.isfinite(ref.u)
+        assert r.converged and np.array_equal(fin, np.isfinite(r.u))
+        assert np.abs(r.u[fin] - ref.u[fin]).max() <= 1e-8, method
+
+
+def test_ordered_sweeps_on_the_perfect_maze_match_the_tree_reference(maze512):
+    g = maze512.with_goal((255, 255))
+    exact = tree_log_field(g)
+    r = solve(g, "4egsor", tol=1e-12)
+    fin = np.isfinite(exact)
+    assert r.converged and r.method == "4egsor" and np.array_equal(fin, np.isfinite(r.u))
+    assert np.abs(r.u[fin] - exact[fin]).max() <= 1e-8
+
+
+@pytest.mark.parametrize("name", sorted(MAPS))
+def test_log_field_matches_a_direct_solve_of_the_complement(name):
+    """Against SuperLU in float64 (an independent assembly), where float64 holds w."""
+    m, s = MAPS[name]
+    scene = load_scene(m)
+    goal = load_scenarios(s, shape=scene.shape)[-1].goal
+    g = scene.with_goal(goal)
+    comp = g.__class__(g.kind, 1.0 - g.values, goal=g.goal, outside=0.0, name=g.name)
+    exact = direct_solve(comp)
+    ok = (g.kind == 0) & (exact > 1e-280)
+    for method in ("direct", "4egsor"):
+        r = solve(g, method)
+        assert np.max(np.abs(np.exp(r.u[ok]) / exact[ok] - 1.0)) <= 1e-8, method
+
+
+@pytest.mark.parametrize("name", sorted(MAPS) + sorted(LARGE_MAPS))
+def test_default_field_is_valid_everywhere_on_every_shared_map(name):
+    m, s = (MAPS | LARGE_MAPS)[name]
+    scene = load_scene(m)
+    goals = list(dict.fromkeys(q.goal for q in load_scenarios(s, shape=scene.shape)))
+    picks = [goals[0], goals[len(goals) // 2], goals[-1]]
+    labels = label_regions(scene)
+    for g, r in zip(picks, solve_many(scene, picks)):
+        assert np.isfinite(r.u[scene.with_goal(g).kind == 0]).any()
+        assert not np.isnan(r.u).any()
+        assert percent_valid(scene.with_goal(g), r, regions=labels) == 100.0
+
+
+def test_solve_many_equals_single_solves():
+    m, s = MAPS["warehouse"]
+    scene = load_scene(m)
+    goals = list(dict.fromkeys(q.goal for q in load_scenarios(s, shape=scene.shape)))[:5]
+    for method in ("direct", "4egsor"):
+        many = solve_many(scene, goals, method)
+        assert len(many) == len(goals)
+        for g, r in zip(goals, many):
+            one = solve(scene.with_goal(g), method)
+            fin = np.isfinite(one.u)
+            assert np.array_equal(fin, np.isfinite(r.u))
+            assert np.abs(r.u[fin] - one.u[fin]).max() <= 1e-12, (method, g)
+            assert r.iterations == one.iterations
+    # a batch smaller than the goals (a memory budget of two fields) gives the same fields
+    small = solve_many(scene, goals, "4egsor", memory=2 * scene.kind.size * 64)
+    for a, b in zip(small, many):
+        assert np.array_equal(a.u, b.u)
+
+
+def test_solve_many_refuses_bad_goals_in_one_line():
+    scene = load_scene(MAPS["random"][0])
+    wall = tuple(np.argwhere(scene.kind == 1)[0])
+    free = tuple(np.argwhere(scene.kind == 0)[0])
+    for goals, match in (([], "empty"), ([wall], "wall"), ([free, free], "twice"),
+                         ([(99, 99)], "outside"), (5, "sequence")):
+        with pytest.raises(LbbcError, match=match) as err:
+            solve_many(scene, goals)
+        assert "\n" not in str(err.value)
+    with pytest.raises(LbbcError, match="memory"):
+        solve_many(scene, [free], memory=0)
+    with pytest.raises(LbbcError, match="not an option"):
+        solve_many(scene, [free], initial=np.zeros(scene.shape))
+
+
+def test_defaults_are_the_log_field_by_the_direct_method(capsys):
+    s = load_scene(SCENES / "fig3b.toml")
+    r = solve(s)
+    assert (r.representation, r.method, r.iterations) == ("log", "direct", 0)
+    assert plan(s, r, controller="descent").status == ["reached"] * 3
+    assert percent_valid(s, r) == 100.0
+    assert main(["solve", str(SCENES / "fig3b.toml"), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert (data["representation"], data["method"]) == ("log", "direct")
+    # the paper's reproductions ask for the temperature by name
+    paper = solve(s, representation="temperature")
+    assert (paper.representation, paper.method) == ("temperature", "4egsor")
+    assert "stuck" in plan(s, paper, controller="descent").status
+
+
+def test_goal_squares_warm_walls_and_hot_walls():
+    s = load_scene(SCENES / "rooms.toml", size=64)
+    square = s.with_goal(s.goal, size=3)
+    a, b = solve(square), solve(square, "4egsor", tol=1e-12)
+    fin = np.isfinite(a.u)
+    assert np.abs(a.u[fin] - b.u[fin]).max() <= 1e-8
+    warm = s.__class__(s.kind, np.where(s.kind == 1, 0.5, s.values), goal=s.goal, name="warm")
+    w = solve(warm, representation="complement", method="4egsor", tol=1e-12)
+    d = solve(warm, representation="complement")
+    assert np.abs(w.u - d.u).max() <= 1e-9
+    hot = s.__class__(s.kind, np.where(s.kind == 1, 2.0, s.values), goal=s.goal, name="hot")
+    with pytest.raises(LbbcError, match="<= 1"):
+        solve(hot)
+    assert solve(hot, representation="temperature").converged
+
+
+def test_options_the_log_field_and_the_direct_method_refuse():
+    s = load_scene(SCENES / "fig3a.toml", size=32)
+    with pytest.raises(LbbcError, match="omega"):
+        solve(s, "sor", omega=1.7)                       # log: exact sweeps only
+    with pytest.raises(LbbcError, match="jacobi"):
+        solve(s, "jacobi")
+    for bad in ({"tol": 1e-8}, {"max_iter": 10}, {"initial": np.zeros(s.shape)}, {"omega": 1.5}):
+        with pytest.raises(LbbcError, match="direct"):
+            solve(s, "direct", **bad)
+
+
+def test_float32_log_field_never_underflows(maze512):
+    g = maze512.with_goal((255, 255))
+    exact = tree_log_field(g)
+    try:
+        lt.init("cpu", "f32")
+        r = solve(g)
+        o = solve(g, "4egsor", tol=1e-5)
+    finally:
+        lt.init("cpu", "f64")
+    fin = np.isfinite(exact)
+    assert r.precision == "f32" and np.array_equal(fin, np.isfinite(r.u))
+    # float32 rounds each of ~7,000 ratios along the longest path by 6e-8
+    assert np.abs(r.u[fin] - exact[fin]).max() <= 1e-4
+    assert np.abs(o.u[fin] - exact[fin]).max() <= 1e-2
+    assert percent_valid(g, r) == 100.0
+
+
+def test_lbbc_moves_as_descent_does_where_the_field_has_a_slope():
+    m, s = MAPS["rmtst01"]
+    scene = load_scene(m)
+    queries = [q for q in load_scenarios(s, shape=scene.shape) if q.optimal_length > 0][-6:]
+    for q in queries:
+        g = scene.with_goal(q.goal)
+        f = solve(g)
+        d, lb = (plan(g, f, starts=[q.start], controller=c) for c in ("descent", "lbbc"))
+        assert lb.status == d.status == ["reached"]
+        assert np.array_equal(lb.paths[0], d.paths[0])
+        paper = plan(g, f, starts=[q.start], controller="lbbc-paper")
+        assert paper.status == ["reached"] and paper.lengths[0] >= d.lengths[0] - 1e-9
