@@ -20,8 +20,11 @@ from .spectrum import jacobi_radius
 #: float32 resolves about 1e-7 of the field's range: a tolerance below this cannot be met.
 F32_TOL_FLOOR = 1e-6
 #: The default tolerance of an iterative method, per representation: the paper's 1e-10
-#: (an absolute change for the temperature, a relative one for the complement and log).
-DEFAULT_TOL = {"temperature": 1e-10, "complement": 1e-10, "log": 1e-10}
+#: (an absolute change for the temperature, a relative one for the complement); 1e-6 for
+#: the log field's ordered sweeps, whose fields are then within about 1e-4 of exact (relative)
+#: and give plain descent the exact field's paths on every shared map, from 100 % of the
+#: cells at every tolerance (bench/results/realmaps.md).
+DEFAULT_TOL = {"temperature": 1e-10, "complement": 1e-10, "log": 1e-6}
 #: The method ``method=None`` picks: exact and fastest for the log field; the paper's for
 #: the temperature and its complement.
 DEFAULT_METHOD = {"log": "direct", "temperature": "4egsor", "complement": "4egsor"}
@@ -130,7 +133,7 @@ def solve(scene, method=None, *, omega="auto", tol=None, max_iter=None, initial=
         only, and ``direct`` ``"auto"`` only.
     tol : float, optional
         Stop after the first iteration whose largest change is below ``tol`` (default
-        ``DEFAULT_TOL``, 1e-10).  Not for ``direct``.
+        ``DEFAULT_TOL``: 1e-10, and 1e-6 for the log field's sweeps).  Not for ``direct``.
     max_iter : int, optional
         Bound on iterations; reaching it returns ``converged=False``.  Not for ``direct``.
     initial : ndarray, optional
