@@ -39,7 +39,7 @@ def test_vulkan_gives_the_cpu_fields():
     runs = {(m, 1.8): (scene, {"omega": 1.8, "tol": 1e-11} | temperature) for m in ("sor", "4egsor")}
     runs |= {(m, "auto"): (scene, temperature) for m in ("sor", "egsor", "4egsor")}
     runs[("4egsor", "complement")] = (small, {"representation": "complement"})
-    runs[("4egsor", "log")] = (small, {"representation": "log"})           # red-black there
+    runs[("4egsor", "log")] = (small, {"representation": "log", "tol": 1e-12})   # red-black there
     runs[("direct", "log")] = (small, {"representation": "log"})
 
     def solve_all():
