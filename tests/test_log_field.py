@@ -73,7 +73,7 @@ def test_ordered_sweeps_reach_the_same_exact_field_on_a_maze():
     # the scene's maze has loops; the reference here is the direct method, checked above
     ref = solve(g)
     for method in ("4egsor", "egsor", "gs"):
-        r = solve(g, method)
+        r = solve(g, method, tol=1e-11)
         fin = np.isfinite(ref.u)
         assert r.converged and np.array_equal(fin, np.isfinite(r.u))
         assert np.abs(r.u[fin] - ref.u[fin]).max() <= 1e-8, method
@@ -98,8 +98,8 @@ def test_log_field_matches_a_direct_solve_of_the_complement(name):
     comp = g.__class__(g.kind, 1.0 - g.values, goal=g.goal, outside=0.0, name=g.name)
     exact = direct_solve(comp)
     ok = (g.kind == 0) & (exact > 1e-280)
-    for method in ("direct", "4egsor"):
-        r = solve(g, method)
+    for method, tol in (("direct", None), ("4egsor", 1e-11)):
+        r = solve(g, method, tol=tol)
         assert np.max(np.abs(np.exp(r.u[ok]) / exact[ok] - 1.0)) <= 1e-8, method
 
 

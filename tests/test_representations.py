@@ -39,7 +39,7 @@ def test_complement_is_one_minus_temperature(method):
 def test_log_field_is_the_log_of_the_complement(method):
     s = load_scene(MAPS["maze"][0]).with_goal((68, 68))
     w = solve(s, "4egsor", representation="complement")
-    p = solve(s, method, representation="log")
+    p = solve(s, method, representation="log", tol=None if method == "direct" else 1e-11)
     assert p.converged and p.method == method and p.representation == "log"
     pos = w.u > 0
     assert np.all(np.abs(np.exp(p.u[pos]) / w.u[pos] - 1.0) <= 1e-8)
@@ -51,7 +51,7 @@ def test_log_field_is_the_log_of_the_complement(method):
 def test_relative_accuracy_against_a_direct_solve_of_the_complement(rep, method):
     s = load_scene(MAPS["maze"][0]).with_goal((68, 68))
     exact = direct_solve(_complement(s))              # walls 0, goal 1: full relative precision
-    r = solve(s, method, representation=rep)
+    r = solve(s, method, representation=rep, tol=None if method == "direct" else 1e-11)
     free = s.kind == 0
     got = r.u[free] if rep == "complement" else np.exp(r.u[free])
     assert exact[free].min() < 1e-40                  # values the temperature cannot hold
@@ -61,7 +61,7 @@ def test_relative_accuracy_against_a_direct_solve_of_the_complement(rep, method)
 @pytest.mark.parametrize("rep, omega", [("complement", 1.5), ("log", "auto")])
 def test_fixed_cells_are_exact_and_max_change_is_relative(rep, omega):
     s = load_scene(SCENES / "fig3b.toml", size=48)
-    r = solve(s, "4egsor", omega=omega, representation=rep)
+    r = solve(s, "4egsor", omega=omega, representation=rep, tol=1e-10)
     fixed = s.kind != 0
     want = 1.0 - s.values[fixed]
     if rep == "log":
