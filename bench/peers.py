@@ -16,7 +16,6 @@ time.  Writes peers.md and peers.json.
 
 import argparse
 import json
-import statistics
 import sys
 import time
 from pathlib import Path

@@ -1,5 +1,12 @@
 """lbbc_taichi: harmonic-field path planning (LBBC and 4EGSOR) on Taichi.
 
+The whole job from one import::
+
+    import lbbc_taichi as lt
+    scene = lt.load_scene("map.map").with_goal((20, 30))
+    field = lt.solve(scene)                      # the log field (guides from every cell)
+    paths = lt.plan(scene, field, starts=lt.random_free_cells(scene, 100, seed=1))
+
 Nothing here starts Taichi: call :func:`init` (or let the first solve start the CPU).
 Taichi's import banner is off unless ``ENABLE_TAICHI_HEADER_PRINT`` says otherwise,
 so that ``--json`` output stays pure.
@@ -9,14 +16,20 @@ import os
 
 os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
 
+from .agents import CONTROLLERS, Params, PlanResult, percent_valid, plan
 from .backend import available_archs, init, probe
 from .errors import LbbcError
-from .scene import (FREE, GOAL, WALL, Scenario, Scene, SceneBuilder, load_scenarios,
-                    load_scene)
-from .solvers import SolveResult, available_methods, omega_scan, solve
+from .fieldio import load_field, save_field
+from .representation import REPRESENTATIONS
+from .scenarios import run_scenarios
+from .scene import (FREE, GOAL, WALL, Scenario, Scene, SceneBuilder, label_regions, load_scenarios,
+                    load_scene, random_free_cells)
+from .solvers import SolveResult, available_methods, omega_scan, solve, solve_many
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = ["init", "available_archs", "probe", "LbbcError", "Scene", "SceneBuilder",
            "Scenario", "load_scene", "load_scenarios", "FREE", "WALL", "GOAL", "solve",
-           "omega_scan", "available_methods", "SolveResult", "__version__"]
+           "solve_many", "omega_scan", "available_methods", "SolveResult", "REPRESENTATIONS",
+           "plan", "PlanResult", "Params", "CONTROLLERS", "percent_valid", "run_scenarios",
+           "save_field", "load_field", "label_regions", "random_free_cells", "__version__"]

@@ -57,7 +57,7 @@ def flat_free(scene, out):
                      "descent": list(r.status)})
         if rep == "log":
             for ext in ("png", "svg"):
-                plot.save_field(scene, field, out / f"fig3b-log-descent.{ext}", paths=r.paths,
+                plot.save_field_figure(scene, field, out / f"fig3b-log-descent.{ext}", paths=r.paths,
                                 statuses=r.status, title=f"{scene.name}: plain descent on the log "
                                 f"field ({r.status.count('reached')}/{len(r.status)} reached)")
     return rows

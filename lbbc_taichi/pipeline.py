@@ -3,27 +3,13 @@
 import json
 from pathlib import Path
 
-import numpy as np
 
 from .files import write_text
 from .progress import Progress
 from .representation import DEFAULT
-from .scene import FREE, GOAL
+from .scene import random_free_cells
 
 CONTROLLERS = ("descent", "lbbc")
-
-
-def swarm_starts(scene, count, seed=0, regions=None):
-    """``count`` distinct free cells connected to the goal, drawn with ``seed``."""
-    from .agents.regions import label_regions
-
-    labels = label_regions(scene) if regions is None else regions
-    goal_labels = sorted(set(labels[scene.kind == GOAL].tolist()) - {-1})
-    ok = np.isin(labels, goal_labels) & (scene.kind == FREE)
-    cells = np.argwhere(ok)
-    rng = np.random.default_rng(seed)
-    pick = rng.choice(len(cells), size=min(count, len(cells)), replace=False) if len(cells) else []
-    return cells[np.sort(pick)] if len(cells) else np.zeros((0, 2), dtype=int)
 
 
 def agent_rows(r):
@@ -64,7 +50,7 @@ def run_scene(scene, out, method=None, omega="auto", seed=0, swarm=300, quiet=Fa
         figures[name] = f"{prefix}{name}.png"
 
     for c, r in plans.items():
-        fig(f"field-{c}", plot.save_field, scene, field, paths=r.paths, statuses=r.status,
+        fig(f"field-{c}", plot.save_field_figure, scene, field, paths=r.paths, statuses=r.status,
             title=f"{scene.name}: {c} ({sum(s == 'reached' for s in r.status)}/"
                   f"{len(r.status)} reached)")
     fig("surface", plot.save_surface, scene, field, paths=plans["lbbc"].paths,
@@ -74,7 +60,7 @@ def run_scene(scene, out, method=None, omega="auto", seed=0, swarm=300, quiet=Fa
                                                    field.history},
             title=f"{scene.name}: convergence")
     if swarm:
-        starts = swarm_starts(scene, swarm, seed, regions=labels)
+        starts = random_free_cells(scene, swarm, seed, labels=labels)
         many = plan(scene, field, starts=starts, controller="lbbc", seed=seed, regions=labels)
         plot.save_animation(scene, field, many.paths, out / f"{prefix}swarm.gif")
         figures["swarm"] = f"{prefix}swarm.gif"

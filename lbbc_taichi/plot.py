@@ -71,7 +71,7 @@ def save_scene_picture(scene, dest):
     return _save(fig, dest)
 
 
-def save_field(scene, u, dest, paths=(), statuses=(), title=None, representation=None):
+def save_field_figure(scene, u, dest, paths=(), statuses=(), title=None, representation=None):
     """Fig. 3(a)-(c): the field as ``log10(1 - u)`` with walls, goal, starts and paths;
     ``u`` is a SolveResult or an array in ``representation``."""
     plt = _plt()

@@ -1,7 +1,7 @@
 """Agents: LBBC and plain descent, every robot stepped together in Taichi; path metrics."""
 
 from .metrics import octile_length, path_metrics
-from .regions import clearance, label_regions
+from ..scene.regions import clearance, label_regions
 from .swarm import CONTROLLERS, Params, PlanResult, plan
 from .valid import descent_ends, percent_valid
 

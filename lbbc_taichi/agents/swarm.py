@@ -17,7 +17,7 @@ from ..representation import descent_key, field_values
 from .behaviours import (BEST, CLEAR, COL, HEAD, LENGTH, MOVING, N_FLOAT, N_INT, REACHED, RNG, ROW,
                          STATUS, STATUS_NAMES, STEPS, TIMEOUT, TURNS, UNREACHABLE, coldest,
                          descent_step, lbbc_step, legal_moves, load_agent, store_agent)
-from .regions import clearance, label_regions
+from ..scene.regions import clearance, goal_connected, label_regions
 
 #: ``lbbc`` steps down a descending slope first and uses the behaviours where the field has
 #: none; ``lbbc-paper`` is the paper's arbitration (:func:`.behaviours.lbbc_step`);
@@ -191,8 +191,8 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
     backend.require()
     t0 = time.perf_counter()
     labels = label_regions(scene) if regions is None else regions
-    goal_labels = np.unique(labels[scene.kind == 2])
-    reachable = np.isin(labels[starts[:, 0], starts[:, 1]], goal_labels) if n else np.zeros(0, bool)
+    joined = goal_connected(scene, labels) | (scene.kind == 2)
+    reachable = joined[starts[:, 0], starts[:, 1]] if n else np.zeros(0, bool)
     st = np.zeros((max(n, 1), N_INT), dtype=np.int32)
     st[:n, ROW], st[:n, COL] = starts[:, 0], starts[:, 1]
     st[:n, RNG] = _seed_states(n, seed)

@@ -13,7 +13,7 @@ from .. import backend
 from ..representation import descent_key, field_values
 from ..scene import FREE, GOAL
 from .behaviours import coldest, d_col, d_row, legal_moves
-from .regions import label_regions
+from ..scene.regions import goal_connected
 
 nd1 = ti.types.ndarray(ndim=1)
 nd2 = ti.types.ndarray(ndim=2)
@@ -70,8 +70,7 @@ def percent_valid(scene, field, representation=None, regions=None):
     float
     """
     scene.require_goal()
-    labels = label_regions(scene) if regions is None else regions
-    connected = np.isin(labels, np.unique(labels[scene.kind == GOAL])) & (scene.kind == FREE)
+    connected = goal_connected(scene, regions)
     if not connected.any():
         return 100.0
     ends = descent_ends(scene, field, representation).ravel()

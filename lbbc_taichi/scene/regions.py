@@ -1,0 +1,50 @@
+"""Once per map: connected regions under the move rule, clearance to the walls, random starts.
+
+Host-side array work (scipy.ndimage), done once per map and shared by every goal.
+Without corner cutting, a diagonal step needs both side cells open, so two cells are
+joined by an 8-connected path exactly when they are joined by a 4-connected one:
+the regions are 4-connected components of the open cells.
+"""
+
+import numpy as np
+
+from ..errors import LbbcError
+from .model import FREE, GOAL, WALL
+
+
+def label_regions(scene):
+    """Region label of every cell (walls get -1); two cells share a label iff a path joins them."""
+    from scipy import ndimage
+
+    labels, _ = ndimage.label(scene.kind != WALL)        # 4-connected, labels from 1
+    return labels.astype(np.int64) - 1
+
+
+def goal_connected(scene, labels=None):
+    """Mask of the free cells that a path joins to a goal cell."""
+    labels = label_regions(scene) if labels is None else labels
+    goal_labels = np.unique(labels[scene.kind == GOAL])
+    return np.isin(labels, goal_labels[goal_labels >= 0]) & (scene.kind == FREE)
+
+
+def clearance(scene):
+    """Euclidean distance (in cells) from each cell to the nearest wall or the grid's outside."""
+    from scipy import ndimage
+
+    open_ = np.pad(scene.kind != WALL, 1, constant_values=False)
+    return ndimage.distance_transform_edt(open_)[1:-1, 1:-1]
+
+
+def random_free_cells(scene, count, seed=0, labels=None):
+    """``count`` distinct free cells, drawn with ``seed`` (an integer >= 0) among those
+    joined to the goal (or, on a scene without a goal, among all free cells); sorted,
+    ``(count, 2)`` int.  Fewer when fewer exist."""
+    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 0:
+        raise LbbcError(f"count: expected a number of cells >= 0, got {count!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**63:
+        raise LbbcError(f"seed: expected an integer in [0, 2^63), got {seed!r}")
+    ok = goal_connected(scene, labels) if (scene.kind == GOAL).any() else scene.kind == FREE
+    cells = np.argwhere(ok)
+    pick = np.random.default_rng(int(seed)).choice(len(cells), size=min(int(count), len(cells)),
+                                                   replace=False)
+    return cells[np.sort(pick)]
