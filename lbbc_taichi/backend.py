@@ -103,6 +103,15 @@ def require():
     return current()
 
 
+def float_types():
+    """``(taichi, numpy)`` float types of the running precision (Taichi started if need be)."""
+    import numpy as np
+    import taichi as ti
+
+    _, precision = require()
+    return (ti.f64, np.float64) if precision == "f64" else (ti.f32, np.float32)
+
+
 def to_device(array, dtype):
     """A Taichi ndarray of ``dtype`` holding a copy of ``array`` (for a vector ``dtype``,
     the last axis of ``array`` holds the vectors)."""

@@ -9,14 +9,8 @@ from .progress import Progress
 from .representation import DEFAULT
 from .scene import random_free_cells
 
-CONTROLLERS = ("descent", "lbbc")
-
-
-def agent_rows(r):
-    return [{"start": [int(s[0]), int(s[1])], "status": st, "length": round(float(ln), 3),
-             "steps": int(n), "turns": int(t), "clearance": round(float(c), 3)}
-            for s, st, ln, n, t, c in zip(r.starts, r.status, r.lengths, r.steps, r.turns,
-                                          r.clearance)]
+#: The controllers a run compares: plain descent against LBBC (Fig. 3).
+COMPARED = ("descent", "lbbc")
 
 
 def run_scene(scene, out, method=None, omega="auto", seed=0, swarm=300, quiet=False,
@@ -41,7 +35,7 @@ def run_scene(scene, out, method=None, omega="auto", seed=0, swarm=300, quiet=Fa
                       representation=representation)
     save_field(out / f"{prefix}field.npz", scene, field)
     labels = label_regions(scene)
-    plans = {c: plan(scene, field, controller=c, seed=seed, regions=labels) for c in CONTROLLERS}
+    plans = {c: plan(scene, field, controller=c, seed=seed, regions=labels) for c in COMPARED}
     figures = {}
 
     def fig(name, draw, *a, **k):
@@ -76,7 +70,7 @@ def run_scene(scene, out, method=None, omega="auto", seed=0, swarm=300, quiet=Fa
                   "converged": field.converged, "max_change": field.max_change,
                   "seconds": field.seconds, "compile_seconds": field.compile_seconds},
         "controllers": {c: {"reached": int(sum(s == "reached" for s in r.status)),
-                            "agents": agent_rows(r)} for c, r in plans.items()},
+                            "agents": r.rows()} for c, r in plans.items()},
         "swarm": swarm_summary, "field": f"{prefix}field.npz", "figures": figures}
     write_text(out / f"{prefix}summary.json", json.dumps(summary, indent=1))
     write_text(out / f"{prefix}summary.md", summary_markdown(summary))

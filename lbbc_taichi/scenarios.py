@@ -6,21 +6,65 @@ from collections import defaultdict
 import numpy as np
 
 from .agents import label_regions, plan
+from .errors import LbbcError
 from .representation import DEFAULT
 from .scene import load_scenarios
 from .solvers import solve_many
 
 
-def run_scenarios(scene, scen_path, *, limit=None, controller="lbbc", method=None, seed=0,
-                  progress=None, representation=DEFAULT):
-    """Plan every query of ``scen_path`` on ``scene``.
+def select_queries(queries, *, limit=None, sample=None, seed=0, buckets=None, index=None):
+    """Indices (0-based, into ``queries``) of the chosen queries.
+
+    ``index`` ``(first, stop)`` keeps queries ``first <= i < stop``; ``buckets``
+    ``(low, high)`` those whose bucket is in ``[low, high]``; then ``limit`` takes the first
+    K of what is left (a ``.scen`` lists its shortest queries first) or ``sample`` K of
+    them at random (drawn with ``seed``).
+    """
+    chosen = np.arange(len(queries))
+    if index is not None:
+        first, stop = index
+        if not 0 <= first < stop:
+            raise LbbcError(f"index: expected 0 <= first < stop, got {first}:{stop}")
+        chosen = chosen[first:stop]
+    if buckets is not None:
+        low, high = buckets
+        if low > high:
+            raise LbbcError(f"buckets: expected low <= high, got {low}:{high}")
+        b = np.array([queries[k].bucket for k in chosen], dtype=np.int64)
+        chosen = chosen[(b >= low) & (b <= high)]
+    if limit is not None and sample is not None:
+        raise LbbcError("limit, sample: expected one of them, not both")
+    for key, value in (("limit", limit), ("sample", sample)):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, np.integer))
+                                  or value < 1):
+            raise LbbcError(f"{key}: expected a positive number of queries, got {value!r}")
+    if limit is not None:
+        chosen = chosen[:limit]
+    if sample is not None:
+        pick = np.random.default_rng(seed).choice(len(chosen), size=min(sample, len(chosen)),
+                                                  replace=False)
+        chosen = chosen[np.sort(pick)]
+    if not len(chosen):
+        raise LbbcError("queries: the selection is empty; expected at least one query")
+    return chosen
+
+
+def run_scenarios(scene, scen_path, *, limit=None, sample=None, buckets=None, index=None,
+                  controller="lbbc", method=None, seed=0, progress=None, representation=DEFAULT):
+    """Plan the chosen queries of ``scen_path`` on ``scene`` (see :func:`select_queries`).
 
     The fields of the queries' distinct goals come from one :func:`solve_many`.  Returns
-    ``(queries, summary)``: per query ``{start, goal, optimal, status, length, ratio,
-    turns, clearance}`` (clearance: the smallest distance to a wall along the walk) and
-    the totals (reached %, unreachable reported correctly, median / p90 length ratio).
+    ``(queries, summary)``: per query its index in the file (``query``) and ``{start, goal,
+    optimal, status, length, ratio, steps, turns, clearance}`` (clearance: the smallest
+    distance to a wall along the walk), and the totals (reached %, unreachable reported
+    correctly, median / p90 length ratio).
     """
-    queries = load_scenarios(scen_path, shape=scene.shape)[:limit]
+    every = load_scenarios(scen_path, shape=scene.shape)
+    if not every:
+        raise LbbcError(f"{scen_path}: the file holds no queries; expected at least one")
+    picked = select_queries(every, limit=limit, sample=sample, seed=seed, buckets=buckets,
+                            index=index)
+    queries = [every[k] for k in picked]
     labels = label_regions(scene)
     by_goal = defaultdict(list)
     for k, q in enumerate(queries):
@@ -33,13 +77,12 @@ def run_scenarios(scene, scen_path, *, limit=None, controller="lbbc", method=Non
         g = scene.with_goal(goal)
         r = plan(g, field, starts=[queries[k].start for k in ks], controller=controller,
                  seed=seed, regions=labels, record_paths=False)
-        for j, k in enumerate(ks):
+        for k, row in zip(ks, r.rows()):
             q = queries[k]
-            length = float(r.lengths[j])
-            ratio = length / q.optimal_length if (r.status[j] == "reached" and q.optimal_length > 0) else None
-            out[k] = {"start": list(q.start), "goal": list(q.goal), "optimal": q.optimal_length,
-                      "status": r.status[j], "length": length, "ratio": ratio,
-                      "turns": int(r.turns[j]), "clearance": float(r.clearance[j])}
+            solved = row["status"] == "reached" and q.optimal_length > 0
+            out[k] = {"query": int(picked[k]), **row, "goal": list(q.goal),
+                      "optimal": q.optimal_length,
+                      "ratio": row["length"] / q.optimal_length if solved else None}
         if progress:
             progress(done, len(by_goal))
     solvable = [o for o in out if not (o["optimal"] == 0 and o["start"] != o["goal"])]

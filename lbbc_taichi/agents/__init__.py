@@ -1,9 +1,9 @@
 """Agents: LBBC and plain descent, every robot stepped together in Taichi; path metrics."""
 
-from .metrics import octile_length, path_metrics
+from .metrics import octile_length, turns
 from ..scene.regions import clearance, label_regions
 from .swarm import CONTROLLERS, Params, PlanResult, plan
 from .valid import descent_ends, percent_valid
 
 __all__ = ["plan", "Params", "PlanResult", "CONTROLLERS", "label_regions", "clearance",
-           "octile_length", "path_metrics", "percent_valid", "descent_ends"]
+           "octile_length", "turns", "percent_valid", "descent_ends"]

@@ -1,11 +1,12 @@
 """LBBC's behaviours (paper section III) and the plain-descent step, as ``@ti.func``s.
 
 An agent is stored as row ``i`` of ``st`` (int32 columns below) and ``fs`` (length,
-clearance, lowest cost reached); a kernel loads it into a local :data:`Agent`, which
-the behaviours change in place (so its state stays in registers across steps).  A *descending slope* means ground colder than
-any the agent has stood on: after wandering off a spurious minimum (a flat the
-solver left a few ulps uneven) the agent is not pulled back into it.  Headings are 0..7 clockwise from north (N, NE, E, SE, S, SW, W, NW).
-``cost`` is lower toward the goal (the temperature ``u`` itself).
+clearance, lowest cost reached); a kernel loads it into a local :data:`Agent64`, which
+the behaviours change in place (so its state stays in registers across steps).  A
+*descending slope* means ground colder than any the agent has stood on: after wandering
+off a spurious minimum (a flat the solver left a few ulps uneven) the agent is not
+pulled back into it.  Headings are 0..7 clockwise from north (N, NE, E, SE, S, SW, W,
+NW).  ``cost`` is lower toward the goal (the field's descent key).
 """
 
 import taichi as ti
@@ -13,30 +14,41 @@ import taichi as ti
 from ..scene import GOAL, WALL
 
 # int32 state columns
-ROW, COL, HEAD, BEHAVIOUR, COUNT, SIDE, ALT, STATUS, STEPS, TURNS, RNG = range(11)
-N_INT = 11
+ROW, COL, HEAD, BEHAVIOUR, COUNT, SIDE, ALT, STATUS, STEPS, TURNS, RNG, LAST = range(12)
+N_INT = 12
 LENGTH, CLEAR, BEST = range(3)
 N_FLOAT = 3
 
 #: One agent's state, held in registers while it steps.
-Agent = ti.types.struct(row=ti.i32, col=ti.i32, head=ti.i32, behaviour=ti.i32, count=ti.i32,
-                        side=ti.i32, alt=ti.i32, status=ti.i32, steps=ti.i32, turns=ti.i32,
-                        rng=ti.i32, length=ti.f64, clear=ti.f64, best=ti.f64)
+def _agent_type(fdt):
+    return ti.types.struct(row=ti.i32, col=ti.i32, head=ti.i32, behaviour=ti.i32, count=ti.i32,
+                           side=ti.i32, alt=ti.i32, status=ti.i32, steps=ti.i32, turns=ti.i32,
+                           rng=ti.i32, last=ti.i32, length=fdt, clear=fdt, best=fdt)
+
+
+#: One agent's state, held in registers while it steps (``last``: the last step's direction,
+#: -1 before the first), with float64 or float32 floats.
+Agent64, Agent32 = _agent_type(ti.f64), _agent_type(ti.f32)
 
 MOVING, REACHED, STUCK, TIMEOUT, UNREACHABLE = range(5)
 STATUS_NAMES = ("moving", "reached", "stuck", "timeout", "unreachable")
 # behaviours
 KEEP_FORWARD, FOLLOW_WALL, FIND_SLOPE, AVOID_OBSTACLE = range(4)
-BEHAVIOUR_NAMES = ("keep-forward", "follow-wall", "find-slope", "avoid-obstacle")
 
 
 @ti.func
-def load_agent(st: ti.template(), fs: ti.template(), i):
-    """Agent ``i`` of the state arrays."""
-    return Agent(row=st[i, ROW], col=st[i, COL], head=st[i, HEAD], behaviour=st[i, BEHAVIOUR],
-                 count=st[i, COUNT], side=st[i, SIDE], alt=st[i, ALT], status=st[i, STATUS],
-                 steps=st[i, STEPS], turns=st[i, TURNS], rng=st[i, RNG],
-                 length=fs[i, LENGTH], clear=fs[i, CLEAR], best=fs[i, BEST])
+def load_agent(st: ti.template(), fs: ti.template(), i, f64: ti.template()):
+    """Agent ``i`` of the state arrays, an :data:`Agent64` (or ``Agent32``)."""
+    if ti.static(f64):
+        return Agent64(row=st[i, ROW], col=st[i, COL], head=st[i, HEAD], behaviour=st[i, BEHAVIOUR],
+                       count=st[i, COUNT], side=st[i, SIDE], alt=st[i, ALT], status=st[i, STATUS],
+                       steps=st[i, STEPS], turns=st[i, TURNS], rng=st[i, RNG], last=st[i, LAST],
+                       length=fs[i, LENGTH], clear=fs[i, CLEAR], best=fs[i, BEST])
+    else:
+        return Agent32(row=st[i, ROW], col=st[i, COL], head=st[i, HEAD], behaviour=st[i, BEHAVIOUR],
+                       count=st[i, COUNT], side=st[i, SIDE], alt=st[i, ALT], status=st[i, STATUS],
+                       steps=st[i, STEPS], turns=st[i, TURNS], rng=st[i, RNG], last=st[i, LAST],
+                       length=fs[i, LENGTH], clear=fs[i, CLEAR], best=fs[i, BEST])
 
 
 @ti.func
@@ -53,6 +65,7 @@ def store_agent(st: ti.template(), fs: ti.template(), i, a: ti.template()):
     st[i, STEPS] = a.steps
     st[i, TURNS] = a.turns
     st[i, RNG] = a.rng
+    st[i, LAST] = a.last
     fs[i, LENGTH] = a.length
     fs[i, CLEAR] = a.clear
     fs[i, BEST] = a.best
@@ -128,9 +141,11 @@ def rand(a: ti.template()):
 @ti.func
 def move(kind: ti.template(), cost: ti.template(), a: ti.template(), clear: ti.template(),
          paths: ti.template(), i, d):
-    """Step agent ``i`` in direction ``d`` (already checked legal); record the cell."""
-    if a.steps > 0 and d != a.head:
+    """Step agent ``i`` in direction ``d`` (already checked legal); record the cell.  A turn is
+    a step in another direction than the last step's (as :func:`.metrics.turns` counts)."""
+    if a.last >= 0 and d != a.last:
         a.turns += 1
+    a.last = d
     a.head = d
     a.row += d_row(d)
     a.col += d_col(d)

@@ -5,7 +5,7 @@ bounded per-agent buffers and come back with one copy.
 """
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import taichi as ti
@@ -15,7 +15,7 @@ from ..errors import LbbcError
 from ..scene import WALL
 from ..representation import descent_key, field_values
 from .behaviours import (BEST, CLEAR, COL, HEAD, LENGTH, MOVING, N_FLOAT, N_INT, REACHED, RNG, ROW,
-                         STATUS, STATUS_NAMES, STEPS, TIMEOUT, TURNS, UNREACHABLE, coldest,
+                         STATUS, STATUS_NAMES, STEPS, TIMEOUT, TURNS, UNREACHABLE, LAST, coldest,
                          descent_step, lbbc_step, legal_moves, load_agent, store_agent)
 from ..scene.regions import clearance, goal_connected, label_regions
 
@@ -28,6 +28,17 @@ CHUNK = 64
 
 nd1 = ti.types.ndarray(ndim=1)
 nd2 = ti.types.ndarray(ndim=2)
+
+
+#: Bytes the recorded paths of a plan may take unless the caller says otherwise.
+PATH_MEMORY = 1 << 30
+
+
+def _count(value, key, minimum):
+    """``value`` as an integer ``>= minimum``, or a one-line error naming ``key``."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise LbbcError(f"{key}: expected an integer >= {minimum}, got {value!r}")
+    return int(value)
 
 
 @dataclass(frozen=True)
@@ -49,9 +60,14 @@ class Params:
     turn_prob: float = 0.2
 
     def resolved(self, shape):
+        """These parameters with the scene's defaults filled in, checked."""
         h, w = shape
-        return Params(max_steps=self.max_steps or 8 * (h + w),
-                      follow_steps=self.follow_steps or max(h, w), turn_prob=self.turn_prob)
+        if isinstance(self.turn_prob, bool) or not isinstance(self.turn_prob, (int, float)) \
+                or not 0.0 <= self.turn_prob <= 1.0:
+            raise LbbcError(f"turn_prob: expected a probability in [0, 1], got {self.turn_prob!r}")
+        steps = 8 * (h + w) if self.max_steps is None else _count(self.max_steps, "max_steps", 1)
+        follow = max(h, w) if self.follow_steps is None else _count(self.follow_steps, "follow_steps", 1)
+        return Params(max_steps=steps, follow_steps=follow, turn_prob=float(self.turn_prob))
 
 
 @dataclass(frozen=True, eq=False)
@@ -64,12 +80,15 @@ class PlanResult:
         paths were not recorded)
     status : list of str (``reached``, ``stuck``, ``timeout``, ``unreachable``)
     lengths : ndarray of float (octile length of each walk)
-    steps, turns : ndarray of int
+    steps : ndarray of int
+    turns : ndarray of int (steps in another direction than the step before)
     clearance : ndarray of float (smallest distance to a wall along each walk)
     starts : ndarray (n, 2)
     seconds : float (stepping only; compile and set-up apart in ``setup_seconds``)
     controller : str
     params : Params
+    seed : int
+    launches : int (kernel launches of ``CHUNK`` steps)
     """
 
     paths: list
@@ -85,23 +104,42 @@ class PlanResult:
     params: Params
     seed: int
     launches: int = 0
-    extra: dict = field(default_factory=dict)
 
     @property
     def reached(self):
+        """Boolean array: which agents reached the goal."""
         return np.array([s == "reached" for s in self.status])
 
     @property
     def agent_steps_per_second(self):
+        """Agent-steps per second of stepping."""
         return float(self.steps.sum()) / self.seconds if self.seconds > 0 else float("nan")
+
+    def rows(self, paths=False, point=None):
+        """One dict per agent: ``start, status, length, steps, turns, clearance`` (and
+        ``path`` with ``paths``; with ``point``, a cell -> (x, y) function, ``start_xy``
+        and ``path_xy`` in metres too)."""
+        out = []
+        for k, s in enumerate(self.starts):
+            row = {"start": [int(s[0]), int(s[1])], "status": self.status[k],
+                   "length": float(self.lengths[k]), "steps": int(self.steps[k]),
+                   "turns": int(self.turns[k]), "clearance": float(self.clearance[k])}
+            if point is not None:
+                row["start_xy"] = list(point(tuple(s)))
+            if paths and self.paths:
+                row["path"] = self.paths[k].tolist()
+                if point is not None:
+                    row["path_xy"] = [list(point(tuple(c))) for c in self.paths[k]]
+            out.append(row)
+        return out
 
 
 @ti.kernel
 def _advance(kind: nd2, moves: nd2, cost: nd2, clear: nd2, st: nd2, fs: nd2, paths: nd2, moving: nd1,
              budget: ti.i32, max_steps: ti.i32, follow_steps: ti.i32, turn_prob: ti.f32,
-             controller: ti.template()):
+             controller: ti.template(), f64: ti.template()):
     for i in range(st.shape[0]):
-        a = load_agent(st, fs, i)
+        a = load_agent(st, fs, i, f64)
         for _ in range(budget):
             if a.status != MOVING:
                 break
@@ -146,7 +184,7 @@ def _splitmix(n, seed):
 
 
 def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, params=None,
-         record_paths=True, regions=None, representation=None):
+         record_paths=True, regions=None, representation=None, memory=None):
     """Move every start down the field ``u`` toward the goal.
 
     Parameters
@@ -155,62 +193,69 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
     u : SolveResult, or ndarray (H, W) in ``representation``
         "Down" is toward the goal in every representation: lower ``u``, higher ``w``
         or ``log w``.
-    starts : sequence of (row, col), optional (default: the scene's)
+    starts : array-like (n, 2) of integer (row, col), optional (default: the scene's)
     controller : {"lbbc", "lbbc-paper", "descent"}
         See ``CONTROLLERS``.
-    seed : int
+    seed : int in [0, 2^63)
         Agent ``k``'s randomness depends only on ``(seed, k)``.
-    max_steps : int, optional
+    max_steps : int >= 1, optional
     params : Params, optional
     record_paths : bool
-        Keep every path (memory ``4 * n * (max_steps + 1)`` bytes); off for huge batches.
+        Keep every path: ``4 * n * (max_steps + 1)`` bytes, refused above ``memory``.
     regions : ndarray, optional
         Labels from :func:`label_regions`, to reuse across calls on one scene.
     representation : str, optional
         What a plain array ``u`` holds (required for one; a SolveResult carries its own,
         and a different one given here is an error).
+    memory : int, optional
+        Bytes the recorded paths may take (default ``PATH_MEMORY``, 1 GiB).
+
+    Returns
+    -------
+    PlanResult
     """
     if controller not in CONTROLLERS:
         raise LbbcError(f"controller: unknown controller {controller!r}; expected one of {', '.join(CONTROLLERS)}")
-    cost = np.array(descent_key(*field_values(u, representation)))
-    cost = np.ascontiguousarray(np.nan_to_num(cost, posinf=1e300, neginf=-1e300))
+    fdt, npdt = backend.float_types()
+    cost = finite_cost(descent_key(*field_values(u, representation)), npdt)
     if cost.shape != scene.shape:
         raise LbbcError(f"field: expected shape {scene.shape}, got {cost.shape}")
     scene.require_goal()
-    starts = np.asarray(scene.starts if starts is None else starts, dtype=np.int64).reshape(-1, 2)
-    n = len(starts)
-    h, w = scene.shape
-    if n and ((starts < 0).any() or (starts[:, 0] >= h).any() or (starts[:, 1] >= w).any()):
-        raise LbbcError(f"{scene.name}: starts: a start is outside the {h}x{w} grid")
-    if n and (scene.kind[starts[:, 0], starts[:, 1]] == WALL).any():
-        bad = starts[scene.kind[starts[:, 0], starts[:, 1]] == WALL][0]
-        raise LbbcError(f"{scene.name}: starts: {bad.tolist()} is on a wall; expected a free cell")
+    starts = _checked_starts(scene, scene.starts if starts is None else starts)
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 1 << 63:
+        raise LbbcError(f"seed: expected an integer in [0, 2^63), got {seed!r}")
     p = (params or Params()).resolved(scene.shape)
     if max_steps is not None:
-        p = Params(max_steps=int(max_steps), follow_steps=p.follow_steps, turn_prob=p.turn_prob)
-    backend.require()
+        p = Params(max_steps=max_steps, follow_steps=p.follow_steps,
+                   turn_prob=p.turn_prob).resolved(scene.shape)
+    n = len(starts)
+    h, w = scene.shape
+    memory = PATH_MEMORY if memory is None else _count(memory, "memory", 1)
+    buf_len = p.max_steps + 1 if record_paths else 1
+    if record_paths and 4 * n * buf_len > memory:
+        raise LbbcError(f"record_paths: {n} paths of up to {buf_len} cells take "
+                        f"{4 * n * buf_len / 2**20:.0f} MiB, more than memory={memory / 2**20:.0f} MiB; "
+                        "expected record_paths=False, fewer agents or steps, or a larger memory")
     t0 = time.perf_counter()
     labels = label_regions(scene) if regions is None else regions
     joined = goal_connected(scene, labels) | (scene.kind == 2)
-    reachable = joined[starts[:, 0], starts[:, 1]] if n else np.zeros(0, bool)
+    reachable = joined[starts[:, 0], starts[:, 1]]
     st = np.zeros((max(n, 1), N_INT), dtype=np.int32)
     st[:n, ROW], st[:n, COL] = starts[:, 0], starts[:, 1]
-    st[:n, RNG] = _seed_states(n, seed)
+    st[:n, RNG] = _seed_states(n, int(seed))
+    st[:, LAST] = -1
     st[:n, STATUS] = np.where(reachable, MOVING, UNREACHABLE)
     st[n:, STATUS] = UNREACHABLE
-    at_goal = scene.kind[starts[:, 0], starts[:, 1]] == 2 if n else np.zeros(0, bool)
-    st[:n, STATUS][at_goal] = REACHED
+    st[:n, STATUS][scene.kind[starts[:, 0], starts[:, 1]] == 2] = REACHED
     fs = np.zeros((max(n, 1), N_FLOAT))
     clear_map = clearance(scene)
-    if n:
-        fs[:n, CLEAR] = clear_map[starts[:, 0], starts[:, 1]]
-        fs[:n, BEST] = cost[starts[:, 0], starts[:, 1]]
-    buf_len = p.max_steps + 1 if record_paths else 1
+    fs[:n, CLEAR] = clear_map[starts[:, 0], starts[:, 1]]
+    fs[:n, BEST] = cost[starts[:, 0], starts[:, 1]]
     k_nd = backend.to_device(np.ascontiguousarray(scene.kind), ti.u8)
     m_nd = ti.ndarray(ti.u8, shape=scene.shape)
     legal_moves(k_nd, m_nd)
-    c_nd, cl_nd = backend.to_device(cost, ti.f64), backend.to_device(clear_map, ti.f64)
-    st_nd, fs_nd = backend.to_device(st, ti.i32), backend.to_device(fs, ti.f64)
+    c_nd, cl_nd = backend.to_device(cost.astype(npdt), fdt), backend.to_device(clear_map.astype(npdt), fdt)
+    st_nd, fs_nd = backend.to_device(st, ti.i32), backend.to_device(fs.astype(npdt), fdt)
     paths = ti.ndarray(ti.i32, shape=(max(n, 1), buf_len))
     moving = ti.ndarray(ti.i32, shape=1)
     _start(m_nd, c_nd, st_nd, paths)
@@ -221,22 +266,54 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
     while launches * CHUNK < p.max_steps + 1:
         moving.fill(0)
         _advance(k_nd, m_nd, c_nd, cl_nd, st_nd, fs_nd, paths, moving, CHUNK, p.max_steps,
-                 p.follow_steps, p.turn_prob, controller)
+                 p.follow_steps, p.turn_prob, controller, npdt == np.float64)
         launches += 1
         if moving.to_numpy()[0] == 0:
             break
     st = st_nd.to_numpy()[:n]
-    fs = fs_nd.to_numpy()[:n]
+    fs = fs_nd.to_numpy()[:n].astype(np.float64)
     seconds = time.perf_counter() - t0
     out_paths = []
     if record_paths:
         flat = paths.to_numpy()[:n]
         for i in range(n):
-            k = min(int(st[i, STEPS]) + 1, buf_len)
-            cells = flat[i, :k]
+            cells = flat[i, :min(int(st[i, STEPS]) + 1, buf_len)]
             out_paths.append(np.stack([cells // w, cells % w], axis=1))
     return PlanResult(paths=out_paths, status=[STATUS_NAMES[s] for s in st[:, STATUS]],
                       lengths=fs[:, LENGTH].copy(), steps=st[:, STEPS].astype(np.int64),
                       turns=st[:, TURNS].astype(np.int64), clearance=fs[:, CLEAR].copy(),
                       starts=starts, seconds=seconds, setup_seconds=setup,
-                      controller=controller, params=p, seed=seed, launches=launches)
+                      controller=controller, params=p, seed=int(seed), launches=launches)
+
+
+def finite_cost(key, npdt):
+    """A descent key with its infinities (walls of the log field, unreached cells) at the
+    largest finite values of the device's float type: Taichi compiles with fast math."""
+    big = float(np.finfo(npdt).max) / 4
+    return np.ascontiguousarray(np.nan_to_num(np.asarray(key, dtype=np.float64), nan=big,
+                                              posinf=big, neginf=-big))
+
+
+def _checked_starts(scene, starts):
+    """``starts`` as an ``(n, 2)`` int64 array of integer cells inside the grid and off the
+    walls, or a one-line error naming the first bad one."""
+    name = scene.name or "scene"
+    try:
+        a = np.asarray(starts, dtype=np.float64).reshape(-1, 2)
+    except (TypeError, ValueError):
+        raise LbbcError(f"{name}: starts: expected (row, col) pairs of integers, got "
+                        f"{str(starts)[:60]}") from None
+    bad = np.flatnonzero(~np.all(np.isfinite(a) & (a == np.round(a)), axis=1))
+    if bad.size:
+        raise LbbcError(f"{name}: starts[{bad[0]}]: expected integers, got {a[bad[0]].tolist()}")
+    a = a.astype(np.int64)
+    h, w = scene.shape
+    out = np.flatnonzero((a[:, 0] < 0) | (a[:, 0] >= h) | (a[:, 1] < 0) | (a[:, 1] >= w))
+    if out.size:
+        raise LbbcError(f"{name}: starts[{out[0]}]: {a[out[0]].tolist()} is outside the {h}x{w} "
+                        f"grid; expected 0 <= row < {h}, 0 <= col < {w}")
+    walls = np.flatnonzero(scene.kind[a[:, 0], a[:, 1]] == WALL)
+    if walls.size:
+        raise LbbcError(f"{name}: starts[{walls[0]}]: {a[walls[0]].tolist()} is on a wall; "
+                        "expected a free cell")
+    return a

@@ -13,6 +13,7 @@ from .. import backend
 from ..representation import descent_key, field_values
 from ..scene import FREE, GOAL
 from .behaviours import coldest, d_col, d_row, legal_moves
+from .swarm import finite_cost
 from ..scene.regions import goal_connected
 
 nd1 = ti.types.ndarray(ndim=1)
@@ -40,12 +41,12 @@ def _double(succ: nd1, out: nd1):
 def descent_ends(scene, field, representation=None):
     """The cell (flat index) where plain descent from each cell stops."""
     backend.require()
-    cost = np.nan_to_num(descent_key(*field_values(field, representation)),
-                         posinf=1e300, neginf=-1e300)
+    fdt, npdt = backend.float_types()
+    cost = finite_cost(descent_key(*field_values(field, representation)), npdt)
     kind = backend.to_device(np.ascontiguousarray(scene.kind), ti.u8)
     moves = ti.ndarray(ti.u8, shape=scene.shape)
     legal_moves(kind, moves)
-    c = backend.to_device(np.ascontiguousarray(cost), ti.f64)
+    c = backend.to_device(cost.astype(npdt), fdt)
     a = ti.ndarray(ti.i32, shape=scene.kind.size)
     b = ti.ndarray(ti.i32, shape=scene.kind.size)
     _successors(kind, moves, c, a)

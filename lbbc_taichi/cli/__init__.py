@@ -1,9 +1,11 @@
-"""The ``lbbc`` command: one module per subcommand, each with ``add_args`` and ``run``.
+"""lbbc: plan paths for mobile robots on grid maps with harmonic fields (LBBC, 4EGSOR).
 
-A user's mistake (:class:`LbbcError`) prints one line and exits with code 2.
+One module per subcommand, each with ``add_args`` and ``run``.  A user's mistake --
+a bad argument or an :class:`LbbcError` -- prints one line and exits with code 2.
 """
 
 import argparse
+import os
 import sys
 
 from .. import __version__
@@ -25,10 +27,21 @@ COMMANDS = {
 }
 
 
+class UsageError(Exception):
+    """A bad command line: its one-line message."""
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (no usage block) and exit code 2."""
+
+    def error(self, message):
+        raise UsageError(f"{self.prog}: error: {message}")
+
+
 def build_parser():
-    parser = argparse.ArgumentParser(prog="lbbc", description=__doc__.splitlines()[0])
+    parser = Parser(prog="lbbc", description=__doc__.splitlines()[0].split(": ", 1)[1])
     parser.add_argument("--version", action="version", version=f"lbbc {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     for name, module in COMMANDS.items():
         p = sub.add_parser(name, help=module.HELP, description=module.HELP)
         module.add_args(p)
@@ -37,14 +50,26 @@ def build_parser():
 
 
 def main(argv=None):
-    """Run ``lbbc`` with ``argv`` (default: the command line); returns the exit code."""
+    """Run ``lbbc`` with ``argv`` (default: the command line); returns the exit code:
+    0 done, 2 a user's mistake (one line on stderr), 130 interrupted."""
     parser = build_parser()
-    args = parser.parse_args(argv)
     try:
-        return args.handler(args) or 0
+        args = parser.parse_args(argv)
+    except UsageError as e:
+        print(e, file=sys.stderr)
+        return 2
+    except SystemExit as e:                          # --help, --version
+        return e.code if isinstance(e.code, int) else 0
+    try:
+        code = args.handler(args) or 0
+        sys.stdout.flush()
+        return code
     except LbbcError as e:
         print(f"lbbc {args.command}: error: {e}", file=sys.stderr)
         return 2
+    except BrokenPipeError:                          # the reader (| head) stopped reading
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except KeyboardInterrupt:
         print(f"lbbc {args.command}: interrupted", file=sys.stderr)
         return 130

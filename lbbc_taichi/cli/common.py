@@ -1,16 +1,118 @@
 """Options and output shared by the subcommands."""
 
+import argparse
 import json
 import math
 import sys
 
 from ..backend import ARCHS
 
+#: Seeds are integers in [0, 2^63).
+SEED_LIMIT = 1 << 63
+
+
+def at_least(minimum):
+    """An argparse type: an integer ``>= minimum``."""
+    def parse(text):
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {minimum}, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {minimum}, got {value}")
+        return value
+    parse.__name__ = f"integer >= {minimum}"
+    return parse
+
+
+def seed(text):
+    """An argparse type: a seed, an integer in [0, 2^63)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer in [0, 2^63), got {text!r}") from None
+    if not 0 <= value < SEED_LIMIT:
+        raise argparse.ArgumentTypeError(f"expected an integer in [0, 2^63), got {value}")
+    return value
+
+
+def span(text):
+    """An argparse type: ``A:B``, two integers >= 0 with A <= B."""
+    try:
+        a, b = (int(v) for v in text.split(":"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected A:B, two integers, got {text!r}") from None
+    if not 0 <= a <= b:
+        raise argparse.ArgumentTypeError(f"expected 0 <= A <= B, got {text!r}")
+    return a, b
+
+
+def add_query_args(p):
+    """Which queries of a .scen: a slice, buckets, then the first K or a random sample."""
+    p.add_argument("--queries", type=span, metavar="I:J",
+                   help="the queries with 0-based index I <= i < J")
+    p.add_argument("--buckets", type=span, metavar="A:B", help="the queries of buckets A to B")
+    pick = p.add_mutually_exclusive_group()
+    pick.add_argument("--limit", type=at_least(1), metavar="K",
+                      help="the first K (a .scen lists its shortest first)")
+    pick.add_argument("--sample", type=at_least(1), metavar="K",
+                      help="K queries drawn at random with --seed")
+
+
+def real(text):
+    """An argparse type: a finite number."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
 
 def add_scene_args(p):
     p.add_argument("scene", help="scene file (.toml) or map (.map, .yaml, .png, .pgm)")
-    p.add_argument("--size", type=int, help="draw a scene file at this many cells per side")
-    p.add_argument("--goal", type=int, nargs=2, metavar=("ROW", "COL"), help="set the goal cell")
+    p.add_argument("--size", type=at_least(1), help="draw a scene file at this many cells per side")
+    goal = p.add_mutually_exclusive_group()
+    goal.add_argument("--goal", type=at_least(0), nargs=2, metavar=("ROW", "COL"),
+                      help="set the goal cell")
+    goal.add_argument("--goal-xy", type=real, nargs=2, metavar=("X", "Y"),
+                      help="set the goal by its map coordinates in metres (ROS maps)")
+
+
+def add_starts_args(p):
+    p.add_argument("--start", type=at_least(0), nargs=2, action="append", metavar=("ROW", "COL"),
+                   help="a start cell (repeatable)")
+    p.add_argument("--start-xy", type=real, nargs=2, action="append", metavar=("X", "Y"),
+                   help="a start by its map coordinates in metres (ROS maps; repeatable)")
+    p.add_argument("--starts", metavar="FILE", help="a CSV file of start cells: row,col per line")
+    p.add_argument("--random-starts", type=at_least(1), metavar="N",
+                   help="N distinct random free cells joined to the goal (drawn with --seed)")
+    p.add_argument("--seed", type=seed, default=0, help="the agents' and the random starts' seed (0)")
+
+
+def starts_of(args, scene):
+    """The starts the options give (cells, ``(n, 2)`` int), the scene's own when none is
+    given, and a clear error when there are none at all."""
+    import numpy as np
+
+    from ..errors import LbbcError
+    from ..scene import random_free_cells, read_cells
+
+    given = []
+    if args.start:
+        given.append(np.array(args.start, dtype=np.int64))
+    if args.start_xy:
+        given.append(np.array([scene.cell_at(x, y) for x, y in args.start_xy], dtype=np.int64))
+    if args.starts:
+        given.append(read_cells(args.starts))
+    if args.random_starts:
+        given.append(random_free_cells(scene, args.random_starts, args.seed))
+    cells = np.concatenate(given) if given else np.array(scene.starts, dtype=np.int64).reshape(-1, 2)
+    if not len(cells):
+        raise LbbcError(f"{scene.name}: starts: the scene has none; expected --start ROW COL, "
+                        "--start-xy X Y, --starts FILE or --random-starts N")
+    return scene.with_starts([tuple(c) for c in cells]).starts
 
 
 def add_backend_args(p):
@@ -53,6 +155,8 @@ def load(args):
     scene = load_scene(args.scene, size=args.size)
     if getattr(args, "goal", None):
         scene = scene.with_goal(tuple(args.goal))
+    elif getattr(args, "goal_xy", None):
+        scene = scene.with_goal(scene.cell_at(*args.goal_xy))
     return scene
 
 

@@ -1,19 +1,23 @@
-"""``lbbc plan SCENE``: solve (or load) the field and move the scene's robots to the goal."""
+"""``lbbc plan SCENE``: solve (or load) the field and move robots from their starts to the goal."""
 
 from .common import (add_backend_args, add_json_arg, add_method_arg, add_representation_arg,
-                     add_scene_args, emit, load_for_solving, representation)
+                     add_scene_args, add_starts_args, at_least, emit, load_for_solving,
+                     representation, starts_of)
 
-HELP = "plan paths from the scene's start points to its goal"
+HELP = "plan paths from start points to the scene's goal"
+#: Above this many agents the output lists the totals, not one row per agent.
+LISTED_AGENTS = 10_000
 
 
 def add_args(p):
     add_scene_args(p)
+    add_starts_args(p)
     p.add_argument("--field", help="use a field saved by 'lbbc solve --save' instead of solving")
     p.add_argument("--controller", default="lbbc", choices=("lbbc", "lbbc-paper", "descent"),
                    help="lbbc (default: down the slope first, behaviours where there is "
                         "none), lbbc-paper (the paper's arbitration) or descent")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--max-steps", type=int, default=None)
+    p.add_argument("--max-steps", type=at_least(1), default=None,
+                   help="steps before an agent times out (default 8 (H + W))")
     add_method_arg(p)
     add_representation_arg(p)
     add_backend_args(p)
@@ -26,6 +30,7 @@ def run(args):
     from ..solvers import solve
 
     scene = load_for_solving(args)
+    starts = starts_of(args, scene)
     if args.field:
         from ..fieldio import load_field
         from ..representation import check_representation
@@ -37,15 +42,19 @@ def run(args):
                             f"expected --representation {rep} or none")
     else:
         u, rep = solve(scene, args.method, representation=representation(args)).u, representation(args)
-    r = plan(scene, u, controller=args.controller, seed=args.seed, max_steps=args.max_steps,
-             representation=rep)
-    agents = [{"start": list(map(int, s)), "status": st, "length": float(ln), "steps": int(n),
-               "turns": int(t), "clearance": float(c), "path": p.tolist()}
-              for s, st, ln, n, t, c, p in zip(r.starts, r.status, r.lengths, r.steps, r.turns,
-                                               r.clearance, r.paths)]
-    lines = [f"{scene.name}: {args.controller}, {sum(s == 'reached' for s in r.status)}/"
-             f"{len(r.status)} reached in {r.seconds:.3f} s"]
-    lines += [f"  start {a['start']}: {a['status']}, length {a['length']:.1f}, {a['steps']} steps, "
-              f"{a['turns']} turns, clearance {a['clearance']:.1f}" for a in agents]
-    emit(args, {"scene": scene.name, "controller": args.controller, "seed": args.seed,
-                "agents": agents, "seconds": r.seconds}, "\n".join(lines))
+    listed = len(starts) <= LISTED_AGENTS
+    r = plan(scene, u, starts=starts, controller=args.controller, seed=args.seed,
+             max_steps=args.max_steps, representation=rep, record_paths=listed)
+    point = scene.point_of if "resolution" in scene.meta else None
+    reached = sum(s == "reached" for s in r.status)
+    data = {"scene": scene.name, "controller": args.controller, "seed": args.seed,
+            "representation": rep, "agents_total": len(r.status), "reached": reached,
+            "agents": r.rows(paths=True, point=point) if listed else None,
+            "seconds": r.seconds}
+    lines = [f"{scene.name}: {args.controller}, {reached}/{len(r.status)} reached in {r.seconds:.3f} s"]
+    if listed:
+        lines += [f"  start {a['start']}: {a['status']}, length {a['length']:.1f}, {a['steps']} "
+                  f"steps, {a['turns']} turns, clearance {a['clearance']:.1f}" for a in data["agents"]]
+    else:
+        lines.append(f"  ({len(r.status)} agents: totals only, no rows above {LISTED_AGENTS})")
+    emit(args, data, "\n".join(lines))

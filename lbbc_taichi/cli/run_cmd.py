@@ -1,7 +1,8 @@
 """``lbbc run SCENE``: solve, plan with descent and LBBC, draw the figures, write a summary."""
 
 from .common import (add_backend_args, add_json_arg, add_method_arg, add_quiet_arg,
-                     add_representation_arg, add_scene_args, emit, load_for_solving, representation)
+                     add_representation_arg, add_scene_args, add_starts_args, at_least, emit,
+                     load_for_solving, representation, starts_of)
 
 HELP = "one scene end to end: field, descent and LBBC paths, figures, summary.json/.md"
 
@@ -11,8 +12,8 @@ def add_args(p):
     p.add_argument("--out", default="lbbc-run", help="folder for the results (lbbc-run)")
     add_method_arg(p)
     p.add_argument("--omega", default="auto")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--swarm", type=int, default=300, help="agents in the swarm GIF (0: none)")
+    add_starts_args(p)
+    p.add_argument("--swarm", type=at_least(0), default=300, help="agents in the swarm GIF (0: none)")
     add_representation_arg(p)
     add_backend_args(p)
     add_quiet_arg(p)
@@ -22,11 +23,17 @@ def add_args(p):
 def run(args):
     from ..pipeline import run_scene
 
+    from pathlib import Path
+
+    from ..solvers import check_omega
+
     scene = load_for_solving(args)
+    scene = scene.with_starts(starts_of(args, scene))     # every argument checked before
+    check_omega(args.omega)                                # the first file is written
     s = run_scene(scene, args.out, method=args.method, omega=args.omega, seed=args.seed,
                   swarm=args.swarm, quiet=args.quiet or args.json,
                   representation=representation(args))
     reached = ", ".join(f"{c} {v['reached']}/{len(v['agents'])}" for c, v in s["controllers"].items())
-    emit(args, s | {"out": args.out},
-         f"{scene.name}: {s['solve']['iterations']} iterations; reached: {reached}\n"
-         f"Results in {args.out}/ (summary.md, summary.json, figures)")
+    emit(args, s | {"out": str(Path(args.out))},
+         f"{scene.name}: {s['solve']['method']} ({s['solve']['representation']}); reached: "
+         f"{reached}\nResults in {Path(args.out)}/ (summary.md, summary.json, figures)")

@@ -1,7 +1,7 @@
 """``lbbc scan SCENE --method M --omegas START:STOP:STEP``: the paper's trials of omega."""
 
-from .common import (add_backend_args, add_json_arg, add_quiet_arg, add_scene_args, emit,
-                     load_for_solving)
+from .common import (add_backend_args, add_json_arg, add_quiet_arg, add_scene_args, at_least,
+                     emit, load_for_solving, real)
 
 HELP = "iterations against omega (the paper's procedure, on its temperature field), with a plot"
 
@@ -28,8 +28,8 @@ def add_args(p):
     add_scene_args(p)
     p.add_argument("--method", default="4egsor")
     p.add_argument("--omegas", required=True, help="START:STOP:STEP, e.g. 1.80:1.98:0.01")
-    p.add_argument("--tol", type=float, default=1e-10)
-    p.add_argument("--max-iter", type=int, default=None)
+    p.add_argument("--tol", type=real, default=1e-10)
+    p.add_argument("--max-iter", type=at_least(1), default=None)
     p.add_argument("--plot", help="write the plot here (.png or .svg)")
     add_backend_args(p)
     add_quiet_arg(p)
@@ -38,21 +38,18 @@ def add_args(p):
 
 def run(args):
     from ..progress import Progress
-    from ..solvers import check_omega, get_method, solve
+    from ..solvers import check_omega, get_method, omega_scan, solve
 
     omegas = [check_omega(w) for w in parse_range(args.omegas)]
     get_method(args.method)
     scene = load_for_solving(args)
     auto = solve(scene, args.method, tol=args.tol, max_iter=args.max_iter,
                  representation="temperature")
-    scan = {}
     with Progress(f"scan {scene.name} {args.method}", total=len(omegas),
                   quiet=args.quiet or args.json) as bar:
-        for k, w in enumerate(omegas):
-            r = solve(scene, args.method, omega=w, tol=args.tol, max_iter=args.max_iter,
-                      representation="temperature")
-            scan[w] = r.iterations if r.converged else None
-            bar.update(k + 1, f"omega {w}: {scan[w]}")
+        scan = omega_scan(scene, args.method, omegas, tol=args.tol, max_iter=args.max_iter,
+                          representation="temperature",
+                          progress=lambda k, w, n: bar.update(k, f"omega {w}: {n}"))
     ok = {w: n for w, n in scan.items() if n is not None}
     best = min(ok, key=ok.get) if ok else None
     if args.plot:

@@ -1,7 +1,7 @@
 """``lbbc scenarios MAP SCEN``: plan a Moving AI scenario file, one field per goal."""
 
-from .common import (add_backend_args, add_json_arg, add_method_arg, add_quiet_arg,
-                     add_representation_arg, emit, representation)
+from .common import (add_backend_args, add_json_arg, add_method_arg, add_query_args,
+                     add_quiet_arg, add_representation_arg, emit, representation, seed)
 
 HELP = "plan every query of a Moving AI .scen file"
 
@@ -9,12 +9,12 @@ HELP = "plan every query of a Moving AI .scen file"
 def add_args(p):
     p.add_argument("map", help="the .map file")
     p.add_argument("scen", help="the .scen file")
-    p.add_argument("--limit", type=int, default=None, help="only the first K queries")
+    add_query_args(p)
     p.add_argument("--controller", default="lbbc", choices=("lbbc", "lbbc-paper", "descent"),
                    help="lbbc (default: down the slope first, behaviours where there is "
                         "none), lbbc-paper (the paper's arbitration) or descent")
     add_method_arg(p)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=seed, default=0, help="the agents' and --sample's seed (0)")
     add_quiet_arg(p)
     add_representation_arg(p)
     add_backend_args(p)
@@ -23,16 +23,16 @@ def add_args(p):
 
 def run(args):
     from .. import backend
+    from ..progress import Progress
     from ..scenarios import run_scenarios
     from ..scene import load_scene
-
-    from ..progress import Progress
 
     scene = load_scene(args.map)
     backend.init(args.arch, args.precision)
     with Progress(f"{scene.name} goals", quiet=args.quiet or args.json) as bar:
-        queries, s = run_scenarios(scene, args.scen, limit=args.limit, controller=args.controller,
-                                   method=args.method, seed=args.seed,
+        queries, s = run_scenarios(scene, args.scen, limit=args.limit, sample=args.sample,
+                                   buckets=args.buckets, index=args.queries,
+                                   controller=args.controller, method=args.method, seed=args.seed,
                                    representation=representation(args),
                                    progress=lambda done, total: bar.update(done, f"of {total}"))
     text = [f"{o['start']} -> {o['goal']}: {o['status']}, length {o['length']:.2f}, optimal "

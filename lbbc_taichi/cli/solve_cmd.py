@@ -1,7 +1,8 @@
 """``lbbc solve SCENE``: compute the harmonic field and report the solve."""
 
 from .common import (add_backend_args, add_json_arg, add_method_arg, add_quiet_arg,
-                     add_representation_arg, add_scene_args, emit, load_for_solving, representation)
+                     add_representation_arg, add_scene_args, at_least, emit, load_for_solving,
+                     real, representation)
 
 HELP = "solve Laplace's equation on a scene"
 
@@ -10,9 +11,9 @@ def add_args(p):
     add_scene_args(p)
     add_method_arg(p)
     p.add_argument("--omega", default="auto", help="'auto' (default) or a number in (0, 2)")
-    p.add_argument("--tol", type=float, default=None,
+    p.add_argument("--tol", type=real, default=None,
                    help="iterative methods: stop below this max change (default 1e-10)")
-    p.add_argument("--max-iter", type=int, default=None)
+    p.add_argument("--max-iter", type=at_least(1), default=None)
     add_representation_arg(p)
     add_backend_args(p)
     p.add_argument("--save", help="write the field to this .npz")
@@ -42,4 +43,4 @@ def run(args):
         save_field(args.save, scene, r)
     data = result_dict(r) | {"scene": scene.name, "saved": args.save}
     emit(args, data, r.summary() + (f"\nSaved: {args.save}" if args.save else ""))
-    return 0 if r.converged else 1
+    return 0

@@ -1,7 +1,7 @@
 """``lbbc valid SCENE``: the share of cells from which plain descent reaches the goal."""
 
 from .common import (add_backend_args, add_json_arg, add_method_arg, add_quiet_arg,
-                     add_representation_arg, add_scene_args, emit, load, representation)
+                     add_representation_arg, add_scene_args, at_least, emit, load, representation)
 
 HELP = "percent of goal-connected free cells whose steepest descent reaches the goal"
 
@@ -9,7 +9,7 @@ HELP = "percent of goal-connected free cells whose steepest descent reaches the 
 def add_args(p):
     add_scene_args(p)
     p.add_argument("--scen", help="a Moving AI .scen file: use the goals of its queries")
-    p.add_argument("--limit", type=int, default=None, help="with --scen: the first K goals")
+    p.add_argument("--limit", type=at_least(1), default=None, help="with --scen: the first K goals")
     add_method_arg(p)
     add_representation_arg(p)
     add_backend_args(p)
@@ -27,8 +27,6 @@ def run(args):
     from ..scene import GOAL, load_scenarios
     from ..solvers import solve, solve_many
 
-    if args.limit is not None and args.limit < 1:
-        raise LbbcError(f"--limit: expected a positive integer, got {args.limit}")
     scene = load(args)
     if args.scen:
         goals = list(dict.fromkeys(q.goal for q in load_scenarios(args.scen, shape=scene.shape)))
@@ -60,4 +58,4 @@ def run(args):
     lines.append(f"{scene.name}, {rep}: {mean:.1f} % valid on average over {len(rows)} goal(s)")
     emit(args, {"scene": scene.name, "representation": rep, "goals": rows,
                 "mean_percent_valid": mean}, "\n".join(lines))
-    return 0 if all(r["converged"] for r in rows) else 1
+    return 0

@@ -126,6 +126,30 @@ def load_scenarios(path, shape=None):
     return out
 
 
+def read_cells(path):
+    """Cells from a CSV file, one ``row,col`` per line (a header line and ``#`` comments are
+    skipped); ``(n, 2)`` int64."""
+    text = _read_bytes(path, "a CSV file of row,col cells")
+    try:
+        lines = text.decode("utf-8").splitlines()
+    except UnicodeDecodeError:
+        raise LbbcError(f"{path}: line 1: expected text (a CSV file of row,col cells)") from None
+    cells = []
+    for n, ln in enumerate(lines, start=1):
+        ln = ln.split("#", 1)[0].strip()
+        if not ln:
+            continue
+        fields = [f.strip() for f in ln.replace(";", ",").split(",")]
+        if len(fields) != 2 or not all(f.lstrip("-").isdigit() for f in fields):
+            if not cells and n == 1 and not any(f.lstrip("-").isdigit() for f in fields):
+                continue                                   # a header such as "row,col"
+            raise LbbcError(f"{path}: line {n}: expected two integers row,col, got {ln[:40]!r}")
+        cells.append([int(f) for f in fields])
+    if not cells:
+        raise LbbcError(f"{path}: no cells; expected lines of row,col")
+    return np.array(cells, dtype=np.int64)
+
+
 # --- images and ROS map_server ---------------------------------------------
 
 def _read_image(path):
@@ -134,9 +158,10 @@ def _read_image(path):
     try:
         with Image.open(path) as im:
             im.load()
-            if im.mode in ("I;16", "I;16B", "I"):
-                a = np.asarray(im, dtype=np.float64)
-                return np.clip(a * (255.0 / max(a.max(), 1.0)), 0, 255)
+            if im.mode in ("I;16", "I;16L", "I;16B", "I"):
+                # Pillow scales a PGM's maxval to 0..65535, and a 16-bit PNG has that range:
+                # the format's maxval, never the image's brightest pixel, is white
+                return np.clip(np.asarray(im, dtype=np.float64) * (255.0 / 65535.0), 0, 255)
             return np.asarray(im.convert("L"), dtype=np.float64)
     except FileNotFoundError:
         raise LbbcError(f"{path}: no such file; expected an occupancy image") from None
@@ -157,30 +182,33 @@ def load_image(path, threshold=128):
 ROS_REQUIRED = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh")
 
 
-def _parse_simple_yaml(path, text):
-    """The flat ``key: value`` YAML that map_server writes (scalars and ``[a, b, c]`` lists)."""
-    out = {}
-    for n, raw in enumerate(text.splitlines(), start=1):
-        ln = raw.split("#", 1)[0].rstrip() if not raw.lstrip().startswith(("'", '"')) else raw
-        if not ln.strip():
-            continue
-        if ":" not in ln or ln[0].isspace():
-            raise LbbcError(f"{path}: line {n}: expected 'key: value', got {raw.strip()!r}")
-        key, val = (s.strip() for s in ln.split(":", 1))
-        if val.startswith("["):
-            if not val.endswith("]"):
-                raise LbbcError(f"{path}: line {n}: {key}: expected a list [a, b, c]")
-            out[key] = [v.strip() for v in val[1:-1].split(",") if v.strip()]
-        else:
-            out[key] = val.strip("'\"")
-    return out
+def _ros_yaml(path):
+    """The YAML of a map_server map as a dict (``yaml.safe_load``), or a one-line error."""
+    import yaml
 
-
-def _float(path, key, text):
+    raw = _read_bytes(path, "a ROS map_server YAML file")
     try:
-        return float(text)
-    except (TypeError, ValueError):
-        raise LbbcError(f"{path}: {key}: expected a number, got {text!r}") from None
+        data = yaml.safe_load(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise LbbcError(f"{path}: line 1: expected a text YAML file") from None
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f"line {mark.line + 1}: " if mark is not None else ""
+        what = getattr(e, "problem", None) or str(e).splitlines()[0]
+        raise LbbcError(f"{path}: {where}not valid YAML ({what}); expected map_server's "
+                        "key: value lines") from None
+    if not isinstance(data, dict):
+        raise LbbcError(f"{path}: expected a YAML mapping of map_server keys, got "
+                        f"{type(data).__name__}")
+    return data
+
+
+def _number(path, key, value, positive=False):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value) \
+            or (positive and value <= 0):
+        raise LbbcError(f"{path}: {key}: expected a {'positive ' if positive else ''}number, "
+                        f"got {value!r}")
+    return float(value)
 
 
 def load_ros_yaml(path, unknown="blocked"):
@@ -191,32 +219,29 @@ def load_ros_yaml(path, unknown="blocked"):
     """
     if unknown not in ("blocked", "free"):
         raise LbbcError(f"{path}: unknown: expected 'blocked' or 'free', got {unknown!r}")
-    raw = _read_bytes(path, "a ROS map_server YAML file")
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        raise LbbcError(f"{path}: line 1: expected a text YAML file") from None
-    y = _parse_simple_yaml(path, text)
+    y = _ros_yaml(path)
     for key in ROS_REQUIRED:
         if key not in y:
             raise LbbcError(f"{path}: {key}: missing; a map_server YAML needs {', '.join(ROS_REQUIRED)}")
     mode = y.get("mode", "trinary")
     if mode not in ("trinary", "scale", "raw"):
         raise LbbcError(f"{path}: mode: expected trinary, scale or raw, got {mode!r}")
-    res = _float(path, "resolution", y["resolution"])
-    if isinstance(y["origin"], str) or len(y["origin"]) != 3:
+    res = _number(path, "resolution", y["resolution"], positive=True)
+    if not isinstance(y["origin"], list) or len(y["origin"]) != 3:
         raise LbbcError(f"{path}: origin: expected [x, y, yaw], got {y['origin']!r}")
-    origin = [_float(path, "origin", v) for v in y["origin"]]
-    occ = _float(path, "occupied_thresh", y["occupied_thresh"])
-    free = _float(path, "free_thresh", y["free_thresh"])
-    negate = y["negate"].lower()
-    if negate not in ("0", "1", "true", "false"):
+    origin = [_number(path, "origin", v) for v in y["origin"]]
+    occ = _number(path, "occupied_thresh", y["occupied_thresh"])
+    free = _number(path, "free_thresh", y["free_thresh"])
+    if y["negate"] not in (0, 1):                          # True and False are 1 and 0
         raise LbbcError(f"{path}: negate: expected 0 or 1, got {y['negate']!r}")
+    negate = bool(y["negate"])
     if not 0 <= free <= occ <= 1:
         raise LbbcError(f"{path}: free_thresh, occupied_thresh: expected 0 <= free_thresh <= "
                         f"occupied_thresh <= 1, got {free} and {occ}")
+    if not isinstance(y["image"], str) or not y["image"]:
+        raise LbbcError(f"{path}: image: expected the image's file name, got {y['image']!r}")
     image = Path(path).parent / y["image"]
-    if not image.exists():
+    if not image.is_file():
         raise LbbcError(f"{path}: image: {y['image']!r} does not exist (looked for {image})")
     v = _read_image(image)
     check_fits(*v.shape, path)
@@ -224,7 +249,7 @@ def load_ros_yaml(path, unknown="blocked"):
         p = v / 100.0
         known = v <= 100
     else:
-        p = v / 255.0 if negate in ("1", "true") else (255.0 - v) / 255.0
+        p = v / 255.0 if negate else (255.0 - v) / 255.0
         known = np.ones(v.shape, dtype=bool)
     occupied = known & (p > occ)
     is_free = known & (p < free)
@@ -232,12 +257,3 @@ def load_ros_yaml(path, unknown="blocked"):
     meta = {"format": "ros", "resolution": res, "origin": origin, "mode": mode,
             "unknown_cells": int((~occupied & ~is_free).sum())}
     return _blocked_scene(blocked, path, meta=meta)
-
-
-def cell_to_world(scene, cell):
-    """World ``(x, y)`` in metres of a cell's centre in a ROS map (row 0 at the top)."""
-    res = scene.meta["resolution"]
-    ox, oy, _ = scene.meta["origin"]
-    r, c = cell
-    h = scene.shape[0]
-    return (ox + (c + 0.5) * res, oy + (h - 1 - r + 0.5) * res)

@@ -1,5 +1,6 @@
 """The scene: a grid of cell kinds and the fixed temperatures (no Taichi here)."""
 
+import math
 import os
 from dataclasses import dataclass, field, replace
 
@@ -93,9 +94,10 @@ class Scene:
 
     def _cell(self, cell, key):
         try:
-            r, c = (int(v) for v in cell)
+            r, c = (_index(v) for v in cell)
         except (TypeError, ValueError):
-            raise LbbcError(f"{self.name or 'scene'}: {key}: expected [row, col], got {cell!r}") from None
+            raise LbbcError(f"{self.name or 'scene'}: {key}: expected [row, col] integers, "
+                            f"got {cell!r}") from None
         h, w = self.kind.shape
         if not (0 <= r < h and 0 <= c < w):
             raise LbbcError(f"{self.name or 'scene'}: {key}: [{r}, {c}] is outside the "
@@ -129,8 +131,38 @@ class Scene:
                        goal_size=size)
 
     def with_starts(self, cells):
-        """A new scene with these start points."""
-        return replace(self, starts=tuple(cells))
+        """A new scene with these start points (free or goal cells)."""
+        return replace(self, starts=tuple(tuple(c) for c in cells))
+
+    def _frame(self, key):
+        """``(resolution, (x0, y0, yaw))`` of a map with a metric frame (a ROS map)."""
+        meta = self.meta
+        if "resolution" not in meta or "origin" not in meta:
+            raise LbbcError(f"{self.name or 'scene'}: {key}: map coordinates need a ROS map "
+                            "(its YAML's resolution and origin); expected cells as ROW COL")
+        return float(meta["resolution"]), tuple(float(v) for v in meta["origin"])
+
+    def cell_at(self, x, y):
+        """The cell holding the point ``(x, y)`` in metres, in the map frame of a ROS map
+        (the YAML's ``origin`` is the pose of the lower-left pixel's corner)."""
+        res, (x0, y0, yaw) = self._frame("x, y")
+        dx, dy = x - x0, y - y0
+        u = (math.cos(yaw) * dx + math.sin(yaw) * dy) / res      # along the image's columns
+        v = (-math.sin(yaw) * dx + math.cos(yaw) * dy) / res     # up from its bottom row
+        h, w = self.shape
+        r, c = h - 1 - math.floor(v), math.floor(u)
+        if not (0 <= r < h and 0 <= c < w):
+            raise LbbcError(f"{self.name or 'scene'}: x, y: ({x:g}, {y:g}) m is outside the map "
+                            f"({w * res:g} x {h * res:g} m from ({x0:g}, {y0:g}))")
+        return (r, c)
+
+    def point_of(self, cell):
+        """``(x, y)`` in metres of a cell's centre in the map frame of a ROS map."""
+        res, (x0, y0, yaw) = self._frame("x, y")
+        r, c = self._cell(cell, "cell")
+        u, v = (c + 0.5) * res, (self.shape[0] - 1 - r + 0.5) * res
+        return (x0 + math.cos(yaw) * u - math.sin(yaw) * v,
+                y0 + math.sin(yaw) * u + math.cos(yaw) * v)
 
     def require_goal(self):
         """The goal cell; a clear error when the scene has none."""
@@ -152,6 +184,16 @@ class Scene:
                 f"{n_free} free cells ({100 * n_free / (h * w):.1f} %), {n_wall} wall cells, "
                 f"{n_goal} goal cell(s); goal {goal}; {len(self.starts)} start point(s): {starts}. "
                 f"Wall temperatures {_temps(self)}, outside {self.outside:g}.")
+
+
+def _index(v):
+    """An integer index from an int or an integral float; ValueError for anything else."""
+    if isinstance(v, bool):
+        raise ValueError(v)
+    f = float(v)
+    if not f.is_integer():
+        raise ValueError(v)
+    return int(f)
 
 
 def _temps(scene):

@@ -273,19 +273,25 @@ def _goal_scenes(scene, goals):
     return scenes
 
 
-def omega_scan(scene, method, omegas, *, tol=None, max_iter=None, representation="temperature"):
-    """The paper's procedure: iterations to converge for each omega.
+def omega_scan(scene, method, omegas, *, tol=None, max_iter=None, representation="temperature",
+               progress=None):
+    """The paper's procedure: iterations to converge for each omega (each solve as
+    :func:`solve` runs it: the complement over-relaxed in two phases; the log field and the
+    direct method take no omega, and say so).
 
     Returns
     -------
     dict
-        ``{omega: iterations}`` (``None`` where ``max_iter`` was reached).
+        ``{omega: iterations}`` (``None`` where ``max_iter`` was reached); ``progress(k,
+        omega, iterations)`` after the ``k``-th.
     """
     out = {}
-    for w in omegas:
+    for k, w in enumerate(omegas, start=1):
         r = solve(scene, method, omega=float(w), tol=tol, max_iter=max_iter,
                   representation=representation)
         out[float(w)] = r.iterations if r.converged else None
+        if progress:
+            progress(k, float(w), out[float(w)])
     return out
 
 
