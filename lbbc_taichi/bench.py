@@ -18,6 +18,7 @@ import os
 import signal
 import statistics
 import subprocess
+import tempfile
 import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -168,23 +169,27 @@ def _run_arch(arch, cases, repeats, quiet, on_row):
         return
     job = json.dumps({"cases": [asdict(c) for c in cases], "repeats": repeats, "quiet": quiet})
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    child = subprocess.Popen([sys.executable, "-m", "lbbc_taichi.bench", arch],
-                             stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                             stderr=subprocess.PIPE if quiet else None, text=True, env=env)
-    done = 0
-    try:
-        child.stdin.write(job)
-        child.stdin.close()
-        for line in child.stdout:
-            if line.startswith("ROW "):
-                on_row(json.loads(line[4:]))
-                done += 1
-        err = child.stderr.read() if quiet else ""
-        code = child.wait()
-    except BaseException:
-        child.kill()
-        child.wait()
-        raise
+    # stderr goes to a file, never a pipe: a pipe nobody reads while stdout streams would
+    # fill and stall the child (and so this loop) once it held 64 KiB of progress lines
+    with tempfile.TemporaryFile("w+") as log:
+        child = subprocess.Popen([sys.executable, "-m", "lbbc_taichi.bench", arch],
+                                 stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                 stderr=log if quiet else None, text=True, env=env)
+        done = 0
+        try:
+            child.stdin.write(job)
+            child.stdin.close()
+            for line in child.stdout:
+                if line.startswith("ROW "):
+                    on_row(json.loads(line[4:]))
+                    done += 1
+            code = child.wait()
+        except BaseException:
+            child.kill()
+            child.wait()
+            raise
+        log.seek(0)
+        err = log.read() if quiet else ""
     if done < len(cases):
         if code < 0:
             why = f"crashed ({signal.Signals(-code).name})"

@@ -96,6 +96,14 @@ def _fig3_table(runs):
     return lines
 
 
+def _reached(run, controller):
+    """``"k/n reached"`` of a controller in a run's summary, and the statuses of the others."""
+    agents = run["controllers"][controller]["agents"]
+    others = sorted({a["status"] for a in agents} - {"reached"})
+    done = sum(a["status"] == "reached" for a in agents)
+    return f"{done}/{len(agents)} reached" + (f"; the others {', '.join(others)}" if others else "")
+
+
 def report_markdown(cfg, runs, rows, conv, flat, seconds, quick):
     a, b = runs["fig3a"], runs["fig3b"]
     table = bench.table1_markdown(rows).split("\n", 1)[1].replace("\n## ", "\n### ")
@@ -122,16 +130,16 @@ def report_markdown(cfg, runs, rows, conv, flat, seconds, quick):
         "",
         *_fig3_table(runs),
         "",
-        f"(a) fig3a, plain descent ({a['controllers']['descent']['reached']}/3 reached)",
+        f"(a) fig3a, plain descent ({_reached(a, 'descent')})",
         "",
         f"![Fig. 3(a)]({a['figures']['field-descent']})",
         "",
-        f"(b) fig3b, the wall extended: plain descent ({b['controllers']['descent']['reached']}/3 "
-        "reached; the others stop on the flat)",
+        f"(b) fig3b, the wall extended: plain descent ({_reached(b, 'descent')}: stuck is "
+        "stopped on the flat, where 1 - u is lost)",
         "",
         f"![Fig. 3(b)]({b['figures']['field-descent']})",
         "",
-        f"(c) fig3b with LBBC ({b['controllers']['lbbc']['reached']}/3 reached)",
+        f"(c) fig3b with LBBC ({_reached(b, 'lbbc')})",
         "",
         f"![Fig. 3(c)]({b['figures']['field-lbbc']})",
         "",
@@ -152,7 +160,7 @@ def report_markdown(cfg, runs, rows, conv, flat, seconds, quick):
               "Fig. 3(b) is float64's: there `u` lies within about 1e-16 of 1.0 and neighbours "
               "compare equal. Stored as `w = 1 - u` or as `log w` (`--representation`), the "
               "same field keeps its slope everywhere.", "",
-              "| representation | % of cells descent gets home from | plain descent from the 3 starts "
+              "| representation | % of cells descent gets home from | plain descent from the starts "
               "| iterations | seconds |", "|---|---|---|---|---|"]
     lines += [f"| {r['representation']} | {r['percent_valid']:.1f} | {', '.join(r['descent'])} | "
               f"{r['iterations']} | {r['seconds']:.3f} |" for r in flat]

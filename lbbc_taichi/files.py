@@ -19,8 +19,11 @@ def atomic_path(dest):
     except OSError as e:
         raise LbbcError(f"{dest}: cannot write here ({e.strerror})") from None
     os.close(fd)
+    umask = os.umask(0)
+    os.umask(umask)
     try:
         yield tmp
+        os.chmod(tmp, 0o666 & ~umask)          # as open() would make it, not mkstemp's 0600
         os.replace(tmp, dest)
     finally:
         if os.path.exists(tmp):

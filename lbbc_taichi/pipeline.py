@@ -47,8 +47,7 @@ def run_scene(scene, out, method=None, omega="auto", seed=0, swarm=300, quiet=Fa
         fig(f"field-{c}", plot.save_field_figure, scene, field, paths=r.paths, statuses=r.status,
             title=f"{scene.name}: {c} ({sum(s == 'reached' for s in r.status)}/"
                   f"{len(r.status)} reached)")
-    fig("surface", plot.save_surface, scene, field, paths=plans["lbbc"].paths,
-        title=f"{scene.name}: temperature surface, walls raised, LBBC paths")
+    fig("surface", plot.save_surface, scene, field, paths=plans["lbbc"].paths)
     if len(field.history):                            # the direct method has no iterations
         fig("convergence", plot.save_convergence, {f"{field.method} (omega {field.omega:.4f})":
                                                    field.history},

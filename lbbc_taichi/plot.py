@@ -29,21 +29,28 @@ def _save(fig, dest, dpi=110):
 
 
 def readable(field, scene, representation=None):
-    """``log10 w = log10(1 - u)`` of the free cells, so that values next to 1 stay apart:
-    from the temperature or the complement clipped at 1e-300, from the log field exact."""
+    """``log10 w = log10(1 - u)`` of the free cells, so that values next to 1 stay apart
+    (exact from the log field), and the mask of the cells where float64 keeps nothing of
+    ``w`` (``1 - u`` exactly 0 in the temperature, an underflow in the complement): NaN
+    there and on walls."""
     u, rep = field_values(field, representation)
-    if rep == "log":
-        out = u / np.log(10.0)
-    else:
-        gap = u if rep == "complement" else 1.0 - u
-        out = np.log10(np.clip(gap, 1e-300, None))
-    out = np.where(np.isfinite(out), out, np.nan)
-    out[scene.kind == WALL] = np.nan
-    return out
+    gap = u if rep == "log" else (u if rep == "complement" else 1.0 - u)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = gap / np.log(10.0) if rep == "log" else np.log10(gap)
+    flat = ~np.isfinite(out) & (scene.kind != WALL)
+    out = np.where(np.isfinite(out) & (scene.kind != WALL), out, np.nan)
+    return out, flat
+
+
+def _axes(ax, scene):
+    h, w = scene.shape
+    ax.set_xlim(-0.5, w - 0.5)
+    ax.set_ylim(h - 0.5, -0.5)
+    ax.set_xlabel("col")
+    ax.set_ylabel("row")
 
 
 def _decorate(ax, scene, paths=(), statuses=()):
-    h, w = scene.shape
     walls = np.ma.masked_where(scene.kind != WALL, np.ones(scene.shape))
     ax.imshow(walls, cmap="Greys", vmin=0, vmax=1.2, interpolation="nearest")
     gr, gc = np.nonzero(scene.kind == GOAL)
@@ -52,18 +59,17 @@ def _decorate(ax, scene, paths=(), statuses=()):
     for k, p in enumerate(paths):
         p = np.asarray(p)
         col = PATH_COLOURS[k % len(PATH_COLOURS)]
-        label = statuses[k] if k < len(statuses) else None
-        ax.plot(p[:, 1], p[:, 0], "-", color=col, linewidth=1.2, label=label)
+        status = statuses[k] if k < len(statuses) else None
+        ax.plot(p[:, 1], p[:, 0], "-", color=col, linewidth=1.2, label=status)
+        if status not in (None, "reached"):              # where it stopped, or nothing is seen
+            ax.plot(p[-1, 1], p[-1, 0], "X", color=col, markersize=9, markeredgecolor="k")
     for r, c in scene.starts:
         ax.plot(c, r, "o", color="yellow", markersize=6, markeredgecolor="k")
-    ax.set_xlim(-0.5, w - 0.5)
-    ax.set_ylim(h - 0.5, -0.5)
-    ax.set_xticks([])
-    ax.set_yticks([])
+    _axes(ax, scene)
 
 
 def save_scene_picture(scene, dest):
-    """The grid: walls, goal, starts."""
+    """The grid: walls, goal, starts, with row and column axes."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(5, 5 * scene.shape[0] / max(scene.shape[1], 1) + 0.3))
     _decorate(ax, scene)
@@ -72,39 +78,61 @@ def save_scene_picture(scene, dest):
 
 
 def save_field_figure(scene, u, dest, paths=(), statuses=(), title=None, representation=None):
-    """Fig. 3(a)-(c): the field as ``log10(1 - u)`` with walls, goal, starts and paths;
-    ``u`` is a SolveResult or an array in ``representation``."""
+    """Fig. 3(a)-(c): the field as ``log10(1 - u)`` with walls, goal, starts and paths (an
+    X where a walk stopped short); the colours span the cells float64 resolves, and the
+    cells where it keeps nothing of ``1 - u`` are shown flat, in grey.  ``u`` is a
+    SolveResult or an array in ``representation``."""
     plt = _plt()
+    from matplotlib.patches import Patch
+
+    values, flat = readable(u, scene, representation)
     fig, ax = plt.subplots(figsize=(6, 6 * scene.shape[0] / max(scene.shape[1], 1)))
-    im = ax.imshow(readable(u, scene, representation), cmap="viridis", interpolation="nearest")
-    fig.colorbar(im, ax=ax, shrink=0.8, label="log10(1 - u)")
+    if flat.any():
+        ax.imshow(np.ma.masked_where(~flat, np.ones(scene.shape)), cmap="Greys", vmin=0, vmax=4,
+                  interpolation="nearest")
+    if np.isfinite(values).any():
+        im = ax.imshow(values, cmap="viridis", interpolation="nearest")
+        fig.colorbar(im, ax=ax, shrink=0.8, label="log10(1 - u)")
     _decorate(ax, scene, paths, statuses)
-    if statuses:
-        ax.legend(loc="lower right", fontsize=7)
+    handles, labels = ax.get_legend_handles_labels()
+    if flat.any():
+        handles.append(Patch(color="0.85", label=f"flat: 1 - u lost ({100 * flat.mean():.0f} %)"))
+    if statuses or flat.any():
+        ax.legend(handles=handles, loc="lower right", fontsize=7)
     ax.set_title(title or scene.name)
     return _save(fig, dest)
 
 
 def save_surface(scene, u, dest, paths=(), title=None, representation=None):
-    """Fig. 3(d): the temperature as a 3-D surface, walls raised, paths drawn on it."""
+    """Fig. 3(d): the field as a 3-D surface with the paths on it: the temperature with the
+    walls raised, or ``log10(1 - u)`` (complement, log field) with the walls lowered."""
     plt = _plt()
     h, w = scene.shape
+    values, rep = field_values(u, representation)
+    if rep == "temperature":
+        z, label, what = values.copy(), "u", "temperature surface, walls raised"
+        z[scene.kind == WALL] = 1.05
+    else:
+        z, label, what = readable(u, scene, representation)[0], "log10(1 - u)", \
+            "log10(1 - u) surface, walls lowered"
+        low = np.nanmin(z) if np.isfinite(z).any() else 0.0
+        z = np.where(np.isnan(z), low - 0.05 * max(1.0, -low), z)
     step = max(1, max(h, w) // 128)
-    z = to_temperature(*field_values(u, representation)).copy()
-    z[scene.kind == WALL] = 1.05
-    zz = z[::step, ::step]
     rr, cc = np.mgrid[0:h:step, 0:w:step]
     fig = plt.figure(figsize=(7, 5))
     ax = fig.add_subplot(projection="3d")
-    ax.plot_surface(cc, rr, zz, cmap="viridis", linewidth=0, antialiased=False, alpha=0.8)
+    ax.plot_surface(cc, rr, z[::step, ::step], cmap="viridis", linewidth=0, antialiased=False,
+                    alpha=0.8)
+    lift = 0.02 * (np.nanmax(z) - np.nanmin(z) or 1.0)
     for k, p in enumerate(paths):
         p = np.asarray(p)
-        ax.plot(p[:, 1], p[:, 0], z[p[:, 0], p[:, 1]] + 0.02, color=PATH_COLOURS[k % 6], linewidth=2)
+        ax.plot(p[:, 1], p[:, 0], z[p[:, 0], p[:, 1]] + lift, color=PATH_COLOURS[k % 6], linewidth=2)
     ax.set_xlabel("col")
     ax.set_ylabel("row")
-    ax.set_zlabel("u")
+    ax.set_zlabel(label)
     ax.invert_yaxis()
-    ax.set_title(title or f"{scene.name}: temperature surface")
+    paths_note = f", {len(paths)} paths" if len(paths) else ""
+    ax.set_title(title or f"{scene.name}: {what}{paths_note}")
     return _save(fig, dest)
 
 
@@ -124,7 +152,7 @@ def save_convergence(histories, dest, title="Convergence"):
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 4))
     for label, h in histories.items():
-        ax.semilogy(np.arange(1, len(h) + 1), h, label=label)
+        ax.loglog(np.arange(1, len(h) + 1), h, label=label)     # log x: Gauss-Seidel runs
     return _finish_chart(fig, ax, dest, "iteration", "max |u(k) - u(k-1)|", title, grid="both")
 
 
@@ -156,7 +184,7 @@ def save_animation(scene, u, paths, dest, frames=60, fps=15, representation=None
 
     longest = max((len(p) for p in paths), default=1)
     fig, ax = plt.subplots(figsize=(5, 5))
-    ax.imshow(readable(u, scene, representation), cmap="viridis", interpolation="nearest")
+    ax.imshow(readable(u, scene, representation)[0], cmap="viridis", interpolation="nearest")
     _decorate(ax, scene)
     dots = ax.plot([], [], ".", color="red", markersize=3)[0]
     ticks = np.linspace(0, longest - 1, frames).astype(int)

@@ -1,11 +1,11 @@
 """The direct method: one sparse factorization, then exact triangular solves in scaled storage.
 
 The complement ``w = 1 - u`` solves ``A w = b`` on the free cells, ``A`` the 5-point
-matrix (4 on the diagonal, -1 between free neighbours), an M-matrix.  SuperLU
-factors it with a symmetric fill-reducing order and pivots on the diagonal, so
-``P A P^T = L U`` with every off-diagonal entry of ``L`` and ``U`` at most zero: the
-fill of an M-matrix is a sum of non-positive products, and the pivots stay at or
-above 2.  Both triangular solves are then sums of non-negative terms only.  Run in
+matrix (4 on the diagonal, -1 between free neighbours), a symmetric M-matrix.  QDLDL
+factors it as ``P A P^T = (I + L) D (I + L)^T`` after a fill-reducing order, and every
+entry of ``L`` is at most zero: the fill of an M-matrix is a sum of non-positive
+products, and the pivots ``D`` stay at or above 2.  Both triangular solves are then
+sums of non-negative terms only.  Run in
 scaled arithmetic (:mod:`.scaled`, one Taichi kernel), they give every value to its
 last bits of relative precision however small it is -- 1e-4000 in a 512^2 maze --
 where float64 underflows below 1e-308 and an iteration needs thousands of sweeps to
@@ -38,17 +38,19 @@ nd2 = ti.types.ndarray(ndim=2)
 
 
 class Factor:
-    """``P A P^T = L U`` of the 5-point matrix of the cells ``free`` (a mask), on the device.
+    """``P A P^T = (I + L) D (I + L)^T`` of the 5-point matrix of the cells ``free`` (a
+    mask), on the device.
 
-    ``index[r, c]`` is a free cell's row of ``A`` (-1 elsewhere); ``order[i]`` is the
-    position of row ``i`` in the factors.
+    QDLDL factors it (an LDL^T factorization after an approximate-minimum-degree order);
+    for an M-matrix every entry of ``L`` is at most zero and ``D`` stays at or above 2.
+    ``index[r, c]`` is a free cell's row of ``A`` (-1 elsewhere); row ``i`` of the
+    factor is row ``order[i]`` of ``A``.
     """
 
     def __init__(self, free):
+        import qdldl
         import scipy.sparse as sp
-        import scipy.sparse.linalg as spl
 
-        h, w = free.shape
         self.shape = free.shape
         self.index = np.full(free.shape, -1, dtype=np.int64)
         self.n = int(np.count_nonzero(free))
@@ -57,34 +59,24 @@ class Factor:
         a = sp.csc_matrix((np.concatenate([np.full(self.n, 4.0), -np.ones(rows.size)]),
                            (np.concatenate([np.arange(self.n), rows]),
                             np.concatenate([np.arange(self.n), cols]))), shape=(self.n, self.n))
-        f = spl.splu(a, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                     options={"SymmetricMode": True})
-        assert np.array_equal(f.perm_r, f.perm_c), "SuperLU left the diagonal"
-        self.order = f.perm_r
-        lower = f.L                               # CSC, unit diagonal; U = diag(U) L^T
-        assert np.count_nonzero(lower.data > 0) == self.n, "a factor entry above zero"
-        rows = lower.tocsr()                      # the forward solve reads L by rows, the
-        _, precision = backend.require()          # backward one by columns (rows of L^T)
-        fdt = ti.f64 if precision == "f64" else ti.f32
-        npdt = np.float64 if precision == "f64" else np.float32
-        self.f64 = precision == "f64"
+        lower, diag, self.order = qdldl.Solver(a).factors()     # lower: CSC, strictly lower
+        assert lower.data.max(initial=0.0) <= 0.0 and diag.min(initial=1.0) > 0.0
+        by_rows = lower.tocsr()                   # the forward solve reads L by rows, the
+        fdt, npdt = backend.float_types()         # backward one by columns (rows of L^T)
+        self.f64 = npdt == np.float64
         self.arrays = [backend.to_device(np.ascontiguousarray(x, dtype=dt), t) for x, dt, t in (
-            (rows.indptr, np.int32, ti.i32), (rows.indices, np.int32, ti.i32),
-            (-rows.data, npdt, fdt), (lower.indptr, np.int32, ti.i32),
+            (by_rows.indptr, np.int32, ti.i32), (by_rows.indices, np.int32, ti.i32),
+            (-by_rows.data, npdt, fdt), (lower.indptr, np.int32, ti.i32),
             (lower.indices, np.int32, ti.i32), (-lower.data, npdt, fdt),
-            (1.0 / f.U.diagonal(), npdt, fdt))]
-        self.nnz = int(lower.nnz - self.n)
+            (1.0 / diag, npdt, fdt))]
+        self.nnz = int(lower.nnz)
 
     def solve(self, rhs):
         """``A^-1 b`` for each row ``b`` of ``rhs`` (B x n, non-negative), as ``log`` values
         (B x n, ``-inf`` for zeros)."""
-        _, precision = backend.require()
-        fdt = ti.f64 if precision == "f64" else ti.f32
-        npdt = np.float64 if precision == "f64" else np.float32
+        fdt, npdt = backend.float_types()
         batch = rhs.shape[0]
-        permuted = np.zeros_like(rhs)
-        permuted[:, self.order] = rhs
-        mant, exps = scaled.from_float(permuted)
+        mant, exps = scaled.from_float(rhs[:, self.order])
         m = backend.to_device(mant.astype(npdt), fdt)
         e = backend.to_device(exps, ti.i32)
         t0 = time.perf_counter()
@@ -92,8 +84,9 @@ class Factor:
         ti.sync()
         self.compile_seconds = time.perf_counter() - t0
         _substitute(*self.arrays, m, e, batch, self.f64)
-        logx = scaled.to_log(m.to_numpy().astype(np.float64), e.to_numpy())
-        return logx[:, self.order]
+        logx = np.empty((batch, self.n))
+        logx[:, self.order] = scaled.to_log(m.to_numpy().astype(np.float64), e.to_numpy())
+        return logx
 
 
 def _couplings(free, index):
@@ -121,10 +114,11 @@ def _row(indptr: ti.template(), indices: ti.template(), coef: ti.template(), m: 
 @ti.kernel
 def _substitute(lp: nd1, li: nd1, lc: nd1, up: nd1, ui: nd1, uc: nd1, dinv: nd1, m: nd2, e: nd2,
                 batch: ti.i32, f64: ti.template()):
-    """Overwrite each right-hand side ``b`` (a row of ``m``, ``e``) with ``U^-1 L^-1 b``: the
-    forward solve row by row (``L`` has a unit diagonal), then the backward one with
-    ``U = D L^T`` (``x_i = y_i / d_i + sum_j (-l_ji) x_j``); every term is non-negative
-    (``lc``, ``uc`` hold minus the off-diagonal entries of ``L`` and ``L^T``)."""
+    """Overwrite each right-hand side ``b`` (a row of ``m``, ``e``) with
+    ``(I + L)^-T D^-1 (I + L)^-1 b``: the forward solve row by row
+    (``y_i = b_i + sum_j (-l_ij) y_j``), then the backward one
+    (``x_i = y_i / d_i + sum_j (-l_ji) x_j``); every term is non-negative (``lc``, ``uc``
+    hold minus the entries of ``L`` and ``L^T``)."""
     n = dinv.shape[0]
     for q in range(batch * THREAD_STRIDE):
         if q % THREAD_STRIDE == 0:
@@ -220,5 +214,5 @@ def solve_family(scenes, opts):
 
 
 register(Method("direct", iterative=False, relaxed=False, solver=solve_family,
-                description="sparse factorization (SuperLU) and exact triangular solves in "
+                description="sparse LDL^T factorization (QDLDL) and exact triangular solves in "
                             "scaled storage"))

@@ -143,6 +143,13 @@ def unit_energy(x, p, bh: ti.template(), bw: ti.template()):
     return e
 
 
+def smallest_normal():
+    """The smallest normal number of the running precision (read when a kernel compiles)."""
+    from .. import backend
+
+    return float(np.finfo(np.float32 if backend.current()[1] == "f32" else np.float64).tiny)
+
+
 @ti.func
 def unit_update(src: ti.template(), dst: ti.template(), tab: ti.template(), p, base, colour, I,
                 t, s, omega, bh: ti.template(), bw: ti.template(), rep: ti.template(),
@@ -153,7 +160,8 @@ def unit_update(src: ti.template(), dst: ti.template(), tab: ti.template(), p, b
     Reads from ``src``, writes the relaxed free cells to ``dst``
     (``u_new = omega * u_exact + (1 - omega) * u_old``, Eq. 8) and returns the
     largest change: ``|u_new - u_old|``, relative to ``|u_new|`` for the complement
-    (to ``1e-300`` below it: subnormal numbers carry too few digits).  For red-black
+    (to the smallest normal number below it, :func:`smallest_normal`: subnormal numbers
+    carry too few digits).  For red-black
     methods ``src`` and ``dst`` are one array; Jacobi passes two.
     """
     x = unit_solve(src, src, tab, p, base, colour, I, t, s, bh, bw, full, 0, False, True)
@@ -165,7 +173,7 @@ def unit_update(src: ti.template(), dst: ti.template(), tab: ti.template(), p, b
             new[k] = omega * x[k] + (1.0 - omega) * old[k]
             step = ti.abs(new[k] - old[k])
             if ti.static(rep == COMPLEMENT):
-                step = step / ti.max(ti.abs(new[k]), 1e-300)
+                step = step / ti.max(ti.abs(new[k]), ti.static(smallest_normal()))
             big = ti.max(big, step)
     dst[base + colour, I, t] = new
     return big
