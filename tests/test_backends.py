@@ -46,11 +46,22 @@ def test_vulkan_gives_the_cpu_fields():
         return {k: solve(s, k[0], **kw) for k, (s, kw) in runs.items()}
 
     cpu = solve_all()
+    field = cpu[("direct", "log")]
+    plans = {c: lt.plan(small, field, starts=lt.random_free_cells(small, 30, seed=2), controller=c)
+             for c in lt.CONTROLLERS}
+    valid = lt.percent_valid(small, field)
     try:
         lt.init("vulkan", "f64")
         vk = solve_all()
+        vk_plans = {c: lt.plan(small, field, starts=lt.random_free_cells(small, 30, seed=2),
+                               controller=c) for c in lt.CONTROLLERS}
+        vk_valid = lt.percent_valid(small, field)
     finally:
         lt.init("cpu", "f64")
+    assert vk_valid == valid == 100.0
+    for c, r in plans.items():                      # the agents step alike on both backends
+        assert vk_plans[c].status == r.status and np.array_equal(vk_plans[c].steps, r.steps), c
+        assert all(np.array_equal(a, b) for a, b in zip(vk_plans[c].paths, r.paths)), c
     for k in cpu:
         assert vk[k].arch == "vulkan"
         assert vk[k].omega == pytest.approx(cpu[k].omega, abs=1e-9, nan_ok=True), k   # Lanczos

@@ -22,7 +22,7 @@ from .stencil import FULL, unit_update
 #: sweeps loop over row segments, enough to give each thread 512.
 ITERATIONS_PER_THREAD = 512
 #: Iterations per launch of a parallel sweep (unrolled in the kernel; even, for Jacobi).
-PARALLEL_UNROLL = 4
+PARALLEL_UNROLL = 2
 #: Units per segment on the other backends, where each iteration is one GPU thread.
 UNITS_PER_SEGMENT = 16
 

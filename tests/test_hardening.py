@@ -1,0 +1,222 @@
+"""Bad input gets one line and exit code 2, never a traceback; starts and goals the way robot
+users give them; precision, memory and the paths CI would not otherwise take."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import MAPS, ROS_YAML, SCENES
+
+import lbbc_taichi as lt
+from lbbc_taichi import LbbcError, load_scene
+from lbbc_taichi.agents import turns
+from lbbc_taichi.cli import main
+
+FIG3A = str(SCENES / "fig3a.toml")
+MAZE = str(MAPS["maze"][0])
+
+
+@pytest.fixture
+def files(tmp_path):
+    empty_scen = tmp_path / "empty.scen"
+    empty_scen.write_text("version 1\n")
+    bad_png = tmp_path / "bad.png"
+    bad_png.write_bytes(b"\x89PNG not really")
+    lonely = tmp_path / "lonely.yaml"
+    lonely.write_text("image: missing.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\n"
+                      "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    not_npz = tmp_path / "field.npz"
+    not_npz.write_text("not a field")
+    comp = tmp_path / "comp.npz"
+    assert main(["solve", FIG3A, "--size", "32", "--representation", "complement",
+                 "--save", str(comp), "--json"]) == 0
+    csv = tmp_path / "starts.csv"
+    csv.write_text("row,col\n60,100\n5,8\n")
+    bad_csv = tmp_path / "bad.csv"
+    bad_csv.write_text("60,100\n5;x\n")
+    nostarts = tmp_path / "nostarts.toml"
+    nostarts.write_text("size = 16\ngoal = [8, 8]\n")
+    return {"empty_scen": empty_scen, "bad_png": bad_png, "lonely": lonely, "not_npz": not_npz,
+            "comp": comp, "csv": csv, "bad_csv": bad_csv, "nostarts": nostarts, "tmp": tmp_path}
+
+
+BAD = [
+    (["valid", MAZE, "--scen", "{empty_scen}"], "no queries"),
+    (["plan", FIG3A, "--seed", "-1"], "--seed"),
+    (["plan", FIG3A, "--seed", str(2**64)], "--seed"),
+    (["scenarios", *map(str, MAPS["maze"]), "--limit", "-5"], "--limit"),
+    (["scenarios", *map(str, MAPS["maze"]), "--limit", "0"], "--limit"),
+    (["plan", FIG3A, "--goal", "0", "0"], "wall"),
+    (["plan", FIG3A, "--start", "0", "0"], "wall"),
+    (["plan", FIG3A, "--start", "500", "3"], "outside"),
+    (["plan", FIG3A, "--start", "5.5", "3"], "--start"),
+    (["solve", FIG3A, "--size", "0"], "--size"),
+    (["solve", FIG3A, "--size", "-3"], "--size"),
+    (["solve", FIG3A, "--method", "sor", "--omega", "2.5", "--representation", "temperature"], "omega"),
+    (["solve", FIG3A, "--method", "sor", "--omega", "1.7"], "omega"),          # log: omega 1 only
+    (["solve", FIG3A, "--method", "nosuch"], "method"),
+    (["solve", FIG3A, "--representation", "polar"], "--representation"),
+    (["solve", "{bad_png}"], "not a readable image"),
+    (["solve", "{lonely}"], "does not exist"),
+    (["plan", FIG3A, "--max-steps", "-4"], "--max-steps"),
+    (["plan", FIG3A, "--max-steps", "0"], "--max-steps"),
+    (["run", FIG3A, "--swarm", "-3", "--out", "{tmp}/run-bad"], "--swarm"),
+    (["plan", FIG3A, "--size", "32", "--field", "{not_npz}"], "not a saved field"),
+    (["plan", FIG3A, "--size", "32", "--field", "{comp}", "--representation", "temperature"],
+     "complement field"),
+    (["plan", "{nostarts}"], "starts"),
+    (["plan", FIG3A, "--starts", "{bad_csv}"], "line 2"),
+    (["plan", FIG3A, "--start-xy", "1", "2"], "ROS map"),
+    (["plan", str(ROS_YAML), "--goal-xy", "1000", "0"], "outside the map"),
+    (["scenarios", *map(str, MAPS["maze"]), "--queries", "9:3"], "--queries"),
+    (["scenarios", *map(str, MAPS["maze"]), "--limit", "3", "--sample", "3"], "--sample"),
+    (["bench", "--sizes", "4"], "--sizes"),
+    (["scan", FIG3A, "--omegas", "1.9:1.5:0.1"], "--omegas"),
+]
+
+
+@pytest.mark.parametrize("argv, match", BAD, ids=[" ".join(a[:3]) for a, _ in BAD])
+def test_bad_input_is_one_line_and_exit_code_2(files, capsys, argv, match):
+    argv = [a.format(**files) for a in argv]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "Traceback" not in err and match in err, err
+
+
+def test_run_writes_nothing_when_an_argument_is_bad(files, capsys):
+    out = files["tmp"] / "run-nothing"
+    assert main(["run", FIG3A, "--size", "32", "--start", "0", "0", "--out", str(out)]) == 2
+    assert not out.exists()
+
+
+def test_a_broken_pipe_ends_quietly(tmp_path):
+    cmd = (f"{sys.executable} -c 'import sys; from lbbc_taichi.cli import main; "
+           f"sys.exit(main())' plan {FIG3A} --json | head -c 50")
+    done = subprocess.run(["bash", "-o", "pipefail", "-c", cmd], capture_output=True, text=True)
+    assert done.returncode == 0 and "Traceback" not in done.stderr and done.stderr == ""
+
+
+def test_outputs_respect_the_umask(tmp_path):
+    old = os.umask(0o022)
+    try:
+        assert main(["solve", FIG3A, "--size", "32", "--save", str(tmp_path / "f.npz"), "--json"]) == 0
+    finally:
+        os.umask(old)
+    assert (tmp_path / "f.npz").stat().st_mode & 0o777 == 0o644
+
+
+def test_starts_by_cell_file_random_and_metres(files, capsys):
+    assert main(["plan", FIG3A, "--start", "60", "100", "--start", "5", "8", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert [a["start"] for a in data["agents"]] == [[60, 100], [5, 8]]
+    assert main(["plan", FIG3A, "--starts", str(files["csv"]), "--json"]) == 0
+    assert [a["start"] for a in json.loads(capsys.readouterr().out)["agents"]] == [[60, 100], [5, 8]]
+    assert main(["plan", FIG3A, "--random-starts", "7", "--seed", "3", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert len(data["agents"]) == 7 and data["reached"] == 7
+    # a ROS map: goal and start in metres, the path back in metres
+    ros = load_scene(ROS_YAML)
+    free = np.argwhere(ros.kind == 0)
+    goal, start = ros.point_of(free[len(free) // 2]), ros.point_of(free[len(free) // 3])
+    assert ros.cell_at(*goal) == tuple(free[len(free) // 2])
+    assert main(["plan", str(ROS_YAML), "--goal-xy", *map(str, goal), "--start-xy",
+                 *map(str, start), "--json"]) == 0
+    agent = json.loads(capsys.readouterr().out)["agents"][0]
+    assert agent["start_xy"] == pytest.approx(list(start))
+    assert len(agent["path_xy"]) == len(agent["path"])
+    assert agent["path_xy"][-1] == pytest.approx(list(goal)) or agent["status"] != "reached"
+
+
+def test_scenario_selection(capsys):
+    m, s = map(str, MAPS["rmtst01"])
+    every = lt.load_scenarios(s)
+    assert main(["scenarios", m, s, "--queries", "10:20", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert [q["query"] for q in data["queries"]] == list(range(10, 20))
+    assert main(["scenarios", m, s, "--buckets", "5:6", "--json"]) == 0
+    qs = json.loads(capsys.readouterr().out)["queries"]
+    assert qs and all(every[q["query"]].bucket in (5, 6) for q in qs)
+    assert main(["scenarios", m, s, "--sample", "8", "--seed", "4", "--json"]) == 0
+    picked = [q["query"] for q in json.loads(capsys.readouterr().out)["queries"]]
+    assert len(picked) == 8 and picked != list(range(8)) and picked == sorted(picked)
+
+
+def test_plan_refuses_paths_past_the_memory_budget():
+    s = load_scene(SCENES / "rooms.toml", size=64)
+    f = lt.solve(s)
+    starts = lt.random_free_cells(s, 200, seed=1)
+    with pytest.raises(LbbcError, match="memory"):
+        lt.plan(s, f, starts=starts, memory=1000)
+    r = lt.plan(s, f, starts=starts, memory=1000, record_paths=False)
+    assert r.paths == [] and len(r.status) == 200
+    for bad in ({"seed": -1}, {"seed": 2**64}, {"max_steps": 0}, {"starts": [(5.5, 3)]},
+                {"params": lt.Params(turn_prob=2.0)}):
+        with pytest.raises(LbbcError):
+            lt.plan(s, f, **bad)
+
+
+def test_the_kernels_turns_are_the_paths_turns():
+    s = load_scene(SCENES / "fig3b.toml")
+    f = lt.solve(s, representation="temperature")
+    for controller in lt.CONTROLLERS:
+        r = lt.plan(s, f, controller=controller, starts=lt.random_free_cells(s, 20, seed=2))
+        assert [turns(p) for p in r.paths] == r.turns.tolist()
+
+
+def test_float32_complement_agents_and_percent_valid():
+    s = load_scene(SCENES / "rooms.toml", size=48)
+    ref = lt.solve(s, "4egsor", representation="complement")
+    try:
+        lt.init("cpu", "f32")
+        w = lt.solve(s, "4egsor", representation="complement", tol=1e-5)
+        p = lt.solve(s)
+        r = lt.plan(s, p, controller="descent")
+        valid = lt.percent_valid(s, p)
+    finally:
+        lt.init("cpu", "f64")
+    assert w.converged and not np.isnan(w.u).any() and np.abs(w.u - ref.u).max() < 1e-5
+    assert r.status == ["reached"] * len(s.starts) and valid == 100.0
+
+
+def test_ros_yaml_is_read_by_a_yaml_parser(tmp_path):
+    src = ROS_YAML.parent
+    (tmp_path / "a #b.pgm").write_bytes((src / "tb3_sandbox.pgm").read_bytes())
+    (tmp_path / "m.yaml").write_text('image: "a #b.pgm"   # quoted, with a hash\nresolution: 0.05\n'
+                                     "origin:\n  - -10.0\n  - -10.0\n  - 0.0\nnegate: 0\n"
+                                     "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    s = load_scene(tmp_path / "m.yaml")
+    assert np.array_equal(s.kind, load_scene(ROS_YAML).kind)
+    (tmp_path / "bad.yaml").write_text("image: [unclosed\n")
+    with pytest.raises(LbbcError, match="line"):
+        load_scene(tmp_path / "bad.yaml")
+
+
+def test_sixteen_bit_images_scale_by_their_format(tmp_path):
+    a = np.array([[0, 100, 200, 700]], dtype=">u2")
+    (tmp_path / "m.pgm").write_bytes(b"P5\n4 1\n1023\n" + a.tobytes())
+    s = load_scene(tmp_path / "m.pgm")
+    # 200 of maxval 1023 is dark (50 of 255), though not far below the brightest pixel
+    assert s.kind.tolist() == [[1, 1, 1, 0]]
+
+
+def test_segmented_parallel_loops_give_the_serial_fields(monkeypatch):
+    from lbbc_taichi.solvers import kernels
+
+    s = load_scene(SCENES / "rooms.toml", size=96)
+    serial = {m: lt.solve(s, m, representation="temperature") for m in ("sor", "4egsor", "jacobi")}
+    monkeypatch.setattr(kernels, "SERIAL_CELLS", 0)
+    assert kernels.loop_form("cpu", lt.solvers.tile(s, 2, 2))[1] > 1
+    for m, ref in serial.items():
+        r = lt.solve(s, m, representation="temperature")
+        assert r.iterations == ref.iterations and np.abs(r.u - ref.u).max() <= 1e-12, m
+        assert r.omega == pytest.approx(ref.omega, abs=1e-9)
+
+
+def test_every_public_name_has_a_docstring():
+    for name in lt.__all__:
+        obj = getattr(lt, name)
+        if callable(obj) and not isinstance(obj, type(lt.FREE)):
+            assert (obj.__doc__ or "").strip(), name
