@@ -12,6 +12,8 @@ from .errors import LbbcError
 def atomic_path(dest):
     """Yield a temporary path beside ``dest``; rename it to ``dest`` only if the block succeeds."""
     dest = Path(dest)
+    if dest.is_dir() or not dest.name:
+        raise LbbcError(f"{dest}: is a folder; expected a file name to write")
     folder = dest.parent if str(dest.parent) else Path(".")
     try:
         folder.mkdir(parents=True, exist_ok=True)
@@ -24,7 +26,10 @@ def atomic_path(dest):
     try:
         yield tmp
         os.chmod(tmp, 0o666 & ~umask)          # as open() would make it, not mkstemp's 0600
-        os.replace(tmp, dest)
+        try:
+            os.replace(tmp, dest)
+        except OSError as e:
+            raise LbbcError(f"{dest}: cannot write here ({e.strerror})") from None
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)

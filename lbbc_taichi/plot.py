@@ -6,7 +6,7 @@ Every figure is written through :func:`files.atomic_path`, as PNG or SVG by suff
 import numpy as np
 
 from .files import atomic_path
-from .representation import field_values, to_temperature
+from .representation import field_values
 from .scene import GOAL, WALL
 
 PATH_COLOURS = ("tab:red", "tab:blue", "tab:orange", "tab:purple", "tab:brown", "tab:pink")

@@ -74,6 +74,7 @@ BAD = [
     (["scenarios", *map(str, MAPS["maze"]), "--queries", "9:3"], "--queries"),
     (["scenarios", *map(str, MAPS["maze"]), "--limit", "3", "--sample", "3"], "--sample"),
     (["bench", "--sizes", "4"], "--sizes"),
+    (["plan", FIG3A, "--random-starts", str(2**64)], "count"),
     (["scan", FIG3A, "--omegas", "1.9:1.5:0.1"], "--omegas"),
 ]
 
@@ -220,3 +221,15 @@ def test_every_public_name_has_a_docstring():
         obj = getattr(lt, name)
         if callable(obj) and not isinstance(obj, type(lt.FREE)):
             assert (obj.__doc__ or "").strip(), name
+
+
+def test_random_starts_are_distinct_until_the_map_runs_out():
+    s = load_scene(SCENES / "rooms.toml", size=32)
+    joined = lt.scene.goal_connected(s)
+    few = lt.random_free_cells(s, 50, seed=5)
+    assert len({tuple(c) for c in few}) == 50 and joined[few[:, 0], few[:, 1]].all()
+    many = lt.random_free_cells(s, 3 * int(joined.sum()), seed=5)
+    assert len(many) == 3 * joined.sum() and len({tuple(c) for c in many}) == joined.sum()
+    assert np.array_equal(lt.random_free_cells(s, 50, seed=5), few)
+    with pytest.raises(LbbcError, match="seed"):
+        lt.random_free_cells(s, 5, seed=-1)

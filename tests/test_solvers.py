@@ -19,11 +19,11 @@ from lbbc_taichi.solvers.stencil import block_table
 
 solve = partial(lt.solve, representation="temperature")
 omega_scan = partial(lt.omega_scan, representation="temperature")
-METHODS = [m for m in lt.available_methods() if get_method(m).iterative]
+METHODS = [m for m in lt.available_methods() if get_method(m).solver is None]
 
 
 def test_registry_lists_the_relaxations_and_the_direct_method():
-    assert lt.available_methods() == ["jacobi", "gs", "sor", "egsor", "4egsor", "direct"]
+    assert lt.available_methods() == ["jacobi", "gs", "sor", "egsor", "4egsor", "direct", "mg", "mgcg"]
     assert METHODS == ["jacobi", "gs", "sor", "egsor", "4egsor"]
     assert get_method("direct").solver is not None and get_method("4egsor").solver is None
 

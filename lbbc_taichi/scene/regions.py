@@ -35,16 +35,26 @@ def clearance(scene):
     return ndimage.distance_transform_edt(open_)[1:-1, 1:-1]
 
 
+#: The most random cells one call draws (each agent of a plan costs about 100 bytes).
+MAX_CELLS = 100_000_000
+
+
 def random_free_cells(scene, count, seed=0, labels=None):
-    """``count`` distinct free cells, drawn with ``seed`` (an integer >= 0) among those
-    joined to the goal (or, on a scene without a goal, among all free cells); sorted,
-    ``(count, 2)`` int.  Fewer when fewer exist."""
-    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 0:
-        raise LbbcError(f"count: expected a number of cells >= 0, got {count!r}")
+    """``count`` free cells drawn with ``seed`` (an integer >= 0) among those joined to the
+    goal (or, on a scene without a goal, among all free cells), sorted, ``(count, 2)``
+    int: distinct while there are enough; beyond, every cell once and the rest drawn again
+    (a swarm larger than the map).  An error when there is none."""
+    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or not 0 <= count <= MAX_CELLS:
+        raise LbbcError(f"count: expected a number of cells in [0, {MAX_CELLS:,}], got {count!r}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**63:
         raise LbbcError(f"seed: expected an integer in [0, 2^63), got {seed!r}")
     ok = goal_connected(scene, labels) if (scene.kind == GOAL).any() else scene.kind == FREE
     cells = np.argwhere(ok)
-    pick = np.random.default_rng(int(seed)).choice(len(cells), size=min(int(count), len(cells)),
-                                                   replace=False)
+    if not len(cells) and count:
+        raise LbbcError(f"{scene.name or 'scene'}: starts: no free cell is joined to the goal")
+    rng = np.random.default_rng(int(seed))
+    if count <= len(cells):
+        pick = rng.choice(len(cells), size=int(count), replace=False)
+    else:
+        pick = np.concatenate([np.arange(len(cells)), rng.integers(len(cells), size=int(count) - len(cells))])
     return cells[np.sort(pick)]

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..errors import LbbcError
 from ..representation import DEFAULT, REPRESENTATIONS, check_representation
-from . import point, block, direct  # noqa: F401,I001  (registers the methods, in this order)
+from . import point, block, direct, multigrid  # noqa: F401,I001  (registers the methods, in order)
 from . import ordered
 from .driver import run
 from .grid import tile
@@ -61,8 +61,12 @@ def _options(scene, method, omega, tol, max_iter, initial, progress, representat
             method = "4egsor"
     m = get_method(method)
     omega = check_omega(omega)
+    if representation == "log" and not m.log:
+        raise LbbcError(f"method: {m.name} solves to an absolute tolerance, which leaves the log "
+                        "field's far values unresolved; expected direct, gs, sor, egsor or "
+                        "4egsor for it, or the temperature or the complement")
     if m.iterative:
-        tol = DEFAULT_TOL[representation] if tol is None else tol
+        tol = (m.tol or DEFAULT_TOL[representation]) if tol is None else tol
         if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (tol > 0 and math.isfinite(tol)):
             raise LbbcError(f"tol: expected a positive number, got {tol!r}")
         max_iter = default_max_iter(scene) if max_iter is None else max_iter
@@ -74,8 +78,8 @@ def _options(scene, method, omega, tol, max_iter, initial, progress, representat
             if value is not None:
                 raise LbbcError(f"{key}: the {m.name} method has no iterations; expected no "
                                 f"{key}, or an iterative method (gs, sor, egsor, 4egsor)")
-        if omega != "auto":
-            raise LbbcError(f"omega: the {m.name} method does not relax; expected 'auto', got {omega!r}")
+    if not m.relaxed and m.solver is not None and omega != "auto":
+        raise LbbcError(f"omega: the {m.name} method does not relax; expected 'auto', got {omega!r}")
     if representation == "log" and m.iterative:
         if m.jacobi:
             raise LbbcError("method: the log field is solved by ordered Gauss-Seidel over a "

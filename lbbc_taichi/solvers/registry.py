@@ -28,6 +28,10 @@ class Method:
         Has iterations, a tolerance and a bound on them.
     solver : callable, optional
         ``solver(scenes, options)`` for a family of its own; ``None`` for a relaxation.
+    tol : float, optional
+        The method's default tolerance (``None``: the representation's).
+    log : bool
+        Solves the log field (which needs every value to its relative precision).
     description : str
     """
 
@@ -37,6 +41,8 @@ class Method:
     relaxed: bool = True
     iterative: bool = True
     solver: object = None
+    tol: float = None
+    log: bool = True
     description: str = ""
 
 

@@ -67,7 +67,7 @@ def _unit_step(v: ti.template(), tab: ti.template(), p, colour: ti.template(), I
                bh: ti.template(), bw: ti.template(), full: ti.template()):
     """Overwrite unit ``[colour, I, t]`` of ``v`` with ``a B w - b w_old`` there (``w`` the
     other colour's vector, ``w_old`` this one's); return its share of the squared D norm."""
-    x = unit_solve(v, v, tab, p, 0, colour, I, t, s, bh, bw, full, 0, False, True)
+    x = unit_solve(v, v, tab, p, 0, colour, I, t, s, bh, bw, full, 0, False, True, 0.0)
     x = a * x - b * v[colour, I, t]      # zero on fixed cells, as both terms are
     v[colour, I, t] = x
     return unit_energy(x, p, bh, bw)
@@ -135,20 +135,18 @@ def _steps(v: nd3, tab: nd3, pat: nd3, beta: nd1, k0: ti.i32, k_end: ti.i32, n: 
 
 
 def largest_ritz_value(beta):
-    """Largest eigenvalue of the tridiagonal matrix with zero diagonal and ``beta`` beside it.
+    """Largest eigenvalue of the tridiagonal matrix with zero diagonal and ``beta`` beside it,
+    by bisection on the tridiagonal matrix itself (LAPACK's ``stebz`` through scipy): linear
+    in the steps, where a dense eigensolver would be cubic."""
+    from scipy.linalg import eigh_tridiagonal
 
-    Its square is the largest eigenvalue of ``T^2``, whose even rows form a
-    tridiagonal matrix of half the size.
-    """
     b = np.asarray(beta, dtype=np.float64)
     if len(b) == 0:
         return 0.0
-    c = np.concatenate([[0.0], b, [0.0]])        # c[i] = T[i-1, i], zero beyond the ends
-    even = (len(b) + 2) // 2                     # rows 0, 2, 4, ... of T (size len(b) + 1)
-    diag = c[0:2 * even:2] ** 2 + c[1:2 * even:2] ** 2
-    off = c[1:2 * even - 2:2] * c[2:2 * even - 1:2]
-    t2 = np.diag(diag) + np.diag(off, 1) + np.diag(off, -1)
-    return float(np.sqrt(max(np.linalg.eigvalsh(t2)[-1], 0.0)))
+    n = len(b) + 1
+    top = eigh_tridiagonal(np.zeros(n), b, eigvals_only=True, select="i",
+                           select_range=(n - 1, n - 1))
+    return float(max(top[0], 0.0))
 
 
 def jacobi_radius(scene, method, max_steps=None, grid=None):

@@ -71,24 +71,13 @@ def near(src: ti.template(), base, colour, I, t, s, d: ti.template()):
 
 
 @ti.func
-def unit_solve(src: ti.template(), ex: ti.template(), tab: ti.template(), p, base, colour, I, t,
-               s, bh: ti.template(), bw: ti.template(), full: ti.template(), ref,
-               scaled: ti.template(), f64: ti.template()):
-    """``x``, the exact solve of unit ``[base + colour, I, t]`` with free pattern ``p``.
-
-    The right-hand side ``r`` of the unit's free cells is the values of their
-    neighbours outside the unit and of the fixed cells inside it, read from
-    ``src``; ``x = TABLE[p] r`` (zero on fixed cells).  With ``scaled`` (static) the
-    values are mantissas whose exponents ``ex`` holds, and each term of cell ``k`` is
-    rescaled to ``2^ref[k]`` (``x[k]`` is then relative to ``2^ref[k]``; cells that
-    the inverse couples must share their ``ref``).  With ``full`` (static) every cell
-    of the unit is free -- nearly all units are -- and the code has no branch: the
-    inverse is compiled in as constants.
-    """
+def outside_sum(src: ti.template(), ex: ti.template(), base, colour, I, t, s,
+                bh: ti.template(), bw: ti.template(), ref, scaled: ti.template(),
+                f64: ti.template()):
+    """For each cell of unit ``[base + colour, I, t]``, the sum of its 5-point neighbours
+    outside the unit, read from ``src`` (scaled: each term rescaled to ``2^ref[k]``)."""
     n = ti.static(bh * bw)
-    inverse = ti.static(block_table(bh, bw)[-1].tolist())
-    rhs = ti.Vector([0.0] * n)
-    x = ti.Vector([0.0] * n)
+    out = ti.Vector([0.0] * n)
     for d in ti.static(range(4)):
         side = near(src, base, colour, I, t, s, d)
         for k in ti.static(range(n)):
@@ -99,7 +88,29 @@ def unit_solve(src: ti.template(), ex: ti.template(), tab: ti.template(), p, bas
                 term = side[j]
                 if ti.static(scaled):
                     term *= power_of_two(near(ex, base, colour, I, t, s, d)[j] - ref[k], f64)
-                rhs[k] += term
+                out[k] += term
+    return out
+
+
+@ti.func
+def unit_solve(src: ti.template(), ex: ti.template(), tab: ti.template(), p, base, colour, I, t,
+               s, bh: ti.template(), bw: ti.template(), full: ti.template(), ref,
+               scaled: ti.template(), f64: ti.template(), extra):
+    """``x``, the exact solve of unit ``[base + colour, I, t]`` with free pattern ``p``.
+
+    The right-hand side ``r`` of the unit's free cells is the values of their
+    neighbours outside the unit and of the fixed cells inside it, read from
+    ``src``, plus ``extra`` (a source term per cell, or 0); ``x = TABLE[p] r`` (zero on
+    fixed cells).  With ``scaled`` (static) the values are mantissas whose exponents
+    ``ex`` holds, and each term of cell ``k`` is rescaled to ``2^ref[k]`` (``x[k]`` is
+    then relative to ``2^ref[k]``; cells that the inverse couples must share their
+    ``ref``).  With ``full`` (static) every cell of the unit is free -- nearly all units
+    are -- and the code has no branch: the inverse is compiled in as constants.
+    """
+    n = ti.static(bh * bw)
+    inverse = ti.static(block_table(bh, bw)[-1].tolist())
+    rhs = outside_sum(src, ex, base, colour, I, t, s, bh, bw, ref, scaled, f64) + extra
+    x = ti.Vector([0.0] * n)
     if ti.static(full):
         for k in ti.static(range(n)):
             for m in ti.static(range(n)):
@@ -123,6 +134,27 @@ def unit_solve(src: ti.template(), ex: ti.template(), tab: ti.template(), p, bas
                     if (p >> m) & 1:
                         x[k] += tab[p, k, m] * rhs[m]
     return x
+
+
+@ti.func
+def unit_residual(src: ti.template(), p, colour, I, t, s, bh: ti.template(), bw: ti.template(),
+                  full: ti.template(), extra):
+    """``extra + sum of the 5-point neighbours - 4 x`` at each free cell of unit
+    ``[colour, I, t]`` of ``src`` (zero on fixed cells): the residual of ``A x = extra``
+    when fixed cells hold their Dirichlet values."""
+    n = ti.static(bh * bw)
+    own = src[colour, I, t]
+    out = outside_sum(src, src, 0, colour, I, t, s, bh, bw, 0, False, True) + extra
+    for k in ti.static(range(n)):
+        a, b = ti.static(k // bw, k % bw)
+        for d in ti.static(NEIGHBOURS):
+            ra, cb = ti.static(a + d[0], b + d[1])
+            if ti.static(0 <= ra < bh and 0 <= cb < bw):
+                out[k] += own[ti.static(ra * bw + cb)]
+        out[k] -= 4.0 * own[k]
+        if not is_free(p, k, full):
+            out[k] = 0.0
+    return out
 
 
 @ti.func
@@ -164,7 +196,7 @@ def unit_update(src: ti.template(), dst: ti.template(), tab: ti.template(), p, b
     carry too few digits).  For red-black
     methods ``src`` and ``dst`` are one array; Jacobi passes two.
     """
-    x = unit_solve(src, src, tab, p, base, colour, I, t, s, bh, bw, full, 0, False, True)
+    x = unit_solve(src, src, tab, p, base, colour, I, t, s, bh, bw, full, 0, False, True, 0.0)
     old = src[base + colour, I, t]
     new = old
     big = 0.0
@@ -243,7 +275,7 @@ def scaled_update(m: ti.template(), ex: ti.template(), tab: ti.template(), p, ba
             if is_free(p, k, full):
                 top = ti.max(top, ref[k])
         ref = ti.Vector([top] * n, dt=ti.i32)
-    x = unit_solve(m, ex, tab, p, base, colour, I, t, s, bh, bw, full, ref, True, f64)
+    x = unit_solve(m, ex, tab, p, base, colour, I, t, s, bh, bw, full, ref, True, f64, 0.0)
     old, old_e = m[base + colour, I, t], ex[base + colour, I, t]
     new, new_e = old, old_e
     big = 0.0
