@@ -1,0 +1,172 @@
+"""How the temperature solvers scale: 4EGSOR, mg, mgcg, pyamg and SuperLU from 256^2 up.
+
+    pip install -e '.[bench]'
+    python bench/scaling.py [--sizes 256 512 1024 2048 4096] [--repeats 3]
+                            [--skip 4egsor:2048 superlu:1024] [--out bench/results]
+
+Scenes: ``scenes/peers.toml`` at each ``--sizes``, and the shared real maps
+(``maze-128-128-10``, ``maze512-1-1``, ``random512-20-0``) with the goal of their last
+query.  Each size runs in its own child process, round-robin: every repeat runs every
+contender once.  Per contender: median seconds (set-up apart where there is one: our
+level hierarchy and tiling are inside ``seconds``, pyamg's Ruge-Stuben hierarchy is not),
+iterations or cycles, the largest error against SuperLU where SuperLU fits, and the peak
+resident memory of a separate child that runs only that contender once (less that of a
+child that only loads the scene).  ``--skip NAME:N`` leaves NAME out above N cells a side.
+Writes scaling.md and scaling.json.
+"""
+
+import argparse
+import json
+import resource
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+CONTENDERS = ("4egsor", "mg", "mgcg", "pyamg", "superlu")
+MAPS = ("maze-128-128-10", "maze512-1-1", "random512-20-0")
+
+
+def load(case):
+    import lbbc_taichi as lt
+
+    if case.startswith("peers-"):
+        return lt.load_scene(ROOT / "scenes" / "peers.toml", size=int(case.split("-")[1]))
+    m = ROOT / "tests" / "data" / "movingai" / f"{case}.map"
+    scen = sorted(m.parent.glob(m.stem + "*.scen"))[0]
+    return lt.load_scene(m).with_goal(lt.load_scenarios(scen)[-1].goal)
+
+
+def run_one(name, scene, system):
+    """``(field, iterations, setup seconds, solve seconds)`` of one contender."""
+    import lbbc_taichi as lt
+
+    if name in ("4egsor", "mg", "mgcg"):
+        r = lt.solve(scene, name, representation="temperature")
+        return r.u, r.iterations, 0.0, r.seconds
+    a, b, fr, fc = system
+    t0 = time.perf_counter()
+    if name == "superlu":
+        import scipy.sparse.linalg as spl
+
+        x = spl.spsolve(a.tocsc(), b)
+        setup, its = 0.0, 0
+    else:
+        import pyamg
+
+        ml = pyamg.ruge_stuben_solver(a)
+        setup = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        res = []
+        x = ml.solve(b, tol=1e-12, accel="cg", residuals=res)
+        its = len(res) - 1
+    seconds = time.perf_counter() - t0
+    u = scene.values.copy()
+    u[fr, fc] = x
+    return u, its, setup, seconds
+
+
+def child(case, names, repeats, memory_only):
+    import lbbc_taichi as lt
+    from peers import system
+
+    lt.init("cpu")
+    scene = load(case)
+    sysm = system(scene)
+    if memory_only:
+        for name in names:
+            run_one(name, scene, sysm)
+        print(json.dumps({"maxrss_kib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}))
+        return
+    for name in names:                                 # warm-up: compile, import
+        if name in ("4egsor", "mg", "mgcg"):
+            lt.solve(scene, name, representation="temperature", max_iter=2)
+    runs = {n: [] for n in names}
+    fields = {}
+    for _ in range(repeats):
+        for name in names:
+            u, its, setup, seconds = run_one(name, scene, sysm)
+            runs[name].append((its, setup, seconds))
+            fields[name] = u
+    exact = fields.get("superlu")
+    out = {"case": case, "shape": list(scene.shape),
+           "free_cells": int(np.count_nonzero(scene.kind == 0)), "rows": []}
+    for name in names:
+        its, setup, seconds = (statistics.median(v[k] for v in runs[name]) for k in range(3))
+        err = float(np.abs(fields[name] - exact).max()) if exact is not None else None
+        out["rows"].append({"solver": name, "iterations": its, "setup_seconds": setup,
+                            "seconds": seconds, "error_vs_superlu": err})
+    print(json.dumps(out))
+
+
+def spawn(args):
+    done = subprocess.run([sys.executable, __file__, "--child", *args], capture_output=True,
+                          text=True)
+    lines = [ln for ln in done.stdout.splitlines() if ln.startswith("{")]
+    if done.returncode or not lines:
+        raise SystemExit(f"child {args} failed: {done.stderr.strip().splitlines()[-1:]}")
+    return json.loads(lines[-1])
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--sizes", type=int, nargs="+", default=[256, 512, 1024, 2048, 4096])
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--skip", nargs="*", default=["4egsor:2048", "superlu:2048"])
+    ap.add_argument("--maps", action=argparse.BooleanOptionalAction, default=True)
+    ap.add_argument("--out", default=str(ROOT / "bench" / "results"))
+    ap.add_argument("--child", nargs=4, help=argparse.SUPPRESS)
+    a = ap.parse_args(argv)
+    if a.child:
+        case, names, repeats, mem = a.child
+        return child(case, [n for n in names.split(",") if n], int(repeats), mem == "1")
+    skip = {s.split(":")[0]: int(s.split(":")[1]) for s in a.skip}
+    cases = [f"peers-{n}" for n in a.sizes] + (list(MAPS) if a.maps else [])
+    report = []
+    for case in cases:
+        side = int(case.split("-")[1]) if case.startswith("peers-") else 512
+        names = [n for n in CONTENDERS if side <= skip.get(n, 1 << 30)]
+        entry = spawn([case, ",".join(names), str(a.repeats), "0"])
+        base = spawn([case, "", "1", "1"])["maxrss_kib"]
+        for row in entry["rows"]:
+            peak = spawn([case, row["solver"], "1", "1"])["maxrss_kib"]
+            row["peak_mib"] = (peak - base) / 1024
+        report.append(entry)
+        print(json.dumps(entry), file=sys.stderr, flush=True)
+    out = Path(a.out)
+    from lbbc_taichi.files import write_text
+
+    write_text(out / "scaling.json", json.dumps(report, indent=1))
+    write_text(out / "scaling.md", markdown(report, a))
+    print(markdown(report, a))
+
+
+def markdown(report, a):
+    lines = ["# Scaling of the temperature solvers", "",
+             f"`python bench/scaling.py --sizes {' '.join(map(str, a.sizes))} --repeats {a.repeats}"
+             f" --skip {' '.join(a.skip)}` on this 2-core machine, cpu backend, float64. Medians "
+             "of round-robin repeats in one child process per scene; peak memory from a child "
+             "that runs one contender once, less the scene's own; error: the largest difference "
+             "from SuperLU's field. Ours stop at their default tolerances (4EGSOR: max change "
+             "1e-10; mg, mgcg: max |r|/4 < 1e-12); pyamg (Ruge-Stuben, CG) at a relative "
+             "residual of 1e-12.", "",
+             "| scene | cells | solver | iterations | set-up s | solve s | ns per cell | error | peak MiB |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for e in report:
+        cells = e["shape"][0] * e["shape"][1]
+        for r in e["rows"]:
+            total = r["setup_seconds"] + r["seconds"]
+            err = "-" if r["error_vs_superlu"] is None else f"{r['error_vs_superlu']:.1e}"
+            lines.append(f"| {e['case']} | {cells:,} | {r['solver']} | {r['iterations']:.0f} | "
+                         f"{r['setup_seconds']:.3f} | {r['seconds']:.3f} | {1e9 * total / cells:.0f} | "
+                         f"{err} | {r['peak_mib']:.0f} |")
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    main()
