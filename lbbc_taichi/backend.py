@@ -20,7 +20,7 @@ from .errors import LbbcError
 ARCHS = ("cpu", "vulkan", "cuda", "metal", "opengl")
 PRECISIONS = ("f64", "f32")
 
-_state = {"arch": None, "precision": None}
+_state = {"arch": None, "precision": None, "threads": None, "generation": 0}
 
 
 @functools.lru_cache(maxsize=None)
@@ -60,18 +60,21 @@ def _ti_arch(arch):
             "metal": ti.metal, "opengl": ti.opengl}[arch]
 
 
-def init(arch="cpu", precision="f64", *, offline_cache=True):
-    """Start Taichi on ``arch`` with ``precision`` (``"f64"`` or ``"f32"``).
+def init(arch="cpu", precision="f64", *, offline_cache=True, threads=None):
+    """Start Taichi on ``arch`` with ``precision`` (``"f64"`` or ``"f32"``) and, on the CPU,
+    at most ``threads`` threads (default: one per core).
 
     Idempotent: a second call with the same arguments does nothing.  Asking for
     an arch that is not available raises :class:`LbbcError` listing those that
     are; so does ``precision="f64"`` on an arch without float64.
     """
+    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int) or threads < 1):
+        raise LbbcError(f"threads: expected a positive integer, got {threads!r}")
     if arch not in ARCHS:
         raise LbbcError(f"arch: unknown arch {arch!r}; expected one of {', '.join(ARCHS)}")
     if precision not in PRECISIONS:
         raise LbbcError(f"precision: unknown precision {precision!r}; expected f64 or f32")
-    if _state["arch"] == arch and _state["precision"] == precision:
+    if _state["arch"] == arch and _state["precision"] == precision and threads in (None, _state["threads"]):
         return
     if arch != "cpu":
         found = probe(arch)
@@ -85,10 +88,17 @@ def init(arch="cpu", precision="f64", *, offline_cache=True):
     if _state["arch"] is not None:
         ti.reset()
     fp = ti.f64 if precision == "f64" else ti.f32
+    extra = {"cpu_max_num_threads": threads} if threads else {}
     with contextlib.redirect_stdout(io.StringIO()):  # ti.init prints its arch on stdout
         ti.init(arch=_ti_arch(arch), default_fp=fp, default_ip=ti.i32,
-                offline_cache=offline_cache, log_level=ti.WARN)
-    _state.update(arch=arch, precision=precision)
+                offline_cache=offline_cache, log_level=ti.WARN, **extra)
+    _state.update(arch=arch, precision=precision, threads=threads,
+                  generation=_state["generation"] + 1)
+
+
+def generation():
+    """How many times Taichi was started: device arrays of an earlier start are invalid."""
+    return _state["generation"]
 
 
 def current():

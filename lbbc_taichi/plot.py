@@ -201,3 +201,14 @@ def save_animation(scene, u, paths, dest, frames=60, fps=15, representation=None
         anim.save(tmp, writer=PillowWriter(fps=fps))
     plt.close(fig)
     return dest
+
+
+def save_ratios(groups, dest, title="length / optimal length"):
+    """Box plots of path-length ratios, ``{label: ratios}`` (one box per map and case)."""
+    plt = _plt()
+    labels = [k for k, v in groups.items() if len(v)]
+    fig, ax = plt.subplots(figsize=(max(4, 1.2 * len(labels) + 2), 4))
+    if labels:
+        ax.boxplot([groups[k] for k in labels], showfliers=True)
+        ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=7)
+    return _finish_chart(fig, ax, dest, "map, controller", "length / optimal", title, legend=False)

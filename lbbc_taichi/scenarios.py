@@ -54,9 +54,10 @@ def run_scenarios(scene, scen_path, *, limit=None, sample=None, buckets=None, in
     """Plan the chosen queries of ``scen_path`` on ``scene`` (see :func:`select_queries`).
 
     The fields of the queries' distinct goals come from one :func:`solve_many`.  Returns
-    ``(queries, summary)``: per query its index in the file (``query``) and ``{start, goal,
-    optimal, status, length, ratio, steps, turns, clearance}`` (clearance: the smallest
-    distance to a wall along the walk), and the totals (reached %, unreachable reported
+    ``(queries, summary)``: per query (in file order) its index in the file (``query``)
+    and ``{start, goal, optimal, status, length, ratio, steps, turns, clearance,
+    solve_seconds}`` (clearance: the smallest distance to a wall along the walk;
+    solve_seconds: its goal's field), and the totals (reached %, unreachable reported
     correctly, median / p90 length ratio).
     """
     every = load_scenarios(scen_path, shape=scene.shape)
@@ -65,37 +66,57 @@ def run_scenarios(scene, scen_path, *, limit=None, sample=None, buckets=None, in
     picked = select_queries(every, limit=limit, sample=sample, seed=seed, buckets=buckets,
                             index=index)
     queries = [every[k] for k in picked]
-    labels = label_regions(scene)
-    by_goal = defaultdict(list)
-    for k, q in enumerate(queries):
-        by_goal[q.goal].append(k)
-    out = [None] * len(queries)
+    groups = by_goal(picked, queries)
     t0 = time.perf_counter()
-    fields = solve_many(scene, list(by_goal), method, representation=representation)
-    solve_seconds = sum(f.seconds for f in fields)
-    for done, ((goal, ks), field) in enumerate(zip(by_goal.items(), fields), start=1):
-        g = scene.with_goal(goal)
-        r = plan(g, field, starts=[queries[k].start for k in ks], controller=controller,
-                 seed=seed, regions=labels, record_paths=False)
-        for k, row in zip(ks, r.rows()):
-            q = queries[k]
+    out = sorted(plan_groups(scene, groups, controller=controller, method=method, seed=seed,
+                             representation=representation, progress=progress),
+                 key=lambda row: row["query"])
+    summary = summarise(out) | {"goals": len(groups), "controller": controller,
+                                "representation": representation,
+                                "seconds": time.perf_counter() - t0}
+    return out, summary
+
+
+def by_goal(indices, queries):
+    """``[(goal, [(index, query), ...]), ...]``: the queries grouped by goal, in order."""
+    groups = defaultdict(list)
+    for k, q in zip(indices, queries):
+        groups[q.goal].append((int(k), q))
+    return list(groups.items())
+
+
+def plan_groups(scene, groups, *, controller="lbbc", method=None, seed=0,
+                representation=DEFAULT, progress=None, labels=None):
+    """Rows of every query of ``groups`` (see :func:`by_goal`): the goals' fields from one
+    :func:`solve_many`, each goal's queries planned together; a row per query, in the
+    order of the groups."""
+    labels = label_regions(scene) if labels is None else labels
+    fields = solve_many(scene, [g for g, _ in groups], method, representation=representation)
+    out = []
+    for done, ((goal, members), field) in enumerate(zip(groups, fields), start=1):
+        r = plan(scene.with_goal(goal), field, starts=[q.start for _, q in members],
+                 controller=controller, seed=seed, regions=labels, record_paths=False)
+        for (k, q), row in zip(members, r.rows()):
             solved = row["status"] == "reached" and q.optimal_length > 0
-            out[k] = {"query": int(picked[k]), **row, "goal": list(q.goal),
-                      "optimal": q.optimal_length,
-                      "ratio": row["length"] / q.optimal_length if solved else None}
+            out.append({"query": k, **row, "goal": list(q.goal), "optimal": q.optimal_length,
+                        "ratio": row["length"] / q.optimal_length if solved else None,
+                        "solve_seconds": field.seconds})
         if progress:
-            progress(done, len(by_goal))
-    solvable = [o for o in out if not (o["optimal"] == 0 and o["start"] != o["goal"])]
-    impossible = [o for o in out if o["optimal"] == 0 and o["start"] != o["goal"]]
-    ratios = np.array([o["ratio"] for o in out if o["ratio"] is not None])
-    summary = {
-        "queries": len(out), "goals": len(by_goal), "controller": controller,
-        "representation": representation,
+            progress(done, len(groups))
+    return out
+
+
+def summarise(rows):
+    """Totals of query rows: reached % of the solvable, unreachable ones reported, ratios."""
+    solvable = [o for o in rows if not (o["optimal"] == 0 and o["start"] != o["goal"])]
+    impossible = [o for o in rows if o["optimal"] == 0 and o["start"] != o["goal"]]
+    ratios = np.array([o["ratio"] for o in rows if o["ratio"] is not None])
+    return {
+        "queries": len(rows),
         "reached_percent": 100.0 * sum(o["status"] == "reached" for o in solvable) / max(len(solvable), 1),
         "unreachable_queries": len(impossible),
         "unreachable_reported": sum(o["status"] == "unreachable" for o in impossible),
         "median_ratio": float(np.median(ratios)) if ratios.size else None,
         "p90_ratio": float(np.percentile(ratios, 90)) if ratios.size else None,
-        "seconds": time.perf_counter() - t0, "solve_seconds": solve_seconds,
+        "solve_seconds": float(sum({tuple(o["goal"]): o["solve_seconds"] for o in rows}.values())),
     }
-    return out, summary

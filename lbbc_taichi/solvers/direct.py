@@ -19,6 +19,8 @@ Any other scene (hot or warm walls, a goal of several cells) is factored itself
 (:func:`solve_scene`).
 """
 
+import collections
+import hashlib
 import time
 
 import numpy as np
@@ -144,13 +146,29 @@ def green_applies(scene):
             and bool(np.all(scene.values[walls] == 1.0)))
 
 
+#: Factorizations kept per process, by map: tasks of one map on one worker share one.
+FACTORS_KEPT = 4
+_factors = collections.OrderedDict()
+
+
+def map_factor(base):
+    """The :class:`Factor` of the open cells ``base`` (a mask), from the per-process cache."""
+    key = (base.shape, hashlib.sha1(np.packbits(base).tobytes()).hexdigest(), backend.generation())
+    if key not in _factors:
+        _factors[key] = Factor(base)
+        while len(_factors) > FACTORS_KEPT:
+            _factors.popitem(last=False)
+    _factors.move_to_end(key)
+    return _factors[key]
+
+
 def green_fields(scenes, memory):
     """Log fields of one-goal scenes on one map (each ``green_applies``) from one
     factorization of the map: ``log w = log G_g - log G_g[g] + log(1 - u_goal)``, the
     goals' solves in batches of as many as ``memory`` bytes allow.  Returns the fields and
     the seconds spent compiling."""
     base = scenes[0].kind != WALL
-    factor = Factor(base)
+    factor = map_factor(base)
     size = max(1, memory // (16 * factor.n + 8 * base.size))
     out = []
     for k in range(0, len(scenes), size):

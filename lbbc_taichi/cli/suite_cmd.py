@@ -1,0 +1,51 @@
+"""``lbbc suite SUITE.toml``: a benchmark suite on a Dask cluster, resumable."""
+
+from .common import add_json_arg, add_quiet_arg, at_least, emit
+
+HELP = "run a suite of Moving AI scenarios (maps, cases) on a Dask cluster; rerun to resume"
+
+
+def add_args(p):
+    p.add_argument("suite", help="the suite file (TOML): [[maps]] map, scen, limit; [cases]")
+    p.add_argument("--scheduler", default="local",
+                   help="'local' (default: a LocalCluster of --workers processes) or "
+                        "tcp://HOST:PORT of a running 'dask scheduler'")
+    p.add_argument("--workers", type=at_least(1), default=None,
+                   help="worker processes of the local cluster (default: one per core)")
+    p.add_argument("--out", default="lbbc-suite", help="folder for rows/, summary.md, .json")
+    add_quiet_arg(p)
+    add_json_arg(p)
+
+
+def run(args):
+    from pathlib import Path
+
+    from ..progress import Progress
+    from ..suite import run_suite
+
+    with Progress("suite", quiet=args.quiet or args.json, delay=0.0) as bar:
+        def progress(event, info):
+            if event == "plan":
+                bar.total = info["to_run"] or None
+                bar.stream.write(f"suite: {info['maps']} maps, {info['cases']} cases, "
+                                 f"{info['queries']} queries in {info['tasks']} tasks "
+                                 f"({info['to_run']} to run); up to "
+                                 f"{info['memory_per_task_mib']} MiB per task\n")
+            elif event == "cluster":
+                bar.stream.write(f"suite: {info['workers']} workers; dashboard "
+                                 f"{info['dashboard']}\n")
+            else:
+                bar.update(info["done"], f"tasks, {info['queries_per_second']:.1f} queries/s")
+
+        if args.quiet or args.json:
+            progress = None
+        s = run_suite(args.suite, scheduler=args.scheduler, workers=args.workers,
+                      out=args.out, progress=progress)
+    out = Path(args.out)
+    lines = [f"{e['map']} {e['controller']} {e['representation']} {e['method']}: "
+             f"{e['queries']} queries, reached {e['reached_percent']:.1f} %, median ratio "
+             + ("-" if e["median_ratio"] is None else f"{e['median_ratio']:.4f}")
+             for e in s["cases"]]
+    lines.append(f"{s['rows']} rows in {out}/rows; summary in {out}/summary.md "
+                 f"({s['wall_seconds']:.1f} s)")
+    emit(args, s | {"out": str(out)}, "\n".join(lines))

@@ -1,0 +1,358 @@
+"""Benchmark suites on a Dask cluster: many maps' scenarios, several cases, rows never lost.
+
+A suite file (TOML; paths relative to it)::
+
+    batch = 64                             # optional: goals per task (default 64)
+    seed = 0                               # optional: the agents' seed
+
+    [[maps]]
+    map = "maps/arena2.map"
+    scen = "maps/arena2.map.scen"
+    limit = 50                             # optional: the first K queries
+    # queries = [0, 500]                   # or: indices first <= i < stop
+    # sample = 100                         # or: K queries drawn with seed
+    # buckets = [10, 20]                   # optional: buckets low..high
+
+    [cases]                                # optional
+    controllers = ["lbbc", "descent"]      # default ["lbbc"]
+    representations = ["log"]              # default: the planning default
+    methods = ["direct"]                   # default: the representation's
+
+One task is one map, one batch of its goals and one case (controller, representation,
+method): it solves the batch's fields with :func:`solve_many`, plans their queries and
+returns one row per query.  The client writes each finished task's rows atomically to
+``DIR/rows/<task>.jsonl``; a rerun skips the tasks whose file is there, so an interrupted
+suite resumes, and a task is idempotent, so when a worker dies and Dask runs its task
+again elsewhere, no row is duplicated.  Maps travel as arrays, never as paths.
+"""
+
+import json
+import math
+import os
+import time
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import LbbcError
+from .files import atomic_path, write_text
+from .representation import DEFAULT, check_representation
+
+TOP_KEYS = {"maps", "cases", "batch", "seed"}
+MAP_KEYS = {"map", "scen", "limit", "queries", "sample", "buckets"}
+CASE_KEYS = {"controllers", "representations", "methods"}
+#: Goals per task unless the suite says otherwise.
+BATCH = 64
+#: The keys every row holds first.
+ROW_KEYS = ("map", "query", "controller", "representation", "method", "status", "length",
+            "ratio", "optimal", "clearance", "turns", "steps", "seconds")
+
+
+@dataclass(frozen=True)
+class Task:
+    """One map's batch of goals under one case; ``groups`` as :func:`.scenarios.by_goal`."""
+
+    key: str
+    map_name: str
+    case: tuple
+    groups: tuple
+
+    @property
+    def queries(self):
+        return sum(len(members) for _, members in self.groups)
+
+
+def read_suite(path):
+    """``(maps, cases, batch, seed)`` of a suite file, every key checked: ``maps`` a list of
+    ``(name, scene, [(index, Scenario), ...])``, ``cases`` of ``(controller, representation,
+    method)``.  Errors name the file and the key."""
+    from .agents import CONTROLLERS
+    from .scenarios import select_queries
+    from .scene import load_scenarios, load_scene
+    from .solvers import get_method
+
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise LbbcError(f"{path}: no such file; expected a suite file (TOML)") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise LbbcError(f"{path}: cannot read the file ({e}); expected a suite file (TOML)") from None
+    except tomllib.TOMLDecodeError as e:
+        raise LbbcError(f"{path}: not valid TOML ({e}); expected a suite file") from None
+
+    def fail(key, expected):
+        raise LbbcError(f"{path}: {key}: {expected}")
+
+    for key in set(data) - TOP_KEYS:
+        fail(key, f"unknown key; expected one of {', '.join(sorted(TOP_KEYS))}")
+    batch, seed = data.get("batch", BATCH), data.get("seed", 0)
+    for key, value, low in (("batch", batch, 1), ("seed", seed, 0)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < low or value >= 1 << 63:
+            fail(key, f"expected an integer >= {low}, got {value!r}")
+    entries = data.get("maps")
+    if not isinstance(entries, list) or not entries or not all(isinstance(m, dict) for m in entries):
+        fail("maps", "expected at least one [[maps]] table")
+    cases = data.get("cases", {})
+    if not isinstance(cases, dict):
+        fail("cases", "expected a [cases] table")
+    for key in set(cases) - CASE_KEYS:
+        fail(f"cases.{key}", f"unknown key; expected one of {', '.join(sorted(CASE_KEYS))}")
+    lists = {}
+    for key, default in (("controllers", ["lbbc"]), ("representations", [DEFAULT]),
+                         ("methods", [None])):
+        value = cases.get(key, default)
+        if not isinstance(value, list) or not value:
+            fail(f"cases.{key}", f"expected a non-empty list, got {value!r}")
+        lists[key] = value
+    for c in lists["controllers"]:
+        if c not in CONTROLLERS:
+            fail("cases.controllers", f"unknown controller {c!r}; expected {', '.join(CONTROLLERS)}")
+    try:
+        for r in lists["representations"]:
+            check_representation(r)
+        for m in lists["methods"]:
+            if m is not None:
+                get_method(m)
+    except LbbcError as e:
+        fail("cases", str(e))
+    maps = []
+    for k, entry in enumerate(entries):
+        where = f"maps[{k}]"
+        for key in set(entry) - MAP_KEYS:
+            fail(f"{where}.{key}", f"unknown key; expected one of {', '.join(sorted(MAP_KEYS))}")
+        for key in ("map", "scen"):
+            if not isinstance(entry.get(key), str):
+                fail(f"{where}.{key}", "expected a path relative to the suite file")
+        map_path, scen_path = path.parent / entry["map"], path.parent / entry["scen"]
+        if not map_path.is_file():
+            fail(f"{where}.map", f"{entry['map']!r} does not exist (looked for {map_path})")
+        scene = load_scene(map_path)
+        other = {q.map_name for q in load_scenarios(scen_path)} - {map_path.name}
+        if other:
+            fail(f"{where}.scen", f"its queries are for {sorted(other)[0]!r}; expected {map_path.name!r}")
+        every = load_scenarios(scen_path, shape=scene.shape)
+        spans = {}
+        for key in ("queries", "buckets"):
+            value = entry.get(key)
+            if value is not None and (not isinstance(value, list) or len(value) != 2
+                                      or not all(isinstance(v, int) and not isinstance(v, bool) for v in value)):
+                fail(f"{where}.{key}", f"expected [first, stop] integers, got {value!r}")
+            spans[key] = tuple(value) if value is not None else None
+        if not every:
+            fail(f"{where}.scen", "the file holds no queries; expected at least one")
+        try:
+            picked = select_queries(every, limit=entry.get("limit"), sample=entry.get("sample"),
+                                    seed=seed, buckets=spans["buckets"], index=spans["queries"])
+        except LbbcError as e:
+            fail(where, str(e))
+        maps.append((map_path.name, scene, [(int(i), every[i]) for i in picked]))
+    names = [m[0] for m in maps]
+    if len(set(names)) != len(names):
+        fail("maps", "a map appears twice; expected each map once (merge its selections)")
+    cases = [(c, r, m) for c in lists["controllers"] for r in lists["representations"]
+             for m in lists["methods"]]
+    return maps, cases, batch, seed
+
+
+def tasks_of(maps, cases, batch):
+    """Every task of a suite, keyed ``<map>-<controller>-<representation>-<method>-bNNNN``."""
+    from .scenarios import by_goal
+
+    out = []
+    for name, _, selected in maps:
+        groups = by_goal([k for k, _ in selected], [q for _, q in selected])
+        for controller, representation, method in cases:
+            for b in range(0, len(groups), batch):
+                key = f"{Path(name).stem}-{controller}-{representation}-{method or 'default'}-b{b // batch:04d}"
+                out.append(Task(key, name, (controller, representation, method),
+                                tuple(groups[b:b + batch])))
+    return out
+
+
+def run_task(kind, name, task, seed, threads=None):
+    """A task's rows (runs on a worker): ``kind`` the map's cell kinds."""
+    from . import backend
+    from .scenarios import plan_groups
+    from .scene import WALL, Scene
+
+    backend.init("cpu", threads=threads)
+    t0 = time.perf_counter()
+    scene = Scene(kind, np.where(kind == WALL, 1.0, 0.0), name=Path(name).stem)
+    controller, representation, method = task.case
+    rows = plan_groups(scene, list(task.groups), controller=controller, method=method,
+                       seed=seed, representation=representation)
+    seconds = (time.perf_counter() - t0) / max(len(rows), 1)
+    return [{"map": name, "controller": controller, "representation": representation,
+             "method": method or "default", "seconds": seconds} | row for row in rows]
+
+
+def _rows_file(out, task):
+    return Path(out) / "rows" / f"{task.key}.jsonl"
+
+
+def _done(out, task):
+    """Whether ``task``'s rows are all on disk (a file is written whole or not at all)."""
+    f = _rows_file(out, task)
+    if not f.is_file():
+        return False
+    with open(f) as fh:
+        return sum(1 for _ in fh) == task.queries
+
+
+def _write_rows(out, task, rows):
+    with atomic_path(_rows_file(out, task)) as tmp:
+        with open(tmp, "w") as fh:
+            for row in rows:
+                fh.write(json.dumps({k: row.get(k) for k in ROW_KEYS} | row, default=float) + "\n")
+
+
+def _client(scheduler, workers):
+    """``(client, cluster or None, threads)``: a LocalCluster of ``workers`` processes, or a
+    running scheduler's address; ``threads`` is Taichi's thread count per local worker."""
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError:
+        raise LbbcError("scheduler: lbbc suite needs dask[distributed]; expected "
+                        "pip install 'lbbc-taichi[suite]'") from None
+    if scheduler == "local":
+        workers = workers or max(1, (os.cpu_count() or 1))
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=":0", silence_logs=50)
+        return Client(cluster), cluster, max(1, (os.cpu_count() or 1) // workers)
+    if not scheduler.startswith("tcp://"):
+        raise LbbcError(f"scheduler: expected 'local' or tcp://HOST:PORT, got {scheduler!r}")
+    try:
+        return Client(scheduler, timeout="10s"), None, None
+    except (OSError, TimeoutError) as e:
+        raise LbbcError(f"scheduler: cannot reach {scheduler} ({str(e).splitlines()[0][:120]}); "
+                        "expected a running 'dask scheduler'") from None
+
+
+def _package_version():
+    from . import __version__
+
+    return __version__
+
+
+def _check_workers(client):
+    """Every worker imports this package: else a one-line error naming the worker."""
+    from . import __version__
+
+    try:
+        versions = client.run(_package_version)
+    except Exception as e:                                  # a worker's ImportError, pickled
+        raise LbbcError(f"scheduler: a worker cannot import lbbc_taichi ({type(e).__name__}: "
+                        f"{str(e)[:100]}); expected the package on every worker") from None
+    if not versions:
+        raise LbbcError("scheduler: the cluster has no workers; expected at least one")
+    for worker, version in versions.items():
+        if version != __version__:
+            raise LbbcError(f"scheduler: worker {worker} has lbbc_taichi {version}; expected "
+                            f"{__version__}, as here")
+
+
+def run_suite(path, *, scheduler="local", workers=None, out="lbbc-suite", progress=None):
+    """Run the suite file ``path`` on a Dask cluster; rows under ``out/rows``, then
+    ``summary.json``, ``summary.md`` and ``ratios.png`` in ``out``.
+
+    Parameters
+    ----------
+    scheduler : "local" or "tcp://HOST:PORT"
+        ``local`` starts a LocalCluster of ``workers`` processes (default: one per core).
+    progress : callable, optional
+        ``progress(event, info)``: ``"plan"`` (sizes, before the start), ``"cluster"``
+        (the dashboard), ``"task"`` (done, total, queries per second).
+
+    Returns
+    -------
+    dict
+        The summary (also in ``summary.json``).
+    """
+    maps, cases, batch, seed = read_suite(path)
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise LbbcError(f"workers: expected a positive integer, got {workers!r}")
+    tasks = tasks_of(maps, cases, batch)
+    todo = [t for t in tasks if not _done(out, t)]
+    largest = max(s.kind.size for _, s, _ in maps)
+    plan_info = {"maps": len(maps), "cases": len(cases), "tasks": len(tasks), "to_run": len(todo),
+                 "queries": sum(t.queries for t in tasks),
+                 "memory_per_task_mib": math.ceil(largest * 64 * batch / 2**20) + 200}
+    kinds = {name: scene.kind for name, scene, _ in maps}
+    started = time.perf_counter()
+    if not todo and progress:
+        progress("plan", plan_info)
+    if todo:
+        from dask.distributed import as_completed
+
+        client, cluster, threads = _client(scheduler, workers)
+        try:
+            _check_workers(client)                  # every error before the first line out
+            if progress:
+                progress("plan", plan_info)
+                progress("cluster", {"dashboard": client.dashboard_link,
+                                     "workers": len(client.scheduler_info()["workers"])})
+            shared = {name: client.scatter(kind, broadcast=True) for name, kind in kinds.items()}
+            futures = {client.submit(run_task, shared[t.map_name], t.map_name, t, seed, threads,
+                                     key=f"lbbc-{t.key}", pure=False): t for t in todo}
+            done_queries = 0
+            for k, future in enumerate(as_completed(futures), start=1):
+                task = futures[future]
+                _write_rows(out, task, future.result())
+                done_queries += task.queries
+                if progress:
+                    elapsed = time.perf_counter() - started
+                    progress("task", {"done": k, "total": len(todo),
+                                      "queries_per_second": done_queries / max(elapsed, 1e-9)})
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    summary = summarise(out, tasks, plan_info, time.perf_counter() - started)
+    return summary
+
+
+def read_rows(out, tasks):
+    """Every row of ``tasks`` from ``out/rows``, in task order."""
+    rows = []
+    for t in tasks:
+        with open(_rows_file(out, t)) as fh:
+            rows += [json.loads(line) for line in fh]
+    return rows
+
+
+def summarise(out, tasks, plan_info, seconds):
+    """``summary.json``, ``summary.md`` and ``ratios.png`` from the rows on disk."""
+    from .scenarios import summarise as totals
+
+    rows = read_rows(out, tasks)
+    groups = {}
+    for r in rows:
+        groups.setdefault((r["map"], r["controller"], r["representation"], r["method"]), []).append(r)
+    entries = []
+    for (m, c, rep, meth), rs in groups.items():
+        t = totals(rs)
+        entries.append({"map": m, "controller": c, "representation": rep, "method": meth, **t,
+                        "queries_per_second": len(rs) / max(sum(r["seconds"] for r in rs), 1e-9)})
+    summary = {"plan": plan_info, "wall_seconds": seconds, "rows": len(rows), "cases": entries}
+    write_text(Path(out) / "summary.json", json.dumps(summary, indent=1, default=float))
+    fmt = (lambda v: "-" if v is None else f"{v:.4f}")
+    lines = ["# Suite summary", "", f"{len(rows)} rows from {len(tasks)} tasks; this run took "
+             f"{seconds:.1f} s wall.", "",
+             "| map | controller | representation | method | queries | reached % | unreachable reported | median ratio | p90 ratio | queries/s |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for e in entries:
+        lines.append(f"| {e['map']} | {e['controller']} | {e['representation']} | {e['method']} | "
+                     f"{e['queries']} | {e['reached_percent']:.1f} | {e['unreachable_reported']}/"
+                     f"{e['unreachable_queries']} | {fmt(e['median_ratio'])} | {fmt(e['p90_ratio'])} | "
+                     f"{e['queries_per_second']:.1f} |")
+    lines += ["", "![length ratios](ratios.png)", ""]
+    write_text(Path(out) / "summary.md", "\n".join(lines))
+    from .plot import save_ratios
+
+    save_ratios({f"{e['map']}\n{e['controller']}": [r["ratio"] for r in groups[
+        (e["map"], e["controller"], e["representation"], e["method"])] if r["ratio"] is not None]
+        for e in entries}, Path(out) / "ratios.png")
+    return summary

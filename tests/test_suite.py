@@ -1,0 +1,137 @@
+"""lbbc suite on a LocalCluster of two worker processes: the rows of lbbc scenarios, resumed
+runs, a worker killed mid-suite, bad suite files."""
+
+import json
+import os
+import signal
+import threading
+import time
+
+import pytest
+from conftest import MAPS
+
+import lbbc_taichi as lt
+from lbbc_taichi import load_scene
+from lbbc_taichi.cli import main
+from lbbc_taichi.suite import read_rows, read_suite, run_suite, tasks_of
+
+pytest.importorskip("dask.distributed")
+KEYS = ("status", "length", "ratio", "turns", "clearance", "steps", "start", "goal", "optimal")
+
+
+def _suite(tmp_path, body="", maps=(("rmtst01", 24), ("random", 20)), batch=8):
+    text = f"batch = {batch}\n"
+    for name, limit in maps:
+        m, s = MAPS[name]
+        text += f'[[maps]]\nmap = "{m}"\nscen = "{s}"\nlimit = {limit}\n'
+    path = tmp_path / "suite.toml"
+    path.write_text(text + body)
+    return path
+
+
+def test_suite_rows_equal_lbbc_scenarios(tmp_path):
+    path = _suite(tmp_path, '[cases]\ncontrollers = ["lbbc", "descent"]\n')
+    out = tmp_path / "out"
+    summary = run_suite(path, workers=2, out=out)
+    maps, cases, batch, _ = read_suite(path)
+    rows = read_rows(out, tasks_of(maps, cases, batch))
+    assert summary["rows"] == len(rows) == 2 * (24 + 20)
+    for name, limit in (("rmtst01", 24), ("random", 20)):
+        m, s = MAPS[name]
+        for controller in ("lbbc", "descent"):
+            expected, _ = lt.run_scenarios(load_scene(m), s, limit=limit, controller=controller)
+            got = sorted((r for r in rows if r["map"] == m.name and r["controller"] == controller),
+                         key=lambda r: r["query"])
+            assert [r["query"] for r in got] == [e["query"] for e in expected] == list(range(limit))
+            for g, e in zip(got, expected):
+                assert {k: g[k] for k in KEYS} == {k: e[k] for k in KEYS}, (name, controller, g["query"])
+    assert (out / "summary.md").is_file() and (out / "ratios.png").stat().st_size > 1000
+    data = json.loads((out / "summary.json").read_text())
+    assert {e["controller"] for e in data["cases"]} == {"lbbc", "descent"}
+    assert all({"reached_percent", "median_ratio", "p90_ratio", "queries_per_second",
+                "unreachable_reported"} <= set(e) for e in data["cases"])
+
+
+def test_a_rerun_skips_finished_tasks(tmp_path):
+    path = _suite(tmp_path)
+    out = tmp_path / "out"
+    run_suite(path, workers=2, out=out)
+    def untimed(folder):                          # every row, less what a clock decides
+        return {f.name: [{k: v for k, v in json.loads(ln).items() if "seconds" not in k}
+                         for ln in f.read_text().splitlines()] for f in sorted(folder.glob("*.jsonl"))}
+
+    files = sorted((out / "rows").glob("*.jsonl"))
+    before = untimed(out / "rows")
+    files[1].unlink()
+    seen = []
+    run_suite(path, workers=2, out=out, progress=lambda event, info: seen.append((event, info)))
+    plan = next(info for event, info in seen if event == "plan")
+    assert plan["to_run"] == 1 and plan["tasks"] == len(files)
+    assert untimed(out / "rows") == before
+    seen.clear()
+    run_suite(path, workers=2, out=out, progress=lambda event, info: seen.append((event, info)))
+    assert next(info for event, info in seen if event == "plan")["to_run"] == 0
+    assert not [e for e, _ in seen if e == "cluster"]          # nothing to run: no cluster
+
+
+def test_a_worker_killed_mid_suite_still_gives_every_row_once(tmp_path):
+    from dask.distributed import Client, LocalCluster
+
+    path = _suite(tmp_path, maps=(("rmtst01", 60), ("random", 40)), batch=1)
+    out = tmp_path / "out"
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=":0") as cluster, Client(cluster) as client:
+        pids = list(client.run(os.getpid).values())
+
+        def kill_one():
+            while not (out / "rows").is_dir() or len(list((out / "rows").glob("*"))) < 3:
+                time.sleep(0.05)
+            os.kill(pids[0], signal.SIGKILL)
+
+        killer = threading.Thread(target=kill_one, daemon=True)
+        killer.start()
+        summary = run_suite(path, scheduler=cluster.scheduler_address, out=out)
+        killer.join(timeout=60)
+        assert pids[0] not in client.run(os.getpid).values()   # it did die (and was replaced)
+    maps, cases, batch, _ = read_suite(path)
+    rows = read_rows(out, tasks_of(maps, cases, batch))
+    keys = [(r["map"], r["query"], r["controller"]) for r in rows]
+    assert len(keys) == len(set(keys)) == 100 == summary["rows"]
+
+
+@pytest.mark.parametrize("body, match", [
+    ("[cases]\ncolour = ['red']\n", "cases.colour: unknown key"),
+    ("bogus = 1\n", "bogus: unknown key"),
+    ("[cases]\ncontrollers = ['astar']\n", "unknown controller"),
+    ("[cases]\nrepresentations = []\n", "non-empty list"),
+])
+def test_bad_suite_files_are_one_line_and_exit_2(tmp_path, capsys, body, match):
+    assert main(["suite", str(_suite(tmp_path, body)), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and match in err, err
+
+
+def test_bad_maps_scheduler_and_workers(tmp_path, capsys, monkeypatch):
+    m, s = MAPS["random"]
+    other = MAPS["rmtst01"][1]
+    cases = {
+        f'[[maps]]\nmap = "nosuch.map"\nscen = "{s}"\n': "does not exist",
+        f'[[maps]]\nmap = "{m}"\nscen = "{other}"\n': "expected 'random-32-32-20.map'",
+        f'[[maps]]\nmap = "{m}"\nscen = "{s}"\nqueries = [5000, 6000]\n': "selection is empty",
+        f'[[maps]]\nmap = "{m}"\nscen = "{s}"\nlimit = 5\nsurprise = 1\n': "maps[0].surprise",
+        "batch = 0\n": "batch",
+    }
+    for body, match in cases.items():
+        path = tmp_path / "s.toml"
+        path.write_text(body)
+        assert main(["suite", str(path), "--out", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err.strip()
+        assert "\n" not in err and match in err, (body, err)
+    good = _suite(tmp_path, maps=(("random", 3),))
+    assert main(["suite", str(good), "--scheduler", "tcp://127.0.0.1:9", "--out",
+                 str(tmp_path / "o")]) == 2
+    assert "cannot reach" in capsys.readouterr().err
+    monkeypatch.setattr(lt, "__version__", "0.0.0-not-here")      # the workers have the real one
+    assert main(["suite", str(good), "--workers", "1", "--out", str(tmp_path / "o2")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "expected 0.0.0-not-here" in err
