@@ -22,6 +22,7 @@ from .errors import LbbcError
 from .fieldio import load_field, save_field
 from .representation import REPRESENTATIONS
 from .scenarios import run_scenarios
+from .suite import run_suite
 from .scene import (FREE, GOAL, WALL, Scenario, Scene, SceneBuilder, label_regions, load_scenarios,
                     load_scene, random_free_cells)
 from .solvers import SolveResult, available_methods, omega_scan, solve, solve_many
@@ -32,4 +33,5 @@ __all__ = ["init", "available_archs", "probe", "LbbcError", "Scene", "SceneBuild
            "Scenario", "load_scene", "load_scenarios", "FREE", "WALL", "GOAL", "solve",
            "solve_many", "omega_scan", "available_methods", "SolveResult", "REPRESENTATIONS",
            "plan", "PlanResult", "Params", "CONTROLLERS", "percent_valid", "run_scenarios",
-           "save_field", "load_field", "label_regions", "random_free_cells", "__version__"]
+           "save_field", "load_field", "label_regions", "random_free_cells", "run_suite",
+           "__version__"]
