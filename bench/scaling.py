@@ -10,8 +10,8 @@ query.  Each size runs in its own child process, round-robin: every repeat runs 
 contender once.  Per contender: median seconds (set-up apart where there is one: our
 level hierarchy and tiling are inside ``seconds``, pyamg's Ruge-Stuben hierarchy is not),
 iterations or cycles, the largest error against SuperLU where SuperLU fits, and the peak
-resident memory of a separate child that runs only that contender once (less that of a
-child that only loads the scene).  ``--skip NAME:N`` leaves NAME out above N cells a side.
+resident memory of a separate child that runs only that contender once, beside that of
+a child that only loads the scene and builds its matrix (``base MiB``).  ``--skip NAME:N`` leaves NAME out above N cells a side.
 Writes scaling.md and scaling.json.
 """
 
@@ -132,10 +132,9 @@ def main(argv=None):
         side = int(case.split("-")[1]) if case.startswith("peers-") else 512
         names = [n for n in CONTENDERS if side <= skip.get(n, 1 << 30)]
         entry = spawn([case, ",".join(names), str(a.repeats), "0"])
-        base = spawn([case, "", "1", "1"])["maxrss_kib"]
+        entry["base_mib"] = spawn([case, "", "1", "1"])["maxrss_kib"] / 1024
         for row in entry["rows"]:
-            peak = spawn([case, row["solver"], "1", "1"])["maxrss_kib"]
-            row["peak_mib"] = (peak - base) / 1024
+            row["peak_mib"] = spawn([case, row["solver"], "1", "1"])["maxrss_kib"] / 1024
         report.append(entry)
         print(json.dumps(entry), file=sys.stderr, flush=True)
     out = Path(a.out)
@@ -150,13 +149,14 @@ def markdown(report, a):
     lines = ["# Scaling of the temperature solvers", "",
              f"`python bench/scaling.py --sizes {' '.join(map(str, a.sizes))} --repeats {a.repeats}"
              f" --skip {' '.join(a.skip)}` on this 2-core machine, cpu backend, float64. Medians "
-             "of round-robin repeats in one child process per scene; peak memory from a child "
-             "that runs one contender once, less the scene's own; error: the largest difference "
+             "of round-robin repeats in one child process per scene; peak memory: the "
+             "peak resident set of a child that runs one contender once, and of one that only "
+             "loads the scene and builds its sparse matrix (base); error: the largest difference "
              "from SuperLU's field. Ours stop at their default tolerances (4EGSOR: max change "
              "1e-10; mg, mgcg: max |r|/4 < 1e-12); pyamg (Ruge-Stuben, CG) at a relative "
              "residual of 1e-12.", "",
-             "| scene | cells | solver | iterations | set-up s | solve s | ns per cell | error | peak MiB |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "| scene | cells | solver | iterations | set-up s | solve s | ns per cell | error | peak MiB | base MiB |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for e in report:
         cells = e["shape"][0] * e["shape"][1]
         for r in e["rows"]:
@@ -164,7 +164,7 @@ def markdown(report, a):
             err = "-" if r["error_vs_superlu"] is None else f"{r['error_vs_superlu']:.1e}"
             lines.append(f"| {e['case']} | {cells:,} | {r['solver']} | {r['iterations']:.0f} | "
                          f"{r['setup_seconds']:.3f} | {r['seconds']:.3f} | {1e9 * total / cells:.0f} | "
-                         f"{err} | {r['peak_mib']:.0f} |")
+                         f"{err} | {r['peak_mib']:.0f} | {e['base_mib']:.0f} |")
     return "\n".join(lines) + "\n"
 
 

@@ -16,7 +16,8 @@ import os
 
 os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
 
-from .agents import CONTROLLERS, Params, PlanResult, percent_valid, plan
+from .agents import (CONTROLLERS, Params, PlanResult, TeamResult, percent_valid, plan,
+                     plan_together)
 from .backend import available_archs, init, probe
 from .errors import LbbcError
 from .fieldio import load_field, save_field
@@ -32,6 +33,6 @@ __version__ = "0.2.0"
 __all__ = ["init", "available_archs", "probe", "LbbcError", "Scene", "SceneBuilder",
            "Scenario", "load_scene", "load_scenarios", "FREE", "WALL", "GOAL", "solve",
            "solve_many", "omega_scan", "available_methods", "SolveResult", "REPRESENTATIONS",
-           "plan", "PlanResult", "Params", "CONTROLLERS", "percent_valid", "run_scenarios",
+           "plan", "PlanResult", "Params", "plan_together", "TeamResult", "CONTROLLERS", "percent_valid", "run_scenarios",
            "save_field", "load_field", "label_regions", "random_free_cells", "run_suite",
            "__version__"]

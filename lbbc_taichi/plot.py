@@ -177,15 +177,21 @@ def save_scan(scan, dest, title="iterations against omega"):
     return _finish_chart(fig, ax, dest, "omega", "iterations", title, legend=False)
 
 
-def save_animation(scene, u, paths, dest, frames=60, fps=15, representation=None):
-    """An animated GIF of many agents moving along their paths (Pillow writer)."""
+def save_animation(scene, u, paths, dest, frames=60, fps=15, representation=None, goals=()):
+    """An animated GIF of many agents moving along their paths (Pillow writer), over the
+    field ``u`` (or the bare map when ``u`` is None), with ``goals`` marked."""
     plt = _plt()
     from matplotlib.animation import FuncAnimation, PillowWriter
 
     longest = max((len(p) for p in paths), default=1)
+    frames = max(1, min(frames, longest))
     fig, ax = plt.subplots(figsize=(5, 5))
-    ax.imshow(readable(u, scene, representation)[0], cmap="viridis", interpolation="nearest")
+    if u is not None:
+        ax.imshow(readable(u, scene, representation)[0], cmap="viridis", interpolation="nearest")
     _decorate(ax, scene)
+    if len(goals):
+        g = np.asarray(goals)
+        ax.plot(g[:, 1], g[:, 0], "s", color="lime", markersize=2, alpha=0.6)
     dots = ax.plot([], [], ".", color="red", markersize=3)[0]
     ticks = np.linspace(0, longest - 1, frames).astype(int)
 

@@ -4,6 +4,8 @@ runs, a worker killed mid-suite, bad suite files."""
 import json
 import os
 import signal
+import subprocess
+import sys
 import threading
 import time
 
@@ -74,14 +76,34 @@ def test_a_rerun_skips_finished_tasks(tmp_path):
     assert not [e for e, _ in seen if e == "cluster"]          # nothing to run: no cluster
 
 
-def test_a_worker_killed_mid_suite_still_gives_every_row_once(tmp_path):
-    from dask.distributed import Client, LocalCluster
+def _worker_pids(scheduler_file):
+    from dask.distributed import Client
 
+    with Client(scheduler_file=str(scheduler_file), timeout="30s") as client:
+        return sorted(client.run(os.getpid).values())
+
+
+def test_a_worker_killed_mid_suite_still_gives_every_row_once(tmp_path):
+    """A cluster started the usual way (``dask scheduler`` and ``dask worker`` in child
+    processes); one worker process is killed once three tasks have written their rows."""
     path = _suite(tmp_path, maps=(("rmtst01", 60), ("random", 40)), batch=1)
-    out = tmp_path / "out"
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=":0") as cluster, Client(cluster) as client:
-        pids = list(client.run(os.getpid).values())
+    out, info = tmp_path / "out", tmp_path / "scheduler.json"
+    dask = [sys.executable, "-m", "distributed.cli.dask_{}"]
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+    procs = [subprocess.Popen(dask[:2] + [dask[2].format("scheduler"), "--port", "0",
+                                          "--dashboard-address", ":0",
+                                          "--scheduler-file", str(info)], **quiet)]
+    try:
+        while not info.exists():
+            time.sleep(0.1)
+        procs.append(subprocess.Popen(dask[:2] + [dask[2].format("worker"), "--nworkers", "2",
+                                                  "--nthreads", "1", "--scheduler-file",
+                                                  str(info)], **quiet))
+        pids = _worker_pids(info)
+        while len(pids) < 2:
+            time.sleep(0.2)
+            pids = _worker_pids(info)
+        address = json.loads(info.read_text())["address"]
 
         def kill_one():
             while not (out / "rows").is_dir() or len(list((out / "rows").glob("*"))) < 3:
@@ -90,9 +112,13 @@ def test_a_worker_killed_mid_suite_still_gives_every_row_once(tmp_path):
 
         killer = threading.Thread(target=kill_one, daemon=True)
         killer.start()
-        summary = run_suite(path, scheduler=cluster.scheduler_address, out=out)
+        summary = run_suite(path, scheduler=address, out=out)
         killer.join(timeout=60)
-        assert pids[0] not in client.run(os.getpid).values()   # it did die (and was replaced)
+        assert pids[0] not in _worker_pids(info)            # it did die (and was replaced)
+    finally:
+        for proc in procs[::-1]:
+            proc.terminate()
+            proc.wait(timeout=30)
     maps, cases, batch, _ = read_suite(path)
     rows = read_rows(out, tasks_of(maps, cases, batch))
     keys = [(r["map"], r["query"], r["controller"]) for r in rows]

@@ -3,7 +3,10 @@
 from .metrics import octile_length, turns
 from ..scene.regions import clearance, label_regions
 from .swarm import CONTROLLERS, Params, PlanResult, plan
+from .team import TEAM_CONTROLLERS, TeamResult, plan_together
+from .conflicts import illegal_moves, team_conflicts
 from .valid import descent_ends, percent_valid
 
 __all__ = ["plan", "Params", "PlanResult", "CONTROLLERS", "label_regions", "clearance",
-           "octile_length", "turns", "percent_valid", "descent_ends"]
+           "octile_length", "turns", "percent_valid", "descent_ends", "plan_together",
+           "TeamResult", "TEAM_CONTROLLERS", "team_conflicts", "illegal_moves"]

@@ -11,7 +11,7 @@ import sys
 from .. import __version__
 from ..errors import LbbcError
 from . import (backends_cmd, bench_cmd, demo_cmd, plan_cmd, run_cmd, scan_cmd, scenarios_cmd,
-               scene_cmd, solve_cmd, suite_cmd, valid_cmd)
+               scene_cmd, solve_cmd, suite_cmd, team_cmd, valid_cmd)
 
 COMMANDS = {
     "demo": demo_cmd,
@@ -23,6 +23,7 @@ COMMANDS = {
     "scenarios": scenarios_cmd,
     "valid": valid_cmd,
     "suite": suite_cmd,
+    "team": team_cmd,
     "scan": scan_cmd,
     "bench": bench_cmd,
 }

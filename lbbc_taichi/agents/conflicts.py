@@ -1,0 +1,98 @@
+"""An independent check of synchronous multi-robot paths, in numpy (no Taichi).
+
+``paths`` is an int array ``(T+1, n, 2)``: robot ``i`` stands on ``paths[t, i]`` at step
+``t``.  The conflicts a MAPF benchmark counts, plus the one that 8-connected moves add:
+
+- *vertex*: two robots on one cell at one step;
+- *swap*: two robots exchanging their cells in one step;
+- *cross*: two diagonal moves across one 2x2 block in one step (their paths cross).
+"""
+
+import numpy as np
+
+from ..scene import WALL
+
+KINDS = ("vertex", "swap", "cross")
+
+
+def _codes(cells, width):
+    return cells[..., 0].astype(np.int64) * width + cells[..., 1]
+
+
+def team_conflicts(paths):
+    """``{kind: [(t, i, j), ...]}`` for each kind of :data:`KINDS`: at step ``t`` (the step
+    a move starts from, for swaps and crossings) robots ``i < j`` conflict."""
+    p = np.asarray(paths, dtype=np.int64)
+    if p.ndim != 3 or p.shape[2] != 2:
+        raise ValueError(f"paths: expected shape (T+1, n, 2), got {p.shape}")
+    steps, n = p.shape[:2]
+    width = int(p[..., 1].max(initial=0)) + 2
+    cells = int(p[..., 0].max(initial=0) + 2) * width
+    code = _codes(p, width)                                        # (T+1, n)
+    out = {k: [] for k in KINDS}
+    t_all = np.broadcast_to(np.arange(steps)[:, None], code.shape)
+    key = (t_all * cells + code).ravel()
+    order = np.argsort(key, kind="stable")
+    ordered = key[order]
+    for k in np.flatnonzero(ordered[1:] == ordered[:-1]) + 1:
+        first = order[np.searchsorted(ordered, ordered[k])]     # each later robot on a cell
+        i, j = sorted((int(first % n), int(order[k] % n)))      # pairs with the first one
+        out["vertex"].append((int(order[k] // n), i, j))
+    if steps < 2:
+        return out
+    src, dst = code[:-1], code[1:]
+    t_mv = np.broadcast_to(np.arange(steps - 1)[:, None], src.shape)
+    moved = src != dst
+    edge = (t_mv * cells + src) * cells + dst
+    rev = (t_mv * cells + dst) * cells + src
+    out["swap"] = _pairs(edge, rev, moved, n)
+    dr = p[1:, :, 0] - p[:-1, :, 0]
+    dc = p[1:, :, 1] - p[:-1, :, 1]
+    diag = (np.abs(dr) == 1) & (np.abs(dc) == 1)
+    # the crossing diagonal of the move (r, c) -> (r+dr, c+dc) is (r, c+dc) -> (r+dr, c)
+    a = _codes(np.stack([p[:-1, :, 0], p[:-1, :, 1] + dc], axis=-1), width)
+    b = _codes(np.stack([p[:-1, :, 0] + dr, p[:-1, :, 1]], axis=-1), width)
+    out["cross"] = _pairs(edge, (t_mv * cells + a) * cells + b, diag, n)
+    return out
+
+
+def _pairs(edge, partner, mask, n):
+    """``(t, i, j)`` with ``i < j`` where robot ``j``'s edge is robot ``i``'s partner edge."""
+    idx = np.flatnonzero(mask.ravel())
+    e, q = edge.ravel()[idx], partner.ravel()[idx]
+    order = np.argsort(e)
+    at = np.searchsorted(e[order], q)
+    hit = np.flatnonzero(e[order][np.minimum(at, len(e) - 1)] == q) if len(e) else at
+    pairs = {(int(idx[k] // n), *sorted((int(idx[k] % n), int(idx[order[at[k]]] % n))))
+             for k in hit}
+    return sorted(pairs)
+
+
+def count_conflicts(paths):
+    """``{kind: count}`` of :func:`team_conflicts`."""
+    return {k: len(v) for k, v in team_conflicts(paths).items()}
+
+
+def illegal_moves(scene, paths):
+    """``[(t, i, why), ...]``: robot ``i`` outside the grid or on a wall at step ``t``, or
+    its move from step ``t`` longer than one cell or cutting a wall's corner."""
+    p = np.asarray(paths, dtype=np.int64)
+    h, w = scene.shape
+    bad = []
+    inside = (p[..., 0] >= 0) & (p[..., 0] < h) & (p[..., 1] >= 0) & (p[..., 1] < w)
+    for t, i in zip(*np.nonzero(~inside)):
+        bad.append((int(t), int(i), "outside the grid"))
+    wall = np.zeros(p.shape[:2], dtype=bool)
+    r, c = np.clip(p[..., 0], 0, h - 1), np.clip(p[..., 1], 0, w - 1)
+    wall[inside] = scene.kind[r[inside], c[inside]] == WALL
+    for t, i in zip(*np.nonzero(wall)):
+        bad.append((int(t), int(i), "on a wall"))
+    dr, dc = np.diff(r, axis=0), np.diff(c, axis=0)
+    for t, i in zip(*np.nonzero((np.abs(dr) > 1) | (np.abs(dc) > 1))):
+        bad.append((int(t), int(i), "a jump of more than one cell"))
+    diag = (np.abs(dr) == 1) & (np.abs(dc) == 1)
+    cut = diag & ((scene.kind[r[:-1] + dr * diag, c[:-1]] == WALL)
+                  | (scene.kind[r[:-1], c[:-1] + dc * diag] == WALL))
+    for t, i in zip(*np.nonzero(cut)):
+        bad.append((int(t), int(i), "a diagonal that cuts a wall's corner"))
+    return sorted(bad)

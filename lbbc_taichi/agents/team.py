@@ -1,0 +1,679 @@
+"""Robots that see each other: every robot steps down its own goal's field, one synchronous
+step at a time, and no two robots ever share a cell, swap cells or cross diagonals.
+
+A step is PIBT (priority inheritance with backtracking, Okumura et al.) with the swap of
+LaCAM3, in three kernels:
+
+1. *Rank* (parallel, one thread per robot).  Each robot orders staying and its legal moves
+   by its field's descent key, colder first (ties go to staying, then to direction order,
+   so a lone robot walks exactly as :func:`.plan`'s descent).  A robot that faces another
+   in a corridor where one must pass the other reverses its order: it backs away and pulls
+   the other after it until there is room to pass.
+2. *Resolve* (one thread, in priority order: most steps since the robot last stood on its
+   goal first, ties by a random rank fixed by ``seed``).  A robot takes its best candidate
+   that no robot holds next, that swaps with no robot, and whose diagonal crosses no other;
+   a robot standing there inherits the priority and must move out of the way, recursively
+   (an explicit stack); when it cannot, the next candidate is tried; a robot with nothing
+   left stays.  The claims are marks on a cell-occupancy field, stamped with the step.
+3. *Move* (parallel): every robot to its cell; arrivals, costs and progress.
+
+PIBT is sequential by nature.  A parallel version (every robot claiming cells with
+``atomic_max`` in rounds, pushes and rotations resolved between rounds) was built and
+measured first: it decides a step in fewer threads' time but lets low-priority robots take
+the cells that a push chain needs, and reached 41-66 % of the warehouse robots at
+N = 200-400 where this order reaches 97-100 % (see ``bench/results/team.md``).
+
+``lbbc`` adds LBBC's find-slope wander where the team is deadlocked: once no robot has come
+closer to its goal for half of ``patience`` steps, each robot that has not come closer for
+``STALL`` steps ranks its moves in a random order, staying last, until one does.
+"""
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import taichi as ti
+
+from .. import backend
+from ..errors import LbbcError
+from ..representation import descent_key, field_values
+from ..scene import WALL
+from ..scene.regions import label_regions
+from .behaviours import can_move, d_col, d_row, legal_moves
+from .conflicts import count_conflicts
+from .swarm import PATH_MEMORY, _checked_starts, _count, _seed_states, finite_cost
+
+#: ``descent``: down the field, PIBT's pushes out of the way; ``lbbc``: and LBBC's
+#: find-slope wander for the robots of a deadlocked team.
+TEAM_CONTROLLERS = ("descent", "lbbc")
+#: The longest corridor the swap test walks.
+CORRIDOR = 64
+#: Steps without coming closer before ``lbbc`` wanders.
+STALL = 16
+STAY = 8
+
+nd1 = ti.types.ndarray(ndim=1)
+nd2 = ti.types.ndarray(ndim=2)
+nd3 = ti.types.ndarray(ndim=3)
+
+
+@dataclass(frozen=True, eq=False)
+class TeamResult:
+    """The synchronous paths of a team and how each robot fared.
+
+    Attributes
+    ----------
+    paths : ndarray (T+1, n, 2) int, ``[row, col]`` of every robot at every step (an empty
+        ``(0, n, 2)`` array when paths were not recorded)
+    status : list of str (``reached``: on its goal at the end; ``stuck``: no robot came
+        closer for ``patience`` steps; ``timeout``: ``max_steps`` ran out; ``unreachable``:
+        no path joins its start to its goal)
+    arrival : ndarray of int (the step from which the robot stays on its goal; -1 if not)
+    length : ndarray of float (octile length of each robot's moves)
+    cost : ndarray of float (per robot, each step up to its arrival: 1 for a wait or an
+        orthogonal move, sqrt 2 for a diagonal; a robot not on its goal at the end counts
+        every step)
+    steps : int (synchronous steps run: the makespan when ``success``)
+    conflicts : dict of {"vertex", "swap", "cross"} -> int, from :mod:`.conflicts`'
+        independent check of ``paths`` (``None`` when paths were not recorded)
+    starts, goals : ndarray (n, 2)
+    seconds : float (stepping; the fields and set-up apart in ``setup_seconds``)
+    """
+
+    paths: np.ndarray
+    status: list
+    arrival: np.ndarray
+    length: np.ndarray
+    cost: np.ndarray
+    steps: int
+    conflicts: dict
+    starts: np.ndarray
+    goals: np.ndarray
+    seconds: float
+    setup_seconds: float
+    controller: str
+    seed: int
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def success(self):
+        """Every robot on its goal at the end."""
+        return all(s == "reached" for s in self.status)
+
+    @property
+    def reached(self):
+        """Boolean array: which robots are on their goals at the end."""
+        return np.array([s == "reached" for s in self.status])
+
+    @property
+    def makespan(self):
+        """Steps until the last robot arrived (``steps`` when some robot never did)."""
+        return int(self.arrival.max()) if self.success and len(self.arrival) else self.steps
+
+    @property
+    def sum_of_costs(self):
+        """The sum of :attr:`cost`."""
+        return float(self.cost.sum())
+
+    @property
+    def total_conflicts(self):
+        return None if self.conflicts is None else sum(self.conflicts.values())
+
+    @property
+    def robot_steps_per_second(self):
+        return len(self.status) * self.steps / self.seconds if self.seconds > 0 else float("nan")
+
+    def summary(self):
+        """A dict of the team's figures (for ``--json`` and the bench)."""
+        return {"robots": len(self.status), "success": self.success,
+                "reached": int(self.reached.sum()), "makespan": self.makespan,
+                "steps": self.steps, "sum_of_costs": self.sum_of_costs,
+                "conflicts": self.conflicts, "seconds": self.seconds,
+                "setup_seconds": self.setup_seconds, "controller": self.controller,
+                "seed": self.seed, "status": {s: self.status.count(s) for s in sorted(set(self.status))}}
+
+
+@ti.func
+def _target(pos, d, w):
+    return pos + d_row(d) * w + d_col(d)
+
+
+@ti.func
+def _block(pos, d, w):
+    """The 2x2 block a diagonal move from ``pos`` crosses, by its top-left cell."""
+    return pos + ti.min(d_row(d), 0) * w + ti.min(d_col(d), 0)
+
+
+@ti.func
+def _rank(cost: ti.template(), moves: ti.template(), rng: ti.template(), cand: ti.template(),
+          ckey: ti.template(), ncand: ti.template(), g, r, c, i, wander):
+    """Robot ``i``'s candidates at ``(r, c)``: stay and its legal moves, coldest first (a
+    stable insertion on the keys ``ckey``, stay first among equals), or in a random order,
+    stay last."""
+    n = 1
+    cand[i, 0] = STAY
+    ckey[i, 0] = cost[g, r, c]
+    for d in range(8):
+        if can_move(moves, r, c, d):
+            v = cost[g, r + d_row(d), c + d_col(d)]
+            k = n
+            if wander:
+                x = ti.cast(rng[i], ti.u32)
+                x ^= x << 13
+                x ^= x >> 17
+                x ^= x << 5
+                rng[i] = ti.cast(x, ti.i32)
+                k = ti.cast((x >> 8) % ti.cast(n + 1, ti.u32), ti.i32)  # Fisher-Yates, inside out
+                cand[i, n] = cand[i, k]
+            else:
+                while k > 0:                    # (Taichi's "and" does not short-circuit)
+                    if v < ckey[i, k - 1]:
+                        cand[i, k] = cand[i, k - 1]
+                        ckey[i, k] = ckey[i, k - 1]
+                        k -= 1
+                    else:
+                        break
+                ckey[i, k] = v
+            cand[i, k] = d
+            n += 1
+    if wander:                                  # staying goes last
+        for k in range(n):
+            if cand[i, k] == STAY:
+                cand[i, k] = cand[i, n - 1]
+                cand[i, n - 1] = STAY
+    ncand[i] = n
+
+
+@ti.func
+def _degree(moves: ti.template(), v, w):
+    bits = ti.cast(moves[v // w, v % w], ti.i32)
+    n = 0
+    for d in range(8):
+        n += (bits >> d) & 1
+    return n
+
+
+@ti.func
+def _dist(cost: ti.template(), g, v, w):
+    return cost[g, v // w, v % w]
+
+
+@ti.func
+def _corridor_next(moves: ti.template(), occ: ti.template(), goal: ti.template(), vp, vq, w):
+    """From ``vq`` (entered from ``vp``): its neighbours that could make room, less the way
+    back and dead ends a robot holds as its goal (LaCAM3's count), and one of them."""
+    n = 0
+    nxt = -1
+    r, c = vq // w, vq % w
+    for d in range(8):
+        if can_move(moves, r, c, d):
+            u = _target(vq, d, w)
+            a = occ[u]
+            held = False                          # a dead end that a robot holds as its goal
+            if a >= 0:                            # (Taichi's "and" does not short-circuit)
+                if goal[a] == u:
+                    held = _degree(moves, u, w) == 1
+            if u != vp and not held:
+                n += 1
+                nxt = u
+    return n, nxt
+
+
+@ti.func
+def _swap_required(cost: ti.template(), moves: ti.template(), occ: ti.template(),
+                   goal: ti.template(), gid: ti.template(), pusher, puller, vp0, vq0, w):
+    """Whether ``pusher`` (on ``vp0``) and ``puller`` (on ``vq0``) face each other in a
+    corridor that neither can leave by going on: Okumura's swap test (LaCAM3), with each
+    robot's field for its distances."""
+    gp, gq = gid[pusher], gid[puller]
+    vp, vq = vp0, vq0
+    hops = 0
+    while _dist(cost, gp, vq, w) < _dist(cost, gp, vp, w) and hops < CORRIDOR:
+        n, nxt = _corridor_next(moves, occ, goal, vp, vq, w)
+        hops += 1
+        if n >= 2:                                    # room to pass each other here
+            hops = CORRIDOR + 1
+        elif n <= 0:
+            hops = CORRIDOR
+        else:
+            vp, vq = vq, nxt
+    ok = False
+    if hops <= CORRIDOR:
+        ok = _dist(cost, gq, vp, w) < _dist(cost, gq, vq, w) and (
+            vp == goal[pusher] or _dist(cost, gp, vq, w) < _dist(cost, gp, vp, w))
+    return ok
+
+
+@ti.func
+def _swap_possible(moves: ti.template(), occ: ti.template(), goal: ti.template(), vp0, vq0, w):
+    """Whether walking on from ``vq0`` (away from ``vp0``) reaches room to pass."""
+    vp, vq = vp0, vq0
+    hops = 0
+    ok = False
+    while vq != vp0 and hops < CORRIDOR:
+        n, nxt = _corridor_next(moves, occ, goal, vp, vq, w)
+        hops += 1
+        if n >= 2:
+            ok = True
+            hops = CORRIDOR
+        elif n <= 0:
+            hops = CORRIDOR
+        else:
+            vp, vq = vq, nxt
+    return ok
+
+
+@ti.kernel
+def _rank_all(cost: nd3, moves: nd2, gid: nd1, goal: nd1, pos: nd1, occ: nd1, cand: nd2,
+              ckey: nd2, ncand: nd1, partner: nd1, rng: nd1, idle: nd1, stalled: ti.i32):
+    """Every robot's candidates for this step, in parallel.  A robot that must swap places
+    with a neighbour in a corridor reverses them, to back away and pull the other after it
+    until there is room to pass (Okumura's swap, LaCAM3); ``partner`` is that neighbour
+    (plus ``n`` where the swap is off once the neighbour has decided)."""
+    w = moves.shape[1]
+    for i in range(pos.shape[0]):
+        p = pos[i]
+        wander = stalled != 0 and idle[i] >= STALL and p != goal[i]
+        _rank(cost, moves, rng, cand, ckey, ncand, gid[i], p // w, p % w, i, wander)
+        best = cand[i, 0]
+        partner[i] = -1
+        v = _target(p, best, w)
+        room = 2
+        if best != STAY and not wander:
+            room, _u = _corridor_next(moves, occ, goal, p, v, w)
+        if room < 2:                    # else both tests fail at once: room to pass at v
+            j = occ[v]
+            if j >= 0:
+                if _swap_required(cost, moves, occ, goal, gid, i, j, p, v, w):
+                    if _swap_possible(moves, occ, goal, v, p, w):
+                        partner[i] = j + pos.shape[0]   # only while j is undecided
+            if partner[i] < 0:
+                for d in range(8):
+                    if partner[i] < 0 and can_move(moves, p // w, p % w, d):
+                        u = _target(p, d, w)
+                        k = occ[u]
+                        if k >= 0 and u != v:
+                            if _swap_required(cost, moves, occ, goal, gid, k, i, p, v, w):
+                                if _swap_possible(moves, occ, goal, v, p, w):
+                                    partner[i] = k
+            if partner[i] >= 0:
+                m = ncand[i]
+                for k in range(m // 2):
+                    x = cand[i, k]
+                    cand[i, k] = cand[i, m - 1 - k]
+                    cand[i, m - 1 - k] = x
+
+
+@ti.func
+def _free_to_enter(pos: ti.template(), occ: ti.template(), onext: ti.template(),
+                   bnext: ti.template(), nxt: ti.template(), i, d, u, stamp, w):
+    """Whether robot ``i`` may take ``u`` (direction ``d``): no robot holds it next, it
+    would swap with none, and a diagonal crosses no other diagonal."""
+    ok = onext[u] != stamp
+    j = occ[u]
+    if j >= 0 and j != i:                 # (Taichi's "and" does not short-circuit)
+        if nxt[j] == pos[i]:
+            ok = False
+    if d != STAY and d % 2 == 1:
+        if bnext[_block(pos[i], d, w)] == stamp:
+            ok = False
+    return ok
+
+
+@ti.kernel
+def _pibt(moves: nd2, pos: nd1, occ: nd1, onext: nd1, bnext: nd1, nxt: nd1, cand: nd2,
+          ncand: nd1, tried: nd1, partner: nd1, stack: nd1, order: nd1, level: nd1, who: nd1,
+          hist: nd1, stamp: ti.i32):
+    """PIBT on the ranked candidates, one robot after another in priority order (most steps
+    since its goal first, ties by rank): a robot takes its best candidate that no robot
+    holds next and that makes no swap; a robot on it is pushed (it must move, recursively,
+    with an explicit stack) and, failing that, the next candidate is tried.  A robot that
+    backs away for a swap pulls its partner into its cell."""
+    w = moves.shape[1]
+    n = pos.shape[0]
+    top_level = hist.shape[0] - 1
+    ti.loop_config(serialize=True)
+    for k in range(top_level + 1):
+        hist[k] = 0
+    ti.loop_config(serialize=True)
+    for i in range(n):
+        nxt[i] = -1
+        hist[top_level - ti.min(level[i], top_level)] += 1
+    ti.loop_config(serialize=True)
+    for k in range(1, top_level + 1):
+        hist[k] += hist[k - 1]
+    ti.loop_config(serialize=True)
+    for k in range(n):                              # counting sort, stable in rank order
+        i = who[n - 1 - k]
+        b = top_level - ti.min(level[i], top_level)
+        hist[b] -= 1
+        order[hist[b]] = i
+    ti.loop_config(serialize=True)
+    for o in range(n):
+        root = order[o]
+        if nxt[root] < 0:
+            top = 0
+            stack[0] = root
+            tried[root] = 0
+            ret = -1                                # -1 fresh, 0 child failed, 1 child moved
+            while top >= 0:
+                i = stack[top]
+                if ret == -1 and partner[i] >= n:   # the one to pass has decided: no swap
+                    if nxt[partner[i] - n] >= 0:
+                        m = ncand[i]
+                        for k in range(m // 2):
+                            x = cand[i, k]
+                            cand[i, k] = cand[i, m - 1 - k]
+                            cand[i, m - 1 - k] = x
+                        partner[i] = -1
+                    else:
+                        partner[i] -= n
+                done = ret == 1
+                pushed_child = False
+                while not done and not pushed_child and tried[i] < ncand[i]:
+                    d = cand[i, tried[i]]
+                    tried[i] += 1
+                    u = pos[i]
+                    if d != STAY:
+                        u = _target(pos[i], d, w)
+                    if _free_to_enter(pos, occ, onext, bnext, nxt, i, d, u, stamp, w):
+                        onext[u] = stamp
+                        nxt[i] = u
+                        if d != STAY and d % 2 == 1:
+                            bnext[_block(pos[i], d, w)] = stamp
+                        j = occ[u]
+                        push = False
+                        if j >= 0 and u != pos[i]:
+                            push = nxt[j] < 0
+                        if push:
+                            top += 1
+                            stack[top] = j
+                            tried[j] = 0
+                            pushed_child = True
+                        else:
+                            done = True
+                if pushed_child:
+                    ret = -1
+                elif done:
+                    q = partner[i]                  # the swap's pull
+                    pull = False
+                    if tried[i] == 1 and q >= 0:
+                        pull = nxt[q] < 0 and onext[pos[i]] != stamp and nxt[i] != pos[q]
+                    if pull:
+                        dq = _direction(pos[q], pos[i], w)
+                        crossed = False
+                        if dq % 2 == 1:
+                            crossed = bnext[_block(pos[q], dq, w)] == stamp
+                        if not crossed:
+                            nxt[q] = pos[i]
+                            onext[pos[i]] = stamp
+                            if dq % 2 == 1:
+                                bnext[_block(pos[q], dq, w)] = stamp
+                    ret = 1
+                    top -= 1
+                else:                               # nothing left: stay, and say so
+                    nxt[i] = pos[i]
+                    onext[pos[i]] = stamp
+                    ret = 0
+                    top -= 1
+                    if top >= 0:                    # free the parent's crossing, if any
+                        p = stack[top]
+                        dl = cand[p, tried[p] - 1]
+                        if dl % 2 == 1 and dl != STAY:
+                            bnext[_block(pos[p], dl, w)] = 0
+
+
+@ti.func
+def _direction(a, b, w):
+    """The direction of the step from cell ``a`` to its neighbour ``b``."""
+    dr = b // w - a // w
+    dc = b % w - a % w
+    d = 0
+    for k in range(8):
+        if d_row(k) == dr and d_col(k) == dc:
+            d = k
+    return d
+
+
+@ti.kernel
+def _move(cost: nd3, moves: nd2, gid: nd1, goal: nd1, pos: nd1, occ: nd1, nxt: nd1, level: nd1,
+          idle: nd1, arrival: nd1, length: nd1, run_cost: nd1, cost_at: nd1, best: nd1,
+          paths: nd2, counts: nd1, step: ti.i32, cap: ti.i32, record: ti.template()):
+    """Every robot to its next cell, in parallel: leave, then enter; arrivals, costs and
+    the progress counters (``counts``: robots on their goals, robots that came closer)."""
+    w = moves.shape[1]
+    for i in range(pos.shape[0]):
+        occ[pos[i]] = -1
+    for i in range(pos.shape[0]):
+        p, q = pos[i], nxt[i]
+        occ[q] = i
+        step_cost = 1.0
+        if q != p:
+            dr, dc = q // w - p // w, q % w - p % w
+            step_cost = ti.select(dr != 0 and dc != 0, ti.sqrt(2.0), 1.0)
+            length[i] += step_cost
+            pos[i] = q
+        run_cost[i] += step_cost
+        if ti.static(record):
+            paths[step + 1, i] = q
+        v = cost[gid[i], q // w, q % w]
+        if q == goal[i]:
+            if arrival[i] < 0:
+                arrival[i] = step + 1
+                cost_at[i] = run_cost[i]
+            level[i] = 0
+            idle[i] = 0
+            best[i] = v
+        else:
+            arrival[i] = -1
+            level[i] = ti.min(level[i] + 1, cap)
+            if p == goal[i]:
+                best[i] = v                     # pushed off its goal: closer counts anew
+            if v < best[i]:
+                best[i] = v
+                idle[i] = 0
+            else:
+                idle[i] += 1
+    ti.loop_config(serialize=True)                 # no contended atomics
+    for i in range(pos.shape[0]):
+        if arrival[i] >= 0:
+            counts[0] += 1
+        elif idle[i] == 0:
+            counts[1] += 1
+
+
+def plan_together(scene, starts, goals, *, controller="descent", fields=None, max_steps=None,
+                  seed=0, patience=None, record_paths=True, memory=None,
+                  **solve_options):
+    """Step every robot toward its own goal, one cell per step, never two on one cell.
+
+    Parameters
+    ----------
+    scene : Scene
+        Its walls (its own goal, if any, is not used).
+    starts, goals : array-like (n, 2) of integer (row, col)
+        Robot ``i`` starts on ``starts[i]`` (distinct free cells) and heads for
+        ``goals[i]`` (free cells; robots that share a goal share its field, but only one
+        can stand on it).
+    controller : {"descent", "lbbc"}
+        See :data:`TEAM_CONTROLLERS`.
+    fields : sequence of SolveResult, optional
+        One per robot, each solved for that robot's goal (default: :func:`.solve_many` over
+        the distinct goals, with ``**solve_options``).
+    max_steps : int >= 1, optional
+        Synchronous steps at most (default ``8 * (H + W)``): then ``status="timeout"``.
+    seed : int in [0, 2^63)
+        The tie-breaking ranks and ``lbbc``'s wander.
+    patience : int >= 1, optional
+        Steps in which no robot comes closer to its goal before the team is ``stuck``
+        (default ``H + W``).
+    record_paths : bool
+        Keep every step: ``4 * n * (max_steps + 1)`` bytes, counted in ``memory``.
+    memory : int, optional
+        Bytes the paths and the fields' descent keys may take together (default 1 GiB).
+
+    Returns
+    -------
+    TeamResult
+    """
+    from ..solvers import solve_many
+
+    if controller not in TEAM_CONTROLLERS:
+        raise LbbcError(f"controller: unknown controller {controller!r}; expected one of "
+                        f"{', '.join(TEAM_CONTROLLERS)}")
+    name = scene.name or "scene"
+    h, w = scene.shape
+    starts = _checked_starts(scene, starts)
+    goals = _checked_starts(scene, goals, key="goals")
+    n, free = len(starts), int(np.count_nonzero(scene.kind != WALL))
+    if n == 0:
+        raise LbbcError(f"{name}: starts: none given; expected at least one robot")
+    if n > free:
+        raise LbbcError(f"{name}: starts: {n} robots on {free} free cells; expected at most {free}")
+    if len(goals) != n:
+        raise LbbcError(f"{name}: goals: expected one per start ({n}), got {len(goals)}")
+    codes = starts[:, 0] * w + starts[:, 1]
+    uniq, first, counts_ = np.unique(codes, return_index=True, return_counts=True)
+    if (counts_ > 1).any():
+        dup = int(np.flatnonzero(codes == uniq[counts_ > 1][0])[1])
+        orig = int(first[counts_ > 1][0])
+        raise LbbcError(f"{name}: starts[{dup}]: {starts[dup].tolist()} repeats starts[{orig}]; "
+                        "expected distinct cells, one robot each")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 1 << 63:
+        raise LbbcError(f"seed: expected an integer in [0, 2^63), got {seed!r}")
+    max_steps = 8 * (h + w) if max_steps is None else _count(max_steps, "max_steps", 1)
+    patience = h + w if patience is None else _count(patience, "patience", 1)
+    memory = PATH_MEMORY if memory is None else _count(memory, "memory", 1)
+    fdt, npdt = backend.float_types()
+    gcodes = goals[:, 0] * w + goals[:, 1]
+    distinct, gid = np.unique(gcodes, return_inverse=True)
+    need = 4 * n * (max_steps + 1) * record_paths + len(distinct) * h * w * npdt().itemsize
+    if need > memory:
+        raise LbbcError(f"memory: {len(distinct)} goal fields and {n} paths of up to "
+                        f"{max_steps + 1} steps take {need / 2**20:.0f} MiB, more than "
+                        f"memory={memory / 2**20:.0f} MiB; expected fewer goals, robots or steps, "
+                        "record_paths=False, or a larger memory")
+    t_start = time.perf_counter()
+    if fields is None:
+        solved = solve_many(scene, [(int(c // w), int(c % w)) for c in distinct], **solve_options)
+    else:
+        fields = list(fields)
+        if len(fields) != n:
+            raise LbbcError(f"fields: expected one per robot ({n}), got {len(fields)}")
+        solved = [fields[int(np.flatnonzero(gid == g)[0])] for g in range(len(distinct))]
+    cost = np.empty((len(distinct), h, w), dtype=npdt)
+    for g, res in enumerate(solved):
+        key = finite_cost(descent_key(*field_values(res)), npdt)
+        if key.shape != scene.shape:
+            raise LbbcError(f"fields[{g}]: expected shape {scene.shape}, got {key.shape}")
+        cost[g] = key
+    fields_seconds = time.perf_counter() - t_start
+    labels = label_regions(scene)
+    reachable = labels[starts[:, 0], starts[:, 1]] == labels[goals[:, 0], goals[:, 1]]
+    # Robots are stepped grouped by goal and by cell (each field's memory stays hot); the
+    # ranks and random states follow the robot, so the order changes no result.
+    order = np.lexsort((codes, gid))
+    inv = np.argsort(order)
+    state = _State(scene, cost, codes[order], gcodes[order], gid[order],
+                   np.random.default_rng(seed).permutation(n)[order],
+                   _seed_states(n, int(seed))[order], max_steps, record_paths, npdt, fdt)
+    home = reachable[order]
+    ti.sync()
+    setup = time.perf_counter() - t_start
+    t0 = time.perf_counter()
+    cap = max_steps
+    patience_left, step, how = patience, 0, "timeout"
+    want = int(reachable.sum())
+    while step < max_steps:
+        state.step(step, cap, controller == "lbbc" and 2 * patience_left <= patience,
+                   record_paths)
+        step += 1
+        at_goal, improved = state.counts.to_numpy()
+        if at_goal == n or (at_goal >= want and _reachable_home(state, home)):
+            how = "done"
+            break
+        patience_left = patience if improved else patience_left - 1
+        if patience_left == 0:
+            how = "stuck"
+            break
+    seconds = time.perf_counter() - t0
+    arrival = state.arrival.to_numpy().astype(np.int64)[inv]
+    cost_at = state.cost_at.to_numpy().astype(np.float64)[inv]
+    run_cost = state.run_cost.to_numpy().astype(np.float64)[inv]
+    status = ["reached" if a >= 0 else "unreachable" if not ok else "timeout" if how == "timeout"
+              else "stuck" for a, ok in zip(arrival, reachable)]
+    paths = np.empty((0, n, 2), dtype=np.int64)
+    if record_paths:
+        flat = state.paths.to_numpy()[:step + 1, inv].astype(np.int64)
+        paths = np.stack([flat // w, flat % w], axis=-1)
+    return TeamResult(paths=paths, status=status, arrival=arrival,
+                      length=state.length.to_numpy().astype(np.float64)[inv],
+                      cost=np.where(arrival >= 0, cost_at, run_cost), steps=step,
+                      conflicts=count_conflicts(paths) if record_paths else None,
+                      starts=starts, goals=goals, seconds=seconds, setup_seconds=setup,
+                      controller=controller, seed=int(seed),
+                      extra={"fields_seconds": fields_seconds, "goals": len(distinct)})
+
+
+def _reachable_home(state, reachable):
+    """Whether every robot that can reach its goal stands on it."""
+    return bool(np.all(state.arrival.to_numpy()[reachable] >= 0))
+
+
+class _State:
+    """The device arrays of one team."""
+
+    def __init__(self, scene, cost, codes, gcodes, gid, rank, rng, max_steps, record, npdt, fdt):
+        h, w = scene.shape
+        n = len(codes)
+
+        def dev(a, dt):
+            return backend.to_device(np.ascontiguousarray(a), dt)
+
+        def zeros(shape, dt, value=0):
+            a = ti.ndarray(dt, shape=shape)
+            a.fill(value)
+            return a
+
+        kind = dev(scene.kind, ti.u8)
+        moves = ti.ndarray(ti.u8, shape=scene.shape)
+        legal_moves(kind, moves)
+        occ = np.full(h * w, -1, dtype=np.int32)
+        occ[codes] = np.arange(n, dtype=np.int32)
+        rank = rank.astype(np.int32)
+        who = np.empty(n, dtype=np.int32)
+        who[rank] = np.arange(n, dtype=np.int32)
+        at_goal = codes == gcodes
+        best = cost.reshape(len(cost), -1)[gid, codes]
+        self.paths = zeros((max_steps + 1 if record else 1, n), ti.i32)
+        if record:
+            self.paths.from_numpy(np.concatenate([codes[None].astype(np.int32),
+                                                  np.zeros((max_steps, n), np.int32)]))
+        self.arrival = dev(np.where(at_goal, 0, -1).astype(np.int32), ti.i32)
+        self.length = zeros(n, fdt)
+        self.run_cost = zeros(n, fdt)
+        self.cost_at = zeros(n, fdt)
+        self.counts = zeros(2, ti.i32)
+        self.cost, self.moves = dev(cost, fdt), moves
+        self.gid, self.goal = dev(gid.astype(np.int32), ti.i32), dev(gcodes.astype(np.int32), ti.i32)
+        self.pos, self.occ = dev(codes.astype(np.int32), ti.i32), dev(occ, ti.i32)
+        self.onext, self.bnext = zeros(h * w, ti.i32), zeros(h * w, ti.i32)
+        self.cand, self.ckey = zeros((n, 9), ti.i32), zeros((n, 9), fdt)
+        (self.ncand, self.tried, self.partner, self.nxt, self.stack, self.order, self.level,
+         self.idle) = (zeros(n, ti.i32) for _ in range(8))
+        self.hist = zeros(max_steps + 2, ti.i32)
+        self.rank, self.who = dev(rank, ti.i32), dev(who, ti.i32)
+        self.rng = dev(rng, ti.i32)
+        self.best = dev(best.astype(npdt), fdt)
+
+    def step(self, step, cap, wander, record):
+        """One synchronous step: rank (parallel), PIBT (serial), move (parallel)."""
+        self.counts.fill(0)
+        _rank_all(self.cost, self.moves, self.gid, self.goal, self.pos, self.occ, self.cand,
+                  self.ckey, self.ncand, self.partner, self.rng, self.idle, int(wander))
+        _pibt(self.moves, self.pos, self.occ, self.onext, self.bnext, self.nxt, self.cand,
+              self.ncand, self.tried, self.partner, self.stack, self.order, self.level,
+              self.who, self.hist, step + 1)
+        _move(self.cost, self.moves, self.gid, self.goal, self.pos, self.occ, self.nxt,
+              self.level, self.idle, self.arrival, self.length, self.run_cost, self.cost_at,
+              self.best, self.paths, self.counts, step, cap, record)

@@ -1,0 +1,184 @@
+"""Robots that see each other: the independent conflict check on hand-made paths, zero
+conflicts and legal moves on every shared MAPF map, corridors, a lone robot against
+``plan``, bad input."""
+
+import json
+
+import numpy as np
+import pytest
+from conftest import MAPS
+
+import lbbc_taichi as lt
+from lbbc_taichi import WALL, LbbcError, Scene, load_scenarios, load_scene
+from lbbc_taichi.agents import illegal_moves, octile_length, team_conflicts
+from lbbc_taichi.cli import main
+
+
+def ascii_scene(rows):
+    kind = np.array([[WALL if ch == "#" else 0 for ch in row] for row in rows], dtype=np.uint8)
+    return Scene(kind, np.where(kind == WALL, 1.0, 0.0), name="ascii")
+
+
+def synchronous(*robots):
+    """``(T+1, n, 2)`` from each robot's list of cells (all of one length)."""
+    return np.stack([np.asarray(r) for r in robots], axis=1)
+
+
+def test_the_checker_finds_hand_made_conflicts_and_nothing_else():
+    vertex = synchronous([(0, 0), (0, 1)], [(0, 2), (0, 1)])
+    swap = synchronous([(0, 0), (0, 1)], [(0, 1), (0, 0)])
+    cross = synchronous([(0, 0), (1, 1)], [(0, 1), (1, 0)])
+    assert team_conflicts(vertex) == {"vertex": [(1, 0, 1)], "swap": [], "cross": []}
+    assert team_conflicts(swap) == {"vertex": [], "swap": [(0, 0, 1)], "cross": []}
+    assert team_conflicts(cross) == {"vertex": [], "swap": [], "cross": [(0, 0, 1)]}
+    three = synchronous([(0, 0), (1, 1)], [(2, 2), (1, 1)], [(1, 0), (1, 1)])
+    assert len(team_conflicts(three)["vertex"]) == 2
+    # following into a cell left in the same step, parallel diagonals, a rotation of three
+    fine = [synchronous([(0, 0), (0, 1)], [(0, 1), (0, 2)]),
+            synchronous([(0, 0), (1, 1)], [(0, 1), (1, 2)]),
+            synchronous([(0, 0), (0, 1)], [(0, 1), (1, 1)], [(1, 1), (0, 0)]),
+            synchronous([(3, 3), (3, 3), (3, 4)], [(5, 5), (4, 4), (3, 3)])]
+    for paths in fine:
+        assert not any(team_conflicts(paths).values()), paths.tolist()
+
+
+def test_the_checker_finds_illegal_moves():
+    scene = ascii_scene(["...", ".#.", "..."])
+    assert illegal_moves(scene, synchronous([(0, 0), (0, 1), (0, 2)])) == []
+    assert illegal_moves(scene, synchronous([(0, 0), (0, 2)])) == [
+        (0, 0, "a jump of more than one cell")]
+    assert illegal_moves(scene, synchronous([(0, 1), (1, 1)])) == [(1, 0, "on a wall")]
+    assert illegal_moves(scene, synchronous([(0, 0), (-1, 0)])) == [(1, 0, "outside the grid")]
+    assert illegal_moves(scene, synchronous([(0, 1), (1, 2)])) == [
+        (0, 0, "a diagonal that cuts a wall's corner")]
+
+
+def check_team(scene, r, starts, goals):
+    """Everything a TeamResult says, recomputed from its paths."""
+    p = r.paths
+    n = len(starts)
+    assert p.shape == (r.steps + 1, n, 2)
+    assert (p[0] == np.asarray(starts)).all()
+    assert not any(team_conflicts(p).values())
+    assert r.conflicts == {"vertex": 0, "swap": 0, "cross": 0}
+    assert illegal_moves(scene, p) == []
+    at_goal = (p == np.asarray(goals)[None]).all(axis=2)          # (T+1, n)
+    for i in range(n):
+        assert (r.status[i] == "reached") == bool(at_goal[-1, i])
+        if r.status[i] == "reached":
+            a = int(r.arrival[i])
+            assert at_goal[a:, i].all() and (a == 0 or not at_goal[a - 1, i])
+            steps = np.abs(np.diff(p[:a + 1, i], axis=0)).sum(axis=1)   # 0 wait, 1, 2 diagonal
+            assert r.cost[i] == pytest.approx(np.where(steps == 2, np.sqrt(2), 1.0).sum())
+        moved = p[:, i][np.r_[True, np.abs(np.diff(p[:, i], axis=0)).sum(axis=1) > 0]]
+        assert r.length[i] == pytest.approx(octile_length(moved))          # waits are free
+    assert r.sum_of_costs == pytest.approx(r.cost.sum())
+
+
+@pytest.mark.parametrize("name", ["random", "warehouse", "maze"])
+def test_a_hundred_robots_on_every_shared_mapf_map(name):
+    m, s = MAPS[name]
+    scene = load_scene(m)
+    team = load_scenarios(s)[:100]
+    starts, goals = [q.start for q in team], [q.goal for q in team]
+    r = lt.plan_together(scene, starts, goals)
+    check_team(scene, r, starts, goals)
+    assert r.reached.mean() >= 0.95                       # every one of them, on this code
+    assert r.success == all(r.reached) and r.makespan <= r.steps
+    assert r.sum_of_costs >= sum(q.optimal_length for q in team) - 1e-9
+
+
+def test_head_on_in_a_corridor_one_backs_into_the_pocket():
+    scene = ascii_scene(["#####.####",
+                         ".........."])
+    starts, goals = [(1, 0), (1, 9)], [(1, 9), (1, 0)]
+    r = lt.plan_together(scene, starts, goals)
+    check_team(scene, r, starts, goals)
+    assert r.success
+    assert any(tuple(c) == (0, 5) for c in r.paths[:, :, :].reshape(-1, 2))   # the pocket
+
+
+def test_a_deadlock_ends_stuck_before_max_steps():
+    scene = ascii_scene(["......"])                       # no room to pass
+    starts, goals = [(0, 0), (0, 5)], [(0, 5), (0, 0)]
+    r = lt.plan_together(scene, starts, goals, max_steps=500, patience=20)
+    check_team(scene, r, starts, goals)
+    assert r.status == ["stuck", "stuck"] and r.steps < 500
+
+
+def test_one_robot_alone_walks_as_plan_descends():
+    m, s = MAPS["random"]
+    scene = load_scene(m)
+    for q in load_scenarios(s)[:5]:
+        field = lt.solve(scene.with_goal(q.goal))
+        alone = lt.plan(scene.with_goal(q.goal), field, starts=[q.start], controller="descent")
+        r = lt.plan_together(scene, [q.start], [q.goal], fields=[field])
+        assert r.status == alone.status == ["reached"]
+        a = int(r.arrival[0])
+        assert (r.paths[:a + 1, 0] == alone.paths[0]).all()
+        assert r.length[0] == pytest.approx(alone.lengths[0])
+
+
+def test_same_seed_same_paths_and_a_shared_goal_and_an_unreachable_one():
+    scene = ascii_scene(["....#...",
+                         "....#...",
+                         "....#..."])
+    starts = [(0, 0), (2, 0), (1, 1), (0, 6)]
+    goals = [(1, 3), (1, 3), (0, 2), (2, 0)]                 # two share one goal; one is walled off
+    a = lt.plan_together(scene, starts, goals, seed=3)
+    b = lt.plan_together(scene, starts, goals, seed=3)
+    assert (a.paths == b.paths).all() and a.status == b.status
+    check_team(scene, a, starts, goals)
+    assert a.status[3] == "unreachable" and a.status[2] == "reached"
+    assert sorted(a.status[:2]) in (["reached", "stuck"], ["reached", "timeout"])
+
+
+@pytest.mark.parametrize("starts, goals, match", [
+    ([(0, 0), (0, 0)], [(0, 1), (0, 2)], r"starts\[1\]: \[0, 0\] repeats starts\[0\]"),
+    ([(1, 1)], [(0, 1)], r"starts\[0\]: \[1, 1\] is on a wall"),
+    ([(0, 0)], [(1, 1)], r"goals\[0\]: \[1, 1\] is on a wall"),
+    ([(0, 0), (0, 1)], [(0, 2)], r"goals: expected one per start \(2\), got 1"),
+    ([(0, 0)] * 9, [(0, 1)] * 9, r"9 robots on 8 free cells; expected at most 8"),
+    ([(0, 9)], [(0, 1)], r"starts\[0\]: \[0, 9\] is outside the 3x3 grid"),
+    ([], [], r"starts: none given"),
+])
+def test_bad_teams_are_one_line_errors(starts, goals, match):
+    scene = ascii_scene(["...", ".#.", "..."])
+    with pytest.raises(LbbcError, match=match) as e:
+        lt.plan_together(scene, starts, goals)
+    assert "\n" not in str(e.value)
+
+
+@pytest.mark.parametrize("option, match", [
+    ({"controller": "astar"}, "unknown controller"), ({"seed": -1}, "seed"),
+    ({"max_steps": 0}, "max_steps"), ({"patience": 0}, "patience"),
+    ({"memory": 10}, "more than memory"), ({"fields": []}, "one per robot"),
+    ({"omega": 3.0}, "omega"),
+])
+def test_bad_options_are_one_line_errors(option, match):
+    scene = ascii_scene(["...", "...", "..."])
+    with pytest.raises(LbbcError, match=match) as e:
+        lt.plan_together(scene, [(0, 0)], [(2, 2)], **option)
+    assert "\n" not in str(e.value)
+
+
+def test_cli_team_json_gif_and_bad_input(tmp_path, capsys):
+    m, s = MAPS["random"]
+    gif = tmp_path / "team.gif"
+    assert main(["team", str(m), str(s), "--agents", "20", "--json", "--gif", str(gif)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["summary"]["robots"] == 20 and out["summary"]["conflicts"]["vertex"] == 0
+    assert out["summary"]["lower_bound"] == pytest.approx(
+        sum(q.optimal_length for q in load_scenarios(s)[:20]))
+    assert gif.read_bytes()[:3] == b"GIF"
+    other = MAPS["warehouse"][1]
+    for argv, match in [(["--agents", "100000"], "expected at most"),
+                        (["--agents", "0"], "expected an integer >= 1"),
+                        (["--agents", "5", "--gif", str(tmp_path / "x.png")], "ending in .gif"),
+                        (["--agents", "5", "--max-steps", "-4"], "expected an integer >= 1")]:
+        assert main(["team", str(m), str(s), *argv]) == 2
+        err = capsys.readouterr().err.strip()
+        assert "\n" not in err and match in err, err
+    assert main(["team", str(m), str(other), "--agents", "5"]) == 2
+    assert "expected 32x32" in capsys.readouterr().err
+    assert not (tmp_path / "x.png").exists()
