@@ -137,8 +137,8 @@ def representation(args):
 
 def add_method_arg(p):
     p.add_argument("--method", default=None,
-                   help="direct, jacobi, gs, sor, egsor or 4egsor (default: direct for the log "
-                        "field, 4egsor for the temperature and the complement)")
+                   help="direct, jacobi, gs, sor, egsor, 4egsor, mg or mgcg (default: direct "
+                        "for the log field, 4egsor for the temperature and the complement)")
 
 
 def add_quiet_arg(p):

@@ -1,0 +1,116 @@
+"""Robots that see each other, on the MAPF benchmark maps: success, makespan, sum of costs
+against the lower bound, seconds, conflicts; and robot-steps per second for a big team.
+
+    python bench/team.py [--repeats 3] [--big 100000] [--big-steps 200] [--out bench/results]
+
+Teams are the first N queries of each map's ``.scen`` (N = 50, 100, 200, 400 on
+random-32-32-20 and warehouse, 100 and 400 on maze-128), run with both controllers,
+round-robin: every repeat runs every case once.  Seconds are ``TeamResult.seconds``
+(stepping; the fields' direct solves and set-up apart), medians of the repeats; the plans
+themselves do not change between repeats (same seed).  The lower bound is the sum of the
+``.scen`` optimal lengths.  Conflicts are counted by :mod:`lbbc_taichi.agents.conflicts`.
+The big team: ``--big`` robots on distinct random free cells of random512-20-0, heading for
+64 shared goals, ``--big-steps`` steps without recorded paths.  Writes team.md and team.json.
+"""
+
+import argparse
+import json
+import statistics
+import sys
+from pathlib import Path
+
+import numpy as np
+
+import lbbc_taichi as lt
+from lbbc_taichi.files import write_text
+
+ROOT = Path(__file__).resolve().parent.parent
+DATA = ROOT / "tests" / "data" / "movingai"
+CASES = [("random-32-32-20", "random-32-32-20-random-1.scen", (50, 100, 200, 400)),
+         ("warehouse-10-20-10-2-1", "warehouse-10-20-10-2-1-even-3.scen", (50, 100, 200, 400)),
+         ("maze-128-128-10", "maze-128-128-10-even-2.scen", (100, 400))]
+CONTROLLERS = ("descent", "lbbc")
+
+
+def run_case(scene, team, controller):
+    r = lt.plan_together(scene, [q.start for q in team], [q.goal for q in team],
+                         controller=controller)
+    bound = sum(q.optimal_length for q in team)
+    return {"reached_percent": 100.0 * r.reached.mean(), "success": r.success,
+            "makespan": r.makespan, "soc_ratio": r.sum_of_costs / bound,
+            "conflicts": sum(r.conflicts.values()), "steps": r.steps,
+            "seconds": r.seconds, "setup_seconds": r.setup_seconds,
+            "status": {s: r.status.count(s) for s in sorted(set(r.status))}}
+
+
+def big_team(n, steps):
+    scene = lt.load_scene(DATA / "random512-20-0.map")
+    cells = np.unique(np.asarray(lt.random_free_cells(scene, 2 * n, seed=1)), axis=0)
+    np.random.default_rng(0).shuffle(cells)
+    goals = cells[n:n + 64][np.arange(n) % 64]
+    r = lt.plan_together(scene, cells[:n], goals, record_paths=False, max_steps=steps,
+                         patience=steps)
+    return {"robots": n, "goals": 64, "steps": r.steps, "seconds": r.seconds,
+            "setup_seconds": r.setup_seconds, "robot_steps_per_second": r.robot_steps_per_second,
+            "reached": int(r.reached.sum())}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--big", type=int, default=100_000)
+    ap.add_argument("--big-steps", type=int, default=200)
+    ap.add_argument("--out", default=str(ROOT / "bench" / "results"))
+    a = ap.parse_args(argv)
+    lt.init("cpu")
+    maps = {name: (lt.load_scene(DATA / f"{name}.map"), lt.load_scenarios(DATA / scen))
+            for name, scen, _ in CASES}
+    keys = [(name, n, c) for name, _, ns in CASES for n in ns for c in CONTROLLERS]
+    runs = {k: [] for k in keys}
+    for _ in range(a.repeats):
+        for name, n, c in keys:
+            scene, queries = maps[name]
+            runs[(name, n, c)].append(run_case(scene, queries[:n], c))
+            print(name, n, c, json.dumps(runs[(name, n, c)][-1]), file=sys.stderr, flush=True)
+    rows = []
+    for k, v in runs.items():
+        row = dict(v[-1])
+        row["seconds"] = statistics.median(x["seconds"] for x in v)
+        row["setup_seconds"] = statistics.median(x["setup_seconds"] for x in v)
+        rows.append({"map": k[0], "robots": k[1], "controller": k[2]} | row)
+    big = [big_team(a.big, a.big_steps) for _ in range(a.repeats)]
+    big_row = dict(big[-1])
+    big_row["seconds"] = statistics.median(b["seconds"] for b in big)
+    big_row["robot_steps_per_second"] = statistics.median(b["robot_steps_per_second"] for b in big)
+    write_text(Path(a.out) / "team.json", json.dumps({"teams": rows, "big": big_row}, indent=1))
+    text = markdown(rows, big_row, a)
+    write_text(Path(a.out) / "team.md", text)
+    print(text)
+
+
+def markdown(rows, big, a):
+    lines = ["# Robots that see each other (cpu, 2 cores)", "",
+             f"`python bench/team.py --repeats {a.repeats} --big {a.big} --big-steps "
+             f"{a.big_steps}`.  Teams: the first N queries of each `.scen`; SoC / LB: the sum "
+             "of costs (1 per wait or orthogonal move, sqrt 2 per diagonal, up to each robot's "
+             "last arrival) over the sum of the `.scen` optimal lengths; conflicts from the "
+             "independent check (vertex + swap + crossing diagonals); seconds: stepping, "
+             "median of the repeats (set-up: the direct solves of the fields and the device "
+             "arrays).", "",
+             "| map | robots | controller | reached % | makespan | SoC / LB | conflicts | "
+             "stepping s | set-up s | end |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        end = ", ".join(f"{k} {v}" for k, v in r["status"].items())
+        lines.append(f"| {r['map']} | {r['robots']} | {r['controller']} | "
+                     f"{r['reached_percent']:.1f} | {r['makespan']} | {r['soc_ratio']:.3f} | "
+                     f"{r['conflicts']} | {r['seconds']:.3f} | {r['setup_seconds']:.3f} | {end} |")
+    lines += ["", f"Big team: {big['robots']:,} robots on random512-20-0, {big['goals']} shared "
+              f"goals, {big['steps']} steps without recorded paths: {big['seconds']:.2f} s "
+              f"stepping, **{big['robot_steps_per_second']:.3g} robot-steps/s** (median of "
+              f"{a.repeats}; set-up {big['setup_seconds']:.2f} s).", ""]
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    main()
