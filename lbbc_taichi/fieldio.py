@@ -36,7 +36,8 @@ def load_field(path, scene=None):
     except FileNotFoundError:
         raise LbbcError(f"{path}: no such file; expected a field saved by 'lbbc solve --save'") from None
     except (OSError, ValueError, KeyError, json.JSONDecodeError) as e:
-        raise LbbcError(f"{path}: not a saved field ({str(e).splitlines()[0] if str(e) else type(e).__name__}); "
+        why = "not an .npz archive" if "pickle" in str(e) else (str(e).splitlines()[0][:100] or type(e).__name__)
+        raise LbbcError(f"{path}: not a saved field ({why}); "
                         "expected an .npz from 'lbbc solve --save'") from None
     if u.shape != kind.shape or u.dtype != np.float64:
         raise LbbcError(f"{path}: u: expected a float64 array of the scene's shape {kind.shape}")
