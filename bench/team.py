@@ -38,7 +38,7 @@ def run_case(scene, team, controller):
     bound = sum(q.optimal_length for q in team)
     return {"reached_percent": 100.0 * r.reached.mean(), "success": r.success,
             "makespan": r.makespan, "soc_ratio": r.sum_of_costs / bound,
-            "conflicts": sum(r.conflicts.values()), "steps": r.steps,
+            "conflicts": r.total_conflicts, "steps": r.steps,
             "seconds": r.seconds, "setup_seconds": r.setup_seconds,
             "status": {s: r.status.count(s) for s in sorted(set(r.status))}}
 

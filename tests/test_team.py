@@ -153,7 +153,7 @@ def test_bad_teams_are_one_line_errors(starts, goals, match):
     ({"controller": "astar"}, "unknown controller"), ({"seed": -1}, "seed"),
     ({"max_steps": 0}, "max_steps"), ({"patience": 0}, "patience"),
     ({"memory": 10}, "more than memory"), ({"fields": []}, "one per robot"),
-    ({"omega": 3.0}, "omega"),
+    ({"omega": 3.0}, "omega"), ({"fields": [None], "tol": 1e-3}, "beside fields="),
 ])
 def test_bad_options_are_one_line_errors(option, match):
     scene = ascii_scene(["...", "...", "..."])

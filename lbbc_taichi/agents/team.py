@@ -29,7 +29,7 @@ closer to its goal for half of ``patience`` steps, each robot that has not come 
 """
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import taichi as ti
@@ -93,7 +93,6 @@ class TeamResult:
     setup_seconds: float
     controller: str
     seed: int
-    extra: dict = field(default_factory=dict)
 
     @property
     def success(self):
@@ -117,10 +116,12 @@ class TeamResult:
 
     @property
     def total_conflicts(self):
+        """Conflicts of every kind together (``None`` when paths were not recorded)."""
         return None if self.conflicts is None else sum(self.conflicts.values())
 
     @property
     def robot_steps_per_second(self):
+        """Robots times steps, per second of stepping."""
         return len(self.status) * self.steps / self.seconds if self.seconds > 0 else float("nan")
 
     def summary(self):
@@ -557,6 +558,9 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
     if fields is None:
         solved = solve_many(scene, [(int(c // w), int(c % w)) for c in distinct], **solve_options)
     else:
+        if solve_options:
+            raise LbbcError(f"{sorted(solve_options)[0]}: a solve option beside fields=; "
+                            "expected one or the other")
         fields = list(fields)
         if len(fields) != n:
             raise LbbcError(f"fields: expected one per robot ({n}), got {len(fields)}")
@@ -567,7 +571,6 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
         if key.shape != scene.shape:
             raise LbbcError(f"fields[{g}]: expected shape {scene.shape}, got {key.shape}")
         cost[g] = key
-    fields_seconds = time.perf_counter() - t_start
     labels = label_regions(scene)
     reachable = labels[starts[:, 0], starts[:, 1]] == labels[goals[:, 0], goals[:, 1]]
     # Robots are stepped grouped by goal and by cell (each field's memory stays hot); the
@@ -611,8 +614,7 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
                       cost=np.where(arrival >= 0, cost_at, run_cost), steps=step,
                       conflicts=count_conflicts(paths) if record_paths else None,
                       starts=starts, goals=goals, seconds=seconds, setup_seconds=setup,
-                      controller=controller, seed=int(seed),
-                      extra={"fields_seconds": fields_seconds, "goals": len(distinct)})
+                      controller=controller, seed=int(seed))
 
 
 def _reachable_home(state, reachable):

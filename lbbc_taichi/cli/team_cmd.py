@@ -57,7 +57,7 @@ def run(args):
             f"their goals), makespan {r.makespan}, sum of costs {r.sum_of_costs:.1f} = "
             + (f"{r.sum_of_costs / bound:.3f} x the lower bound {bound:.1f}" if bound else
                "n/a x the lower bound 0")
-            + f", conflicts {sum(c.values())} (vertex {c['vertex']}, swap {c['swap']}, cross "
+            + f", conflicts {r.total_conflicts} (vertex {c['vertex']}, swap {c['swap']}, cross "
             f"{c['cross']}); {r.seconds:.2f} s stepping, {r.setup_seconds:.2f} s set-up"
             + (f"\nAnimation in {args.gif}" if args.gif else ""))
     emit(args, {"summary": summary, "robots": rows}, text)
