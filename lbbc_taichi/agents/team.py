@@ -265,12 +265,15 @@ def _swap_possible(moves: ti.template(), occ: ti.template(), goal: ti.template()
 
 
 @ti.kernel
-def _rank_all(cost: nd3, moves: nd2, gid: nd1, goal: nd1, pos: nd1, occ: nd1, cand: nd2,
-              ckey: nd2, ncand: nd1, partner: nd1, rng: nd1, idle: nd1, stalled: ti.i32):
+def _rank_all(cost: nd3, moves: nd2, roomy: nd2, gid: nd1, goal: nd1, pos: nd1, occ: nd1,
+              cand: nd2, ckey: nd2, ncand: nd1, partner: nd1, rng: nd1, idle: nd1,
+              stalled: ti.i32):
     """Every robot's candidates for this step, in parallel.  A robot that must swap places
     with a neighbour in a corridor reverses them, to back away and pull the other after it
     until there is room to pass (Okumura's swap, LaCAM3); ``partner`` is that neighbour
-    (plus ``n`` where the swap is off once the neighbour has decided)."""
+    (plus ``n`` where the swap is off once the neighbour has decided).  ``roomy``: each
+    cell's neighbours that are no dead end; three or more leave room to pass whoever
+    stands where, so the walk is skipped."""
     w = moves.shape[1]
     for i in range(pos.shape[0]):
         p = pos[i]
@@ -281,7 +284,8 @@ def _rank_all(cost: nd3, moves: nd2, gid: nd1, goal: nd1, pos: nd1, occ: nd1, ca
         v = _target(p, best, w)
         room = 2
         if best != STAY and not wander:
-            room, _u = _corridor_next(moves, occ, goal, p, v, w)
+            if roomy[v // w, v % w] < 3:
+                room, _u = _corridor_next(moves, occ, goal, p, v, w)
         if room < 2:                    # else both tests fail at once: room to pass at v
             j = occ[v]
             if j >= 0:
@@ -622,6 +626,18 @@ def _reachable_home(state, reachable):
     return bool(np.all(state.arrival.to_numpy()[reachable] >= 0))
 
 
+def _roomy(moves):
+    """Per cell, its legal neighbours that are not dead ends (two or more legal moves)."""
+    bits = moves.astype(np.int32)
+    degree = sum((bits >> d) & 1 for d in range(8))
+    h, w = moves.shape
+    out = np.zeros((h, w), dtype=np.uint8)
+    pad = np.pad(degree, 1)
+    for d, (dr, dc) in enumerate([(-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1)]):
+        out += (((bits >> d) & 1) * (pad[1 + dr:1 + dr + h, 1 + dc:1 + dc + w] >= 2)).astype(np.uint8)
+    return out
+
+
 class _State:
     """The device arrays of one team."""
 
@@ -657,6 +673,7 @@ class _State:
         self.cost_at = zeros(n, fdt)
         self.counts = zeros(2, ti.i32)
         self.cost, self.moves = dev(cost, fdt), moves
+        self.roomy = dev(_roomy(moves.to_numpy()), ti.u8)
         self.gid, self.goal = dev(gid.astype(np.int32), ti.i32), dev(gcodes.astype(np.int32), ti.i32)
         self.pos, self.occ = dev(codes.astype(np.int32), ti.i32), dev(occ, ti.i32)
         self.onext, self.bnext = zeros(h * w, ti.i32), zeros(h * w, ti.i32)
@@ -671,7 +688,7 @@ class _State:
     def step(self, step, cap, wander, record):
         """One synchronous step: rank (parallel), PIBT (serial), move (parallel)."""
         self.counts.fill(0)
-        _rank_all(self.cost, self.moves, self.gid, self.goal, self.pos, self.occ, self.cand,
+        _rank_all(self.cost, self.moves, self.roomy, self.gid, self.goal, self.pos, self.occ, self.cand,
                   self.ckey, self.ncand, self.partner, self.rng, self.idle, int(wander))
         _pibt(self.moves, self.pos, self.occ, self.onext, self.bnext, self.nxt, self.cand,
               self.ncand, self.tried, self.partner, self.stack, self.order, self.level,
