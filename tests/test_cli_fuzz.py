@@ -20,7 +20,7 @@ PARSER = build_parser()
 SUB = next(a for a in PARSER._actions if isinstance(a, argparse._SubParsersAction))
 #: Weights: commands that do real work when their options happen to be valid come rarely.
 COMMANDS = ["solve"] * 4 + ["plan"] * 4 + ["run"] * 2 + ["scenarios"] * 3 + ["valid"] * 3 + \
-           ["scan"] * 2 + ["scene"] * 2 + ["backends", "bench", "demo"]
+           ["scan"] * 2 + ["scene"] * 2 + ["team"] * 2 + ["backends", "bench", "demo", "suite"]
 NUMBERS = ["-1", "0", "1", "2", "3", "5", "16", "33", "1.5", "1.9", "2.5", "-0.5", "1e-8", "nan",
            "inf", "1e400", str(2**64), "abc", "", "1:2", "9:3", "0:40", "1.80:1.98:0.01"]
 WORDS = ["log", "temperature", "complement", "polar", "direct", "sor", "4egsor", "jacobi", "gs",
@@ -52,6 +52,12 @@ def _argv(draw, tmp):
         argv.append(draw(st.sampled_from(files)))
     elif command == "scene":
         argv += [draw(st.sampled_from(["show", "show", "draw"])), draw(st.sampled_from(files))]
+    elif command == "team":
+        argv += [draw(st.sampled_from([str(MAPS["random"][0]), str(MAPS["random"][0]), files[5]])),
+                 draw(st.sampled_from([str(MAPS["random"][1]), str(MAPS["random"][1]),
+                                       str(MAPS["rmtst01"][1]), files[4]]))]
+    elif command == "suite":                          # files that are no suite: fails early
+        argv.append(draw(st.sampled_from([files[0], files[4], files[5]])))
     elif command == "scenarios":
         argv += [draw(st.sampled_from([str(MAPS["random"][0]), str(MAPS["rmtst01"][0]), files[5]])),
                  draw(st.sampled_from([str(MAPS["random"][1]), str(MAPS["rmtst01"][1]), files[4]]))]
@@ -60,8 +66,9 @@ def _argv(draw, tmp):
         argv.append(action.option_strings[0])
         count = {None: 1, 0: 0, "+": draw(st.integers(1, 2))}.get(action.nargs, action.nargs)
         for _ in range(count if isinstance(count, int) else 1):
-            if action.dest in ("out", "save", "plot"):
-                argv.append(draw(st.sampled_from(UNIT + [str(tmp / f"o{next(COUNTER)}.png")])))
+            if action.dest in ("out", "save", "plot", "gif"):
+                ext = ".gif" if action.dest == "gif" else ".png"
+                argv.append(draw(st.sampled_from(UNIT + [str(tmp / f"o{next(COUNTER)}{ext}")])))
             elif action.dest in ("field", "starts", "scen"):
                 argv.append(draw(st.sampled_from(files)))
             elif action.dest == "precision":
