@@ -119,6 +119,13 @@ def test_one_robot_alone_walks_as_plan_descends():
         assert r.length[0] == pytest.approx(alone.lengths[0])
 
 
+def test_a_team_already_home_takes_no_step():
+    scene = ascii_scene(["...", "...", "..."])
+    r = lt.plan_together(scene, [(0, 0), (2, 2)], [(0, 0), (2, 2)])
+    assert r.success and r.steps == r.makespan == 0 and r.sum_of_costs == 0
+    assert r.paths.shape == (1, 2, 2)
+
+
 def test_same_seed_same_paths_and_a_shared_goal_and_an_unreachable_one():
     scene = ascii_scene(["....#...",
                          "....#...",

@@ -591,7 +591,9 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
     cap = max_steps
     patience_left, step, how = patience, 0, "timeout"
     want = int(reachable.sum())
-    while step < max_steps:
+    if np.all((codes == gcodes)[reachable]):                 # home already: no step to take
+        how = "done"
+    while how != "done" and step < max_steps:
         state.step(step, cap, controller == "lbbc" and 2 * patience_left <= patience,
                    record_paths)
         step += 1
