@@ -20,8 +20,9 @@ LaCAM3, in three kernels:
 PIBT is sequential by nature.  A parallel version (every robot claiming cells with
 ``atomic_max`` in rounds, pushes and rotations resolved between rounds) was built and
 measured first: it decides a step in fewer threads' time but lets low-priority robots take
-the cells that a push chain needs, and reached 41-66 % of the warehouse robots at
-N = 200-400 where this order reaches 97-100 % (see ``bench/results/team.md``).
+the cells that a push chain needs: it brought 66 % and 41 % of the warehouse robots home
+at N = 200 and 400 (measured while building this), where this order brings 100 % and
+98.5 % (``bench/results/team.md``).
 
 ``lbbc`` adds LBBC's find-slope wander where the team is deadlocked: once no robot has come
 closer to its goal for half of ``patience`` steps, each robot that has not come closer for
@@ -39,6 +40,7 @@ from ..errors import LbbcError
 from ..representation import descent_key, field_values
 from ..scene import WALL
 from ..scene.regions import label_regions
+from ..solvers import solve_many
 from .behaviours import can_move, d_col, d_row, legal_moves
 from .conflicts import count_conflicts
 from .swarm import PATH_MEMORY, _checked_starts, _count, _seed_states, finite_cost
@@ -521,8 +523,6 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
     -------
     TeamResult
     """
-    from ..solvers import solve_many
-
     if controller not in TEAM_CONTROLLERS:
         raise LbbcError(f"controller: unknown controller {controller!r}; expected one of "
                         f"{', '.join(TEAM_CONTROLLERS)}")
