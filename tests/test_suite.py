@@ -94,19 +94,24 @@ def test_a_worker_killed_mid_suite_still_gives_every_row_once(tmp_path):
                                           "--dashboard-address", ":0",
                                           "--scheduler-file", str(info)], **quiet)]
     try:
+        deadline = time.monotonic() + 120
         while not info.exists():
+            assert time.monotonic() < deadline, "dask scheduler did not start"
             time.sleep(0.1)
         procs.append(subprocess.Popen(dask[:2] + [dask[2].format("worker"), "--nworkers", "2",
                                                   "--nthreads", "1", "--scheduler-file",
                                                   str(info)], **quiet))
         pids = _worker_pids(info)
         while len(pids) < 2:
+            assert time.monotonic() < deadline, "dask workers did not start"
             time.sleep(0.2)
             pids = _worker_pids(info)
         address = json.loads(info.read_text())["address"]
 
         def kill_one():
             while not (out / "rows").is_dir() or len(list((out / "rows").glob("*"))) < 3:
+                if time.monotonic() > deadline + 600:
+                    return
                 time.sleep(0.05)
             os.kill(pids[0], signal.SIGKILL)
 
