@@ -6,6 +6,7 @@ A few hundred cases run in CI; ``-m slow`` runs 10,000.
 """
 
 import argparse
+import contextlib
 import itertools
 
 import pytest
@@ -87,9 +88,11 @@ def _argv(draw, tmp):
     return argv
 
 
-def _check(argv, capsys):
+def _check(argv, capsys, tmp):
+    """Run ``argv`` in ``tmp``: an output named "." lands there, not in the checkout."""
     try:
-        code = main(argv)
+        with contextlib.chdir(tmp):
+            code = main(argv)
     finally:
         init("cpu", "f64")
     err = capsys.readouterr().err
@@ -105,7 +108,7 @@ def _check(argv, capsys):
 def test_random_command_lines(tmp_path_factory, capsys, data):
     tmp = tmp_path_factory.getbasetemp() / "fuzz"
     tmp.mkdir(exist_ok=True)
-    _check(data.draw(st.composite(lambda draw: _argv(draw, tmp))()), capsys)
+    _check(data.draw(st.composite(lambda draw: _argv(draw, tmp))()), capsys, tmp)
 
 
 @pytest.mark.slow
@@ -115,4 +118,4 @@ def test_random_command_lines(tmp_path_factory, capsys, data):
 def test_ten_thousand_random_command_lines(tmp_path_factory, capsys, data):
     tmp = tmp_path_factory.getbasetemp() / "fuzz-slow"
     tmp.mkdir(exist_ok=True)
-    _check(data.draw(st.composite(lambda draw: _argv(draw, tmp))()), capsys)
+    _check(data.draw(st.composite(lambda draw: _argv(draw, tmp))()), capsys, tmp)
