@@ -33,6 +33,6 @@ __version__ = "0.2.0"
 __all__ = ["init", "available_archs", "probe", "LbbcError", "Scene", "SceneBuilder",
            "Scenario", "load_scene", "load_scenarios", "FREE", "WALL", "GOAL", "solve",
            "solve_many", "omega_scan", "available_methods", "SolveResult", "REPRESENTATIONS",
-           "plan", "PlanResult", "Params", "plan_together", "TeamResult", "CONTROLLERS", "percent_valid", "run_scenarios",
-           "save_field", "load_field", "label_regions", "random_free_cells", "run_suite",
-           "__version__"]
+           "plan", "PlanResult", "Params", "plan_together", "TeamResult", "CONTROLLERS",
+           "percent_valid", "run_scenarios", "save_field", "load_field", "label_regions",
+           "random_free_cells", "run_suite", "__version__"]

@@ -36,7 +36,8 @@ def load_field(path, scene=None):
     except FileNotFoundError:
         raise LbbcError(f"{path}: no such file; expected a field saved by 'lbbc solve --save'") from None
     except (OSError, ValueError, KeyError, json.JSONDecodeError) as e:
-        why = "not an .npz archive" if "pickle" in str(e) else (str(e).splitlines()[0][:100] or type(e).__name__)
+        text = str(e).splitlines()[0][:100] if str(e) else type(e).__name__
+        why = "not an .npz archive" if "pickle" in text else text     # numpy's words for it
         raise LbbcError(f"{path}: not a saved field ({why}); "
                         "expected an .npz from 'lbbc solve --save'") from None
     if u.shape != kind.shape or u.dtype != np.float64:

@@ -304,11 +304,24 @@ def _rank_all(cost: nd3, moves: nd2, roomy: nd2, gid: nd1, goal: nd1, pos: nd1, 
                                 if _swap_possible(moves, occ, goal, v, p, w):
                                     partner[i] = k
             if partner[i] >= 0:
-                m = ncand[i]
-                for k in range(m // 2):
-                    x = cand[i, k]
-                    cand[i, k] = cand[i, m - 1 - k]
-                    cand[i, m - 1 - k] = x
+                _reverse(cand, i, ncand[i])
+
+
+@ti.func
+def _reverse(cand: ti.template(), i, m):
+    """Robot ``i``'s first ``m`` candidates in the reverse order."""
+    for k in range(m // 2):
+        x = cand[i, k]
+        cand[i, k] = cand[i, m - 1 - k]
+        cand[i, m - 1 - k] = x
+
+
+@ti.func
+def _take(onext: ti.template(), bnext: ti.template(), p, d, u, stamp, w):
+    """Mark cell ``u`` held next, and the block a diagonal ``d`` from ``p`` crosses."""
+    onext[u] = stamp
+    if d != STAY and d % 2 == 1:
+        bnext[_block(p, d, w)] = stamp
 
 
 @ti.func
@@ -367,11 +380,7 @@ def _pibt(moves: nd2, pos: nd1, occ: nd1, onext: nd1, bnext: nd1, nxt: nd1, cand
                 i = stack[top]
                 if ret == -1 and partner[i] >= n:   # the one to pass has decided: no swap
                     if nxt[partner[i] - n] >= 0:
-                        m = ncand[i]
-                        for k in range(m // 2):
-                            x = cand[i, k]
-                            cand[i, k] = cand[i, m - 1 - k]
-                            cand[i, m - 1 - k] = x
+                        _reverse(cand, i, ncand[i])
                         partner[i] = -1
                     else:
                         partner[i] -= n
@@ -384,10 +393,8 @@ def _pibt(moves: nd2, pos: nd1, occ: nd1, onext: nd1, bnext: nd1, nxt: nd1, cand
                     if d != STAY:
                         u = _target(pos[i], d, w)
                     if _free_to_enter(pos, occ, onext, bnext, nxt, i, d, u, stamp, w):
-                        onext[u] = stamp
+                        _take(onext, bnext, pos[i], d, u, stamp, w)
                         nxt[i] = u
-                        if d != STAY and d % 2 == 1:
-                            bnext[_block(pos[i], d, w)] = stamp
                         j = occ[u]
                         push = False
                         if j >= 0 and u != pos[i]:
@@ -412,10 +419,8 @@ def _pibt(moves: nd2, pos: nd1, occ: nd1, onext: nd1, bnext: nd1, nxt: nd1, cand
                         if dq % 2 == 1:
                             crossed = bnext[_block(pos[q], dq, w)] == stamp
                         if not crossed:
+                            _take(onext, bnext, pos[q], dq, pos[i], stamp, w)
                             nxt[q] = pos[i]
-                            onext[pos[i]] = stamp
-                            if dq % 2 == 1:
-                                bnext[_block(pos[q], dq, w)] = stamp
                     ret = 1
                     top -= 1
                 else:                               # nothing left: stay, and say so
@@ -628,16 +633,17 @@ def _reachable_home(state, reachable):
     return bool(np.all(state.arrival.to_numpy()[reachable] >= 0))
 
 
-def _roomy(moves):
-    """Per cell, its legal neighbours that are not dead ends (two or more legal moves)."""
-    bits = moves.astype(np.int32)
-    degree = sum((bits >> d) & 1 for d in range(8))
-    h, w = moves.shape
-    out = np.zeros((h, w), dtype=np.uint8)
-    pad = np.pad(degree, 1)
-    for d, (dr, dc) in enumerate([(-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1)]):
-        out += (((bits >> d) & 1) * (pad[1 + dr:1 + dr + h, 1 + dc:1 + dc + w] >= 2)).astype(np.uint8)
-    return out
+@ti.kernel
+def _roomy(moves: nd2, out: nd2):
+    """Per cell, its legal neighbours that are no dead end (two or more legal moves)."""
+    w = moves.shape[1]
+    for r, c in moves:
+        n = 0
+        for d in range(8):
+            if can_move(moves, r, c, d):
+                if _degree(moves, _target(r * w + c, d, w), w) >= 2:
+                    n += 1
+        out[r, c] = ti.cast(n, ti.u8)
 
 
 class _State:
@@ -660,7 +666,6 @@ class _State:
         legal_moves(kind, moves)
         occ = np.full(h * w, -1, dtype=np.int32)
         occ[codes] = np.arange(n, dtype=np.int32)
-        rank = rank.astype(np.int32)
         who = np.empty(n, dtype=np.int32)
         who[rank] = np.arange(n, dtype=np.int32)
         at_goal = codes == gcodes
@@ -675,7 +680,8 @@ class _State:
         self.cost_at = zeros(n, fdt)
         self.counts = zeros(2, ti.i32)
         self.cost, self.moves = dev(cost, fdt), moves
-        self.roomy = dev(_roomy(moves.to_numpy()), ti.u8)
+        self.roomy = ti.ndarray(ti.u8, shape=scene.shape)
+        _roomy(moves, self.roomy)
         self.gid, self.goal = dev(gid.astype(np.int32), ti.i32), dev(gcodes.astype(np.int32), ti.i32)
         self.pos, self.occ = dev(codes.astype(np.int32), ti.i32), dev(occ, ti.i32)
         self.onext, self.bnext = zeros(h * w, ti.i32), zeros(h * w, ti.i32)
@@ -683,15 +689,16 @@ class _State:
         (self.ncand, self.tried, self.partner, self.nxt, self.stack, self.order, self.level,
          self.idle) = (zeros(n, ti.i32) for _ in range(8))
         self.hist = zeros(max_steps + 2, ti.i32)
-        self.rank, self.who = dev(rank, ti.i32), dev(who, ti.i32)
+        self.who = dev(who, ti.i32)                  # robot by rank: PIBT's tie-break order
         self.rng = dev(rng, ti.i32)
         self.best = dev(best.astype(npdt), fdt)
 
     def step(self, step, cap, wander, record):
         """One synchronous step: rank (parallel), PIBT (serial), move (parallel)."""
         self.counts.fill(0)
-        _rank_all(self.cost, self.moves, self.roomy, self.gid, self.goal, self.pos, self.occ, self.cand,
-                  self.ckey, self.ncand, self.partner, self.rng, self.idle, int(wander))
+        _rank_all(self.cost, self.moves, self.roomy, self.gid, self.goal, self.pos, self.occ,
+                  self.cand, self.ckey, self.ncand, self.partner, self.rng, self.idle,
+                  int(wander))
         _pibt(self.moves, self.pos, self.occ, self.onext, self.bnext, self.nxt, self.cand,
               self.ncand, self.tried, self.partner, self.stack, self.order, self.level,
               self.who, self.hist, step + 1)
