@@ -24,7 +24,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from .errors import LbbcError
-from .files import write_text
+from .files import json_text, write_text
 from .progress import Progress
 
 #: The paper's Table I: iterations, "maximum error" and elapsed seconds at 128, 256, 512.
@@ -52,7 +52,8 @@ FIELDS = ("arch", "scene", "size", "method", "omega", "omega_used", "status", "i
 
 @dataclass(frozen=True)
 class Case:
-    """One solve of the plan: ``omega`` is a float or ``"auto"``."""
+    """One solve of the plan: ``omega`` is a float, ``"auto"``, or ``None`` for a method
+    that does not relax."""
 
     scene: str
     size: int
@@ -96,7 +97,7 @@ def plan(scenes=DEFAULT_SCENES, sizes=(128, 256), methods=("gs", "sor", "egsor",
             for m in methods:
                 if m in ("gs", "jacobi"):
                     if skip_gs_above is None or n <= skip_gs_above:
-                        cases.append(Case(path, n, m, 1.0))
+                        cases.append(Case(path, n, m, None))
                     continue
                 cases.extend(Case(path, n, m, w) for w in omegas)
     return cases
@@ -258,7 +259,8 @@ def table1_markdown(rows):
         for r in rows:
             if (r["arch"], r["scene"]) != (arch, scene):
                 continue
-            w = r["omega"] if r["omega"] != "auto" else f"auto ({_fmt(r['omega_used'], '.4f')})"
+            w = (f"auto ({_fmt(r['omega_used'], '.4f')})" if r["omega"] == "auto"
+                 else "-" if r["omega"] is None else r["omega"])
             if r["method"] in ("gs", "jacobi"):
                 w = "1"
             if r["status"] != "ok":
@@ -295,7 +297,7 @@ def write_results(rows, out, figures=True):
     out = Path(out)
     written = [out / "bench.csv", out / "bench.json", out / "table1.md"]
     write_text(written[0], to_csv(rows))
-    write_text(written[1], json.dumps(rows, indent=1))
+    write_text(written[1], json_text(rows))
     write_text(written[2], table1_markdown(rows))
     for omega, tag in ((PAPER_OMEGA, "paper-omega"), ("auto", "auto-omega")):
         pts = fig2_rows(rows, omega)

@@ -30,7 +30,7 @@ def convergence(scene, out, quiet):
 
     histories = {}
     for m in METHODS:
-        for w in ((1.0,) if m == "gs" else (bench.PAPER_OMEGA, "auto")):
+        for w in ((None,) if m == "gs" else (bench.PAPER_OMEGA, "auto")):
             r = solve(scene, m, omega=w, representation="temperature")
             histories[f"{m} omega {r.omega:.3f}" + (" (auto)" if w == "auto" else "")] = r.history
     for ext in ("png", "svg"):

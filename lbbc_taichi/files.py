@@ -38,3 +38,28 @@ def atomic_path(dest):
 def write_text(dest, text):
     with atomic_path(dest) as tmp:
         Path(tmp).write_text(text)
+
+
+def strict(data):
+    """``data`` as plain JSON values: numpy scalars and arrays as numbers and lists, NaN and
+    infinities as ``None`` (JSON has neither)."""
+    import math
+
+    import numpy as np
+
+    if isinstance(data, dict):
+        return {str(k): strict(v) for k, v in data.items()}
+    if isinstance(data, (list, tuple, np.ndarray)):
+        return [strict(v) for v in (data.tolist() if isinstance(data, np.ndarray) else data)]
+    if isinstance(data, np.generic):
+        data = data.item()
+    if isinstance(data, float) and not math.isfinite(data):
+        return None
+    return data
+
+
+def json_text(data, indent=1):
+    """Strict JSON (:func:`strict`; ``allow_nan=False``): what every JSON output writes."""
+    import json
+
+    return json.dumps(strict(data), indent=indent, allow_nan=False)

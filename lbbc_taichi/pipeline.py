@@ -1,10 +1,9 @@
 """``lbbc run``: one scene end to end -- solve, plan with both controllers, figures, summary."""
 
-import json
 from pathlib import Path
 
 
-from .files import write_text
+from .files import json_text, write_text
 from .progress import Progress
 from .representation import DEFAULT
 from .scene import random_free_cells
@@ -13,7 +12,7 @@ from .scene import random_free_cells
 COMPARED = ("descent", "lbbc")
 
 
-def run_scene(scene, out, method=None, omega="auto", seed=0, swarm=300, quiet=False,
+def run_scene(scene, out, method=None, omega=None, seed=0, swarm=300, quiet=False,
               prefix="", representation=DEFAULT):
     """Solve ``scene``, plan its starts with descent and LBBC, draw Fig. 3(a)-(d), the
     convergence and a swarm GIF, and write ``summary.json`` and ``summary.md`` to ``out``.
@@ -49,7 +48,8 @@ def run_scene(scene, out, method=None, omega="auto", seed=0, swarm=300, quiet=Fa
                   f"{len(r.status)} reached)")
     fig("surface", plot.save_surface, scene, field, paths=plans["lbbc"].paths)
     if len(field.history):                            # the direct method has no iterations
-        fig("convergence", plot.save_convergence, {f"{field.method} (omega {field.omega:.4f})":
+        fig("convergence", plot.save_convergence, {f"{field.method} (omega {field.omega:.4f})"
+                                                   if field.omega == field.omega else field.method:
                                                    field.history},
             title=f"{scene.name}: convergence")
     if swarm:
@@ -67,19 +67,21 @@ def run_scene(scene, out, method=None, omega="auto", seed=0, swarm=300, quiet=Fa
         "solve": {"method": field.method, "representation": field.representation,
                   "omega": field.omega, "iterations": field.iterations,
                   "converged": field.converged, "max_change": field.max_change,
+                  "criterion": field.criterion, "residual": field.residual,
                   "seconds": field.seconds, "compile_seconds": field.compile_seconds},
         "controllers": {c: {"reached": int(sum(s == "reached" for s in r.status)),
                             "agents": r.rows()} for c, r in plans.items()},
         "swarm": swarm_summary, "field": f"{prefix}field.npz", "figures": figures}
-    write_text(out / f"{prefix}summary.json", json.dumps(summary, indent=1))
+    write_text(out / f"{prefix}summary.json", json_text(summary))
     write_text(out / f"{prefix}summary.md", summary_markdown(summary))
     return summary
 
 
 def summary_markdown(s, heading="#"):
     sv = s["solve"]
-    how = (f"{sv['method']}, omega {sv['omega']:.4f}, {sv['iterations']} iterations to max change "
-           f"{sv['max_change']:.3g}" if sv["iterations"] else f"{sv['method']} (no iterations)")
+    omega = f", omega {sv['omega']:.4f}" if sv["omega"] is not None and sv["omega"] == sv["omega"] else ""
+    how = (f"{sv['method']}{omega}, {sv['iterations']} iterations to {sv['criterion']} "
+           f"{sv['max_change']:.3g}" if sv["iterations"] else f"{sv['method']} (exact, no iterations)")
     lines = [f"{heading} {s['scene']} ({s['shape'][0]}x{s['shape'][1]}, goal {tuple(s['goal'])})", "",
              f"Field: {sv['representation']}, {how}, {sv['seconds']:.3f} s "
              f"(+{sv['compile_seconds']:.2f} s compile). Saved as `{s['field']}`.", "",

@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import LbbcError
-from .files import atomic_path, write_text
+from .files import atomic_path, json_text, write_text
 from .representation import DEFAULT, check_representation
 
 TOP_KEYS = {"maps", "cases", "batch", "seed"}
@@ -206,7 +206,7 @@ def _write_rows(out, task, rows):
     with atomic_path(_rows_file(out, task)) as tmp:
         with open(tmp, "w") as fh:
             for row in rows:
-                fh.write(json.dumps({k: row.get(k) for k in ROW_KEYS} | row, default=float) + "\n")
+                fh.write(json_text({k: row.get(k) for k in ROW_KEYS} | row, indent=None) + "\n")
 
 
 def _client(scheduler, workers):
@@ -337,7 +337,7 @@ def summarise(out, tasks, plan_info, seconds):
         entries.append({"map": m, "controller": c, "representation": rep, "method": meth, **t,
                         "queries_per_second": len(rs) / max(sum(r["seconds"] for r in rs), 1e-9)})
     summary = {"plan": plan_info, "wall_seconds": seconds, "rows": len(rows), "cases": entries}
-    write_text(Path(out) / "summary.json", json.dumps(summary, indent=1, default=float))
+    write_text(Path(out) / "summary.json", json_text(summary))
     fmt = (lambda v: "-" if v is None else f"{v:.4f}")
     lines = ["# Suite summary", "", f"{len(rows)} rows from {len(tasks)} tasks; this run took "
              f"{seconds:.1f} s wall.", "",

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from conftest import SCENES
+from conftest import LARGE_MAPS, MAPS, SCENES
 
 import lbbc_taichi as lt
 from lbbc_taichi import LbbcError, backend, load_scene, solve
@@ -30,46 +30,105 @@ def test_init_is_idempotent():
     assert backend.current() == before
 
 
-def test_vulkan_gives_the_cpu_fields():
+def _middle_goal(path):
+    scene = load_scene(path)
+    free = np.argwhere(scene.kind == 0)
+    return scene.with_goal(tuple(free[len(free) // 2]))
+
+
+#: (map, method, representation) that Vulkan is compared on against the CPU: every family
+#: on the shared 128^2 maze, the default field on both 512^2 maps; the rest with -m slow.
+VULKAN_CASES = [("maze", m, "temperature") for m in ("sor", "4egsor", "mgcg")] + [
+    ("maze", "4egsor", "complement"), ("maze", "direct", "log"), ("maze", "direct", "complement"),
+    ("maze", "ordered-gs", "log"), ("maze512", "direct", "log"), ("random512", "direct", "log")]
+VULKAN_SLOW = [("maze", m, "temperature") for m in ("jacobi", "gs", "egsor", "mg", "direct")] + [
+    ("maze", "mgcg", "complement"), ("maze", "ordered-eg", "log"), ("maze", "ordered-4eg", "log"),
+    ("random512", "4egsor", "temperature"), ("random512", "mgcg", "temperature")]
+
+
+def _compare_with_vulkan(cases):
     if not lt.probe("vulkan")["available"]:
         pytest.skip(f"vulkan unavailable here: {lt.probe('vulkan')['reason']}")
-    scene = load_scene(SCENES / "fig3b.toml", size=64)
-    small = load_scene(SCENES / "rooms.toml", size=32)
-    temperature = {"representation": "temperature"}
-    runs = {(m, 1.8): (scene, {"omega": 1.8, "tol": 1e-11} | temperature) for m in ("sor", "4egsor")}
-    runs |= {(m, "auto"): (scene, temperature) for m in ("sor", "egsor", "4egsor")}
-    runs[("4egsor", "complement")] = (small, {"representation": "complement"})
-    runs[("4egsor", "log")] = (small, {"representation": "log", "tol": 1e-12})   # red-black there
-    runs[("direct", "log")] = (small, {"representation": "log"})
+    paths = {"maze": MAPS["maze"][0]} | {k: v[0] for k, v in LARGE_MAPS.items()}
+    scenes = {k: _middle_goal(paths[k]) for k in {c[0] for c in cases}}
 
     def solve_all():
-        return {k: solve(s, k[0], **kw) for k, (s, kw) in runs.items()}
+        return {c: solve(scenes[c[0]], c[1], representation=c[2]) for c in cases}
 
     cpu = solve_all()
-    field = cpu[("direct", "log")]
-    plans = {c: lt.plan(small, field, starts=lt.random_free_cells(small, 30, seed=2), controller=c)
-             for c in lt.CONTROLLERS}
-    valid = lt.percent_valid(small, field)
+    exact = {k: solve(s) for k, s in scenes.items()}           # the CPU's direct log field
     try:
         lt.init("vulkan", "f64")
         vk = solve_all()
-        vk_plans = {c: lt.plan(small, field, starts=lt.random_free_cells(small, 30, seed=2),
-                               controller=c) for c in lt.CONTROLLERS}
+    finally:
+        lt.init("cpu", "f64")
+    for c in cases:
+        a, b = cpu[c], vk[c]
+        assert b.arch == "vulkan" and b.converged and b.residual == b.residual, c   # checked
+        fin = np.isfinite(a.u)
+        assert np.array_equal(fin, np.isfinite(b.u)), c
+        if c[2] == "log":                        # ordered on the CPU, red-black on Vulkan
+            ref = exact[c[0]].u
+            assert np.abs(b.u[fin] - ref[fin]).max() <= (1e-9 if c[1] == "direct" else 1e-4), c
+        else:
+            assert np.abs(b.u[fin] - a.u[fin]).max() <= 1e-9, c
+            assert abs(b.iterations - a.iterations) <= 1, c
+        assert b.omega == pytest.approx(a.omega, abs=1e-9, nan_ok=True), c     # Lanczos
+
+
+def test_vulkan_gives_the_cpu_fields_on_real_maps():
+    _compare_with_vulkan(VULKAN_CASES)
+
+
+@pytest.mark.slow
+def test_vulkan_gives_the_cpu_fields_for_every_method():
+    _compare_with_vulkan(VULKAN_SLOW)
+
+
+def test_vulkan_agents_step_as_on_the_cpu():
+    if not lt.probe("vulkan")["available"]:
+        pytest.skip(f"vulkan unavailable here: {lt.probe('vulkan')['reason']}")
+    small = load_scene(SCENES / "rooms.toml", size=32)
+    field = solve(small)
+    starts = lt.random_free_cells(small, 30, seed=2)
+    plans = {c: lt.plan(small, field, starts=starts, controller=c) for c in lt.CONTROLLERS}
+    try:
+        lt.init("vulkan", "f64")
+        vk_plans = {c: lt.plan(small, field, starts=starts, controller=c) for c in lt.CONTROLLERS}
         vk_valid = lt.percent_valid(small, field)
     finally:
         lt.init("cpu", "f64")
-    assert vk_valid == valid == 100.0
-    for c, r in plans.items():                      # the agents step alike on both backends
+    assert vk_valid == lt.percent_valid(small, field) == 100.0
+    for c, r in plans.items():
         assert vk_plans[c].status == r.status and np.array_equal(vk_plans[c].steps, r.steps), c
         assert all(np.array_equal(a, b) for a, b in zip(vk_plans[c].paths, r.paths)), c
-    for k in cpu:
-        assert vk[k].arch == "vulkan"
-        assert vk[k].omega == pytest.approx(cpu[k].omega, abs=1e-9, nan_ok=True), k   # Lanczos
-        fin = np.isfinite(cpu[k].u)
-        assert np.array_equal(fin, np.isfinite(vk[k].u))
-        assert np.abs(vk[k].u[fin] - cpu[k].u[fin]).max() <= 1e-9, k
-        if k != ("4egsor", "log"):                      # ordered on the CPU, red-black there
-            assert abs(vk[k].iterations - cpu[k].iterations) <= 1, k
+
+
+def test_a_serial_triangular_solve_is_cut_short_on_lavapipe_and_the_levels_are_not():
+    """The old layout (one thread per goal over every row) left 93 % of a 64^2 room at 0
+    on lavapipe; the level schedule solves it; the check refuses a field cut short."""
+    from lbbc_taichi.solvers import check, direct
+
+    if not lt.probe("vulkan")["available"]:
+        pytest.skip(f"vulkan unavailable here: {lt.probe('vulkan')['reason']}")
+    room = lt.SceneBuilder(64).goal((32, 32)).build()
+    ref = solve(room)
+    try:
+        lt.init("vulkan", "f64")
+        factor = direct.Factor(room.kind != 1)
+        assert factor.depth > 1 and not factor.serial
+        field = solve(room)
+        factor.serial = True                          # today's layout, on purpose
+        rhs = np.zeros((1, factor.n))
+        rhs[0, factor.index[32, 32]] = 1.0
+        cut = factor.solve(rhs)[0]
+    finally:
+        lt.init("cpu", "f64")
+    assert np.abs(field.u - ref.u).max() <= 1e-12
+    assert np.isinf(cut).mean() > 0.5                 # lavapipe's loop limit, as measured
+    bad = np.full(room.shape, -np.inf)
+    bad[room.kind != 1] = cut - cut[factor.index[32, 32]]
+    assert check.residual(room, bad, "log") == float("inf")
 
 
 def test_float32_refuses_tolerances_it_cannot_reach():

@@ -56,7 +56,10 @@ BAD = [
     (["solve", FIG3A, "--size", "0"], "--size"),
     (["solve", FIG3A, "--size", "-3"], "--size"),
     (["solve", FIG3A, "--method", "sor", "--omega", "2.5", "--representation", "temperature"], "omega"),
-    (["solve", FIG3A, "--method", "sor", "--omega", "1.7"], "omega"),          # log: omega 1 only
+    (["solve", FIG3A, "--method", "sor", "--omega", "1.7"], "ordered-4eg"),    # not a log method
+    (["solve", FIG3A, "--method", "ordered-gs", "--omega", "1.7"], "does not relax"),
+    (["solve", FIG3A, "--method", "gs", "--omega", "1.7", "--representation", "temperature"],
+     "does not relax"),
     (["solve", FIG3A, "--method", "nosuch"], "method"),
     (["solve", FIG3A, "--representation", "polar"], "--representation"),
     (["solve", "{bad_png}"], "not a readable image"),

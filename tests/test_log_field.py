@@ -72,7 +72,7 @@ def test_ordered_sweeps_reach_the_same_exact_field_on_a_maze():
     g = load_scene(scene, size=96)
     # the scene's maze has loops; the reference here is the direct method, checked above
     ref = solve(g)
-    for method in ("4egsor", "egsor", "gs"):
+    for method in ("ordered-4eg", "ordered-eg", "ordered-gs"):
         r = solve(g, method, tol=1e-11)
         fin = np.isfinite(ref.u)
         assert r.converged and np.array_equal(fin, np.isfinite(r.u))
@@ -82,9 +82,9 @@ def test_ordered_sweeps_reach_the_same_exact_field_on_a_maze():
 def test_ordered_sweeps_on_the_perfect_maze_match_the_tree_reference(maze512):
     g = maze512.with_goal((255, 255))
     exact = tree_log_field(g)
-    r = solve(g, "4egsor", tol=1e-12)
+    r = solve(g, "ordered-4eg", tol=1e-12)
     fin = np.isfinite(exact)
-    assert r.converged and r.method == "4egsor" and np.array_equal(fin, np.isfinite(r.u))
+    assert r.converged and r.method == "ordered-4eg" and np.array_equal(fin, np.isfinite(r.u))
     assert np.abs(r.u[fin] - exact[fin]).max() <= 1e-8
 
 
@@ -98,7 +98,7 @@ def test_log_field_matches_a_direct_solve_of_the_complement(name):
     comp = g.__class__(g.kind, 1.0 - g.values, goal=g.goal, outside=0.0, name=g.name)
     exact = direct_solve(comp)
     ok = (g.kind == 0) & (exact > 1e-280)
-    for method, tol in (("direct", None), ("4egsor", 1e-11)):
+    for method, tol in (("direct", None), ("ordered-4eg", 1e-11)):
         r = solve(g, method, tol=tol)
         assert np.max(np.abs(np.exp(r.u[ok]) / exact[ok] - 1.0)) <= 1e-8, method
 
@@ -120,7 +120,7 @@ def test_solve_many_equals_single_solves():
     m, s = MAPS["warehouse"]
     scene = load_scene(m)
     goals = list(dict.fromkeys(q.goal for q in load_scenarios(s, shape=scene.shape)))[:5]
-    for method in ("direct", "4egsor"):
+    for method in ("direct", "ordered-4eg"):
         many = solve_many(scene, goals, method)
         assert len(many) == len(goals)
         for g, r in zip(goals, many):
@@ -130,7 +130,7 @@ def test_solve_many_equals_single_solves():
             assert np.abs(r.u[fin] - one.u[fin]).max() <= 1e-12, (method, g)
             assert r.iterations == one.iterations
     # a batch smaller than the goals (a memory budget of two fields) gives the same fields
-    small = solve_many(scene, goals, "4egsor", memory=2 * scene.kind.size * 64)
+    small = solve_many(scene, goals, "ordered-4eg", memory=2 * scene.kind.size * 64)
     for a, b in zip(small, many):
         assert np.array_equal(a.u, b.u)
 
@@ -168,7 +168,7 @@ def test_defaults_are_the_log_field_by_the_direct_method(capsys):
 def test_goal_squares_warm_walls_and_hot_walls():
     s = load_scene(SCENES / "rooms.toml", size=64)
     square = s.with_goal(s.goal, size=3)
-    a, b = solve(square), solve(square, "4egsor", tol=1e-12)
+    a, b = solve(square), solve(square, "ordered-4eg", tol=1e-12)
     fin = np.isfinite(a.u)
     assert np.abs(a.u[fin] - b.u[fin]).max() <= 1e-8
     warm = s.__class__(s.kind, np.where(s.kind == 1, 0.5, s.values), goal=s.goal, name="warm")
@@ -183,8 +183,10 @@ def test_goal_squares_warm_walls_and_hot_walls():
 
 def test_options_the_log_field_and_the_direct_method_refuse():
     s = load_scene(SCENES / "fig3a.toml", size=32)
-    with pytest.raises(LbbcError, match="omega"):
-        solve(s, "sor", omega=1.7)                       # log: exact sweeps only
+    with pytest.raises(LbbcError, match="ordered-4eg.*temperature"):
+        solve(s, "sor")                        # a paper method names the log field's
+    with pytest.raises(LbbcError, match="does not relax"):
+        solve(s, "ordered-gs", omega=1.7)                # the log field: exact sweeps only
     with pytest.raises(LbbcError, match="jacobi"):
         solve(s, "jacobi")
     for bad in ({"tol": 1e-8}, {"max_iter": 10}, {"initial": np.zeros(s.shape)}, {"omega": 1.5}):
@@ -198,7 +200,7 @@ def test_float32_log_field_never_underflows(maze512):
     try:
         lt.init("cpu", "f32")
         r = solve(g)
-        o = solve(g, "4egsor", tol=1e-5)
+        o = solve(g, "ordered-4eg", tol=1e-5)
     finally:
         lt.init("cpu", "f64")
     fin = np.isfinite(exact)

@@ -103,7 +103,8 @@ def test_the_registry_holds_families():
         m = get_method(name)
         assert m.solver is not None and not m.relaxed
     assert get_method("mg").iterative and not get_method("direct").iterative
-    assert lt.available_methods()[-3:] == ["direct", "mg", "mgcg"]
+    assert lt.available_methods()[5:8] == ["direct", "mg", "mgcg"]
+    assert lt.available_methods("log") == ["direct", "ordered-gs", "ordered-eg", "ordered-4eg"]
 
 
 def test_too_few_iterations_is_not_converged_and_bad_options_are_errors():

@@ -45,7 +45,7 @@ def test_demo_quick_writes_the_report_and_every_figure_it_links(tmp_path, capsys
 def test_run_writes_summary_and_figures(tmp_path, capsys):
     out = tmp_path / "r"
     assert main(["run", str(SCENES / "fig3a.toml"), "--size", "64", "--swarm", "20", "--out",
-                 str(out), "--json", "--quiet", "--method", "4egsor"]) == 0
+                 str(out), "--json", "--quiet", "--method", "ordered-4eg"]) == 0
     s = json.loads(capsys.readouterr().out)
     assert {"scene", "shape", "goal", "solve", "controllers", "swarm", "figures", "field"} <= set(s)
     assert s["solve"]["converged"] and set(s["controllers"]) == {"descent", "lbbc"}

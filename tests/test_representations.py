@@ -35,7 +35,7 @@ def test_complement_is_one_minus_temperature(method):
     assert np.abs(w - (1.0 - u)).max() <= 1e-10
 
 
-@pytest.mark.parametrize("method", ["direct", "4egsor", "sor"])
+@pytest.mark.parametrize("method", ["direct", "ordered-4eg", "ordered-gs"])
 def test_log_field_is_the_log_of_the_complement(method):
     s = load_scene(MAPS["maze"][0]).with_goal((68, 68))
     w = solve(s, "4egsor", representation="complement")
@@ -46,7 +46,7 @@ def test_log_field_is_the_log_of_the_complement(method):
     assert np.all(p.u[~pos] == -np.inf)
 
 
-@pytest.mark.parametrize("rep, method", [("complement", "4egsor"), ("log", "4egsor"),
+@pytest.mark.parametrize("rep, method", [("complement", "4egsor"), ("log", "ordered-4eg"),
                                          ("log", "direct")])
 def test_relative_accuracy_against_a_direct_solve_of_the_complement(rep, method):
     s = load_scene(MAPS["maze"][0]).with_goal((68, 68))
@@ -58,10 +58,11 @@ def test_relative_accuracy_against_a_direct_solve_of_the_complement(rep, method)
     assert np.max(np.abs(got / exact[free] - 1.0)) <= 1e-7
 
 
-@pytest.mark.parametrize("rep, omega", [("complement", 1.5), ("log", "auto")])
-def test_fixed_cells_are_exact_and_max_change_is_relative(rep, omega):
+@pytest.mark.parametrize("rep, method, omega", [("complement", "4egsor", 1.5),
+                                               ("log", "ordered-4eg", None)])
+def test_fixed_cells_are_exact_and_max_change_is_relative(rep, method, omega):
     s = load_scene(SCENES / "fig3b.toml", size=48)
-    r = solve(s, "4egsor", omega=omega, representation=rep, tol=1e-10)
+    r = solve(s, method, omega=omega, representation=rep, tol=1e-10)
     fixed = s.kind != 0
     want = 1.0 - s.values[fixed]
     if rep == "log":
@@ -110,7 +111,7 @@ def _walk_valid(scene, cost):
 def test_percent_valid_matches_walking_every_cell(rep):
     scene, goals = _goals("rmtst01", 1)
     g = scene.with_goal(goals[0])
-    r = solve(g, "4egsor", representation=rep)
+    r = solve(g, "4egsor" if rep == "temperature" else "ordered-4eg", representation=rep)
     assert percent_valid(g, r) == pytest.approx(_walk_valid(g, r.descent_key()), abs=1e-9)
 
 
@@ -120,7 +121,7 @@ def test_log_field_is_valid_everywhere_on_every_shared_map(name):
     labels = label_regions(scene)
     for goal in goals:
         g = scene.with_goal(goal)
-        assert percent_valid(g, solve(g, "4egsor", representation="log"), regions=labels) == 100.0
+        assert percent_valid(g, solve(g, "ordered-4eg", representation="log"), regions=labels) == 100.0
 
 
 @pytest.mark.parametrize("name", MAP_NAMES)
@@ -131,7 +132,7 @@ def test_both_controllers_reach_every_solvable_query_with_the_log_field(name):
     labels = label_regions(scene)
     for goal in dict.fromkeys(q.goal for q in queries):
         g = scene.with_goal(goal)
-        field = solve(g, "4egsor", representation="log")
+        field = solve(g, "ordered-4eg", representation="log")
         starts = [q.start for q in queries if q.goal == goal]
         solvable = [q.optimal_length > 0 or q.start == q.goal for q in queries if q.goal == goal]
         for controller in ("descent", "lbbc"):
@@ -149,7 +150,7 @@ def test_scenarios_take_the_log_field():
 def test_descent_escapes_fig3b_with_the_log_field():
     s = load_scene(SCENES / "fig3b.toml")
     stuck = plan(s, solve(s, "4egsor", representation="temperature"), controller="descent").status
-    freed = plan(s, solve(s, "4egsor", representation="log"), controller="descent").status
+    freed = plan(s, solve(s, "ordered-4eg", representation="log"), controller="descent").status
     assert "stuck" in stuck and freed == ["reached"] * 3
 
 

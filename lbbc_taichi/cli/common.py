@@ -1,7 +1,6 @@
 """Options and output shared by the subcommands."""
 
 import argparse
-import json
 import math
 import sys
 
@@ -136,9 +135,23 @@ def representation(args):
 
 
 def add_method_arg(p):
+    from ..solvers import available_methods
+
     p.add_argument("--method", default=None,
-                   help="direct, jacobi, gs, sor, egsor, 4egsor, mg or mgcg (default: direct "
-                        "for the log field, 4egsor for the temperature and the complement)")
+                   help=f"log field: {', '.join(available_methods('log'))}; temperature and "
+                        f"complement: {', '.join(available_methods('temperature'))} (default: "
+                        "direct for the log field, 4egsor for the others)")
+
+
+def add_omega_tol_args(p):
+    """``--omega`` and ``--tol``, their help from the registry."""
+    from ..solvers.registry import relaxing, tol_help
+
+    p.add_argument("--omega", default=None,
+                   help=f"{', '.join(relaxing())} only: 'auto' (their default) or a number in "
+                        "(0, 2)")
+    p.add_argument("--tol", type=real, default=None,
+                   help=f"iterative methods: where to stop (defaults: {tol_help()})")
 
 
 def add_quiet_arg(p):
@@ -170,21 +183,11 @@ def load_for_solving(args):
     return scene
 
 
-def plain(data):
-    """``data`` with NaN and infinities as ``None``, so that it is strict JSON."""
-    if isinstance(data, dict):
-        return {k: plain(v) for k, v in data.items()}
-    if isinstance(data, (list, tuple)):
-        return [plain(v) for v in data]
-    if isinstance(data, float) and not math.isfinite(data):
-        return None
-    return data
-
-
 def emit(args, data, text):
-    """Print ``data`` as JSON with ``--json``, else ``text``."""
+    """Print ``data`` as strict JSON with ``--json``, else ``text``."""
+    from ..files import json_text
+
     if getattr(args, "json", False):
-        json.dump(plain(data), sys.stdout, indent=2, default=float)
-        sys.stdout.write("\n")
+        sys.stdout.write(json_text(data, indent=2) + "\n")
     else:
         print(text)

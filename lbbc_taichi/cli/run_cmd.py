@@ -11,7 +11,8 @@ def add_args(p):
     add_scene_args(p)
     p.add_argument("--out", default="lbbc-run", help="folder for the results (lbbc-run)")
     add_method_arg(p)
-    p.add_argument("--omega", default="auto")
+    p.add_argument("--omega", default=None, help="sor, egsor, 4egsor only: 'auto' or a number "
+                   "in (0, 2)")
     add_starts_args(p)
     p.add_argument("--swarm", type=at_least(0), default=300, help="agents in the swarm GIF (0: none)")
     add_representation_arg(p)
@@ -29,7 +30,8 @@ def run(args):
 
     scene = load_for_solving(args)
     scene = scene.with_starts(starts_of(args, scene))     # every argument checked before
-    check_omega(args.omega)                                # the first file is written
+    if args.omega is not None:                             # the first file is written
+        check_omega(args.omega)
     s = run_scene(scene, args.out, method=args.method, omega=args.omega, seed=args.seed,
                   swarm=args.swarm, quiet=args.quiet or args.json,
                   representation=representation(args))

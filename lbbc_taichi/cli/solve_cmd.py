@@ -1,8 +1,8 @@
 """``lbbc solve SCENE``: compute the harmonic field and report the solve."""
 
-from .common import (add_backend_args, add_json_arg, add_method_arg, add_quiet_arg,
-                     add_representation_arg, add_scene_args, at_least, emit, load_for_solving,
-                     real, representation)
+from .common import (add_backend_args, add_json_arg, add_method_arg, add_omega_tol_args,
+                     add_quiet_arg, add_representation_arg, add_scene_args, at_least, emit,
+                     load_for_solving, representation)
 
 HELP = "solve Laplace's equation on a scene"
 
@@ -10,9 +10,7 @@ HELP = "solve Laplace's equation on a scene"
 def add_args(p):
     add_scene_args(p)
     add_method_arg(p)
-    p.add_argument("--omega", default="auto", help="'auto' (default) or a number in (0, 2)")
-    p.add_argument("--tol", type=real, default=None,
-                   help="iterative methods: stop below this max change (default 1e-10)")
+    add_omega_tol_args(p)
     p.add_argument("--max-iter", type=at_least(1), default=None)
     add_representation_arg(p)
     add_backend_args(p)
@@ -26,7 +24,8 @@ def result_dict(r):
             "max_change": r.max_change, "omega": r.omega, "tol": r.tol, "arch": r.arch,
             "precision": r.precision, "seconds": r.seconds, "compile_seconds": r.compile_seconds,
             "cell_updates_per_second": r.cell_updates_per_second, "radius": r.radius,
-            "omega_seconds": r.omega_seconds, "representation": r.representation}
+            "omega_seconds": r.omega_seconds, "representation": r.representation,
+            "criterion": r.criterion, "residual": r.residual}
 
 
 def run(args):

@@ -1,38 +1,36 @@
 """Harmonic-field solvers: Jacobi, GS, SOR, EGSOR and 4EGSOR as red-black Taichi kernels,
 the log field's ordered sweeps (:mod:`.ordered`) and the direct method (:mod:`.direct`)."""
 
-import math
 import time
+from dataclasses import replace
 
 import numpy as np
 
 from ..errors import LbbcError
 from ..representation import DEFAULT, REPRESENTATIONS, check_representation
 from . import point, block, direct, multigrid  # noqa: F401,I001  (registers the methods, in order)
-from . import ordered
+from . import check, ordered  # noqa: F401  (ordered registers the log field's sweeps)
 from .driver import run
 from .grid import tile
 from .omega import auto_omega, check_omega, optimal_omega
-from .registry import METHODS, Method, SolveOptions, available_methods
+from .registry import F32_TOL_FLOOR, METHODS, Method, SolveOptions, available_methods
 from .result import SolveResult
 from .spectrum import jacobi_radius
 
-#: float32 resolves about 1e-7 of the field's range: a tolerance below this cannot be met.
-F32_TOL_FLOOR = 1e-6
-#: The default tolerance of an iterative method, per representation: the paper's 1e-10
-#: (an absolute change for the temperature, a relative one for the complement); 1e-6 for
-#: the log field's ordered sweeps, whose fields are then within about 1e-4 of exact (relative)
-#: and give plain descent the exact field's paths on every shared map, from 100 % of the
-#: cells at every tolerance (bench/results/realmaps.md).
-DEFAULT_TOL = {"temperature": 1e-10, "complement": 1e-10, "log": 1e-6}
 #: The method ``method=None`` picks: exact and fastest for the log field; the paper's for
 #: the temperature and its complement.
 DEFAULT_METHOD = {"log": "direct", "temperature": "4egsor", "complement": "4egsor"}
 #: Above this many free cells the log field's default is the ordered sweeps of 4EGSOR's
 #: unit: a factorization grows as N^1.5 in time (0.6 s for 512^2) and N log N in memory.
 DIRECT_MAX_CELLS = 1 << 22
+#: The log field's default for a map beyond ``DIRECT_MAX_CELLS``.
+LARGE_LOG_METHOD = "ordered-4eg"
 #: The memory a batch of fields (``solve_many``) may take unless the caller says otherwise.
 BATCH_MEMORY = 1 << 29
+#: Sweeps the log field's ordered sweeps may take by default, per cell of ``H + W``: the
+#: most measured is 22,812 sweeps on a 512^2 city map (22 per cell of H + W); the shared
+#: maps take 666-674 at 512^2.
+ORDERED_SWEEPS_PER_SIDE = 40
 
 
 def get_method(name):
@@ -42,15 +40,20 @@ def get_method(name):
     return METHODS[name]
 
 
-def default_max_iter(scene):
-    """Enough sweeps for Gauss-Seidel on this grid to reach 1e-10 (about 3 N^2 for N^2)."""
+def default_max_iter(scene, representation="temperature"):
+    """The default bound on iterations: enough for Gauss-Seidel on this grid to reach 1e-10
+    (about 3 N^2 for N^2) for the temperature and the complement;
+    ``ORDERED_SWEEPS_PER_SIDE (H + W)`` ordered sweeps for the log field."""
     h, w = scene.shape
+    if representation == "log":
+        return max(10_000, ORDERED_SWEEPS_PER_SIDE * (h + w))
     return max(10_000, 4 * max(h, w) ** 2)
 
 
 def _options(scene, method, omega, tol, max_iter, initial, progress, representation,
              memory=None):
-    """Check a solve's arguments against ``scene``; the :class:`SolveOptions`, or a one-line
+    """Check a solve's arguments against ``scene``: the method checks its own options
+    (:meth:`.registry.Method.check`); returns the :class:`SolveOptions`, or a one-line
     :class:`LbbcError` naming the argument."""
     from .. import backend
 
@@ -58,37 +61,11 @@ def _options(scene, method, omega, tol, max_iter, initial, progress, representat
     if method is None:
         method = DEFAULT_METHOD[representation]
         if method == "direct" and np.count_nonzero(scene.kind == 0) > DIRECT_MAX_CELLS:
-            method = "4egsor"
+            method = LARGE_LOG_METHOD
     m = get_method(method)
-    omega = check_omega(omega)
-    if representation == "log" and not m.log:
-        raise LbbcError(f"method: {m.name} solves to an absolute tolerance, which leaves the log "
-                        "field's far values unresolved; expected direct, gs, sor, egsor or "
-                        "4egsor for it, or the temperature or the complement")
-    if m.iterative:
-        tol = (m.tol or DEFAULT_TOL[representation]) if tol is None else tol
-        if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (tol > 0 and math.isfinite(tol)):
-            raise LbbcError(f"tol: expected a positive number, got {tol!r}")
-        max_iter = default_max_iter(scene) if max_iter is None else max_iter
-        if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
-            raise LbbcError(f"max_iter: expected a positive integer, got {max_iter!r}")
-        tol, max_iter = float(tol), int(max_iter)
-    else:
-        for key, value in (("tol", tol), ("max_iter", max_iter), ("initial", initial)):
-            if value is not None:
-                raise LbbcError(f"{key}: the {m.name} method has no iterations; expected no "
-                                f"{key}, or an iterative method (gs, sor, egsor, 4egsor)")
-    if not m.relaxed and m.solver is not None and omega != "auto":
-        raise LbbcError(f"omega: the {m.name} method does not relax; expected 'auto', got {omega!r}")
-    if representation == "log" and m.iterative:
-        if m.jacobi:
-            raise LbbcError("method: the log field is solved by ordered Gauss-Seidel over a "
-                            "method's unit, and 'jacobi' has no order; expected gs, sor, egsor, "
-                            "4egsor or direct")
-        if omega not in ("auto", 1.0):
-            raise LbbcError(f"omega: the log field is solved exactly (omega 1), which keeps every "
-                            f"value's relative precision; over-relaxation does not; expected "
-                            f"'auto' or 1, got {omega!r}")
+    arch, precision = backend.require()
+    omega, tol, max_iter = m.check(scene, representation, omega, tol, max_iter, initial,
+                                   precision, default_max_iter(scene, representation))
     if representation == "log" or not m.iterative:
         fixed = scene.values[scene.kind != 0]
         if (fixed > 1.0).any() or scene.outside > 1.0:
@@ -99,12 +76,6 @@ def _options(scene, method, omega, tol, max_iter, initial, progress, representat
         if not (fixed < 1.0).any():
             raise LbbcError(f"{scene.name or 'scene'}: goal: w = 1 - u is zero everywhere on a "
                             "scene without a cell colder than 1; expected a goal")
-    arch, precision = backend.require()
-    if m.iterative and precision == "f32" and tol < F32_TOL_FLOOR:
-        raise LbbcError(f"tol: {tol:g} is below what float32 can resolve; expected tol >= "
-                        f"{F32_TOL_FLOOR:g} with precision f32 (use f64 for smaller)")
-    if initial is not None and np.shape(initial) != scene.shape:
-        raise LbbcError(f"initial: expected an array of shape {scene.shape}, got {np.shape(initial)}")
     memory = BATCH_MEMORY if memory is None else memory
     if isinstance(memory, bool) or not isinstance(memory, (int, np.integer)) or memory < 1:
         raise LbbcError(f"memory: expected a positive number of bytes, got {memory!r}")
@@ -113,7 +84,7 @@ def _options(scene, method, omega, tol, max_iter, initial, progress, representat
                         precision=precision, memory=int(memory))
 
 
-def solve(scene, method=None, *, omega="auto", tol=None, max_iter=None, initial=None,
+def solve(scene, method=None, *, omega=None, tol=None, max_iter=None, initial=None,
           progress=None, representation=DEFAULT):
     """Solve Laplace's equation on ``scene``: walls and goal fixed, free cells harmonic.
 
@@ -121,25 +92,32 @@ def solve(scene, method=None, *, omega="auto", tol=None, max_iter=None, initial=
     ----------
     scene : Scene
     method : str, optional
-        One of :func:`available_methods`: the relaxations ``jacobi``, ``gs``, ``sor``,
-        ``egsor``, ``4egsor`` (the paper's), or ``direct`` (one sparse factorization and
-        exact triangular solves, :mod:`.direct`).  Default: ``direct`` for the log
-        field (``4egsor`` above ``DIRECT_MAX_CELLS`` free cells), ``4egsor`` for the
-        temperature and the complement (``DEFAULT_METHOD``).
-        For the log field a relaxation names the unit that its ordered Gauss-Seidel
-        solves exactly (1x1, 1x2, 2x2; :mod:`.ordered`).
-    omega : float in (0, 2) or "auto"
-        Relaxation factor; ``"auto"`` uses Young's ``2 / (1 + sqrt(1 - mu^2))``, raised by
-        2 % of its distance to 2 (:func:`.omega.auto_omega`), with ``mu`` the scene's
-        (block) Jacobi spectral radius, estimated by Lanczos first (:mod:`.spectrum`;
-        its time is part of ``seconds``, reported in ``omega_seconds``).
-        Ignored (1) by ``jacobi`` and ``gs``; the log field's sweeps take ``"auto"`` or 1
-        only, and ``direct`` ``"auto"`` only.
+        One of :func:`available_methods` that solves ``representation``: the paper's
+        relaxations ``jacobi``, ``gs``, ``sor``, ``egsor``, ``4egsor`` and the multigrid
+        ``mg``, ``mgcg`` for the temperature and the complement; the ordered sweeps
+        ``ordered-gs``, ``ordered-eg``, ``ordered-4eg`` for the log field (:mod:`.ordered`);
+        ``direct`` (one sparse factorization and exact triangular solves, :mod:`.direct`)
+        for all three.  Default: ``direct`` for the log field (``ordered-4eg`` above
+        ``DIRECT_MAX_CELLS`` free cells), ``4egsor`` for the temperature and the
+        complement (``DEFAULT_METHOD``).  A method that does not solve the representation
+        is refused in one line naming those that do.
+    omega : float in (0, 2), "auto" or None
+        Relaxation factor of ``sor``, ``egsor`` and ``4egsor`` (default ``"auto"``: Young's
+        ``2 / (1 + sqrt(1 - mu^2))``, raised by 2 % of its distance to 2
+        (:func:`.omega.auto_omega`), with ``mu`` the scene's (block) Jacobi spectral radius,
+        estimated by Lanczos first (:mod:`.spectrum`; its time is part of ``seconds``,
+        reported in ``omega_seconds``).  Every other method relaxes nothing and refuses a
+        number (``None`` or ``"auto"`` only).
     tol : float, optional
-        Stop after the first iteration whose largest change is below ``tol`` (default
-        ``DEFAULT_TOL``: 1e-10, and 1e-6 for the log field's sweeps).  Not for ``direct``.
+        Stop after the first iteration whose measure falls below ``tol``
+        (``SolveResult.criterion`` says which: the largest change for the temperature's
+        relaxations, the largest relative change for the complement's and the log
+        field's sweeps, the residual over 4 for multigrid).  Default: the method's
+        (:func:`.registry.tol_help`; 1e-10, 1e-6 for the log field's sweeps, 1e-12 for
+        multigrid), at least 1e-6 in float32.  Not for ``direct``.
     max_iter : int, optional
-        Bound on iterations; reaching it returns ``converged=False``.  Not for ``direct``.
+        Bound on iterations; reaching it returns ``converged=False`` (default
+        :func:`default_max_iter`).  Not for ``direct``.
     initial : ndarray, optional
         Start values of the free cells, in the representation (default 0, as in the
         paper; ``-inf`` for ``log``).  Not for ``direct``.
@@ -157,6 +135,20 @@ def solve(scene, method=None, *, omega="auto", tol=None, max_iter=None, initial=
     Returns
     -------
     SolveResult
+        Checked before it is returned (:mod:`.check`): its ``residual`` is the equation's,
+        and a field that stopped as converged with a residual above what its criterion
+        allows, or with values that are not finite on the goal's region, raises
+        :class:`LbbcError` instead.
+
+    Examples
+    --------
+    >>> import lbbc_taichi as lt
+    >>> scene = lt.SceneBuilder(32).outer_wall().goal((16, 16)).build()
+    >>> field = lt.solve(scene)                       # the log field, direct
+    >>> field.converged, field.criterion
+    (True, 'exact')
+    >>> lt.solve(scene, "4egsor", representation="temperature").criterion
+    'max change'
 
     Notes
     -----
@@ -170,12 +162,15 @@ def solve(scene, method=None, *, omega="auto", tol=None, max_iter=None, initial=
 
 
 def _solve(scenes, opts):
-    """One :class:`SolveResult` per scene (one shape), by the method's family."""
-    if opts.method.solver is not None:
-        return opts.method.solver(scenes, opts)
-    if opts.representation == "log":
-        return ordered.solve_many(scenes, opts)
-    return [_relax(scene, opts) for scene in scenes]
+    """One :class:`SolveResult` per scene (one shape), by the method's family, each checked
+    (:mod:`.check`): a field that says it converged and is not a solution is an error."""
+    m = opts.method
+    results = (m.solver(scenes, opts) if m.solver is not None
+               else [_relax(scene, opts) for scene in scenes])
+    limit = check.bound(m.iterative, opts.tol, opts.precision)
+    crit = m.criterion(opts.representation)
+    return [replace(r, residual=check.verify(s, r, limit, crit), criterion=crit)
+            for s, r in zip(scenes, results)]
 
 
 def _relax(scene, opts):
@@ -254,7 +249,7 @@ def solve_many(scene, goals, method=None, *, memory=None, **options):
     if set(options) - known:
         raise LbbcError(f"{sorted(set(options) - known)[0]}: not an option of solve_many; "
                         f"expected {', '.join(sorted(known))} or memory")
-    opts = _options(scenes[0], method, options.get("omega", "auto"), options.get("tol"),
+    opts = _options(scenes[0], method, options.get("omega"), options.get("tol"),
                     options.get("max_iter"), None, options.get("progress"),
                     options.get("representation", DEFAULT), memory)
     return _solve(scenes, opts)
@@ -301,4 +296,4 @@ def omega_scan(scene, method, omegas, *, tol=None, max_iter=None, representation
 
 __all__ = ["solve", "solve_many", "omega_scan", "available_methods", "get_method", "SolveResult",
            "Method", "METHODS", "optimal_omega", "check_omega", "jacobi_radius",
-           "REPRESENTATIONS", "DEFAULT_TOL"]
+           "REPRESENTATIONS", "F32_TOL_FLOOR", "default_max_iter"]

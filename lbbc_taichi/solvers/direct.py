@@ -34,6 +34,12 @@ from .result import SolveResult
 
 #: Taichi 1.7.4's CPU backend hands a parallel loop to threads in runs of 512 iterations.
 THREAD_STRIDE = 512
+#: A level of a scheduled triangular solve with fewer rows than this joins its neighbours
+#: in one serial launch (a launch costs more than a few rows done one after the other)...
+WIDE_LEVEL = 64
+#: ... of at most this many rows and entries: lavapipe ends a shader invocation's loops
+#: after 65,535 passes in all (measured: a serial solve was cut short from 48^2 cells on).
+SERIAL_WORK = 16384
 
 nd1 = ti.types.ndarray(ndim=1)
 nd2 = ti.types.ndarray(ndim=2)
@@ -47,6 +53,13 @@ class Factor:
     for an M-matrix every entry of ``L`` is at most zero and ``D`` stays at or above 2.
     ``index[r, c]`` is a free cell's row of ``A`` (-1 elsewhere); row ``i`` of the
     factor is row ``order[i]`` of ``A``.
+
+    On the CPU each right-hand side's two triangular solves run serially on one thread
+    (the goals of a batch on their own threads).  Elsewhere they are level-scheduled
+    (:func:`levels`): the rows of one level depend only on earlier levels, so each level is
+    one parallel loop over its rows and the batch's goals -- a GPU runs thousands of
+    threads, and Vulkan's lavapipe ends any one loop after 65,535 passes, which cut a
+    serial solve short from 64^2 cells on.
     """
 
     def __init__(self, free):
@@ -62,7 +75,9 @@ class Factor:
                            (np.concatenate([np.arange(self.n), rows]),
                             np.concatenate([np.arange(self.n), cols]))), shape=(self.n, self.n))
         lower, diag, self.order = qdldl.Solver(a).factors()     # lower: CSC, strictly lower
-        assert lower.data.max(initial=0.0) <= 0.0 and diag.min(initial=1.0) > 0.0
+        if lower.data.max(initial=0.0) > 0.0 or diag.min(initial=1.0) <= 0.0:
+            raise RuntimeError("direct: the factor of an M-matrix has a positive entry off its "
+                               "diagonal or a pivot <= 0; the exact solves need neither")
         by_rows = lower.tocsr()                   # the forward solve reads L by rows, the
         fdt, npdt = backend.float_types()         # backward one by columns (rows of L^T)
         self.f64 = npdt == np.float64
@@ -72,6 +87,15 @@ class Factor:
             (lower.indices, np.int32, ti.i32), (-lower.data, npdt, fdt),
             (1.0 / diag, npdt, fdt))]
         self.nnz = int(lower.nnz)
+        arch, _ = backend.require()
+        self.serial = arch == "cpu"
+        if not self.serial:
+            forward, backward = levels(lower)
+            self.schedule = [
+                (backend.to_device(rows.astype(np.int32), ti.i32), launches(bounds, work[rows]))
+                for (rows, bounds), work in ((forward, np.diff(by_rows.indptr)),
+                                             (backward, np.diff(lower.indptr)))]
+            self.depth = len(forward[1]) - 1
 
     def solve(self, rhs):
         """``A^-1 b`` for each row ``b`` of ``rhs`` (B x n, non-negative), as ``log`` values
@@ -82,13 +106,76 @@ class Factor:
         m = backend.to_device(mant.astype(npdt), fdt)
         e = backend.to_device(exps, ti.i32)
         t0 = time.perf_counter()
-        _substitute(*self.arrays, m, e, 0, self.f64)          # compiles, changes nothing
+        self._substitute(m, e, compile_only=True)             # compiles, changes nothing
         ti.sync()
         self.compile_seconds = time.perf_counter() - t0
-        _substitute(*self.arrays, m, e, batch, self.f64)
+        self._substitute(m, e)
         logx = np.empty((batch, self.n))
         logx[:, self.order] = scaled.to_log(m.to_numpy().astype(np.float64), e.to_numpy())
         return logx
+
+    def _substitute(self, m, e, compile_only=False):
+        lp, li, lc, up, ui, uc, dinv = self.arrays
+        if self.serial:
+            _substitute(lp, li, lc, up, ui, uc, dinv, m, e, 0 if compile_only else m.shape[0],
+                        self.f64)
+            return
+        for (rows, spans), coef, backward in zip(self.schedule, ((lp, li, lc), (up, ui, uc)),
+                                                 (False, True)):
+            for lo, hi, serial in ([(0, 0, False), (0, 0, True)] if compile_only else spans):
+                _level_rows(*coef, dinv, rows, lo, hi - lo, m, e, backward, serial, self.f64)
+
+
+def levels(lower):
+    """The level schedules of the forward and the backward solve with ``L`` (CSC, strictly
+    lower, a Cholesky factor's structure): ``(rows, bounds)`` each, level ``k`` the rows
+    ``rows[bounds[k]:bounds[k + 1]]``.
+
+    Row ``i`` of ``L`` holds only descendants of ``i`` in the elimination tree (whose parent
+    of ``j`` is the first row of column ``j``), so a row's depth in that tree orders both
+    solves: the backward one takes the rows root first (a row needs its ancestors), the
+    forward one deepest first.  Depths by pointer jumping; the order is checked against
+    every entry of ``L``.
+    """
+    n = lower.shape[0]
+    counts = np.diff(lower.indptr)
+    parent = np.arange(n)
+    has = counts > 0
+    parent[has] = np.minimum.reduceat(lower.indices, lower.indptr[:-1][has]) if has.any() else []
+    depth = has.astype(np.int64)
+    up = parent.copy()
+    while True:                                   # depth[i] += depth[up[i]], up = up[up]
+        nxt = up[up]
+        if np.array_equal(nxt, up):
+            break
+        depth = depth + np.where(up != nxt, depth[up], 0)
+        up = nxt
+    columns = np.repeat(np.arange(n), counts)
+    if np.any(depth[lower.indices] >= depth[columns]):
+        raise RuntimeError("direct: the factor's entries do not follow its elimination tree")
+    top = int(depth.max(initial=0))
+    out = []
+    for key in (top - depth, depth):                          # forward, backward
+        rows = np.argsort(key, kind="stable")
+        out.append((rows, np.searchsorted(key[rows], np.arange(top + 2))))
+    return out
+
+
+def launches(bounds, entries):
+    """``(lo, hi, serial)`` per launch of a level schedule (:func:`levels`; ``entries[k]``
+    the entries of the ``k``-th row in it): each wide level one parallel launch; runs of
+    narrow ones (under ``WIDE_LEVEL`` rows) one serial launch of at most ``SERIAL_WORK``
+    rows and entries, their levels in order."""
+    work = np.concatenate([[0], np.cumsum(entries + 1)])
+    out = []
+    for lo, hi in zip(bounds[:-1].tolist(), bounds[1:].tolist()):
+        if hi - lo >= WIDE_LEVEL:
+            out.append((lo, hi, False))
+        elif out and out[-1][2] and work[hi] - work[out[-1][0]] <= SERIAL_WORK:
+            out[-1] = (out[-1][0], hi, True)
+        elif hi > lo:
+            out.append((lo, hi, bool(work[hi] - work[lo] <= SERIAL_WORK)))
+    return out
 
 
 def _couplings(free, index):
@@ -136,6 +223,36 @@ def _substitute(lp: nd1, li: nd1, lc: nd1, up: nd1, ui: nd1, uc: nd1, dinv: nd1,
                 xm, xe = scaled.normalised(am, ae, f64)
                 m[b, i] = xm
                 e[b, i] = xe
+
+
+@ti.func
+def _solve_row(indptr: ti.template(), indices: ti.template(), coef: ti.template(),
+               dinv: ti.template(), m: ti.template(), e: ti.template(), b, i,
+               backward: ti.template(), f64: ti.template()):
+    """Row ``i`` of the forward solve (``y_i = b_i + sum_j (-l_ij) y_j``) or of the backward
+    one (``x_i = y_i / d_i + sum_j (-l_ji) x_j``) for right-hand side ``b``."""
+    am = m[b, i]
+    if ti.static(backward):
+        am *= dinv[i]
+    sm, se = _row(indptr, indices, coef, m, e, b, i, am, e[b, i], f64)
+    xm, xe = scaled.normalised(sm, se, f64)
+    m[b, i] = xm
+    e[b, i] = xe
+
+
+@ti.kernel
+def _level_rows(indptr: nd1, indices: nd1, coef: nd1, dinv: nd1, rows: nd1, lo: ti.i32,
+                count: ti.i32, m: nd2, e: nd2, backward: ti.template(), serial: ti.template(),
+                f64: ti.template()):
+    """Rows ``rows[lo:lo + count]`` of a triangular solve for every right-hand side: all in
+    parallel (one level), or one after the other (a run of narrow levels)."""
+    if ti.static(serial):
+        for b in range(m.shape[0]):
+            for k in range(count):
+                _solve_row(indptr, indices, coef, dinv, m, e, b, rows[lo + k], backward, f64)
+    else:
+        for b, k in ti.ndrange(m.shape[0], count):
+            _solve_row(indptr, indices, coef, dinv, m, e, b, rows[lo + k], backward, f64)
 
 
 def green_applies(scene):
@@ -231,6 +348,8 @@ def solve_family(scenes, opts):
         representation=opts.representation) for s, f in zip(scenes, fields)]
 
 
-register(Method("direct", iterative=False, relaxed=False, solver=solve_family,
+register(Method("direct", relaxed=False, solver=solve_family, tols={},
+                representations=("log", "complement", "temperature"),
+                criteria=dict.fromkeys(("log", "complement", "temperature"), "exact"),
                 description="sparse LDL^T factorization (QDLDL) and exact triangular solves in "
                             "scaled storage"))

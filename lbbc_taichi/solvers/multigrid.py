@@ -26,6 +26,7 @@ slowly converging sweep, a small residual also bounds the error: ``|e| <= |A^-1|
 """
 
 import time
+from dataclasses import replace
 
 import numpy as np
 import taichi as ti
@@ -103,7 +104,7 @@ def _fine_smooth(e: nd3, r: nd3, tab: nd3, pat: nd3, reverse: ti.template(), ser
 
 
 @ti.kernel
-def _fine_residual(x: nd3, rhs: nd3, pat: nd3, out: nd3, coarse: nd2, sign: ti.f64,
+def _fine_residual(x: nd3, rhs: nd3, pat: nd3, out: nd3, coarse: nd2, sign: float,
                    serial: ti.template()):
     """``out = sign * (rhs + sum of neighbours - 4 x)`` on the free cells, and each unit's sum
     of it into ``coarse`` (level 1's right-hand side)."""
@@ -123,7 +124,7 @@ def _fine_residual(x: nd3, rhs: nd3, pat: nd3, out: nd3, coarse: nd2, sign: ti.f
 
 
 @ti.kernel
-def _fine_prolong(e: nd3, pat: nd3, coarse: nd2, scale: ti.f64, serial: ti.template()):
+def _fine_prolong(e: nd3, pat: nd3, coarse: nd2, scale: float, serial: ti.template()):
     """Add each unit's coarse correction, times ``scale``, to its free cells."""
     for colour in ti.static(range(2)):
         ti.loop_config(serialize=serial)
@@ -153,7 +154,7 @@ def _zero(y: nd3, coarse: nd2, serial: ti.template()):
 
 
 @ti.kernel
-def _combine(y: nd3, a: ti.f64, x: nd3, b: ti.f64, serial: ti.template()):
+def _combine(y: nd3, a: float, x: nd3, b: float, serial: ti.template()):
     """``y = a y + b x``."""
     ti.loop_config(serialize=serial)
     for c, I in ti.ndrange(2, y.shape[1]):
@@ -162,7 +163,7 @@ def _combine(y: nd3, a: ti.f64, x: nd3, b: ti.f64, serial: ti.template()):
 
 
 @ti.kernel
-def _cg_step(x: nd3, r: nd3, p: nd3, q: nd3, alpha: ti.f64, out: nd1, serial: ti.template()):
+def _cg_step(x: nd3, r: nd3, p: nd3, q: nd3, alpha: float, out: nd1, serial: ti.template()):
     """``x += alpha p``, ``r -= alpha q``, and ``max |r|`` into ``out[0]``."""
     out[0] = 0.0
     ti.loop_config(serialize=serial)
@@ -266,7 +267,7 @@ def _coarse_residual(x: nd2, b: nd2, d: nd2, right: nd2, down: nd2, coarse: nd2,
 
 
 @ti.kernel
-def _coarse_prolong(x: nd2, d: nd2, coarse: nd2, scale: ti.f64, serial: ti.template()):
+def _coarse_prolong(x: nd2, d: nd2, coarse: nd2, scale: float, serial: ti.template()):
     ti.loop_config(serialize=serial)
     for i, j in ti.ndrange(x.shape[0], x.shape[1]):
         if d[i, j] > 0.0:
@@ -276,22 +277,23 @@ def _coarse_prolong(x: nd2, d: nd2, coarse: nd2, scale: ti.f64, serial: ti.templ
 class Hierarchy:
     """A scene's levels on the device and the V-cycle over them."""
 
-    def __init__(self, scene, representation, scale):
+    def __init__(self, scene, representation, scale, serial=None):
         arch, _ = backend.require()
+        fdt, npdt = backend.float_types()                 # the runtime's precision
         self.scale = scale
         self.grid = grid = tile(scene, 2, 2)
-        self.serial = serial_sweeps(arch, grid.values.size)
-        vec = ti.types.vector(4, ti.f64)
-        self.x = backend.to_device(start_values(grid, representation), vec)
-        zeros = np.zeros(grid.values.shape)
+        self.serial = serial_sweeps(arch, grid.values.size) if serial is None else serial
+        vec = ti.types.vector(4, fdt)
+        self.x = backend.to_device(start_values(grid, representation).astype(npdt), vec)
+        zeros = np.zeros(grid.values.shape, dtype=npdt)
         self.r, self.e, self.z, self.p, self.q, self.zero = (backend.to_device(zeros, vec) for _ in range(6))
         self.pat = backend.to_device(grid.pattern, ti.u8)
-        self.tab = backend.to_device(block_table(2, 2), ti.f64)
+        self.tab = backend.to_device(block_table(2, 2).astype(npdt), fdt)
         self.levels = []
         for d, right, down in coarse_levels(grid):
             arrays = {"d": d, "right": right, "down": down, "x": np.zeros_like(d), "b": np.zeros_like(d)}
-            self.levels.append({k: backend.to_device(v, ti.f64) for k, v in arrays.items()})
-        self.scalar = ti.ndarray(ti.f64, shape=1)
+            self.levels.append({k: backend.to_device(v.astype(npdt), fdt) for k, v in arrays.items()})
+        self.scalar = ti.ndarray(fdt, shape=1)
 
     def residual(self, x, rhs, out, sign=1.0):
         """``out = sign (rhs + sum - 4 x)`` on level 0 (and its restriction into level 1)."""
@@ -360,10 +362,26 @@ def _iterate(h, opts, conjugate):
     return np.asarray(history), change < opts.tol
 
 
+def _compile(opts, conjugate, serial):
+    """Compile (or load) every kernel of a solve on a 32^2 room, in the same loop form as
+    the solve's; the seconds it took."""
+    from ..scene import SceneBuilder
+
+    t0 = time.perf_counter()
+    room = SceneBuilder(32).outer_wall().goal((16, 16)).build()
+    h = Hierarchy(room, opts.representation, SCALE["mgcg" if conjugate else "mg"], serial)
+    _iterate(h, replace(opts, max_iter=1, progress=None), conjugate)
+    ti.sync()
+    return time.perf_counter() - t0
+
+
 def solve_family(scenes, opts, conjugate):
-    """The ``mg`` or ``mgcg`` results for ``scenes``, one after the other."""
+    """The ``mg`` or ``mgcg`` results for ``scenes``, one after the other, in the runtime's
+    precision; the kernels are compiled first, apart from the solve's time."""
     out = []
     for scene in scenes:
+        arch, _ = backend.require()
+        compile_seconds = _compile(opts, conjugate, serial_sweeps(arch, tile(scene, 2, 2).values.size))
         t0 = time.perf_counter()
         h = Hierarchy(scene, opts.representation, SCALE["mgcg" if conjugate else "mg"])
         if opts.initial is not None:
@@ -378,15 +396,18 @@ def solve_family(scenes, opts, conjugate):
             u=field, iterations=len(history), converged=converged,
             max_change=float(history[-1]) if len(history) else 0.0, omega=float("nan"),
             method="mgcg" if conjugate else "mg", arch=opts.arch, precision=opts.precision,
-            seconds=time.perf_counter() - t1 + setup, compile_seconds=0.0, history=history,
+            seconds=time.perf_counter() - t1 + setup, compile_seconds=compile_seconds,
+            history=history,
             tol=opts.tol, free_cells=int(np.count_nonzero(scene.free)),
             representation=opts.representation))
     return out
 
 
+TOLS = {"temperature": DEFAULT_TOL, "complement": DEFAULT_TOL}
+CRITERIA = {"temperature": "residual", "complement": "residual"}
 register(Method("mg", unit=(2, 2), relaxed=False, solver=lambda s, o: solve_family(s, o, False),
-                tol=DEFAULT_TOL, log=False,
+                tols=TOLS, criteria=CRITERIA,
                 description="multigrid V-cycles, 4EG block smoother, Galerkin aggregation"))
 register(Method("mgcg", unit=(2, 2), relaxed=False, solver=lambda s, o: solve_family(s, o, True),
-                tol=DEFAULT_TOL, log=False,
+                tols=TOLS, criteria=CRITERIA,
                 description="CG preconditioned by one symmetric multigrid V-cycle"))

@@ -34,6 +34,7 @@ from .. import backend
 from ..scene import GOAL
 from . import scaled
 from .grid import tile
+from .registry import Method, register
 from .result import SolveResult
 from .stencil import FULL, block_table, scaled_update
 
@@ -256,3 +257,13 @@ def solve_many(scenes, opts):
             free_cells=int(np.count_nonzero(s.free)), representation="log")
             for s, (field, history, converged) in zip(batch, fields)]
     return out
+
+
+#: The log field's sweeps, by unit: exact solves of a point, a 1x2 group or 4EG's 2x2 group.
+SWEEPS = (("ordered-gs", (1, 1), "points"), ("ordered-eg", (1, 2), "1x2 groups"),
+          ("ordered-4eg", (2, 2), "2x2 groups (4EGSOR's unit)"))
+for name, unit, what in SWEEPS:
+    register(Method(name, unit, relaxed=False, solver=solve_many, representations=("log",),
+                    tols={"log": 1e-6}, criteria={"log": "relative change"},
+                    description=f"ordered block Gauss-Seidel of the log field over {what}, in "
+                                "goal-distance order forward and back (red-black off the CPU)"))

@@ -7,6 +7,11 @@ import numpy as np
 from ..representation import descent_key, to_temperature
 
 
+#: How a summary names what ``tol`` bounded.
+LABELS = {"max change": "max change", "relative change": "max relative change",
+          "residual": "max |r|/4"}
+
+
 @dataclass(frozen=True, eq=False)
 class SolveResult:
     """A harmonic field and how it was computed.
@@ -41,6 +46,12 @@ class SolveResult:
         Part of ``seconds`` spent estimating it.
     representation : str
         ``"temperature"``, ``"complement"`` or ``"log"`` (see :func:`solve`).
+    residual : float
+        The field's own residual, in its representation's sense (:mod:`.check`), measured
+        after the solve.
+    criterion : str
+        What ``tol`` bounded: ``"max change"``, ``"relative change"``, ``"residual"`` or
+        ``"exact"`` (a direct solve; ``tol``, ``max_change`` and ``omega`` are then NaN).
     """
 
     u: np.ndarray
@@ -59,6 +70,8 @@ class SolveResult:
     radius: float = float("nan")
     omega_seconds: float = 0.0
     representation: str = "temperature"
+    residual: float = float("nan")
+    criterion: str = ""
 
     def descent_key(self):
         """The field as a cost that falls toward the goal in every representation
@@ -75,8 +88,13 @@ class SolveResult:
         return self.iterations * self.free_cells / self.seconds if self.seconds > 0 else float("nan")
 
     def summary(self):
-        state = "converged" if self.converged else "NOT converged"
-        return (f"{self.method}: {state} after {self.iterations} iterations, max change "
-                f"{self.max_change:.4g} (tol {self.tol:g}), omega {self.omega:.4f}, "
-                f"{self.seconds:.3f} s on {self.arch}/{self.precision} "
-                f"(+{self.compile_seconds:.2f} s compile)")
+        where = (f"{self.seconds:.3f} s on {self.arch}/{self.precision} "
+                 f"(+{self.compile_seconds:.2f} s compile)")
+        if self.criterion == "exact":
+            return (f"{self.method}: exact (a direct solve), residual {self.residual:.2g}, "
+                    f"{where}")
+        state = "converged" if self.converged else "NOT converged (max_iter reached)"
+        omega = f", omega {self.omega:.4f}" if self.omega == self.omega else ""
+        return (f"{self.method}: {state} after {self.iterations} iterations, "
+                f"{LABELS.get(self.criterion, 'max change')} {self.max_change:.4g} (tol "
+                f"{self.tol:g}), residual {self.residual:.2g}{omega}, {where}")
