@@ -5,41 +5,64 @@ arrays differ from the scene it is meant for.
 """
 
 import json
+import os
+import zipfile
+import zlib
 
 import numpy as np
 
 from .errors import LbbcError
-from .files import atomic_path
+from .files import atomic_path, json_text
+from .representation import REPRESENTATIONS
 
 META_KEYS = ("iterations", "converged", "max_change", "omega", "method", "arch",
-             "precision", "seconds", "compile_seconds", "tol")
+             "precision", "seconds", "compile_seconds", "tol", "criterion", "residual")
 
 
 def save_field(path, scene, result):
     """Write ``result.u`` with ``scene``'s kind/values and the solve metadata to ``path``."""
-    meta = {k: getattr(result, k) for k in META_KEYS}
+    meta = {k: getattr(result, k, None) for k in META_KEYS}
     meta["scene"] = scene.name
     meta["representation"] = getattr(result, "representation", "temperature")
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as f:
             np.savez_compressed(f, u=result.u, kind=scene.kind, values=scene.values,
-                                history=result.history, meta=np.array(json.dumps(meta)))
+                                history=result.history, meta=np.array(json_text(meta)))
     return path
 
 
 def load_field(path, scene=None):
-    """``(u, meta)`` from ``path``; with ``scene``, check that the field belongs to it."""
+    """``(u, meta)`` from ``path``; with ``scene``, check that the field belongs to it.
+
+    Every way a file can fail to be a saved field -- missing, empty, truncated, not an
+    archive, an array missing or of the wrong shape or type, metadata that is not a solve's
+    -- is one :class:`LbbcError` line naming the file and what was expected.
+    """
+    expected = "expected an .npz from 'lbbc solve --save'"
     try:
         with np.load(path, allow_pickle=False) as z:
+            missing = [k for k in ("u", "kind", "values", "meta") if k not in z.files]
+            if missing:
+                raise LbbcError(f"{path}: not a saved field (no array {missing[0]!r}); {expected}")
             u, kind, values = z["u"], z["kind"], z["values"]
             meta = json.loads(str(z["meta"]))
     except FileNotFoundError:
         raise LbbcError(f"{path}: no such file; expected a field saved by 'lbbc solve --save'") from None
-    except (OSError, ValueError, KeyError, json.JSONDecodeError) as e:
+    except LbbcError:
+        raise
+    except (OSError, ValueError, KeyError, EOFError, TypeError, zipfile.BadZipFile, zlib.error,
+            json.JSONDecodeError) as e:
         text = str(e).splitlines()[0][:100] if str(e) else type(e).__name__
-        why = "not an .npz archive" if "pickle" in text else text     # numpy's words for it
-        raise LbbcError(f"{path}: not a saved field ({why}); "
-                        "expected an .npz from 'lbbc solve --save'") from None
+        if isinstance(e, EOFError) or "pickle" in text or isinstance(e, zipfile.BadZipFile):
+            text = "empty" if os.path.exists(path) and os.path.getsize(path) == 0 else \
+                "not an .npz archive, or a truncated one"
+        raise LbbcError(f"{path}: not a saved field ({text}); {expected}") from None
+    if not isinstance(meta, dict) or meta.get("representation", "temperature") not in REPRESENTATIONS:
+        raise LbbcError(f"{path}: meta: expected a solve's metadata with a representation "
+                        f"({', '.join(REPRESENTATIONS)}); {expected}")
+    if kind.ndim != 2 or values.shape != kind.shape or kind.dtype != np.uint8:
+        raise LbbcError(f"{path}: kind, values: expected a uint8 grid of cell kinds and float "
+                        f"temperatures of one shape; {expected}")
     if u.shape != kind.shape or u.dtype != np.float64:
         raise LbbcError(f"{path}: u: expected a float64 array of the scene's shape {kind.shape}")
     if scene is not None:

@@ -21,11 +21,19 @@ A suite file (TOML; paths relative to it)::
 One task is one map, one batch of its goals and one case (controller, representation,
 method): it solves the batch's fields with :func:`solve_many`, plans their queries and
 returns one row per query.  The client writes each finished task's rows atomically to
-``DIR/rows/<task>.jsonl``; a rerun skips the tasks whose file is there, so an interrupted
-suite resumes, and a task is idempotent, so when a worker dies and Dask runs its task
-again elsewhere, no row is duplicated.  Maps travel as arrays, never as paths.
+``DIR/rows/<task>-<digest>.jsonl``; a rerun skips the tasks whose file is there and checks,
+so an interrupted suite resumes, and a task is idempotent, so when a worker dies and Dask
+runs its task again elsewhere, no row is duplicated.  Maps travel as arrays, never as paths.
+
+A task's digest names everything its rows depend on (:func:`task_digest`): the map's
+content, the queries (their indices, starts, goals and optimal lengths), the case, the plan
+and solve parameters (the seed) and the package version.  A rows file is taken only when
+its header holds the task's digest and its rows are exactly the task's queries, in order.
+A changed suite therefore reruns what changed and keeps the old rows apart: files of other
+digests stay in ``rows/`` and are never read (the summary counts them as ``stale_files``).
 """
 
+import hashlib
 import json
 import math
 import os
@@ -58,10 +66,16 @@ class Task:
     map_name: str
     case: tuple
     groups: tuple
+    digest: str = ""
 
     @property
     def queries(self):
         return sum(len(members) for _, members in self.groups)
+
+    @property
+    def indices(self):
+        """The task's query indices, in the order of its rows."""
+        return [k for _, members in self.groups for k, _ in members]
 
 
 def read_suite(path):
@@ -157,18 +171,35 @@ def read_suite(path):
     return maps, cases, batch, seed
 
 
-def tasks_of(maps, cases, batch):
-    """Every task of a suite, keyed ``<map>-<controller>-<representation>-<method>-bNNNN``."""
+def task_digest(kind, case, groups, seed):
+    """A hex digest of everything a task's rows depend on: the map's cells, each query
+    (index, start, goal, optimal length), the case, the seed and the package version."""
+    from . import __version__
+
+    h = hashlib.sha256()
+    h.update(json.dumps([list(kind.shape), str(kind.dtype)]).encode())
+    h.update(np.ascontiguousarray(kind).tobytes())
+    h.update(json.dumps({"case": list(case), "seed": seed, "version": __version__,
+                         "queries": [[k, list(q.start), list(q.goal), q.optimal_length]
+                                     for _, members in groups for k, q in members]}).encode())
+    return h.hexdigest()
+
+
+def tasks_of(maps, cases, batch, seed=0):
+    """Every task of a suite, keyed ``<map>-<controller>-<representation>-<method>-bNNNN``,
+    each with its :func:`task_digest`."""
     from .scenarios import by_goal
 
     out = []
-    for name, _, selected in maps:
+    for name, scene, selected in maps:
         groups = by_goal([k for k, _ in selected], [q for _, q in selected])
-        for controller, representation, method in cases:
+        for case in cases:
+            controller, representation, method = case
             for b in range(0, len(groups), batch):
                 key = f"{Path(name).stem}-{controller}-{representation}-{method or 'default'}-b{b // batch:04d}"
-                out.append(Task(key, name, (controller, representation, method),
-                                tuple(groups[b:b + batch])))
+                part = tuple(groups[b:b + batch])
+                out.append(Task(key, name, case, part,
+                                task_digest(scene.kind, case, part, seed)))
     return out
 
 
@@ -190,21 +221,41 @@ def run_task(kind, name, task, seed, threads=None):
 
 
 def _rows_file(out, task):
-    return Path(out) / "rows" / f"{task.key}.jsonl"
+    return Path(out) / "rows" / f"{task.key}-{task.digest[:16]}.jsonl"
+
+
+def _checked_rows(out, task):
+    """``task``'s rows from its file, or ``None`` unless the file is there whole (it is
+    written whole or not at all), its header holds the task's digest and its rows are the
+    task's queries, in order, under the task's case."""
+    f = _rows_file(out, task)
+    if not f.is_file():
+        return None
+    try:
+        with open(f) as fh:
+            header, *rows = [json.loads(line) for line in fh]
+    except (ValueError, OSError):
+        return None
+    controller, representation, method = task.case
+    if (not isinstance(header, dict) or header.get("digest") != task.digest
+            or [r.get("query") for r in rows] != task.indices
+            or any((r.get("map"), r.get("controller"), r.get("representation"), r.get("method"))
+                   != (task.map_name, controller, representation, method or "default")
+                   for r in rows)):
+        return None
+    return rows
 
 
 def _done(out, task):
-    """Whether ``task``'s rows are all on disk (a file is written whole or not at all)."""
-    f = _rows_file(out, task)
-    if not f.is_file():
-        return False
-    with open(f) as fh:
-        return sum(1 for _ in fh) == task.queries
+    """Whether ``task``'s rows are all on disk and check (:func:`_checked_rows`)."""
+    return _checked_rows(out, task) is not None
 
 
 def _write_rows(out, task, rows):
     with atomic_path(_rows_file(out, task)) as tmp:
         with open(tmp, "w") as fh:
+            fh.write(json_text({"task": task.key, "digest": task.digest,
+                                "queries": task.indices}, indent=None) + "\n")
             for row in rows:
                 fh.write(json_text({k: row.get(k) for k in ROW_KEYS} | row, indent=None) + "\n")
 
@@ -274,7 +325,7 @@ def run_suite(path, *, scheduler="local", workers=None, out="lbbc-suite", progre
     maps, cases, batch, seed = read_suite(path)
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise LbbcError(f"workers: expected a positive integer, got {workers!r}")
-    tasks = tasks_of(maps, cases, batch)
+    tasks = tasks_of(maps, cases, batch, seed)
     todo = [t for t in tasks if not _done(out, t)]
     largest = max(s.kind.size for _, s, _ in maps)
     plan_info = {"maps": len(maps), "cases": len(cases), "tasks": len(tasks), "to_run": len(todo),
@@ -315,11 +366,15 @@ def run_suite(path, *, scheduler="local", workers=None, out="lbbc-suite", progre
 
 
 def read_rows(out, tasks):
-    """Every row of ``tasks`` from ``out/rows``, in task order."""
+    """Every row of ``tasks`` from ``out/rows``, in task order; a file that does not check
+    (:func:`_checked_rows`) is a one-line error."""
     rows = []
     for t in tasks:
-        with open(_rows_file(out, t)) as fh:
-            rows += [json.loads(line) for line in fh]
+        got = _checked_rows(out, t)
+        if got is None:
+            raise LbbcError(f"{_rows_file(out, t)}: rows: expected the rows of task {t.key} "
+                            f"(digest {t.digest[:16]}), whole; rerun the suite")
+        rows += got
     return rows
 
 
@@ -336,7 +391,10 @@ def summarise(out, tasks, plan_info, seconds):
         t = totals(rs)
         entries.append({"map": m, "controller": c, "representation": rep, "method": meth, **t,
                         "queries_per_second": len(rs) / max(sum(r["seconds"] for r in rs), 1e-9)})
-    summary = {"plan": plan_info, "wall_seconds": seconds, "rows": len(rows), "cases": entries}
+    current = {_rows_file(out, t).name for t in tasks}
+    stale = sorted(f.name for f in (Path(out) / "rows").glob("*.jsonl") if f.name not in current)
+    summary = {"plan": plan_info, "wall_seconds": seconds, "rows": len(rows), "cases": entries,
+               "stale_files": len(stale)}
     write_text(Path(out) / "summary.json", json_text(summary))
     fmt = (lambda v: "-" if v is None else f"{v:.4f}")
     lines = ["# Suite summary", "", f"{len(rows)} rows from {len(tasks)} tasks; this run took "
@@ -352,7 +410,7 @@ def summarise(out, tasks, plan_info, seconds):
     write_text(Path(out) / "summary.md", "\n".join(lines))
     from .plot import save_ratios
 
-    save_ratios({f"{e['map']}\n{e['controller']}": [r["ratio"] for r in groups[
-        (e["map"], e["controller"], e["representation"], e["method"])] if r["ratio"] is not None]
-        for e in entries}, Path(out) / "ratios.png")
+    save_ratios({f"{e['map']}\n{e['controller']}, {e['representation']}, {e['method']}": [
+        r["ratio"] for r in groups[(e["map"], e["controller"], e["representation"], e["method"])]
+        if r["ratio"] is not None] for e in entries}, Path(out) / "ratios.png")
     return summary

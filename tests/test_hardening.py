@@ -220,10 +220,14 @@ def test_segmented_parallel_loops_give_the_serial_fields(monkeypatch):
 
 
 def test_every_public_name_has_a_docstring():
+    import inspect
+
     for name in lt.__all__:
         obj = getattr(lt, name)
         if callable(obj) and not isinstance(obj, type(lt.FREE)):
-            assert (obj.__doc__ or "").strip(), name
+            doc = inspect.getdoc(obj) or ""
+            # a dataclass without a docstring gets its signature as one: that is no docstring
+            assert doc.strip() and not doc.startswith(f"{getattr(obj, '__name__', '')}("), name
 
 
 def test_random_starts_are_distinct_until_the_map_runs_out():

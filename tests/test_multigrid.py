@@ -41,7 +41,11 @@ def test_multigrid_matches_superlu_at_the_default_tolerance(references, case, me
     assert np.abs(r.u - exact).max() <= 1e-8
     fixed = scene.kind != FREE
     assert np.array_equal(r.u[fixed], scene.values[fixed])
-    assert len(r.history) == r.iterations and r.history[-1] == r.max_change
+    # the stopping rule, recomputed: max |r| / 4 of the field itself is the last history entry
+    u = np.pad(r.u, 1, constant_values=scene.outside)
+    res = np.abs(u[:-2, 1:-1] + u[2:, 1:-1] + u[1:-1, :-2] + u[1:-1, 2:] - 4 * r.u)[scene.kind == FREE]
+    assert res.max() / 4 == pytest.approx(r.max_change, rel=1e-3, abs=1e-15)
+    assert r.max_change < r.tol <= r.history[-2]
 
 
 @pytest.mark.parametrize("poly", ["x2-y2", "xy"])

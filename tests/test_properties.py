@@ -43,12 +43,16 @@ def test_random_scene_dicts_only_raise_lbbc_error(tmp_path_factory, d):
     f.write_text(_toml(d))
     try:
         tomllib.loads(f.read_text())
+        toml = True
     except tomllib.TOMLDecodeError:
-        pass
+        toml = False
     try:
-        load_scene(f)
+        scene = load_scene(f)
     except LbbcError as e:
-        assert "\n" not in str(e)
+        assert "\n" not in str(e) and f.name in str(e)       # one line naming the file
+    else:
+        assert toml                                      # what is not TOML never loads
+        assert scene.kind.shape == scene.values.shape and scene.kind.size >= 1
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])

@@ -76,6 +76,38 @@ def test_a_rerun_skips_finished_tasks(tmp_path):
     assert not [e for e, _ in seen if e == "cluster"]          # nothing to run: no cluster
 
 
+def test_a_changed_suite_reruns_what_changed_and_never_reads_old_rows(tmp_path):
+    out = tmp_path / "out"
+    m, s = MAPS["rmtst01"]
+    path = tmp_path / "suite.toml"
+
+    def run(queries, seed=0):
+        path.write_text(f'batch = 4\nseed = {seed}\n[[maps]]\nmap = "{m}"\nscen = "{s}"\n'
+                        f"queries = [{queries[0]}, {queries[1]}]\n")
+        seen = []
+        summary = run_suite(path, workers=1, out=out, progress=lambda e, i: seen.append((e, i)))
+        maps, cases, batch, seed = read_suite(path)
+        rows = read_rows(out, tasks_of(maps, cases, batch, seed))
+        return summary, rows, next(i for e, i in seen if e == "plan")
+
+    _, rows, plan = run((0, 6))
+    assert sorted(r["query"] for r in rows) == list(range(6))
+    summary, rows, plan = run((6, 12))                   # same folder, another selection
+    assert plan["to_run"] == plan["tasks"] and summary["stale_files"] > 0
+    assert sorted(r["query"] for r in rows) == list(range(6, 12))
+    assert summary["rows"] == 6
+    _, _, plan = run((6, 12), seed=3)                    # another seed: every task again
+    assert plan["to_run"] == plan["tasks"]
+    # a rows file whose contents do not check (an edited query) is run again, not read
+    f = max((out / "rows").glob("*.jsonl"), key=lambda p: p.stat().st_mtime)
+    lines = f.read_text().splitlines()
+    row = json.loads(lines[1])
+    lines[1] = json.dumps(row | {"query": row["query"] + 100})
+    f.write_text("\n".join(lines) + "\n")
+    _, rows, plan = run((6, 12), seed=3)
+    assert plan["to_run"] == 1 and sorted(r["query"] for r in rows) == list(range(6, 12))
+
+
 def _worker_pids(scheduler_file):
     from dask.distributed import Client
 

@@ -42,6 +42,23 @@ def test_the_checker_finds_hand_made_conflicts_and_nothing_else():
         assert not any(team_conflicts(paths).values()), paths.tolist()
 
 
+@pytest.mark.parametrize("corner", [(0, 0), (5, 3)])
+def test_the_checker_finds_every_crossing_of_a_block(corner):
+    r, c = corner
+    main = [(r, c), (r + 1, c + 1)]                    # the block's two diagonals
+    anti = [(r, c + 1), (r + 1, c)]
+    for a in (main, main[::-1]):
+        for b in (anti, anti[::-1]):
+            for first, second in ((a, b), (b, a)):    # either robot first
+                found = team_conflicts(synchronous(first, second))
+                assert found == {"vertex": [], "swap": [], "cross": [(0, 0, 1)]}, (first, second)
+    # one diagonal move beside an orthogonal one, or two diagonals in neighbouring blocks
+    for other in ([(r, c + 1), (r + 1, c + 1)], [(r + 1, c + 1), (r + 2, c + 2)],
+                  [(r, c + 2), (r + 1, c + 1)], [(r + 1, c + 2), (r + 2, c + 1)]):
+        found = team_conflicts(synchronous(main, other))
+        assert not found["cross"], other
+
+
 def test_the_checker_finds_illegal_moves():
     scene = ascii_scene(["...", ".#.", "..."])
     assert illegal_moves(scene, synchronous([(0, 0), (0, 1), (0, 2)])) == []
@@ -72,7 +89,16 @@ def check_team(scene, r, starts, goals):
             assert r.cost[i] == pytest.approx(np.where(steps == 2, np.sqrt(2), 1.0).sum())
         moved = p[:, i][np.r_[True, np.abs(np.diff(p[:, i], axis=0)).sum(axis=1) > 0]]
         assert r.length[i] == pytest.approx(octile_length(moved))          # waits are free
-    assert r.sum_of_costs == pytest.approx(r.cost.sum())
+    # the team's figures, recomputed from the paths alone
+    home = at_goal[::-1].cumprod(axis=0)[::-1].astype(bool)        # on the goal from t on
+    arrive = np.where(home[-1], home.shape[0] - home.sum(axis=0), -1)
+    steps = np.abs(np.diff(p, axis=0)).sum(axis=2)                    # (T, n)
+    per_step = np.where(steps == 2, np.sqrt(2), 1.0)
+    upto = np.where(arrive >= 0, arrive, p.shape[0] - 1)
+    assert r.sum_of_costs == pytest.approx(sum(per_step[:upto[i], i].sum() for i in range(n)))
+    assert np.array_equal(r.arrival, arrive)
+    assert r.success == bool(at_goal[-1].all())
+    assert r.makespan == (int(arrive.max()) if at_goal[-1].all() else r.steps)
 
 
 @pytest.mark.parametrize("name", ["random", "warehouse", "maze"])
@@ -83,8 +109,7 @@ def test_a_hundred_robots_on_every_shared_mapf_map(name):
     starts, goals = [q.start for q in team], [q.goal for q in team]
     r = lt.plan_together(scene, starts, goals)
     check_team(scene, r, starts, goals)
-    assert r.reached.mean() >= 0.95                       # every one of them, on this code
-    assert r.success == all(r.reached) and r.makespan <= r.steps
+    assert r.success                                      # every one of them, on this code
     assert r.sum_of_costs >= sum(q.optimal_length for q in team) - 1e-9
 
 

@@ -5,8 +5,8 @@ from ..scene.regions import clearance, label_regions
 from .swarm import CONTROLLERS, Params, PlanResult, plan
 from .team import TEAM_CONTROLLERS, TeamResult, plan_together
 from .conflicts import illegal_moves, team_conflicts
-from .valid import descent_ends, percent_valid
+from .valid import descent_ends, mean_valid, percent_valid
 
 __all__ = ["plan", "Params", "PlanResult", "CONTROLLERS", "label_regions", "clearance",
-           "octile_length", "turns", "percent_valid", "descent_ends", "plan_together",
+           "octile_length", "turns", "percent_valid", "mean_valid", "descent_ends", "plan_together",
            "TeamResult", "TEAM_CONTROLLERS", "team_conflicts", "illegal_moves"]

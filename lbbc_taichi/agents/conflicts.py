@@ -49,10 +49,12 @@ def team_conflicts(paths):
     dr = p[1:, :, 0] - p[:-1, :, 0]
     dc = p[1:, :, 1] - p[:-1, :, 1]
     diag = (np.abs(dr) == 1) & (np.abs(dc) == 1)
-    # the crossing diagonal of the move (r, c) -> (r+dr, c+dc) is (r, c+dc) -> (r+dr, c)
+    # the move (r, c) -> (r+dr, c+dc) crosses the other diagonal of its 2x2 block in either
+    # direction: (r, c+dc) -> (r+dr, c) or (r+dr, c) -> (r, c+dc)
     a = _codes(np.stack([p[:-1, :, 0], p[:-1, :, 1] + dc], axis=-1), width)
     b = _codes(np.stack([p[:-1, :, 0] + dr, p[:-1, :, 1]], axis=-1), width)
-    out["cross"] = _pairs(edge, (t_mv * cells + a) * cells + b, diag, n)
+    out["cross"] = sorted(set(_pairs(edge, (t_mv * cells + a) * cells + b, diag, n))
+                          | set(_pairs(edge, (t_mv * cells + b) * cells + a, diag, n)))
     return out
 
 

@@ -494,6 +494,31 @@ def _move(cost: nd3, moves: nd2, gid: nd1, goal: nd1, pos: nd1, occ: nd1, nxt: n
             counts[1] += 1
 
 
+def _checked_fields(scene, fields, goals, gid, count):
+    """One field per distinct goal from ``fields`` (one per robot), each checked: in the
+    scene's shape and lowest (as a descent key) on its robot's goal, every robot's field;
+    otherwise a one-line error naming the robot."""
+    fields = list(fields)
+    if len(fields) != len(goals):
+        raise LbbcError(f"fields: expected one per robot ({len(goals)}), got {len(fields)}")
+    open_ = scene.kind != WALL
+    seen = {}
+    for i, res in enumerate(fields):
+        if id(res) not in seen:
+            key = descent_key(*field_values(res))
+            if key.shape != scene.shape:
+                raise LbbcError(f"fields[{i}]: expected shape {scene.shape}, got {key.shape}")
+            with np.errstate(invalid="ignore"):
+                low = np.where(open_ & ~np.isnan(key), key, np.inf)
+            seen[id(res)] = (low, np.unravel_index(int(np.argmin(low)), key.shape))
+        low, at = seen[id(res)]
+        r, c = (int(v) for v in goals[i])
+        if not low[r, c] <= low[at]:
+            raise LbbcError(f"fields[{i}]: its lowest value is at [{at[0]}, {at[1]}], not at robot "
+                            f"{i}'s goal [{r}, {c}]; expected a field solved for that goal")
+    return [fields[int(np.flatnonzero(gid == g)[0])] for g in range(count)]
+
+
 def plan_together(scene, starts, goals, *, controller="descent", fields=None, max_steps=None,
                   seed=0, patience=None, record_paths=True, memory=None,
                   **solve_options):
@@ -570,16 +595,10 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
         if solve_options:
             raise LbbcError(f"{sorted(solve_options)[0]}: a solve option beside fields=; "
                             "expected one or the other")
-        fields = list(fields)
-        if len(fields) != n:
-            raise LbbcError(f"fields: expected one per robot ({n}), got {len(fields)}")
-        solved = [fields[int(np.flatnonzero(gid == g)[0])] for g in range(len(distinct))]
+        solved = _checked_fields(scene, fields, goals, gid, len(distinct))
     cost = np.empty((len(distinct), h, w), dtype=npdt)
     for g, res in enumerate(solved):
-        key = finite_cost(descent_key(*field_values(res)), npdt)
-        if key.shape != scene.shape:
-            raise LbbcError(f"fields[{g}]: expected shape {scene.shape}, got {key.shape}")
-        cost[g] = key
+        cost[g] = finite_cost(descent_key(*field_values(res)), npdt)
     labels = label_regions(scene)
     reachable = labels[starts[:, 0], starts[:, 1]] == labels[goals[:, 0], goals[:, 1]]
     # Robots are stepped grouped by goal and by cell (each field's memory stays hot); the

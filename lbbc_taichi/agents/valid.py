@@ -69,11 +69,20 @@ def percent_valid(scene, field, representation=None, regions=None):
     Returns
     -------
     float
+        NaN when no free cell is connected to the goal (there is nothing to guide: a
+        percentage of none, which a mean over goals skips, :func:`mean_valid`).
     """
     scene.require_goal()
     connected = goal_connected(scene, regions)
     if not connected.any():
-        return 100.0
+        return float("nan")
     ends = descent_ends(scene, field, representation).ravel()
     reached = scene.kind.ravel()[ends] == GOAL
     return 100.0 * np.count_nonzero(reached & connected.ravel()) / np.count_nonzero(connected)
+
+
+def mean_valid(values):
+    """The mean of :func:`percent_valid` values over the goals that have a connected free
+    cell (NaN when none has)."""
+    kept = [v for v in values if v == v]
+    return sum(kept) / len(kept) if kept else float("nan")

@@ -21,7 +21,7 @@ def run(args):
     import numpy as np
 
     from .. import backend
-    from ..agents import label_regions, percent_valid
+    from ..agents import label_regions, mean_valid, percent_valid
     from ..errors import LbbcError
     from ..progress import Progress
     from ..scene import GOAL, load_scenarios
@@ -52,10 +52,16 @@ def run(args):
                          "iterations": r.iterations, "converged": r.converged,
                          "seconds": r.seconds})
             bar.update(k + 1)
-    mean = sum(r["percent_valid"] for r in rows) / len(rows)
-    lines = [f"goal {tuple(r['goal'])}: {r['percent_valid']:.1f} % valid ({r['iterations']} iterations, "
+    mean = mean_valid([r["percent_valid"] for r in rows])
+    kept = sum(r["percent_valid"] == r["percent_valid"] for r in rows)
+
+    def pct(v):
+        return f"{v:.1f} % valid" if v == v else "no free cell joins it (not counted)"
+
+    lines = [f"goal {tuple(r['goal'])}: {pct(r['percent_valid'])} ({r['iterations']} iterations, "
              f"{r['seconds']:.2f} s)" for r in rows]
-    lines.append(f"{scene.name}, {rep}: {mean:.1f} % valid on average over {len(rows)} goal(s)")
+    lines.append(f"{scene.name}, {rep}: {pct(mean)} on average over the {kept} of {len(rows)} "
+                 "goal(s) that free cells join")
     emit(args, {"scene": scene.name, "representation": rep, "goals": rows,
                 "mean_percent_valid": mean}, "\n".join(lines))
     return 0

@@ -1,0 +1,187 @@
+"""No silent wrong answers: a solve that checks itself, strict JSON from every command,
+field files that fail in one line, percent valid of nothing, fields of other goals,
+multigrid in float32."""
+
+import json
+
+import numpy as np
+import pytest
+from conftest import MAPS, SCENES
+
+import lbbc_taichi as lt
+from lbbc_taichi import LbbcError, load_scene, solve
+from lbbc_taichi.cli import main
+from lbbc_taichi.solvers import check
+
+
+def _strict(text):
+    """Parse JSON that may hold no NaN or infinity (Python's json would accept both)."""
+    def refuse(name):
+        raise AssertionError(f"not JSON: {name}")
+    return json.loads(text, parse_constant=refuse)
+
+
+def _pocket():
+    """A room whose goal sits in a one-cell pocket: no free cell joins it."""
+    b = lt.SceneBuilder(16, name="pocket").outer_wall()
+    for r, c in ((4, 5), (6, 5), (5, 4), (5, 6)):
+        b = b.rectangle((r, c), (r, c))
+    return b.goal((5, 5)).build()
+
+
+def test_a_field_that_is_not_a_solution_is_never_reported_converged():
+    s = load_scene(SCENES / "rooms.toml", size=48)
+    good = solve(s)
+    assert good.residual <= 1e-12 and check.residual(s, good.u, "log") == good.residual
+    cut = good.u.copy()
+    cut[s.kind == 0][:10] = -np.inf                    # a copy: unchanged, still a solution
+    far = np.argwhere(s.kind == 0)[-1]
+    cut[tuple(far)] = -np.inf                          # w = 0 beside w > 0
+    assert check.residual(s, cut, "log") == np.inf
+    off = good.u + np.where(s.kind == 0, 1e-3, 0.0)    # every free value 0.1 % too large
+    assert 1e-4 < check.residual(s, off, "log") < 1e-3  # off where the goal's value enters
+    t = solve(s, "sor", representation="temperature")
+    assert t.criterion == "max change" and t.residual <= check.SWEEP_FACTOR * t.tol
+    bad = t.u.copy()
+    bad[tuple(far)] = np.nan
+    assert check.residual(s, bad, "temperature") == np.inf
+    with pytest.raises(LbbcError, match="stopped as converged.*not reported"):
+        check.verify(s, type(t)(**{**t.__dict__, "u": bad}), 1e-9, "max change")
+
+
+def test_criteria_say_what_tol_meant():
+    s = load_scene(SCENES / "fig3a.toml", size=32)
+    got = {(m, rep): solve(s, m, representation=rep).criterion
+           for m, rep in (("direct", "log"), ("ordered-gs", "log"), ("4egsor", "temperature"),
+                          ("4egsor", "complement"), ("mgcg", "temperature"))}
+    assert got == {("direct", "log"): "exact", ("ordered-gs", "log"): "relative change",
+                   ("4egsor", "temperature"): "max change",
+                   ("4egsor", "complement"): "relative change",
+                   ("mgcg", "temperature"): "residual"}
+    text = solve(s).summary()
+    assert "exact" in text and "nan" not in text.lower()
+
+
+def test_percent_valid_of_a_goal_no_cell_joins_is_nan_and_means_skip_it(capsys):
+    pocket = _pocket()
+    r = solve(pocket)
+    assert np.isnan(lt.percent_valid(pocket, r))
+    assert lt.agents.mean_valid([100.0, float("nan"), 50.0]) == 75.0
+    assert np.isnan(lt.agents.mean_valid([float("nan")]))
+
+
+def test_every_json_the_cli_writes_is_strict(tmp_path, capsys):
+    fig = str(SCENES / "fig3a.toml")
+    m, s = MAPS["rmtst01"]
+    runs = [["solve", fig, "--size", "32", "--json"],                       # NaN omega, tol
+            ["solve", fig, "--size", "32", "--method", "mgcg", "--representation",
+             "temperature", "--json"],
+            ["plan", fig, "--size", "32", "--json"],
+            ["valid", str(m), "--scen", str(s), "--limit", "2", "--json"],
+            ["scenarios", str(m), str(s), "--limit", "3", "--json"],
+            ["run", fig, "--size", "32", "--swarm", "5", "--out", str(tmp_path / "run"),
+             "--json", "--quiet"],
+            ["backends", "--json"]]
+    for argv in runs:
+        assert main(argv) == 0, argv
+        _strict(capsys.readouterr().out)
+    files = list((tmp_path / "run").glob("*.json"))
+    assert files
+    for f in files:
+        _strict(f.read_text())
+
+
+def test_a_pocketed_goal_through_the_cli_writes_null_not_nan(tmp_path, capsys):
+    pocket = _pocket()
+    lines = ["type octile", f"height {pocket.shape[0]}", f"width {pocket.shape[1]}", "map"]
+    lines += ["".join("@" if k == 1 else "." for k in row) for row in pocket.kind]
+    f = tmp_path / "pocket.map"
+    f.write_text("\n".join(lines) + "\n")
+    assert main(["valid", str(f), "--goal", "5", "5", "--json"]) == 0
+    data = _strict(capsys.readouterr().out)
+    assert data["goals"][0]["percent_valid"] is None and data["mean_percent_valid"] is None
+
+
+@pytest.mark.parametrize("content, match", [
+    (b"", "empty"),
+    (b"PK\x03\x04 not really a zip", "truncated"),
+    (b"just text", "not an .npz"),
+])
+def test_broken_field_files_are_one_line_and_exit_2(tmp_path, capsys, content, match):
+    f = tmp_path / "f.npz"
+    f.write_bytes(content)
+    assert main(["plan", str(SCENES / "fig3a.toml"), "--size", "32", "--field", str(f)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "Traceback" not in err and match in err and str(f) in err
+
+
+def test_field_files_with_wrong_arrays_or_another_map_are_refused(tmp_path, capsys):
+    fig = SCENES / "fig3a.toml"
+    good = tmp_path / "good.npz"
+    assert main(["solve", str(fig), "--size", "32", "--save", str(good), "--json"]) == 0
+    capsys.readouterr()
+    z = dict(np.load(good))
+    cases = {"nou": {k: v for k, v in z.items() if k != "u"},
+             "shape": z | {"u": z["u"][:-1]},
+             "meta": z | {"meta": np.array('{"representation": "polar"}')},
+             "kind": z | {"kind": z["kind"].astype(np.float64)}}
+    trunc = tmp_path / "trunc.npz"
+    trunc.write_bytes(good.read_bytes()[: good.stat().st_size // 2])
+    paths = [trunc]
+    for name, arrays in cases.items():
+        p = tmp_path / f"{name}.npz"
+        np.savez(p, **arrays)
+        paths.append(p)
+    for p in paths:
+        assert main(["plan", str(fig), "--size", "32", "--field", str(p)]) == 2, p
+        err = capsys.readouterr().err.strip()
+        assert "\n" not in err and "Traceback" not in err and str(p) in err, err
+    assert main(["plan", str(fig), "--size", "48", "--field", str(good)]) == 2   # another map
+    assert "48x48" in capsys.readouterr().err
+
+
+def test_plan_together_checks_each_robots_field():
+    m, s = MAPS["random"]
+    scene = load_scene(m)
+    team = lt.load_scenarios(s)[:3]
+    starts, goals = [q.start for q in team], [q.goal for q in team]
+    fields = lt.solve_many(scene, list(dict.fromkeys(goals)))
+    by_goal = dict(zip(dict.fromkeys(goals), fields))
+    right = [by_goal[g] for g in goals]
+    assert lt.plan_together(scene, starts, goals, fields=right).success
+    wrong = right[:1] + right[:1] + right[2:]          # robot 1 gets robot 0's field
+    if goals[0] != goals[1]:
+        with pytest.raises(LbbcError, match=r"fields\[1\].*robot 1's goal"):
+            lt.plan_together(scene, starts, goals, fields=wrong)
+    with pytest.raises(LbbcError, match="one per robot"):
+        lt.plan_together(scene, starts, goals, fields=right[:2])
+    small = solve(_pocket())
+    with pytest.raises(LbbcError, match=r"fields\[0\]: expected shape"):
+        lt.plan_together(scene, starts, goals, fields=[small] * 3)
+
+
+def test_multigrid_runs_in_float32_with_its_compile_apart():
+    s = load_scene(SCENES / "fig3b.toml", size=64)
+    ref = solve(s, "mgcg", representation="temperature")
+    assert ref.compile_seconds > 0
+    try:
+        lt.init("cpu", "f32")
+        got = {m: solve(s, m, representation="temperature") for m in ("mg", "mgcg")}
+        with pytest.raises(LbbcError, match="float32"):
+            solve(s, "mg", representation="temperature", tol=1e-9)
+    finally:
+        lt.init("cpu", "f64")
+    for m, r in got.items():
+        assert r.converged and r.precision == "f32" and r.tol >= 1e-6, m
+        assert r.residual <= r.tol and np.abs(r.u - ref.u).max() <= 1e-2, m   # |A^-1| |r|
+        assert r.compile_seconds > 0, m
+
+
+def test_a_factor_that_breaks_its_sign_property_raises_even_under_python_O():
+    import ast
+    import inspect
+
+    from lbbc_taichi.solvers import direct
+
+    tree = ast.parse(inspect.getsource(direct))
+    assert not [n for n in ast.walk(tree) if isinstance(n, ast.Assert)]
