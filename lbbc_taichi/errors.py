@@ -8,3 +8,13 @@ class LbbcError(ValueError):
     line, and what was expected.  The CLI prints it and exits with code 2.
     """
 
+
+
+class LbbcWarning(UserWarning):
+    """Something a user should know that is not an error; the CLI prints it as one line."""
+
+
+class NotConvergedWarning(LbbcWarning):
+    """An iterative solve ran out of ``max_iter`` before its tolerance: its field is what
+    the iterations reached (``SolveResult.converged`` is False).  The CLI prints it as one
+    line."""

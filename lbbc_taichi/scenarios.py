@@ -8,7 +8,7 @@ import numpy as np
 from .agents import label_regions, plan
 from .errors import LbbcError
 from .representation import DEFAULT
-from .scene import load_scenarios
+from .scene import scenarios_for
 from .solvers import solve_many
 
 
@@ -60,7 +60,7 @@ def run_scenarios(scene, scen_path, *, limit=None, sample=None, buckets=None, in
     solve_seconds: its goal's field), and the totals (reached %, unreachable reported
     correctly, median / p90 length ratio).
     """
-    every = load_scenarios(scen_path, shape=scene.shape)
+    every = scenarios_for(scene, scen_path)
     if not every:
         raise LbbcError(f"{scen_path}: the file holds no queries; expected at least one")
     picked = select_queries(every, limit=limit, sample=sample, seed=seed, buckets=buckets,

@@ -7,9 +7,10 @@ a bad argument or an :class:`LbbcError` -- prints one line and exits with code 2
 import argparse
 import os
 import sys
+import warnings
 
 from .. import __version__
-from ..errors import LbbcError
+from ..errors import LbbcError, LbbcWarning
 from . import (backends_cmd, bench_cmd, demo_cmd, plan_cmd, run_cmd, scan_cmd, scenarios_cmd,
                scene_cmd, solve_cmd, suite_cmd, team_cmd, valid_cmd)
 
@@ -51,6 +52,14 @@ def build_parser():
     return parser
 
 
+def _one_line(command):
+    """A ``showwarning`` that prints a warning as one line on stderr."""
+    def show(message, category, *_, **__):
+        if issubclass(category, LbbcWarning):
+            print(f"lbbc {command}: warning: {message}", file=sys.stderr)
+    return show
+
+
 def main(argv=None):
     """Run ``lbbc`` with ``argv`` (default: the command line); returns the exit code:
     0 done, 2 a user's mistake (one line on stderr), 130 interrupted."""
@@ -63,7 +72,10 @@ def main(argv=None):
     except SystemExit as e:                          # --help, --version
         return e.code if isinstance(e.code, int) else 0
     try:
-        code = args.handler(args) or 0
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", LbbcWarning)
+            warnings.showwarning = _one_line(args.command)
+            code = args.handler(args) or 0
         sys.stdout.flush()
         return code
     except LbbcError as e:

@@ -26,10 +26,12 @@ def run(args):
 
     from pathlib import Path
 
+    from ..scene.model import check_agents_fit
     from ..solvers import check_omega
 
     scene = load_for_solving(args)
     scene = scene.with_starts(starts_of(args, scene))     # every argument checked before
+    check_agents_fit(args.swarm, scene.name, "--swarm")
     if args.omega is not None:                             # the first file is written
         check_omega(args.omega)
     s = run_scene(scene, args.out, method=args.method, omega=args.omega, seed=args.seed,

@@ -27,12 +27,12 @@ def run(args):
     from .. import backend
     from ..agents.team import plan_together
     from ..errors import LbbcError
-    from ..scene import load_scenarios, load_scene
+    from ..scene import load_scene, scenarios_for
 
     if args.gif is not None and (Path(args.gif).suffix.lower() != ".gif" or Path(args.gif).is_dir()):
         raise LbbcError(f"--gif: expected a file name ending in .gif, got {args.gif!r}")
     scene = load_scene(args.map)
-    queries = load_scenarios(args.scen, shape=scene.shape)
+    queries = scenarios_for(scene, args.scen)
     if args.agents > len(queries):
         raise LbbcError(f"{args.scen}: --agents {args.agents}: the file holds {len(queries)} "
                         f"queries; expected at most {len(queries)}")

@@ -24,12 +24,12 @@ def run(args):
     from ..agents import label_regions, mean_valid, percent_valid
     from ..errors import LbbcError
     from ..progress import Progress
-    from ..scene import GOAL, load_scenarios
+    from ..scene import GOAL, scenarios_for
     from ..solvers import solve, solve_many
 
     scene = load(args)
     if args.scen:
-        goals = list(dict.fromkeys(q.goal for q in load_scenarios(args.scen, shape=scene.shape)))
+        goals = list(dict.fromkeys(q.goal for q in scenarios_for(scene, args.scen)))
         goals = goals[:args.limit]
         if not goals:
             raise LbbcError(f"{args.scen}: the file holds no queries; expected at least one")

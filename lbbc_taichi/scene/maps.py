@@ -126,6 +126,33 @@ def load_scenarios(path, shape=None):
     return out
 
 
+def scenarios_for(scene, path):
+    """The queries of the ``.scen`` file ``path`` for ``scene`` (of its shape).  A file
+    whose queries name another map than the one ``scene`` was read from is refused in one
+    line naming both maps at its first start or goal on a wall here, and planned with a
+    warning (:class:`LbbcWarning`) when every start and goal is free here."""
+    import warnings
+
+    from ..errors import LbbcWarning
+
+    queries = load_scenarios(path, shape=scene.shape)
+    mine = Path(scene.meta.get("source", "")).name
+    other = sorted({Path(q.map_name).name for q in queries} - {mine})
+    if not mine or not other or not queries:
+        return queries
+    cells = np.array([[q.start, q.goal] for q in queries])          # (n, 2, 2)
+    walled = scene.kind[cells[..., 0], cells[..., 1]] == WALL
+    if walled.any():
+        k, which = (int(v) for v in np.argwhere(walled)[0])
+        what, cell = ("start", "goal")[which], cells[k, which].tolist()
+        raise LbbcError(f"{path}: its queries are for {other[0]!r}, not {mine!r}, and query {k}'s "
+                        f"{what} {cell} is on a wall of {mine!r}; expected the .scen of this map")
+    warnings.warn(LbbcWarning(f"{path}: its queries name {other[0]!r}, not {mine!r}; every start "
+                              f"and goal is free on {mine!r}, so they are planned there"),
+                  stacklevel=2)
+    return queries
+
+
 def read_cells(path):
     """Cells from a CSV file, one ``row,col`` per line (a header line and ``#`` comments are
     skipped); ``(n, 2)`` int64."""

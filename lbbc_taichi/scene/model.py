@@ -16,15 +16,51 @@ FREE, WALL, GOAL = 0, 1, 2
 BYTES_PER_CELL = 64
 
 
+#: Bytes an agent costs from its draw to its plan's result (its start as a cell and as a
+#: scene tuple, device state, status and metrics): 205 measured at 10^6 agents on a 512^2
+#: map (``lbbc plan --random-starts``), rounded up.
+BYTES_PER_AGENT = 256
+
+
+def physical_memory():
+    """Bytes of memory this machine has (16 GiB when the system does not say)."""
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return 2**34
+
+
+def available_memory():
+    """Bytes of memory free for use now (``MemAvailable``), or all of it where the system
+    does not say."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return physical_memory()
+
+
+def check_agents_fit(count, source=None, key="starts"):
+    """Refuse ``count`` agents that would not fit in the memory available now, before any
+    is drawn."""
+    need = int(count) * BYTES_PER_AGENT
+    have = int(0.8 * available_memory())           # room for the map, its field and Python
+    if need > have:
+        raise LbbcError(f"{source or 'scene'}: {key}: {count:,} agents need about "
+                        f"{need / 2**30:.1f} GiB, more than 80 % of the memory available "
+                        f"({have / 2**30:.1f} GiB); "
+                        f"expected at most {have // BYTES_PER_AGENT:,}")
+
+
 def check_fits(rows, cols, source=None):
     """Refuse a grid of ``rows x cols`` that would not fit in this machine's memory."""
     if rows < 1 or cols < 1:
         raise LbbcError(f"{source or 'scene'}: size: expected at least 1x1 cells, got {rows}x{cols}")
     need = int(rows) * int(cols) * BYTES_PER_CELL
-    try:
-        have = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-    except (ValueError, OSError, AttributeError):
-        have = 2**34
+    have = physical_memory()
     if need > have:
         raise LbbcError(f"{source or 'scene'}: size: {rows}x{cols} cells need about "
                         f"{need / 2**30:.1f} GiB, more than this machine's "

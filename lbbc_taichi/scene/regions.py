@@ -9,7 +9,7 @@ the regions are 4-connected components of the open cells.
 import numpy as np
 
 from ..errors import LbbcError
-from .model import FREE, GOAL, WALL
+from .model import FREE, GOAL, WALL, check_agents_fit
 
 
 def label_regions(scene):
@@ -48,6 +48,7 @@ def random_free_cells(scene, count, seed=0, labels=None):
         raise LbbcError(f"count: expected a number of cells in [0, {MAX_CELLS:,}], got {count!r}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**63:
         raise LbbcError(f"seed: expected an integer in [0, 2^63), got {seed!r}")
+    check_agents_fit(count, scene.name)
     ok = goal_connected(scene, labels) if (scene.kind == GOAL).any() else scene.kind == FREE
     cells = np.argwhere(ok)
     if not len(cells) and count:

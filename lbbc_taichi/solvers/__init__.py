@@ -2,11 +2,12 @@
 the log field's ordered sweeps (:mod:`.ordered`) and the direct method (:mod:`.direct`)."""
 
 import time
+import warnings
 from dataclasses import replace
 
 import numpy as np
 
-from ..errors import LbbcError
+from ..errors import LbbcError, NotConvergedWarning
 from ..representation import DEFAULT, REPRESENTATIONS, check_representation
 from . import point, block, direct, multigrid  # noqa: F401,I001  (registers the methods, in order)
 from . import check, ordered  # noqa: F401  (ordered registers the log field's sweeps)
@@ -169,8 +170,17 @@ def _solve(scenes, opts):
                else [_relax(scene, opts) for scene in scenes])
     limit = check.bound(m.iterative, opts.tol, opts.precision)
     crit = m.criterion(opts.representation)
-    return [replace(r, residual=check.verify(s, r, limit, crit), criterion=crit)
-            for s, r in zip(scenes, results)]
+    out = [replace(r, residual=check.verify(s, r, limit, crit), criterion=crit)
+           for s, r in zip(scenes, results)]
+    short = [r for r in out if not r.converged]
+    if short:
+        r = short[0]
+        warnings.warn(NotConvergedWarning(
+            f"{m.name} did not converge in {r.iterations} iterations ({crit} "
+            f"{r.max_change:.3g} > tol {r.tol:g}) for {len(short)} of {len(out)} field(s); "
+            f"raise max_iter{' or use the direct method' if m.name != 'direct' else ''}"),
+            stacklevel=3)
+    return out
 
 
 def _relax(scene, opts):
