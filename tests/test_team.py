@@ -162,7 +162,11 @@ def test_same_seed_same_paths_and_a_shared_goal_and_an_unreachable_one():
     assert (a.paths == b.paths).all() and a.status == b.status
     check_team(scene, a, starts, goals)
     assert a.status[3] == "unreachable" and a.status[2] == "reached"
-    assert sorted(a.status[:2]) in (["reached", "stuck"], ["reached", "timeout"])
+    assert sorted(a.status[:2]) in (["livelock", "reached"], ["reached", "stuck"])
+    # the one not home: still (stuck) or moving (livelock) over the last patience = H + W steps
+    k = a.status.index("reached") ^ 1
+    window = {tuple(c) for c in a.paths[-(3 + 8) - 1:, k]}
+    assert (len(window) > 1) == (a.status[k] == "livelock")
 
 
 @pytest.mark.parametrize("starts, goals, match", [

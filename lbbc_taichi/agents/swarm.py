@@ -115,15 +115,19 @@ class PlanResult:
         """Agent-steps per second of stepping."""
         return float(self.steps.sum()) / self.seconds if self.seconds > 0 else float("nan")
 
-    def rows(self, paths=False, point=None):
+    def rows(self, paths=False, point=None, resolution=None):
         """One dict per agent: ``start, status, length, steps, turns, clearance`` (and
         ``path`` with ``paths``; with ``point``, a cell -> (x, y) function, ``start_xy``
-        and ``path_xy`` in metres too)."""
+        and ``path_xy`` in metres too; with ``resolution`` (metres a cell),
+        ``length_m`` and ``clearance_m``)."""
         out = []
         for k, s in enumerate(self.starts):
             row = {"start": [int(s[0]), int(s[1])], "status": self.status[k],
                    "length": float(self.lengths[k]), "steps": int(self.steps[k]),
                    "turns": int(self.turns[k]), "clearance": float(self.clearance[k])}
+            if resolution is not None:
+                row["length_m"] = round(row["length"] * resolution, 4)
+                row["clearance_m"] = round(row["clearance"] * resolution, 4)
             if point is not None:
                 row["start_xy"] = list(point(tuple(s)))
             if paths and self.paths:

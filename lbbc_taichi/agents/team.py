@@ -67,9 +67,10 @@ class TeamResult:
     ----------
     paths : ndarray (T+1, n, 2) int, ``[row, col]`` of every robot at every step (an empty
         ``(0, n, 2)`` array when paths were not recorded)
-    status : list of str (``reached``: on its goal at the end; ``stuck``: no robot came
-        closer for ``patience`` steps; ``timeout``: ``max_steps`` ran out; ``unreachable``:
-        no path joins its start to its goal)
+    status : list of str (``reached``: on its goal at the end; when no robot came closer for
+        ``patience`` steps, ``livelock`` for a robot that kept moving in them and ``stuck``
+        for one that stood still; ``timeout``: ``max_steps`` ran out; ``unreachable``: no
+        path joins its start to its goal)
     arrival : ndarray of int (the step from which the robot stays on its goal; -1 if not)
     length : ndarray of float (octile length of each robot's moves)
     cost : ndarray of float (per robot, each step up to its arrival: 1 for a wait or an
@@ -520,7 +521,7 @@ def _checked_fields(scene, fields, goals, gid, count):
 
 
 def plan_together(scene, starts, goals, *, controller="descent", fields=None, max_steps=None,
-                  seed=0, patience=None, record_paths=True, memory=None,
+                  seed=0, patience=None, record_paths=True, memory=None, progress=None,
                   **solve_options):
     """Step every robot toward its own goal, one cell per step, never two on one cell.
 
@@ -548,10 +549,27 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
         Keep every step: ``4 * n * (max_steps + 1)`` bytes, counted in ``memory``.
     memory : int, optional
         Bytes the paths and the fields' descent keys may take together (default 1 GiB).
+    progress : callable, optional
+        ``progress(step, robots_home)`` after every step.
 
     Returns
     -------
     TeamResult
+
+    Notes
+    -----
+    A step is PIBT, priority inheritance with backtracking (Okumura, Machida, Défago and
+    Tamura, "Priority inheritance with backtracking for iterative multi-agent path
+    finding", AI Journal 2022), with the swap of LaCAM3 (Okumura, "Engineering LaCAM*",
+    AAMAS 2024) for two robots head-on in a corridor.
+
+    Examples
+    --------
+    >>> import lbbc_taichi as lt
+    >>> scene = lt.SceneBuilder(16).outer_wall().build()
+    >>> team = lt.plan_together(scene, starts=[(2, 2), (13, 13)], goals=[(13, 13), (2, 2)])
+    >>> team.success, team.total_conflicts
+    (True, 0)
     """
     if controller not in TEAM_CONTROLLERS:
         raise LbbcError(f"controller: unknown controller {controller!r}; expected one of "
@@ -617,24 +635,32 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
     want = int(reachable.sum())
     if np.all((codes == gcodes)[reachable]):                 # home already: no step to take
         how = "done"
+    walked = state.length.to_numpy()              # each robot's length when a robot last came closer
     while how != "done" and step < max_steps:
         state.step(step, cap, controller == "lbbc" and 2 * patience_left <= patience,
                    record_paths)
         step += 1
         at_goal, improved = state.counts.to_numpy()
+        if progress is not None:
+            progress(step, int(at_goal))
         if at_goal == n or (at_goal >= want and _reachable_home(state, home)):
             how = "done"
             break
-        patience_left = patience if improved else patience_left - 1
+        if improved:
+            patience_left = patience
+            walked = state.length.to_numpy()
+        else:
+            patience_left -= 1
         if patience_left == 0:
             how = "stuck"
             break
+    moving = (state.length.to_numpy() > walked)[inv]        # moved since: a livelock
     seconds = time.perf_counter() - t0
     arrival = state.arrival.to_numpy().astype(np.int64)[inv]
     cost_at = state.cost_at.to_numpy().astype(np.float64)[inv]
     run_cost = state.run_cost.to_numpy().astype(np.float64)[inv]
     status = ["reached" if a >= 0 else "unreachable" if not ok else "timeout" if how == "timeout"
-              else "stuck" for a, ok in zip(arrival, reachable)]
+              else "livelock" if m else "stuck" for a, ok, m in zip(arrival, reachable, moving)]
     paths = np.empty((0, n, 2), dtype=np.int64)
     if record_paths:
         flat = state.paths.to_numpy()[:step + 1, inv].astype(np.int64)

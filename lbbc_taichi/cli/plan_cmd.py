@@ -45,16 +45,25 @@ def run(args):
     listed = len(starts) <= LISTED_AGENTS
     r = plan(scene, u, starts=starts, controller=args.controller, seed=args.seed,
              max_steps=args.max_steps, representation=rep, record_paths=listed)
-    point = scene.point_of if "resolution" in scene.meta else None
+    res = scene.meta.get("resolution")
+    point = scene.point_of if res else None
     reached = sum(s == "reached" for s in r.status)
     data = {"scene": scene.name, "controller": args.controller, "seed": args.seed,
             "representation": rep, "agents_total": len(r.status), "reached": reached,
-            "agents": r.rows(paths=True, point=point) if listed else None,
+            "agents": r.rows(paths=True, point=point, resolution=res) if listed else None,
             "seconds": r.seconds}
     lines = [f"{scene.name}: {args.controller}, {reached}/{len(r.status)} reached in {r.seconds:.3f} s"]
     if listed:
-        lines += [f"  start {a['start']}: {a['status']}, length {a['length']:.1f}, {a['steps']} "
-                  f"steps, {a['turns']} turns, clearance {a['clearance']:.1f}" for a in data["agents"]]
+        for a in data["agents"]:
+            if res:                                   # a ROS map: metres throughout
+                x, y = a["start_xy"]
+                lines.append(f"  start ({x:g}, {y:g}) m: {a['status']}, length {a['length_m']:.2f} m, "
+                             f"{a['steps']} steps, {a['turns']} turns, clearance "
+                             f"{a['clearance_m']:.2f} m")
+            else:
+                lines.append(f"  start {a['start']}: {a['status']}, length {a['length']:.1f}, "
+                             f"{a['steps']} steps, {a['turns']} turns, clearance "
+                             f"{a['clearance']:.1f}")
     else:
         lines.append(f"  ({len(r.status)} agents: totals only, no rows above {LISTED_AGENTS})")
     emit(args, data, "\n".join(lines))

@@ -1,17 +1,27 @@
-"""``lbbc team MAP SCEN --agents N``: the first N queries of a MAPF scenario as one team."""
+"""``lbbc team MAP SCEN --agents N``: the first N queries of a MAPF scenario as one team
+(or ``--robots FILE``: starts and goals from a CSV)."""
 
 from pathlib import Path
 
-from .common import add_backend_args, add_json_arg, at_least, emit, seed
+from .common import add_backend_args, add_json_arg, add_quiet_arg, at_least, emit, seed
 
-HELP = "plan the first N queries of a .scen file as one team that never collides"
+HELP = "plan the first N queries of a .scen file (or a CSV of robots) as one team that never collides"
 
 
 def add_args(p):
-    p.add_argument("map", help="the .map file")
-    p.add_argument("scen", help="the .scen file (a MAPF instance: the first N lines are N robots)")
-    p.add_argument("--agents", type=at_least(1), required=True, metavar="N",
-                   help="robots: the first N queries")
+    p.add_argument("map", help="the map (.map, .yaml, .png, .toml)")
+    p.add_argument("scen", nargs="?", default=None,
+                   help="the .scen file (a MAPF instance: the first N lines are N robots)")
+    p.add_argument("--robots", metavar="FILE", default=None,
+                   help="a CSV of start_row,start_col,goal_row,goal_col, one robot a line "
+                        "(instead of SCEN)")
+    p.add_argument("--agents", type=at_least(1), default=None, metavar="N",
+                   help="robots: the first N queries (required with SCEN; with --robots, "
+                        "default all)")
+    p.add_argument("--patience", type=at_least(1), default=None,
+                   help="steps in which no robot comes closer before the team stops (default "
+                        "H + W): then robots that kept moving are 'livelock', those that stood "
+                        "still 'stuck'")
     p.add_argument("--controller", default="descent", choices=("descent", "lbbc"),
                    help="descent (default: down the field, PIBT's pushes out of the way) or "
                         "lbbc (and LBBC's wander when the team is deadlocked)")
@@ -20,6 +30,7 @@ def add_args(p):
     p.add_argument("--seed", type=seed, default=0, help="the priorities' tie-breaking seed (0)")
     p.add_argument("--gif", metavar="OUT", help="write an animation of the team to OUT (.gif)")
     add_backend_args(p)
+    add_quiet_arg(p)
     add_json_arg(p)
 
 
@@ -27,20 +38,35 @@ def run(args):
     from .. import backend
     from ..agents.team import plan_together
     from ..errors import LbbcError
-    from ..scene import load_scene, scenarios_for
+    from ..progress import Progress
+    from ..scene import Scenario, load_scene, read_cells, scenarios_for
 
     if args.gif is not None and (Path(args.gif).suffix.lower() != ".gif" or Path(args.gif).is_dir()):
         raise LbbcError(f"--gif: expected a file name ending in .gif, got {args.gif!r}")
+    if (args.scen is None) == (args.robots is None):
+        raise LbbcError("scen, --robots: expected a .scen file or --robots FILE, one of them")
     scene = load_scene(args.map)
-    queries = scenarios_for(scene, args.scen)
-    if args.agents > len(queries):
-        raise LbbcError(f"{args.scen}: --agents {args.agents}: the file holds {len(queries)} "
-                        f"queries; expected at most {len(queries)}")
-    team = queries[:args.agents]
+    if args.robots is not None:
+        cells = read_cells(args.robots, ("start_row", "start_col", "goal_row", "goal_col"))
+        queries = [Scenario(0, scene.name, (int(a), int(b)), (int(c), int(d)), float("nan"))
+                   for a, b, c, d in cells]
+        source, agents = args.robots, args.agents or len(queries)
+    else:
+        if args.agents is None:
+            raise LbbcError("--agents: expected the number of robots N with a .scen file")
+        queries, source, agents = scenarios_for(scene, args.scen), args.scen, args.agents
+    if agents > len(queries):
+        raise LbbcError(f"{source}: --agents {agents}: the file holds {len(queries)} "
+                        f"robots; expected at most {len(queries)}")
+    team = queries[:agents]
     backend.init(args.arch, args.precision)
-    r = plan_together(scene, [q.start for q in team], [q.goal for q in team],
-                      controller=args.controller, max_steps=args.max_steps, seed=args.seed)
-    bound = sum(q.optimal_length for q in team)
+    with Progress(f"team {scene.name}", quiet=args.quiet or args.json) as bar:
+        r = plan_together(scene, [q.start for q in team], [q.goal for q in team],
+                          controller=args.controller, max_steps=args.max_steps, seed=args.seed,
+                          patience=args.patience,
+                          progress=lambda step, home: bar.update(step, f"steps, {home}/{len(team)} home"))
+    known = [q.optimal_length for q in team if q.optimal_length == q.optimal_length]
+    bound = sum(known) if len(known) == len(team) else None
     if args.gif is not None:
         from ..plot import save_animation
 
@@ -48,15 +74,17 @@ def run(args):
                        frames=200, goals=r.goals)
     summary = r.summary() | {"map": scene.name, "lower_bound": bound,
                              "cost_ratio": r.sum_of_costs / bound if bound else None}
+    status = ", ".join(f"{k} {v}" for k, v in summary["status"].items())
     rows = [{"start": list(q.start), "goal": list(q.goal), "status": r.status[k],
              "arrival": int(r.arrival[k]), "length": float(r.length[k]),
              "cost": float(r.cost[k]), "optimal": q.optimal_length} for k, q in enumerate(team)]
     c = r.conflicts
     text = (f"{scene.name}: {len(team)} robots, {args.controller}: "
             f"{'success' if r.success else 'not all home'} ({int(r.reached.sum())}/{len(team)} on "
-            f"their goals), makespan {r.makespan}, sum of costs {r.sum_of_costs:.1f} = "
-            + (f"{r.sum_of_costs / bound:.3f} x the lower bound {bound:.1f}" if bound else
-               "n/a x the lower bound 0")
+            f"their goals: {status}), makespan {r.makespan}, sum of costs {r.sum_of_costs:.1f}"
+            + (f" = {r.sum_of_costs / bound:.3f} x the lower bound {bound:.1f}" if bound else
+               " (no lower bound: the robots' optimal lengths are not known)" if bound is None
+               else " (lower bound 0)")
             + f", conflicts {r.total_conflicts} (vertex {c['vertex']}, swap {c['swap']}, cross "
             f"{c['cross']}); {r.seconds:.2f} s stepping, {r.setup_seconds:.2f} s set-up"
             + (f"\nAnimation in {args.gif}" if args.gif else ""))

@@ -153,27 +153,29 @@ def scenarios_for(scene, path):
     return queries
 
 
-def read_cells(path):
-    """Cells from a CSV file, one ``row,col`` per line (a header line and ``#`` comments are
-    skipped); ``(n, 2)`` int64."""
-    text = _read_bytes(path, "a CSV file of row,col cells")
+def read_cells(path, columns=("row", "col")):
+    """Integers from a CSV file, one line of ``columns`` each (default a cell: ``row,col``;
+    a header line and ``#`` comments are skipped); ``(n, len(columns))`` int64."""
+    what = ",".join(columns)
+    text = _read_bytes(path, f"a CSV file of {what} lines")
     try:
         lines = text.decode("utf-8").splitlines()
     except UnicodeDecodeError:
-        raise LbbcError(f"{path}: line 1: expected text (a CSV file of row,col cells)") from None
+        raise LbbcError(f"{path}: line 1: expected text (a CSV file of {what} lines)") from None
     cells = []
     for n, ln in enumerate(lines, start=1):
         ln = ln.split("#", 1)[0].strip()
         if not ln:
             continue
         fields = [f.strip() for f in ln.replace(";", ",").split(",")]
-        if len(fields) != 2 or not all(f.lstrip("-").isdigit() for f in fields):
+        if len(fields) != len(columns) or not all(f.lstrip("-").isdigit() for f in fields):
             if not cells and n == 1 and not any(f.lstrip("-").isdigit() for f in fields):
                 continue                                   # a header such as "row,col"
-            raise LbbcError(f"{path}: line {n}: expected two integers row,col, got {ln[:40]!r}")
+            raise LbbcError(f"{path}: line {n}: expected {len(columns)} integers {what}, got "
+                            f"{ln[:40]!r}")
         cells.append([int(f) for f in fields])
     if not cells:
-        raise LbbcError(f"{path}: no cells; expected lines of row,col")
+        raise LbbcError(f"{path}: no lines; expected lines of {what}")
     return np.array(cells, dtype=np.int64)
 
 

@@ -193,12 +193,19 @@ class Scene:
         return (r, c)
 
     def point_of(self, cell):
-        """``(x, y)`` in metres of a cell's centre in the map frame of a ROS map."""
+        """``(x, y)`` in metres of a cell's centre in the map frame of a ROS map, rounded to
+        the digits the resolution has (:meth:`metres`): no float noise."""
         res, (x0, y0, yaw) = self._frame("x, y")
         r, c = self._cell(cell, "cell")
         u, v = (c + 0.5) * res, (self.shape[0] - 1 - r + 0.5) * res
-        return (x0 + math.cos(yaw) * u - math.sin(yaw) * v,
-                y0 + math.sin(yaw) * u + math.cos(yaw) * v)
+        return (self.metres(x0 + math.cos(yaw) * u - math.sin(yaw) * v),
+                self.metres(y0 + math.sin(yaw) * u + math.cos(yaw) * v))
+
+    def metres(self, value):
+        """``value`` (metres) rounded to what a ROS map resolves: the digits of half a cell,
+        and one more (0.05 m cells: millimetres)."""
+        res, _ = self._frame("metres")
+        return round(float(value), max(0, math.ceil(-math.log10(res / 2))) + 1)
 
     def require_goal(self):
         """The goal cell; a clear error when the scene has none."""
