@@ -43,11 +43,25 @@ def readable(field, scene, representation=None):
 
 
 def _axes(ax, scene):
+    """Row and column axes; on a ROS map (``resolution`` in ``meta``) its x and y in metres
+    (the map's unrotated frame: the origin's yaw is not drawn)."""
     h, w = scene.shape
     ax.set_xlim(-0.5, w - 0.5)
     ax.set_ylim(h - 0.5, -0.5)
-    ax.set_xlabel("col")
-    ax.set_ylabel("row")
+    res = scene.meta.get("resolution")
+    if res:
+        from matplotlib.ticker import MaxNLocator
+
+        x0, y0 = (float(v) for v in scene.meta.get("origin", (0.0, 0.0))[:2])
+        xs = [x for x in MaxNLocator(6).tick_values(x0, x0 + w * res) if x0 <= x <= x0 + w * res]
+        ys = [y for y in MaxNLocator(6).tick_values(y0, y0 + h * res) if y0 <= y <= y0 + h * res]
+        ax.set_xticks([(x - x0) / res - 0.5 for x in xs], [f"{x:g}" for x in xs])
+        ax.set_yticks([h - 0.5 - (y - y0) / res for y in ys], [f"{y:g}" for y in ys])
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+    else:
+        ax.set_xlabel("col")
+        ax.set_ylabel("row")
 
 
 def _decorate(ax, scene, paths=(), statuses=()):
@@ -56,11 +70,14 @@ def _decorate(ax, scene, paths=(), statuses=()):
     gr, gc = np.nonzero(scene.kind == GOAL)
     if gr.size:
         ax.plot(gc, gr, "s", color="lime", markersize=5, markeredgecolor="k", label="goal")
+    labelled = set()                                      # one legend entry per status
     for k, p in enumerate(paths):
         p = np.asarray(p)
         col = PATH_COLOURS[k % len(PATH_COLOURS)]
         status = statuses[k] if k < len(statuses) else None
-        ax.plot(p[:, 1], p[:, 0], "-", color=col, linewidth=1.2, label=status)
+        label = status if status not in labelled else None
+        labelled.add(status)
+        ax.plot(p[:, 1], p[:, 0], "-", color=col, linewidth=1.2, label=label)
         if status not in (None, "reached"):              # where it stopped, or nothing is seen
             ax.plot(p[-1, 1], p[-1, 0], "X", color=col, markersize=9, markeredgecolor="k")
     for r, c in scene.starts:
@@ -157,15 +174,26 @@ def save_convergence(histories, dest, title="Convergence"):
 
 
 def save_iterations_vs_size(rows, dest, title="Fig. 2: iterations against size"):
-    """Fig. 2: ``rows`` of ``{"method", "size", "iterations"}``, one line per method."""
+    """Fig. 2: ``rows`` of ``{"method", "size", "iterations"}`` (and ``seconds``), one line
+    per method: iterations, and beside them seconds, since an iteration of multigrid costs
+    what dozens of SOR sweeps do."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(6, 4))
+    timed = any(r.get("seconds") is not None for r in rows)
+    fig, axes = plt.subplots(1, 2 if timed else 1, figsize=(11 if timed else 6, 4))
+    axes = np.atleast_1d(axes)
     methods = list(dict.fromkeys(r["method"] for r in rows))
-    for m in methods:
-        pts = sorted((r["size"], r["iterations"]) for r in rows if r["method"] == m)
-        ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", label=m)
-    ax.set_yscale("log")
-    return _finish_chart(fig, ax, dest, "size (cells per side)", "iterations", title)
+    for ax, key in zip(axes, ("iterations", "seconds")):
+        for m in methods:
+            pts = sorted((r["size"], r[key]) for r in rows
+                         if r["method"] == m and r.get(key) is not None)
+            ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", label=m)
+        ax.set_yscale("log")
+        ax.set_xlabel("size (cells per side)")
+        ax.set_ylabel(key)
+        ax.grid(True, which="major", alpha=0.3)
+        ax.legend()
+    axes[0].set_title(title)
+    return _save(fig, dest)
 
 
 def save_scan(scan, dest, title="iterations against omega"):
@@ -185,14 +213,20 @@ def save_animation(scene, u, paths, dest, frames=60, fps=15, representation=None
 
     longest = max((len(p) for p in paths), default=1)
     frames = max(1, min(frames, longest))
-    fig, ax = plt.subplots(figsize=(5, 5))
+    h, w = scene.shape
+    width = 6.0                                       # the map's own aspect, cells >= 1 px
+    fig, ax = plt.subplots(figsize=(width, max(2.0, width * h / max(w, 1) + 0.8)))
+    cell = 72 * width * 0.8 / max(w, 1)               # points a cell spans
+    size = float(np.clip(0.8 * cell, 3, 12))
     if u is not None:
         ax.imshow(readable(u, scene, representation)[0], cmap="viridis", interpolation="nearest")
     _decorate(ax, scene)
     if len(goals):
         g = np.asarray(goals)
-        ax.plot(g[:, 1], g[:, 0], "s", color="lime", markersize=2, alpha=0.6)
-    dots = ax.plot([], [], ".", color="red", markersize=3)[0]
+        ax.plot(g[:, 1], g[:, 0], "s", color="lime", markersize=size, alpha=0.6, label="goal")
+    dots = ax.plot([], [], "o", color="red", markersize=size, markeredgecolor="k",
+                   markeredgewidth=0.3, label="robot")[0]
+    ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
     ticks = np.linspace(0, longest - 1, frames).astype(int)
 
     def draw(k):
