@@ -15,6 +15,7 @@ import os
 import subprocess
 import sys
 
+from .checks import positive
 from .errors import LbbcError
 
 ARCHS = ("cpu", "vulkan", "cuda", "metal", "opengl")
@@ -68,8 +69,8 @@ def init(arch="cpu", precision="f64", *, offline_cache=True, threads=None):
     an arch that is not available raises :class:`LbbcError` listing those that
     are; so does ``precision="f64"`` on an arch without float64.
     """
-    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int) or threads < 1):
-        raise LbbcError(f"threads: expected a positive integer, got {threads!r}")
+    if threads is not None:
+        threads = positive(threads, "threads")
     if arch not in ARCHS:
         raise LbbcError(f"arch: unknown arch {arch!r}; expected one of {', '.join(ARCHS)}")
     if precision not in PRECISIONS:

@@ -6,6 +6,7 @@ from collections import defaultdict
 import numpy as np
 
 from .agents import label_regions, plan
+from .checks import positive
 from .errors import LbbcError
 from .representation import DEFAULT
 from .scene import scenarios_for
@@ -35,9 +36,8 @@ def select_queries(queries, *, limit=None, sample=None, seed=0, buckets=None, in
     if limit is not None and sample is not None:
         raise LbbcError("limit, sample: expected one of them, not both")
     for key, value in (("limit", limit), ("sample", sample)):
-        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, np.integer))
-                                  or value < 1):
-            raise LbbcError(f"{key}: expected a positive number of queries, got {value!r}")
+        if value is not None:
+            positive(value, key, "number of queries")
     if limit is not None:
         chosen = chosen[:limit]
     if sample is not None:

@@ -44,6 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .checks import SEED_LIMIT, is_integer, positive
 from .errors import LbbcError
 from .files import atomic_path, json_text, write_text
 from .representation import DEFAULT, check_representation
@@ -104,7 +105,7 @@ def read_suite(path):
         fail(key, f"unknown key; expected one of {', '.join(sorted(TOP_KEYS))}")
     batch, seed = data.get("batch", BATCH), data.get("seed", 0)
     for key, value, low in (("batch", batch, 1), ("seed", seed, 0)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < low or value >= 1 << 63:
+        if not is_integer(value) or not low <= value < SEED_LIMIT:
             fail(key, f"expected an integer >= {low}, got {value!r}")
     entries = data.get("maps")
     if not isinstance(entries, list) or not entries or not all(isinstance(m, dict) for m in entries):
@@ -323,8 +324,8 @@ def run_suite(path, *, scheduler="local", workers=None, out="lbbc-suite", progre
         The summary (also in ``summary.json``).
     """
     maps, cases, batch, seed = read_suite(path)
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise LbbcError(f"workers: expected a positive integer, got {workers!r}")
+    if workers is not None:
+        workers = positive(workers, "workers")
     tasks = tasks_of(maps, cases, batch, seed)
     todo = [t for t in tasks if not _done(out, t)]
     largest = max(s.kind.size for _, s, _ in maps)

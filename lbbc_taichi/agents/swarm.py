@@ -11,6 +11,8 @@ import numpy as np
 import taichi as ti
 
 from .. import backend
+from ..checks import count
+from ..checks import seed as check_seed
 from ..errors import LbbcError
 from ..scene import WALL
 from ..representation import descent_key, field_values
@@ -32,13 +34,6 @@ nd2 = ti.types.ndarray(ndim=2)
 
 #: Bytes the recorded paths of a plan may take unless the caller says otherwise.
 PATH_MEMORY = 1 << 30
-
-
-def _count(value, key, minimum):
-    """``value`` as an integer ``>= minimum``, or a one-line error naming ``key``."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise LbbcError(f"{key}: expected an integer >= {minimum}, got {value!r}")
-    return int(value)
 
 
 @dataclass(frozen=True)
@@ -65,8 +60,8 @@ class Params:
         if isinstance(self.turn_prob, bool) or not isinstance(self.turn_prob, (int, float)) \
                 or not 0.0 <= self.turn_prob <= 1.0:
             raise LbbcError(f"turn_prob: expected a probability in [0, 1], got {self.turn_prob!r}")
-        steps = 8 * (h + w) if self.max_steps is None else _count(self.max_steps, "max_steps", 1)
-        follow = max(h, w) if self.follow_steps is None else _count(self.follow_steps, "follow_steps", 1)
+        steps = 8 * (h + w) if self.max_steps is None else count(self.max_steps, "max_steps", 1)
+        follow = max(h, w) if self.follow_steps is None else count(self.follow_steps, "follow_steps", 1)
         return Params(max_steps=steps, follow_steps=follow, turn_prob=float(self.turn_prob))
 
 
@@ -226,15 +221,14 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
         raise LbbcError(f"field: expected shape {scene.shape}, got {cost.shape}")
     scene.require_goal()
     starts = _checked_starts(scene, scene.starts if starts is None else starts)
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 1 << 63:
-        raise LbbcError(f"seed: expected an integer in [0, 2^63), got {seed!r}")
+    check_seed(seed)
     p = (params or Params()).resolved(scene.shape)
     if max_steps is not None:
         p = Params(max_steps=max_steps, follow_steps=p.follow_steps,
                    turn_prob=p.turn_prob).resolved(scene.shape)
     n = len(starts)
     h, w = scene.shape
-    memory = PATH_MEMORY if memory is None else _count(memory, "memory", 1)
+    memory = PATH_MEMORY if memory is None else count(memory, "memory", 1)
     buf_len = p.max_steps + 1 if record_paths else 1
     if record_paths and 4 * n * buf_len > memory:
         raise LbbcError(f"record_paths: {n} paths of up to {buf_len} cells take "

@@ -36,6 +36,8 @@ import numpy as np
 import taichi as ti
 
 from .. import backend
+from ..checks import count
+from ..checks import seed as check_seed
 from ..errors import LbbcError
 from ..representation import descent_key, field_values
 from ..scene import WALL
@@ -43,7 +45,7 @@ from ..scene.regions import label_regions
 from ..solvers import solve_many
 from .behaviours import can_move, d_col, d_row, legal_moves
 from .conflicts import count_conflicts
-from .swarm import PATH_MEMORY, _checked_starts, _count, _seed_states, finite_cost
+from .swarm import PATH_MEMORY, _checked_starts, _seed_states, finite_cost
 
 #: ``descent``: down the field, PIBT's pushes out of the way; ``lbbc``: and LBBC's
 #: find-slope wander for the robots of a deadlocked team.
@@ -495,7 +497,7 @@ def _move(cost: nd3, moves: nd2, gid: nd1, goal: nd1, pos: nd1, occ: nd1, nxt: n
             counts[1] += 1
 
 
-def _checked_fields(scene, fields, goals, gid, count):
+def _checked_fields(scene, fields, goals, gid, distinct):
     """One field per distinct goal from ``fields`` (one per robot), each checked: in the
     scene's shape and lowest (as a descent key) on its robot's goal, every robot's field;
     otherwise a one-line error naming the robot."""
@@ -517,7 +519,7 @@ def _checked_fields(scene, fields, goals, gid, count):
         if not low[r, c] <= low[at]:
             raise LbbcError(f"fields[{i}]: its lowest value is at [{at[0]}, {at[1]}], not at robot "
                             f"{i}'s goal [{r}, {c}]; expected a field solved for that goal")
-    return [fields[int(np.flatnonzero(gid == g)[0])] for g in range(count)]
+    return [fields[int(np.flatnonzero(gid == g)[0])] for g in range(distinct)]
 
 
 def plan_together(scene, starts, goals, *, controller="descent", fields=None, max_steps=None,
@@ -592,11 +594,10 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
         orig = int(first[counts_ > 1][0])
         raise LbbcError(f"{name}: starts[{dup}]: {starts[dup].tolist()} repeats starts[{orig}]; "
                         "expected distinct cells, one robot each")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 1 << 63:
-        raise LbbcError(f"seed: expected an integer in [0, 2^63), got {seed!r}")
-    max_steps = 8 * (h + w) if max_steps is None else _count(max_steps, "max_steps", 1)
-    patience = h + w if patience is None else _count(patience, "patience", 1)
-    memory = PATH_MEMORY if memory is None else _count(memory, "memory", 1)
+    check_seed(seed)
+    max_steps = 8 * (h + w) if max_steps is None else count(max_steps, "max_steps", 1)
+    patience = h + w if patience is None else count(patience, "patience", 1)
+    memory = PATH_MEMORY if memory is None else count(memory, "memory", 1)
     fdt, npdt = backend.float_types()
     gcodes = goals[:, 0] * w + goals[:, 1]
     distinct, gid = np.unique(gcodes, return_inverse=True)

@@ -8,6 +8,8 @@ the regions are 4-connected components of the open cells.
 
 import numpy as np
 
+from ..checks import integer
+from ..checks import seed as check_seed
 from ..errors import LbbcError
 from .model import FREE, GOAL, WALL, check_agents_fit
 
@@ -44,10 +46,8 @@ def random_free_cells(scene, count, seed=0, labels=None):
     goal (or, on a scene without a goal, among all free cells), sorted, ``(count, 2)``
     int: distinct while there are enough; beyond, every cell once and the rest drawn again
     (a swarm larger than the map).  An error when there is none."""
-    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or not 0 <= count <= MAX_CELLS:
-        raise LbbcError(f"count: expected a number of cells in [0, {MAX_CELLS:,}], got {count!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**63:
-        raise LbbcError(f"seed: expected an integer in [0, 2^63), got {seed!r}")
+    integer(count, "count", 0, MAX_CELLS + 1, f"a number of cells in [0, {MAX_CELLS:,}]")
+    check_seed(seed)
     check_agents_fit(count, scene.name)
     ok = goal_connected(scene, labels) if (scene.kind == GOAL).any() else scene.kind == FREE
     cells = np.argwhere(ok)

@@ -7,6 +7,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from ..checks import positive
 from ..errors import LbbcError, NotConvergedWarning
 from ..representation import DEFAULT, REPRESENTATIONS, check_representation
 from . import point, block, direct, multigrid  # noqa: F401,I001  (registers the methods, in order)
@@ -77,9 +78,7 @@ def _options(scene, method, omega, tol, max_iter, initial, progress, representat
         if not (fixed < 1.0).any():
             raise LbbcError(f"{scene.name or 'scene'}: goal: w = 1 - u is zero everywhere on a "
                             "scene without a cell colder than 1; expected a goal")
-    memory = BATCH_MEMORY if memory is None else memory
-    if isinstance(memory, bool) or not isinstance(memory, (int, np.integer)) or memory < 1:
-        raise LbbcError(f"memory: expected a positive number of bytes, got {memory!r}")
+    memory = BATCH_MEMORY if memory is None else positive(memory, "memory", "number of bytes")
     return SolveOptions(method=m, representation=representation, omega=omega, tol=tol,
                         max_iter=max_iter, initial=initial, progress=progress, arch=arch,
                         precision=precision, memory=int(memory))

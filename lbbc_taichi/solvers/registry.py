@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..checks import positive
 from ..errors import LbbcError
 
 METHODS = {}
@@ -105,9 +106,7 @@ class Method:
         if tol < floor:
             raise LbbcError(f"tol: {tol:g} is below what float32 can resolve; expected tol >= "
                             f"{floor:g} with precision f32 (use f64 for smaller)")
-        max_iter = default_max_iter if max_iter is None else max_iter
-        if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
-            raise LbbcError(f"max_iter: expected a positive integer, got {max_iter!r}")
+        max_iter = default_max_iter if max_iter is None else positive(max_iter, "max_iter")
         if initial is not None and np.shape(initial) != scene.shape:
             raise LbbcError(f"initial: expected an array of shape {scene.shape}, got "
                             f"{np.shape(initial)}")
