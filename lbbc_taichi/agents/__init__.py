@@ -3,7 +3,8 @@
 from .metrics import octile_length, turns
 from ..scene.regions import clearance, label_regions
 from .swarm import CONTROLLERS, Params, PlanResult, plan
-from .team import TEAM_CONTROLLERS, TeamResult, plan_together
+from .team import TEAM_CONTROLLERS, plan_together
+from .team_result import TeamResult
 from .conflicts import illegal_moves, team_conflicts
 from .valid import descent_ends, mean_valid, percent_valid
 

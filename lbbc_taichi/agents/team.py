@@ -30,7 +30,6 @@ closer to its goal for half of ``patience`` steps, each robot that has not come 
 """
 
 import time
-from dataclasses import dataclass
 
 import numpy as np
 import taichi as ti
@@ -43,411 +42,16 @@ from ..representation import descent_key, field_values
 from ..scene import WALL
 from ..scene.regions import label_regions
 from ..solvers import solve_many
-from .behaviours import can_move, d_col, d_row, legal_moves
+from .behaviours import legal_moves
 from .conflicts import count_conflicts
 from .swarm import PATH_MEMORY, _checked_starts, _seed_states, finite_cost
+from .team_rank import _rank_all, _roomy, nd1, nd2, nd3
+from .team_resolve import _pibt
+from .team_result import TeamResult
 
 #: ``descent``: down the field, PIBT's pushes out of the way; ``lbbc``: and LBBC's
 #: find-slope wander for the robots of a deadlocked team.
 TEAM_CONTROLLERS = ("descent", "lbbc")
-#: The longest corridor the swap test walks.
-CORRIDOR = 64
-#: Steps without coming closer before ``lbbc`` wanders.
-STALL = 16
-STAY = 8
-
-nd1 = ti.types.ndarray(ndim=1)
-nd2 = ti.types.ndarray(ndim=2)
-nd3 = ti.types.ndarray(ndim=3)
-
-
-@dataclass(frozen=True, eq=False)
-class TeamResult:
-    """The synchronous paths of a team and how each robot fared.
-
-    Attributes
-    ----------
-    paths : ndarray (T+1, n, 2) int, ``[row, col]`` of every robot at every step (an empty
-        ``(0, n, 2)`` array when paths were not recorded)
-    status : list of str (``reached``: on its goal at the end; when no robot came closer for
-        ``patience`` steps, ``livelock`` for a robot that kept moving in them and ``stuck``
-        for one that stood still; ``timeout``: ``max_steps`` ran out; ``unreachable``: no
-        path joins its start to its goal)
-    arrival : ndarray of int (the step from which the robot stays on its goal; -1 if not)
-    length : ndarray of float (octile length of each robot's moves)
-    cost : ndarray of float (per robot, each step up to its arrival: 1 for a wait or an
-        orthogonal move, sqrt 2 for a diagonal; a robot not on its goal at the end counts
-        every step)
-    steps : int (synchronous steps run: the makespan when ``success``)
-    conflicts : dict of {"vertex", "swap", "cross"} -> int, from :mod:`.conflicts`'
-        independent check of ``paths`` (``None`` when paths were not recorded)
-    starts, goals : ndarray (n, 2)
-    seconds : float (stepping; the fields and set-up apart in ``setup_seconds``)
-    """
-
-    paths: np.ndarray
-    status: list
-    arrival: np.ndarray
-    length: np.ndarray
-    cost: np.ndarray
-    steps: int
-    conflicts: dict
-    starts: np.ndarray
-    goals: np.ndarray
-    seconds: float
-    setup_seconds: float
-    controller: str
-    seed: int
-
-    @property
-    def success(self):
-        """Every robot on its goal at the end."""
-        return all(s == "reached" for s in self.status)
-
-    @property
-    def reached(self):
-        """Boolean array: which robots are on their goals at the end."""
-        return np.array([s == "reached" for s in self.status])
-
-    @property
-    def makespan(self):
-        """Steps until the last robot arrived (``steps`` when some robot never did)."""
-        return int(self.arrival.max()) if self.success and len(self.arrival) else self.steps
-
-    @property
-    def sum_of_costs(self):
-        """The sum of :attr:`cost`."""
-        return float(self.cost.sum())
-
-    @property
-    def total_conflicts(self):
-        """Conflicts of every kind together (``None`` when paths were not recorded)."""
-        return None if self.conflicts is None else sum(self.conflicts.values())
-
-    @property
-    def robot_steps_per_second(self):
-        """Robots times steps, per second of stepping."""
-        return len(self.status) * self.steps / self.seconds if self.seconds > 0 else float("nan")
-
-    def summary(self):
-        """A dict of the team's figures (for ``--json`` and the bench)."""
-        return {"robots": len(self.status), "success": self.success,
-                "reached": int(self.reached.sum()), "makespan": self.makespan,
-                "steps": self.steps, "sum_of_costs": self.sum_of_costs,
-                "conflicts": self.conflicts, "seconds": self.seconds,
-                "setup_seconds": self.setup_seconds, "controller": self.controller,
-                "seed": self.seed, "status": {s: self.status.count(s) for s in sorted(set(self.status))}}
-
-
-@ti.func
-def _target(pos, d, w):
-    return pos + d_row(d) * w + d_col(d)
-
-
-@ti.func
-def _block(pos, d, w):
-    """The 2x2 block a diagonal move from ``pos`` crosses, by its top-left cell."""
-    return pos + ti.min(d_row(d), 0) * w + ti.min(d_col(d), 0)
-
-
-@ti.func
-def _rank(cost: ti.template(), moves: ti.template(), rng: ti.template(), cand: ti.template(),
-          ckey: ti.template(), ncand: ti.template(), g, r, c, i, wander):
-    """Robot ``i``'s candidates at ``(r, c)``: stay and its legal moves, coldest first (a
-    stable insertion on the keys ``ckey``, stay first among equals), or in a random order,
-    stay last."""
-    n = 1
-    cand[i, 0] = STAY
-    ckey[i, 0] = cost[g, r, c]
-    for d in range(8):
-        if can_move(moves, r, c, d):
-            v = cost[g, r + d_row(d), c + d_col(d)]
-            k = n
-            if wander:
-                x = ti.cast(rng[i], ti.u32)
-                x ^= x << 13
-                x ^= x >> 17
-                x ^= x << 5
-                rng[i] = ti.cast(x, ti.i32)
-                k = ti.cast((x >> 8) % ti.cast(n + 1, ti.u32), ti.i32)  # Fisher-Yates, inside out
-                cand[i, n] = cand[i, k]
-            else:
-                while k > 0:                    # (Taichi's "and" does not short-circuit)
-                    if v < ckey[i, k - 1]:
-                        cand[i, k] = cand[i, k - 1]
-                        ckey[i, k] = ckey[i, k - 1]
-                        k -= 1
-                    else:
-                        break
-                ckey[i, k] = v
-            cand[i, k] = d
-            n += 1
-    if wander:                                  # staying goes last
-        for k in range(n):
-            if cand[i, k] == STAY:
-                cand[i, k] = cand[i, n - 1]
-                cand[i, n - 1] = STAY
-    ncand[i] = n
-
-
-@ti.func
-def _degree(moves: ti.template(), v, w):
-    bits = ti.cast(moves[v // w, v % w], ti.i32)
-    n = 0
-    for d in range(8):
-        n += (bits >> d) & 1
-    return n
-
-
-@ti.func
-def _dist(cost: ti.template(), g, v, w):
-    return cost[g, v // w, v % w]
-
-
-@ti.func
-def _corridor_next(moves: ti.template(), occ: ti.template(), goal: ti.template(), vp, vq, w):
-    """From ``vq`` (entered from ``vp``): its neighbours that could make room, less the way
-    back and dead ends a robot holds as its goal (LaCAM3's count), and one of them."""
-    n = 0
-    nxt = -1
-    r, c = vq // w, vq % w
-    for d in range(8):
-        if can_move(moves, r, c, d):
-            u = _target(vq, d, w)
-            a = occ[u]
-            held = False                          # a dead end that a robot holds as its goal
-            if a >= 0:                            # (Taichi's "and" does not short-circuit)
-                if goal[a] == u:
-                    held = _degree(moves, u, w) == 1
-            if u != vp and not held:
-                n += 1
-                nxt = u
-    return n, nxt
-
-
-@ti.func
-def _swap_required(cost: ti.template(), moves: ti.template(), occ: ti.template(),
-                   goal: ti.template(), gid: ti.template(), pusher, puller, vp0, vq0, w):
-    """Whether ``pusher`` (on ``vp0``) and ``puller`` (on ``vq0``) face each other in a
-    corridor that neither can leave by going on: Okumura's swap test (LaCAM3), with each
-    robot's field for its distances."""
-    gp, gq = gid[pusher], gid[puller]
-    vp, vq = vp0, vq0
-    hops = 0
-    while _dist(cost, gp, vq, w) < _dist(cost, gp, vp, w) and hops < CORRIDOR:
-        n, nxt = _corridor_next(moves, occ, goal, vp, vq, w)
-        hops += 1
-        if n >= 2:                                    # room to pass each other here
-            hops = CORRIDOR + 1
-        elif n <= 0:
-            hops = CORRIDOR
-        else:
-            vp, vq = vq, nxt
-    ok = False
-    if hops <= CORRIDOR:
-        ok = _dist(cost, gq, vp, w) < _dist(cost, gq, vq, w) and (
-            vp == goal[pusher] or _dist(cost, gp, vq, w) < _dist(cost, gp, vp, w))
-    return ok
-
-
-@ti.func
-def _swap_possible(moves: ti.template(), occ: ti.template(), goal: ti.template(), vp0, vq0, w):
-    """Whether walking on from ``vq0`` (away from ``vp0``) reaches room to pass."""
-    vp, vq = vp0, vq0
-    hops = 0
-    ok = False
-    while vq != vp0 and hops < CORRIDOR:
-        n, nxt = _corridor_next(moves, occ, goal, vp, vq, w)
-        hops += 1
-        if n >= 2:
-            ok = True
-            hops = CORRIDOR
-        elif n <= 0:
-            hops = CORRIDOR
-        else:
-            vp, vq = vq, nxt
-    return ok
-
-
-@ti.kernel
-def _rank_all(cost: nd3, moves: nd2, roomy: nd2, gid: nd1, goal: nd1, pos: nd1, occ: nd1,
-              cand: nd2, ckey: nd2, ncand: nd1, partner: nd1, rng: nd1, idle: nd1,
-              stalled: ti.i32):
-    """Every robot's candidates for this step, in parallel.  A robot that must swap places
-    with a neighbour in a corridor reverses them, to back away and pull the other after it
-    until there is room to pass (Okumura's swap, LaCAM3); ``partner`` is that neighbour
-    (plus ``n`` where the swap is off once the neighbour has decided).  ``roomy``: each
-    cell's neighbours that are no dead end; three or more leave room to pass whoever
-    stands where, so the walk is skipped."""
-    w = moves.shape[1]
-    for i in range(pos.shape[0]):
-        p = pos[i]
-        wander = stalled != 0 and idle[i] >= STALL and p != goal[i]
-        _rank(cost, moves, rng, cand, ckey, ncand, gid[i], p // w, p % w, i, wander)
-        best = cand[i, 0]
-        partner[i] = -1
-        v = _target(p, best, w)
-        room = 2
-        if best != STAY and not wander:
-            if roomy[v // w, v % w] < 3:
-                room, _u = _corridor_next(moves, occ, goal, p, v, w)
-        if room < 2:                    # else both tests fail at once: room to pass at v
-            j = occ[v]
-            if j >= 0:
-                if _swap_required(cost, moves, occ, goal, gid, i, j, p, v, w):
-                    if _swap_possible(moves, occ, goal, v, p, w):
-                        partner[i] = j + pos.shape[0]   # only while j is undecided
-            if partner[i] < 0:
-                for d in range(8):
-                    if partner[i] < 0 and can_move(moves, p // w, p % w, d):
-                        u = _target(p, d, w)
-                        k = occ[u]
-                        if k >= 0 and u != v:
-                            if _swap_required(cost, moves, occ, goal, gid, k, i, p, v, w):
-                                if _swap_possible(moves, occ, goal, v, p, w):
-                                    partner[i] = k
-            if partner[i] >= 0:
-                _reverse(cand, i, ncand[i])
-
-
-@ti.func
-def _reverse(cand: ti.template(), i, m):
-    """Robot ``i``'s first ``m`` candidates in the reverse order."""
-    for k in range(m // 2):
-        x = cand[i, k]
-        cand[i, k] = cand[i, m - 1 - k]
-        cand[i, m - 1 - k] = x
-
-
-@ti.func
-def _take(onext: ti.template(), bnext: ti.template(), p, d, u, stamp, w):
-    """Mark cell ``u`` held next, and the block a diagonal ``d`` from ``p`` crosses."""
-    onext[u] = stamp
-    if d != STAY and d % 2 == 1:
-        bnext[_block(p, d, w)] = stamp
-
-
-@ti.func
-def _free_to_enter(pos: ti.template(), occ: ti.template(), onext: ti.template(),
-                   bnext: ti.template(), nxt: ti.template(), i, d, u, stamp, w):
-    """Whether robot ``i`` may take ``u`` (direction ``d``): no robot holds it next, it
-    would swap with none, and a diagonal crosses no other diagonal."""
-    ok = onext[u] != stamp
-    j = occ[u]
-    if j >= 0 and j != i:                 # (Taichi's "and" does not short-circuit)
-        if nxt[j] == pos[i]:
-            ok = False
-    if d != STAY and d % 2 == 1:
-        if bnext[_block(pos[i], d, w)] == stamp:
-            ok = False
-    return ok
-
-
-@ti.kernel
-def _pibt(moves: nd2, pos: nd1, occ: nd1, onext: nd1, bnext: nd1, nxt: nd1, cand: nd2,
-          ncand: nd1, tried: nd1, partner: nd1, stack: nd1, order: nd1, level: nd1, who: nd1,
-          hist: nd1, stamp: ti.i32):
-    """PIBT on the ranked candidates, one robot after another in priority order (most steps
-    since its goal first, ties by rank): a robot takes its best candidate that no robot
-    holds next and that makes no swap; a robot on it is pushed (it must move, recursively,
-    with an explicit stack) and, failing that, the next candidate is tried.  A robot that
-    backs away for a swap pulls its partner into its cell."""
-    w = moves.shape[1]
-    n = pos.shape[0]
-    top_level = hist.shape[0] - 1
-    ti.loop_config(serialize=True)
-    for k in range(top_level + 1):
-        hist[k] = 0
-    ti.loop_config(serialize=True)
-    for i in range(n):
-        nxt[i] = -1
-        hist[top_level - ti.min(level[i], top_level)] += 1
-    ti.loop_config(serialize=True)
-    for k in range(1, top_level + 1):
-        hist[k] += hist[k - 1]
-    ti.loop_config(serialize=True)
-    for k in range(n):                              # counting sort, stable in rank order
-        i = who[n - 1 - k]
-        b = top_level - ti.min(level[i], top_level)
-        hist[b] -= 1
-        order[hist[b]] = i
-    ti.loop_config(serialize=True)
-    for o in range(n):
-        root = order[o]
-        if nxt[root] < 0:
-            top = 0
-            stack[0] = root
-            tried[root] = 0
-            ret = -1                                # -1 fresh, 0 child failed, 1 child moved
-            while top >= 0:
-                i = stack[top]
-                if ret == -1 and partner[i] >= n:   # the one to pass has decided: no swap
-                    if nxt[partner[i] - n] >= 0:
-                        _reverse(cand, i, ncand[i])
-                        partner[i] = -1
-                    else:
-                        partner[i] -= n
-                done = ret == 1
-                pushed_child = False
-                while not done and not pushed_child and tried[i] < ncand[i]:
-                    d = cand[i, tried[i]]
-                    tried[i] += 1
-                    u = pos[i]
-                    if d != STAY:
-                        u = _target(pos[i], d, w)
-                    if _free_to_enter(pos, occ, onext, bnext, nxt, i, d, u, stamp, w):
-                        _take(onext, bnext, pos[i], d, u, stamp, w)
-                        nxt[i] = u
-                        j = occ[u]
-                        push = False
-                        if j >= 0 and u != pos[i]:
-                            push = nxt[j] < 0
-                        if push:
-                            top += 1
-                            stack[top] = j
-                            tried[j] = 0
-                            pushed_child = True
-                        else:
-                            done = True
-                if pushed_child:
-                    ret = -1
-                elif done:
-                    q = partner[i]                  # the swap's pull
-                    pull = False
-                    if tried[i] == 1 and q >= 0:
-                        pull = nxt[q] < 0 and onext[pos[i]] != stamp and nxt[i] != pos[q]
-                    if pull:
-                        dq = _direction(pos[q], pos[i], w)
-                        crossed = False
-                        if dq % 2 == 1:
-                            crossed = bnext[_block(pos[q], dq, w)] == stamp
-                        if not crossed:
-                            _take(onext, bnext, pos[q], dq, pos[i], stamp, w)
-                            nxt[q] = pos[i]
-                    ret = 1
-                    top -= 1
-                else:                               # nothing left: stay, and say so
-                    nxt[i] = pos[i]
-                    onext[pos[i]] = stamp
-                    ret = 0
-                    top -= 1
-                    if top >= 0:                    # free the parent's crossing, if any
-                        p = stack[top]
-                        dl = cand[p, tried[p] - 1]
-                        if dl % 2 == 1 and dl != STAY:
-                            bnext[_block(pos[p], dl, w)] = 0
-
-
-@ti.func
-def _direction(a, b, w):
-    """The direction of the step from cell ``a`` to its neighbour ``b``."""
-    dr = b // w - a // w
-    dc = b % w - a % w
-    d = 0
-    for k in range(8):
-        if d_row(k) == dr and d_col(k) == dc:
-            d = k
-    return d
 
 
 @ti.kernel
@@ -679,19 +283,6 @@ def _reachable_home(state, reachable):
     return bool(np.all(state.arrival.to_numpy()[reachable] >= 0))
 
 
-@ti.kernel
-def _roomy(moves: nd2, out: nd2):
-    """Per cell, its legal neighbours that are no dead end (two or more legal moves)."""
-    w = moves.shape[1]
-    for r, c in moves:
-        n = 0
-        for d in range(8):
-            if can_move(moves, r, c, d):
-                if _degree(moves, _target(r * w + c, d, w), w) >= 2:
-                    n += 1
-        out[r, c] = ti.cast(n, ti.u8)
-
-
 class _State:
     """The device arrays of one team."""
 
@@ -732,8 +323,8 @@ class _State:
         self.pos, self.occ = dev(codes.astype(np.int32), ti.i32), dev(occ, ti.i32)
         self.onext, self.bnext = zeros(h * w, ti.i32), zeros(h * w, ti.i32)
         self.cand, self.ckey = zeros((n, 9), ti.i32), zeros((n, 9), fdt)
-        (self.ncand, self.tried, self.partner, self.nxt, self.stack, self.order, self.level,
-         self.idle) = (zeros(n, ti.i32) for _ in range(8))
+        (self.ncand, self.tried, self.partner, self.pending, self.nxt, self.stack, self.order,
+         self.level, self.idle) = (zeros(n, ti.i32) for _ in range(9))
         self.hist = zeros(max_steps + 2, ti.i32)
         self.who = dev(who, ti.i32)                  # robot by rank: PIBT's tie-break order
         self.rng = dev(rng, ti.i32)
@@ -743,11 +334,11 @@ class _State:
         """One synchronous step: rank (parallel), PIBT (serial), move (parallel)."""
         self.counts.fill(0)
         _rank_all(self.cost, self.moves, self.roomy, self.gid, self.goal, self.pos, self.occ,
-                  self.cand, self.ckey, self.ncand, self.partner, self.rng, self.idle,
-                  int(wander))
+                  self.cand, self.ckey, self.ncand, self.partner, self.pending, self.rng,
+                  self.idle, int(wander))
         _pibt(self.moves, self.pos, self.occ, self.onext, self.bnext, self.nxt, self.cand,
-              self.ncand, self.tried, self.partner, self.stack, self.order, self.level,
-              self.who, self.hist, step + 1)
+              self.ncand, self.tried, self.partner, self.pending, self.stack, self.order,
+              self.level, self.who, self.hist, step + 1)
         _move(self.cost, self.moves, self.gid, self.goal, self.pos, self.occ, self.nxt,
               self.level, self.idle, self.arrival, self.length, self.run_cost, self.cost_at,
               self.best, self.paths, self.counts, step, cap, record)

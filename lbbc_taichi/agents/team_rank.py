@@ -1,0 +1,214 @@
+"""A team step's first kernel: every robot ranks its moves, in parallel, and tests whether it
+must back away for a swap with a neighbour in a corridor (the swap of LaCAM3: Okumura,
+"Engineering LaCAM*", AAMAS 2024).  The cell and block arithmetic the other kernels share
+lives here too."""
+
+import taichi as ti
+
+from .behaviours import can_move, d_col, d_row
+
+#: The longest corridor the swap test walks.
+CORRIDOR = 64
+#: Steps without coming closer before ``lbbc`` wanders.
+STALL = 16
+#: The candidate "stay": directions are 0-7.
+STAY = 8
+
+nd1 = ti.types.ndarray(ndim=1)
+nd2 = ti.types.ndarray(ndim=2)
+nd3 = ti.types.ndarray(ndim=3)
+
+
+@ti.func
+def _target(pos, d, w):
+    return pos + d_row(d) * w + d_col(d)
+
+
+@ti.func
+def _block(pos, d, w):
+    """The 2x2 block a diagonal move from ``pos`` crosses, by its top-left cell."""
+    return pos + ti.min(d_row(d), 0) * w + ti.min(d_col(d), 0)
+
+
+@ti.func
+def _rank(cost: ti.template(), moves: ti.template(), rng: ti.template(), cand: ti.template(),
+          ckey: ti.template(), ncand: ti.template(), g, r, c, i, wander):
+    """Robot ``i``'s candidates at ``(r, c)``: stay and its legal moves, coldest first (a
+    stable insertion on the keys ``ckey``, stay first among equals), or in a random order,
+    stay last."""
+    n = 1
+    cand[i, 0] = STAY
+    ckey[i, 0] = cost[g, r, c]
+    for d in range(8):
+        if can_move(moves, r, c, d):
+            v = cost[g, r + d_row(d), c + d_col(d)]
+            k = n
+            if wander:
+                x = ti.cast(rng[i], ti.u32)
+                x ^= x << 13
+                x ^= x >> 17
+                x ^= x << 5
+                rng[i] = ti.cast(x, ti.i32)
+                k = ti.cast((x >> 8) % ti.cast(n + 1, ti.u32), ti.i32)  # Fisher-Yates, inside out
+                cand[i, n] = cand[i, k]
+            else:
+                while k > 0:                    # (Taichi's "and" does not short-circuit)
+                    if v < ckey[i, k - 1]:
+                        cand[i, k] = cand[i, k - 1]
+                        ckey[i, k] = ckey[i, k - 1]
+                        k -= 1
+                    else:
+                        break
+                ckey[i, k] = v
+            cand[i, k] = d
+            n += 1
+    if wander:                                  # staying goes last
+        for k in range(n):
+            if cand[i, k] == STAY:
+                cand[i, k] = cand[i, n - 1]
+                cand[i, n - 1] = STAY
+    ncand[i] = n
+
+
+@ti.func
+def _degree(moves: ti.template(), v, w):
+    bits = ti.cast(moves[v // w, v % w], ti.i32)
+    n = 0
+    for d in range(8):
+        n += (bits >> d) & 1
+    return n
+
+
+@ti.func
+def _dist(cost: ti.template(), g, v, w):
+    return cost[g, v // w, v % w]
+
+
+@ti.func
+def _corridor_next(moves: ti.template(), occ: ti.template(), goal: ti.template(), vp, vq, w):
+    """From ``vq`` (entered from ``vp``): its neighbours that could make room, less the way
+    back and dead ends a robot holds as its goal (LaCAM3's count), and one of them."""
+    n = 0
+    nxt = -1
+    r, c = vq // w, vq % w
+    for d in range(8):
+        if can_move(moves, r, c, d):
+            u = _target(vq, d, w)
+            a = occ[u]
+            held = False                          # a dead end that a robot holds as its goal
+            if a >= 0:                            # (Taichi's "and" does not short-circuit)
+                if goal[a] == u:
+                    held = _degree(moves, u, w) == 1
+            if u != vp and not held:
+                n += 1
+                nxt = u
+    return n, nxt
+
+
+@ti.func
+def _swap_required(cost: ti.template(), moves: ti.template(), occ: ti.template(),
+                   goal: ti.template(), gid: ti.template(), pusher, puller, vp0, vq0, w):
+    """Whether ``pusher`` (on ``vp0``) and ``puller`` (on ``vq0``) face each other in a
+    corridor that neither can leave by going on: Okumura's swap test (LaCAM3), with each
+    robot's field for its distances."""
+    gp, gq = gid[pusher], gid[puller]
+    vp, vq = vp0, vq0
+    hops = 0
+    while _dist(cost, gp, vq, w) < _dist(cost, gp, vp, w) and hops < CORRIDOR:
+        n, nxt = _corridor_next(moves, occ, goal, vp, vq, w)
+        hops += 1
+        if n >= 2:                                    # room to pass each other here
+            hops = CORRIDOR + 1
+        elif n <= 0:
+            hops = CORRIDOR
+        else:
+            vp, vq = vq, nxt
+    ok = False
+    if hops <= CORRIDOR:
+        ok = _dist(cost, gq, vp, w) < _dist(cost, gq, vq, w) and (
+            vp == goal[pusher] or _dist(cost, gp, vq, w) < _dist(cost, gp, vp, w))
+    return ok
+
+
+@ti.func
+def _swap_possible(moves: ti.template(), occ: ti.template(), goal: ti.template(), vp0, vq0, w):
+    """Whether walking on from ``vq0`` (away from ``vp0``) reaches room to pass."""
+    vp, vq = vp0, vq0
+    hops = 0
+    ok = False
+    while vq != vp0 and hops < CORRIDOR:
+        n, nxt = _corridor_next(moves, occ, goal, vp, vq, w)
+        hops += 1
+        if n >= 2:
+            ok = True
+            hops = CORRIDOR
+        elif n <= 0:
+            hops = CORRIDOR
+        else:
+            vp, vq = vq, nxt
+    return ok
+
+
+@ti.func
+def _reverse(cand: ti.template(), i, m):
+    """Robot ``i``'s first ``m`` candidates in the reverse order."""
+    for k in range(m // 2):
+        x = cand[i, k]
+        cand[i, k] = cand[i, m - 1 - k]
+        cand[i, m - 1 - k] = x
+
+
+@ti.kernel
+def _rank_all(cost: nd3, moves: nd2, roomy: nd2, gid: nd1, goal: nd1, pos: nd1, occ: nd1,
+              cand: nd2, ckey: nd2, ncand: nd1, partner: nd1, pending: nd1, rng: nd1,
+              idle: nd1, stalled: ti.i32):
+    """Every robot's candidates for this step, in parallel.  A robot that must swap places
+    with a neighbour in a corridor reverses them, to back away and pull the other after it
+    until there is room to pass (Okumura's swap, LaCAM3); ``partner`` is that neighbour,
+    and ``pending`` 1 where the swap is off once the neighbour has decided its move.  ``roomy``: each
+    cell's neighbours that are no dead end; three or more leave room to pass whoever
+    stands where, so the walk is skipped."""
+    w = moves.shape[1]
+    for i in range(pos.shape[0]):
+        p = pos[i]
+        wander = stalled != 0 and idle[i] >= STALL and p != goal[i]
+        _rank(cost, moves, rng, cand, ckey, ncand, gid[i], p // w, p % w, i, wander)
+        best = cand[i, 0]
+        partner[i] = -1
+        pending[i] = 0
+        v = _target(p, best, w)
+        room = 2
+        if best != STAY and not wander:
+            if roomy[v // w, v % w] < 3:
+                room, _u = _corridor_next(moves, occ, goal, p, v, w)
+        if room < 2:                    # else both tests fail at once: room to pass at v
+            j = occ[v]
+            if j >= 0:
+                if _swap_required(cost, moves, occ, goal, gid, i, j, p, v, w):
+                    if _swap_possible(moves, occ, goal, v, p, w):
+                        partner[i] = j
+                        pending[i] = 1              # only while j is undecided
+            if partner[i] < 0:
+                for d in range(8):
+                    if partner[i] < 0 and can_move(moves, p // w, p % w, d):
+                        u = _target(p, d, w)
+                        k = occ[u]
+                        if k >= 0 and u != v:
+                            if _swap_required(cost, moves, occ, goal, gid, k, i, p, v, w):
+                                if _swap_possible(moves, occ, goal, v, p, w):
+                                    partner[i] = k
+            if partner[i] >= 0:
+                _reverse(cand, i, ncand[i])
+
+
+@ti.kernel
+def _roomy(moves: nd2, out: nd2):
+    """Per cell, its legal neighbours that are no dead end (two or more legal moves)."""
+    w = moves.shape[1]
+    for r, c in moves:
+        n = 0
+        for d in range(8):
+            if can_move(moves, r, c, d):
+                if _degree(moves, _target(r * w + c, d, w), w) >= 2:
+                    n += 1
+        out[r, c] = ti.cast(n, ti.u8)

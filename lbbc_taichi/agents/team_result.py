@@ -1,0 +1,83 @@
+"""What a team's plan returns (:func:`.team.plan_together`)."""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True, eq=False)
+class TeamResult:
+    """The synchronous paths of a team and how each robot fared.
+
+    Attributes
+    ----------
+    paths : ndarray (T+1, n, 2) int, ``[row, col]`` of every robot at every step (an empty
+        ``(0, n, 2)`` array when paths were not recorded)
+    status : list of str (``reached``: on its goal at the end; when no robot came closer for
+        ``patience`` steps, ``livelock`` for a robot that kept moving in them and ``stuck``
+        for one that stood still; ``timeout``: ``max_steps`` ran out; ``unreachable``: no
+        path joins its start to its goal)
+    arrival : ndarray of int (the step from which the robot stays on its goal; -1 if not)
+    length : ndarray of float (octile length of each robot's moves)
+    cost : ndarray of float (per robot, each step up to its arrival: 1 for a wait or an
+        orthogonal move, sqrt 2 for a diagonal; a robot not on its goal at the end counts
+        every step)
+    steps : int (synchronous steps run: the makespan when ``success``)
+    conflicts : dict of {"vertex", "swap", "cross"} -> int, from :mod:`.conflicts`'
+        independent check of ``paths`` (``None`` when paths were not recorded)
+    starts, goals : ndarray (n, 2)
+    seconds : float (stepping; the fields and set-up apart in ``setup_seconds``)
+    """
+
+    paths: np.ndarray
+    status: list
+    arrival: np.ndarray
+    length: np.ndarray
+    cost: np.ndarray
+    steps: int
+    conflicts: dict
+    starts: np.ndarray
+    goals: np.ndarray
+    seconds: float
+    setup_seconds: float
+    controller: str
+    seed: int
+
+    @property
+    def success(self):
+        """Every robot on its goal at the end."""
+        return all(s == "reached" for s in self.status)
+
+    @property
+    def reached(self):
+        """Boolean array: which robots are on their goals at the end."""
+        return np.array([s == "reached" for s in self.status])
+
+    @property
+    def makespan(self):
+        """Steps until the last robot arrived (``steps`` when some robot never did)."""
+        return int(self.arrival.max()) if self.success and len(self.arrival) else self.steps
+
+    @property
+    def sum_of_costs(self):
+        """The sum of :attr:`cost`."""
+        return float(self.cost.sum())
+
+    @property
+    def total_conflicts(self):
+        """Conflicts of every kind together (``None`` when paths were not recorded)."""
+        return None if self.conflicts is None else sum(self.conflicts.values())
+
+    @property
+    def robot_steps_per_second(self):
+        """Robots times steps, per second of stepping."""
+        return len(self.status) * self.steps / self.seconds if self.seconds > 0 else float("nan")
+
+    def summary(self):
+        """A dict of the team's figures (for ``--json`` and the bench)."""
+        return {"robots": len(self.status), "success": self.success,
+                "reached": int(self.reached.sum()), "makespan": self.makespan,
+                "steps": self.steps, "sum_of_costs": self.sum_of_costs,
+                "conflicts": self.conflicts, "seconds": self.seconds,
+                "setup_seconds": self.setup_seconds, "controller": self.controller,
+                "seed": self.seed, "status": {s: self.status.count(s) for s in sorted(set(self.status))}}
