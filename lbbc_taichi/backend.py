@@ -68,6 +68,14 @@ def init(arch="cpu", precision="f64", *, offline_cache=True, threads=None):
     Idempotent: a second call with the same arguments does nothing.  Asking for
     an arch that is not available raises :class:`LbbcError` listing those that
     are; so does ``precision="f64"`` on an arch without float64.
+
+    Examples
+    --------
+    >>> import lbbc_taichi as lt
+    >>> lt.init("cpu", "f64")
+    >>> lt.init("tpu")
+    Traceback (most recent call last):
+    lbbc_taichi.errors.LbbcError: arch: unknown arch 'tpu'; expected one of cpu, vulkan, cuda, metal, opengl
     """
     if threads is not None:
         threads = positive(threads, "threads")

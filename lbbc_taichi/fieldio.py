@@ -20,7 +20,19 @@ META_KEYS = ("iterations", "converged", "max_change", "omega", "method", "arch",
 
 
 def save_field(path, scene, result):
-    """Write ``result.u`` with ``scene``'s kind/values and the solve metadata to ``path``."""
+    """Write ``result.u`` with ``scene``'s kind/values and the solve metadata to ``path``
+    (whole or not at all).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import lbbc_taichi as lt
+    >>> scene = lt.SceneBuilder(16).outer_wall().goal((8, 8)).build()
+    >>> path = lt.save_field(os.path.join(tempfile.mkdtemp(), "f.npz"), scene, lt.solve(scene))
+    >>> u, meta = lt.load_field(path, scene)
+    >>> meta["representation"], meta["criterion"], u.shape
+    ('log', 'exact', (16, 16))
+    """
     meta = {k: getattr(result, k, None) for k in META_KEYS}
     meta["scene"] = scene.name
     meta["representation"] = getattr(result, "representation", "temperature")

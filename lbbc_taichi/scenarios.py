@@ -59,6 +59,14 @@ def run_scenarios(scene, scen_path, *, limit=None, sample=None, buckets=None, in
     solve_seconds}`` (clearance: the smallest distance to a wall along the walk;
     solve_seconds: its goal's field), and the totals (reached %, unreachable reported
     correctly, median / p90 length ratio).
+
+    Examples
+    --------
+    >>> import lbbc_taichi as lt
+    >>> m = "tests/data/movingai/rmtst01.map"                      # from the repository root
+    >>> rows, summary = lt.run_scenarios(lt.load_scene(m), m + ".scen", limit=5)
+    >>> len(rows), summary["reached_percent"]
+    (5, 100.0)
     """
     every = scenarios_for(scene, scen_path)
     if not every:

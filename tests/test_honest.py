@@ -185,3 +185,25 @@ def test_a_factor_that_breaks_its_sign_property_raises_even_under_python_O():
 
     tree = ast.parse(inspect.getsource(direct))
     assert not [n for n in ast.walk(tree) if isinstance(n, ast.Assert)]
+
+
+def test_the_public_examples_run_as_written(monkeypatch):
+    """Every ``Examples`` section of the public API, run as doctests from the root."""
+    import doctest
+
+    from conftest import ROOT
+
+    monkeypatch.chdir(ROOT)
+    finder, runner = doctest.DocTestFinder(), doctest.DocTestRunner(
+        optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    ran = 0
+    for name in lt.__all__:
+        obj = getattr(lt, name)
+        if not callable(obj) or isinstance(obj, type(lt.FREE)):
+            continue
+        for test in finder.find(obj, name):
+            if test.examples:
+                runner.run(test)
+                ran += 1
+    assert ran >= 11
+    assert runner.summarize(verbose=False).failed == 0

@@ -212,6 +212,14 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
     Returns
     -------
     PlanResult
+
+    Examples
+    --------
+    >>> import lbbc_taichi as lt
+    >>> scene = lt.SceneBuilder(32).outer_wall().goal((16, 16)).starts([(3, 3)]).build()
+    >>> walk = lt.plan(scene, lt.solve(scene))
+    >>> walk.status, walk.paths[0][-1].tolist()
+    (['reached'], [16, 16])
     """
     if controller not in CONTROLLERS:
         raise LbbcError(f"controller: unknown controller {controller!r}; expected one of {', '.join(CONTROLLERS)}")

@@ -71,6 +71,13 @@ def percent_valid(scene, field, representation=None, regions=None):
     float
         NaN when no free cell is connected to the goal (there is nothing to guide: a
         percentage of none, which a mean over goals skips, :func:`mean_valid`).
+
+    Examples
+    --------
+    >>> import lbbc_taichi as lt
+    >>> scene = lt.load_scene("scenes/fig3b.toml", size=64)
+    >>> lt.percent_valid(scene, lt.solve(scene))                    # the log field
+    100.0
     """
     scene.require_goal()
     connected = goal_connected(scene, regions)
@@ -78,7 +85,7 @@ def percent_valid(scene, field, representation=None, regions=None):
         return float("nan")
     ends = descent_ends(scene, field, representation).ravel()
     reached = scene.kind.ravel()[ends] == GOAL
-    return 100.0 * np.count_nonzero(reached & connected.ravel()) / np.count_nonzero(connected)
+    return float(100.0 * np.count_nonzero(reached & connected.ravel()) / np.count_nonzero(connected))
 
 
 def mean_valid(values):

@@ -34,6 +34,15 @@ def load_scene(path, size=None, *, threshold=128, unknown="blocked"):
         For plain images: pixels darker than this are blocked.
     unknown : {"blocked", "free"}
         For ROS maps: what unknown cells become.
+
+    Examples
+    --------
+    >>> import lbbc_taichi as lt
+    >>> lt.load_scene("scenes/fig3b.toml", size=64).shape          # from the repository root
+    (64, 64)
+    >>> lt.load_scene("no-such.map")
+    Traceback (most recent call last):
+    lbbc_taichi.errors.LbbcError: no-such.map: no such file; expected a Moving AI map
     """
     path = Path(path)
     suffix = path.suffix.lower()

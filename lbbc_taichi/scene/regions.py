@@ -15,7 +15,15 @@ from .model import FREE, GOAL, WALL, check_agents_fit
 
 
 def label_regions(scene):
-    """Region label of every cell (walls get -1); two cells share a label iff a path joins them."""
+    """Region label of every cell (walls get -1); two cells share a label iff a path joins them.
+
+    Examples
+    --------
+    >>> import lbbc_taichi as lt
+    >>> room = lt.SceneBuilder(8).segment((0, 4), (7, 4)).build()   # a wall splits it
+    >>> len(set(lt.label_regions(room).ravel()) - {-1})
+    2
+    """
     from scipy import ndimage
 
     labels, _ = ndimage.label(scene.kind != WALL)        # 4-connected, labels from 1
@@ -45,7 +53,15 @@ def random_free_cells(scene, count, seed=0, labels=None):
     """``count`` free cells drawn with ``seed`` (an integer >= 0) among those joined to the
     goal (or, on a scene without a goal, among all free cells), sorted, ``(count, 2)``
     int: distinct while there are enough; beyond, every cell once and the rest drawn again
-    (a swarm larger than the map).  An error when there is none."""
+    (a swarm larger than the map).  An error when there is none.
+
+    Examples
+    --------
+    >>> import lbbc_taichi as lt
+    >>> scene = lt.SceneBuilder(16).outer_wall().goal((8, 8)).build()
+    >>> lt.random_free_cells(scene, 3, seed=1).shape
+    (3, 2)
+    """
     integer(count, "count", 0, MAX_CELLS + 1, f"a number of cells in [0, {MAX_CELLS:,}]")
     check_seed(seed)
     check_agents_fit(count, scene.name)

@@ -252,6 +252,15 @@ def solve_many(scene, goals, method=None, *, memory=None, **options):
     **options
         As for :func:`solve` (``omega``, ``tol``, ``max_iter``, ``representation``,
         ``progress``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import lbbc_taichi as lt
+    >>> scene = lt.SceneBuilder(32).outer_wall().build()
+    >>> a, b = lt.solve_many(scene, [(5, 5), (20, 9)])
+    >>> bool(np.allclose(a.u, lt.solve(scene.with_goal((5, 5))).u, rtol=0, atol=1e-12))
+    True
     """
     scenes = _goal_scenes(scene, goals)
     known = {"omega", "tol", "max_iter", "representation", "progress"}
