@@ -45,7 +45,7 @@ def main(argv=None):
              "|---|---|---|---|---|---|"]
     worst = 0.0
     for name, scene in scenes:
-        auto = lt.solve(scene, a.method)
+        auto = lt.solve(scene, a.method, representation="temperature")
         n, w = best_scanned(scene, a.method)
         worst = max(worst, auto.iterations / n)
         lines.append(f"| {name} | {auto.omega:.4f} | {auto.iterations} | {w:.3f} | {n} | "

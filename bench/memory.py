@@ -29,7 +29,7 @@ base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 t = time.perf_counter()
 if what == "solve":
     scene = lt.load_scene(sys.argv[3], size=n)
-    r = lt.solve(scene, "4egsor", omega=1.99, max_iter=200)
+    r = lt.solve(scene, "4egsor", omega=1.99, max_iter=200, representation="temperature")
     extra = {"iterations": r.iterations, "seconds": r.seconds, "cells": n * n}
 else:
     scene = lt.load_scene(sys.argv[3], size=512)

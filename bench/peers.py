@@ -161,8 +161,9 @@ def main(argv=None):
         add(f"numba red-black SOR ({'parallel' if parallel else 'serial'})", lambda run=run: run(scene, omega),
             setup=time.perf_counter() - t)
     for method in ("sor", "4egsor"):
-        lt.solve(scene, method)                                 # compile
-        add(f"lbbc_taichi {method}, auto omega", lambda m=method: lt.solve(scene, m),
+        lt.solve(scene, method, representation="temperature")   # compile
+        add(f"lbbc_taichi {method}, auto omega",
+            lambda m=method: lt.solve(scene, m, representation="temperature"),
             field_of=lambda r: r.u, its_of=lambda r: r.iterations)
     times = {name: [] for name, *_ in jobs}
     for _ in range(a.repeats):                 # round-robin: a slow spell hits every solver

@@ -23,6 +23,10 @@ import taichi as ti
 import lbbc_taichi as lt
 from lbbc_taichi.files import write_text
 from lbbc_taichi.solvers import driver, get_method, jacobi_radius, kernels
+from lbbc_taichi.solvers.registry import METHODS as REGISTRY
+
+#: The relaxations (the paper's five), which the sweep driver runs.
+METHODS = [n for n, m in REGISTRY.items() if m.solver is None]
 from lbbc_taichi.solvers.grid import tile
 from lbbc_taichi.solvers.stencil import block_table
 
@@ -108,10 +112,12 @@ def main(argv=None):
     for n in a.sizes:
         scene = lt.load_scene(ROOT / "scenes" / "peers.toml", size=n)
         cells = int(np.count_nonzero(scene.free))
-        for name in lt.available_methods():
+        for name in METHODS:                       # the relaxations, on the temperature
             m = get_method(name)
-            lt.solve(scene, name, omega=1.9, max_iter=8)
-            solve = statistics.median(lt.solve(scene, name, omega=1.9, max_iter=ITERS, tol=1e-300).seconds
+            w = 1.9 if m.relaxed else None
+            lt.solve(scene, name, omega=w, max_iter=8, representation="temperature")
+            solve = statistics.median(lt.solve(scene, name, omega=w, max_iter=ITERS, tol=1e-300,
+                                               representation="temperature").seconds
                                       for _ in range(a.repeats))
             sweeps = sweeps_only(scene, m, False, a.repeats)
             launch = sweeps_only(scene, m, True, a.repeats)

@@ -42,7 +42,7 @@ ROOT = Path(__file__).resolve().parent.parent
 FIELDS = {"temperature 4egsor": ("4egsor", "temperature"),
           "complement 4egsor": ("4egsor", "complement"),
           "log direct": ("direct", "log"),
-          "log 4egsor (ordered)": ("4egsor", "log")}
+          "log ordered-4eg": ("ordered-4eg", "log")}
 TOLS = (1e-2, 1e-4, 1e-6, 1e-8, 1e-10)
 CONTROLLERS = ("descent", "lbbc", "lbbc-paper")
 
@@ -147,7 +147,7 @@ def tolerance_study(scene, goal, labels, starts=200, seed=0):
     fin = np.isfinite(exact.u)
     out = []
     for tol in TOLS:
-        r = lt.solve(g, "4egsor", tol=tol)
+        r = lt.solve(g, "ordered-4eg", tol=tol)
         lengths = plan(g, r, starts=pick, controller="descent", record_paths=False)
         ratio = lengths.lengths / np.maximum(ref, 1e-9)
         out.append({"tol": tol, "iterations": r.iterations, "seconds": r.seconds,

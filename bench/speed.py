@@ -29,18 +29,25 @@ def measure(root, repeats):
 
     lt.init("cpu")
     scene = lt.load_scene(root / "scenes" / "peers.toml", size=512)
-    first = lt.solve(scene, "4egsor")
+    def paper(s):
+        """4EGSOR on the temperature (a checkout from before representations takes no kwarg)."""
+        try:
+            return lt.solve(s, "4egsor", representation="temperature")
+        except TypeError:
+            return lt.solve(s, "4egsor")
+
+    first = paper(scene)
     runs = []
     for _ in range(repeats):
         w0, c0 = time.perf_counter(), time.process_time()
-        r = lt.solve(scene, "4egsor")
+        r = paper(scene)
         runs.append((time.perf_counter() - w0, time.process_time() - c0, r))
     runs.sort(key=lambda x: x[2].seconds)
     wall, cpu, r = runs[len(runs) // 2]
     sweeps = r.seconds - r.omega_seconds
     free = int(np.count_nonzero(scene.kind == lt.FREE))
     fig = lt.load_scene(root / "scenes" / "fig3b.toml", size=256)
-    u = lt.solve(fig, "4egsor")
+    u = paper(fig)
     cells = np.argwhere(fig.kind == lt.FREE)
     starts = cells[np.random.default_rng(0).integers(len(cells), size=100_000)]
     plan(fig, u, starts=starts, record_paths=False)
