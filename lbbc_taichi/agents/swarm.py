@@ -320,6 +320,6 @@ def _checked_starts(scene, starts, key="starts"):
                         f"grid; expected 0 <= row < {h}, 0 <= col < {w}")
     walls = np.flatnonzero(scene.kind[a[:, 0], a[:, 1]] == WALL)
     if walls.size:
-        raise LbbcError(f"{name}: {key}[{walls[0]}]: {a[walls[0]].tolist()} is on a wall; "
+        raise LbbcError(f"{name}: {key}[{walls[0]}]: {scene.describe(a[walls[0]])} is on a wall; "
                         "expected a free cell")
     return a

@@ -116,8 +116,8 @@ class Scene:
                            tuple(self._cell(s, f"starts[{i}]") for i, s in enumerate(self.starts)))
         for i, s in enumerate(self.starts):
             if self.kind[s] == WALL:
-                raise LbbcError(f"{self.name or 'scene'}: starts[{i}]: {list(s)} is on a wall; "
-                                "expected a free cell")
+                raise LbbcError(f"{self.name or 'scene'}: starts[{i}]: {self.describe(s)} is on "
+                                "a wall; expected a free cell")
 
     @property
     def shape(self):
@@ -127,6 +127,14 @@ class Scene:
     def free(self):
         """Boolean mask of the cells the solver updates."""
         return self.kind == FREE
+
+    def describe(self, cell):
+        """A cell as errors name it: ``[r, c]``, and its centre in metres on a ROS map."""
+        r, c = (int(v) for v in cell)
+        if "resolution" in self.meta and "origin" in self.meta:
+            x, y = self.point_of((r, c))
+            return f"[{r}, {c}] (x {x:g} m, y {y:g} m)"
+        return f"[{r}, {c}]"
 
     def _cell(self, cell, key):
         try:
@@ -148,7 +156,8 @@ class Scene:
         """
         r, c = self._cell(cell, "goal")
         if self.kind[r, c] == WALL:
-            raise LbbcError(f"{self.name or 'scene'}: goal: [{r}, {c}] is on a wall; expected a free cell")
+            raise LbbcError(f"{self.name or 'scene'}: goal: {self.describe((r, c))} is on a wall; "
+                            "expected a free cell")
         value = self.goal_value if value is None else float(value)
         size = self.goal_size if size is None else size
         if isinstance(size, bool) or not isinstance(size, int) or size < 1 or size % 2 == 0:

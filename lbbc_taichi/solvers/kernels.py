@@ -15,7 +15,7 @@ import os
 
 import taichi as ti
 
-from .stencil import FULL, unit_update
+from .stencil import FULL, Unit, place, unit_update
 
 #: Taichi 1.7.4's CPU backend runs a parallel loop of ``n`` iterations on at most
 #: ``n // 512`` threads (a loop over the 256 unit rows of a 512^2 grid ran on one), so the
@@ -86,10 +86,13 @@ def _relax_units(src: ti.template(), dst: ti.template(), tab: ti.template(), pat
     big = 0.0
     for t in range(lo, hi):
         p = ti.cast(pat[colour, I, t], ti.i32)
+        at = place(0, colour, I, t, s)
         if p == ti.static(FULL[bh * bw]):
-            big = ti.max(big, unit_update(src, dst, tab, p, 0, colour, I, t, s, omega, bh, bw, rep, True))
+            big = ti.max(big, unit_update(src, dst, tab, p, at, omega,
+                                          ti.static(Unit(bh, bw, True)), rep))
         elif p != 0:
-            big = ti.max(big, unit_update(src, dst, tab, p, 0, colour, I, t, s, omega, bh, bw, rep, False))
+            big = ti.max(big, unit_update(src, dst, tab, p, at, omega,
+                                          ti.static(Unit(bh, bw, False)), rep))
     ti.atomic_max(hmax[j], big)
 
 

@@ -37,7 +37,7 @@ from .grid import tile
 from .kernels import serial_sweeps, unit_row
 from .registry import Method, register
 from .result import SolveResult
-from .stencil import FULL, block_table, unit_residual, unit_solve
+from .stencil import FULL, Unit, block_table, place, unit_residual, unit_solve
 
 #: The coarsest level has at most this many cells along a side.
 COARSEST = 4
@@ -95,12 +95,13 @@ def _fine_smooth(e: nd3, r: nd3, tab: nd3, pat: nd3, reverse: ti.template(), ser
             s, lo, hi = unit_row(colour, I, pat.shape[2])
             for t in range(lo, hi):
                 p = ti.cast(pat[colour, I, t], ti.i32)
+                at = place(0, colour, I, t, s)
                 if p == ti.static(FULL[4]):
-                    e[colour, I, t] = unit_solve(e, e, tab, p, 0, colour, I, t, s, 2, 2, True, 0,
-                                                 False, True, r[colour, I, t])
+                    e[colour, I, t] = unit_solve(e, e, tab, p, at, ti.static(Unit(2, 2, True)), 0,
+                                                 r[colour, I, t])
                 elif p != 0:                              # (zero on its fixed cells)
-                    e[colour, I, t] = unit_solve(e, e, tab, p, 0, colour, I, t, s, 2, 2, False, 0,
-                                                 False, True, r[colour, I, t])
+                    e[colour, I, t] = unit_solve(e, e, tab, p, at, ti.static(Unit(2, 2, False)), 0,
+                                                 r[colour, I, t])
 
 
 @ti.kernel
@@ -115,10 +116,13 @@ def _fine_residual(x: nd3, rhs: nd3, pat: nd3, out: nd3, coarse: nd2, sign: floa
             for t in range(lo, hi):
                 p = ti.cast(pat[colour, I, t], ti.i32)
                 res = ti.Vector([0.0] * 4)
+                at = place(0, colour, I, t, s)
                 if p == ti.static(FULL[4]):
-                    res = sign * unit_residual(x, p, colour, I, t, s, 2, 2, True, rhs[colour, I, t])
+                    res = sign * unit_residual(x, p, at, ti.static(Unit(2, 2, True)),
+                                               rhs[colour, I, t])
                 elif p != 0:
-                    res = sign * unit_residual(x, p, colour, I, t, s, 2, 2, False, rhs[colour, I, t])
+                    res = sign * unit_residual(x, p, at, ti.static(Unit(2, 2, False)),
+                                               rhs[colour, I, t])
                 out[colour, I, t] = res
                 coarse[I, 2 * t + s] = res.sum()
 

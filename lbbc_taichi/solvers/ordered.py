@@ -36,7 +36,7 @@ from . import scaled
 from .grid import tile
 from .registry import Method, register
 from .result import SolveResult
-from .stencil import FULL, block_table, scaled_update
+from .stencil import FULL, Unit, block_table, place, scaled_update
 
 #: Iterations per launch between read-backs (each field stops on the device at its own).
 CHECK = 32
@@ -111,10 +111,11 @@ def _unit(m: ti.template(), ex: ti.template(), tab: ti.template(), pat: ti.templ
     s = (I + colour) % 2
     p = ti.cast(pat[base + colour, I, t], ti.i32)
     big = 0.0
+    at = place(base, colour, I, t, s)
     if p == ti.static(FULL[bh * bw]):
-        big = scaled_update(m, ex, tab, p, base, colour, I, t, s, bh, bw, True, f64)
+        big = scaled_update(m, ex, tab, p, at, ti.static(Unit(bh, bw, True, True, f64)))
     elif p != 0:
-        big = scaled_update(m, ex, tab, p, base, colour, I, t, s, bh, bw, False, f64)
+        big = scaled_update(m, ex, tab, p, at, ti.static(Unit(bh, bw, False, True, f64)))
     return big
 
 

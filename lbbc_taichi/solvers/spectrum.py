@@ -23,7 +23,7 @@ from .. import backend
 from .grid import tile
 from .kernels import PARALLEL_UNROLL, loop_form, nd1, nd3, unit_row, unit_segment
 from .omega import optimal_omega
-from .stencil import FULL, block_table, unit_energy, unit_solve
+from .stencil import FULL, Unit, block_table, place, unit_energy, unit_solve
 
 #: Stop when the implied optimal omega moved by less than this since the last check.
 OMEGA_TOL = 2e-4
@@ -67,7 +67,8 @@ def _unit_step(v: ti.template(), tab: ti.template(), p, colour: ti.template(), I
                bh: ti.template(), bw: ti.template(), full: ti.template()):
     """Overwrite unit ``[colour, I, t]`` of ``v`` with ``a B w - b w_old`` there (``w`` the
     other colour's vector, ``w_old`` this one's); return its share of the squared D norm."""
-    x = unit_solve(v, v, tab, p, 0, colour, I, t, s, bh, bw, full, 0, False, True, 0.0)
+    x = unit_solve(v, v, tab, p, place(0, colour, I, t, s), ti.static(Unit(bh, bw, full)), 0,
+                   0.0)
     x = a * x - b * v[colour, I, t]      # zero on fixed cells, as both terms are
     v[colour, I, t] = x
     return unit_energy(x, p, bh, bw)

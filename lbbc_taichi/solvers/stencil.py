@@ -18,6 +18,7 @@ the first colour of a field in a batch of fields stacked along the first axis.
 """
 
 import functools
+from typing import NamedTuple
 
 import numpy as np
 import taichi as ti
@@ -32,6 +33,25 @@ FULL = {n: (1 << n) - 1 for n in (1, 2, 4)}
 #: Patterns whose free cells are not connected inside the unit (the two diagonals of a
 #: 2x2 unit): each cell is its own problem, and the two may differ by any factor.
 SPLIT = {1: (), 2: (), 4: (0b0110, 0b1001)}
+
+
+class Unit(NamedTuple):
+    """What a unit solve is at compile time (a static argument): ``bh x bw`` cells; ``full``
+    every cell free (no branch: the inverse compiled in as constants); ``scaled`` storage
+    (mantissas and exponents) and its precision ``f64``."""
+
+    bh: int
+    bw: int
+    full: bool = False
+    scaled: bool = False
+    f64: bool = True
+
+
+@ti.func
+def place(base, colour, I, t, s):
+    """A unit's address as one vector: ``[base + colour, I, t]`` in the storage, ``s`` the
+    side its row's neighbours sit on (:func:`.kernels.unit_row`)."""
+    return ti.Vector([base, colour, I, t, s], dt=ti.i32)
 
 
 @functools.lru_cache(maxsize=None)
@@ -54,9 +74,11 @@ def block_table(bh, bw):
 
 
 @ti.func
-def near(src: ti.template(), base, colour, I, t, s, d: ti.template()):
+def near(src: ti.template(), at, d: ti.template()):
     """The entry of the unit beside unit ``[base + colour, I, t]`` in direction
-    ``NEIGHBOURS[d]`` (``s = (I + colour) % 2``; see :mod:`.grid` for the layout)."""
+    ``NEIGHBOURS[d]`` (``at`` from :func:`place`; ``s = (I + colour) % 2``; see :mod:`.grid`
+    for the layout)."""
+    base, colour, I, t, s = at[0], at[1], at[2], at[3], at[4]
     o = base + 1 - colour
     out = src[o, I, t]
     if ti.static(d == 0):
@@ -71,52 +93,51 @@ def near(src: ti.template(), base, colour, I, t, s, d: ti.template()):
 
 
 @ti.func
-def outside_sum(src: ti.template(), ex: ti.template(), base, colour, I, t, s,
-                bh: ti.template(), bw: ti.template(), ref, scaled: ti.template(),
-                f64: ti.template()):
-    """For each cell of unit ``[base + colour, I, t]``, the sum of its 5-point neighbours
-    outside the unit, read from ``src`` (scaled: each term rescaled to ``2^ref[k]``)."""
+def outside_sum(src: ti.template(), ex: ti.template(), at, unit: ti.template(), ref):
+    """For each cell of the unit at ``at``, the sum of its 5-point neighbours outside the
+    unit, read from ``src`` (``unit.scaled``: each term rescaled to ``2^ref[k]``)."""
+    bh, bw = ti.static(unit.bh, unit.bw)
     n = ti.static(bh * bw)
     out = ti.Vector([0.0] * n)
     for d in ti.static(range(4)):
-        side = near(src, base, colour, I, t, s, d)
+        side = near(src, at, d)
         for k in ti.static(range(n)):
             a, b = ti.static(k // bw, k % bw)
             ra, cb = ti.static(a + NEIGHBOURS[d][0], b + NEIGHBOURS[d][1])
             if ti.static(not (0 <= ra < bh and 0 <= cb < bw)):
                 j = ti.static((ra % bh) * bw + cb % bw)
                 term = side[j]
-                if ti.static(scaled):
-                    term *= power_of_two(near(ex, base, colour, I, t, s, d)[j] - ref[k], f64)
+                if ti.static(unit.scaled):
+                    term *= power_of_two(near(ex, at, d)[j] - ref[k], unit.f64)
                 out[k] += term
     return out
 
 
 @ti.func
-def unit_solve(src: ti.template(), ex: ti.template(), tab: ti.template(), p, base, colour, I, t,
-               s, bh: ti.template(), bw: ti.template(), full: ti.template(), ref,
-               scaled: ti.template(), f64: ti.template(), extra):
-    """``x``, the exact solve of unit ``[base + colour, I, t]`` with free pattern ``p``.
+def unit_solve(src: ti.template(), ex: ti.template(), tab: ti.template(), p, at,
+               unit: ti.template(), ref, extra):
+    """``x``, the exact solve of the unit at ``at`` (:func:`place`) with free pattern ``p``.
 
     The right-hand side ``r`` of the unit's free cells is the values of their
     neighbours outside the unit and of the fixed cells inside it, read from
     ``src``, plus ``extra`` (a source term per cell, or 0); ``x = TABLE[p] r`` (zero on
-    fixed cells).  With ``scaled`` (static) the values are mantissas whose exponents
-    ``ex`` holds, and each term of cell ``k`` is rescaled to ``2^ref[k]`` (``x[k]`` is
-    then relative to ``2^ref[k]``; cells that the inverse couples must share their
-    ``ref``).  With ``full`` (static) every cell of the unit is free -- nearly all units
-    are -- and the code has no branch: the inverse is compiled in as constants.
+    fixed cells).  With ``unit.scaled`` the values are mantissas whose exponents ``ex``
+    holds, and each term of cell ``k`` is rescaled to ``2^ref[k]`` (``x[k]`` is then
+    relative to ``2^ref[k]``; cells that the inverse couples must share their ``ref``).
+    With ``unit.full`` every cell of the unit is free -- nearly all units are -- and the
+    code has no branch: the inverse is compiled in as constants.
     """
+    bh, bw = ti.static(unit.bh, unit.bw)
     n = ti.static(bh * bw)
     inverse = ti.static(block_table(bh, bw)[-1].tolist())
-    rhs = outside_sum(src, ex, base, colour, I, t, s, bh, bw, ref, scaled, f64) + extra
+    rhs = outside_sum(src, ex, at, unit, ref) + extra
     x = ti.Vector([0.0] * n)
-    if ti.static(full):
+    own = src[at[0] + at[1], at[2], at[3]]
+    if ti.static(unit.full):
         for k in ti.static(range(n)):
             for m in ti.static(range(n)):
                 x[k] += ti.static(inverse[k][m]) * rhs[m]
     else:
-        own = src[base + colour, I, t]
         for k in ti.static(range(n)):
             a, b = ti.static(k // bw, k % bw)
             for d in ti.static(NEIGHBOURS):
@@ -125,8 +146,9 @@ def unit_solve(src: ti.template(), ex: ti.template(), tab: ti.template(), p, bas
                     j = ti.static(ra * bw + cb)
                     if (p >> j) & 1 == 0:
                         term = own[j]
-                        if ti.static(scaled):
-                            term *= power_of_two(ex[base + colour, I, t][j] - ref[k], f64)
+                        if ti.static(unit.scaled):
+                            term *= power_of_two(ex[at[0] + at[1], at[2], at[3]][j] - ref[k],
+                                                 unit.f64)
                         rhs[k] += term
         for k in ti.static(range(n)):
             if (p >> k) & 1:
@@ -137,14 +159,14 @@ def unit_solve(src: ti.template(), ex: ti.template(), tab: ti.template(), p, bas
 
 
 @ti.func
-def unit_residual(src: ti.template(), p, colour, I, t, s, bh: ti.template(), bw: ti.template(),
-                  full: ti.template(), extra):
-    """``extra + sum of the 5-point neighbours - 4 x`` at each free cell of unit
-    ``[colour, I, t]`` of ``src`` (zero on fixed cells): the residual of ``A x = extra``
-    when fixed cells hold their Dirichlet values."""
+def unit_residual(src: ti.template(), p, at, unit: ti.template(), extra):
+    """``extra + sum of the 5-point neighbours - 4 x`` at each free cell of the unit at
+    ``at`` of ``src`` (zero on fixed cells): the residual of ``A x = extra`` when fixed
+    cells hold their Dirichlet values."""
+    bh, bw, full = ti.static(unit.bh, unit.bw, unit.full)
     n = ti.static(bh * bw)
-    own = src[colour, I, t]
-    out = outside_sum(src, src, 0, colour, I, t, s, bh, bw, 0, False, True) + extra
+    own = src[at[0] + at[1], at[2], at[3]]
+    out = outside_sum(src, src, at, unit, 0) + extra
     for k in ti.static(range(n)):
         a, b = ti.static(k // bw, k % bw)
         for d in ti.static(NEIGHBOURS):
@@ -183,11 +205,10 @@ def smallest_normal():
 
 
 @ti.func
-def unit_update(src: ti.template(), dst: ti.template(), tab: ti.template(), p, base, colour, I,
-                t, s, omega, bh: ti.template(), bw: ti.template(), rep: ti.template(),
-                full: ti.template()):
-    """Relax unit ``[base + colour, I, t]`` with free pattern ``p`` (``full``: see
-    :func:`unit_solve`) in the temperature or the complement.
+def unit_update(src: ti.template(), dst: ti.template(), tab: ti.template(), p, at, omega,
+                unit: ti.template(), rep: ti.template()):
+    """Relax the unit at ``at`` with free pattern ``p`` (``unit``: see :func:`unit_solve`)
+    in the temperature or the complement.
 
     Reads from ``src``, writes the relaxed free cells to ``dst``
     (``u_new = omega * u_exact + (1 - omega) * u_old``, Eq. 8) and returns the
@@ -196,18 +217,18 @@ def unit_update(src: ti.template(), dst: ti.template(), tab: ti.template(), p, b
     carry too few digits).  For red-black
     methods ``src`` and ``dst`` are one array; Jacobi passes two.
     """
-    x = unit_solve(src, src, tab, p, base, colour, I, t, s, bh, bw, full, 0, False, True, 0.0)
-    old = src[base + colour, I, t]
+    x = unit_solve(src, src, tab, p, at, unit, 0, 0.0)
+    old = src[at[0] + at[1], at[2], at[3]]
     new = old
     big = 0.0
-    for k in ti.static(range(bh * bw)):
-        if is_free(p, k, full):
+    for k in ti.static(range(unit.bh * unit.bw)):
+        if is_free(p, k, unit.full):
             new[k] = omega * x[k] + (1.0 - omega) * old[k]
             step = ti.abs(new[k] - old[k])
             if ti.static(rep == COMPLEMENT):
                 step = step / ti.max(ti.abs(new[k]), ti.static(smallest_normal()))
             big = ti.max(big, step)
-    dst[base + colour, I, t] = new
+    dst[at[0] + at[1], at[2], at[3]] = new
     return big
 
 
@@ -221,21 +242,21 @@ def is_free(p, k: ti.template(), full: ti.template()):
 
 
 @ti.func
-def term_exponents(ex: ti.template(), p, base, colour, I, t, s, bh: ti.template(),
-                   bw: ti.template(), full: ti.template()):
-    """For each cell of unit ``[base + colour, I, t]``, the largest exponent among the
-    terms of its right-hand side (``ZERO_EXPONENT`` where all are zero)."""
+def term_exponents(ex: ti.template(), p, at, unit: ti.template()):
+    """For each cell of the unit at ``at``, the largest exponent among the terms of its
+    right-hand side (``ZERO_EXPONENT`` where all are zero)."""
+    bh, bw, full = ti.static(unit.bh, unit.bw, unit.full)
     n = ti.static(bh * bw)
     out = ti.Vector([ZERO_EXPONENT] * n, dt=ti.i32)
     for d in ti.static(range(4)):
-        side = near(ex, base, colour, I, t, s, d)
+        side = near(ex, at, d)
         for k in ti.static(range(n)):
             a, b = ti.static(k // bw, k % bw)
             ra, cb = ti.static(a + NEIGHBOURS[d][0], b + NEIGHBOURS[d][1])
             if ti.static(not (0 <= ra < bh and 0 <= cb < bw)):
                 out[k] = ti.max(out[k], side[ti.static((ra % bh) * bw + cb % bw)])
     if ti.static(not full):
-        own = ex[base + colour, I, t]
+        own = ex[at[0] + at[1], at[2], at[3]]
         for k in ti.static(range(n)):
             a, b = ti.static(k // bw, k % bw)
             for d in ti.static(NEIGHBOURS):
@@ -247,11 +268,10 @@ def term_exponents(ex: ti.template(), p, base, colour, I, t, s, bh: ti.template(
 
 
 @ti.func
-def scaled_update(m: ti.template(), ex: ti.template(), tab: ti.template(), p, base, colour, I,
-                  t, s, bh: ti.template(), bw: ti.template(), full: ti.template(),
-                  f64: ti.template()):
-    """Solve unit ``[base + colour, I, t]`` exactly (block Gauss-Seidel, omega 1) in the
-    scaled field ``w = m 2^e`` (mantissas ``m``, exponents ``ex``, one per cell).
+def scaled_update(m: ti.template(), ex: ti.template(), tab: ti.template(), p, at,
+                  unit: ti.template()):
+    """Solve the unit at ``at`` exactly (block Gauss-Seidel, omega 1) in the scaled field
+    ``w = m 2^e`` (mantissas ``m``, exponents ``ex``, one per cell; ``unit.scaled``).
 
     A unit whose free cells are connected is solved at one reference, the largest
     exponent among the terms of its free cells' right-hand sides: every term is
@@ -262,8 +282,9 @@ def scaled_update(m: ti.template(), ex: ti.template(), tab: ti.template(), p, ba
     Returns the largest relative change ``|w_new - w_old| / w_new`` of the free cells
     (1 for a cell that was zero).
     """
+    bh, bw, full, f64 = ti.static(unit.bh, unit.bw, unit.full, unit.f64)
     n = ti.static(bh * bw)
-    ref = term_exponents(ex, p, base, colour, I, t, s, bh, bw, full)
+    ref = term_exponents(ex, p, at, unit)
     split = False
     for q in ti.static(SPLIT[n]):
         if ti.static(not full):
@@ -275,8 +296,8 @@ def scaled_update(m: ti.template(), ex: ti.template(), tab: ti.template(), p, ba
             if is_free(p, k, full):
                 top = ti.max(top, ref[k])
         ref = ti.Vector([top] * n, dt=ti.i32)
-    x = unit_solve(m, ex, tab, p, base, colour, I, t, s, bh, bw, full, ref, True, f64, 0.0)
-    old, old_e = m[base + colour, I, t], ex[base + colour, I, t]
+    x = unit_solve(m, ex, tab, p, at, unit, ref, 0.0)
+    old, old_e = m[at[0] + at[1], at[2], at[3]], ex[at[0] + at[1], at[2], at[3]]
     new, new_e = old, old_e
     big = 0.0
     for k in ti.static(range(n)):
@@ -287,6 +308,6 @@ def scaled_update(m: ti.template(), ex: ti.template(), tab: ti.template(), p, ba
                 new_e[k] = ref[k] + shift
                 before = old[k] * power_of_two(old_e[k] - new_e[k], f64)
                 big = ti.max(big, ti.abs(new[k] - before) / new[k])
-    m[base + colour, I, t] = new
-    ex[base + colour, I, t] = new_e
+    m[at[0] + at[1], at[2], at[3]] = new
+    ex[at[0] + at[1], at[2], at[3]] = new_e
     return big
