@@ -45,7 +45,8 @@ from ..solvers import solve_many
 from .behaviours import legal_moves
 from .conflicts import count_conflicts
 from .swarm import PATH_MEMORY, _checked_starts, _seed_states, finite_cost
-from .team_rank import _rank_all, _roomy, nd1, nd2, nd3
+from .team_rank import (ARRIVAL, BEST, COLUMNS, COST_AT, FLOAT_COLUMNS, GID, GOAL, IDLE, LENGTH,
+                        LEVEL, NXT, POS, RNG, RUN_COST, WHO, _rank_all, _roomy, nd1, nd2, nd3)
 from .team_resolve import _pibt
 from .team_result import TeamResult
 
@@ -55,49 +56,48 @@ TEAM_CONTROLLERS = ("descent", "lbbc")
 
 
 @ti.kernel
-def _move(cost: nd3, moves: nd2, gid: nd1, goal: nd1, pos: nd1, occ: nd1, nxt: nd1, level: nd1,
-          idle: nd1, arrival: nd1, length: nd1, run_cost: nd1, cost_at: nd1, best: nd1,
-          paths: nd2, counts: nd1, step: ti.i32, cap: ti.i32, record: ti.template()):
+def _move(cost: nd3, moves: nd2, occ: nd1, robot: nd2, robotf: nd2, paths: nd2, counts: nd1,
+          step: ti.i32, cap: ti.i32, record: ti.template()):
     """Every robot to its next cell, in parallel: leave, then enter; arrivals, costs and
     the progress counters (``counts``: robots on their goals, robots that came closer)."""
     w = moves.shape[1]
-    for i in range(pos.shape[0]):
-        occ[pos[i]] = -1
-    for i in range(pos.shape[0]):
-        p, q = pos[i], nxt[i]
+    for i in range(robot.shape[0]):
+        occ[robot[i, POS]] = -1
+    for i in range(robot.shape[0]):
+        p, q = robot[i, POS], robot[i, NXT]
         occ[q] = i
         step_cost = 1.0
         if q != p:
             dr, dc = q // w - p // w, q % w - p % w
             step_cost = ti.select(dr != 0 and dc != 0, ti.sqrt(2.0), 1.0)
-            length[i] += step_cost
-            pos[i] = q
-        run_cost[i] += step_cost
+            robotf[i, LENGTH] += step_cost
+            robot[i, POS] = q
+        robotf[i, RUN_COST] += step_cost
         if ti.static(record):
             paths[step + 1, i] = q
-        v = cost[gid[i], q // w, q % w]
-        if q == goal[i]:
-            if arrival[i] < 0:
-                arrival[i] = step + 1
-                cost_at[i] = run_cost[i]
-            level[i] = 0
-            idle[i] = 0
-            best[i] = v
+        v = cost[robot[i, GID], q // w, q % w]
+        if q == robot[i, GOAL]:
+            if robot[i, ARRIVAL] < 0:
+                robot[i, ARRIVAL] = step + 1
+                robotf[i, COST_AT] = robotf[i, RUN_COST]
+            robot[i, LEVEL] = 0
+            robot[i, IDLE] = 0
+            robotf[i, BEST] = v
         else:
-            arrival[i] = -1
-            level[i] = ti.min(level[i] + 1, cap)
-            if p == goal[i]:
-                best[i] = v                     # pushed off its goal: closer counts anew
-            if v < best[i]:
-                best[i] = v
-                idle[i] = 0
+            robot[i, ARRIVAL] = -1
+            robot[i, LEVEL] = ti.min(robot[i, LEVEL] + 1, cap)
+            if p == robot[i, GOAL]:
+                robotf[i, BEST] = v                     # pushed off its goal: closer counts anew
+            if v < robotf[i, BEST]:
+                robotf[i, BEST] = v
+                robot[i, IDLE] = 0
             else:
-                idle[i] += 1
+                robot[i, IDLE] += 1
     ti.loop_config(serialize=True)                 # no contended atomics
-    for i in range(pos.shape[0]):
-        if arrival[i] >= 0:
+    for i in range(robot.shape[0]):
+        if robot[i, ARRIVAL] >= 0:
             counts[0] += 1
-        elif idle[i] == 0:
+        elif robot[i, IDLE] == 0:
             counts[1] += 1
 
 
@@ -240,7 +240,7 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
     want = int(reachable.sum())
     if np.all((codes == gcodes)[reachable]):                 # home already: no step to take
         how = "done"
-    walked = state.length.to_numpy()              # each robot's length when a robot last came closer
+    walked = state.column("length")         # each robot's length when a robot last came closer
     while how != "done" and step < max_steps:
         state.step(step, cap, controller == "lbbc" and 2 * patience_left <= patience,
                    record_paths)
@@ -253,17 +253,17 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
             break
         if improved:
             patience_left = patience
-            walked = state.length.to_numpy()
+            walked = state.column("length")
         else:
             patience_left -= 1
         if patience_left == 0:
             how = "stuck"
             break
-    moving = (state.length.to_numpy() > walked)[inv]        # moved since: a livelock
+    moving = (state.column("length") > walked)[inv]        # moved since: a livelock
     seconds = time.perf_counter() - t0
-    arrival = state.arrival.to_numpy().astype(np.int64)[inv]
-    cost_at = state.cost_at.to_numpy().astype(np.float64)[inv]
-    run_cost = state.run_cost.to_numpy().astype(np.float64)[inv]
+    arrival = state.column("arrival").astype(np.int64)[inv]
+    cost_at = state.column("cost_at").astype(np.float64)[inv]
+    run_cost = state.column("run_cost").astype(np.float64)[inv]
     status = ["reached" if a >= 0 else "unreachable" if not ok else "timeout" if how == "timeout"
               else "livelock" if m else "stuck" for a, ok, m in zip(arrival, reachable, moving)]
     paths = np.empty((0, n, 2), dtype=np.int64)
@@ -271,7 +271,7 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
         flat = state.paths.to_numpy()[:step + 1, inv].astype(np.int64)
         paths = np.stack([flat // w, flat % w], axis=-1)
     return TeamResult(paths=paths, status=status, arrival=arrival,
-                      length=state.length.to_numpy().astype(np.float64)[inv],
+                      length=state.column("length").astype(np.float64)[inv],
                       cost=np.where(arrival >= 0, cost_at, run_cost), steps=step,
                       conflicts=count_conflicts(paths) if record_paths else None,
                       starts=starts, goals=goals, seconds=seconds, setup_seconds=setup,
@@ -280,7 +280,7 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
 
 def _reachable_home(state, reachable):
     """Whether every robot that can reach its goal stands on it."""
-    return bool(np.all(state.arrival.to_numpy()[reachable] >= 0))
+    return bool(np.all(state.column("arrival")[reachable] >= 0))
 
 
 class _State:
@@ -311,34 +311,36 @@ class _State:
         if record:
             self.paths.from_numpy(np.concatenate([codes[None].astype(np.int32),
                                                   np.zeros((max_steps, n), np.int32)]))
-        self.arrival = dev(np.where(at_goal, 0, -1).astype(np.int32), ti.i32)
-        self.length = zeros(n, fdt)
-        self.run_cost = zeros(n, fdt)
-        self.cost_at = zeros(n, fdt)
+        robot = np.zeros((n, len(COLUMNS)), dtype=np.int32)     # the columns of team_rank
+        robot[:, POS], robot[:, GID], robot[:, GOAL] = codes, gid, gcodes
+        robot[:, ARRIVAL] = np.where(at_goal, 0, -1)
+        robot[:, WHO] = who                          # robot by rank: PIBT's tie-break order
+        robot[:, RNG] = rng
+        robotf = np.zeros((n, len(FLOAT_COLUMNS)), dtype=npdt)
+        robotf[:, BEST] = best
+        self.robot, self.robotf = dev(robot, ti.i32), dev(robotf, fdt)
         self.counts = zeros(2, ti.i32)
         self.cost, self.moves = dev(cost, fdt), moves
         self.roomy = ti.ndarray(ti.u8, shape=scene.shape)
         _roomy(moves, self.roomy)
-        self.gid, self.goal = dev(gid.astype(np.int32), ti.i32), dev(gcodes.astype(np.int32), ti.i32)
-        self.pos, self.occ = dev(codes.astype(np.int32), ti.i32), dev(occ, ti.i32)
+        self.occ = dev(occ, ti.i32)
         self.onext, self.bnext = zeros(h * w, ti.i32), zeros(h * w, ti.i32)
         self.cand, self.ckey = zeros((n, 9), ti.i32), zeros((n, 9), fdt)
-        (self.ncand, self.tried, self.partner, self.pending, self.nxt, self.stack, self.order,
-         self.level, self.idle) = (zeros(n, ti.i32) for _ in range(9))
         self.hist = zeros(max_steps + 2, ti.i32)
-        self.who = dev(who, ti.i32)                  # robot by rank: PIBT's tie-break order
-        self.rng = dev(rng, ti.i32)
-        self.best = dev(best.astype(npdt), fdt)
+
+    def column(self, name):
+        """One column of the robots' state on the host: ``"arrival"``, ``"length"``, ..."""
+        key = name.upper()
+        if key in COLUMNS:
+            return self.robot.to_numpy()[:, COLUMNS.index(key)]
+        return self.robotf.to_numpy()[:, FLOAT_COLUMNS.index(key)]
 
     def step(self, step, cap, wander, record):
         """One synchronous step: rank (parallel), PIBT (serial), move (parallel)."""
         self.counts.fill(0)
-        _rank_all(self.cost, self.moves, self.roomy, self.gid, self.goal, self.pos, self.occ,
-                  self.cand, self.ckey, self.ncand, self.partner, self.pending, self.rng,
-                  self.idle, int(wander))
-        _pibt(self.moves, self.pos, self.occ, self.onext, self.bnext, self.nxt, self.cand,
-              self.ncand, self.tried, self.partner, self.pending, self.stack, self.order,
-              self.level, self.who, self.hist, step + 1)
-        _move(self.cost, self.moves, self.gid, self.goal, self.pos, self.occ, self.nxt,
-              self.level, self.idle, self.arrival, self.length, self.run_cost, self.cost_at,
-              self.best, self.paths, self.counts, step, cap, record)
+        _rank_all(self.cost, self.moves, self.roomy, self.occ, self.cand, self.ckey, self.robot,
+                  int(wander))
+        _pibt(self.moves, self.occ, self.onext, self.bnext, self.cand, self.robot, self.hist,
+              step + 1)
+        _move(self.cost, self.moves, self.occ, self.robot, self.robotf, self.paths, self.counts,
+              step, cap, record)

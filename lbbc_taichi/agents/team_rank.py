@@ -13,6 +13,19 @@ CORRIDOR = 64
 STALL = 16
 #: The candidate "stay": directions are 0-7.
 STAY = 8
+#: The columns of a team's per-robot integer state (``robot[i, POS]`` ...): its cell, the
+#: cell it takes next, its goal's field and cell, its candidates' count and how many it
+#: tried, its swap partner and whether that swap waits on the partner, PIBT's stack and
+#: priority order, its priority level, the robot of each tie-break rank, steps without
+#: coming closer, its random state and its arrival step.
+COLUMNS = ("POS", "NXT", "GID", "GOAL", "NCAND", "TRIED", "PARTNER", "PENDING", "STACK", "ORDER",
+           "LEVEL", "WHO", "IDLE", "RNG", "ARRIVAL")
+(POS, NXT, GID, GOAL, NCAND, TRIED, PARTNER, PENDING, STACK, ORDER, LEVEL, WHO, IDLE, RNG,
+ ARRIVAL) = range(len(COLUMNS))
+#: The columns of its float state: octile length walked, cost so far, cost at arrival, and
+#: the best descent key it has reached.
+FLOAT_COLUMNS = ("LENGTH", "RUN_COST", "COST_AT", "BEST")
+LENGTH, RUN_COST, COST_AT, BEST = range(len(FLOAT_COLUMNS))
 
 nd1 = ti.types.ndarray(ndim=1)
 nd2 = ti.types.ndarray(ndim=2)
@@ -31,8 +44,8 @@ def _block(pos, d, w):
 
 
 @ti.func
-def _rank(cost: ti.template(), moves: ti.template(), rng: ti.template(), cand: ti.template(),
-          ckey: ti.template(), ncand: ti.template(), g, r, c, i, wander):
+def _rank(cost: ti.template(), moves: ti.template(), robot: ti.template(), cand: ti.template(),
+          ckey: ti.template(), g, r, c, i, wander):
     """Robot ``i``'s candidates at ``(r, c)``: stay and its legal moves, coldest first (a
     stable insertion on the keys ``ckey``, stay first among equals), or in a random order,
     stay last."""
@@ -44,11 +57,11 @@ def _rank(cost: ti.template(), moves: ti.template(), rng: ti.template(), cand: t
             v = cost[g, r + d_row(d), c + d_col(d)]
             k = n
             if wander:
-                x = ti.cast(rng[i], ti.u32)
+                x = ti.cast(robot[i, RNG], ti.u32)
                 x ^= x << 13
                 x ^= x >> 17
                 x ^= x << 5
-                rng[i] = ti.cast(x, ti.i32)
+                robot[i, RNG] = ti.cast(x, ti.i32)
                 k = ti.cast((x >> 8) % ti.cast(n + 1, ti.u32), ti.i32)  # Fisher-Yates, inside out
                 cand[i, n] = cand[i, k]
             else:
@@ -67,7 +80,7 @@ def _rank(cost: ti.template(), moves: ti.template(), rng: ti.template(), cand: t
             if cand[i, k] == STAY:
                 cand[i, k] = cand[i, n - 1]
                 cand[i, n - 1] = STAY
-    ncand[i] = n
+    robot[i, NCAND] = n
 
 
 @ti.func
@@ -85,7 +98,7 @@ def _dist(cost: ti.template(), g, v, w):
 
 
 @ti.func
-def _corridor_next(moves: ti.template(), occ: ti.template(), goal: ti.template(), vp, vq, w):
+def _corridor_next(moves: ti.template(), occ: ti.template(), robot: ti.template(), vp, vq, w):
     """From ``vq`` (entered from ``vp``): its neighbours that could make room, less the way
     back and dead ends a robot holds as its goal (LaCAM3's count), and one of them."""
     n = 0
@@ -97,7 +110,7 @@ def _corridor_next(moves: ti.template(), occ: ti.template(), goal: ti.template()
             a = occ[u]
             held = False                          # a dead end that a robot holds as its goal
             if a >= 0:                            # (Taichi's "and" does not short-circuit)
-                if goal[a] == u:
+                if robot[a, GOAL] == u:
                     held = _degree(moves, u, w) == 1
             if u != vp and not held:
                 n += 1
@@ -107,15 +120,15 @@ def _corridor_next(moves: ti.template(), occ: ti.template(), goal: ti.template()
 
 @ti.func
 def _swap_required(cost: ti.template(), moves: ti.template(), occ: ti.template(),
-                   goal: ti.template(), gid: ti.template(), pusher, puller, vp0, vq0, w):
+                   robot: ti.template(), pusher, puller, vp0, vq0, w):
     """Whether ``pusher`` (on ``vp0``) and ``puller`` (on ``vq0``) face each other in a
     corridor that neither can leave by going on: Okumura's swap test (LaCAM3), with each
     robot's field for its distances."""
-    gp, gq = gid[pusher], gid[puller]
+    gp, gq = robot[pusher, GID], robot[puller, GID]
     vp, vq = vp0, vq0
     hops = 0
     while _dist(cost, gp, vq, w) < _dist(cost, gp, vp, w) and hops < CORRIDOR:
-        n, nxt = _corridor_next(moves, occ, goal, vp, vq, w)
+        n, nxt = _corridor_next(moves, occ, robot, vp, vq, w)
         hops += 1
         if n >= 2:                                    # room to pass each other here
             hops = CORRIDOR + 1
@@ -126,18 +139,18 @@ def _swap_required(cost: ti.template(), moves: ti.template(), occ: ti.template()
     ok = False
     if hops <= CORRIDOR:
         ok = _dist(cost, gq, vp, w) < _dist(cost, gq, vq, w) and (
-            vp == goal[pusher] or _dist(cost, gp, vq, w) < _dist(cost, gp, vp, w))
+            vp == robot[pusher, GOAL] or _dist(cost, gp, vq, w) < _dist(cost, gp, vp, w))
     return ok
 
 
 @ti.func
-def _swap_possible(moves: ti.template(), occ: ti.template(), goal: ti.template(), vp0, vq0, w):
+def _swap_possible(moves: ti.template(), occ: ti.template(), robot: ti.template(), vp0, vq0, w):
     """Whether walking on from ``vq0`` (away from ``vp0``) reaches room to pass."""
     vp, vq = vp0, vq0
     hops = 0
     ok = False
     while vq != vp0 and hops < CORRIDOR:
-        n, nxt = _corridor_next(moves, occ, goal, vp, vq, w)
+        n, nxt = _corridor_next(moves, occ, robot, vp, vq, w)
         hops += 1
         if n >= 2:
             ok = True
@@ -159,46 +172,46 @@ def _reverse(cand: ti.template(), i, m):
 
 
 @ti.kernel
-def _rank_all(cost: nd3, moves: nd2, roomy: nd2, gid: nd1, goal: nd1, pos: nd1, occ: nd1,
-              cand: nd2, ckey: nd2, ncand: nd1, partner: nd1, pending: nd1, rng: nd1,
-              idle: nd1, stalled: ti.i32):
-    """Every robot's candidates for this step, in parallel.  A robot that must swap places
-    with a neighbour in a corridor reverses them, to back away and pull the other after it
-    until there is room to pass (Okumura's swap, LaCAM3); ``partner`` is that neighbour,
-    and ``pending`` 1 where the swap is off once the neighbour has decided its move.  ``roomy``: each
-    cell's neighbours that are no dead end; three or more leave room to pass whoever
-    stands where, so the walk is skipped."""
+def _rank_all(cost: nd3, moves: nd2, roomy: nd2, occ: nd1, cand: nd2, ckey: nd2, robot: nd2,
+              stalled: ti.i32):
+    """Every robot's candidates for this step, in parallel (``robot``: each robot's state,
+    by the columns of :data:`COLUMNS`).  A robot that must swap places with a neighbour in
+    a corridor reverses them, to back away and pull the other after it until there is room
+    to pass (Okumura's swap, LaCAM3); column ``PARTNER`` is that neighbour, and
+    ``PENDING`` 1 where the swap is off once the neighbour has decided its move.
+    ``roomy``: each cell's neighbours that are no dead end; three or more leave room to
+    pass whoever stands where, so the walk is skipped."""
     w = moves.shape[1]
-    for i in range(pos.shape[0]):
-        p = pos[i]
-        wander = stalled != 0 and idle[i] >= STALL and p != goal[i]
-        _rank(cost, moves, rng, cand, ckey, ncand, gid[i], p // w, p % w, i, wander)
+    for i in range(robot.shape[0]):
+        p = robot[i, POS]
+        wander = stalled != 0 and robot[i, IDLE] >= STALL and p != robot[i, GOAL]
+        _rank(cost, moves, robot, cand, ckey, robot[i, GID], p // w, p % w, i, wander)
         best = cand[i, 0]
-        partner[i] = -1
-        pending[i] = 0
+        robot[i, PARTNER] = -1
+        robot[i, PENDING] = 0
         v = _target(p, best, w)
         room = 2
         if best != STAY and not wander:
             if roomy[v // w, v % w] < 3:
-                room, _u = _corridor_next(moves, occ, goal, p, v, w)
+                room, _u = _corridor_next(moves, occ, robot, p, v, w)
         if room < 2:                    # else both tests fail at once: room to pass at v
             j = occ[v]
             if j >= 0:
-                if _swap_required(cost, moves, occ, goal, gid, i, j, p, v, w):
-                    if _swap_possible(moves, occ, goal, v, p, w):
-                        partner[i] = j
-                        pending[i] = 1              # only while j is undecided
-            if partner[i] < 0:
+                if _swap_required(cost, moves, occ, robot, i, j, p, v, w):
+                    if _swap_possible(moves, occ, robot, v, p, w):
+                        robot[i, PARTNER] = j
+                        robot[i, PENDING] = 1              # only while j is undecided
+            if robot[i, PARTNER] < 0:
                 for d in range(8):
-                    if partner[i] < 0 and can_move(moves, p // w, p % w, d):
+                    if robot[i, PARTNER] < 0 and can_move(moves, p // w, p % w, d):
                         u = _target(p, d, w)
                         k = occ[u]
                         if k >= 0 and u != v:
-                            if _swap_required(cost, moves, occ, goal, gid, k, i, p, v, w):
-                                if _swap_possible(moves, occ, goal, v, p, w):
-                                    partner[i] = k
-            if partner[i] >= 0:
-                _reverse(cand, i, ncand[i])
+                            if _swap_required(cost, moves, occ, robot, k, i, p, v, w):
+                                if _swap_possible(moves, occ, robot, v, p, w):
+                                    robot[i, PARTNER] = k
+            if robot[i, PARTNER] >= 0:
+                _reverse(cand, i, robot[i, NCAND])
 
 
 @ti.kernel
