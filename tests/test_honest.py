@@ -207,3 +207,88 @@ def test_the_public_examples_run_as_written(monkeypatch):
                 ran += 1
     assert ran >= 11
     assert runner.summarize(verbose=False).failed == 0
+
+
+def test_memory_is_checked_before_random_starts_are_drawn(monkeypatch, capsys):
+    from lbbc_taichi.scene import model
+
+    monkeypatch.setattr(model, "available_memory", lambda: 1 << 20)      # 1 MiB free
+    m, _ = MAPS["random"]
+    assert main(["plan", str(m), "--goal", "0", "0", "--random-starts", "100000"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "100,000 agents need" in err and "\n" not in err
+
+
+def test_a_solve_out_of_iterations_warns_in_one_line(capsys):
+    s = load_scene(SCENES / "fig3b.toml", size=48)
+    with pytest.warns(lt.errors.NotConvergedWarning, match="did not converge in 5 iterations"):
+        r = solve(s, "ordered-gs", max_iter=5)
+    assert not r.converged
+    assert main(["solve", str(SCENES / "fig3b.toml"), "--size", "48", "--method", "4egsor",
+                 "--representation", "temperature", "--max-iter", "5"]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "warning: 4egsor did not converge" in err[0]
+
+
+def test_a_scen_of_another_map_is_refused_or_warned(tmp_path, capsys):
+    from conftest import LARGE_MAPS
+
+    maze, maze_scen = LARGE_MAPS["maze512"]
+    rnd, _ = LARGE_MAPS["random512"]
+    assert main(["scenarios", str(rnd), str(maze_scen), "--limit", "2"]) == 2
+    err = capsys.readouterr().err
+    assert "'maze512-1-1.map', not 'random512-20-0.map'" in err and "on a wall" in err
+    twin = tmp_path / "twin.map"                      # the same map under another name
+    twin.write_bytes(maze.read_bytes())
+    assert main(["scenarios", str(twin), str(maze_scen), "--limit", "2", "--json"]) == 0
+    out = capsys.readouterr()
+    assert "warning" in out.err and "not 'twin.map'" in out.err
+    assert _strict(out.out)["summary"]["queries"] == 2
+
+
+def test_ros_maps_speak_metres(capsys):
+    from conftest import ROS_YAML
+
+    assert main(["plan", str(ROS_YAML), "--goal-xy", "1.5", "-0.5", "--start-xy", "0.2", "0.3",
+                 "--json"]) == 0
+    agent = _strict(capsys.readouterr().out)["agents"][0]
+    res = 0.05
+    assert agent["length_m"] == pytest.approx(agent["length"] * res, abs=1e-4)
+    assert agent["clearance_m"] == pytest.approx(agent["clearance"] * res, abs=1e-4)
+    for x, y in agent["path_xy"]:                     # cell centres: multiples of res/2 exactly
+        assert round(x, 3) == x and round(y, 3) == y
+    assert main(["plan", str(ROS_YAML), "--goal-xy", "1.5", "-0.5", "--start-xy", "9", "9"]) == 2
+    assert "m, y 9.025 m) is on a wall" in capsys.readouterr().err
+
+
+def test_team_robots_from_a_csv(tmp_path, capsys):
+    m, _ = MAPS["random"]
+    f = tmp_path / "robots.csv"
+    f.write_text("start_row,start_col,goal_row,goal_col\n1,1,20,20\n20,20,1,1\n")
+    assert main(["team", str(m), "--robots", str(f), "--patience", "50", "--json"]) == 0
+    data = _strict(capsys.readouterr().out)
+    assert data["summary"]["success"] and data["summary"]["lower_bound"] is None
+    assert [r["start"] for r in data["robots"]] == [[1, 1], [20, 20]]
+    f.write_text("1,1,20\n")
+    assert main(["team", str(m), "--robots", str(f)]) == 2
+    assert "line 1: expected 4 integers" in capsys.readouterr().err
+    assert main(["team", str(m)]) == 2                  # neither a .scen nor --robots
+
+
+def test_a_plan_figure_has_one_legend_entry_per_status(monkeypatch, tmp_path):
+    from lbbc_taichi import plot
+
+    seen = {}
+    real = plot._save
+
+    def keep(fig, dest, dpi=110):
+        seen["labels"] = [t.get_text() for ax in fig.axes if ax.get_legend()
+                          for t in ax.get_legend().get_texts()]
+        return real(fig, dest, dpi)
+
+    monkeypatch.setattr(plot, "_save", keep)
+    s = load_scene(SCENES / "fig3b.toml", size=48)
+    r = lt.plan(s, solve(s), starts=lt.random_free_cells(s, 6, seed=1))
+    plot.save_field_figure(s, solve(s), tmp_path / "f.png", paths=r.paths,
+                           statuses=r.status[:5] + ["stuck"])
+    assert sorted(seen["labels"]) == ["goal", "reached", "stuck"]
