@@ -84,6 +84,12 @@ class PlanResult:
     params : Params
     seed : int
     launches : int (kernel launches of ``CHUNK`` steps)
+    curves : list of ndarray (k, 2) float64, optional (``smooth=True``: each agent's
+        streamline in (row, col) cell units, from its start's centre to the goal cell's,
+        :mod:`.streamline`)
+    curve_status : list of str, optional (``reached``, ``stuck``, ``timeout``)
+    fallbacks : ndarray of int, optional (grid steps a curve took where the field's
+        gradient vanished or a corner left no room)
     """
 
     paths: list
@@ -99,6 +105,11 @@ class PlanResult:
     params: Params
     seed: int
     launches: int = 0
+    curves: list = None
+    curve_status: list = None
+    fallbacks: np.ndarray = None
+    _scene: object = None
+    _metrics: object = None
 
     @property
     def reached(self):
@@ -110,12 +121,24 @@ class PlanResult:
         """Agent-steps per second of stepping."""
         return float(self.steps.sum()) / self.seconds if self.seconds > 0 else float("nan")
 
+    def curve_metrics(self):
+        """Per curve: length, exact clearance, total turning and largest curvature
+        (:func:`.curves.metrics`); ``None`` without curves."""
+        if self.curves is None:
+            return None
+        if self._metrics is None:
+            from .curves import metrics
+
+            object.__setattr__(self, "_metrics", metrics(self._scene, self.curves))
+        return self._metrics
+
     def rows(self, paths=False, point=None, resolution=None):
         """One dict per agent: ``start, status, length, steps, turns, clearance`` (and
         ``path`` with ``paths``; with ``point``, a cell -> (x, y) function, ``start_xy``
         and ``path_xy`` in metres too; with ``resolution`` (metres a cell),
         ``length_m`` and ``clearance_m``)."""
         out = []
+        smooth = self.curve_metrics() if self.curves is not None else None
         for k, s in enumerate(self.starts):
             row = {"start": [int(s[0]), int(s[1])], "status": self.status[k],
                    "length": float(self.lengths[k]), "steps": int(self.steps[k]),
@@ -129,6 +152,13 @@ class PlanResult:
                 row["path"] = self.paths[k].tolist()
                 if point is not None:
                     row["path_xy"] = [list(point(tuple(c))) for c in self.paths[k]]
+            if self.curves is not None:
+                m = smooth[k]
+                row |= {"smooth_status": self.curve_status[k], "fallbacks": int(self.fallbacks[k]),
+                        "smooth_length": m["length"], "smooth_clearance": m["clearance"],
+                        "smooth_turning": m["turning"], "smooth_curvature": m["curvature"]}
+                if paths:
+                    row["curve"] = np.round(self.curves[k], 6).tolist()
             out.append(row)
         return out
 
@@ -183,7 +213,7 @@ def _splitmix(n, seed):
 
 
 def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, params=None,
-         record_paths=True, regions=None, representation=None, memory=None):
+         record_paths=True, regions=None, representation=None, memory=None, smooth=False):
     """Move every start down the field ``u`` toward the goal.
 
     Parameters
@@ -208,6 +238,9 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
         and a different one given here is an error).
     memory : int, optional
         Bytes the recorded paths may take (default ``PATH_MEMORY``, 1 GiB).
+    smooth : bool
+        Also follow the field's gradient continuously from every start
+        (:mod:`.streamline`): ``PlanResult.curves``, ``curve_status``, ``fallbacks``.
 
     Returns
     -------
@@ -230,6 +263,8 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
     scene.require_goal()
     starts = _checked_starts(scene, scene.starts if starts is None else starts)
     check_seed(seed)
+    if not isinstance(smooth, bool):
+        raise LbbcError(f"smooth: expected True or False, got {smooth!r}")
     p = (params or Params()).resolved(scene.shape)
     if max_steps is not None:
         p = Params(max_steps=max_steps, follow_steps=p.follow_steps,
@@ -285,11 +320,39 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
         for i in range(n):
             cells = flat[i, :min(int(st[i, STEPS]) + 1, buf_len)]
             out_paths.append(np.stack([cells // w, cells % w], axis=1))
+    curves = status = falls = None
+    if smooth:
+        curves, status, falls = _streamlines(scene, u, representation, starts, reachable,
+                                             16 * (p.max_steps + 1), memory)
     return PlanResult(paths=out_paths, status=[STATUS_NAMES[s] for s in st[:, STATUS]],
                       lengths=fs[:, LENGTH].copy(), steps=st[:, STEPS].astype(np.int64),
                       turns=st[:, TURNS].astype(np.int64), clearance=fs[:, CLEAR].copy(),
                       starts=starts, seconds=seconds, setup_seconds=setup,
-                      controller=controller, params=p, seed=int(seed), launches=launches)
+                      controller=controller, params=p, seed=int(seed), launches=launches,
+                      curves=curves, curve_status=status, fallbacks=falls, _scene=scene)
+
+
+def _streamlines(scene, u, representation, starts, reachable, max_points, memory):
+    """The curves of :func:`plan`'s ``smooth=True`` (unreachable starts: one point,
+    ``unreachable``)."""
+    from .streamline import trace
+
+    values, rep = field_values(u, representation)
+    if rep == "log":
+        value, outside = values, (np.log(1.0 - scene.outside) if scene.outside < 1 else -np.inf)
+    elif rep == "complement":
+        value, outside = values, 1.0 - scene.outside
+    else:
+        value, outside = -values, -scene.outside
+    key = descent_key(values, rep)
+    idx = np.flatnonzero(reachable)
+    curves, status, falls = trace(scene, key, value, outside, rep == "log", starts[idx],
+                                  max_points, memory)
+    out_c = [np.asarray([s], dtype=np.float64) for s in starts]
+    out_s, out_f = ["unreachable"] * len(starts), np.zeros(len(starts), dtype=np.int64)
+    for k, i in enumerate(idx):
+        out_c[i], out_s[i], out_f[i] = curves[k], status[k], falls[k]
+    return out_c, out_s, out_f
 
 
 def finite_cost(key, npdt):

@@ -18,6 +18,10 @@ def add_args(p):
                         "none), lbbc-paper (the paper's arbitration) or descent")
     p.add_argument("--max-steps", type=at_least(1), default=None,
                    help="steps before an agent times out (default 8 (H + W))")
+    p.add_argument("--smooth", action="store_true",
+                   help="also follow the field's gradient continuously: each agent's curve "
+                        "(row, col floats; x, y in metres on ROS maps) and its length, exact "
+                        "clearance, turning and curvature")
     add_method_arg(p)
     add_representation_arg(p)
     add_backend_args(p)
@@ -44,7 +48,8 @@ def run(args):
         u, rep = solve(scene, args.method, representation=representation(args)).u, representation(args)
     listed = len(starts) <= LISTED_AGENTS
     r = plan(scene, u, starts=starts, controller=args.controller, seed=args.seed,
-             max_steps=args.max_steps, representation=rep, record_paths=listed)
+             max_steps=args.max_steps, representation=rep, record_paths=listed,
+             smooth=args.smooth)
     res = scene.meta.get("resolution")
     point = scene.point_of if res else None
     reached = sum(s == "reached" for s in r.status)
@@ -55,6 +60,8 @@ def run(args):
     lines = [f"{scene.name}: {args.controller}, {reached}/{len(r.status)} reached in {r.seconds:.3f} s"]
     if listed:
         for a in data["agents"]:
+            if args.smooth and res:
+                a["curve_xy"] = scene.poses_of(a["curve"])
             if res:                                   # a ROS map: metres throughout
                 x, y = a["start_xy"]
                 lines.append(f"  start ({x:g}, {y:g}) m: {a['status']}, length {a['length_m']:.2f} m, "
@@ -64,6 +71,12 @@ def run(args):
                 lines.append(f"  start {a['start']}: {a['status']}, length {a['length']:.1f}, "
                              f"{a['steps']} steps, {a['turns']} turns, clearance "
                              f"{a['clearance']:.1f}")
+            if args.smooth:
+                unit, k = ("m", res) if res else ("cells", 1.0)
+                lines.append(f"    smooth curve: {a['smooth_status']}, length "
+                             f"{a['smooth_length'] * k:.2f} {unit}, clearance "
+                             f"{a['smooth_clearance'] * k:.2f} {unit}, turning "
+                             f"{a['smooth_turning']:.2f} rad, {a['fallbacks']} grid fall-backs")
     else:
         lines.append(f"  ({len(r.status)} agents: totals only, no rows above {LISTED_AGENTS})")
     emit(args, data, "\n".join(lines))

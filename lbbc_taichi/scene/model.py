@@ -210,6 +210,19 @@ class Scene:
         return (self.metres(x0 + math.cos(yaw) * u - math.sin(yaw) * v),
                 self.metres(y0 + math.sin(yaw) * u + math.cos(yaw) * v))
 
+    def poses_of(self, curve):
+        """``[[x, y, yaw], ...]`` in the map frame of a ROS map for a curve of ``(row, col)``
+        points (cell units): each point's heading toward the next (the last keeps the one
+        before), positions rounded as :meth:`point_of`'s."""
+        res, (x0, y0, yaw0) = self._frame("curve")
+        p = np.asarray(curve, dtype=np.float64).reshape(-1, 2)
+        u, v = (p[:, 1] + 0.5) * res, (self.shape[0] - 1 - p[:, 0] + 0.5) * res
+        x = x0 + math.cos(yaw0) * u - math.sin(yaw0) * v
+        y = y0 + math.sin(yaw0) * u + math.cos(yaw0) * v
+        yaw = np.arctan2(np.diff(y), np.diff(x)) if len(p) > 1 else np.zeros(0)
+        yaw = np.concatenate([yaw, yaw[-1:] if len(yaw) else [yaw0]])
+        return [[self.metres(a), self.metres(b), round(float(t), 6)] for a, b, t in zip(x, y, yaw)]
+
     def metres(self, value):
         """``value`` (metres) rounded to what a ROS map resolves: the digits of half a cell,
         and one more (0.05 m cells: millimetres)."""

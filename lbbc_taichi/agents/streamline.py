@@ -1,0 +1,284 @@
+"""Continuous paths down a harmonic field: streamlines of its gradient, every robot at once.
+
+A robot at ``(y, x)`` (row, col in cell units; cell ``(r, c)`` is the square
+``[r - 0.5, r + 0.5] x [c - 0.5, c + 0.5]``) moves along ``grad V / |grad V|``, ``V`` the
+field interpolated bilinearly between cell centres: ``w`` itself for the complement,
+``-u`` for the temperature and, for the log field, ``w`` rescaled within each interpolation
+square by its largest value (``exp(p - max p)``: nothing underflows however small ``w`` is,
+and the direction does not depend on the scale).  Walls hold ``w = 0``.
+
+Steps are Heun's (the average of the directions at both ends) with an error estimate
+``h |d1 - d2| / 2``: a step is taken when that is at most ``STEP_TOL`` cells, ``V`` grows
+along it and the segment enters no wall square (an exact segment-against-square test);
+otherwise the step is halved, and it grows by half after each success, between
+``MIN_STEP`` and ``MAX_STEP``.  Where no step below ``MIN_STEP`` works -- the gradient
+vanishes (a saddle, or a flat of the temperature field) or a corner leaves no room -- the
+robot goes to its cell's centre and takes one step of the grid's descent walk (a legal
+8-connected move to a lower key), a *fall-back* that the result counts; from there the
+streamline goes on.  Since ``V`` rises along every streamline stretch and every fall-back
+enters a cell of lower key than the last one's, a robot never loops.  It ends on the centre
+of the first goal cell it enters.
+
+Two launches of the same integration: the first counts each curve's points, the second
+writes them into one buffer of exactly that size.
+"""
+
+import numpy as np
+import taichi as ti
+
+from .. import backend
+from ..errors import LbbcError
+from ..scene import GOAL, WALL
+from .behaviours import coldest, d_col, d_row, legal_moves
+
+#: The largest error estimate a step may have, in cells.
+STEP_TOL = 0.05
+#: A taken step's successor may be this much longer.
+GROWTH = 2.0
+#: Taichi 1.7.4's CPU backend hands a parallel loop to threads in runs of 512 iterations:
+#: a loop of ``512 n`` iterations whose first of every 512 traces robot ``q // 512`` puts
+#: each robot on its own thread.
+THREAD_STRIDE = 512
+#: Step bounds, in cells.
+MIN_STEP, MAX_STEP = 1e-3, 0.5
+#: The largest value a field cell holds for a wall (fast math: no infinities on the device).
+BIG = 1e300
+#: Curve states.
+RUNNING, DONE, STUCK, TIMEOUT = range(4)
+CURVE_STATUS = ("moving", "reached", "stuck", "timeout")
+
+nd1 = ti.types.ndarray(ndim=1)
+nd2 = ti.types.ndarray(ndim=2)
+nd3 = ti.types.ndarray(ndim=3)
+
+
+def centre_gradients(scene, value, outside, logscale):
+    """``(H, W, 2)``: the field's central-difference gradient at each open cell's centre
+    (``grad log w`` for a log field, each neighbour's ``w`` relative to the cell's own), 0 on
+    walls and on cells the field does not reach."""
+    v = np.where(np.isfinite(value), np.asarray(value, dtype=np.float64), -np.inf)
+    pad = np.pad(v, 1, constant_values=outside if np.isfinite(outside) else -np.inf)
+    centre = pad[1:-1, 1:-1]
+    with np.errstate(invalid="ignore", over="ignore"):
+        if logscale:
+            rel = [np.exp(n - centre) for n in (pad[2:, 1:-1], pad[:-2, 1:-1], pad[1:-1, 2:],
+                                                pad[1:-1, :-2])]
+            gy, gx = 0.5 * (rel[0] - rel[1]), 0.5 * (rel[2] - rel[3])
+        else:
+            gy = 0.5 * (pad[2:, 1:-1] - pad[:-2, 1:-1])
+            gx = 0.5 * (pad[1:-1, 2:] - pad[1:-1, :-2])
+    ok = (scene.kind != WALL) & np.isfinite(centre)
+    g = np.stack([np.where(ok, gy, 0.0), np.where(ok, gx, 0.0)], axis=-1)
+    return np.ascontiguousarray(np.nan_to_num(g, nan=0.0, posinf=0.0, neginf=0.0))
+
+
+@ti.func
+def _value(val: ti.template(), r, c, outside):
+    """The field's value at a cell centre (``outside`` beyond the grid)."""
+    v = outside
+    if 0 <= r < val.shape[0] and 0 <= c < val.shape[1]:
+        v = val[r, c]
+    return v
+
+
+@ti.func
+def _interp(val: ti.template(), y, x, outside, logscale: ti.template()):
+    """``(V, dV/dy, dV/dx, scale)`` of the bilinear interpolation at ``(y, x)``; a log
+    field is interpolated as ``w`` rescaled by the square's largest value (its gradient
+    gives the direction) and ``V`` is returned as ``log w``; ``scale`` is the largest
+    corner magnitude."""
+    i0, j0 = ti.cast(ti.floor(y), ti.i32), ti.cast(ti.floor(x), ti.i32)
+    fy, fx = y - i0, x - j0
+    a = _value(val, i0, j0, outside)
+    b = _value(val, i0, j0 + 1, outside)
+    c = _value(val, i0 + 1, j0, outside)
+    d = _value(val, i0 + 1, j0 + 1, outside)
+    top = 0.0
+    if ti.static(logscale):
+        top = ti.max(ti.max(a, b), ti.max(c, d))
+        a = ti.select(a > -BIG, ti.exp(a - top), 0.0)
+        b = ti.select(b > -BIG, ti.exp(b - top), 0.0)
+        c = ti.select(c > -BIG, ti.exp(c - top), 0.0)
+        d = ti.select(d > -BIG, ti.exp(d - top), 0.0)
+    v = (1 - fy) * ((1 - fx) * a + fx * b) + fy * ((1 - fx) * c + fx * d)
+    gy = (1 - fx) * (c - a) + fx * (d - b)
+    gx = (1 - fy) * (b - a) + fy * (d - c)
+    scale = ti.max(ti.max(ti.abs(a), ti.abs(b)), ti.max(ti.abs(c), ti.abs(d)))
+    if ti.static(logscale):                # V back on one scale, as a log: squares compare
+        v = ti.select(v > 0.0, ti.log(ti.max(v, 1e-300)) + top, -BIG)
+    return v, gy, gx, scale
+
+
+@ti.func
+def _direction(grad: ti.template(), y, x):
+    """The unit ascent direction at ``(y, x)``, the bilinear interpolation of the centres'
+    central-difference gradients (:func:`centre_gradients`), and whether there is one."""
+    i0, j0 = ti.cast(ti.floor(y), ti.i32), ti.cast(ti.floor(x), ti.i32)
+    fy, fx = y - i0, x - j0
+    gy, gx = 0.0, 0.0
+    for k in ti.static(range(4)):
+        di, dj = ti.static(k // 2, k % 2)
+        r, c = i0 + di, j0 + dj
+        wgt = (fy if di else 1.0 - fy) * (fx if dj else 1.0 - fx)
+        if 0 <= r < grad.shape[0] and 0 <= c < grad.shape[1]:
+            gy += wgt * grad[r, c, 0]
+            gx += wgt * grad[r, c, 1]
+    norm = ti.sqrt(gy * gy + gx * gx)
+    ok = norm > 1e-13
+    inv = 1.0 / ti.max(norm, 1e-300)
+    return ti.select(ok, gy * inv, 0.0), ti.select(ok, gx * inv, 0.0), ok
+
+
+@ti.func
+def _cell(y, x):
+    return ti.cast(ti.floor(y + 0.5), ti.i32), ti.cast(ti.floor(x + 0.5), ti.i32)
+
+
+@ti.func
+def _blocked(kind: ti.template(), y0, x0, y1, x1):
+    """Whether the segment enters the interior of a wall square (or leaves the grid): each
+    cell whose square meets the segment's bounding box, clipped exactly (Liang-Barsky)."""
+    hit = False
+    r_lo, c_lo = _cell(ti.min(y0, y1), ti.min(x0, x1))
+    r_hi, c_hi = _cell(ti.max(y0, y1), ti.max(x0, x1))
+    for r in range(r_lo, r_hi + 1):
+        for c in range(c_lo, c_hi + 1):
+            wall = True
+            if 0 <= r < kind.shape[0] and 0 <= c < kind.shape[1]:
+                wall = kind[r, c] == WALL
+            if wall:
+                eps = 1e-9                              # touching a square's edge is no entry
+                t0, t1 = 0.0, 1.0
+                dy, dx = y1 - y0, x1 - x0
+                for k in ti.static(range(4)):
+                    p = ti.static((-1.0, 1.0, -1.0, 1.0)[k])
+                    dd = dy if k < 2 else dx
+                    o = y0 if k < 2 else x0
+                    centre = ti.cast(r if k < 2 else c, ti.f64)
+                    # inside when p * (o + t dd - centre) <= 0.5 - eps
+                    q = 0.5 - eps - p * (o - centre)
+                    pd = p * dd
+                    if pd == 0.0:
+                        if q < 0.0:
+                            t0 = 2.0                      # parallel and outside: no hit
+                    else:
+                        t = q / pd
+                        if pd > 0.0:
+                            t1 = ti.min(t1, t)
+                        else:
+                            t0 = ti.max(t0, t)
+                if t0 <= t1:
+                    hit = True
+    return hit
+
+
+@ti.func
+def _emit(pts: ti.template(), offset: ti.template(), i, n, y, x, record: ti.template()):
+    if ti.static(record):
+        k = offset[i] + n
+        pts[k, 0] = y
+        pts[k, 1] = x
+    return n + 1
+
+
+@ti.kernel
+def _trace(val: nd2, grad: nd3, cost: nd2, kind: nd2, moves: nd2, starts: nd2, offset: nd1,
+           pts: nd2, out: nd2, max_points: ti.i32, outside: ti.f64, logscale: ti.template(),
+           record: ti.template()):
+    """Every robot's streamline: ``out[i] = (points, status, fall-backs)``; with ``record``
+    its points from ``pts[offset[i]]`` on."""
+    for q in range(starts.shape[0] * THREAD_STRIDE):
+        if q % THREAD_STRIDE == 0:
+            i = q // THREAD_STRIDE
+            y, x = ti.cast(starts[i, 0], ti.f64), ti.cast(starts[i, 1], ti.f64)
+            n = _emit(pts, offset, i, 0, y, x, record)
+            state, falls = RUNNING, 0
+            h = MAX_STEP
+            while state == RUNNING:
+                r, c = _cell(y, x)
+                if kind[r, c] == GOAL:
+                    if y != ti.cast(r, ti.f64) or x != ti.cast(c, ti.f64):
+                        n = _emit(pts, offset, i, n, ti.cast(r, ti.f64), ti.cast(c, ti.f64), record)
+                    state = DONE
+                elif n >= max_points - 3:
+                    state = TIMEOUT
+                else:
+                    moved = False
+                    v0, _gy, _gx, _s = _interp(val, y, x, outside, logscale)
+                    while not moved and h >= MIN_STEP:
+                        d1y, d1x, ok1 = _direction(grad, y, x)
+                        if not ok1:
+                            h = 0.0
+                        else:
+                            d2y, d2x, ok2 = _direction(grad, y + h * d1y, x + h * d1x)
+                            err = 0.5 * h * ti.sqrt((d1y - d2y) ** 2 + (d1x - d2x) ** 2)
+                            sy, sx = 0.5 * (d1y + d2y), 0.5 * (d1x + d2x)
+                            if not ok2:
+                                sy, sx = d1y, d1x
+                            ny, nx = y + h * sy, x + h * sx
+                            v1, _a, _b, _c = _interp(val, ny, nx, outside, logscale)
+                            if err <= STEP_TOL and v1 > v0 and not _blocked(kind, y, x, ny, nx):
+                                y, x = ny, nx
+                                moved = True
+                                h = ti.min(MAX_STEP, GROWTH * h)
+                            else:
+                                h *= 0.5
+                    if moved:
+                        n = _emit(pts, offset, i, n, y, x, record)
+                    else:                                   # the grid walk's step from the centre
+                        falls += 1
+                        h = MAX_STEP
+                        cy, cx = ti.cast(r, ti.f64), ti.cast(c, ti.f64)
+                        if y != cy or x != cx:
+                            y, x = cy, cx
+                            n = _emit(pts, offset, i, n, y, x, record)
+                        d, best = coldest(moves, cost, r, c)
+                        if d < 0 or best >= cost[r, c]:
+                            state = STUCK
+                        else:
+                            y, x = ti.cast(r + d_row(d), ti.f64), ti.cast(c + d_col(d), ti.f64)
+                            n = _emit(pts, offset, i, n, y, x, record)
+            out[i, 0] = n
+            out[i, 1] = state
+            out[i, 2] = falls
+
+
+def trace(scene, key, value, outside, logscale, starts, max_points, memory=1 << 30):
+    """Streamlines from ``starts`` (cells): ``(curves, status, fallbacks)`` -- a list of
+    ``(k, 2)`` float64 arrays, a status name and a fall-back count per robot.
+
+    ``key`` is the field's descent key (lower toward the goal, walls high) for the grid
+    walk's steps; ``value`` what rises toward the goal (``log w``, ``w`` or ``-u``) on every
+    cell, walls included, ``outside`` its value beyond the grid."""
+    backend.require()
+    starts = np.asarray(starts, dtype=np.int32).reshape(-1, 2)
+    n = len(starts)
+    kind = backend.to_device(np.ascontiguousarray(scene.kind), ti.u8)
+    moves = ti.ndarray(ti.u8, shape=scene.shape)
+    legal_moves(kind, moves)
+    val = backend.to_device(np.where(np.isfinite(value), value, -BIG).astype(np.float64), ti.f64)
+    grad = backend.to_device(centre_gradients(scene, value, outside, logscale), ti.f64)
+    outside = float(outside) if np.isfinite(outside) else -BIG
+    big = float(np.finfo(np.float64).max) / 4
+    cost = backend.to_device(np.nan_to_num(np.asarray(key, dtype=np.float64), nan=big, posinf=big,
+                                           neginf=-big), ti.f64)
+    st = backend.to_device(starts, ti.i32)
+    out = ti.ndarray(ti.i32, shape=(n, 3))
+    offset = ti.ndarray(ti.i32, shape=max(n, 1))
+    dummy = ti.ndarray(ti.f64, shape=(1, 2))
+    _trace(val, grad, cost, kind, moves, st, offset, dummy, out, max_points, outside, logscale,
+           False)
+    counts = out.to_numpy()[:, 0].astype(np.int64)
+    if 16 * int(counts.sum()) > memory:
+        raise LbbcError(f"smooth: {len(starts)} curves of {int(counts.sum()):,} points take "
+                        f"{16 * int(counts.sum()) / 2**20:.0f} MiB, more than memory="
+                        f"{memory / 2**20:.0f} MiB; expected fewer agents or a larger memory")
+    first = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int32)
+    offset.from_numpy(first if n else np.zeros(1, np.int32))
+    pts = ti.ndarray(ti.f64, shape=(max(int(counts.sum()), 1), 2))
+    _trace(val, grad, cost, kind, moves, st, offset, pts, out, max_points, outside, logscale,
+           True)
+    flat, res = pts.to_numpy(), out.to_numpy()
+    curves = [flat[a:a + k].copy() for a, k in zip(first, counts)]
+    return curves, [CURVE_STATUS[s] for s in res[:, 1]], res[:, 2].astype(np.int64)
+

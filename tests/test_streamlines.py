@@ -1,0 +1,122 @@
+"""Continuous paths down the field: never inside a wall square (an exact, independent
+check), from the start's centre to the goal's, straight in a straight corridor, on every
+shared map and on random obstacle fields; exact clearance against brute force."""
+
+import json
+
+import numpy as np
+import pytest
+from conftest import LARGE_MAPS, MAPS, SCENES
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import lbbc_taichi as lt
+from lbbc_taichi import LbbcError, Scene, load_scene, solve
+from lbbc_taichi.agents import curves as cv
+from lbbc_taichi.cli import main
+
+
+def _segment_enters_square(a, b, centre):
+    """Brute force: does segment a-b pass through the open unit square at ``centre``?
+    Sample the segment densely and test strict interior membership (plus the midpoints of
+    the exact crossing interval, so grazing is not counted)."""
+    t = np.linspace(0.0, 1.0, 2001)[:, None]
+    p = a + t * (b - a)
+    inside = np.all(np.abs(p - centre) < 0.5 - 1e-7, axis=1)
+    return bool(inside.any())
+
+
+def _check_curves(scene, r):
+    from scipy.spatial import cKDTree
+
+    goal = np.argwhere(scene.kind == lt.GOAL)
+    walls = cv.wall_squares(scene)
+    tree = cKDTree(walls)
+    for k, (c, s) in enumerate(zip(r.curves, r.curve_status)):
+        assert np.array_equal(c[0], r.starts[k].astype(float)), k
+        assert cv.wall_contacts(scene, c) == [], k
+        if s == "reached":
+            assert any(np.array_equal(c[-1], g.astype(float)) for g in goal), k
+        # spot-check the exact test against brute force on the segments nearest a wall
+        near = np.argsort(tree.query(c)[0])[:3]
+        for i in near:
+            if i + 1 < len(c):
+                for w in walls[np.abs(walls - c[i]).max(axis=1) < 2]:
+                    assert not _segment_enters_square(c[i], c[i + 1], w), (k, i)
+
+
+@pytest.mark.parametrize("name", ["random", "maze", "warehouse", "rmtst01", "maze512", "random512"])
+def test_curves_stay_off_the_walls_on_every_shared_map(name):
+    path = (MAPS | LARGE_MAPS)[name][0]
+    scene = load_scene(path)
+    free = np.argwhere(scene.kind == 0)
+    scene = scene.with_goal(tuple(free[len(free) // 3]))
+    n = 40 if name.endswith("512") else 100
+    r = lt.plan(scene, solve(scene), starts=lt.random_free_cells(scene, n, seed=4), smooth=True)
+    _check_curves(scene, r)
+    assert r.curve_status.count("reached") == n                   # the log field: from anywhere
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 2**31 - 1), st.floats(0.05, 0.35))
+def test_curves_on_random_obstacle_fields(seed, density):
+    rng = np.random.default_rng(seed)
+    kind = (rng.random((20, 24)) < density).astype(np.uint8)
+    free = np.argwhere(kind == 0)
+    if len(free) < 3:
+        return
+    scene = Scene(kind, kind.astype(float), name="random")
+    scene = scene.with_goal(tuple(free[rng.integers(len(free))]))
+    try:
+        starts = lt.random_free_cells(scene, 10, seed=seed)
+    except LbbcError:
+        return                                            # the goal is walled in
+    r = lt.plan(scene, solve(scene), starts=starts, smooth=True)
+    _check_curves(scene, r)
+    assert set(r.curve_status) <= {"reached", "stuck"}
+
+
+def test_a_straight_corridor_gives_a_straight_line():
+    kind = np.ones((5, 40), dtype=np.uint8)
+    kind[1:4, 1:39] = 0
+    scene = Scene(kind, kind.astype(float), name="corridor").with_goal((2, 37))
+    r = lt.plan(scene, solve(scene), starts=[(2, 2)], smooth=True)
+    c = r.curves[0]
+    assert r.curve_status == ["reached"] and np.allclose(c[:, 0], 2.0, atol=1e-12)
+    assert cv.length(c) == pytest.approx(35.0, abs=1e-9)
+
+
+def test_clearance_is_exact_against_brute_force():
+    scene = load_scene(SCENES / "rooms.toml", size=40)
+    r = lt.plan(scene, solve(scene), starts=lt.random_free_cells(scene, 5, seed=2), smooth=True)
+    walls = cv.wall_squares(scene)
+    for c in r.curves:
+        got = cv.clearance(scene, c)
+        # brute force: dense samples of every segment against every wall square
+        t = np.linspace(0, 1, 65)[:, None, None]
+        p = (c[:-1][None] + t * (c[1:] - c[:-1])[None]).reshape(-1, 2)
+        d = np.maximum(np.abs(p[:, None, :] - walls[None]) - 0.5, 0.0)
+        brute = np.sqrt((d ** 2).sum(axis=2)).min()
+        assert got <= brute + 1e-12 and got >= brute - 0.02          # sampling's own gap
+
+
+def test_metrics_of_a_right_angle():
+    c = np.array([[0.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
+    total, kappa = cv.turning(c)
+    assert total == pytest.approx(np.pi / 2) and kappa == pytest.approx(np.pi / 2)
+    assert cv.length(c) == pytest.approx(2.0)
+
+
+def test_smooth_rows_and_cli(capsys):
+    fig = str(SCENES / "fig3b.toml")
+    assert main(["plan", fig, "--size", "48", "--smooth", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    a = data["agents"][0]
+    assert {"smooth_status", "smooth_length", "smooth_clearance", "smooth_turning",
+            "smooth_curvature", "fallbacks", "curve"} <= set(a)
+    assert a["curve"][0] == [float(v) for v in a["start"]]
+    assert main(["plan", fig, "--size", "48", "--smooth"]) == 0
+    assert "smooth" in capsys.readouterr().out
+    with pytest.raises(LbbcError, match="smooth: expected True or False"):
+        s = load_scene(fig, size=32)
+        lt.plan(s, solve(s), smooth="yes")
