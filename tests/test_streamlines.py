@@ -120,3 +120,49 @@ def test_smooth_rows_and_cli(capsys):
     with pytest.raises(LbbcError, match="smooth: expected True or False"):
         s = load_scene(fig, size=32)
         lt.plan(s, solve(s), smooth="yes")
+
+
+def test_curves_on_a_ros_map_are_poses_in_metres(capsys):
+    from conftest import ROS_YAML
+
+    assert main(["plan", str(ROS_YAML), "--goal-xy", "1.5", "-0.5", "--start-xy", "0.2", "0.3",
+                 "--smooth", "--json"]) == 0
+    a = json.loads(capsys.readouterr().out)["agents"][0]
+    xy = np.array(a["curve_xy"])
+    assert xy.shape == (len(a["curve"]), 3)
+    assert np.allclose(xy[0, :2], a["start_xy"]) and np.allclose(xy[-1, :2], [1.525, -0.475])
+    step = np.diff(np.array(a["curve"]), axis=0)            # rows grow down, y grows up
+    moving = np.hypot(*step.T) > 1e-9
+    assert np.allclose(np.arctan2(-step[moving, 0], step[moving, 1]), xy[:-1][moving, 2],
+                       atol=1e-5)
+
+
+@pytest.mark.parametrize("name", ["maze", "warehouse", "random512"])
+def test_shortening_never_lengthens_and_never_cuts_a_wall(name):
+    path = (MAPS | LARGE_MAPS)[name][0]
+    scene = load_scene(path)
+    free = np.argwhere(scene.kind == 0)
+    scene = scene.with_goal(tuple(free[len(free) // 2]))
+    field = solve(scene)
+    starts = lt.random_free_cells(scene, 12, seed=7)
+    loose = lt.plan(scene, field, starts=starts, smooth=True)
+    taut = lt.plan(scene, field, starts=starts, smooth=True, shorten=True)
+    _check_curves(scene, taut)
+    for a, b in zip(loose.curves, taut.curves):
+        assert cv.length(b) <= cv.length(a) + 1e-9
+        assert np.array_equal(a[0], b[0]) and np.array_equal(a[-1], b[-1])
+
+
+def test_in_an_open_room_taut_curves_are_straight_lines():
+    scene = lt.SceneBuilder(40).outer_wall().goal((30, 33)).build()
+    starts = lt.random_free_cells(scene, 20, seed=1)
+    r = lt.plan(scene, solve(scene), starts=starts, smooth=True, shorten=True)
+    for s, c in zip(r.starts, r.curves):
+        straight = np.hypot(*(np.array([30.0, 33.0]) - s))
+        assert cv.length(c) <= 1.01 * straight + 1e-9
+
+
+def test_shorten_needs_smooth():
+    s = load_scene(SCENES / "fig3b.toml", size=32)
+    with pytest.raises(LbbcError, match="expected smooth=True"):
+        lt.plan(s, solve(s), shorten=True)

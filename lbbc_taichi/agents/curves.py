@@ -132,3 +132,95 @@ def metrics(scene, curves):
         out.append({"length": length(c), "clearance": clearance(scene, c, tree, centres),
                     "turning": total, "curvature": kappa})
     return out
+
+
+def segment_clear(a, b, tree, centres, radius=0.0):
+    """Whether each segment ``a[i] -> b[i]`` keeps at least ``radius`` from every wall
+    square (``radius`` 0: enters none), exactly: every square near a segment is tested (its
+    distance is 0 where they meet, else the least of the ends' distances to the square and
+    the square's corners' distances to the segment)."""
+    a, b = np.atleast_2d(a).astype(np.float64), np.atleast_2d(b).astype(np.float64)
+    mid = 0.5 * (a + b)
+    half = 0.5 * np.hypot(*(b - a).T)
+    ok = np.ones(len(a), dtype=bool)
+    for k, near in enumerate(tree.query_ball_point(mid, half + radius + 0.75)):
+        if not near:
+            continue
+        c = centres[near]
+        p, q = np.repeat(a[k:k + 1], len(c), 0), np.repeat(b[k:k + 1], len(c), 0)
+        if radius <= 0.0:
+            ok[k] = not _enters(p, q, c).any()
+            continue
+        d = np.minimum(_point_square(p, c), _point_square(q, c))
+        for dy in (-0.5, 0.5):
+            for dx in (-0.5, 0.5):
+                d = np.minimum(d, _point_segment(c + [dy, dx], p, q))
+        d = np.where(_enters(p, q, c, eps=0.0), 0.0, d)
+        ok[k] = bool((d >= radius - 1e-12).all())
+    return ok
+
+
+#: Rounds of taut-pulling at most, and the spacing (cells) of the points each round adds
+#: along the last round's segments, so that vertices can slide toward the corners.
+SHORTEN_ROUNDS, SHORTEN_SPACING = 8, 0.25
+
+
+def _densify(pts, spacing):
+    out = [pts[:1]]
+    for a, b in zip(pts[:-1], pts[1:]):
+        k = max(1, int(np.ceil(np.hypot(*(b - a)) / spacing)))
+        out.append(a + (b - a) * (np.arange(1, k + 1) / k)[:, None])
+    return np.concatenate(out)
+
+
+def shorten(scene, curve, radius=0.0, tree=None, centres=None, tol=1e-6):
+    """``curve`` pulled taut by line of sight: from each kept point, the farthest later point
+    in sight (every segment checked exactly by :func:`segment_clear`, keeping ``radius``),
+    found by doubling then bisecting; then again on the result with points added every
+    ``SHORTEN_SPACING`` along it, so that its vertices slide toward the corners that hold the
+    curve, until a round shortens it by less than ``tol`` (relative).  The result is never
+    longer than ``curve`` (each straight chord replaces the stretch it spans) and never
+    closer than ``radius`` to a wall square where ``curve`` is not."""
+    from scipy.spatial import cKDTree
+
+    if tree is None:
+        centres = wall_squares(scene)
+        tree = cKDTree(centres)
+    pts = _pull(np.asarray(curve, dtype=np.float64), tree, centres, radius)
+    for _ in range(SHORTEN_ROUNDS):
+        new = _pull(_densify(pts, SHORTEN_SPACING), tree, centres, radius)
+        if length(new) >= length(pts) * (1.0 - tol):
+            if length(new) < length(pts):
+                pts = new
+            break
+        pts = new
+    return pts
+
+
+def _pull(pts, tree, centres, radius):
+    """One round of :func:`shorten`: greedy farthest line of sight, repeated until it keeps
+    as many points as it had."""
+    while len(pts) > 2:
+        out, i, n = [pts[0]], 0, len(pts)
+
+        def sees(j):
+            return bool(segment_clear(pts[i], pts[j], tree, centres, radius)[0])
+
+        while i < n - 1:
+            lo, step = i + 1, 1                  # lo is in sight (a segment of the curve)
+            while lo + step < n and sees(lo + step):
+                lo, step = lo + step, 2 * step
+            hi = min(lo + step, n)               # first known (or assumed) out of sight
+            while hi - lo > 1:
+                mid = (lo + hi) // 2
+                if sees(mid):
+                    lo = mid
+                else:
+                    hi = mid
+            out.append(pts[lo])
+            i = lo
+        new = np.asarray(out)
+        if len(new) >= len(pts):
+            break
+        pts = new
+    return pts

@@ -253,6 +253,8 @@ def trace(scene, key, value, outside, logscale, starts, max_points, memory=1 << 
     backend.require()
     starts = np.asarray(starts, dtype=np.int32).reshape(-1, 2)
     n = len(starts)
+    if n == 0:
+        return [], [], np.zeros(0, dtype=np.int64)
     kind = backend.to_device(np.ascontiguousarray(scene.kind), ti.u8)
     moves = ti.ndarray(ti.u8, shape=scene.shape)
     legal_moves(kind, moves)

@@ -213,7 +213,8 @@ def _splitmix(n, seed):
 
 
 def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, params=None,
-         record_paths=True, regions=None, representation=None, memory=None, smooth=False):
+         record_paths=True, regions=None, representation=None, memory=None, smooth=False,
+         shorten=False):
     """Move every start down the field ``u`` toward the goal.
 
     Parameters
@@ -241,6 +242,9 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
     smooth : bool
         Also follow the field's gradient continuously from every start
         (:mod:`.streamline`): ``PlanResult.curves``, ``curve_status``, ``fallbacks``.
+    shorten : bool
+        With ``smooth``: pull each curve taut by exact line of sight against the wall
+        squares (:func:`.curves.shorten`); ``curves`` are then the taut ones.
 
     Returns
     -------
@@ -263,8 +267,11 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
     scene.require_goal()
     starts = _checked_starts(scene, scene.starts if starts is None else starts)
     check_seed(seed)
-    if not isinstance(smooth, bool):
-        raise LbbcError(f"smooth: expected True or False, got {smooth!r}")
+    for key, flag in (("smooth", smooth), ("shorten", shorten)):
+        if not isinstance(flag, bool):
+            raise LbbcError(f"{key}: expected True or False, got {flag!r}")
+    if shorten and not smooth:
+        raise LbbcError("shorten: pulls a continuous curve taut; expected smooth=True with it")
     p = (params or Params()).resolved(scene.shape)
     if max_steps is not None:
         p = Params(max_steps=max_steps, follow_steps=p.follow_steps,
@@ -324,6 +331,14 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
     if smooth:
         curves, status, falls = _streamlines(scene, u, representation, starts, reachable,
                                              16 * (p.max_steps + 1), memory)
+        if shorten:
+            from scipy.spatial import cKDTree
+
+            from .curves import shorten as pull, wall_squares
+
+            centres = wall_squares(scene)
+            tree = cKDTree(centres)
+            curves = [pull(scene, c, 0.0, tree, centres) for c in curves]
     return PlanResult(paths=out_paths, status=[STATUS_NAMES[s] for s in st[:, STATUS]],
                       lengths=fs[:, LENGTH].copy(), steps=st[:, STEPS].astype(np.int64),
                       turns=st[:, TURNS].astype(np.int64), clearance=fs[:, CLEAR].copy(),

@@ -22,6 +22,8 @@ def add_args(p):
                    help="also follow the field's gradient continuously: each agent's curve "
                         "(row, col floats; x, y in metres on ROS maps) and its length, exact "
                         "clearance, turning and curvature")
+    p.add_argument("--shorten", action="store_true",
+                   help="with --smooth: pull each curve taut by exact line of sight")
     add_method_arg(p)
     add_representation_arg(p)
     add_backend_args(p)
@@ -49,7 +51,7 @@ def run(args):
     listed = len(starts) <= LISTED_AGENTS
     r = plan(scene, u, starts=starts, controller=args.controller, seed=args.seed,
              max_steps=args.max_steps, representation=rep, record_paths=listed,
-             smooth=args.smooth)
+             smooth=args.smooth, shorten=args.shorten)
     res = scene.meta.get("resolution")
     point = scene.point_of if res else None
     reached = sum(s == "reached" for s in r.status)
