@@ -166,3 +166,48 @@ def test_shorten_needs_smooth():
     s = load_scene(SCENES / "fig3b.toml", size=32)
     with pytest.raises(LbbcError, match="expected smooth=True"):
         lt.plan(s, solve(s), shorten=True)
+
+
+@pytest.mark.parametrize("radius", [0.7, 1.5, 2.5])
+def test_a_body_keeps_its_radius_from_every_wall(radius):
+    base = load_scene(SCENES / "rooms.toml", size=96)
+    body = base.with_radius(radius)
+    starts = lt.random_free_cells(body, 25, seed=int(10 * radius))
+    for shorten in (False, True):
+        r = lt.plan(body, solve(body), starts=starts, smooth=True, shorten=shorten)
+        for c, s in zip(r.curves, r.curve_status):
+            assert cv.clearance(base, c) >= radius - 1e-9, (radius, shorten)
+            assert s in ("reached", "stuck")
+        assert r.curve_status.count("reached") >= 24
+
+
+def test_a_body_that_cannot_stand_there_is_refused(capsys):
+    base = load_scene(SCENES / "rooms.toml", size=64)
+    wall = tuple(np.argwhere(base.kind == lt.WALL)[200])
+    near = next((r, c) for r, c in np.argwhere(base.kind == 0)
+                if abs(r - wall[0]) + abs(c - wall[1]) == 1)
+    with pytest.raises(LbbcError, match="closer than 1.2 cells to a wall"):
+        base.with_starts([near]).with_radius(1.2)
+    body = base.with_radius(1.2)
+    with pytest.raises(LbbcError, match="closer than 1.2 cells"):
+        lt.plan(body, solve(body), starts=[near])
+    for bad in (-1, float("nan"), 1e9, "2"):
+        with pytest.raises(LbbcError, match="radius"):
+            base.with_radius(bad)
+    fig = str(SCENES / "fig3b.toml")
+    for argv in (["--radius-cells", "-1"], ["--radius-cells", "1e9"], ["--radius", "0.5"],
+                 ["--radius-cells", "nan"]):
+        assert main(["plan", fig, "--size", "48", *argv]) == 2, argv
+        err = capsys.readouterr().err.strip()
+        assert "\n" not in err and "radius" in err, err
+
+
+def test_a_body_splits_a_doorway_into_unreachable_regions():
+    kind = np.zeros((9, 21), dtype=np.uint8)
+    kind[:, 10] = 1
+    kind[4, 10] = 0                                   # a one-cell door
+    scene = Scene(kind, kind.astype(float), name="door").with_goal((4, 18))
+    body = scene.with_radius(0.8)
+    r = lt.plan(body, solve(body), starts=[(4, 2), (2, 15)], smooth=True)
+    assert r.status[0] == "unreachable" and r.curve_status[0] == "unreachable"
+    assert r.curve_status[1] == "reached"

@@ -10,9 +10,10 @@ from ..scene import WALL
 
 def wall_squares(scene):
     """Centres ``(k, 2)`` of the wall squares, with a ring of squares around the grid (the
-    outside counts as wall)."""
-    kind = np.pad(scene.kind == WALL, 1, constant_values=True)
-    return np.argwhere(kind).astype(np.float64) - 1.0
+    outside counts as wall): the walls a body's scene was made from (``meta["walls"]``,
+    :meth:`.Scene.with_radius`), else the scene's own."""
+    walls = scene.meta.get("walls", scene.kind == WALL)
+    return np.argwhere(np.pad(walls, 1, constant_values=True)).astype(np.float64) - 1.0
 
 
 def _point_square(p, centres):

@@ -135,19 +135,36 @@ def _cell(y, x):
 
 
 @ti.func
-def _blocked(kind: ti.template(), y0, x0, y1, x1):
-    """Whether the segment enters the interior of a wall square (or leaves the grid): each
-    cell whose square meets the segment's bounding box, clipped exactly (Liang-Barsky)."""
+def _point_square(py, px, r, c):
+    dy = ti.max(ti.abs(py - r) - 0.5, 0.0)
+    dx = ti.max(ti.abs(px - c) - 0.5, 0.0)
+    return ti.sqrt(dy * dy + dx * dx)
+
+
+@ti.func
+def _point_segment(py, px, y0, x0, y1, x1):
+    dy, dx = y1 - y0, x1 - x0
+    t = ti.min(ti.max(((py - y0) * dy + (px - x0) * dx) / ti.max(dy * dy + dx * dx, 1e-300), 0.0), 1.0)
+    ey, ex = py - (y0 + t * dy), px - (x0 + t * dx)
+    return ti.sqrt(ey * ey + ex * ex)
+
+
+@ti.func
+def _blocked(walls: ti.template(), y0, x0, y1, x1, radius):
+    """Whether the segment comes closer than ``radius`` to a wall square of ``walls`` (or the
+    outside) -- with ``radius`` 0, whether it enters one's interior -- exactly: every square
+    near its bounding box, clipped (Liang-Barsky) and, when it misses, measured (its ends to
+    the square, the square's corners to the segment)."""
     hit = False
-    r_lo, c_lo = _cell(ti.min(y0, y1), ti.min(x0, x1))
-    r_hi, c_hi = _cell(ti.max(y0, y1), ti.max(x0, x1))
+    r_lo, c_lo = _cell(ti.min(y0, y1) - radius, ti.min(x0, x1) - radius)
+    r_hi, c_hi = _cell(ti.max(y0, y1) + radius, ti.max(x0, x1) + radius)
     for r in range(r_lo, r_hi + 1):
         for c in range(c_lo, c_hi + 1):
             wall = True
-            if 0 <= r < kind.shape[0] and 0 <= c < kind.shape[1]:
-                wall = kind[r, c] == WALL
+            if 0 <= r < walls.shape[0] and 0 <= c < walls.shape[1]:
+                wall = walls[r, c] != 0
             if wall:
-                eps = 1e-9                              # touching a square's edge is no entry
+                eps = ti.select(radius > 0.0, 0.0, 1e-9)   # touching an edge is no entry
                 t0, t1 = 0.0, 1.0
                 dy, dx = y1 - y0, x1 - x0
                 for k in ti.static(range(4)):
@@ -169,6 +186,14 @@ def _blocked(kind: ti.template(), y0, x0, y1, x1):
                             t0 = ti.max(t0, t)
                 if t0 <= t1:
                     hit = True
+                elif radius > 0.0:
+                    fr, fc = ti.cast(r, ti.f64), ti.cast(c, ti.f64)
+                    d = ti.min(_point_square(y0, x0, fr, fc), _point_square(y1, x1, fr, fc))
+                    for k in ti.static(range(4)):
+                        sy, sx = ti.static((-0.5, -0.5, 0.5, 0.5)[k], (-0.5, 0.5, -0.5, 0.5)[k])
+                        d = ti.min(d, _point_segment(fr + sy, fc + sx, y0, x0, y1, x1))
+                    if d < radius - 1e-12:
+                        hit = True
     return hit
 
 
@@ -182,9 +207,9 @@ def _emit(pts: ti.template(), offset: ti.template(), i, n, y, x, record: ti.temp
 
 
 @ti.kernel
-def _trace(val: nd2, grad: nd3, cost: nd2, kind: nd2, moves: nd2, starts: nd2, offset: nd1,
-           pts: nd2, out: nd2, max_points: ti.i32, outside: ti.f64, logscale: ti.template(),
-           record: ti.template()):
+def _trace(val: nd2, grad: nd3, cost: nd2, kind: nd2, walls: nd2, moves: nd2, starts: nd2,
+           offset: nd1, pts: nd2, out: nd2, max_points: ti.i32, outside: ti.f64, radius: ti.f64,
+           logscale: ti.template(), record: ti.template()):
     """Every robot's streamline: ``out[i] = (points, status, fall-backs)``; with ``record``
     its points from ``pts[offset[i]]`` on."""
     for q in range(starts.shape[0] * THREAD_STRIDE):
@@ -217,7 +242,7 @@ def _trace(val: nd2, grad: nd3, cost: nd2, kind: nd2, moves: nd2, starts: nd2, o
                                 sy, sx = d1y, d1x
                             ny, nx = y + h * sy, x + h * sx
                             v1, _a, _b, _c = _interp(val, ny, nx, outside, logscale)
-                            if err <= STEP_TOL and v1 > v0 and not _blocked(kind, y, x, ny, nx):
+                            if err <= STEP_TOL and v1 > v0 and not _blocked(walls, y, x, ny, nx, radius):
                                 y, x = ny, nx
                                 moved = True
                                 h = ti.min(MAX_STEP, GROWTH * h)
@@ -230,14 +255,22 @@ def _trace(val: nd2, grad: nd3, cost: nd2, kind: nd2, moves: nd2, starts: nd2, o
                         h = MAX_STEP
                         cy, cx = ti.cast(r, ti.f64), ti.cast(c, ti.f64)
                         if y != cy or x != cx:
-                            y, x = cy, cx
-                            n = _emit(pts, offset, i, n, y, x, record)
-                        d, best = coldest(moves, cost, r, c)
-                        if d < 0 or best >= cost[r, c]:
-                            state = STUCK
-                        else:
-                            y, x = ti.cast(r + d_row(d), ti.f64), ti.cast(c + d_col(d), ti.f64)
-                            n = _emit(pts, offset, i, n, y, x, record)
+                            if _blocked(walls, y, x, cy, cx, radius):
+                                state = STUCK
+                            else:
+                                y, x = cy, cx
+                                n = _emit(pts, offset, i, n, y, x, record)
+                        if state == RUNNING:
+                            d, best = coldest(moves, cost, r, c)
+                            ty = ti.cast(r + d_row(d), ti.f64)
+                            tx = ti.cast(c + d_col(d), ti.f64)
+                            if d < 0 or best >= cost[r, c]:
+                                state = STUCK
+                            elif _blocked(walls, y, x, ty, tx, radius):
+                                state = STUCK
+                            else:
+                                y, x = ty, tx
+                                n = _emit(pts, offset, i, n, y, x, record)
             out[i, 0] = n
             out[i, 1] = state
             out[i, 2] = falls
@@ -249,13 +282,19 @@ def trace(scene, key, value, outside, logscale, starts, max_points, memory=1 << 
 
     ``key`` is the field's descent key (lower toward the goal, walls high) for the grid
     walk's steps; ``value`` what rises toward the goal (``log w``, ``w`` or ``-u``) on every
-    cell, walls included, ``outside`` its value beyond the grid."""
+    cell, walls included, ``outside`` its value beyond the grid.  A scene made by
+    :meth:`.Scene.with_radius` keeps every segment ``meta["radius"]`` from the walls it
+    was made from (``meta["walls"]``).
+    """
     backend.require()
     starts = np.asarray(starts, dtype=np.int32).reshape(-1, 2)
     n = len(starts)
     if n == 0:
         return [], [], np.zeros(0, dtype=np.int64)
     kind = backend.to_device(np.ascontiguousarray(scene.kind), ti.u8)
+    radius = float(scene.meta.get("radius", 0.0))
+    walls = backend.to_device(np.ascontiguousarray(
+        scene.meta.get("walls", scene.kind == WALL)).astype(np.uint8), ti.u8)
     moves = ti.ndarray(ti.u8, shape=scene.shape)
     legal_moves(kind, moves)
     val = backend.to_device(np.where(np.isfinite(value), value, -BIG).astype(np.float64), ti.f64)
@@ -268,8 +307,8 @@ def trace(scene, key, value, outside, logscale, starts, max_points, memory=1 << 
     out = ti.ndarray(ti.i32, shape=(n, 3))
     offset = ti.ndarray(ti.i32, shape=max(n, 1))
     dummy = ti.ndarray(ti.f64, shape=(1, 2))
-    _trace(val, grad, cost, kind, moves, st, offset, dummy, out, max_points, outside, logscale,
-           False)
+    _trace(val, grad, cost, kind, walls, moves, st, offset, dummy, out, max_points, outside,
+           radius, logscale, False)
     counts = out.to_numpy()[:, 0].astype(np.int64)
     if 16 * int(counts.sum()) > memory:
         raise LbbcError(f"smooth: {len(starts)} curves of {int(counts.sum()):,} points take "
@@ -278,8 +317,8 @@ def trace(scene, key, value, outside, logscale, starts, max_points, memory=1 << 
     first = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int32)
     offset.from_numpy(first if n else np.zeros(1, np.int32))
     pts = ti.ndarray(ti.f64, shape=(max(int(counts.sum()), 1), 2))
-    _trace(val, grad, cost, kind, moves, st, offset, pts, out, max_points, outside, logscale,
-           True)
+    _trace(val, grad, cost, kind, walls, moves, st, offset, pts, out, max_points, outside,
+           radius, logscale, True)
     flat, res = pts.to_numpy(), out.to_numpy()
     curves = [flat[a:a + k].copy() for a, k in zip(first, counts)]
     return curves, [CURVE_STATUS[s] for s in res[:, 1]], res[:, 2].astype(np.int64)

@@ -338,7 +338,8 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
 
             centres = wall_squares(scene)
             tree = cKDTree(centres)
-            curves = [pull(scene, c, 0.0, tree, centres) for c in curves]
+            radius = float(scene.meta.get("radius", 0.0))
+            curves = [pull(scene, c, radius, tree, centres) for c in curves]
     return PlanResult(paths=out_paths, status=[STATUS_NAMES[s] for s in st[:, STATUS]],
                       lengths=fs[:, LENGTH].copy(), steps=st[:, STEPS].astype(np.int64),
                       turns=st[:, TURNS].astype(np.int64), clearance=fs[:, CLEAR].copy(),
@@ -398,6 +399,7 @@ def _checked_starts(scene, starts, key="starts"):
                         f"grid; expected 0 <= row < {h}, 0 <= col < {w}")
     walls = np.flatnonzero(scene.kind[a[:, 0], a[:, 1]] == WALL)
     if walls.size:
-        raise LbbcError(f"{name}: {key}[{walls[0]}]: {scene.describe(a[walls[0]])} is on a wall; "
+        raise LbbcError(f"{name}: {key}[{walls[0]}]: {scene.describe(a[walls[0]])} "
+                        f"{scene.why_blocked(a[walls[0]])}; "
                         "expected a free cell")
     return a

@@ -77,6 +77,12 @@ def add_scene_args(p):
                       help="set the goal cell")
     goal.add_argument("--goal-xy", type=real, nargs=2, metavar=("X", "Y"),
                       help="set the goal by its map coordinates in metres (ROS maps)")
+    body = p.add_mutually_exclusive_group()
+    body.add_argument("--radius", type=real, metavar="M",
+                      help="a round robot of this radius in metres (ROS maps): fields and "
+                           "curves keep its centre that far from every wall")
+    body.add_argument("--radius-cells", type=real, metavar="R",
+                      help="the same in cells, on any map")
 
 
 def add_starts_args(p):
@@ -170,6 +176,17 @@ def load(args):
         scene = scene.with_goal(tuple(args.goal))
     elif getattr(args, "goal_xy", None):
         scene = scene.with_goal(scene.cell_at(*args.goal_xy))
+    if getattr(args, "radius", None) is not None:
+        from ..errors import LbbcError
+
+        if "resolution" not in scene.meta:
+            raise LbbcError(f"{scene.name}: --radius: metres need a ROS map (its YAML's "
+                            "resolution); expected --radius-cells R on this map")
+        if not args.radius >= 0:
+            raise LbbcError(f"--radius: expected metres >= 0, got {args.radius:g}")
+        scene = scene.with_radius(args.radius / float(scene.meta["resolution"]))
+    elif getattr(args, "radius_cells", None) is not None:
+        scene = scene.with_radius(args.radius_cells)
     return scene
 
 

@@ -55,6 +55,27 @@ def check_agents_fit(count, source=None, key="starts"):
                         f"expected at most {have // BYTES_PER_AGENT:,}")
 
 
+def body_margin(walls, radius):
+    """Cells whose centre is closer than ``radius`` (cells) to a wall square of ``walls`` or
+    to the outside, exactly: the centre-to-square distance ``hypot(max(|dy| - 1/2, 0),
+    max(|dx| - 1/2, 0))``, over the squares a distance transform leaves in doubt."""
+    from scipy import ndimage
+    from scipy.spatial import cKDTree
+
+    pad = np.pad(walls, 1, constant_values=True)
+    near = ndimage.distance_transform_edt(~pad)[1:-1, 1:-1]   # centre to the nearest centre
+    out = near - 0.5 < radius               # the nearest square is at most near - 1/2 away
+    doubt = ~out & (near - math.sqrt(0.5) < radius) & ~walls     # and at least near - 1/sqrt 2
+    centres = np.argwhere(pad).astype(np.float64) - 1.0
+    cells = np.argwhere(doubt)
+    if len(cells):
+        tree = cKDTree(centres)
+        for k, found in enumerate(tree.query_ball_point(cells.astype(np.float64), radius + 0.75)):
+            d = np.maximum(np.abs(centres[found] - cells[k]) - 0.5, 0.0)
+            out[tuple(cells[k])] = bool((np.hypot(d[:, 0], d[:, 1]) < radius).any())
+    return out | walls
+
+
 def check_fits(rows, cols, source=None):
     """Refuse a grid of ``rows x cols`` that would not fit in this machine's memory."""
     if rows < 1 or cols < 1:
@@ -116,8 +137,8 @@ class Scene:
                            tuple(self._cell(s, f"starts[{i}]") for i, s in enumerate(self.starts)))
         for i, s in enumerate(self.starts):
             if self.kind[s] == WALL:
-                raise LbbcError(f"{self.name or 'scene'}: starts[{i}]: {self.describe(s)} is on "
-                                "a wall; expected a free cell")
+                raise LbbcError(f"{self.name or 'scene'}: starts[{i}]: {self.describe(s)} "
+                                f"{self.why_blocked(s)}; expected a free cell")
 
     @property
     def shape(self):
@@ -127,6 +148,15 @@ class Scene:
     def free(self):
         """Boolean mask of the cells the solver updates."""
         return self.kind == FREE
+
+    def why_blocked(self, cell):
+        """Why a wall cell is no place to stand: a wall, or a body's margin
+        (:meth:`with_radius`)."""
+        walls = self.meta.get("walls")
+        if walls is not None and not walls[tuple(cell)]:
+            return (f"is closer than {self.meta['radius']:g} cells to a wall; a body of that "
+                    "radius cannot stand there")
+        return "is on a wall"
 
     def describe(self, cell):
         """A cell as errors name it: ``[r, c]``, and its centre in metres on a ROS map."""
@@ -156,8 +186,8 @@ class Scene:
         """
         r, c = self._cell(cell, "goal")
         if self.kind[r, c] == WALL:
-            raise LbbcError(f"{self.name or 'scene'}: goal: {self.describe((r, c))} is on a wall; "
-                            "expected a free cell")
+            raise LbbcError(f"{self.name or 'scene'}: goal: {self.describe((r, c))} "
+                            f"{self.why_blocked((r, c))}; expected a free cell")
         value = self.goal_value if value is None else float(value)
         size = self.goal_size if size is None else size
         if isinstance(size, bool) or not isinstance(size, int) or size < 1 or size % 2 == 0:
@@ -174,6 +204,41 @@ class Scene:
         values[box][square] = value
         return replace(self, kind=kind, values=values, goal=(r, c), goal_value=value,
                        goal_size=size)
+
+    def with_radius(self, radius):
+        """The configuration space of a round robot of ``radius`` cells: every open cell
+        whose centre is closer than ``radius`` to a wall square (or to the outside) becomes
+        a wall.  Fields solved on it and the curves planned on it
+        (:func:`lbbc_taichi.plan` with ``smooth``) keep the robot's centre at least
+        ``radius`` from the original walls (``meta["walls"]``, ``meta["radius"]``); a goal
+        or a start that the body cannot occupy is a one-line error, and regions the body
+        cannot pass between become unreachable from each other.
+        """
+        name = self.name or "scene"
+        h, w = self.shape
+        if isinstance(radius, bool) or not isinstance(radius, (int, float, np.integer, np.floating)) \
+                or not math.isfinite(radius) or radius < 0:
+            raise LbbcError(f"{name}: radius: expected a finite number of cells >= 0, got {radius!r}")
+        radius = float(radius)
+        if radius >= max(h, w) / 2:
+            raise LbbcError(f"{name}: radius: {radius:g} cells leaves no room on the {h}x{w} map; "
+                            f"expected less than {max(h, w) / 2:g}")
+        walls = self.kind == WALL
+        blocked = body_margin(walls, radius) & ~walls
+        for key, cells in (("goal", [tuple(c) for c in np.argwhere(self.kind == GOAL)]),
+                           ("starts", list(self.starts))):
+            for k, cell in enumerate(cells):
+                if blocked[cell]:
+                    where = key if key == "goal" else f"starts[{k}]"
+                    raise LbbcError(f"{name}: {where}: {self.describe(cell)} is closer than "
+                                    f"{radius:g} cells to a wall; a body of that radius cannot "
+                                    "stand there")
+        kind = self.kind.copy()
+        kind[blocked] = WALL
+        values = self.values.copy()
+        values[blocked] = 1.0
+        meta = dict(self.meta, radius=radius, walls=self.meta.get("walls", walls))
+        return replace(self, kind=kind, values=values, meta=meta)
 
     def with_starts(self, cells):
         """A new scene with these start points (free or goal cells)."""
