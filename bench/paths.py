@@ -83,9 +83,9 @@ def main():
             t = time.perf_counter()
             lt.plan(g, fields[0], starts=many, smooth=True)
             curve_s.append(time.perf_counter() - t - walk_s[-1])
-            t = time.perf_counter()                      # (100 of them: numpy on the host)
-            lt.plan(g, fields[0], starts=many[:100], smooth=True, shorten=True)
-            taut_s.append(10 * (time.perf_counter() - t) - walk_s[-1] - curve_s[-1])
+            t = time.perf_counter()                      # (20 of them: numpy on the host)
+            lt.plan(g, fields[0], starts=many[:20], smooth=True, shorten=True)
+            taut_s.append(50 * (time.perf_counter() - t) - walk_s[-1] - curve_s[-1])
         row = {"map": name, "queries": len(queries), "goals": len(groups),
                "walk_reached": reached[0], "curve_reached": reached[1], "contacts": contacts,
                "fallbacks_median": float(np.median(falls)), "fallbacks_max": int(max(falls)),
@@ -108,7 +108,7 @@ def main():
              "of |change of heading| in radians; contacts by the exact segment-against-square "
              "test; milliseconds for 1,000 random starts on the first query's goal: the walk "
              "(set-up and stepping), the curves beyond it, and the shortening beyond both (timed on "
-             "100 of the starts, times 10), medians of round-robin repeats.", "",
+             "20 of the starts, times 50), medians of round-robin repeats.", "",
              "| map | queries | reached walk / curve | length ratio walk (median, p95) | "
              "curve (median, p95) | taut (median, p95) | clearance walk / curve / taut | "
              "turning walk / curve / taut | contacts | fall-backs (median, max) | "
