@@ -5,8 +5,8 @@ the outside at their temperatures).  :func:`residual` measures how far a field i
 that, in the sense its representation keeps:
 
 - ``temperature``: ``max |u_i - mean_i|`` (absolute, as ``u`` is stored);
-- ``complement``: ``max |w_i - mean_i| / max(w_i, mean_i)`` (relative; cells where both
-  fall below ``COMPLEMENT_FLOOR`` of float64, which the field may round to 0, count as 0;
+- ``complement``: ``max |w_i - mean_i| / max(w_i, mean_i)`` (relative; below the
+  precision's smallest normal number, ``COMPLEMENT_FLOOR``, a value counts absolutely;
   a negative ``w`` is infinitely wrong), or absolute as the temperature's for a solve that
   stopped on an absolute criterion (multigrid's residual);
 - ``log``: ``max |1 - mean_i / w_i|`` from the differences ``p_j - p_i`` (relative, at any
@@ -22,8 +22,10 @@ import numpy as np
 
 from ..errors import LbbcError
 
-#: Below this the complement may round to 0 where its neighbours do not (float64's tiny).
-COMPLEMENT_FLOOR = 1e-300
+#: Below the smallest normal number of the precision a complement's value counts absolutely,
+#: as the stopping rule counts it (``stencil.smallest_normal``): subnormals carry too few
+#: digits for a relative residual.
+COMPLEMENT_FLOOR = {"f64": float(np.finfo(np.float64).tiny), "f32": float(np.finfo(np.float32).tiny)}
 #: How far above the stopping tolerance an iteration's residual may stand: after a sweep a
 #: cell's residual is its own over-relaxed part plus its neighbours' later changes, at most
 #: three times the largest change (measured: at most 1.2x on the shared scenes).
@@ -38,7 +40,7 @@ def _neighbour_sum(a, pad):
     return p[:-2, 1:-1] + p[2:, 1:-1] + p[1:-1, :-2] + p[1:-1, 2:]
 
 
-def residual(scene, field, representation, absolute=False):
+def residual(scene, field, representation, absolute=False, precision="f64"):
     """The field's largest residual over the free cells of ``scene``, in the sense of its
     representation (see the module's note; ``absolute`` measures the complement's as the
     temperature's, for a solve stopped on an absolute criterion); ``inf`` where a value is
@@ -60,7 +62,7 @@ def residual(scene, field, representation, absolute=False):
         if not np.isfinite(w[free]).all() or (not absolute and (w[free] < 0).any()):
             return float("inf")                    # relative precision keeps w >= 0
         mean = _neighbour_sum(w, 1.0 - scene.outside) / 4.0
-        scale = 1.0 if absolute else np.maximum(np.maximum(w, mean), COMPLEMENT_FLOOR)
+        scale = 1.0 if absolute else np.maximum(np.maximum(w, mean), COMPLEMENT_FLOOR[precision])
         return float((np.abs(w - mean) / scale)[free].max())
     with np.errstate(divide="ignore"):
         p = np.where(free, f, np.log(w_fixed))
@@ -91,7 +93,7 @@ def verify(scene, result, limit, criterion):
     """``result``'s residual (see :func:`residual`, absolute for the absolute criteria); an
     :class:`LbbcError` when ``result`` says it converged and the residual exceeds ``limit``."""
     r = residual(scene, result.u, result.representation,
-                 absolute=criterion in ("max change", "residual"))
+                 absolute=criterion in ("max change", "residual"), precision=result.precision)
     if result.converged and not r <= limit:
         what = "values that are not finite" if not np.isfinite(r) else f"residual {r:.3g}"
         raise LbbcError(f"{scene.name or 'scene'}: solve: the {result.method} method on "
