@@ -50,7 +50,8 @@ def select_queries(queries, *, limit=None, sample=None, seed=0, buckets=None, in
 
 
 def run_scenarios(scene, scen_path, *, limit=None, sample=None, buckets=None, index=None,
-                  controller="lbbc", method=None, seed=0, progress=None, representation=DEFAULT):
+                  controller="lbbc", method=None, seed=0, progress=None, representation=DEFAULT,
+                  smooth=False, shorten=False):
     """Plan the chosen queries of ``scen_path`` on ``scene`` (see :func:`select_queries`).
 
     The fields of the queries' distinct goals come from one :func:`solve_many`.  Returns
@@ -58,7 +59,9 @@ def run_scenarios(scene, scen_path, *, limit=None, sample=None, buckets=None, in
     and ``{start, goal, optimal, status, length, ratio, steps, turns, clearance,
     solve_seconds}`` (clearance: the smallest distance to a wall along the walk;
     solve_seconds: its goal's field), and the totals (reached %, unreachable reported
-    correctly, median / p90 length ratio).
+    correctly, median / p90 length ratio); ``smooth`` (and ``shorten``) adds each query's
+    curve (see :func:`.agents.plan`) and its ``smooth_ratio``, and the summary's
+    ``smooth_median_ratio``.
 
     Examples
     --------
@@ -77,7 +80,8 @@ def run_scenarios(scene, scen_path, *, limit=None, sample=None, buckets=None, in
     groups = by_goal(picked, queries)
     t0 = time.perf_counter()
     out = sorted(plan_groups(scene, groups, controller=controller, method=method, seed=seed,
-                             representation=representation, progress=progress),
+                             representation=representation, progress=progress, smooth=smooth,
+                             shorten=shorten),
                  key=lambda row: row["query"])
     summary = summarise(out) | {"goals": len(groups), "controller": controller,
                                 "representation": representation,
@@ -94,21 +98,27 @@ def by_goal(indices, queries):
 
 
 def plan_groups(scene, groups, *, controller="lbbc", method=None, seed=0,
-                representation=DEFAULT, progress=None, labels=None):
+                representation=DEFAULT, progress=None, labels=None, smooth=False, shorten=False):
     """Rows of every query of ``groups`` (see :func:`by_goal`): the goals' fields from one
     :func:`solve_many`, each goal's queries planned together; a row per query, in the
-    order of the groups."""
+    order of the groups (with ``smooth``, the curve's ``smooth_*`` figures and
+    ``smooth_ratio``, its length over the optimal one)."""
     labels = label_regions(scene) if labels is None else labels
     fields = solve_many(scene, [g for g, _ in groups], method, representation=representation)
     out = []
     for done, ((goal, members), field) in enumerate(zip(groups, fields), start=1):
         r = plan(scene.with_goal(goal), field, starts=[q.start for _, q in members],
-                 controller=controller, seed=seed, regions=labels, record_paths=False)
+                 controller=controller, seed=seed, regions=labels, record_paths=False,
+                 smooth=smooth, shorten=shorten)
         for (k, q), row in zip(members, r.rows()):
             solved = row["status"] == "reached" and q.optimal_length > 0
+            extra = {}
+            if smooth:
+                ok = row["smooth_status"] == "reached" and q.optimal_length > 0
+                extra["smooth_ratio"] = row["smooth_length"] / q.optimal_length if ok else None
             out.append({"query": k, **row, "goal": list(q.goal), "optimal": q.optimal_length,
                         "ratio": row["length"] / q.optimal_length if solved else None,
-                        "solve_seconds": field.seconds})
+                        "solve_seconds": field.seconds} | extra)
         if progress:
             progress(done, len(groups))
     return out
@@ -119,7 +129,13 @@ def summarise(rows):
     solvable = [o for o in rows if not (o["optimal"] == 0 and o["start"] != o["goal"])]
     impossible = [o for o in rows if o["optimal"] == 0 and o["start"] != o["goal"]]
     ratios = np.array([o["ratio"] for o in rows if o["ratio"] is not None])
-    return {
+    smooth = {}
+    if rows and "smooth_ratio" in rows[0]:
+        sr = np.array([o["smooth_ratio"] for o in rows if o["smooth_ratio"] is not None])
+        smooth = {"smooth_reached": sum(o["smooth_status"] == "reached" for o in rows),
+                  "smooth_median_ratio": float(np.median(sr)) if sr.size else None,
+                  "smooth_p90_ratio": float(np.percentile(sr, 90)) if sr.size else None}
+    return smooth | {
         "queries": len(rows),
         "reached_percent": 100.0 * sum(o["status"] == "reached" for o in solvable) / max(len(solvable), 1),
         "unreachable_queries": len(impossible),

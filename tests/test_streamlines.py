@@ -211,3 +211,18 @@ def test_a_body_splits_a_doorway_into_unreachable_regions():
     r = lt.plan(body, solve(body), starts=[(4, 2), (2, 15)], smooth=True)
     assert r.status[0] == "unreachable" and r.curve_status[0] == "unreachable"
     assert r.curve_status[1] == "reached"
+
+
+def test_scenarios_rows_and_summary_with_curves(capsys):
+    m, s = MAPS["warehouse"]
+    rows, summary = lt.run_scenarios(load_scene(m), s, limit=12, smooth=True, shorten=True)
+    assert summary["smooth_reached"] == 12 and summary["smooth_median_ratio"] <= 1.0
+    for r in rows:
+        assert r["smooth_ratio"] == pytest.approx(r["smooth_length"] / r["optimal"])
+        straight = np.hypot(*np.subtract(r["goal"], r["start"]))
+        assert r["smooth_length"] >= straight - 1e-9           # no path beats the straight line
+    assert main(["scenarios", str(m), str(s), "--limit", "3", "--smooth", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert "smooth_median_ratio" in data["summary"] and "smooth_ratio" in data["queries"][0]
+    assert main(["scenarios", str(m), str(s), "--limit", "3", "--shorten"]) == 2
+    assert "expected --smooth" in capsys.readouterr().err

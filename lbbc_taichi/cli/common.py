@@ -160,6 +160,14 @@ def add_omega_tol_args(p):
                    help=f"iterative methods: where to stop (defaults: {tol_help()})")
 
 
+def check_shorten(args):
+    """``--shorten`` only with ``--smooth``, refused before any work."""
+    from ..errors import LbbcError
+
+    if getattr(args, "shorten", False) and not getattr(args, "smooth", False):
+        raise LbbcError("--shorten: pulls a continuous curve taut; expected --smooth with it")
+
+
 def add_quiet_arg(p):
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
 

@@ -1,8 +1,8 @@
 """``lbbc plan SCENE``: solve (or load) the field and move robots from their starts to the goal."""
 
 from .common import (add_backend_args, add_json_arg, add_method_arg, add_representation_arg,
-                     add_scene_args, add_starts_args, at_least, emit, load_for_solving,
-                     representation, starts_of)
+                     add_scene_args, add_starts_args, at_least, check_shorten, emit,
+                     load_for_solving, representation, starts_of)
 
 HELP = "plan paths from start points to the scene's goal"
 #: Above this many agents the output lists the totals, not one row per agent.
@@ -35,6 +35,7 @@ def run(args):
     from ..errors import LbbcError
     from ..solvers import solve
 
+    check_shorten(args)
     scene = load_for_solving(args)
     starts = starts_of(args, scene)
     if args.field:
