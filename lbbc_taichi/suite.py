@@ -172,14 +172,21 @@ def read_suite(path):
     return maps, cases, batch, seed
 
 
-def task_digest(kind, case, groups, seed):
-    """A hex digest of everything a task's rows depend on: the map's cells, each query
-    (index, start, goal, optimal length), the case, the seed and the package version."""
-    from . import __version__
-
+def map_digest(kind):
+    """A hex digest of a map's cells (shape, type and every cell)."""
     h = hashlib.sha256()
     h.update(json.dumps([list(kind.shape), str(kind.dtype)]).encode())
     h.update(np.ascontiguousarray(kind).tobytes())
+    return h.hexdigest()
+
+
+def task_digest(map_hash, case, groups, seed):
+    """A hex digest of everything a task's rows depend on: the map's cells (``map_hash``,
+    :func:`map_digest`), each query (index, start, goal, optimal length), the case, the seed
+    and the package version."""
+    from . import __version__
+
+    h = hashlib.sha256(map_hash.encode())
     h.update(json.dumps({"case": list(case), "seed": seed, "version": __version__,
                          "queries": [[k, list(q.start), list(q.goal), q.optimal_length]
                                      for _, members in groups for k, q in members]}).encode())
@@ -194,13 +201,14 @@ def tasks_of(maps, cases, batch, seed=0):
     out = []
     for name, scene, selected in maps:
         groups = by_goal([k for k, _ in selected], [q for _, q in selected])
+        map_hash = map_digest(scene.kind)
         for case in cases:
             controller, representation, method = case
             for b in range(0, len(groups), batch):
                 key = f"{Path(name).stem}-{controller}-{representation}-{method or 'default'}-b{b // batch:04d}"
                 part = tuple(groups[b:b + batch])
                 out.append(Task(key, name, case, part,
-                                task_digest(scene.kind, case, part, seed)))
+                                task_digest(map_hash, case, part, seed)))
     return out
 
 

@@ -141,3 +141,18 @@ def test_float32_refuses_tolerances_it_cannot_reach():
         assert r.converged and r.precision == "f32"
     finally:
         lt.init("cpu", "f64")
+
+
+def test_smooth_curves_refuse_vulkan_in_one_line():
+    """The curves' kernel needs 64-bit exp and log, which Vulkan lacks: an error, not a
+    traceback from its compiler."""
+    if not lt.probe("vulkan")["available"]:
+        pytest.skip(f"vulkan unavailable here: {lt.probe('vulkan')['reason']}")
+    scene = load_scene(SCENES / "rooms.toml", size=32)
+    try:
+        lt.init("vulkan", "f64")
+        field = solve(scene)
+        with pytest.raises(LbbcError, match="smooth: the curves' kernel needs 64-bit exp"):
+            lt.plan(scene, field, starts=lt.random_free_cells(scene, 3, seed=1), smooth=True)
+    finally:
+        lt.init("cpu", "f64")

@@ -48,6 +48,17 @@ def _enters(a, b, centres, eps=1e-9):
     return ~outside & (t0 <= t1)
 
 
+def _segment_square(a, b, centres):
+    """Exact distances from segments ``a -> b`` to the squares at ``centres`` (row-wise): 0
+    where they meet, else the least of the ends' distances to the square and the square's
+    corners' distances to the segment."""
+    d = np.minimum(_point_square(a, centres), _point_square(b, centres))
+    for dy in (-0.5, 0.5):
+        for dx in (-0.5, 0.5):
+            d = np.minimum(d, _point_segment(centres + [dy, dx], a, b))
+    return np.where(_enters(a, b, centres, eps=0.0), 0.0, d)
+
+
 def _pairs(curve, tree, reach):
     """Segment indices and wall centres within ``reach`` of each segment's midpoint plus half
     its length."""
@@ -88,17 +99,11 @@ def clearance(scene, curve, tree=None, centres=None):
     if tree is None:
         centres = wall_squares(scene)
         tree = cKDTree(centres)
-    d0, _ = tree.query(curve)                        # centre distance bounds the square's
+    d0, nearest = tree.query(curve)                  # centre distance bounds the square's
     if len(curve) < 2:
-        return float(_point_square(curve, centres[tree.query(curve)[1]]).min())
+        return float(_point_square(curve, centres[nearest]).min())
     seg, cen = _pairs(curve, tree, float(d0.min()) + 1.0)
-    a, b, c = curve[:-1][seg], curve[1:][seg], centres[cen]
-    best = np.minimum(_point_square(a, c), _point_square(b, c))
-    for dy in (-0.5, 0.5):
-        for dx in (-0.5, 0.5):
-            best = np.minimum(best, _point_segment(c + [dy, dx], a, b))
-    best = np.where(_enters(a, b, c, eps=0.0), 0.0, best)
-    return float(best.min())
+    return float(_segment_square(curve[:-1][seg], curve[1:][seg], centres[cen]).min())
 
 
 def length(curve):
@@ -136,29 +141,18 @@ def metrics(scene, curves):
 
 
 def segment_clear(a, b, tree, centres, radius=0.0):
-    """Whether each segment ``a[i] -> b[i]`` keeps at least ``radius`` from every wall
-    square (``radius`` 0: enters none), exactly: every square near a segment is tested (its
-    distance is 0 where they meet, else the least of the ends' distances to the square and
-    the square's corners' distances to the segment)."""
-    a, b = np.atleast_2d(a).astype(np.float64), np.atleast_2d(b).astype(np.float64)
-    mid = 0.5 * (a + b)
-    half = 0.5 * np.hypot(*(b - a).T)
-    ok = np.ones(len(a), dtype=bool)
-    for k, near in enumerate(tree.query_ball_point(mid, half + radius + 0.75)):
-        if not near:
-            continue
-        c = centres[near]
-        p, q = np.repeat(a[k:k + 1], len(c), 0), np.repeat(b[k:k + 1], len(c), 0)
-        if radius <= 0.0:
-            ok[k] = not _enters(p, q, c).any()
-            continue
-        d = np.minimum(_point_square(p, c), _point_square(q, c))
-        for dy in (-0.5, 0.5):
-            for dx in (-0.5, 0.5):
-                d = np.minimum(d, _point_segment(c + [dy, dx], p, q))
-        d = np.where(_enters(p, q, c, eps=0.0), 0.0, d)
-        ok[k] = bool((d >= radius - 1e-12).all())
-    return ok
+    """Whether the segment ``a -> b`` keeps at least ``radius`` from every wall square
+    (``radius`` 0: enters none), exactly: every square near it is tested
+    (:func:`_segment_square`)."""
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    near = tree.query_ball_point(0.5 * (a + b), 0.5 * np.hypot(*(b - a)) + radius + 0.75)
+    if not near:
+        return True
+    c = centres[near]
+    p, q = np.broadcast_to(a, c.shape), np.broadcast_to(b, c.shape)
+    if radius <= 0.0:
+        return not _enters(p, q, c).any()
+    return bool((_segment_square(p, q, c) >= radius - 1e-12).all())
 
 
 #: Rounds of taut-pulling at most, and the spacing (cells) of the points each round adds
@@ -205,7 +199,7 @@ def _pull(pts, tree, centres, radius):
         out, i, n = [pts[0]], 0, len(pts)
 
         def sees(j):
-            return bool(segment_clear(pts[i], pts[j], tree, centres, radius)[0])
+            return segment_clear(pts[i], pts[j], tree, centres, radius)
 
         while i < n - 1:
             lo, step = i + 1, 1                  # lo is in sight (a segment of the curve)

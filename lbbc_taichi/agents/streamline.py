@@ -1,17 +1,19 @@
 """Continuous paths down a harmonic field: streamlines of its gradient, every robot at once.
 
 A robot at ``(y, x)`` (row, col in cell units; cell ``(r, c)`` is the square
-``[r - 0.5, r + 0.5] x [c - 0.5, c + 0.5]``) moves along ``grad V / |grad V|``, ``V`` the
-field interpolated bilinearly between cell centres: ``w`` itself for the complement,
-``-u`` for the temperature and, for the log field, ``w`` rescaled within each interpolation
-square by its largest value (``exp(p - max p)``: nothing underflows however small ``w`` is,
-and the direction does not depend on the scale).  Walls hold ``w = 0``.
+``[r - 0.5, r + 0.5] x [c - 0.5, c + 0.5]``) moves along the unit vector of the field's
+gradient, interpolated bilinearly between the cell centres' central differences
+(:func:`centre_gradients`; of ``log w`` for the log field, each neighbour's ``w`` relative
+to the cell's own, so nothing underflows).  ``V``, the value that must rise along every
+step, is the field interpolated bilinearly: ``w`` for the complement, ``-u`` for the
+temperature and, for the log field, ``log`` of ``w`` rescaled within each interpolation
+square by its largest value.  Walls hold ``w = 0``.
 
 Steps are Heun's (the average of the directions at both ends) with an error estimate
 ``h |d1 - d2| / 2``: a step is taken when that is at most ``STEP_TOL`` cells, ``V`` grows
-along it and the segment enters no wall square (an exact segment-against-square test);
-otherwise the step is halved, and it grows by half after each success, between
-``MIN_STEP`` and ``MAX_STEP``.  Where no step below ``MIN_STEP`` works -- the gradient
+along it and the segment keeps off every wall square (an exact segment-against-square
+test; ``meta["radius"]`` away from it for a body's scene); otherwise the step is halved,
+and it grows ``GROWTH`` times after each success, between ``MIN_STEP`` and ``MAX_STEP``.  Where no step below ``MIN_STEP`` works -- the gradient
 vanishes (a saddle, or a flat of the temperature field) or a corner leaves no room -- the
 robot goes to its cell's centre and takes one step of the grid's descent walk (a legal
 8-connected move to a lower key), a *fall-back* that the result counts; from there the
@@ -30,6 +32,7 @@ from .. import backend
 from ..errors import LbbcError
 from ..scene import GOAL, WALL
 from .behaviours import coldest, d_col, d_row, legal_moves
+from .swarm import finite_cost
 
 #: The largest error estimate a step may have, in cells.
 STEP_TOL = 0.05
@@ -43,6 +46,9 @@ THREAD_STRIDE = 512
 MIN_STEP, MAX_STEP = 1e-3, 0.5
 #: The largest value a field cell holds for a wall (fast math: no infinities on the device).
 BIG = 1e300
+#: The archs whose kernels have 64-bit exp and log, which the log field's interpolation
+#: needs (Vulkan has neither: its compiler refuses the kernel).
+ARCHS = ("cpu", "cuda")
 #: Curve states.
 RUNNING, DONE, STUCK, TIMEOUT = range(4)
 CURVE_STATUS = ("moving", "reached", "stuck", "timeout")
@@ -83,10 +89,9 @@ def _value(val: ti.template(), r, c, outside):
 
 @ti.func
 def _interp(val: ti.template(), y, x, outside, logscale: ti.template()):
-    """``(V, dV/dy, dV/dx, scale)`` of the bilinear interpolation at ``(y, x)``; a log
-    field is interpolated as ``w`` rescaled by the square's largest value (its gradient
-    gives the direction) and ``V`` is returned as ``log w``; ``scale`` is the largest
-    corner magnitude."""
+    """``V``, the bilinear interpolation at ``(y, x)``; a log field is interpolated as ``w``
+    rescaled by the square's largest value and returned as ``log w``, so that squares
+    compare."""
     i0, j0 = ti.cast(ti.floor(y), ti.i32), ti.cast(ti.floor(x), ti.i32)
     fy, fx = y - i0, x - j0
     a = _value(val, i0, j0, outside)
@@ -101,12 +106,9 @@ def _interp(val: ti.template(), y, x, outside, logscale: ti.template()):
         c = ti.select(c > -BIG, ti.exp(c - top), 0.0)
         d = ti.select(d > -BIG, ti.exp(d - top), 0.0)
     v = (1 - fy) * ((1 - fx) * a + fx * b) + fy * ((1 - fx) * c + fx * d)
-    gy = (1 - fx) * (c - a) + fx * (d - b)
-    gx = (1 - fy) * (b - a) + fy * (d - c)
-    scale = ti.max(ti.max(ti.abs(a), ti.abs(b)), ti.max(ti.abs(c), ti.abs(d)))
-    if ti.static(logscale):                # V back on one scale, as a log: squares compare
+    if ti.static(logscale):
         v = ti.select(v > 0.0, ti.log(ti.max(v, 1e-300)) + top, -BIG)
-    return v, gy, gx, scale
+    return v
 
 
 @ti.func
@@ -229,7 +231,7 @@ def _trace(val: nd2, grad: nd3, cost: nd2, kind: nd2, walls: nd2, moves: nd2, st
                     state = TIMEOUT
                 else:
                     moved = False
-                    v0, _gy, _gx, _s = _interp(val, y, x, outside, logscale)
+                    v0 = _interp(val, y, x, outside, logscale)
                     while not moved and h >= MIN_STEP:
                         d1y, d1x, ok1 = _direction(grad, y, x)
                         if not ok1:
@@ -241,7 +243,7 @@ def _trace(val: nd2, grad: nd3, cost: nd2, kind: nd2, walls: nd2, moves: nd2, st
                             if not ok2:
                                 sy, sx = d1y, d1x
                             ny, nx = y + h * sy, x + h * sx
-                            v1, _a, _b, _c = _interp(val, ny, nx, outside, logscale)
+                            v1 = _interp(val, ny, nx, outside, logscale)
                             if err <= STEP_TOL and v1 > v0 and not _blocked(walls, y, x, ny, nx, radius):
                                 y, x = ny, nx
                                 moved = True
@@ -286,7 +288,10 @@ def trace(scene, key, value, outside, logscale, starts, max_points, memory=1 << 
     :meth:`.Scene.with_radius` keeps every segment ``meta["radius"]`` from the walls it
     was made from (``meta["walls"]``).
     """
-    backend.require()
+    arch, _ = backend.require()
+    if arch not in ARCHS:
+        raise LbbcError(f"smooth: the curves' kernel needs 64-bit exp and log, which {arch} "
+                        f"lacks; expected arch {' or '.join(ARCHS)}")
     starts = np.asarray(starts, dtype=np.int32).reshape(-1, 2)
     n = len(starts)
     if n == 0:
@@ -300,12 +305,10 @@ def trace(scene, key, value, outside, logscale, starts, max_points, memory=1 << 
     val = backend.to_device(np.where(np.isfinite(value), value, -BIG).astype(np.float64), ti.f64)
     grad = backend.to_device(centre_gradients(scene, value, outside, logscale), ti.f64)
     outside = float(outside) if np.isfinite(outside) else -BIG
-    big = float(np.finfo(np.float64).max) / 4
-    cost = backend.to_device(np.nan_to_num(np.asarray(key, dtype=np.float64), nan=big, posinf=big,
-                                           neginf=-big), ti.f64)
+    cost = backend.to_device(finite_cost(key, np.float64), ti.f64)
     st = backend.to_device(starts, ti.i32)
     out = ti.ndarray(ti.i32, shape=(n, 3))
-    offset = ti.ndarray(ti.i32, shape=max(n, 1))
+    offset = ti.ndarray(ti.i32, shape=n)
     dummy = ti.ndarray(ti.f64, shape=(1, 2))
     _trace(val, grad, cost, kind, walls, moves, st, offset, dummy, out, max_points, outside,
            radius, logscale, False)
@@ -315,7 +318,7 @@ def trace(scene, key, value, outside, logscale, starts, max_points, memory=1 << 
                         f"{16 * int(counts.sum()) / 2**20:.0f} MiB, more than memory="
                         f"{memory / 2**20:.0f} MiB; expected fewer agents or a larger memory")
     first = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int32)
-    offset.from_numpy(first if n else np.zeros(1, np.int32))
+    offset.from_numpy(first)
     pts = ti.ndarray(ti.f64, shape=(max(int(counts.sum()), 1), 2))
     _trace(val, grad, cost, kind, walls, moves, st, offset, pts, out, max_points, outside,
            radius, logscale, True)

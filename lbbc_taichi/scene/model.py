@@ -225,20 +225,17 @@ class Scene:
                             f"expected less than {max(h, w) / 2:g}")
         walls = self.kind == WALL
         blocked = body_margin(walls, radius) & ~walls
-        for key, cells in (("goal", [tuple(c) for c in np.argwhere(self.kind == GOAL)]),
-                           ("starts", list(self.starts))):
-            for k, cell in enumerate(cells):
-                if blocked[cell]:
-                    where = key if key == "goal" else f"starts[{k}]"
-                    raise LbbcError(f"{name}: {where}: {self.describe(cell)} is closer than "
-                                    f"{radius:g} cells to a wall; a body of that radius cannot "
-                                    "stand there")
         kind = self.kind.copy()
         kind[blocked] = WALL
         values = self.values.copy()
         values[blocked] = 1.0
         meta = dict(self.meta, radius=radius, walls=self.meta.get("walls", walls))
-        return replace(self, kind=kind, values=values, meta=meta)
+        body = replace(self, kind=kind, values=values, meta=meta)   # refuses a start there
+        for cell in np.argwhere(self.kind == GOAL):
+            if blocked[tuple(cell)]:
+                raise LbbcError(f"{name}: goal: {body.describe(cell)} {body.why_blocked(cell)}; "
+                                "expected a free cell")
+        return body
 
     def with_starts(self, cells):
         """A new scene with these start points (free or goal cells)."""
@@ -266,26 +263,28 @@ class Scene:
                             f"({w * res:g} x {h * res:g} m from ({x0:g}, {y0:g}))")
         return (r, c)
 
+    def _to_map(self, rows, cols, key):
+        """Map-frame ``(x, y)`` in metres of (fractional) cell positions, unrounded."""
+        res, (x0, y0, yaw) = self._frame(key)
+        u, v = (np.asarray(cols) + 0.5) * res, (self.shape[0] - 1 - np.asarray(rows) + 0.5) * res
+        return (x0 + math.cos(yaw) * u - math.sin(yaw) * v,
+                y0 + math.sin(yaw) * u + math.cos(yaw) * v)
+
     def point_of(self, cell):
         """``(x, y)`` in metres of a cell's centre in the map frame of a ROS map, rounded to
         the digits the resolution has (:meth:`metres`): no float noise."""
-        res, (x0, y0, yaw) = self._frame("x, y")
         r, c = self._cell(cell, "cell")
-        u, v = (c + 0.5) * res, (self.shape[0] - 1 - r + 0.5) * res
-        return (self.metres(x0 + math.cos(yaw) * u - math.sin(yaw) * v),
-                self.metres(y0 + math.sin(yaw) * u + math.cos(yaw) * v))
+        x, y = self._to_map(r, c, "x, y")
+        return self.metres(x), self.metres(y)
 
     def poses_of(self, curve):
         """``[[x, y, yaw], ...]`` in the map frame of a ROS map for a curve of ``(row, col)``
         points (cell units): each point's heading toward the next (the last keeps the one
         before), positions rounded as :meth:`point_of`'s."""
-        res, (x0, y0, yaw0) = self._frame("curve")
         p = np.asarray(curve, dtype=np.float64).reshape(-1, 2)
-        u, v = (p[:, 1] + 0.5) * res, (self.shape[0] - 1 - p[:, 0] + 0.5) * res
-        x = x0 + math.cos(yaw0) * u - math.sin(yaw0) * v
-        y = y0 + math.sin(yaw0) * u + math.cos(yaw0) * v
-        yaw = np.arctan2(np.diff(y), np.diff(x)) if len(p) > 1 else np.zeros(0)
-        yaw = np.concatenate([yaw, yaw[-1:] if len(yaw) else [yaw0]])
+        x, y = self._to_map(p[:, 0], p[:, 1], "curve")
+        yaw = np.arctan2(np.diff(y), np.diff(x))
+        yaw = np.concatenate([yaw, yaw[-1:] if len(yaw) else [self._frame("curve")[1][2]]])
         return [[self.metres(a), self.metres(b), round(float(t), 6)] for a, b, t in zip(x, y, yaw)]
 
     def metres(self, value):

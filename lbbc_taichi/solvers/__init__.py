@@ -114,7 +114,8 @@ def solve(scene, method=None, *, omega=None, tol=None, max_iter=None, initial=No
         relaxations, the largest relative change for the complement's and the log
         field's sweeps, the residual over 4 for multigrid).  Default: the method's
         (:func:`.registry.tol_help`; 1e-10, 1e-6 for the log field's sweeps, 1e-12 for
-        multigrid), at least 1e-6 in float32.  Not for ``direct``.
+        multigrid), at least 1e-5 by default in float32, where a given one must be at least
+        1e-6.  Not for ``direct``.
     max_iter : int, optional
         Bound on iterations; reaching it returns ``converged=False`` (default
         :func:`default_max_iter`).  Not for ``direct``.

@@ -28,7 +28,8 @@ from ..errors import LbbcError
 COMPLEMENT_FLOOR = {"f64": float(np.finfo(np.float64).tiny), "f32": float(np.finfo(np.float32).tiny)}
 #: How far above the stopping tolerance an iteration's residual may stand: after a sweep a
 #: cell's residual is its own over-relaxed part plus its neighbours' later changes, at most
-#: three times the largest change (measured: at most 1.2x on the shared scenes).
+#: three times the largest change (measured: at most 1.0x on fig3b, rooms and maze-128 for
+#: every method and representation; multigrid's criterion is the residual itself).
 SWEEP_FACTOR = 8.0
 #: The residual an exact solve leaves, per precision: rounding in sums of positive terms.
 EXACT_RESIDUAL = {"f64": 1e-9, "f32": 1e-3}
@@ -82,9 +83,9 @@ def residual(scene, field, representation, absolute=False, precision="f64"):
 
 
 def bound(iterative, tol, precision):
-    """The largest residual a converged solve may leave: ``SWEEP_FACTOR * tol`` (plus
-    rounding) after iterations stopped on a change below ``tol``, ``tol`` itself for a
-    residual criterion, rounding alone for an exact one."""
+    """The largest residual a converged solve may leave: ``SWEEP_FACTOR * tol`` plus
+    rounding after iterations (whatever their criterion), rounding alone for an exact
+    solve."""
     exact = EXACT_RESIDUAL[precision]
     return exact if not iterative else SWEEP_FACTOR * tol + exact
 

@@ -58,8 +58,8 @@ class Factor:
     (the goals of a batch on their own threads).  Elsewhere they are level-scheduled
     (:func:`levels`): the rows of one level depend only on earlier levels, so each level is
     one parallel loop over its rows and the batch's goals -- a GPU runs thousands of
-    threads, and Vulkan's lavapipe ends any one loop after 65,535 passes, which cut a
-    serial solve short from 64^2 cells on.
+    threads, and Vulkan's lavapipe ends a shader invocation's loops after 65,535 passes,
+    which cut a serial solve short from 48^2 cells on.
     """
 
     def __init__(self, free):

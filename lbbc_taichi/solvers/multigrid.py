@@ -382,10 +382,11 @@ def _compile(opts, conjugate, serial):
 def solve_family(scenes, opts, conjugate):
     """The ``mg`` or ``mgcg`` results for ``scenes``, one after the other, in the runtime's
     precision; the kernels are compiled first, apart from the solve's time."""
+    arch, _ = backend.require()          # one shape: one loop form, compiled once
+    serial = serial_sweeps(arch, tile(scenes[0], 2, 2).values.size)
+    compile_seconds = _compile(opts, conjugate, serial)
     out = []
     for scene in scenes:
-        arch, _ = backend.require()
-        compile_seconds = _compile(opts, conjugate, serial_sweeps(arch, tile(scene, 2, 2).values.size))
         t0 = time.perf_counter()
         h = Hierarchy(scene, opts.representation, SCALE["mgcg" if conjugate else "mg"])
         if opts.initial is not None:

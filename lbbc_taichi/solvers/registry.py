@@ -18,13 +18,12 @@ from ..errors import LbbcError
 
 METHODS = {}
 
-#: The stopping rules a tolerance can mean (``SolveResult.criterion``).
-CRITERIA = {
-    "max change": "the largest change of the last sweep, max |u' - u|",
-    "relative change": "the largest relative change of the last sweep, max |w' - w| / w'",
-    "residual": "the largest residual over 4, max |r| / 4",
-    "exact": "none: a direct solve, exact to rounding",
-}
+#: The stopping rules a tolerance can mean (``SolveResult.criterion``), each with how a
+#: summary names the measure it stopped on: the largest change of the last sweep
+#: ``max |u' - u|``, its largest relative change ``max |w' - w| / w'``, the largest
+#: residual over 4, or none (a direct solve, exact to rounding).
+CRITERIA = {"max change": "max change", "relative change": "max relative change",
+            "residual": "max |r|/4", "exact": "exact"}
 #: float32 resolves about 1e-7 of the field's range: a tolerance below this cannot be met.
 F32_TOL_FLOOR = 1e-6
 #: A default tolerance in float32 is at least this: SOR's change stalls near 1e-6 there.

@@ -5,11 +5,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..representation import descent_key, to_temperature
-
-
-#: How a summary names what ``tol`` bounded.
-LABELS = {"max change": "max change", "relative change": "max relative change",
-          "residual": "max |r|/4"}
+from .registry import CRITERIA
 
 
 @dataclass(frozen=True, eq=False)
@@ -96,5 +92,5 @@ class SolveResult:
         state = "converged" if self.converged else "NOT converged (max_iter reached)"
         omega = f", omega {self.omega:.4f}" if self.omega == self.omega else ""
         return (f"{self.method}: {state} after {self.iterations} iterations, "
-                f"{LABELS.get(self.criterion, 'max change')} {self.max_change:.4g} (tol "
+                f"{CRITERIA.get(self.criterion, 'max change')} {self.max_change:.4g} (tol "
                 f"{self.tol:g}), residual {self.residual:.2g}{omega}, {where}")

@@ -54,6 +54,18 @@ def place(base, colour, I, t, s):
     return ti.Vector([base, colour, I, t, s], dt=ti.i32)
 
 
+@ti.func
+def unit_of(src: ti.template(), at):
+    """The unit at ``at`` (:func:`place`) of ``src``: its vector of cells."""
+    return src[at[0] + at[1], at[2], at[3]]
+
+
+@ti.func
+def set_unit(dst: ti.template(), at, value):
+    """Store ``value`` as the unit at ``at`` of ``dst``."""
+    dst[at[0] + at[1], at[2], at[3]] = value
+
+
 @functools.lru_cache(maxsize=None)
 def block_table(bh, bw):
     """``(2**n, n, n)`` float64 inverses of every free-cell pattern of a ``bh x bw`` unit."""
@@ -132,12 +144,12 @@ def unit_solve(src: ti.template(), ex: ti.template(), tab: ti.template(), p, at,
     inverse = ti.static(block_table(bh, bw)[-1].tolist())
     rhs = outside_sum(src, ex, at, unit, ref) + extra
     x = ti.Vector([0.0] * n)
-    own = src[at[0] + at[1], at[2], at[3]]
     if ti.static(unit.full):
         for k in ti.static(range(n)):
             for m in ti.static(range(n)):
                 x[k] += ti.static(inverse[k][m]) * rhs[m]
     else:
+        own = unit_of(src, at)
         for k in ti.static(range(n)):
             a, b = ti.static(k // bw, k % bw)
             for d in ti.static(NEIGHBOURS):
@@ -147,8 +159,7 @@ def unit_solve(src: ti.template(), ex: ti.template(), tab: ti.template(), p, at,
                     if (p >> j) & 1 == 0:
                         term = own[j]
                         if ti.static(unit.scaled):
-                            term *= power_of_two(ex[at[0] + at[1], at[2], at[3]][j] - ref[k],
-                                                 unit.f64)
+                            term *= power_of_two(unit_of(ex, at)[j] - ref[k], unit.f64)
                         rhs[k] += term
         for k in ti.static(range(n)):
             if (p >> k) & 1:
@@ -165,7 +176,7 @@ def unit_residual(src: ti.template(), p, at, unit: ti.template(), extra):
     cells hold their Dirichlet values."""
     bh, bw, full = ti.static(unit.bh, unit.bw, unit.full)
     n = ti.static(bh * bw)
-    own = src[at[0] + at[1], at[2], at[3]]
+    own = unit_of(src, at)
     out = outside_sum(src, src, at, unit, 0) + extra
     for k in ti.static(range(n)):
         a, b = ti.static(k // bw, k % bw)
@@ -218,7 +229,7 @@ def unit_update(src: ti.template(), dst: ti.template(), tab: ti.template(), p, a
     methods ``src`` and ``dst`` are one array; Jacobi passes two.
     """
     x = unit_solve(src, src, tab, p, at, unit, 0, 0.0)
-    old = src[at[0] + at[1], at[2], at[3]]
+    old = unit_of(src, at)
     new = old
     big = 0.0
     for k in ti.static(range(unit.bh * unit.bw)):
@@ -228,7 +239,7 @@ def unit_update(src: ti.template(), dst: ti.template(), tab: ti.template(), p, a
             if ti.static(rep == COMPLEMENT):
                 step = step / ti.max(ti.abs(new[k]), ti.static(smallest_normal()))
             big = ti.max(big, step)
-    dst[at[0] + at[1], at[2], at[3]] = new
+    set_unit(dst, at, new)
     return big
 
 
@@ -256,7 +267,7 @@ def term_exponents(ex: ti.template(), p, at, unit: ti.template()):
             if ti.static(not (0 <= ra < bh and 0 <= cb < bw)):
                 out[k] = ti.max(out[k], side[ti.static((ra % bh) * bw + cb % bw)])
     if ti.static(not full):
-        own = ex[at[0] + at[1], at[2], at[3]]
+        own = unit_of(ex, at)
         for k in ti.static(range(n)):
             a, b = ti.static(k // bw, k % bw)
             for d in ti.static(NEIGHBOURS):
@@ -297,7 +308,7 @@ def scaled_update(m: ti.template(), ex: ti.template(), tab: ti.template(), p, at
                 top = ti.max(top, ref[k])
         ref = ti.Vector([top] * n, dt=ti.i32)
     x = unit_solve(m, ex, tab, p, at, unit, ref, 0.0)
-    old, old_e = m[at[0] + at[1], at[2], at[3]], ex[at[0] + at[1], at[2], at[3]]
+    old, old_e = unit_of(m, at), unit_of(ex, at)
     new, new_e = old, old_e
     big = 0.0
     for k in ti.static(range(n)):
@@ -308,6 +319,6 @@ def scaled_update(m: ti.template(), ex: ti.template(), tab: ti.template(), p, at
                 new_e[k] = ref[k] + shift
                 before = old[k] * power_of_two(old_e[k] - new_e[k], f64)
                 big = ti.max(big, ti.abs(new[k] - before) / new[k])
-    m[at[0] + at[1], at[2], at[3]] = new
-    ex[at[0] + at[1], at[2], at[3]] = new_e
+    set_unit(m, at, new)
+    set_unit(ex, at, new_e)
     return big
