@@ -152,50 +152,86 @@ def _point_segment(py, px, y0, x0, y1, x1):
 
 
 @ti.func
+def _square_hit(y0, x0, y1, x1, r, c, radius):
+    """Whether the segment comes closer than ``radius`` to the square of cell ``(r, c)`` --
+    with ``radius`` 0, whether it enters the square's interior -- exactly: clipped to the
+    square (Liang-Barsky) and, when it misses, measured (its ends to the square, the square's
+    corners to the segment)."""
+    hit = False
+    eps = ti.select(radius > 0.0, 0.0, 1e-9)             # touching an edge is no entry
+    t0, t1 = 0.0, 1.0
+    dy, dx = y1 - y0, x1 - x0
+    fr, fc = ti.cast(r, ti.f64), ti.cast(c, ti.f64)
+    for k in ti.static(range(4)):
+        p = ti.static((-1.0, 1.0, -1.0, 1.0)[k])
+        dd = dy if k < 2 else dx
+        o = y0 if k < 2 else x0
+        centre = fr if k < 2 else fc
+        q = 0.5 - eps - p * (o - centre)                 # inside: p (o + t dd - centre) <= q
+        pd = p * dd
+        if pd == 0.0:
+            if q < 0.0:
+                t0 = 2.0                                 # parallel and outside: no hit
+        else:
+            t = q / pd
+            if pd > 0.0:
+                t1 = ti.min(t1, t)
+            else:
+                t0 = ti.max(t0, t)
+    if t0 <= t1:
+        hit = True
+    elif radius > 0.0:
+        d = ti.min(_point_square(y0, x0, fr, fc), _point_square(y1, x1, fr, fc))
+        for k in ti.static(range(4)):
+            sy, sx = ti.static((-0.5, -0.5, 0.5, 0.5)[k], (-0.5, 0.5, -0.5, 0.5)[k])
+            d = ti.min(d, _point_segment(fr + sy, fc + sx, y0, x0, y1, x1))
+        hit = d < radius - 1e-12
+    return hit
+
+
+@ti.func
+def _is_wall(walls: ti.template(), r, c):
+    wall = True
+    if 0 <= r < walls.shape[0] and 0 <= c < walls.shape[1]:
+        wall = walls[r, c] != 0
+    return wall
+
+
+@ti.func
 def _blocked(walls: ti.template(), y0, x0, y1, x1, radius):
     """Whether the segment comes closer than ``radius`` to a wall square of ``walls`` (or the
-    outside) -- with ``radius`` 0, whether it enters one's interior -- exactly: every square
-    near its bounding box, clipped (Liang-Barsky) and, when it misses, measured (its ends to
-    the square, the square's corners to the segment)."""
+    outside) -- with ``radius`` 0, whether it enters one -- exactly (:func:`_square_hit`).
+    The squares tested are those of a band along it: for each row (or column, along the
+    longer axis) whose slab, widened by ``radius``, the segment crosses, the columns within
+    ``radius + 0.5`` of the stretch inside that slab -- every square that can be that near,
+    at a cost that grows with the segment's length, not its bounding box's area."""
     hit = False
-    r_lo, c_lo = _cell(ti.min(y0, y1) - radius, ti.min(x0, x1) - radius)
-    r_hi, c_hi = _cell(ti.max(y0, y1) + radius, ti.max(x0, x1) + radius)
-    for r in range(r_lo, r_hi + 1):
-        for c in range(c_lo, c_hi + 1):
-            wall = True
-            if 0 <= r < walls.shape[0] and 0 <= c < walls.shape[1]:
-                wall = walls[r, c] != 0
-            if wall:
-                eps = ti.select(radius > 0.0, 0.0, 1e-9)   # touching an edge is no entry
-                t0, t1 = 0.0, 1.0
-                dy, dx = y1 - y0, x1 - x0
-                for k in ti.static(range(4)):
-                    p = ti.static((-1.0, 1.0, -1.0, 1.0)[k])
-                    dd = dy if k < 2 else dx
-                    o = y0 if k < 2 else x0
-                    centre = ti.cast(r if k < 2 else c, ti.f64)
-                    # inside when p * (o + t dd - centre) <= 0.5 - eps
-                    q = 0.5 - eps - p * (o - centre)
-                    pd = p * dd
-                    if pd == 0.0:
-                        if q < 0.0:
-                            t0 = 2.0                      # parallel and outside: no hit
-                    else:
-                        t = q / pd
-                        if pd > 0.0:
-                            t1 = ti.min(t1, t)
-                        else:
-                            t0 = ti.max(t0, t)
-                if t0 <= t1:
-                    hit = True
-                elif radius > 0.0:
-                    fr, fc = ti.cast(r, ti.f64), ti.cast(c, ti.f64)
-                    d = ti.min(_point_square(y0, x0, fr, fc), _point_square(y1, x1, fr, fc))
-                    for k in ti.static(range(4)):
-                        sy, sx = ti.static((-0.5, -0.5, 0.5, 0.5)[k], (-0.5, 0.5, -0.5, 0.5)[k])
-                        d = ti.min(d, _point_segment(fr + sy, fc + sx, y0, x0, y1, x1))
-                    if d < radius - 1e-12:
-                        hit = True
+    steep = ti.abs(y1 - y0) >= ti.abs(x1 - x0)
+    a0, b0, a1, b1 = y0, x0, y1, x1                       # a: the long axis
+    if not steep:
+        a0, b0, a1, b1 = x0, y0, x1, y1
+    if a1 < a0:
+        a0, b0, a1, b1 = a1, b1, a0, b0
+    reach = radius + 0.5
+    lo = ti.cast(ti.floor(a0 - reach + 0.5), ti.i32)
+    hi = ti.cast(ti.floor(a1 + reach + 0.5), ti.i32)
+    for i in range(lo, hi + 1):
+        if not hit:
+            # the segment's stretch within the slab |a - i| <= reach, as b's range
+            s0, s1 = 0.0, 1.0
+            da = a1 - a0
+            if da > 0.0:
+                s0 = ti.max(0.0, (i - reach - a0) / da)
+                s1 = ti.min(1.0, (i + reach - a0) / da)
+            bs0, bs1 = b0 + s0 * (b1 - b0), b0 + s1 * (b1 - b0)
+            jlo = ti.cast(ti.floor(ti.min(bs0, bs1) - reach + 0.5), ti.i32)
+            jhi = ti.cast(ti.floor(ti.max(bs0, bs1) + reach + 0.5), ti.i32)
+            for j in range(jlo, jhi + 1):
+                r, c = i, j
+                if not steep:
+                    r, c = j, i
+                if not hit and _is_wall(walls, r, c):
+                    hit = _square_hit(y0, x0, y1, x1, r, c, radius)
     return hit
 
 

@@ -244,7 +244,7 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
         (:mod:`.streamline`): ``PlanResult.curves``, ``curve_status``, ``fallbacks``.
     shorten : bool
         With ``smooth``: pull each curve taut by exact line of sight against the wall
-        squares (:func:`.curves.shorten`); ``curves`` are then the taut ones.
+        squares (:func:`.taut.shorten_all`, a Taichi kernel); ``curves`` are then the taut ones.
 
     Returns
     -------
@@ -332,14 +332,9 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
         curves, status, falls = _streamlines(scene, u, representation, starts, reachable,
                                              16 * (p.max_steps + 1), memory)
         if shorten:
-            from scipy.spatial import cKDTree
+            from .taut import shorten_all
 
-            from .curves import shorten as pull, wall_squares
-
-            centres = wall_squares(scene)
-            tree = cKDTree(centres)
-            radius = float(scene.meta.get("radius", 0.0))
-            curves = [pull(scene, c, radius, tree, centres) for c in curves]
+            curves = shorten_all(scene, curves)
     return PlanResult(paths=out_paths, status=[STATUS_NAMES[s] for s in st[:, STATUS]],
                       lengths=fs[:, LENGTH].copy(), steps=st[:, STEPS].astype(np.int64),
                       turns=st[:, TURNS].astype(np.int64), clearance=fs[:, CLEAR].copy(),

@@ -1,0 +1,144 @@
+"""Any-angle shortening: curves pulled taut by exact line of sight, every curve at once.
+
+Each curve is pulled in rounds on the device (one thread per curve, as the streamlines):
+
+1. *pull*: from each kept point, the farthest later point of the polyline in sight --
+   every candidate segment tested exactly against the wall squares, keeping ``radius``
+   from them (:func:`.streamline._blocked`) -- found by doubling then bisecting, and kept;
+2. *densify*: points added every ``SPACING`` cells along the pulled polyline, so that its
+   vertices can slide toward the corners that hold it;
+
+then pull again, until a round shortens it by less than ``TOL`` (relative) or after
+``ROUNDS``.  Each chord replaces the stretch it spans, so a round never lengthens the
+curve, and every chord is clear, so the result keeps ``radius`` from every wall square
+(its ends excepted, as the curve's own).  A chord may skip a stretch that goes around an
+obstacle the chord passes on the other side; it is then a different (shorter, clear) path.
+
+A curve of length ``L`` and ``k`` points never needs more than ``ceil(L / SPACING) + k``
+points after a densification (the pulled polyline is no longer than ``L``), so each curve
+gets that room in two buffers, ping-ponged between the rounds.
+"""
+
+import numpy as np
+import taichi as ti
+
+from .. import backend
+from ..scene import WALL
+from .streamline import THREAD_STRIDE, _blocked
+
+#: Rounds of pull-then-densify at most, the spacing (cells) of the points a densification
+#: adds, and the relative shortening below which a round is the last.
+ROUNDS, SPACING, TOL = 8, 0.25, 1e-6
+
+nd1 = ti.types.ndarray(ndim=1)
+nd2 = ti.types.ndarray(ndim=2)
+
+
+@ti.func
+def _dist(buf: ti.template(), i, j):
+    dy, dx = buf[j, 0] - buf[i, 0], buf[j, 1] - buf[i, 1]
+    return ti.sqrt(dy * dy + dx * dx)
+
+
+@ti.func
+def _pull(src: ti.template(), dst: ti.template(), base, n, walls: ti.template(), radius):
+    """Greedy farthest line of sight over ``src[base : base + n]`` into ``dst`` from
+    ``base``; returns the points kept and their polyline's length."""
+    dst[base, 0], dst[base, 1] = src[base, 0], src[base, 1]
+    kept, total, i = 1, 0.0, 0
+    while i < n - 1:
+        lo, step = i + 1, 1                  # lo is in sight: a segment of the polyline
+        grow = True
+        while grow:
+            j = lo + step
+            if j < n:
+                if _blocked(walls, src[base + i, 0], src[base + i, 1], src[base + j, 0],
+                            src[base + j, 1], radius):
+                    grow = False
+                else:
+                    lo, step = j, 2 * step
+            else:
+                grow = False
+        hi = ti.min(lo + step, n)            # known (or assumed) out of sight
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            if _blocked(walls, src[base + i, 0], src[base + i, 1], src[base + mid, 0],
+                        src[base + mid, 1], radius):
+                hi = mid
+            else:
+                lo = mid
+        dst[base + kept, 0], dst[base + kept, 1] = src[base + lo, 0], src[base + lo, 1]
+        total += _dist(src, base + i, base + lo)
+        kept += 1
+        i = lo
+    return kept, total
+
+
+@ti.func
+def _densify(src: ti.template(), dst: ti.template(), base, n, room):
+    """``src[base : base + n]`` with points every ``SPACING`` along it, into ``dst``
+    (at most ``room`` points; the last segments keep fewer if it runs short)."""
+    dst[base, 0], dst[base, 1] = src[base, 0], src[base, 1]
+    m = 1
+    for k in range(n - 1):
+        a, b = base + k, base + k + 1
+        parts = ti.max(1, ti.cast(ti.ceil(_dist(src, a, b) / SPACING), ti.i32))
+        parts = ti.max(1, ti.min(parts, room - m - (n - 2 - k)))
+        for p in range(1, parts + 1):
+            t = ti.cast(p, ti.f64) / parts
+            dst[base + m, 0] = src[a, 0] + t * (src[b, 0] - src[a, 0])
+            dst[base + m, 1] = src[a, 1] + t * (src[b, 1] - src[a, 1])
+            m += 1
+    return m
+
+
+@ti.kernel
+def _shorten(a: nd2, b: nd2, first: nd1, count: nd1, room: nd1, walls: nd2, radius: ti.f64,
+             out: nd1):
+    """Each curve ``a[first[i] : first[i] + count[i]]`` pulled taut; the result in ``b``
+    from ``first[i]``, its point count in ``out[i]``."""
+    for q in range(first.shape[0] * THREAD_STRIDE):
+        if q % THREAD_STRIDE == 0:
+            i = q // THREAD_STRIDE
+            base = first[i]
+            n, length = _pull(a, b, base, count[i], walls, radius)
+            rounds = 0
+            while rounds < ROUNDS and n > 2:
+                m = _densify(b, a, base, n, room[i])
+                n2, length2 = _pull(a, b, base, m, walls, radius)
+                done = length2 >= length * (1.0 - TOL)
+                n, length = n2, length2
+                rounds += 1
+                if done:
+                    rounds = ROUNDS
+            out[i] = n
+
+
+def shorten_all(scene, curves):
+    """``curves`` (a list of ``(k, 2)`` arrays in cell units) pulled taut, keeping the
+    scene's ``meta["radius"]`` from the walls it was made from (``meta["walls"]``, else its
+    own): a list of arrays, each from the same start to the same end."""
+    if not curves:
+        return []
+    pts = [np.asarray(c, dtype=np.float64).reshape(-1, 2) for c in curves]
+    counts = np.array([len(c) for c in pts], dtype=np.int64)
+    lengths = np.array([np.hypot(*np.diff(c, axis=0).T).sum() if len(c) > 1 else 0.0
+                        for c in pts])
+    room = np.maximum(counts, np.ceil(lengths / SPACING).astype(np.int64) + counts + 2)
+    first = np.concatenate([[0], np.cumsum(room)[:-1]])
+    total = int(room.sum())
+    if total >= 2**31:
+        raise ValueError(f"shorten: {total:,} points of room exceed a 32-bit index")
+    host = np.zeros((total, 2))
+    for f, c in zip(first, pts):
+        host[f:f + len(c)] = c
+    walls = np.ascontiguousarray(scene.meta.get("walls", scene.kind == WALL)).astype(np.uint8)
+    a = backend.to_device(host, ti.f64)
+    b = ti.ndarray(ti.f64, shape=(total, 2))
+    out = ti.ndarray(ti.i32, shape=len(pts))
+    _shorten(a, b, backend.to_device(first.astype(np.int32), ti.i32),
+             backend.to_device(counts.astype(np.int32), ti.i32),
+             backend.to_device(room.astype(np.int32), ti.i32),
+             backend.to_device(walls, ti.u8), float(scene.meta.get("radius", 0.0)), out)
+    flat, n = b.to_numpy(), out.to_numpy()
+    return [flat[f:f + k].copy() for f, k in zip(first, n)]
