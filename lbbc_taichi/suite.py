@@ -17,9 +17,11 @@ A suite file (TOML; paths relative to it)::
     controllers = ["lbbc", "descent"]      # default ["lbbc"]
     representations = ["log"]              # default: the planning default
     methods = ["direct"]                   # default: the representation's
+    paths = ["grid", "smooth", "taut"]     # default ["grid"]: the walk only; "smooth" adds
+                                           # each query's streamline, "taut" it shortened
 
 One task is one map, one batch of its goals and one case (controller, representation,
-method): it solves the batch's fields with :func:`solve_many`, plans their queries and
+method, paths): it solves the batch's fields with :func:`solve_many`, plans their queries and
 returns one row per query.  The client writes each finished task's rows atomically to
 ``DIR/rows/<task>-<digest>.jsonl``; a rerun skips the tasks whose file is there and checks,
 so an interrupted suite resumes, and a task is idempotent, so when a worker dies and Dask
@@ -51,11 +53,15 @@ from .representation import DEFAULT, check_representation
 
 TOP_KEYS = {"maps", "cases", "batch", "seed"}
 MAP_KEYS = {"map", "scen", "limit", "queries", "sample", "buckets"}
-CASE_KEYS = {"controllers", "representations", "methods"}
+CASE_KEYS = {"controllers", "representations", "methods", "paths"}
+#: The ``paths`` a case may ask for: the grid walk alone, or with its streamline, or with
+#: the streamline pulled taut (rows gain ``smooth_*`` and ``smooth_ratio``).
+PATHS = ("grid", "smooth", "taut")
 #: Goals per task unless the suite says otherwise.
 BATCH = 64
 #: The keys every row holds first.
-ROW_KEYS = ("map", "query", "controller", "representation", "method", "status", "length",
+ROW_KEYS = ("map", "query", "controller", "representation", "method", "paths", "status",
+            "length",
             "ratio", "optimal", "clearance", "turns", "steps", "seconds")
 
 
@@ -82,7 +88,7 @@ class Task:
 def read_suite(path):
     """``(maps, cases, batch, seed)`` of a suite file, every key checked: ``maps`` a list of
     ``(name, scene, [(index, Scenario), ...])``, ``cases`` of ``(controller, representation,
-    method)``.  Errors name the file and the key."""
+    method, paths)``.  Errors name the file and the key."""
     from .agents import CONTROLLERS
     from .scenarios import select_queries
     from .scene import load_scenarios, load_scene
@@ -117,7 +123,7 @@ def read_suite(path):
         fail(f"cases.{key}", f"unknown key; expected one of {', '.join(sorted(CASE_KEYS))}")
     lists = {}
     for key, default in (("controllers", ["lbbc"]), ("representations", [DEFAULT]),
-                         ("methods", [None])):
+                         ("methods", [None]), ("paths", ["grid"])):
         value = cases.get(key, default)
         if not isinstance(value, list) or not value:
             fail(f"cases.{key}", f"expected a non-empty list, got {value!r}")
@@ -125,6 +131,9 @@ def read_suite(path):
     for c in lists["controllers"]:
         if c not in CONTROLLERS:
             fail("cases.controllers", f"unknown controller {c!r}; expected {', '.join(CONTROLLERS)}")
+    for v in lists["paths"]:
+        if v not in PATHS:
+            fail("cases.paths", f"unknown paths {v!r}; expected {', '.join(PATHS)}")
     try:
         for r in lists["representations"]:
             check_representation(r)
@@ -167,8 +176,8 @@ def read_suite(path):
     names = [m[0] for m in maps]
     if len(set(names)) != len(names):
         fail("maps", "a map appears twice; expected each map once (merge its selections)")
-    cases = [(c, r, m) for c in lists["controllers"] for r in lists["representations"]
-             for m in lists["methods"]]
+    cases = [(c, r, m, p) for c in lists["controllers"] for r in lists["representations"]
+             for m in lists["methods"] for p in lists["paths"]]
     return maps, cases, batch, seed
 
 
@@ -194,7 +203,8 @@ def task_digest(map_hash, case, groups, seed):
 
 
 def tasks_of(maps, cases, batch, seed=0):
-    """Every task of a suite, keyed ``<map>-<controller>-<representation>-<method>-bNNNN``,
+    """Every task of a suite, keyed
+    ``<map>-<controller>-<representation>-<method>-<paths>-bNNNN``,
     each with its :func:`task_digest`."""
     from .scenarios import by_goal
 
@@ -203,9 +213,10 @@ def tasks_of(maps, cases, batch, seed=0):
         groups = by_goal([k for k, _ in selected], [q for _, q in selected])
         map_hash = map_digest(scene.kind)
         for case in cases:
-            controller, representation, method = case
+            controller, representation, method, paths = case
             for b in range(0, len(groups), batch):
-                key = f"{Path(name).stem}-{controller}-{representation}-{method or 'default'}-b{b // batch:04d}"
+                key = (f"{Path(name).stem}-{controller}-{representation}-{method or 'default'}-"
+                       f"{paths}-b{b // batch:04d}")
                 part = tuple(groups[b:b + batch])
                 out.append(Task(key, name, case, part,
                                 task_digest(map_hash, case, part, seed)))
@@ -221,12 +232,14 @@ def run_task(kind, name, task, seed, threads=None):
     backend.init("cpu", threads=threads)
     t0 = time.perf_counter()
     scene = Scene(kind, np.where(kind == WALL, 1.0, 0.0), name=Path(name).stem)
-    controller, representation, method = task.case
+    controller, representation, method, paths = task.case
     rows = plan_groups(scene, list(task.groups), controller=controller, method=method,
-                       seed=seed, representation=representation)
+                       seed=seed, representation=representation, smooth=paths != "grid",
+                       shorten=paths == "taut")
     seconds = (time.perf_counter() - t0) / max(len(rows), 1)
     return [{"map": name, "controller": controller, "representation": representation,
-             "method": method or "default", "seconds": seconds} | row for row in rows]
+             "method": method or "default", "paths": paths, "seconds": seconds} | row
+            for row in rows]
 
 
 def _rows_file(out, task):
@@ -245,12 +258,12 @@ def _checked_rows(out, task):
             header, *rows = [json.loads(line) for line in fh]
     except (ValueError, OSError):
         return None
-    controller, representation, method = task.case
+    controller, representation, method, paths = task.case
+    case = (task.map_name, controller, representation, method or "default", paths)
     if (not isinstance(header, dict) or header.get("digest") != task.digest
             or [r.get("query") for r in rows] != task.indices
-            or any((r.get("map"), r.get("controller"), r.get("representation"), r.get("method"))
-                   != (task.map_name, controller, representation, method or "default")
-                   for r in rows)):
+            or any((r.get("map"), r.get("controller"), r.get("representation"), r.get("method"),
+                    r.get("paths")) != case for r in rows)):
         return None
     return rows
 
@@ -394,11 +407,13 @@ def summarise(out, tasks, plan_info, seconds):
     rows = read_rows(out, tasks)
     groups = {}
     for r in rows:
-        groups.setdefault((r["map"], r["controller"], r["representation"], r["method"]), []).append(r)
+        groups.setdefault((r["map"], r["controller"], r["representation"], r["method"],
+                           r["paths"]), []).append(r)
     entries = []
-    for (m, c, rep, meth), rs in groups.items():
+    for (m, c, rep, meth, paths), rs in groups.items():
         t = totals(rs)
-        entries.append({"map": m, "controller": c, "representation": rep, "method": meth, **t,
+        entries.append({"map": m, "controller": c, "representation": rep, "method": meth,
+                        "paths": paths, **t,
                         "queries_per_second": len(rs) / max(sum(r["seconds"] for r in rs), 1e-9)})
     current = {_rows_file(out, t).name for t in tasks}
     stale = sorted(f.name for f in (Path(out) / "rows").glob("*.jsonl") if f.name not in current)
@@ -408,18 +423,27 @@ def summarise(out, tasks, plan_info, seconds):
     fmt = (lambda v: "-" if v is None else f"{v:.4f}")
     lines = ["# Suite summary", "", f"{len(rows)} rows from {len(tasks)} tasks; this run took "
              f"{seconds:.1f} s wall.", "",
-             "| map | controller | representation | method | queries | reached % | unreachable reported | median ratio | p90 ratio | queries/s |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "| map | controller | representation | method | paths | queries | reached % | "
+             "unreachable reported | median ratio | p90 ratio | curves reached | curve median "
+             "ratio | curve p90 ratio | queries/s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for e in entries:
+        curve = (f"{e['smooth_reached']} | {fmt(e['smooth_median_ratio'])} | "
+                 f"{fmt(e['smooth_p90_ratio'])}" if "smooth_reached" in e else "- | - | -")
         lines.append(f"| {e['map']} | {e['controller']} | {e['representation']} | {e['method']} | "
+                     f"{e['paths']} | "
                      f"{e['queries']} | {e['reached_percent']:.1f} | {e['unreachable_reported']}/"
                      f"{e['unreachable_queries']} | {fmt(e['median_ratio'])} | {fmt(e['p90_ratio'])} | "
-                     f"{e['queries_per_second']:.1f} |")
+                     f"{curve} | {e['queries_per_second']:.1f} |")
     lines += ["", "![length ratios](ratios.png)", ""]
     write_text(Path(out) / "summary.md", "\n".join(lines))
     from .plot import save_ratios
 
-    save_ratios({f"{e['map']}\n{e['controller']}, {e['representation']}, {e['method']}": [
-        r["ratio"] for r in groups[(e["map"], e["controller"], e["representation"], e["method"])]
-        if r["ratio"] is not None] for e in entries}, Path(out) / "ratios.png")
+    def ratios(e):                               # a curve case plots its curves' ratios
+        key = "ratio" if e["paths"] == "grid" else "smooth_ratio"
+        return [r[key] for r in groups[(e["map"], e["controller"], e["representation"],
+                                        e["method"], e["paths"])] if r[key] is not None]
+
+    save_ratios({f"{e['map']}\n{e['controller']}, {e['representation']}, {e['method']}, "
+                 f"{e['paths']}": ratios(e) for e in entries}, Path(out) / "ratios.png")
     return summary

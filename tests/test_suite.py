@@ -54,6 +54,32 @@ def test_suite_rows_equal_lbbc_scenarios(tmp_path):
                 "unreachable_reported"} <= set(e) for e in data["cases"])
 
 
+def test_suite_curve_cases_equal_lbbc_scenarios_smooth(tmp_path):
+    path = _suite(tmp_path, '[cases]\npaths = ["grid", "smooth", "taut"]\n',
+                  maps=(("rmtst01", 10),))
+    out = tmp_path / "out"
+    summary = run_suite(path, workers=1, out=out)
+    maps, cases, batch, _ = read_suite(path)
+    rows = read_rows(out, tasks_of(maps, cases, batch))
+    assert summary["rows"] == len(rows) == 30
+    m, s = MAPS["rmtst01"]
+    for paths, shorten in (("smooth", False), ("taut", True)):
+        expected, totals = lt.run_scenarios(load_scene(m), s, limit=10, smooth=True,
+                                            shorten=shorten)
+        got = [r for r in rows if r["paths"] == paths]
+        for g, e in zip(got, expected):
+            assert g["smooth_status"] == e["smooth_status"]
+            assert g["smooth_length"] == pytest.approx(e["smooth_length"], rel=1e-12)
+            assert g["smooth_ratio"] == e["smooth_ratio"]
+        entry = next(e for e in summary["cases"] if e["paths"] == paths)
+        assert entry["smooth_median_ratio"] == pytest.approx(totals["smooth_median_ratio"])
+    grid = [r for r in rows if r["paths"] == "grid"]
+    assert all("smooth_length" not in r for r in grid)
+    taut = {r["query"]: r["smooth_length"] for r in rows if r["paths"] == "taut"}
+    assert all(taut[r["query"]] <= r["smooth_length"] + 1e-9 for r in rows if r["paths"] == "smooth")
+    assert "| taut |" in (out / "summary.md").read_text()
+
+
 def test_a_rerun_skips_finished_tasks(tmp_path):
     path = _suite(tmp_path)
     out = tmp_path / "out"
@@ -167,6 +193,7 @@ def test_a_worker_killed_mid_suite_still_gives_every_row_once(tmp_path):
     ("bogus = 1\n", "bogus: unknown key"),
     ("[cases]\ncontrollers = ['astar']\n", "unknown controller"),
     ("[cases]\nrepresentations = []\n", "non-empty list"),
+    ("[cases]\npaths = ['spline']\n", "cases.paths: unknown paths 'spline'"),
 ])
 def test_bad_suite_files_are_one_line_and_exit_2(tmp_path, capsys, body, match):
     assert main(["suite", str(_suite(tmp_path, body)), "--out", str(tmp_path / "o")]) == 2

@@ -42,9 +42,14 @@ def run(args):
         s = run_suite(args.suite, scheduler=args.scheduler, workers=args.workers,
                       out=args.out, progress=progress)
     out = Path(args.out)
-    lines = [f"{e['map']} {e['controller']} {e['representation']} {e['method']}: "
+    def fmt(v):
+        return "-" if v is None else f"{v:.4f}"
+
+    lines = [f"{e['map']} {e['controller']} {e['representation']} {e['method']} {e['paths']}: "
              f"{e['queries']} queries, reached {e['reached_percent']:.1f} %, median ratio "
-             + ("-" if e["median_ratio"] is None else f"{e['median_ratio']:.4f}")
+             f"{fmt(e['median_ratio'])}"
+             + (f"; curves median ratio {fmt(e['smooth_median_ratio'])}"
+                if "smooth_median_ratio" in e else "")
              for e in s["cases"]]
     lines.append(f"{s['rows']} rows in {out}/rows; summary in {out}/summary.md "
                  f"({s['wall_seconds']:.1f} s)")
