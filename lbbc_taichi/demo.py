@@ -11,6 +11,7 @@ from pathlib import Path
 from . import bench
 from .files import write_text
 from .pipeline import run_scene
+from .scene import random_free_cells
 
 FIGURE_SIZE = 128
 METHODS = ("gs", "sor", "egsor", "4egsor")
@@ -63,6 +64,22 @@ def flat_free(scene, out):
     return rows
 
 
+#: The real map of the demo's continuous paths, its goal and the number of starts.
+REAL_MAP, REAL_GOAL, REAL_STARTS = "maps/warehouse-10-20-10-2-1.map", (31, 80), 6
+
+
+def real_map(out, quiet):
+    """Grid walks, streamlines and taut curves on a real warehouse map (:mod:`.pipeline`
+    with ``smooth`` and ``shorten``), under ``out/warehouse/``."""
+    from .bench import SCENES_DIR
+    from .scene import load_scene
+
+    scene = load_scene(SCENES_DIR / REAL_MAP).with_goal(REAL_GOAL)
+    scene = scene.with_starts(random_free_cells(scene, REAL_STARTS, seed=0))
+    return run_scene(scene, out, seed=0, swarm=0, quiet=quiet, prefix="warehouse-",
+                     smooth=True, shorten=True)
+
+
 def demo(out, quick=False, quiet=False):
     """Write the demo to ``out``; returns the path of ``report.md``."""
     from . import backend
@@ -78,11 +95,13 @@ def demo(out, quick=False, quiet=False):
                             quiet=quiet, prefix=f"{name}-") for name, s in scenes.items()}
     conv = convergence(load_scene(bench.scene_path("fig3b"), size=cfg["sizes"][0]), out, quiet)
     flat = flat_free(scenes["fig3b"], out)
+    real = real_map(out, quiet)
     cases = bench.plan(cfg["scenes"], cfg["sizes"], METHODS, (bench.PAPER_OMEGA, "auto"),
                        skip_gs_above=cfg["gs_up_to"])
     rows = bench.run(cases, ("cpu",), repeats=1, out=out / "bench", quiet=quiet)
     report = out / "report.md"
-    write_text(report, report_markdown(cfg, runs, rows, conv, flat, time.perf_counter() - t0, quick))
+    write_text(report, report_markdown(cfg, runs, rows, conv, flat, time.perf_counter() - t0, quick,
+                                          real))
     return report
 
 
@@ -104,7 +123,7 @@ def _reached(run, controller):
     return f"{done}/{len(agents)} reached" + (f"; the others {', '.join(others)}" if others else "")
 
 
-def report_markdown(cfg, runs, rows, conv, flat, seconds, quick):
+def report_markdown(cfg, runs, rows, conv, flat, seconds, quick, real=None):
     a, b = runs["fig3a"], runs["fig3b"]
     table = bench.table1_markdown(rows).split("\n", 1)[1].replace("\n## ", "\n### ")
     lines = [
@@ -171,6 +190,21 @@ def report_markdown(cfg, runs, rows, conv, flat, seconds, quick):
                   f"{sw['agents']} LBBC agents from random free cells of fig3b, all stepped "
                   f"together by one kernel: {sw['reached']} reached the goal.", "",
                   f"![swarm]({b['figures']['swarm']})", ""]
+    if real:
+        lines += ["## Continuous paths on a real map", "",
+                  f"The Moving AI warehouse map ({real['shape'][1]}x{real['shape'][0]}), the "
+                  "default (log) field, and from each start LBBC's grid walk (dashed), the "
+                  "streamline down the field (solid) and that curve pulled taut by exact line "
+                  "of sight (dotted). Clearance is the exact smallest distance to a wall square, "
+                  "turning the sum of |change of heading|.", "",
+                  "| start | walk length | curve length | taut length | clearance walk / curve / "
+                  "taut | turning walk / curve / taut (rad) |", "|---|---|---|---|---|---|"]
+        lines += [f"| {tuple(c['start'])} | {c['walk_length']:.1f} | {c['smooth_length']:.1f} | "
+                  f"{c['taut_length']:.1f} | {c['walk_clearance']:.2f} / "
+                  f"{c['smooth_clearance']:.2f} / {c['taut_clearance']:.2f} | "
+                  f"{c['walk_turning']:.2f} / {c['smooth_turning']:.2f} / "
+                  f"{c['taut_turning']:.2f} |" for c in real["curves"]]
+        lines += ["", f"![continuous paths]({real['figures']['curves']})", ""]
     lines += ["## Per scene", "", "Summaries: `fig3a-summary.md`, `fig3b-summary.md`; fields: "
               "`fig3a-field.npz`, `fig3b-field.npz` (load with `lbbc plan SCENE --field FILE`).", ""]
     return "\n".join(lines)

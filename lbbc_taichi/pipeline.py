@@ -13,9 +13,11 @@ COMPARED = ("descent", "lbbc")
 
 
 def run_scene(scene, out, method=None, omega=None, seed=0, swarm=300, quiet=False,
-              prefix="", representation=DEFAULT):
+              prefix="", representation=DEFAULT, smooth=False, shorten=False):
     """Solve ``scene``, plan its starts with descent and LBBC, draw Fig. 3(a)-(d), the
     convergence and a swarm GIF, and write ``summary.json`` and ``summary.md`` to ``out``.
+    With ``smooth`` (and ``shorten``), also each start's continuous curve (its taut curve)
+    beside LBBC's walk: the ``curves`` figure and the summary's ``curves`` rows.
 
     Returns
     -------
@@ -47,6 +49,27 @@ def run_scene(scene, out, method=None, omega=None, seed=0, swarm=300, quiet=Fals
             title=f"{scene.name}: {c} ({sum(s == 'reached' for s in r.status)}/"
                   f"{len(r.status)} reached)")
     fig("surface", plot.save_surface, scene, field, paths=plans["lbbc"].paths)
+    curves = None
+    if smooth:
+        lbbc = plans["lbbc"]
+        smooth_plan = plan(scene, field, starts=lbbc.starts, controller="lbbc", seed=seed,
+                           regions=labels, smooth=True)
+        taut = (plan(scene, field, starts=lbbc.starts, controller="lbbc", seed=seed,
+                     regions=labels, smooth=True, shorten=True) if shorten else None)
+        fig("curves", plot.save_curves_figure, scene, field, walks=lbbc.paths,
+            curves=smooth_plan.curves, taut=taut.curves if taut else None,
+            title=f"{scene.name}: LBBC walks, streamlines" + (", taut curves" if taut else ""))
+        from .agents.curves import metrics
+
+        walks = metrics(scene, [p.astype(float) for p in lbbc.paths])   # measured as curves
+        curves = [{"start": a["start"], "walk_status": a["status"],
+                   **{f"walk_{k}": v for k, v in w.items()},
+                   **{k: v for k, v in c.items() if k.startswith("smooth_")}}
+                  for a, w, c in zip(lbbc.rows(), walks, smooth_plan.rows())]
+        if taut:
+            for row, t in zip(curves, taut.rows()):
+                row |= {k.replace("smooth_", "taut_"): v for k, v in t.items()
+                        if k.startswith("smooth_")}
     if len(field.history):                            # the direct method has no iterations
         fig("convergence", plot.save_convergence, {f"{field.method} (omega {field.omega:.4f})"
                                                    if field.omega == field.omega else field.method:
@@ -71,7 +94,8 @@ def run_scene(scene, out, method=None, omega=None, seed=0, swarm=300, quiet=Fals
                   "seconds": field.seconds, "compile_seconds": field.compile_seconds},
         "controllers": {c: {"reached": int(sum(s == "reached" for s in r.status)),
                             "agents": r.rows()} for c, r in plans.items()},
-        "swarm": swarm_summary, "field": f"{prefix}field.npz", "figures": figures}
+        "swarm": swarm_summary, "field": f"{prefix}field.npz", "figures": figures,
+        "curves": curves}
     write_text(out / f"{prefix}summary.json", json_text(summary))
     write_text(out / f"{prefix}summary.md", summary_markdown(summary))
     return summary
@@ -92,8 +116,21 @@ def summary_markdown(s, heading="#"):
             lines.append(f"| {c} | {tuple(a['start'])} | {a['status']} | {a['length']:.1f} | "
                          f"{a['steps']} | {a['turns']} | {a['clearance']:.1f} |")
     lines.append("")
+    if s.get("curves"):
+        taut = "taut_length" in s["curves"][0]
+        lines += ["| start | LBBC walk length | curve | curve length | clearance walk / curve | "
+                  "turning walk / curve (rad) |" + (" taut length | taut turning |" if taut else ""),
+                  "|---|---|---|---|---|---|" + ("---|---|" if taut else "")]
+        for c in s["curves"]:
+            lines.append(f"| {tuple(c['start'])} | {c['walk_length']:.1f} | {c['smooth_status']} | "
+                         f"{c['smooth_length']:.1f} | {c['walk_clearance']:.2f} / "
+                         f"{c['smooth_clearance']:.2f} | {c['walk_turning']:.2f} / "
+                         f"{c['smooth_turning']:.2f} |"
+                         + (f" {c['taut_length']:.1f} | {c['taut_turning']:.2f} |" if taut else ""))
+        lines.append("")
     names = {"field-descent": "Fig. 3(a)/(b): plain descent", "field-lbbc": "Fig. 3(c): LBBC",
-             "surface": "Fig. 3(d): surface", "convergence": "convergence", "swarm": "swarm"}
+             "surface": "Fig. 3(d): surface",
+             "curves": "grid walks and continuous curves", "convergence": "convergence", "swarm": "swarm"}
     for key, f in s["figures"].items():
         lines += [f"![{names.get(key, key)}]({f})", ""]
     if s["swarm"]:

@@ -120,6 +120,34 @@ def save_field_figure(scene, u, dest, paths=(), statuses=(), title=None, represe
     return _save(fig, dest)
 
 
+def save_curves_figure(scene, u, dest, walks, curves, taut=None, title=None,
+                       representation=None):
+    """Continuous paths over the field: each start's grid walk (dashed, through its cell
+    centres), its streamline (solid) and, given, the streamline pulled taut (dotted), one
+    colour per start; walls and goal as in Fig. 3.  ``curves`` and ``taut`` in (row, col)
+    cell units."""
+    plt = _plt()
+    values, _ = readable(u, scene, representation)
+    fig, ax = plt.subplots(figsize=(7, 7 * scene.shape[0] / max(scene.shape[1], 1) + 0.6))
+    if np.isfinite(values).any():
+        im = ax.imshow(values, cmap="viridis", interpolation="nearest", alpha=0.85)
+        fig.colorbar(im, ax=ax, shrink=0.8, label="log10(1 - u)")
+    _decorate(ax, scene)
+    kinds = [("grid walk", walks, "--", 0.9), ("streamline", curves, "-", 1.4)]
+    if taut is not None:
+        kinds.append(("taut", taut, ":", 1.6))
+    for label, lines, style, width in kinds:
+        for k, p in enumerate(lines):
+            p = np.asarray(p, dtype=np.float64)
+            ax.plot(p[:, 1], p[:, 0], style, color=PATH_COLOURS[k % len(PATH_COLOURS)],
+                    linewidth=width, label=label if k == 0 else None)
+    for p in walks:
+        ax.plot(p[0][1], p[0][0], "o", color="yellow", markersize=5, markeredgecolor="k")
+    ax.legend(loc="lower right", fontsize=7)
+    ax.set_title(title or f"{scene.name}: grid walks and continuous curves")
+    return _save(fig, dest)
+
+
 def save_surface(scene, u, dest, paths=(), title=None, representation=None):
     """Fig. 3(d): the field as a 3-D surface with the paths on it: the temperature with the
     walls raised, or ``log10(1 - u)`` (complement, log field) with the walls lowered."""

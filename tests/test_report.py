@@ -4,7 +4,7 @@ import csv
 import json
 
 import pytest
-from conftest import SCENES
+from conftest import MAPS, SCENES
 from PIL import Image
 
 from lbbc_taichi import bench
@@ -39,6 +39,10 @@ def test_demo_quick_writes_the_report_and_every_figure_it_links(tmp_path, capsys
     fig3b = json.loads((tmp_path / "fig3b-summary.json").read_text())
     assert fig3b["controllers"]["descent"]["reached"] < 3 == fig3b["controllers"]["lbbc"]["reached"]
     assert "| 128 | 4egsor | 1.88 | " in text and "| 128 | 4egsor | auto (" in text
+    # a real map's continuous paths: every taut curve no longer than its streamline
+    real = json.loads((tmp_path / "warehouse-summary.json").read_text())
+    assert "![continuous paths](warehouse-curves.png)" in text and len(real["curves"]) == 6
+    assert all(c["taut_length"] <= c["smooth_length"] + 1e-9 for c in real["curves"])
     _no_temporaries(tmp_path)
 
 
@@ -55,6 +59,23 @@ def test_run_writes_summary_and_figures(tmp_path, capsys):
         _png(out / f"{name}.png")
         assert (out / f"{name}.svg").read_text().lstrip().startswith("<?xml")
     _no_temporaries(out)
+
+
+def test_run_smooth_draws_the_curves_and_tables_them(tmp_path, capsys):
+    out = tmp_path / "r"
+    assert main(["run", str(MAPS["warehouse"][0]), "--goal", "31", "80", "--random-starts", "4",
+                 "--swarm", "0", "--smooth", "--shorten", "--out", str(out), "--json",
+                 "--quiet"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    _png(out / "curves.png")
+    assert len(s["curves"]) == 4 and "| start | LBBC walk length | curve |" in (
+        out / "summary.md").read_text()
+    for c in s["curves"]:
+        assert c["smooth_status"] == "reached" and c["walk_status"] == "reached"
+        assert c["taut_length"] <= c["smooth_length"] + 1e-9
+        assert c["walk_clearance"] >= 0.5 - 1e-9           # a walk through cell centres
+    assert main(["run", str(SCENES / "fig3a.toml"), "--shorten", "--out", str(tmp_path / "x")]) == 2
+    assert not (tmp_path / "x").exists()
 
 
 def test_scan_finds_the_best_omega_and_plots_it(tmp_path, capsys):

@@ -162,6 +162,21 @@ def test_in_an_open_room_taut_curves_are_straight_lines():
         assert cv.length(c) <= 1.01 * straight + 1e-9
 
 
+def test_valid_smooth_counts_every_cells_curve(capsys):
+    """The share of cells whose streamline reaches the goal, against curves planned one by
+    one from every cell."""
+    scene = lt.load_scene(SCENES / "fig3b.toml", size=32)
+    field = solve(scene, "sor", representation="temperature")
+    free = np.argwhere(scene.kind == 0)
+    one_by_one = lt.plan(scene, field, starts=free, smooth=True).curve_status
+    expected = 100.0 * one_by_one.count("reached") / len(free)
+    assert lt.percent_valid(scene, field, smooth=True) == pytest.approx(expected)
+    assert main(["valid", str(SCENES / "fig3b.toml"), "--size", "32", "--method", "sor",
+                 "--representation", "temperature", "--smooth", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["mean_smooth_percent_valid"] == pytest.approx(expected)
+
+
 def test_shorten_needs_smooth():
     s = load_scene(SCENES / "fig3b.toml", size=32)
     with pytest.raises(LbbcError, match="expected smooth=True"):

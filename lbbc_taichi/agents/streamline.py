@@ -314,9 +314,11 @@ def _trace(val: nd2, grad: nd3, cost: nd2, kind: nd2, walls: nd2, moves: nd2, st
             out[i, 2] = falls
 
 
-def trace(scene, key, value, outside, logscale, starts, max_points, memory=1 << 30):
+def trace(scene, key, value, outside, logscale, starts, max_points, memory=1 << 30,
+          record=True):
     """Streamlines from ``starts`` (cells): ``(curves, status, fallbacks)`` -- a list of
-    ``(k, 2)`` float64 arrays, a status name and a fall-back count per robot.
+    ``(k, 2)`` float64 arrays, a status name and a fall-back count per robot (without
+    ``record``, only the first, counting, launch: ``curves`` is ``None``).
 
     ``key`` is the field's descent key (lower toward the goal, walls high) for the grid
     walk's steps; ``value`` what rises toward the goal (``log w``, ``w`` or ``-u``) on every
@@ -348,6 +350,9 @@ def trace(scene, key, value, outside, logscale, starts, max_points, memory=1 << 
     dummy = ti.ndarray(ti.f64, shape=(1, 2))
     _trace(val, grad, cost, kind, walls, moves, st, offset, dummy, out, max_points, outside,
            radius, logscale, False)
+    if not record:
+        res = out.to_numpy()
+        return None, [CURVE_STATUS[s] for s in res[:, 1]], res[:, 2].astype(np.int64)
     counts = out.to_numpy()[:, 0].astype(np.int64)
     if 16 * int(counts.sum()) > memory:
         raise LbbcError(f"smooth: {len(starts)} curves of {int(counts.sum()):,} points take "

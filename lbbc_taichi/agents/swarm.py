@@ -343,9 +343,11 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
                       curves=curves, curve_status=status, fallbacks=falls, _scene=scene)
 
 
-def _streamlines(scene, u, representation, starts, reachable, max_points, memory):
+def _streamlines(scene, u, representation, starts, reachable, max_points, memory,
+                 record=True):
     """The curves of :func:`plan`'s ``smooth=True`` (unreachable starts: one point,
-    ``unreachable``)."""
+    ``unreachable``); without ``record`` only their statuses and fall-backs (``curves``
+    ``None``)."""
     from .streamline import trace
 
     values, rep = field_values(u, representation)
@@ -358,12 +360,31 @@ def _streamlines(scene, u, representation, starts, reachable, max_points, memory
     key = descent_key(values, rep)
     idx = np.flatnonzero(reachable)
     curves, status, falls = trace(scene, key, value, outside, rep == "log", starts[idx],
-                                  max_points, memory)
+                                  max_points, memory, record)
+    if not record:
+        out_s = np.full(len(starts), "unreachable", dtype=object)
+        out_s[idx] = status
+        out_f = np.zeros(len(starts), dtype=np.int64)
+        out_f[idx] = falls
+        return None, out_s.tolist(), out_f
     out_c = [np.asarray([s], dtype=np.float64) for s in starts]
     out_s, out_f = ["unreachable"] * len(starts), np.zeros(len(starts), dtype=np.int64)
     for k, i in enumerate(idx):
         out_c[i], out_s[i], out_f[i] = curves[k], status[k], falls[k]
     return out_c, out_s, out_f
+
+
+def curve_statuses(scene, u, starts, representation=None):
+    """The status of the streamline (:func:`plan`'s ``smooth=True``) from each of
+    ``starts``, without keeping its points: a list of names (``reached``, ``stuck``,
+    ``timeout``), and the fall-back counts."""
+    scene.require_goal()
+    starts = np.asarray(starts, dtype=np.int64).reshape(-1, 2)
+    h, w = scene.shape
+    _, status, falls = _streamlines(scene, u, representation, starts,
+                                    np.ones(len(starts), dtype=bool), 16 * (8 * (h + w) + 1),
+                                    0, record=False)
+    return status, falls
 
 
 def finite_cost(key, npdt):

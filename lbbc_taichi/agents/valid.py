@@ -56,8 +56,10 @@ def descent_ends(scene, field, representation=None):
     return a.to_numpy().reshape(scene.shape)
 
 
-def percent_valid(scene, field, representation=None, regions=None):
-    """Percent of the free cells connected to the goal whose descent walk reaches it.
+def percent_valid(scene, field, representation=None, regions=None, smooth=False):
+    """Percent of the free cells connected to the goal whose descent walk reaches it (with
+    ``smooth``, whose streamline does, :func:`.swarm.curve_statuses`: one curve from every
+    such cell, in one launch that keeps no points).
 
     Parameters
     ----------
@@ -83,6 +85,11 @@ def percent_valid(scene, field, representation=None, regions=None):
     connected = goal_connected(scene, regions)
     if not connected.any():
         return float("nan")
+    if smooth:
+        from .swarm import curve_statuses
+
+        status, _ = curve_statuses(scene, field, np.argwhere(connected), representation)
+        return float(100.0 * status.count("reached") / len(status))
     ends = descent_ends(scene, field, representation).ravel()
     reached = scene.kind.ravel()[ends] == GOAL
     return float(100.0 * np.count_nonzero(reached & connected.ravel()) / np.count_nonzero(connected))
