@@ -1,12 +1,14 @@
 """Grid walks against streamlines and their taut (shortened) curves on the shared maps'
-queries: length against the octile optimum, exact clearance, turning, wall contacts, and
-seconds per 1,000 curves.
+queries: length against the octile optimum and a string-pulled any-angle reference, exact
+clearance (and an A* path's), turning, wall contacts, and seconds per 1,000 curves.
 
     python bench/paths.py [--queries 200] [--repeats 3] [--out bench/results]
 
 Per map: the first ``--queries`` queries of its ``.scen``, the default (log, direct) field
 of each distinct goal (``solve_many``), LBBC's grid walk and the streamline
-(``plan(..., smooth=True)``) from each start.  Lengths over the ``.scen``'s optimal
+(``plan(..., smooth=True)``) from each start, and the taut curve (``shorten=True``); an
+optimal A* path of each query and its string-pulled reference (:func:`string_pulled`).
+Lengths over the ``.scen``'s optimal
 (8-connected octile) length; clearance and turning of both paths measured alike (the grid
 walk as the polyline through its cell centres); contacts by the exact segment-against-
 square test; seconds: 1,000 random starts on the first query's goal, the walks and the
@@ -23,6 +25,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "bench"))
 
 import lbbc_taichi as lt  # noqa: E402
 from lbbc_taichi.agents import curves as cv  # noqa: E402
@@ -30,10 +33,61 @@ from lbbc_taichi.files import write_text  # noqa: E402
 from lbbc_taichi.scenarios import by_goal  # noqa: E402
 
 DATA = ROOT / "tests" / "data" / "movingai"
+#: The reference's string pulling: points every REF_SPACING cells along the pulled path
+#: between rounds, at most REF_ROUNDS rounds.
+REF_SPACING, REF_ROUNDS = 0.5, 6
 MAPS = [("maze-128-128-10", "maze-128-128-10-even-2.scen"),
         ("warehouse-10-20-10-2-1", "warehouse-10-20-10-2-1-even-3.scen"),
         ("rmtst01", "rmtst01.map.scen"), ("random512-20-0", "random512-20-0.map.scen"),
         ("maze512-1-1", "maze512-1-1.map.scen")]
+
+
+def astar_paths(scene, goal, starts):
+    """Optimal 8-connected (no corner cutting) paths from each start to ``goal``: one
+    Dijkstra tree from the goal (scipy), walked back from each start; cell centres."""
+    from scipy.sparse.csgraph import dijkstra
+
+    from realmaps import dijkstra_graph
+
+    graph, index = dijkstra_graph(scene)
+    _, pred = dijkstra(graph, indices=index[goal], return_predecessors=True)
+    cells = np.argwhere(index >= 0)
+    out = []
+    for s in starts:
+        k, path = index[tuple(s)], []
+        while k >= 0:
+            path.append(cells[k])
+            k = pred[k]
+        out.append(np.asarray(path, dtype=np.float64) if path and tuple(path[-1]) == tuple(goal)
+                   else None)
+    return out
+
+
+def string_pulled(scene, path, tree, centres):
+    """The any-angle reference: ``path`` pulled taut by line of sight, independent of the
+    planner's kernel -- from each kept point, advance while the next point is in sight
+    (the host's exact segment-against-square test, :func:`.curves.segment_clear`), then
+    again over points every ``REF_SPACING`` along the result, until it stops shortening."""
+    pts = path
+    for _ in range(REF_ROUNDS):
+        out, i = [pts[0]], 0
+        while i < len(pts) - 1:
+            j = i + 1
+            while j + 1 < len(pts) and cv.segment_clear(pts[i], pts[j + 1], tree, centres):
+                j += 1
+            out.append(pts[j])
+            i = j
+        new = np.asarray(out)
+        done = cv.length(new) >= cv.length(pts) - 1e-9
+        pts = new
+        if done:
+            break
+        dense = [pts[:1]]
+        for a, b in zip(pts[:-1], pts[1:]):
+            k = max(1, int(np.ceil(np.hypot(*(b - a)) / REF_SPACING)))
+            dense.append(a + (b - a) * (np.arange(1, k + 1) / k)[:, None])
+        pts = np.concatenate(dense)
+    return pts
 
 
 def main():
@@ -49,7 +103,12 @@ def main():
         queries = lt.load_scenarios(DATA / scen)[:a.queries]
         groups = by_goal(range(len(queries)), queries)
         fields = lt.solve_many(scene, [g for g, _ in groups])
-        stats = {k: [] for k in ("grid", "curve", "taut")}
+        stats = {k: [] for k in ("grid", "curve", "taut", "astar", "ref")}
+        over_ref = {"curve": [], "taut": []}
+        from scipy.spatial import cKDTree
+
+        centres = cv.wall_squares(scene)
+        tree = cKDTree(centres)
         contacts, falls, reached = 0, [], [0, 0]
         for (goal, members), field in zip(groups, fields):
             g = scene.with_goal(goal)
@@ -59,20 +118,31 @@ def main():
             plan = lt.plan(g, field, starts=starts, smooth=True)
             taut = lt.plan(g, field, starts=starts, smooth=True, shorten=True)
             falls += plan.fallbacks.tolist()
+            astar = astar_paths(g, goal, starts)
             for k, (_, q) in enumerate(members):
-                if opt[k] <= 0:
+                if opt[k] <= 0 or astar[k] is None:
                     continue
+                ref = string_pulled(g, astar[k], tree, centres)
+                for key, poly in (("astar", astar[k]), ("ref", ref)):
+                    turn, _ = cv.turning(poly)
+                    stats[key].append((cv.length(poly) / opt[k], cv.clearance(g, poly, tree, centres),
+                                       turn))
+                for key, res in (("curve", plan), ("taut", taut)):
+                    if res.curve_status[k] == "reached":
+                        over_ref[key].append(cv.length(res.curves[k]) / cv.length(ref))
                 grid = walk.paths[k].astype(np.float64)
                 curve = plan.curves[k]
                 reached[0] += walk.status[k] == "reached"
                 reached[1] += plan.curve_status[k] == "reached"
-                contacts += len(cv.wall_contacts(g, curve)) + len(cv.wall_contacts(g, taut.curves[k]))
+                contacts += (len(cv.wall_contacts(g, curve, tree, centres))
+                             + len(cv.wall_contacts(g, taut.curves[k], tree, centres)))
                 for key, poly, ok in (("grid", grid, walk.status[k] == "reached"),
                                       ("curve", curve, plan.curve_status[k] == "reached"),
                                       ("taut", taut.curves[k], taut.curve_status[k] == "reached")):
                     if ok:
                         turn, _ = cv.turning(poly)
-                        stats[key].append((cv.length(poly) / opt[k], cv.clearance(g, poly), turn))
+                        stats[key].append((cv.length(poly) / opt[k],
+                                           cv.clearance(g, poly, tree, centres), turn))
         g = scene.with_goal(groups[0][0])                # 1,000 random starts on one goal
         many = lt.random_free_cells(g, 1000, seed=0)
         walk_s, curve_s, taut_s = [], [], []
@@ -83,15 +153,18 @@ def main():
             t = time.perf_counter()
             lt.plan(g, fields[0], starts=many, smooth=True)
             curve_s.append(time.perf_counter() - t - walk_s[-1])
-            t = time.perf_counter()                      # (20 of them: numpy on the host)
-            lt.plan(g, fields[0], starts=many[:20], smooth=True, shorten=True)
-            taut_s.append(50 * (time.perf_counter() - t) - walk_s[-1] - curve_s[-1])
+            t = time.perf_counter()
+            lt.plan(g, fields[0], starts=many, smooth=True, shorten=True)
+            taut_s.append(time.perf_counter() - t - walk_s[-1] - curve_s[-1])
         row = {"map": name, "queries": len(queries), "goals": len(groups),
                "walk_reached": reached[0], "curve_reached": reached[1], "contacts": contacts,
                "fallbacks_median": float(np.median(falls)), "fallbacks_max": int(max(falls)),
                "walk_ms_per_1000": 1e3 * statistics.median(walk_s),
                "curve_ms_per_1000": 1e3 * statistics.median(curve_s),
                "taut_ms_per_1000": 1e3 * statistics.median(taut_s)}
+        for key, v in over_ref.items():
+            row |= {f"{key}_over_ref_median": float(np.median(v)),
+                    f"{key}_over_ref_p95": float(np.percentile(v, 95))}
         for key in stats:
             s = np.array(stats[key])
             row |= {f"{key}_ratio_median": float(np.median(s[:, 0])),
@@ -100,30 +173,41 @@ def main():
                     f"{key}_turning_median": float(np.median(s[:, 2]))}
         rows.append(row)
         print(row, flush=True)
-    lines = ["# Grid walks and streamlines on the shared maps", "",
+    lines = ["# Grid walks, streamlines and taut curves on the shared maps", "",
              f"`python bench/paths.py --queries {a.queries} --repeats {a.repeats}` (cpu, float64, "
-             "the default log field by direct; this 2-core VM). Length over the .scen's octile "
-             "optimum; clearance is the exact smallest distance to a wall square (cell units; a "
-             "grid walk measured as the polyline through its cell centres); turning is the sum "
-             "of |change of heading| in radians; contacts by the exact segment-against-square "
-             "test; milliseconds for 1,000 random starts on the first query's goal: the walk "
-             "(set-up and stepping), the curves beyond it, and the shortening beyond both (timed on "
-             "20 of the starts, times 50), medians of round-robin repeats.", "",
-             "| map | queries | reached walk / curve | length ratio walk (median, p95) | "
-             "curve (median, p95) | taut (median, p95) | clearance walk / curve / taut | "
-             "turning walk / curve / taut | contacts | fall-backs (median, max) | "
-             "ms per 1,000: walk / curve / taut |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "the default log field by direct; this 2-core VM). Per map, the .scen's first "
+             f"{a.queries} queries. *walk*: LBBC's grid walk; *curve*: the streamline "
+             "(`plan(smooth=True)`); *taut*: the curve pulled taut (`shorten=True`); *A\\**: an "
+             "optimal 8-connected path (scipy's Dijkstra tree from the goal, no corner cutting); "
+             "*ref*: that A* path string-pulled in this bench (advance while the next point is "
+             "in sight by the host's exact segment test, then again over points every "
+             f"{REF_SPACING} cells, up to {REF_ROUNDS} rounds) -- the any-angle reference, "
+             "independent of the planner's kernels.", "",
+             "Length over the .scen's octile optimum, and the curves' over the reference's "
+             "(median, p95):", "",
+             "| map | queries | reached walk / curve | walk | curve | taut | ref | curve / ref | "
+             "taut / ref |", "|---|---|---|---|---|---|---|---|---|"]
+    pair = (lambda r, k: f"{r[k + '_median']:.3f}, {r[k + '_p95']:.3f}")
+    for r in rows:
+        lines.append(f"| {r['map']} | {r['queries']} | {r['walk_reached']} / {r['curve_reached']} | "
+                     f"{pair(r, 'grid_ratio')} | {pair(r, 'curve_ratio')} | {pair(r, 'taut_ratio')} | "
+                     f"{pair(r, 'ref_ratio')} | {pair(r, 'curve_over_ref')} | "
+                     f"{pair(r, 'taut_over_ref')} |")
+    lines += ["", "Clearance (the exact smallest distance to a wall square, cells; paths through "
+              "cell centres measured as polylines) and turning (the sum of |change of heading|, "
+              "radians), medians; wall contacts of curves and taut curves by the exact "
+              "segment-against-square test; milliseconds for 1,000 random starts on the first "
+              "query's goal: the walk (set-up and stepping), the curves beyond it, and the "
+              "shortening beyond both, medians of round-robin repeats:", "",
+              "| map | clearance A* / walk / curve / taut | turning A* / walk / curve / taut | "
+              "contacts | fall-backs (median, max) | ms per 1,000: walk / curve / taut |",
+              "|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(
-            f"| {r['map']} | {r['queries']} | {r['walk_reached']} / {r['curve_reached']} | "
-            f"{r['grid_ratio_median']:.3f}, {r['grid_ratio_p95']:.3f} | "
-            f"{r['curve_ratio_median']:.3f}, {r['curve_ratio_p95']:.3f} | "
-            f"{r['taut_ratio_median']:.3f}, {r['taut_ratio_p95']:.3f} | "
-            f"{r['grid_clearance_median']:.2f} / {r['curve_clearance_median']:.2f} / "
-            f"{r['taut_clearance_median']:.2f} | "
-            f"{r['grid_turning_median']:.2f} / {r['curve_turning_median']:.2f} / "
-            f"{r['taut_turning_median']:.2f} | {r['contacts']} | "
+            f"| {r['map']} | {r['astar_clearance_median']:.2f} / {r['grid_clearance_median']:.2f} / "
+            f"{r['curve_clearance_median']:.2f} / {r['taut_clearance_median']:.2f} | "
+            f"{r['astar_turning_median']:.2f} / {r['grid_turning_median']:.2f} / "
+            f"{r['curve_turning_median']:.2f} / {r['taut_turning_median']:.2f} | {r['contacts']} | "
             f"{r['fallbacks_median']:.0f}, {r['fallbacks_max']} | "
             f"{r['walk_ms_per_1000']:.0f} / {r['curve_ms_per_1000']:.0f} / "
             f"{r['taut_ms_per_1000']:.0f} |")
