@@ -67,8 +67,9 @@ def string_pulled(scene, path, tree, centres):
     """The any-angle reference: ``path`` pulled taut by line of sight, independent of the
     planner's kernel -- from each kept point, advance while the next point is in sight
     (the host's exact segment-against-square test, :func:`.curves.segment_clear`), then
-    again over points every ``REF_SPACING`` along the result, until it stops shortening."""
-    pts = path
+    again over points every ``REF_SPACING`` along the result, until a round (after the
+    first densification) stops shortening it."""
+    pts, best = path, None
     for _ in range(REF_ROUNDS):
         out, i = [pts[0]], 0
         while i < len(pts) - 1:
@@ -78,15 +79,15 @@ def string_pulled(scene, path, tree, centres):
             out.append(pts[j])
             i = j
         new = np.asarray(out)
-        done = cv.length(new) >= cv.length(pts) - 1e-9
-        pts = new
-        if done:
+        if best is not None and cv.length(new) >= cv.length(best) - 1e-9:
             break
-        dense = [pts[:1]]
-        for a, b in zip(pts[:-1], pts[1:]):
+        best = new
+        dense = [best[:1]]                            # the next round's points
+        for a, b in zip(best[:-1], best[1:]):
             k = max(1, int(np.ceil(np.hypot(*(b - a)) / REF_SPACING)))
             dense.append(a + (b - a) * (np.arange(1, k + 1) / k)[:, None])
         pts = np.concatenate(dense)
+    pts = best
     return pts
 
 
