@@ -50,6 +50,7 @@ from .checks import SEED_LIMIT, is_integer, positive
 from .errors import LbbcError
 from .files import atomic_path, json_text, write_text
 from .representation import DEFAULT, check_representation
+from .scene.model import map_digest
 
 TOP_KEYS = {"maps", "cases", "batch", "seed"}
 MAP_KEYS = {"map", "scen", "limit", "queries", "sample", "buckets"}
@@ -179,14 +180,6 @@ def read_suite(path):
     cases = [(c, r, m, p) for c in lists["controllers"] for r in lists["representations"]
              for m in lists["methods"] for p in lists["paths"]]
     return maps, cases, batch, seed
-
-
-def map_digest(kind):
-    """A hex digest of a map's cells (shape, type and every cell)."""
-    h = hashlib.sha256()
-    h.update(json.dumps([list(kind.shape), str(kind.dtype)]).encode())
-    h.update(np.ascontiguousarray(kind).tobytes())
-    return h.hexdigest()
 
 
 def task_digest(map_hash, case, groups, seed):

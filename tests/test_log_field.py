@@ -2,47 +2,16 @@
 references far below float64's range; validity on every shared map; solve_many; defaults."""
 
 import json
-from collections import deque
 
 import numpy as np
 import pytest
-from conftest import LARGE_MAPS, MAPS, SCENES, direct_solve
+from conftest import LARGE_MAPS, MAPS, SCENES, direct_solve, tree_log_field
 
 import lbbc_taichi as lt
 from lbbc_taichi import LbbcError, load_scenarios, load_scene, solve
 from lbbc_taichi.agents import label_regions, percent_valid, plan
 from lbbc_taichi.cli import main
 from lbbc_taichi.solvers import solve_many
-
-
-def tree_log_field(scene):
-    """Exact ``log w`` where the free cells form a tree (a perfect maze) and one goal cell:
-    leaf to root, a cell's ratio to its parent is ``1 / (4 - sum of its children's
-    ratios)`` (its equation ``4 w = w_parent + sum w_child``); root to leaf, ``log w`` adds
-    the logs of the ratios.  No solver, no iteration, nothing below float64's range."""
-    free = scene.kind == 0
-    h, w = scene.shape
-    goal = tuple(np.argwhere(scene.kind == 2)[0])
-    parent, order = {goal: None}, []
-    queue = deque([goal])
-    while queue:
-        r, c = queue.popleft()
-        for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)):
-            nb = (r + dr, c + dc)
-            if 0 <= nb[0] < h and 0 <= nb[1] < w and free[nb] and nb not in parent:
-                parent[nb] = (r, c)
-                order.append(nb)
-                queue.append(nb)
-    children_sum = {cell: 0.0 for cell in parent}
-    ratio = {}
-    for cell in reversed(order):
-        ratio[cell] = 1.0 / (4.0 - children_sum[cell])
-        children_sum[parent[cell]] += ratio[cell]
-    logw = np.full(scene.shape, -np.inf)
-    logw[goal] = 0.0
-    for cell in order:
-        logw[cell] = np.log(ratio[cell]) + logw[parent[cell]]
-    return logw
 
 
 @pytest.fixture(scope="module")

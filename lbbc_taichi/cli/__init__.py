@@ -11,8 +11,8 @@ import warnings
 
 from .. import __version__
 from ..errors import LbbcError, LbbcWarning
-from . import (backends_cmd, bench_cmd, demo_cmd, plan_cmd, run_cmd, scan_cmd, scenarios_cmd,
-               scene_cmd, solve_cmd, suite_cmd, team_cmd, valid_cmd)
+from . import (backends_cmd, bench_cmd, demo_cmd, plan_cmd, prepare_cmd, run_cmd, scan_cmd,
+               scenarios_cmd, scene_cmd, solve_cmd, suite_cmd, team_cmd, valid_cmd)
 
 COMMANDS = {
     "demo": demo_cmd,
@@ -20,6 +20,7 @@ COMMANDS = {
     "backends": backends_cmd,
     "scene": scene_cmd,
     "solve": solve_cmd,
+    "prepare": prepare_cmd,
     "plan": plan_cmd,
     "scenarios": scenarios_cmd,
     "valid": valid_cmd,

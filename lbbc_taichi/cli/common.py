@@ -83,6 +83,22 @@ def add_scene_args(p):
                            "curves keep its centre that far from every wall")
     body.add_argument("--radius-cells", type=real, metavar="R",
                       help="the same in cells, on any map")
+    add_planner_arg(p)
+
+
+def add_planner_arg(p):
+    p.add_argument("--planner", metavar="FILE",
+                   help="a planner of this map (lbbc prepare): its set-up instead of a new one")
+
+
+def use_planner(args, scene):
+    """With ``--planner FILE``: check the file against ``scene``'s map and let its first
+    solve take the saved set-up (:func:`..planner.preload`)."""
+    if getattr(args, "planner", None):
+        from ..planner import preload
+
+        preload(args.planner, scene)
+    return scene
 
 
 def add_starts_args(p):
@@ -195,7 +211,7 @@ def load(args):
         scene = scene.with_radius(args.radius / float(scene.meta["resolution"]))
     elif getattr(args, "radius_cells", None) is not None:
         scene = scene.with_radius(args.radius_cells)
-    return scene
+    return use_planner(args, scene)
 
 
 def load_for_solving(args):

@@ -1,8 +1,8 @@
 """``lbbc scenarios MAP SCEN``: plan a Moving AI scenario file, one field per goal."""
 
-from .common import (add_backend_args, add_json_arg, add_method_arg, add_query_args,
-                     add_quiet_arg, add_representation_arg, check_shorten, emit, representation,
-                     seed)
+from .common import (add_backend_args, add_json_arg, add_method_arg, add_planner_arg,
+                     add_query_args, add_quiet_arg, add_representation_arg, check_shorten, emit,
+                     representation, seed, use_planner)
 
 HELP = "plan every query of a Moving AI .scen file"
 
@@ -19,6 +19,7 @@ def add_args(p):
                    help="also each query's continuous curve: smooth_length, smooth_ratio, ...")
     p.add_argument("--shorten", action="store_true", help="with --smooth: curves pulled taut")
     p.add_argument("--seed", type=seed, default=0, help="the agents' and --sample's seed (0)")
+    add_planner_arg(p)
     add_quiet_arg(p)
     add_representation_arg(p)
     add_backend_args(p)
@@ -32,7 +33,7 @@ def run(args):
     from ..scene import load_scene
 
     check_shorten(args)
-    scene = load_scene(args.map)
+    scene = use_planner(args, load_scene(args.map))
     backend.init(args.arch, args.precision)
     with Progress(f"{scene.name} goals", quiet=args.quiet or args.json) as bar:
         queries, s = run_scenarios(scene, args.scen, limit=args.limit, sample=args.sample,

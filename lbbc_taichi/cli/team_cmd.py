@@ -3,7 +3,8 @@
 
 from pathlib import Path
 
-from .common import add_backend_args, add_json_arg, add_quiet_arg, at_least, emit, seed
+from .common import (add_backend_args, add_json_arg, add_planner_arg, add_quiet_arg, at_least, emit,
+                     seed, use_planner)
 
 HELP = "plan the first N queries of a .scen file (or a CSV of robots) as one team that never collides"
 
@@ -29,6 +30,7 @@ def add_args(p):
                    help="synchronous steps at most (default 8 (H + W))")
     p.add_argument("--seed", type=seed, default=0, help="the priorities' tie-breaking seed (0)")
     p.add_argument("--gif", metavar="OUT", help="write an animation of the team to OUT (.gif)")
+    add_planner_arg(p)
     add_backend_args(p)
     add_quiet_arg(p)
     add_json_arg(p)
@@ -45,7 +47,7 @@ def run(args):
         raise LbbcError(f"--gif: expected a file name ending in .gif, got {args.gif!r}")
     if (args.scen is None) == (args.robots is None):
         raise LbbcError("scen, --robots: expected a .scen file or --robots FILE, one of them")
-    scene = load_scene(args.map)
+    scene = use_planner(args, load_scene(args.map))
     if args.robots is not None:
         cells = read_cells(args.robots, ("start_row", "start_col", "goal_row", "goal_col"))
         queries = [Scenario(0, scene.name, (int(a), int(b)), (int(c), int(d)), float("nan"))

@@ -76,6 +76,17 @@ def body_margin(walls, radius):
     return out | walls
 
 
+def map_digest(kind):
+    """A hex digest of a map's cells (shape, type and every cell)."""
+    import hashlib
+    import json
+
+    h = hashlib.sha256()
+    h.update(json.dumps([list(kind.shape), str(kind.dtype)]).encode())
+    h.update(np.ascontiguousarray(kind).tobytes())
+    return h.hexdigest()
+
+
 def check_fits(rows, cols, source=None):
     """Refuse a grid of ``rows x cols`` that would not fit in this machine's memory."""
     if rows < 1 or cols < 1:
@@ -236,6 +247,48 @@ class Scene:
                 raise LbbcError(f"{name}: goal: {body.describe(cell)} {body.why_blocked(cell)}; "
                                 "expected a free cell")
         return body
+
+    def with_edits(self, block=(), free=()):
+        """A new scene with the cells ``block`` made walls (temperature 1) and the cells
+        ``free`` made free; on a body's scene (:meth:`with_radius`) the edit applies to
+        the walls it was made from and the body's margin follows.  An empty edit, a cell
+        outside the grid, or an edit of a goal cell is a one-line error."""
+        name = self.name or "scene"
+        cells = {}
+        for key, group, kind in (("block", block, WALL), ("free", free, FREE)):
+            try:
+                group = [tuple(c) for c in np.asarray(group, dtype=object).reshape(-1, 2)] \
+                    if len(group) else []
+            except (TypeError, ValueError):
+                raise LbbcError(f"{name}: {key}: expected [row, col] cells, got "
+                                f"{str(group)[:60]}") from None
+            for i, c in enumerate(group):
+                cell = self._cell(c, f"{key}[{i}]")
+                if self.kind[cell] == GOAL:
+                    raise LbbcError(f"{name}: {key}[{i}]: {self.describe(cell)} is the goal; "
+                                    "expected a cell that is not")
+                if cells.get(cell, kind) != kind:
+                    raise LbbcError(f"{name}: {key}[{i}]: {self.describe(cell)} is both blocked "
+                                    "and freed; expected each cell once")
+                cells[cell] = kind
+        if not cells:
+            raise LbbcError(f"{name}: edit: no cells; expected block=[...] or free=[...] cells")
+        radius = self.meta.get("radius")
+        base = self
+        if radius is not None:                       # back to the walls the body came from
+            walls = self.meta["walls"]
+            kind = np.where((self.kind == WALL) & ~walls, FREE, self.kind)
+            values = np.where((self.kind == WALL) & ~walls, 0.0, self.values)
+            meta = {k: v for k, v in self.meta.items() if k not in ("radius", "walls")}
+            base = replace(self, kind=kind, values=values, meta=meta, starts=())
+        kind, values = base.kind.copy(), base.values.copy()
+        for cell, k in cells.items():
+            kind[cell] = k
+            values[cell] = 1.0 if k == WALL else 0.0
+        edited = replace(base, kind=kind, values=values, starts=())
+        if radius is not None:
+            edited = edited.with_radius(radius)
+        return replace(edited, starts=tuple(s for s in self.starts if edited.kind[s] != WALL))
 
     def with_starts(self, cells):
         """A new scene with these start points (free or goal cells)."""

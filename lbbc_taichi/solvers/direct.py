@@ -62,40 +62,69 @@ class Factor:
     which cut a serial solve short from 48^2 cells on.
     """
 
-    def __init__(self, free):
-        import qdldl
-        import scipy.sparse as sp
+    #: The factor's arrays on the device, in order: ``L`` by rows (indptr, indices, minus
+    #: the entries), ``L`` by columns (the same), and ``1 / D``.
+    ARRAYS = ("row_indptr", "row_indices", "row_coef", "col_indptr", "col_indices",
+              "col_coef", "inverse_pivots")
 
+    def __init__(self, free, saved=None):
+        """Factor the 5-point matrix of ``free``, or take the arrays of a saved factor of it
+        (``saved``: :meth:`export`'s dict, checked against ``free``)."""
         self.shape = free.shape
         self.index = np.full(free.shape, -1, dtype=np.int64)
         self.n = int(np.count_nonzero(free))
         self.index[free] = np.arange(self.n)
+        if saved is None:
+            saved = self._factorize(free)
+        self.order = np.asarray(saved["order"], dtype=np.int64)
+        if self.order.shape != (self.n,) or saved["inverse_pivots"].shape != (self.n,):
+            raise ValueError(f"the saved factor is of {saved['inverse_pivots'].shape[0]} cells, "
+                             f"the map has {self.n} free cells")
+        fdt, npdt = backend.float_types()
+        self.f64 = npdt == np.float64
+        self.arrays = [backend.to_device(np.ascontiguousarray(
+            saved[k], dtype=npdt if k.endswith(("coef", "pivots")) else np.int32),
+            fdt if k.endswith(("coef", "pivots")) else ti.i32) for k in self.ARRAYS]
+        self.nnz = int(saved["col_indices"].size)
+        self.nbytes = int(sum(a.shape[0] for a in self.arrays) * (8 if self.f64 else 4)
+                          + 8 * self.index.size)
+        arch, _ = backend.require()
+        self.serial = arch == "cpu"
+        if not self.serial:
+            import scipy.sparse as sp
+
+            lower = sp.csc_matrix((-np.asarray(saved["col_coef"], dtype=np.float64),
+                                   saved["col_indices"], saved["col_indptr"]),
+                                  shape=(self.n, self.n))
+            forward, backward = levels(lower)
+            self.schedule = [
+                (backend.to_device(rows.astype(np.int32), ti.i32), launches(bounds, work[rows]))
+                for (rows, bounds), work in ((forward, np.diff(saved["row_indptr"])),
+                                             (backward, np.diff(saved["col_indptr"])))]
+            self.depth = len(forward[1]) - 1
+
+    def _factorize(self, free):
+        import qdldl
+        import scipy.sparse as sp
+
         rows, cols = _couplings(free, self.index)
         a = sp.csc_matrix((np.concatenate([np.full(self.n, 4.0), -np.ones(rows.size)]),
                            (np.concatenate([np.arange(self.n), rows]),
                             np.concatenate([np.arange(self.n), cols]))), shape=(self.n, self.n))
-        lower, diag, self.order = qdldl.Solver(a).factors()     # lower: CSC, strictly lower
+        lower, diag, order = qdldl.Solver(a).factors()     # lower: CSC, strictly lower
         if lower.data.max(initial=0.0) > 0.0 or diag.min(initial=1.0) <= 0.0:
             raise RuntimeError("direct: the factor of an M-matrix has a positive entry off its "
                                "diagonal or a pivot <= 0; the exact solves need neither")
         by_rows = lower.tocsr()                   # the forward solve reads L by rows, the
-        fdt, npdt = backend.float_types()         # backward one by columns (rows of L^T)
-        self.f64 = npdt == np.float64
-        self.arrays = [backend.to_device(np.ascontiguousarray(x, dtype=dt), t) for x, dt, t in (
-            (by_rows.indptr, np.int32, ti.i32), (by_rows.indices, np.int32, ti.i32),
-            (-by_rows.data, npdt, fdt), (lower.indptr, np.int32, ti.i32),
-            (lower.indices, np.int32, ti.i32), (-lower.data, npdt, fdt),
-            (1.0 / diag, npdt, fdt))]
-        self.nnz = int(lower.nnz)
-        arch, _ = backend.require()
-        self.serial = arch == "cpu"
-        if not self.serial:
-            forward, backward = levels(lower)
-            self.schedule = [
-                (backend.to_device(rows.astype(np.int32), ti.i32), launches(bounds, work[rows]))
-                for (rows, bounds), work in ((forward, np.diff(by_rows.indptr)),
-                                             (backward, np.diff(lower.indptr)))]
-            self.depth = len(forward[1]) - 1
+        return {"row_indptr": by_rows.indptr, "row_indices": by_rows.indices,   # backward one
+                "row_coef": -by_rows.data, "col_indptr": lower.indptr,          # by columns
+                "col_indices": lower.indices, "col_coef": -lower.data,
+                "inverse_pivots": 1.0 / diag, "order": order}
+
+    def export(self):
+        """The factor's arrays (:attr:`ARRAYS` and ``order``), as host numpy arrays: what
+        :class:`Factor` takes back as ``saved``."""
+        return {k: a.to_numpy() for k, a in zip(self.ARRAYS, self.arrays)} | {"order": self.order}
 
     def solve(self, rhs):
         """``A^-1 b`` for each row ``b`` of ``rhs`` (B x n, non-negative), as ``log`` values
@@ -263,20 +292,50 @@ def green_applies(scene):
             and bool(np.all(scene.values[walls] == 1.0)))
 
 
-#: Factorizations kept per process, by map: tasks of one map on one worker share one.
-FACTORS_KEPT = 4
+#: Bytes of factorizations kept per process (on the device), by map content: the newest
+#: is always kept, older ones go first once the total passes this.  Tasks of one map on one
+#: worker, and every solve of a map in one process, share one factorization.
+FACTOR_CACHE_BYTES = 4 << 30
 _factors = collections.OrderedDict()
 
 
+def _key(base):
+    return (base.shape, hashlib.sha1(np.packbits(base).tobytes()).hexdigest(), backend.generation())
+
+
+#: Saved factors' arrays offered for maps not yet factored in this process (a planner file
+#: named on the command line, :func:`offer`), by map content.
+_offered = {}
+
+
+def offer(base, saved):
+    """Have the next :func:`map_factor` of the open cells ``base`` take the arrays ``saved``
+    (:meth:`Factor.export`'s) instead of factoring."""
+    _offered[_key(base)[:2]] = saved
+
+
 def map_factor(base):
-    """The :class:`Factor` of the open cells ``base`` (a mask), from the per-process cache."""
-    key = (base.shape, hashlib.sha1(np.packbits(base).tobytes()).hexdigest(), backend.generation())
+    """The :class:`Factor` of the open cells ``base`` (a mask), from the per-process cache
+    (or from a saved factor :func:`offer` put there)."""
+    key = _key(base)
     if key not in _factors:
-        _factors[key] = Factor(base)
-        while len(_factors) > FACTORS_KEPT:
-            _factors.popitem(last=False)
+        keep(base, Factor(base, saved=_offered.pop(key[:2], None)))
     _factors.move_to_end(key)
     return _factors[key]
+
+
+def keep(base, factor):
+    """Put ``factor`` (of the open cells ``base``) in the per-process cache, the oldest out
+    while the cache holds more than ``FACTOR_CACHE_BYTES`` (the newest always stays)."""
+    _factors[_key(base)] = factor
+    _factors.move_to_end(_key(base))
+    while len(_factors) > 1 and sum(f.nbytes for f in _factors.values()) > FACTOR_CACHE_BYTES:
+        _factors.popitem(last=False)
+
+
+def cached_factors():
+    """``(cells, bytes)`` of each cached factorization, oldest first."""
+    return [(f.n, f.nbytes) for f in _factors.values()]
 
 
 def green_fields(scenes, memory):
@@ -331,10 +390,11 @@ def convert(logw, scene, representation):
 
 
 def solve_family(scenes, opts):
-    """The direct method's results for ``scenes`` (one map): one factorization for all of
-    them when each is a one-goal scene with cold walls, else one per scene."""
+    """The direct method's results for ``scenes`` (one map): the map's factorization (from
+    the per-process cache, :func:`map_factor`) when each is a one-goal scene with cold
+    walls, else one factorization per scene."""
     t0 = time.perf_counter()
-    if len(scenes) > 1 and all(green_applies(s) for s in scenes):
+    if all(green_applies(s) for s in scenes):
         fields, compile_seconds = green_fields(scenes, opts.memory)
     else:
         done = [scene_field(s) for s in scenes]

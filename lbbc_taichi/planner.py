@@ -1,0 +1,241 @@
+"""A map's planner, set up once: its factorization, its goals' fields, its edits, on disk.
+
+``Planner(scene)`` does what every goal on the map shares -- for the direct method the
+sparse factorization of the map's 5-point matrix (:class:`.solvers.direct.Factor`) -- and
+then answers goals from it, in the style of PyAMG's ``ml = solver(A); ml.solve(b)``:
+
+    >>> import lbbc_taichi as lt
+    >>> scene = lt.SceneBuilder(32).outer_wall().build()
+    >>> planner = lt.Planner(scene)
+    >>> field = planner.field((5, 5))                  # == lt.solve(scene.with_goal((5, 5)))
+    >>> planner.plan([(20, 20)], (5, 5)).status
+    ['reached']
+
+Its factorization lives in the per-process cache of factorizations (keyed by the map's
+content and bounded in bytes, ``direct.FACTOR_CACHE_BYTES``), which :func:`.solve`,
+:func:`.solve_many`, the scenarios and the suite share, so that a planner, and every solve of
+the same map, factor it once.  The planner holds its own reference: the cache may drop it,
+the planner keeps it.  Fields it has made are kept too, newest first, up to
+``FIELD_CACHE_BYTES``.
+
+``save(path)`` writes one ``.npz`` (no pickle): the map's cells and content digest, the
+package version, the solve options and the factor's arrays; ``Planner.load(path, scene)``
+checks the digest against ``scene`` and the version against this package's, and takes the
+factor back without factoring.  ``update(block=..., free=...)`` edits the map and sets it
+up again: its fields are those of a cold set-up of the edited map, exactly.
+
+Methods other than ``direct`` have no set-up to share; a planner of one of them solves each
+goal when asked (and keeps the fields all the same).
+"""
+
+import collections
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .errors import LbbcError
+from .representation import DEFAULT
+from .scene import WALL, Scene
+from .scene.model import map_digest
+
+#: Bytes of fields a planner keeps (its most recent goals').
+FIELD_CACHE_BYTES = 256 << 20
+#: What a planner file says it is.
+FORMAT = "lbbc-planner"
+
+
+class Planner:
+    """A map set up once for many goals.
+
+    Parameters
+    ----------
+    scene : Scene
+        The map (its goal, if any, is ignored: goals come with each call).
+    method : str, optional
+        As for :func:`.solve` (default: the representation's, ``direct`` for the log field).
+    representation : str
+        The fields' representation (default the planning default, ``log``).
+    **options
+        As for :func:`.solve_many` (``tol``, ``max_iter``, ``omega``, ``memory``).
+    """
+
+    def __init__(self, scene, method=None, representation=DEFAULT, _factor=None, **options):
+        from . import backend
+        from .solvers import _options, get_method
+
+        if not isinstance(scene, Scene):
+            raise LbbcError(f"Planner: expected a Scene, got {type(scene).__name__}")
+        backend.require()
+        self.scene = scene
+        self.method = method
+        self.representation = representation
+        self.options = dict(options)
+        probe = scene.with_goal(tuple(np.argwhere(scene.kind != WALL)[0])) \
+            if (scene.kind != WALL).any() else None
+        if probe is None:
+            raise LbbcError(f"{scene.name or 'scene'}: the map has no open cell; expected one")
+        opts = _options(probe, method, self.options.get("omega"), self.options.get("tol"),
+                        self.options.get("max_iter"), None, None, representation,
+                        self.options.get("memory"))
+        self.resolved_method = opts.method.name
+        self._fields = collections.OrderedDict()
+        self.factor = None
+        if self.resolved_method == "direct":
+            from .solvers import direct
+
+            base = scene.kind != WALL
+            self.factor = _factor if _factor is not None else direct.map_factor(base)
+            direct.keep(base, self.factor)
+        get_method(self.resolved_method)
+
+    def __repr__(self):
+        h, w = self.scene.shape
+        what = (f"factor of {self.factor.n:,} cells, {self.factor.nnz:,} entries"
+                if self.factor is not None else "no set-up")
+        return f"Planner({self.scene.name or 'scene'}, {h}x{w}, {self.resolved_method}: {what})"
+
+    @property
+    def nbytes(self):
+        """Bytes the planner holds: its factorization and the fields it keeps."""
+        return ((self.factor.nbytes if self.factor is not None else 0)
+                + sum(r.u.nbytes for r in self._fields.values()))
+
+    # -- fields -------------------------------------------------------------------------
+
+    def fields(self, goals):
+        """One :class:`.SolveResult` per goal (distinct free cells), each equal to
+        ``solve(scene.with_goal(goal), method, ...)``; the new ones solved in one batch."""
+        from .solvers import direct, solve_many
+
+        goals = [self.scene._cell(g, f"goals[{k}]") for k, g in enumerate(goals)]
+        todo = [g for g in dict.fromkeys(goals) if g not in self._fields]
+        if todo:
+            if self.factor is not None:
+                direct.keep(self.scene.kind != WALL, self.factor)
+            for g, r in zip(todo, solve_many(self.scene, todo, self.method,
+                                             representation=self.representation,
+                                             **self.options)):
+                self._fields[g] = r
+        for g in goals:
+            self._fields.move_to_end(g)
+        out = [self._fields[g] for g in goals]
+        while len(self._fields) > 1 and sum(r.u.nbytes for r in self._fields.values()) \
+                > FIELD_CACHE_BYTES:
+            self._fields.popitem(last=False)
+        return out
+
+    def field(self, goal):
+        """The :class:`.SolveResult` of ``goal`` (a free cell)."""
+        return self.fields([goal])[0]
+
+    # -- robots -------------------------------------------------------------------------
+
+    def plan(self, starts, goal, **options):
+        """:func:`.plan` from ``starts`` to ``goal`` on the planner's field of it."""
+        from .agents import plan
+
+        return plan(self.scene.with_goal(goal), self.field(goal), starts=starts, **options)
+
+    def team(self, starts, goals, **options):
+        """:func:`.plan_together` of robots from ``starts`` to their ``goals``, each goal's
+        field from the planner."""
+        from .agents import plan_together
+
+        goals = [tuple(int(v) for v in g) for g in goals]
+        distinct = list(dict.fromkeys(goals))
+        fields = dict(zip(distinct, self.fields(distinct)))
+        return plan_together(self.scene, starts, goals, fields=[fields[g] for g in goals],
+                             **options)
+
+    # -- edits --------------------------------------------------------------------------
+
+    def update(self, block=(), free=()):
+        """Make the cells ``block`` walls and the cells ``free`` free, and set the map up
+        again (:meth:`.Scene.with_edits`): every field after it is that of a cold set-up of
+        the edited map.  Returns the planner."""
+        edited = self.scene.with_edits(block=block, free=free)
+        fresh = Planner(edited, self.method, self.representation, **self.options)
+        self.__dict__.update(fresh.__dict__)
+        return self
+
+    # -- files --------------------------------------------------------------------------
+
+    def save(self, path):
+        """Write the planner to ``path`` (``.npz``, written whole or not at all)."""
+        from . import __version__
+        from .files import atomic_path
+
+        header = {"format": FORMAT, "version": __version__, "digest": map_key(self.scene),
+                  "name": self.scene.name, "method": self.method,
+                  "resolved_method": self.resolved_method,
+                  "representation": self.representation, "options": self.options}
+        arrays = {"walls": self.scene.kind == WALL, "header": np.array(json.dumps(header))}
+        if self.factor is not None:
+            arrays |= {f"factor_{k}": v for k, v in self.factor.export().items()}
+        path = Path(path)
+        with atomic_path(path) as tmp:
+            with open(tmp, "wb") as fh:
+                np.savez(fh, **arrays)
+        return path
+
+    @classmethod
+    def load(cls, path, scene):
+        """The planner saved at ``path`` for ``scene``'s map: refused in one line when the
+        file is not a planner, is of another package version, or of another map."""
+        from .solvers import direct
+
+        header, saved = read(path, scene)
+        factor = None
+        if saved is not None:
+            try:
+                factor = direct.Factor(scene.kind != WALL, saved=saved)
+            except (KeyError, ValueError) as e:
+                raise LbbcError(f"{path}: the factor does not fit the map ({e}); expected "
+                                "the file lbbc prepare wrote") from None
+        return cls(scene, header["method"], header["representation"], _factor=factor,
+                   **header["options"])
+
+
+def map_key(scene):
+    """The digest a planner is known by: of the map's walls (a goal is no part of it)."""
+    return map_digest((scene.kind == WALL).astype(np.uint8))
+
+
+def read(path, scene):
+    """``(header, factor arrays or None)`` of the planner file ``path``, checked: a planner,
+    of this package version, of ``scene``'s map; else a one-line error."""
+    from . import __version__
+
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            header = json.loads(str(z["header"]))
+            data = {k: z[k] for k in z.files}
+    except FileNotFoundError:
+        raise LbbcError(f"{path}: no such file; expected a planner (lbbc prepare)") from None
+    except (OSError, ValueError, KeyError, EOFError) as e:
+        raise LbbcError(f"{path}: not a planner file ({str(e)[:80]}); expected one that lbbc "
+                        "prepare wrote") from None
+    if not isinstance(header, dict) or header.get("format") != FORMAT:
+        raise LbbcError(f"{path}: not a planner file; expected one that lbbc prepare wrote")
+    if header.get("version") != __version__:
+        raise LbbcError(f"{path}: a planner of lbbc-taichi {header.get('version')}; "
+                        f"expected {__version__} (prepare it again)")
+    if header.get("digest") != map_key(scene):
+        shape = "x".join(map(str, data["walls"].shape)) if "walls" in data else "?"
+        raise LbbcError(f"{path}: a planner of another map ({header.get('name')!r}, {shape}); "
+                        f"expected one of {scene.name or 'this map'} "
+                        f"({'x'.join(map(str, scene.shape))}): prepare it again")
+    saved = {k[len("factor_"):]: v for k, v in data.items() if k.startswith("factor_")}
+    return header, (saved or None)
+
+
+def preload(path, scene):
+    """Check the planner file ``path`` against ``scene`` and let the first solve of its map
+    in this process take its factor instead of factoring (``--planner``)."""
+    from .solvers import direct
+
+    _, saved = read(path, scene)
+    if saved is not None:
+        direct.offer(scene.kind != WALL, saved)

@@ -1,0 +1,169 @@
+"""The planner: fields equal to solve (and to tree elimination on a perfect maze), save and
+load, map edits against cold set-ups, the factor cache's bound, --planner on the CLI."""
+
+import json
+
+import numpy as np
+import pytest
+from conftest import LARGE_MAPS, MAPS, tree_log_field
+
+import lbbc_taichi as lt
+from lbbc_taichi import LbbcError, load_scene, solve
+from lbbc_taichi.cli import main
+from lbbc_taichi.solvers import direct
+
+
+def _same_field(a, b, tol=1e-12):
+    fin = np.isfinite(a)
+    assert np.array_equal(fin, np.isfinite(b))              # unreachable cells included
+    assert np.abs(a[fin] - b[fin]).max(initial=0.0) <= tol
+
+
+@pytest.fixture(scope="module")
+def maze():
+    return load_scene(MAPS["maze"][0])
+
+
+def _goals(scene, k, seed=0):
+    free = np.argwhere(scene.kind == 0)
+    pick = np.random.default_rng(seed).choice(len(free), size=k, replace=False)
+    return [tuple(int(v) for v in free[i]) for i in pick]
+
+
+def test_planner_fields_equal_solve(maze):
+    planner = lt.Planner(maze)
+    goals = _goals(maze, 4)
+    for goal, r in zip(goals, planner.fields(goals)):
+        _same_field(r.u, solve(maze.with_goal(goal)).u)
+    for rep in ("complement", "temperature"):
+        p = lt.Planner(maze, "direct", representation=rep)
+        np.testing.assert_allclose(p.field(goals[0]).u,
+                                   solve(maze.with_goal(goals[0]), "direct", representation=rep).u,
+                                   rtol=1e-12, atol=1e-300)
+    iterative = lt.Planner(maze, "4egsor", representation="temperature")
+    assert iterative.factor is None
+    np.testing.assert_array_equal(iterative.field(goals[1]).u,
+                                  solve(maze.with_goal(goals[1]), "4egsor",
+                                        representation="temperature").u)
+
+
+def test_planner_equals_tree_elimination_on_a_perfect_maze():
+    scene = load_scene(LARGE_MAPS["maze512"][0])
+    planner = lt.Planner(scene)
+    for goal in ((1, 1), (255, 255)):
+        r = planner.field(goal)
+        exact = tree_log_field(scene.with_goal(goal))
+        _same_field(r.u, exact, tol=1e-9)
+
+
+def test_plan_and_team_from_the_planner(maze):
+    planner = lt.Planner(maze)
+    goal, start, other = _goals(maze, 3, seed=1)
+    r = planner.plan([start], goal, smooth=True)
+    ref = lt.plan(maze.with_goal(goal), solve(maze.with_goal(goal)), starts=[start], smooth=True)
+    np.testing.assert_array_equal(r.paths[0], ref.paths[0])
+    np.testing.assert_array_equal(r.curves[0], ref.curves[0])
+    team = planner.team([start, other], [goal, start])
+    assert team.status == ["reached", "reached"]
+
+
+def test_save_and_load_round_trip_and_refuse_another_map(maze, tmp_path):
+    planner = lt.Planner(maze)
+    path = planner.save(tmp_path / "maze.npz")
+    back = lt.Planner.load(path, maze.with_goal(_goals(maze, 1)[0]))   # a goal is no part of it
+    assert back.factor is not planner.factor and back.factor.nnz == planner.factor.nnz
+    for goal in _goals(maze, 3, seed=2):
+        np.testing.assert_array_equal(back.field(goal).u, planner.field(goal).u)
+    with pytest.raises(LbbcError, match="a planner of another map"):
+        lt.Planner.load(path, load_scene(MAPS["random"][0]))
+    with pytest.raises(LbbcError, match="a planner of another map"):
+        lt.Planner.load(path, maze.with_edits(block=[_goals(maze, 1)[0]]))
+    (tmp_path / "junk.npz").write_bytes(b"not a zip")
+    with pytest.raises(LbbcError, match="not a planner file"):
+        lt.Planner.load(tmp_path / "junk.npz", maze)
+    np.savez(tmp_path / "old.npz", header=np.array(json.dumps(
+        {"format": "lbbc-planner", "version": "0.0.1", "digest": ""})))
+    with pytest.raises(LbbcError, match="a planner of lbbc-taichi 0.0.1"):
+        lt.Planner.load(tmp_path / "old.npz", maze)
+
+
+def _room_with_a_door():
+    """Two rooms joined by one door (row 10, col 12); the goal in the left room."""
+    kind = np.zeros((21, 25), dtype=np.uint8)
+    kind[[0, -1], :] = 1
+    kind[:, [0, -1]] = 1
+    kind[:, 12] = 1
+    kind[10, 12] = 0
+    return lt.Scene(kind, kind.astype(float), name="rooms")
+
+
+@pytest.mark.parametrize("edit", ["block", "free", "both", "cut", "reopen"])
+def test_edits_equal_a_cold_set_up(edit):
+    scene = _room_with_a_door()
+    goal = (5, 5)
+    block, free = {"block": ([(3, 7), (4, 7), (5, 8)], []),
+                   "free": ([], [(4, 12), (15, 12)]),
+                   "both": ([(2, 2), (16, 20)], [(4, 12)]),
+                   "cut": ([(10, 12)], []),                     # the door: the right room cut off
+                   "reopen": ([], [])}[edit]
+    planner = lt.Planner(scene)
+    if edit == "reopen":
+        planner.update(block=[(10, 12)])
+        planner.update(free=[(10, 12)])
+        edited = scene
+    else:
+        planner.update(block=block, free=free)
+        edited = scene.with_edits(block=block, free=free)
+    cold = solve(edited.with_goal(goal))
+    _same_field(planner.field(goal).u, cold.u, tol=1e-10)
+    if edit == "cut":
+        assert not np.isfinite(cold.u[10, 20])                 # unreachable, and so reported
+    assert np.array_equal(planner.scene.kind, edited.kind)
+
+
+def test_bad_edits_are_one_line(maze):
+    planner = lt.Planner(maze.with_goal((1, 1)) if maze.kind[1, 1] == 0 else maze)
+    goal = tuple(np.argwhere(planner.scene.kind == 2)[0]) if (planner.scene.kind == 2).any() else None
+    with pytest.raises(LbbcError, match="no cells"):
+        planner.update()
+    with pytest.raises(LbbcError, match="outside the 128x128 grid"):
+        planner.update(block=[(500, 3)])
+    if goal is not None:
+        with pytest.raises(LbbcError, match="is the goal"):
+            planner.update(block=[goal])
+    with pytest.raises(LbbcError, match="both blocked and freed"):
+        planner.update(block=[(2, 2)], free=[(2, 2)])
+
+
+def test_the_factor_cache_is_bounded_in_bytes(monkeypatch):
+    monkeypatch.setattr(direct, "_factors", type(direct._factors)())
+    scenes = [lt.SceneBuilder(24 + 8 * k).outer_wall().build() for k in range(3)]
+    one = direct.map_factor(scenes[0].kind != lt.WALL)
+    monkeypatch.setattr(direct, "FACTOR_CACHE_BYTES", int(2.5 * one.nbytes))
+    planners = [lt.Planner(s) for s in scenes]
+    held = direct.cached_factors()
+    assert sum(b for _, b in held) <= direct.FACTOR_CACHE_BYTES or len(held) == 1
+    assert held[-1][0] == planners[-1].factor.n                  # the newest stays
+    assert len(held) < 3
+    # a planner whose factor left the cache still answers from its own
+    r = planners[0].field((5, 5))
+    _same_field(r.u, solve(scenes[0].with_goal((5, 5))).u)
+
+
+def test_prepare_and_planner_on_the_cli(maze, tmp_path, capsys):
+    out = tmp_path / "maze.npz"
+    assert main(["prepare", str(MAPS["maze"][0]), "--out", str(out), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["factor_cells"] == np.count_nonzero(maze.kind == 0) and out.is_file()
+    goal = [str(v) for v in _goals(maze, 1, seed=3)[0]]
+    assert main(["solve", str(MAPS["maze"][0]), "--goal", *goal, "--planner", str(out),
+                 "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["converged"]
+    assert main(["scenarios", *map(str, MAPS["maze"]), "--limit", "3", "--planner", str(out),
+                 "--json", "--quiet"]) == 0
+    capsys.readouterr()
+    assert main(["solve", str(MAPS["random"][0]), "--goal", "1", "1", "--planner", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "a planner of another map" in err
+    assert main(["prepare", str(MAPS["maze"][0]), "--out", str(tmp_path / "x.txt")]) == 2
+    assert not (tmp_path / "x.txt").exists()
