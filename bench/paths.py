@@ -35,7 +35,7 @@ from lbbc_taichi.scenarios import by_goal  # noqa: E402
 DATA = ROOT / "tests" / "data" / "movingai"
 #: The reference's string pulling: points every REF_SPACING cells along the pulled path
 #: between rounds, at most REF_ROUNDS rounds.
-REF_SPACING, REF_ROUNDS = 0.5, 6
+REF_SPACING, REF_ROUNDS = 0.5, 16
 MAPS = [("maze-128-128-10", "maze-128-128-10-even-2.scen"),
         ("warehouse-10-20-10-2-1", "warehouse-10-20-10-2-1-even-3.scen"),
         ("rmtst01", "rmtst01.map.scen"), ("random512-20-0", "random512-20-0.map.scen"),
@@ -67,10 +67,12 @@ def string_pulled(scene, path, tree, centres):
     """The any-angle reference: ``path`` pulled taut by line of sight, independent of the
     planner's kernel -- from each kept point, advance while the next point is in sight
     (the host's exact segment-against-square test, :func:`.curves.segment_clear`), then
-    again over points every ``REF_SPACING`` along the result, until a round (after the
-    first densification) stops shortening it."""
-    pts, best = path, None
-    for _ in range(REF_ROUNDS):
+    again over points every ``REF_SPACING`` along the result, every other round from the far
+    end back, until two rounds in a row (one each way) stop shortening it."""
+    pts, best, idle = path, None, 0
+    for k in range(REF_ROUNDS):
+        if k % 2:                                     # every other round from the far end
+            pts = pts[::-1]
         out, i = [pts[0]], 0
         while i < len(pts) - 1:
             j = i + 1
@@ -78,10 +80,12 @@ def string_pulled(scene, path, tree, centres):
                 j += 1
             out.append(pts[j])
             i = j
-        new = np.asarray(out)
-        if best is not None and cv.length(new) >= cv.length(best) - 1e-9:
+        new = np.asarray(out)[::-1] if k % 2 else np.asarray(out)
+        idle = idle + 1 if best is not None and cv.length(new) >= cv.length(best) - 1e-9 else 0
+        if best is None or cv.length(new) < cv.length(best):
+            best = new
+        if idle == 2:
             break
-        best = new
         dense = [best[:1]]                            # the next round's points
         for a, b in zip(best[:-1], best[1:]):
             k = max(1, int(np.ceil(np.hypot(*(b - a)) / REF_SPACING)))
@@ -182,7 +186,8 @@ def main():
              "optimal 8-connected path (scipy's Dijkstra tree from the goal, no corner cutting); "
              "*ref*: that A* path string-pulled in this bench (advance while the next point is "
              "in sight by the host's exact segment test, then again over points every "
-             f"{REF_SPACING} cells, up to {REF_ROUNDS} rounds) -- the any-angle reference, "
+             f"{REF_SPACING} cells, every other round backwards, up to {REF_ROUNDS} rounds) -- "
+             "the any-angle reference, "
              "independent of the planner's kernels.", "",
              "Length over the .scen's octile optimum, and the curves' over the reference's "
              "(median, p95):", "",

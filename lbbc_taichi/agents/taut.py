@@ -8,8 +8,10 @@ Each curve is pulled in rounds on the device (one thread per curve, as the strea
 2. *densify*: points added every ``SPACING`` cells along the pulled polyline, so that its
    vertices can slide toward the corners that hold it;
 
-then pull again, until a round shortens it by less than ``TOL`` (relative) or after
-``ROUNDS``.  Each chord replaces the stretch it spans, so a round never lengthens the
+then pull again, every other round from the curve's far end back (a forward pull leaves each
+vertex where the chord from the one before it leaves the corner, past the corner; a pull the
+other way draws it back onto the corner), until two rounds in a row, one each way, shorten
+it by less than ``TOL`` (relative), or after ``ROUNDS``.  Each chord replaces the stretch it spans, so a round never lengthens the
 curve, and every chord is clear, so the result keeps ``radius`` from every wall square
 (its ends excepted, as the curve's own).  A chord may skip a stretch that goes around an
 obstacle the chord passes on the other side; it is then a different (shorter, clear) path.
@@ -26,9 +28,10 @@ from .. import backend
 from ..scene import WALL
 from .streamline import THREAD_STRIDE, _blocked
 
-#: Rounds of pull-then-densify at most, the spacing (cells) of the points a densification
-#: adds, and the relative shortening below which a round is the last.
-ROUNDS, SPACING, TOL = 8, 0.25, 1e-6
+#: Rounds of densify-then-pull at most, the spacing (cells) of the points a densification
+#: adds, and the relative shortening below which a round counts as idle (two idle rounds in
+#: a row, one each way, end it).
+ROUNDS, SPACING, TOL = 16, 0.25, 1e-6
 
 nd1 = ti.types.ndarray(ndim=1)
 nd2 = ti.types.ndarray(ndim=2)
@@ -92,6 +95,15 @@ def _densify(src: ti.template(), dst: ti.template(), base, n, room):
     return m
 
 
+@ti.func
+def _reverse(buf: ti.template(), base, n):
+    for k in range(n // 2):
+        a, b = base + k, base + n - 1 - k
+        y, x = buf[a, 0], buf[a, 1]
+        buf[a, 0], buf[a, 1] = buf[b, 0], buf[b, 1]
+        buf[b, 0], buf[b, 1] = y, x
+
+
 @ti.kernel
 def _shorten(a: nd2, b: nd2, first: nd1, count: nd1, room: nd1, walls: nd2, radius: ti.f64,
              out: nd1):
@@ -102,15 +114,18 @@ def _shorten(a: nd2, b: nd2, first: nd1, count: nd1, room: nd1, walls: nd2, radi
             i = q // THREAD_STRIDE
             base = first[i]
             n, length = _pull(a, b, base, count[i], walls, radius)
-            rounds = 0
-            while rounds < ROUNDS and n > 2:
+            rounds, idle = 0, 0
+            while rounds < ROUNDS and idle < 2 and n > 2:
                 m = _densify(b, a, base, n, room[i])
+                back = rounds % 2 == 0               # every other round from the far end
+                if back:
+                    _reverse(a, base, m)
                 n2, length2 = _pull(a, b, base, m, walls, radius)
-                done = length2 >= length * (1.0 - TOL)
+                if back:
+                    _reverse(b, base, n2)
+                idle = ti.select(length2 >= length * (1.0 - TOL), idle + 1, 0)
                 n, length = n2, length2
                 rounds += 1
-                if done:
-                    rounds = ROUNDS
             out[i] = n
 
 
