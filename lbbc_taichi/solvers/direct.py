@@ -86,6 +86,15 @@ class Factor:
             saved[k], dtype=npdt if k.endswith(("coef", "pivots")) else np.int32),
             fdt if k.endswith(("coef", "pivots")) else ti.i32) for k in self.ARRAYS]
         self.nnz = int(saved["col_indices"].size)
+        col_indptr, col_indices = saved["col_indptr"], saved["col_indices"]
+        counts = np.diff(col_indptr)
+        parent = np.full(self.n, -1, dtype=np.int64)     # the elimination tree: a column's
+        has = counts > 0                                 # first row below the diagonal
+        if has.any():
+            parent[has] = np.minimum.reduceat(col_indices, col_indptr[:-1][has])
+        self.parent = backend.to_device(parent.astype(np.int32), ti.i32)
+        self.position = np.empty(self.n, dtype=np.int64)
+        self.position[self.order] = np.arange(self.n)      # a cell's row in the factor
         self.nbytes = int(sum(a.shape[0] for a in self.arrays) * (8 if self.f64 else 4)
                           + 8 * self.index.size)
         arch, _ = backend.require()
@@ -126,28 +135,40 @@ class Factor:
         :class:`Factor` takes back as ``saved``."""
         return {k: a.to_numpy() for k, a in zip(self.ARRAYS, self.arrays)} | {"order": self.order}
 
-    def solve(self, rhs):
-        """``A^-1 b`` for each row ``b`` of ``rhs`` (B x n, non-negative), as ``log`` values
-        (B x n, ``-inf`` for zeros)."""
+    def solve(self, rhs=None, units=None):
+        """``A^-1 b`` for each row ``b`` of ``rhs`` (B x n, non-negative), or for each unit
+        vector ``e_k`` of the cells ``units`` (rows of ``A``), as ``log`` values (B x n,
+        ``-inf`` for zeros).  A unit vector's forward solve touches only the rows on its
+        path to the root of the elimination tree (the only ones it makes non-zero)."""
         fdt, npdt = backend.float_types()
-        batch = rhs.shape[0]
-        mant, exps = scaled.from_float(rhs[:, self.order])
+        if units is not None:
+            rows = self.position[np.asarray(units, dtype=np.int64)]
+            mant = np.zeros((len(rows), self.n))
+            exps = np.full((len(rows), self.n), scaled.ZERO_EXPONENT, dtype=np.int32)
+            mant[np.arange(len(rows)), rows] = 1.0
+            exps[np.arange(len(rows)), rows] = 0
+        else:
+            rows = None
+            mant, exps = scaled.from_float(rhs[:, self.order])
+        batch = mant.shape[0]
         m = backend.to_device(mant.astype(npdt), fdt)
         e = backend.to_device(exps, ti.i32)
+        start = backend.to_device(np.full(batch, -1, dtype=np.int32) if rows is None
+                                  else rows.astype(np.int32), ti.i32)
         t0 = time.perf_counter()
-        self._substitute(m, e, compile_only=True)             # compiles, changes nothing
+        self._substitute(m, e, start, compile_only=True)      # compiles, changes nothing
         ti.sync()
         self.compile_seconds = time.perf_counter() - t0
-        self._substitute(m, e)
+        self._substitute(m, e, start)
         logx = np.empty((batch, self.n))
         logx[:, self.order] = scaled.to_log(m.to_numpy().astype(np.float64), e.to_numpy())
         return logx
 
-    def _substitute(self, m, e, compile_only=False):
+    def _substitute(self, m, e, start, compile_only=False):
         lp, li, lc, up, ui, uc, dinv = self.arrays
         if self.serial:
-            _substitute(lp, li, lc, up, ui, uc, dinv, m, e, 0 if compile_only else m.shape[0],
-                        self.f64)
+            _substitute(lp, li, lc, up, ui, uc, dinv, self.parent, start, m, e,
+                        0 if compile_only else m.shape[0], self.f64)
             return
         for (rows, spans), coef, backward in zip(self.schedule, ((lp, li, lc), (up, ui, uc)),
                                                  (False, True)):
@@ -230,22 +251,35 @@ def _row(indptr: ti.template(), indices: ti.template(), coef: ti.template(), m: 
 
 
 @ti.kernel
-def _substitute(lp: nd1, li: nd1, lc: nd1, up: nd1, ui: nd1, uc: nd1, dinv: nd1, m: nd2, e: nd2,
-                batch: ti.i32, f64: ti.template()):
+def _substitute(lp: nd1, li: nd1, lc: nd1, up: nd1, ui: nd1, uc: nd1, dinv: nd1, parent: nd1,
+                start: nd1, m: nd2, e: nd2, batch: ti.i32, f64: ti.template()):
     """Overwrite each right-hand side ``b`` (a row of ``m``, ``e``) with
     ``(I + L)^-T D^-1 (I + L)^-1 b``: the forward solve row by row
-    (``y_i = b_i + sum_j (-l_ij) y_j``), then the backward one
+    (``y_i = b_i + sum_j (-l_ij) y_j``) -- or, for a unit vector (``start[b]``, its row,
+    ``>= 0``), column by column along its path up the elimination tree (``parent``), the
+    only rows it makes non-zero -- then the backward one
     (``x_i = y_i / d_i + sum_j (-l_ji) x_j``); every term is non-negative (``lc``, ``uc``
     hold minus the entries of ``L`` and ``L^T``)."""
     n = dinv.shape[0]
     for q in range(batch * THREAD_STRIDE):
         if q % THREAD_STRIDE == 0:
             b = q // THREAD_STRIDE
-            for i in range(n):
-                am, ae = _row(lp, li, lc, m, e, b, i, m[b, i], e[b, i], f64)
-                xm, xe = scaled.normalised(am, ae, f64)
-                m[b, i] = xm
-                e[b, i] = xe
+            if start[b] >= 0:
+                j = start[b]
+                while j >= 0:                        # y_j is final: scatter it up its column
+                    for k in range(up[j], up[j + 1]):
+                        i = ui[k]
+                        sm, se = scaled.add(m[b, i], e[b, i], uc[k] * m[b, j], e[b, j], f64)
+                        xm, xe = scaled.normalised(sm, se, f64)
+                        m[b, i] = xm
+                        e[b, i] = xe
+                    j = parent[j]
+            else:
+                for i in range(n):
+                    am, ae = _row(lp, li, lc, m, e, b, i, m[b, i], e[b, i], f64)
+                    xm, xe = scaled.normalised(am, ae, f64)
+                    m[b, i] = xm
+                    e[b, i] = xe
             for r in range(n):
                 i = n - 1 - r
                 am, ae = _row(up, ui, uc, m, e, b, i, m[b, i] * dinv[i], e[b, i], f64)
@@ -350,9 +384,7 @@ def green_fields(scenes, memory):
     for k in range(0, len(scenes), size):
         batch = scenes[k:k + size]
         goals = [factor.index[tuple(np.argwhere(s.kind == GOAL)[0])] for s in batch]
-        rhs = np.zeros((len(batch), factor.n))
-        rhs[np.arange(len(batch)), goals] = 1.0
-        for s, g, row in zip(batch, goals, factor.solve(rhs)):
+        for s, g, row in zip(batch, goals, factor.solve(units=goals)):
             field = np.full(s.shape, -np.inf)
             field[base] = row - row[g] + np.log(1.0 - s.values[s.kind == GOAL][0])
             out.append(field)
