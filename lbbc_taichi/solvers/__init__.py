@@ -1,6 +1,7 @@
 """Harmonic-field solvers: Jacobi, GS, SOR, EGSOR and 4EGSOR as red-black Taichi kernels,
 the log field's ordered sweeps (:mod:`.ordered`) and the direct method (:mod:`.direct`)."""
 
+import os
 import time
 import warnings
 from dataclasses import replace
@@ -170,8 +171,17 @@ def _solve(scenes, opts):
                else [_relax(scene, opts) for scene in scenes])
     limit = check.bound(m.iterative, opts.tol, opts.precision)
     crit = m.criterion(opts.representation)
-    out = [replace(r, residual=check.verify(s, r, limit, crit), criterion=crit)
-           for s, r in zip(scenes, results)]
+    def checked(pair):
+        s, r = pair
+        return replace(r, residual=check.verify(s, r, limit, crit), criterion=crit)
+
+    if len(scenes) > 1:                          # numpy's ufuncs let go of the GIL: the
+        from concurrent.futures import ThreadPoolExecutor   # checks of a batch in threads
+
+        with ThreadPoolExecutor(min(len(scenes), os.cpu_count() or 1)) as pool:
+            out = list(pool.map(checked, zip(scenes, results)))
+    else:
+        out = [checked((scenes[0], results[0]))]
     short = [r for r in out if not r.converged]
     if short:
         r = short[0]

@@ -66,20 +66,27 @@ def residual(scene, field, representation, absolute=False, precision="f64"):
         scale = 1.0 if absolute else np.maximum(np.maximum(w, mean), COMPLEMENT_FLOOR[precision])
         return float((np.abs(w - mean) / scale)[free].max())
     with np.errstate(divide="ignore"):
-        p = np.where(free, f, np.log(w_fixed))
+        p = f.copy()
+        p[~free] = np.log(w_fixed[~free])
         outside = np.log(1.0 - scene.outside) if scene.outside < 1.0 else -np.inf
     if np.isposinf(p[free]).any():
         return float("inf")
     pad = np.pad(p, 1, constant_values=outside)
     lost = free & np.isneginf(p)
-    held = free & ~lost
-    ratio = np.zeros(p.shape)
-    with np.errstate(invalid="ignore", over="ignore"):
+    if lost.any():
         for nb in (pad[:-2, 1:-1], pad[2:, 1:-1], pad[1:-1, :-2], pad[1:-1, 2:]):
             if (lost & np.isfinite(nb)).any():
                 return float("inf")                 # w = 0 beside w > 0: not harmonic
-            ratio += np.where(held, np.exp(nb - p), 0.0)
-    return float(np.abs(1.0 - ratio[held] / 4.0).max()) if held.any() else 0.0
+    held = free & ~lost
+    if not held.any():
+        return 0.0
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        rows = np.exp(pad[1:, 1:-1] - pad[:-1, 1:-1])     # one exp per edge: w_below / w_above
+        cols = np.exp(pad[1:-1, 1:] - pad[1:-1, :-1])     # and w_right / w_left; the edge's
+        ratio = rows[1:] + cols[:, 1:]                    # other way is 1 / it
+        ratio += 1.0 / rows[:-1]
+        ratio += 1.0 / cols[:, :-1]
+    return float(np.abs(1.0 - 0.25 * ratio[held]).max())
 
 
 def bound(iterative, tol, precision):

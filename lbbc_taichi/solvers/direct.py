@@ -95,6 +95,7 @@ class Factor:
         self.parent = backend.to_device(parent.astype(np.int32), ti.i32)
         self.position = np.empty(self.n, dtype=np.int64)
         self.position[self.order] = np.arange(self.n)      # a cell's row in the factor
+        self._position = None
         self.nbytes = int(sum(a.shape[0] for a in self.arrays) * (8 if self.f64 else 4)
                           + 8 * self.index.size)
         arch, _ = backend.require()
@@ -142,26 +143,33 @@ class Factor:
         path to the root of the elimination tree (the only ones it makes non-zero)."""
         fdt, npdt = backend.float_types()
         if units is not None:
-            rows = self.position[np.asarray(units, dtype=np.int64)]
-            mant = np.zeros((len(rows), self.n))
-            exps = np.full((len(rows), self.n), scaled.ZERO_EXPONENT, dtype=np.int32)
-            mant[np.arange(len(rows)), rows] = 1.0
-            exps[np.arange(len(rows)), rows] = 0
+            rows = self.position[np.asarray(units, dtype=np.int64)].astype(np.int32)
+            batch = len(rows)
+            m = ti.ndarray(fdt, shape=(batch, self.n))
+            e = ti.ndarray(ti.i32, shape=(batch, self.n))
+            start = backend.to_device(rows, ti.i32)
+            _set_units(m, e, start)                  # on the device: no host arrays
         else:
-            rows = None
             mant, exps = scaled.from_float(rhs[:, self.order])
-        batch = mant.shape[0]
-        m = backend.to_device(mant.astype(npdt), fdt)
-        e = backend.to_device(exps, ti.i32)
-        start = backend.to_device(np.full(batch, -1, dtype=np.int32) if rows is None
-                                  else rows.astype(np.int32), ti.i32)
+            batch = mant.shape[0]
+            m = backend.to_device(mant.astype(npdt, copy=False), fdt)
+            e = backend.to_device(exps, ti.i32)
+            start = backend.to_device(np.full(batch, -1, dtype=np.int32), ti.i32)
         t0 = time.perf_counter()
         self._substitute(m, e, start, compile_only=True)      # compiles, changes nothing
         ti.sync()
         self.compile_seconds = time.perf_counter() - t0
         self._substitute(m, e, start)
-        logx = np.empty((batch, self.n))
-        logx[:, self.order] = scaled.to_log(m.to_numpy().astype(np.float64), e.to_numpy())
+        if self._position is None:
+            self._position = backend.to_device(self.position.astype(np.int32), ti.i32)
+        om = ti.ndarray(fdt, shape=(batch, self.n))
+        oe = ti.ndarray(ti.i32, shape=(batch, self.n))
+        _gather(m, e, self._position, om, oe)        # back to the cells' order
+        del m, e
+        logx = om.to_numpy().astype(np.float64, copy=False)
+        with np.errstate(divide="ignore"):
+            np.log(logx, out=logx)                   # a zero: -inf, plus a finite number
+        logx += oe.to_numpy() * np.log(2.0)
         return logx
 
     def _substitute(self, m, e, start, compile_only=False):
@@ -288,6 +296,25 @@ def _substitute(lp: nd1, li: nd1, lc: nd1, up: nd1, ui: nd1, uc: nd1, dinv: nd1,
                 e[b, i] = xe
 
 
+@ti.kernel
+def _set_units(m: nd2, e: nd2, rows: nd1):
+    """Each right-hand side ``b`` the unit vector of row ``rows[b]``, in scaled storage."""
+    for b, i in m:
+        m[b, i] = 0.0
+        e[b, i] = scaled.ZERO_EXPONENT
+    for b in rows:
+        m[b, rows[b]] = 1.0
+        e[b, rows[b]] = 0
+
+
+@ti.kernel
+def _gather(m: nd2, e: nd2, position: nd1, om: nd2, oe: nd2):
+    """``om[b, k] = m[b, position[k]]`` (and ``oe``): from the factor's order to the cells'."""
+    for b, k in om:
+        om[b, k] = m[b, position[k]]
+        oe[b, k] = e[b, position[k]]
+
+
 @ti.func
 def _solve_row(indptr: ti.template(), indices: ti.template(), coef: ti.template(),
                dinv: ti.template(), m: ti.template(), e: ti.template(), b, i,
@@ -379,7 +406,7 @@ def green_fields(scenes, memory):
     the seconds spent compiling."""
     base = scenes[0].kind != WALL
     factor = map_factor(base)
-    size = max(1, memory // (16 * factor.n + 8 * base.size))
+    size = max(1, memory // (32 * factor.n + 16 * base.size))
     out = []
     for k in range(0, len(scenes), size):
         batch = scenes[k:k + size]
