@@ -62,10 +62,10 @@ class Factor:
     which cut a serial solve short from 48^2 cells on.
     """
 
-    #: The factor's arrays on the device, in order: ``L`` by rows (indptr, indices, minus
-    #: the entries), ``L`` by columns (the same), and ``1 / D``.
-    ARRAYS = ("row_indptr", "row_indices", "row_coef", "col_indptr", "col_indices",
-              "col_coef", "inverse_pivots")
+    #: The factor's arrays on the device, in order: ``L`` by columns (indptr, indices, minus
+    #: the entries) and ``1 / D``.  ``L`` by rows, which only a right-hand side that is not a
+    #: unit vector needs (and the level schedules off the CPU), is made when first needed.
+    ARRAYS = ("col_indptr", "col_indices", "col_coef", "inverse_pivots")
 
     def __init__(self, free, saved=None):
         """Factor the 5-point matrix of ``free``, or take the arrays of a saved factor of it
@@ -96,22 +96,40 @@ class Factor:
         self.position = np.empty(self.n, dtype=np.int64)
         self.position[self.order] = np.arange(self.n)      # a cell's row in the factor
         self._position = None
-        self.nbytes = int(sum(a.shape[0] for a in self.arrays) * (8 if self.f64 else 4)
-                          + 8 * self.index.size)
+        self._by_rows = None
         arch, _ = backend.require()
         self.serial = arch == "cpu"
         if not self.serial:
-            import scipy.sparse as sp
-
-            lower = sp.csc_matrix((-np.asarray(saved["col_coef"], dtype=np.float64),
-                                   saved["col_indices"], saved["col_indptr"]),
-                                  shape=(self.n, self.n))
+            lower = self._lower(saved)
             forward, backward = levels(lower)
             self.schedule = [
                 (backend.to_device(rows.astype(np.int32), ti.i32), launches(bounds, work[rows]))
-                for (rows, bounds), work in ((forward, np.diff(saved["row_indptr"])),
+                for (rows, bounds), work in ((forward, np.diff(lower.tocsr().indptr)),
                                              (backward, np.diff(saved["col_indptr"])))]
             self.depth = len(forward[1]) - 1
+            self.rows()
+
+    @property
+    def nbytes(self):
+        arrays = self.arrays + (list(self._by_rows) if self._by_rows else [])
+        return int(sum(a.shape[0] for a in arrays) * (8 if self.f64 else 4) + 8 * self.index.size)
+
+    def _lower(self, saved=None):
+        import scipy.sparse as sp
+
+        saved = self.export() if saved is None else saved
+        return sp.csc_matrix((-np.asarray(saved["col_coef"], dtype=np.float64),
+                              saved["col_indices"], saved["col_indptr"]), shape=(self.n, self.n))
+
+    def rows(self):
+        """``L`` by rows on the device (indptr, indices, minus the entries), made once."""
+        if self._by_rows is None:
+            fdt, npdt = backend.float_types()
+            by_rows = self._lower().tocsr()
+            self._by_rows = (backend.to_device(by_rows.indptr.astype(np.int32), ti.i32),
+                             backend.to_device(by_rows.indices.astype(np.int32), ti.i32),
+                             backend.to_device((-by_rows.data).astype(npdt), fdt))
+        return self._by_rows
 
     def _factorize(self, free):
         import qdldl
@@ -125,11 +143,8 @@ class Factor:
         if lower.data.max(initial=0.0) > 0.0 or diag.min(initial=1.0) <= 0.0:
             raise RuntimeError("direct: the factor of an M-matrix has a positive entry off its "
                                "diagonal or a pivot <= 0; the exact solves need neither")
-        by_rows = lower.tocsr()                   # the forward solve reads L by rows, the
-        return {"row_indptr": by_rows.indptr, "row_indices": by_rows.indices,   # backward one
-                "row_coef": -by_rows.data, "col_indptr": lower.indptr,          # by columns
-                "col_indices": lower.indices, "col_coef": -lower.data,
-                "inverse_pivots": 1.0 / diag, "order": order}
+        return {"col_indptr": lower.indptr, "col_indices": lower.indices,
+                "col_coef": -lower.data, "inverse_pivots": 1.0 / diag, "order": order}
 
     def export(self):
         """The factor's arrays (:attr:`ARRAYS` and ``order``), as host numpy arrays: what
@@ -156,10 +171,10 @@ class Factor:
             e = backend.to_device(exps, ti.i32)
             start = backend.to_device(np.full(batch, -1, dtype=np.int32), ti.i32)
         t0 = time.perf_counter()
-        self._substitute(m, e, start, compile_only=True)      # compiles, changes nothing
+        self._substitute(m, e, start, units is not None, compile_only=True)  # compiles only
         ti.sync()
         self.compile_seconds = time.perf_counter() - t0
-        self._substitute(m, e, start)
+        self._substitute(m, e, start, units is not None)
         if self._position is None:
             self._position = backend.to_device(self.position.astype(np.int32), ti.i32)
         om = ti.ndarray(fdt, shape=(batch, self.n))
@@ -172,8 +187,9 @@ class Factor:
         logx += oe.to_numpy() * np.log(2.0)
         return logx
 
-    def _substitute(self, m, e, start, compile_only=False):
-        lp, li, lc, up, ui, uc, dinv = self.arrays
+    def _substitute(self, m, e, start, units, compile_only=False):
+        up, ui, uc, dinv = self.arrays
+        lp, li, lc = (up, ui, uc) if units and self.serial else self.rows()   # (unread)
         if self.serial:
             _substitute(lp, li, lc, up, ui, uc, dinv, self.parent, start, m, e,
                         0 if compile_only else m.shape[0], self.f64)
