@@ -18,3 +18,9 @@ class NotConvergedWarning(LbbcWarning):
     """An iterative solve ran out of ``max_iter`` before its tolerance: its field is what
     the iterations reached (``SolveResult.converged`` is False).  The CLI prints it as one
     line."""
+
+
+class DirectTooLargeWarning(LbbcWarning):
+    """The log field's default method, ``direct``, would need more memory for its
+    factorization than it may take: the ordered sweeps solve the field instead (the result's
+    ``method`` says which).  The CLI prints it as one line."""

@@ -79,6 +79,7 @@ class Planner:
                         self.options.get("max_iter"), None, None, representation,
                         self.options.get("memory"))
         self.resolved_method = opts.method.name
+        self.note = opts.note                # why it is not the default's direct method
         self._fields = collections.OrderedDict()
         self.factor = None
         if self.resolved_method == "direct":

@@ -167,3 +167,27 @@ def test_prepare_and_planner_on_the_cli(maze, tmp_path, capsys):
     assert "\n" not in err and "a planner of another map" in err
     assert main(["prepare", str(MAPS["maze"][0]), "--out", str(tmp_path / "x.txt")]) == 2
     assert not (tmp_path / "x.txt").exists()
+
+
+def test_the_sweeps_take_over_where_a_factor_would_not_fit(maze, monkeypatch, capsys):
+    """A forced small memory budget: the default log field goes to the ordered sweeps, says
+    so in a warning and in the result; ``direct`` asked for by name is refused."""
+    import lbbc_taichi.solvers as solvers
+
+    goal = _goals(maze, 1, seed=4)[0]
+    exact = solve(maze.with_goal(goal))
+    monkeypatch.setattr(solvers, "direct_budget", lambda: 1000)
+    with pytest.warns(lt.errors.DirectTooLargeWarning, match="ordered-4eg sweeps solve it"):
+        r = solve(maze.with_goal(goal))
+    assert r.method == "ordered-4eg" and "may take" in r.note and r.converged
+    fin = np.isfinite(exact.u)
+    assert np.abs(r.u[fin] - exact.u[fin]).max() < 1e-4
+    with pytest.raises(LbbcError, match="direct: a factorization of 14,818 cells may take"):
+        solve(maze.with_goal(goal), "direct")
+    with pytest.warns(lt.errors.DirectTooLargeWarning):
+        planner = lt.Planner(maze)
+    assert planner.factor is None and planner.resolved_method == "ordered-4eg" and planner.note
+    assert main(["solve", str(MAPS["maze"][0]), "--goal", *map(str, goal), "--json"]) == 0
+    cap = capsys.readouterr()
+    assert json.loads(cap.out)["method"] == "ordered-4eg"
+    assert cap.err.count("\n") == 1 and "warning: " in cap.err and "sweeps solve it" in cap.err

@@ -25,7 +25,7 @@ def result_dict(r):
             "precision": r.precision, "seconds": r.seconds, "compile_seconds": r.compile_seconds,
             "cell_updates_per_second": r.cell_updates_per_second, "radius": r.radius,
             "omega_seconds": r.omega_seconds, "representation": r.representation,
-            "criterion": r.criterion, "residual": r.residual}
+            "criterion": r.criterion, "residual": r.residual, "note": r.note}
 
 
 def run(args):

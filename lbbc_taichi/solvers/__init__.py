@@ -9,7 +9,7 @@ from dataclasses import replace
 import numpy as np
 
 from ..checks import positive
-from ..errors import LbbcError, NotConvergedWarning
+from ..errors import DirectTooLargeWarning, LbbcError, NotConvergedWarning
 from ..representation import DEFAULT, REPRESENTATIONS, check_representation
 from . import point, block, direct, multigrid  # noqa: F401,I001  (registers the methods, in order)
 from . import check, ordered  # noqa: F401  (ordered registers the log field's sweeps)
@@ -23,11 +23,19 @@ from .spectrum import jacobi_radius
 #: The method ``method=None`` picks: exact and fastest for the log field; the paper's for
 #: the temperature and its complement.
 DEFAULT_METHOD = {"log": "direct", "temperature": "4egsor", "complement": "4egsor"}
-#: Above this many free cells the log field's default is the ordered sweeps of 4EGSOR's
-#: unit: a factorization grows as N^1.5 in time (0.6 s for 512^2) and N log N in memory.
-DIRECT_MAX_CELLS = 1 << 22
-#: The log field's default for a map beyond ``DIRECT_MAX_CELLS``.
+#: The memory a factorization may take (``direct.estimate_bytes``), as a share of the
+#: memory free when it starts: above it the log field's default is the ordered sweeps of
+#: 4EGSOR's unit (``LARGE_LOG_METHOD``), with a :class:`DirectTooLargeWarning`.
+DIRECT_MEMORY_SHARE = 0.5
+#: The log field's default for a map whose factorization would not fit.
 LARGE_LOG_METHOD = "ordered-4eg"
+
+
+def direct_budget():
+    """Bytes a factorization may take now: ``DIRECT_MEMORY_SHARE`` of the free memory."""
+    from ..scene.model import available_memory
+
+    return int(DIRECT_MEMORY_SHARE * available_memory())
 #: The memory a batch of fields (``solve_many``) may take unless the caller says otherwise.
 BATCH_MEMORY = 1 << 29
 #: Sweeps the log field's ordered sweeps may take by default, per cell of ``H + W``: the
@@ -61,10 +69,22 @@ def _options(scene, method, omega, tol, max_iter, initial, progress, representat
     from .. import backend
 
     check_representation(representation)
+    note = ""
+    if method in (None, "direct"):
+        cells = int(np.count_nonzero(scene.kind != 1))
+        need, budget = direct.estimate_bytes(cells), direct_budget()
+        if (method or DEFAULT_METHOD[representation]) == "direct" and need > budget:
+            what = (f"{scene.name or 'scene'}: direct: a factorization of {cells:,} cells may "
+                    f"take {need / 2**30:.1f} GiB, more than the {budget / 2**30:.1f} GiB "
+                    "it may use")
+            if method == "direct":
+                raise LbbcError(f"{what}; expected a smaller map, or another method "
+                                f"({LARGE_LOG_METHOD} for the log field)")
+            note = f"{what}: the {LARGE_LOG_METHOD} sweeps solve it instead"
+            warnings.warn(DirectTooLargeWarning(note), stacklevel=4)
+            method = LARGE_LOG_METHOD
     if method is None:
         method = DEFAULT_METHOD[representation]
-        if method == "direct" and np.count_nonzero(scene.kind == 0) > DIRECT_MAX_CELLS:
-            method = LARGE_LOG_METHOD
     m = get_method(method)
     arch, precision = backend.require()
     omega, tol, max_iter = m.check(scene, representation, omega, tol, max_iter, initial,
@@ -82,7 +102,7 @@ def _options(scene, method, omega, tol, max_iter, initial, progress, representat
     memory = BATCH_MEMORY if memory is None else positive(memory, "memory", "number of bytes")
     return SolveOptions(method=m, representation=representation, omega=omega, tol=tol,
                         max_iter=max_iter, initial=initial, progress=progress, arch=arch,
-                        precision=precision, memory=int(memory))
+                        precision=precision, memory=int(memory), note=note)
 
 
 def solve(scene, method=None, *, omega=None, tol=None, max_iter=None, initial=None,
@@ -98,8 +118,9 @@ def solve(scene, method=None, *, omega=None, tol=None, max_iter=None, initial=No
         ``mg``, ``mgcg`` for the temperature and the complement; the ordered sweeps
         ``ordered-gs``, ``ordered-eg``, ``ordered-4eg`` for the log field (:mod:`.ordered`);
         ``direct`` (one sparse factorization and exact triangular solves, :mod:`.direct`)
-        for all three.  Default: ``direct`` for the log field (``ordered-4eg`` above
-        ``DIRECT_MAX_CELLS`` free cells), ``4egsor`` for the temperature and the
+        for all three.  Default: ``direct`` for the log field (``ordered-4eg``, with a
+        :class:`DirectTooLargeWarning`, where a factorization may take more memory than
+        ``direct_budget()``), ``4egsor`` for the temperature and the
         complement (``DEFAULT_METHOD``).  A method that does not solve the representation
         is refused in one line naming those that do.
     omega : float in (0, 2), "auto" or None
@@ -173,7 +194,8 @@ def _solve(scenes, opts):
     crit = m.criterion(opts.representation)
     def checked(pair):
         s, r = pair
-        return replace(r, residual=check.verify(s, r, limit, crit), criterion=crit)
+        return replace(r, residual=check.verify(s, r, limit, crit), criterion=crit,
+                       note=opts.note)
 
     if len(scenes) > 1:                          # numpy's ufuncs let go of the GIL: the
         from concurrent.futures import ThreadPoolExecutor   # checks of a batch in threads

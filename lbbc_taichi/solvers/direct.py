@@ -369,6 +369,22 @@ def green_applies(scene):
             and bool(np.all(scene.values[walls] == 1.0)))
 
 
+#: Entries of a factor per ``n log2 n`` (``n`` free cells) that :func:`estimate_bytes`
+#: assumes: the most measured, on open square grids (1.85 at 256^2, 2.07 at 512^2, 2.23 at
+#: 1024^2; the shared maps 0.05-1.5), rounded up.
+FILL_PER_N_LOG_N = 2.5
+#: Bytes a factor entry costs at the peak of a set-up: the factorization's own copy, the
+#: copy handed back to Python and the device's (an index and a float64 each).
+PEAK_BYTES_PER_ENTRY = 3 * 12
+
+
+def estimate_bytes(cells):
+    """The memory a factorization of ``cells`` free cells may take at its peak (an upper
+    estimate: ``FILL_PER_N_LOG_N`` entries per ``n log2 n``, ``PEAK_BYTES_PER_ENTRY`` each)."""
+    n = max(int(cells), 2)
+    return int(FILL_PER_N_LOG_N * n * np.log2(n) * PEAK_BYTES_PER_ENTRY + 64 * n)
+
+
 #: Bytes of factorizations kept per process (on the device), by map content: the newest
 #: is always kept, older ones go first once the total passes this.  Tasks of one map on one
 #: worker, and every solve of a map in one process, share one factorization.

@@ -148,7 +148,8 @@ class SolveOptions:
     """What a solver is asked for, checked (see :func:`lbbc_taichi.solvers.solve`).
 
     ``tol`` and ``max_iter`` are ``None`` for a method without iterations; ``memory``
-    bounds the bytes a batch of fields may take; ``progress(iterations, change)``.
+    bounds the bytes a batch of fields may take; ``progress(iterations, change)``;
+    ``note`` why the method is not the one asked for (the results carry it).
     """
 
     method: Method
@@ -161,3 +162,4 @@ class SolveOptions:
     arch: str
     precision: str
     memory: int
+    note: str = ""

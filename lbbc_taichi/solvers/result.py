@@ -48,6 +48,8 @@ class SolveResult:
     criterion : str
         What ``tol`` bounded: ``"max change"``, ``"relative change"``, ``"residual"`` or
         ``"exact"`` (a direct solve; ``tol``, ``max_change`` and ``omega`` are then NaN).
+    note : str
+        Why ``method`` is not the default's (a factorization that would not fit), or "".
     """
 
     u: np.ndarray
@@ -68,6 +70,7 @@ class SolveResult:
     representation: str = "temperature"
     residual: float = float("nan")
     criterion: str = ""
+    note: str = ""
 
     def descent_key(self):
         """The field as a cost that falls toward the goal in every representation
