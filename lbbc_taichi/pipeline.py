@@ -35,6 +35,9 @@ def run_scene(scene, out, method=None, omega=None, seed=0, swarm=300, quiet=Fals
         field = solve(scene, method, omega=omega, progress=bar.solver_callback(),
                       representation=representation)
     save_field(out / f"{prefix}field.npz", scene, field)
+    if scene.meta.get("events"):
+        return _scripted_run(scene, field, out, method, omega, seed, swarm, prefix,
+                             representation)
     labels = label_regions(scene)
     plans = {c: plan(scene, field, controller=c, seed=seed, regions=labels) for c in COMPARED}
     figures = {}
@@ -87,11 +90,7 @@ def run_scene(scene, out, method=None, omega=None, seed=0, swarm=300, quiet=Fals
         swarm_summary = None
     summary = {
         "scene": scene.name, "shape": list(scene.shape), "goal": list(map(int, scene.goal)),
-        "solve": {"method": field.method, "representation": field.representation,
-                  "omega": field.omega, "iterations": field.iterations,
-                  "converged": field.converged, "max_change": field.max_change,
-                  "criterion": field.criterion, "residual": field.residual,
-                  "seconds": field.seconds, "compile_seconds": field.compile_seconds},
+        "solve": _solve_summary(field),
         "controllers": {c: {"reached": int(sum(s == "reached" for s in r.status)),
                             "agents": r.rows()} for c, r in plans.items()},
         "swarm": swarm_summary, "field": f"{prefix}field.npz", "figures": figures,
@@ -99,6 +98,57 @@ def run_scene(scene, out, method=None, omega=None, seed=0, swarm=300, quiet=Fals
     write_text(out / f"{prefix}summary.json", json_text(summary))
     write_text(out / f"{prefix}summary.md", summary_markdown(summary))
     return summary
+
+
+def _scripted_run(scene, field, out, method, omega, seed, swarm, prefix, representation):
+    """:func:`run_scene` of a scene whose map changes (``[[events]]``): both controllers
+    re-plan after each event (:meth:`.Planner.plan_events`); the field figures show the
+    last map, the swarm GIF every map in turn."""
+    from . import plot
+    from .planner import Planner
+
+    options = {} if omega is None else {"omega": omega}
+    planner = Planner(scene, method, representation, **options)
+    runs = {c: planner.plan_events(scene.starts, scene.goal, controller=c, seed=seed)
+            for c in COMPARED}
+    last_scene, last_field = runs["lbbc"].timeline[-1][1], runs["lbbc"].fields[-1]
+    figures = {}
+    for c, r in runs.items():
+        for ext in ("png", "svg"):
+            plot.save_field_figure(last_scene.with_goal(scene.goal), last_field,
+                                   out / f"{prefix}field-{c}.{ext}", paths=r.paths,
+                                   statuses=r.status,
+                                   title=f"{scene.name}: {c} through {len(r.events)} map "
+                                         f"change(s) ({r.status.count('reached')}/"
+                                         f"{len(r.status)} reached)")
+        figures[f"field-{c}"] = f"{prefix}field-{c}.png"
+    swarm_summary = None
+    if swarm:
+        starts = random_free_cells(scene, swarm, seed)
+        many = planner.plan_events(starts, scene.goal, controller="lbbc", seed=seed)
+        plot.save_animation(scene, field, many.paths, out / f"{prefix}swarm.gif",
+                            timeline=many.timeline)
+        figures["swarm"] = f"{prefix}swarm.gif"
+        swarm_summary = {"agents": len(starts), "reached": many.status.count("reached"),
+                         "blocked": many.status.count("blocked")}
+    summary = {
+        "scene": scene.name, "shape": list(scene.shape), "goal": list(map(int, scene.goal)),
+        "solve": _solve_summary(field),
+        "controllers": {c: {"reached": r.status.count("reached"), "agents": r.rows()}
+                        for c, r in runs.items()},
+        "events": runs["lbbc"].events, "swarm": swarm_summary, "field": f"{prefix}field.npz",
+        "figures": figures, "curves": None}
+    write_text(out / f"{prefix}summary.json", json_text(summary))
+    write_text(out / f"{prefix}summary.md", summary_markdown(summary))
+    return summary
+
+
+def _solve_summary(field):
+    return {"method": field.method, "representation": field.representation,
+            "omega": field.omega, "iterations": field.iterations,
+            "converged": field.converged, "max_change": field.max_change,
+            "criterion": field.criterion, "residual": field.residual,
+            "seconds": field.seconds, "compile_seconds": field.compile_seconds}
 
 
 def summary_markdown(s, heading="#"):
@@ -113,9 +163,16 @@ def summary_markdown(s, heading="#"):
              "|---|---|---|---|---|---|---|"]
     for c, res in s["controllers"].items():
         for a in res["agents"]:
+            clear = f"{a['clearance']:.1f}" if "clearance" in a else "-"
             lines.append(f"| {c} | {tuple(a['start'])} | {a['status']} | {a['length']:.1f} | "
-                         f"{a['steps']} | {a['turns']} | {a['clearance']:.1f} |")
+                         f"{a['steps']} | {a['turns']} | {clear} |")
     lines.append("")
+    for e in s.get("events") or []:
+        lines.append(f"- after step {e['step']}: {e['action']} {e['cells']} cell(s); every robot "
+                     f"on its way planned again on the new field"
+                     + (f"; robots {e['stopped']} stood there and stopped" if e["stopped"] else ""))
+    if s.get("events"):
+        lines.append("")
     if s.get("curves"):
         taut = "taut_length" in s["curves"][0]
         lines += ["| start | LBBC walk length | curve | curve length | clearance walk / curve | "
@@ -135,6 +192,8 @@ def summary_markdown(s, heading="#"):
         lines += [f"![{names.get(key, key)}]({f})", ""]
     if s["swarm"]:
         sw = s["swarm"]
+        speed = (f" ({sw['agent_steps_per_second']:.3g} agent-steps/s)"
+                 if "agent_steps_per_second" in sw else "")
         lines += [f"Swarm: {sw['reached']}/{sw['agents']} LBBC agents from random free cells "
-                  f"reached the goal ({sw['agent_steps_per_second']:.3g} agent-steps/s).", ""]
+                  f"reached the goal{speed}.", ""]
     return "\n".join(lines)

@@ -30,6 +30,7 @@ goal when asked (and keeps the fields all the same).
 
 import collections
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +44,47 @@ from .scene.model import map_digest
 FIELD_CACHE_BYTES = 256 << 20
 #: What a planner file says it is.
 FORMAT = "lbbc-planner"
+
+
+@dataclass
+class ScriptedPlan:
+    """Robots planned while the map changed (:meth:`Planner.plan_events`).
+
+    Attributes
+    ----------
+    paths : list of (k, 2) int arrays
+        Each robot's whole walk, across every re-plan, one cell per step (a robot that
+        cannot go on waits in place until the next event).
+    status : list of str
+        ``reached``, ``stuck``, ``timeout``, ``unreachable`` (at the end) or ``blocked``
+        (an event blocked the cell it stood on).
+    events : list of dict
+        Per event carried out: ``step``, ``action``, ``cells`` (how many), ``stopped`` (the
+        robots it stopped).
+    timeline : list of (step, Scene)
+        The map from each step on (the first at 0).
+    fields : list of SolveResult
+        The goal's field on each of them.
+    """
+
+    paths: list
+    status: list
+    events: list
+    timeline: list
+    fields: list
+
+    def rows(self):
+        """One dict per robot: ``start``, ``status``, ``length`` (octile, of its moves),
+        ``steps`` (waits included), ``turns``."""
+        from .agents.metrics import octile_length, turns
+
+        out = []
+        for p, st in zip(self.paths, self.status):
+            moves = p[np.concatenate([[True], np.any(np.diff(p, axis=0) != 0, axis=1)])]
+            out.append({"start": [int(v) for v in p[0]], "status": st,
+                        "length": octile_length(moves) if len(moves) > 1 else 0.0,
+                        "steps": len(p) - 1, "turns": turns(moves)})
+        return out
 
 
 class Planner:
@@ -148,6 +190,62 @@ class Planner:
         fields = dict(zip(distinct, self.fields(distinct)))
         return plan_together(self.scene, starts, goals, fields=[fields[g] for g in goals],
                              **options)
+
+    def plan_events(self, starts, goal, events=None, *, max_steps=None, **options):
+        """:func:`.plan` from ``starts`` to ``goal`` while the map changes: ``events`` (default
+        the scene's ``meta["events"]``, from a scene file's ``[[events]]``) are dicts of
+        ``step``, ``action`` (``"block"`` or ``"free"``) and ``cells``.  The robots move on
+        the field of the map as it is; after an event's step the map is edited
+        (:meth:`update`, on a copy of this planner) and every robot still on its way plans
+        again from where it stands, on the new field, so that none walks into a cell that was
+        just blocked.  A robot standing on a cell that an event blocks stops there
+        (``blocked``).  Returns a :class:`ScriptedPlan`."""
+        from .agents import plan
+        from .checks import count
+
+        events = list(self.scene.meta.get("events", ()) if events is None else events)
+        events.sort(key=lambda e: int(e["step"]))
+        h, w = self.scene.shape
+        total = 8 * (h + w) if max_steps is None else count(max_steps, "max_steps", 1)
+        run = Planner(self.scene, self.method, self.representation, _factor=self.factor,
+                      **self.options)
+        goal = run.scene._cell(goal, "goal")
+        starts = np.asarray(starts, dtype=np.int64).reshape(-1, 2)
+        paths = [[tuple(int(v) for v in s)] for s in starts]
+        status = ["moving"] * len(paths)
+        timeline, fields, done_events, t = [(0, run.scene)], [], [], 0
+        for k in range(len(events) + 1):
+            end = min(int(events[k]["step"]), total) if k < len(events) else total
+            active = [i for i, st in enumerate(status) if st not in ("reached", "blocked")]
+            field = run.field(goal)
+            fields.append(field)
+            if active and end > t:
+                r = plan(run.scene.with_goal(goal), field, starts=[paths[i][-1] for i in active],
+                         max_steps=end - t, **options)
+                for i, path, st in zip(active, r.paths, r.status):
+                    paths[i] += [tuple(int(v) for v in c) for c in path[1:]]
+                    status[i] = st
+                    if st != "reached" and k < len(events):   # it waits for the map to
+                        paths[i] += [paths[i][-1]] * (end + 1 - len(paths[i]))   # change
+            t = end
+            if k == len(events) or t >= total:
+                break
+            ev = events[k]
+            cells = np.asarray(ev["cells"], dtype=np.int64).reshape(-1, 2)
+            action = ev["action"]
+            stopped = []
+            if action == "block":
+                on = {tuple(c) for c in cells.tolist()}
+                stopped = [i for i, st in enumerate(status)
+                           if st != "reached" and paths[i][-1] in on]
+                for i in stopped:
+                    status[i] = "blocked"
+            run.update(**{action: [tuple(c) for c in cells.tolist()]})
+            timeline.append((t, run.scene))
+            done_events.append({"step": t, "action": action, "cells": len(cells),
+                                "stopped": stopped})
+        return ScriptedPlan(paths=[np.asarray(p, dtype=np.int64) for p in paths], status=status,
+                            events=done_events, timeline=timeline, fields=fields)
 
     # -- edits --------------------------------------------------------------------------
 

@@ -233,9 +233,12 @@ def save_scan(scan, dest, title="iterations against omega"):
     return _finish_chart(fig, ax, dest, "omega", "iterations", title, legend=False)
 
 
-def save_animation(scene, u, paths, dest, frames=60, fps=15, representation=None, goals=()):
+def save_animation(scene, u, paths, dest, frames=60, fps=15, representation=None, goals=(),
+                   timeline=None):
     """An animated GIF of many agents moving along their paths (Pillow writer), over the
-    field ``u`` (or the bare map when ``u`` is None), with ``goals`` marked."""
+    field ``u`` (or the bare map when ``u`` is None), with ``goals`` marked; ``timeline``
+    (``[(step, scene), ...]``, a map that changes) draws each map's walls from its step on,
+    in red where they were not walls before."""
     plt = _plt()
     from matplotlib.animation import FuncAnimation, PillowWriter
 
@@ -256,9 +259,19 @@ def save_animation(scene, u, paths, dest, frames=60, fps=15, representation=None
                    markeredgewidth=0.3, label="robot")[0]
     ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
     ticks = np.linspace(0, longest - 1, frames).astype(int)
+    changed = None
+    if timeline:
+        base = scene.kind == WALL
+        changed = ax.imshow(np.zeros(scene.shape), cmap="Reds", vmin=0, vmax=1,
+                            interpolation="nearest", alpha=0.0)
 
     def draw(k):
         t = ticks[k]
+        if changed is not None:
+            now = [s for step, s in timeline if step <= t][-1]
+            extra = (now.kind == WALL) & ~base
+            changed.set_data(extra.astype(float))
+            changed.set_alpha(np.where(extra, 0.9, 0.0))
         pos = np.array([p[min(t, len(p) - 1)] for p in paths]) if paths else np.zeros((0, 2))
         dots.set_data(pos[:, 1], pos[:, 0])
         ax.set_title(f"{scene.name}: {len(paths)} agents, step {t}")

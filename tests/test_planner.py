@@ -5,7 +5,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import LARGE_MAPS, MAPS, tree_log_field
+from conftest import LARGE_MAPS, MAPS, SCENES, tree_log_field
 
 import lbbc_taichi as lt
 from lbbc_taichi import LbbcError, load_scene, solve
@@ -191,3 +191,48 @@ def test_the_sweeps_take_over_where_a_factor_would_not_fit(maze, monkeypatch, ca
     cap = capsys.readouterr()
     assert json.loads(cap.out)["method"] == "ordered-4eg"
     assert cap.err.count("\n") == 1 and "warning: " in cap.err and "sweeps solve it" in cap.err
+
+
+def test_robots_replan_when_the_map_changes_and_never_enter_a_blocked_cell():
+    scene = load_scene(SCENES / "door.toml")
+    door = {tuple(c) for c in scene.meta["events"][0]["cells"].tolist()}
+    assert len(door) == 6 and scene.meta["events"][1]["action"] == "free"
+    run = lt.Planner(scene).plan_events(scene.starts, scene.goal)
+    assert run.status == ["reached"] * 3 and [t for t, _ in run.timeline] == [0, 4, 60]
+    for p in run.paths:
+        shut = [tuple(c) for c in p[4:61].tolist()]                # steps 4..60: the door shut
+        assert not door & set(shut[1:])
+        assert np.all(np.abs(np.diff(p, axis=0)) <= 1)             # one cell per step at most
+    # the far room's robots had to wait for the door: they arrive after it opens
+    assert all(len(p) - 1 > 60 for p in run.paths)
+    # a robot standing in the doorway when it shuts stops there
+    stuck = lt.Planner(scene).plan_events([(17, 22)], scene.goal,
+                                          events=[{"step": 1, "action": "block",
+                                                   "cells": [(16, 22), (15, 22)]}])
+    assert stuck.status == ["blocked"] and stuck.events[0]["stopped"] == [0]
+    assert list(stuck.paths[0][-1]) in ([16, 22], [15, 22])
+
+
+def test_run_with_events_writes_the_changes_and_the_animation(tmp_path, capsys):
+    out = tmp_path / "door"
+    assert main(["run", str(SCENES / "door.toml"), "--swarm", "12", "--out", str(out),
+                 "--json", "--quiet"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert [e["step"] for e in s["events"]] == [4, 60]
+    assert s["controllers"]["lbbc"]["reached"] == 3
+    assert (out / "swarm.gif").stat().st_size > 1000
+    assert "after step 4: block 6 cell(s)" in (out / "summary.md").read_text()
+
+
+@pytest.mark.parametrize("body, match", [
+    ("[[events]]\naction = 'block'\ncells = [[3, 3]]\n", "events\\[0\\].step: missing"),
+    ("[[events]]\nstep = 2\naction = 'melt'\ncells = [[3, 3]]\n", "events\\[0\\].action"),
+    ("[[events]]\nstep = 2\naction = 'free'\n", "events\\[0\\]: no cells"),
+    ("[[events]]\nstep = 2\naction = 'free'\ncells = [[300, 3]]\n", "outside the 16x16 grid"),
+    ("[[events]]\nstep = 2\naction = 'free'\ncells = [[3, 3]]\nwhen = 1\n", "unknown key"),
+])
+def test_bad_events_are_one_line(tmp_path, body, match):
+    f = tmp_path / "s.toml"
+    f.write_text("size = 16\ngoal = [8, 8]\n" + body)
+    with pytest.raises(LbbcError, match=match):
+        load_scene(f)

@@ -52,6 +52,7 @@ class SceneBuilder:
         self._goal = None
         self._goal_size = 1
         self._starts = []
+        self._events = []
 
     def _role(self, role):
         if role not in ROLES:
@@ -79,6 +80,16 @@ class SceneBuilder:
 
     def polygon(self, points, role="obstacle"):
         self._shapes.append((self._role(role), shapes.polygon, (list(points),)))
+        return self
+
+    def event(self, step, action, cells=(), shape=None):
+        """A change of the map after ``step`` steps: ``action`` ``"block"`` or ``"free"`` of
+        ``cells`` and of a shape (``(kind, args)``: ``("rectangle", (from, to))``, as the
+        methods of the same names take them); in the built scene's ``meta["events"]``."""
+        if action not in ("block", "free"):
+            raise LbbcError(f"{self.source or self.name}: action: {action!r}; expected 'block' "
+                            "or 'free'")
+        self._events.append((int(step), action, [tuple(c) for c in cells], shape))
         return self
 
     def goal(self, cell, size=1):
@@ -118,10 +129,20 @@ class SceneBuilder:
                     draw(mask, *args, scale)
             kind[mask] = WALL
             values[mask] = self.temps[role]
-        scene = Scene(kind, values, name=self.name, outside=self.outside,
-                      goal_value=self.goal_value,
-                      meta={"source": str(self.source) if self.source else "", "scale": scale})
         place = (lambda cell: _scale_cell(cell, scale, (h, w)))
+        events = []
+        for step, action, cells, shape in sorted(self._events, key=lambda e: e[0]):
+            mask = np.zeros((h, w), dtype=bool)
+            for cell in cells:
+                mask[place(cell)] = True
+            if shape is not None:
+                getattr(shapes, shape[0])(mask, *shape[1], scale)
+            events.append({"step": step, "action": action, "cells": np.argwhere(mask)})
+        meta = {"source": str(self.source) if self.source else "", "scale": scale}
+        if events:
+            meta["events"] = tuple(events)
+        scene = Scene(kind, values, name=self.name, outside=self.outside,
+                      goal_value=self.goal_value, meta=meta)
         try:
             if self._goal is not None:
                 scene = scene.with_goal(place(self._goal), size=self._goal_size)

@@ -22,6 +22,12 @@ Format (every key checked; unknown keys are errors)::
     type = "circle"                 # center = [r, c], radius
     type = "polygon"                # points = [[r, c], ...] (at least 3)
     role = "wall"                   # or "obstacle" (default: wall for segments)
+
+    [[events]]                      # optional: the map changes while robots move
+    step = 40                       # after this many steps (an integer >= 1)
+    action = "block"                # or "free"
+    cells = [[62, 24], [62, 25]]    # cells, and/or one shape (as in [[shapes]], no role):
+    shape = { type = "rectangle", from = [62, 21], to = [65, 28] }
 """
 
 import math
@@ -31,7 +37,9 @@ from ..errors import LbbcError
 from .builder import SceneBuilder
 
 TOP_KEYS = {"name", "description", "size", "outer_wall", "goal", "goal_size", "starts",
-            "temperatures", "shapes"}
+            "temperatures", "shapes", "events"}
+EVENT_KEYS = {"step", "action", "cells", "shape"}
+ACTIONS = ("block", "free")
 TEMP_KEYS = {"wall", "obstacle", "goal", "outside"}
 SHAPE_KEYS = {
     "rectangle": {"from", "to"},
@@ -125,6 +133,11 @@ def read_scene_file(path):
         b.goal(rd.cell(data["goal"], "goal", size), goal_size)
     elif "goal_size" in data:
         rd.fail("goal_size", "given without a goal; expected goal = [row, col] too")
+    events = data.get("events", [])
+    if not isinstance(events, list):
+        rd.fail("events", "expected an array of tables ([[events]])")
+    for i, ev in enumerate(events):
+        _add_event(rd, b, ev, f"events[{i}]", size)
     starts = data.get("starts", [])
     if not isinstance(starts, list):
         rd.fail("starts", "expected a list of [row, col]")
@@ -132,31 +145,58 @@ def read_scene_file(path):
     return b
 
 
-def _add_shape(rd, b, s, key, size):
+def _shape(rd, s, key, size, roles=True):
+    """``(kind, args, role)`` of a shape table, every key checked."""
     if not isinstance(s, dict):
         rd.fail(key, "expected a table with a type")
     kind = s.get("type")
     if kind not in SHAPE_KEYS:
         rd.fail(f"{key}.type", f"expected one of {', '.join(SHAPE_KEYS)}, got {kind!r}")
-    rd.keys(s, SHAPE_KEYS[kind] | {"type", "role"}, f"{key}.")
+    rd.keys(s, SHAPE_KEYS[kind] | {"type"} | ({"role"} if roles else set()), f"{key}.")
     for k in sorted(REQUIRED[kind] - set(s)):
         rd.fail(f"{key}.{k}", f"missing; a {kind} needs {', '.join(sorted(REQUIRED[kind]))}")
     role = s.get("role", "wall" if kind == "segment" else "obstacle")
     if role not in ("wall", "obstacle"):
         rd.fail(f"{key}.role", f"expected 'wall' or 'obstacle', got {role!r}")
     if kind == "rectangle":
-        b.rectangle(rd.cell(s["from"], f"{key}.from", size), rd.cell(s["to"], f"{key}.to", size), role)
+        args = (rd.cell(s["from"], f"{key}.from", size), rd.cell(s["to"], f"{key}.to", size))
     elif kind == "segment":
-        thick = rd.number(s.get("thickness", 1), f"{key}.thickness", positive=True)
-        b.segment(rd.cell(s["from"], f"{key}.from", size), rd.cell(s["to"], f"{key}.to", size), thick, role)
+        args = (rd.cell(s["from"], f"{key}.from", size), rd.cell(s["to"], f"{key}.to", size),
+                rd.number(s.get("thickness", 1), f"{key}.thickness", positive=True))
     elif kind == "circle":
-        b.circle(rd.cell(s["center"], f"{key}.center", size),
-                 rd.number(s["radius"], f"{key}.radius", positive=True), role)
+        args = (rd.cell(s["center"], f"{key}.center", size),
+                rd.number(s["radius"], f"{key}.radius", positive=True))
     else:
         pts = s["points"]
         if not isinstance(pts, list) or len(pts) < 3:
             rd.fail(f"{key}.points", "expected at least 3 [row, col] points")
-        b.polygon([rd.cell(p, f"{key}.points[{j}]", size) for j, p in enumerate(pts)], role)
+        args = ([rd.cell(p, f"{key}.points[{j}]", size) for j, p in enumerate(pts)],)
+    return kind, args, role
+
+
+def _add_shape(rd, b, s, key, size):
+    kind, args, role = _shape(rd, s, key, size)
+    getattr(b, kind)(*args, role=role)
+
+
+def _add_event(rd, b, ev, key, size):
+    if not isinstance(ev, dict):
+        rd.fail(key, "expected a table with step, action and cells or shape")
+    rd.keys(ev, EVENT_KEYS, f"{key}.")
+    if "step" not in ev:
+        rd.fail(f"{key}.step", "missing; expected the step it happens after (an integer >= 1)")
+    step = rd.integer(ev["step"], f"{key}.step", 1)
+    action = ev.get("action")
+    if action not in ACTIONS:
+        rd.fail(f"{key}.action", f"expected 'block' or 'free', got {action!r}")
+    cells = ev.get("cells", [])
+    if not isinstance(cells, list):
+        rd.fail(f"{key}.cells", "expected a list of [row, col]")
+    cells = [rd.cell(c, f"{key}.cells[{j}]", size) for j, c in enumerate(cells)]
+    shape = _shape(rd, ev["shape"], f"{key}.shape", size, roles=False)[:2] if "shape" in ev else None
+    if not cells and shape is None:
+        rd.fail(key, "no cells; expected cells = [[row, col], ...] or a shape")
+    b.event(step, action, cells, shape)
 
 
 def _stem(path):
