@@ -1,13 +1,20 @@
 """The solver benchmark behind ``lbbc bench``, ``bench/table1.py`` and the demo.
 
-For each arch x scene x size x method x omega it records iterations,
-``max_change``, solve seconds (median of repeats), compile seconds and
-cell-updates per second, and writes ``bench.csv``, ``bench.json``, Table I in
-markdown (the paper's numbers beside ours) and Fig. 2.  Each arch runs in its
-own child process (``python -m lbbc_taichi.bench ARCH``), so an arch that is
-missing or crashes becomes rows saying ``unavailable: reason``.  The results
-are rewritten whole after every row, so an interrupted bench keeps every
-finished row and never leaves a broken file.
+For each arch x input x method x omega x representation it records iterations,
+``max_change``, set-up and solve seconds (medians of repeats, round-robin over the cases),
+compile seconds, ns per cell-update and peak memory, and -- before a time counts -- checks
+the field against a reference: SuperLU (scipy) for the temperature, the CPU's direct solve
+(float64) for the complement and the log field, each in its own norm (``max |du|``, the
+largest relative error of ``w``), and the percent of cells its descent guides.  A field
+that is wrong is a failed row with its error, never a time.  Inputs are scene files
+(``.toml``, drawn at each of ``sizes``) and maps (``.map``, ``.yaml``, ``.png``, ``.pgm``:
+their own cells, with their goals).  It writes ``bench.csv``, ``bench.json``, ``rows.md``
+(every row and its checks), Table I in markdown (the paper's numbers beside ours, on the
+paper's scenes and sizes only) and Fig. 2.  The references are computed first, in a CPU
+child process; then each arch runs in its own child (``python -m lbbc_taichi.bench ARCH``),
+so an arch that is missing or crashes becomes rows saying ``unavailable: reason``.  The
+results are rewritten whole after every row, so an interrupted bench keeps every finished
+row and never leaves a broken file.
 """
 
 import csv
@@ -22,6 +29,8 @@ import tempfile
 import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
+
+import numpy as np
 
 from .errors import LbbcError
 from .files import json_text, write_text
@@ -42,27 +51,55 @@ PAPER_OMEGA = 1.88
 
 SCENES_DIR = Path(__file__).resolve().parent.parent / "scenes"
 DEFAULT_SCENES = ("empty", "fig3a", "fig3b")
+#: The scenes Table I's numbers are the paper's for (at ``PAPER_SIZES``, omega 1.88).
+PAPER_SCENES = DEFAULT_SCENES
 #: A run longer than this is not repeated (its one time is the median).
 REPEAT_BELOW_SECONDS = 10.0
+#: The largest error a field may have against its reference and still be timed, in its
+#: representation's norm: ``max |du|`` for the temperature, the largest relative error of
+#: ``w`` for the complement and the log field.  Stopping rules bound changes, not errors
+#: (the error is about ``rho / (1 - rho)`` times the last change), so these catch wrong
+#: fields, not imprecise ones: the error column gives each row's own.
+CHECK_BOUND = {"temperature": 1e-6, "complement": 1e-3, "log": 1e-3}
+#: A test-only fault: a method named in this variable has its fields spoiled before the
+#: check, which must then fail the row.
+FAULT_VARIABLE = "LBBC_BENCH_FAULT"
 
-FIELDS = ("arch", "scene", "size", "method", "omega", "omega_used", "status", "iterations",
-          "converged", "max_change", "seconds", "repeats", "compile_seconds",
-          "cell_updates_per_second", "paper_iterations", "paper_max_error", "paper_seconds")
+FIELDS = ("arch", "scene", "size", "goal", "representation", "method", "omega", "omega_used",
+          "status", "iterations", "converged", "max_change", "error", "check",
+          "percent_valid", "setup_seconds", "seconds", "repeats", "compile_seconds",
+          "ns_per_cell_update", "cell_updates_per_second", "peak_mib", "paper_iterations",
+          "paper_max_error", "paper_seconds")
 
 
 @dataclass(frozen=True)
 class Case:
-    """One solve of the plan: ``omega`` is a float, ``"auto"``, or ``None`` for a method
-    that does not relax."""
+    """One solve of the plan: ``source`` a scene file (drawn at ``size``) or a map (``size``
+    None) with ``goal``; ``omega`` a float, ``"auto"``, or ``None`` for a method that does
+    not relax."""
 
     scene: str
-    size: int
+    size: object
     method: str
     omega: object
+    representation: str = "temperature"
+    goal: object = None
 
     @property
     def key(self):
-        return (self.scene, self.size, self.method, str(self.omega))
+        return (self.scene, self.size, self.method, str(self.omega), self.representation,
+                str(self.goal))
+
+    @property
+    def field_key(self):
+        """What the reference depends on: the input, its size and goal, the representation."""
+        return (self.scene, self.size, str(self.goal), self.representation)
+
+    def load(self):
+        from .scene import load_scene
+
+        scene = load_scene(self.scene, size=self.size)
+        return scene.with_goal(tuple(self.goal)) if self.goal is not None else scene
 
 
 def scene_path(name):
@@ -76,30 +113,84 @@ def scene_path(name):
     return str(p)
 
 
+def map_goals(scene, path, goal=None, goal_xy=None, goals=None, limit=None, random_goals=None,
+              seed=0):
+    """The goals of a map for the bench: ``goal``, ``goal_xy`` (metres, ROS maps), the
+    distinct goals of the ``.scen`` ``goals`` (the first ``limit``), or ``random_goals``
+    random connected free cells (``seed``); one of them, else a one-line error."""
+    from .scene import random_free_cells, scenarios_for
+
+    given = [g is not None for g in (goal, goal_xy, goals, random_goals)]
+    if sum(given) != 1:
+        raise LbbcError(f"{path}: goal: a map needs its goals: expected one of --goal R C, "
+                        "--goal-xy X Y, --goals FILE.scen or --random-goals K")
+    if goal is not None:
+        return [scene.with_goal(tuple(goal)).goal]
+    if goal_xy is not None:
+        return [scene.with_goal(scene.cell_at(*goal_xy)).goal]
+    if goals is not None:
+        cells = list(dict.fromkeys(q.goal for q in scenarios_for(scene, goals)))[:limit]
+        if not cells:
+            raise LbbcError(f"{goals}: the file holds no queries; expected at least one")
+        return [scene.with_goal(g).goal for g in cells]
+    free = scene.kind != 1
+    centre = tuple(int(v) for v in np.argwhere(free)[0])
+    probe = scene.with_goal(centre)
+    return [tuple(int(v) for v in c) for c in random_free_cells(probe, random_goals, seed)]
+
+
 def plan(scenes=DEFAULT_SCENES, sizes=(128, 256), methods=("gs", "sor", "egsor", "4egsor"),
-         omegas=(PAPER_OMEGA, "auto"), skip_gs_above=None):
-    """The cases of a bench, checked (each scene is drawn at each size once); ``gs`` runs
-    once (it has no omega)."""
+         omegas=(PAPER_OMEGA, "auto"), skip_gs_above=None, representations=("temperature",),
+         **goals):
+    """The cases of a bench, checked: each scene file drawn at each of ``sizes`` (``None``:
+    its own), each map (``.map``, ``.yaml``, ``.png``, ``.pgm``) with its goals
+    (:func:`map_goals`'s ``goals`` options); every method on every representation it solves
+    (``representations`` may say ``"all"``), at each omega of ``omegas`` when it relaxes and
+    once when it does not."""
+    from .representation import REPRESENTATIONS, check_representation
     from .scene import load_scene
     from .solvers import check_omega, get_method
 
     for m in methods:
         get_method(m)
+    reps = list(REPRESENTATIONS) if "all" in representations else list(representations)
+    for r in reps:
+        check_representation(r)
     omegas = [check_omega(w) for w in omegas]
-    for n in sizes:
+    for n in sizes or ():
         if isinstance(n, bool) or not isinstance(n, int) or n < 8:
             raise LbbcError(f"sizes: expected sizes of at least 8 cells, got {n!r}")
     cases = []
     for s in scenes:
-        path = scene_path(s)
-        for n in sizes:
-            load_scene(path, size=n).require_goal()
-            for m in methods:
-                if m in ("gs", "jacobi"):
-                    if skip_gs_above is None or n <= skip_gs_above:
-                        cases.append(Case(path, n, m, None))
-                    continue
-                cases.extend(Case(path, n, m, w) for w in omegas)
+        is_map = Path(s).suffix.lower() in (".map", ".yaml", ".yml", ".png", ".pgm")
+        if is_map:
+            if not Path(s).is_file():
+                raise LbbcError(f"{s}: no such file; expected a map")
+            if sizes:
+                raise LbbcError(f"{s}: --sizes: only scene files (.toml) rescale; a map keeps "
+                                "its own cells (leave --sizes out)")
+            scene = load_scene(s)
+            inputs = [(str(s), None, list(g)) for g in map_goals(scene, s, **goals)]
+        else:
+            path = scene_path(s)
+            inputs = []
+            for n in sizes or (None,):
+                load_scene(path, size=n).require_goal()
+                inputs.append((path, n, None))
+        for path, n, goal in inputs:
+            for rep in reps:
+                for m in methods:
+                    method = get_method(m)
+                    if rep not in method.representations:
+                        continue                       # the method does not solve it
+                    if m in ("gs", "jacobi") and skip_gs_above is not None and n is not None \
+                            and n > skip_gs_above:
+                        continue
+                    for w in (omegas if method.relaxed else [None]):
+                        cases.append(Case(path, n, m, w, rep, goal))
+    if not cases:
+        raise LbbcError(f"methods: none of {', '.join(methods)} solves "
+                        f"{', '.join(reps)}; expected a method of that representation")
     return cases
 
 
@@ -109,66 +200,201 @@ def _paper(table, method, size):
 
 
 def row_for(case, arch, **measured):
-    """A result row: the case, the paper's numbers and what was measured."""
+    """A result row: the case, the paper's numbers (on its scenes and sizes) and what was
+    measured."""
     row = dict.fromkeys(FIELDS)
     row.update(arch=arch, scene=Path(case.scene).stem, size=case.size, method=case.method,
-               omega=case.omega, paper_iterations=_paper(PAPER_ITERATIONS, case.method, case.size),
-               paper_max_error=_paper(PAPER_MAX_ERROR, case.method, case.size),
-               paper_seconds=_paper(PAPER_SECONDS, case.method, case.size))
-    if case.omega != PAPER_OMEGA and case.method not in ("gs", "jacobi"):
-        row.update(paper_iterations=None, paper_max_error=None, paper_seconds=None)
+               omega=case.omega, representation=case.representation, goal=case.goal)
+    paper = (Path(case.scene).stem in PAPER_SCENES and case.representation == "temperature"
+             and (case.omega == PAPER_OMEGA or case.method in ("gs", "jacobi")))
+    if paper:
+        row.update(paper_iterations=_paper(PAPER_ITERATIONS, case.method, case.size),
+                   paper_max_error=_paper(PAPER_MAX_ERROR, case.method, case.size),
+                   paper_seconds=_paper(PAPER_SECONDS, case.method, case.size))
     row.update(measured)
     return row
 
 
-def measure(case, arch, repeats=3, quiet=False):
-    """Solve ``case`` on the current arch ``repeats`` times (fewer when a run is long)."""
-    from .scene import load_scene
+def reference(case):
+    """The reference field of ``case`` (on the CPU, float64): SuperLU for the temperature,
+    the direct method for the complement and the log field."""
+    scene = case.load()
+    if case.representation == "temperature":
+        return _superlu_temperature(scene)
     from .solvers import solve
 
-    scene = load_scene(case.scene, size=case.size)
-    label = f"{arch} {Path(case.scene).stem} {case.size} {case.method} omega={case.omega}"
-    runs = []
-    for _ in range(max(1, repeats)):
+    return solve(scene, "direct", representation=case.representation).u
+
+
+def _superlu_temperature(scene):
+    """The temperature by one sparse LU solve (scipy's SuperLU) of the 5-point equations:
+    free cells harmonic, fixed cells and the outside at their temperatures."""
+    import scipy.sparse as sp
+    from scipy.sparse.linalg import spsolve
+
+    free = scene.kind == 0
+    index = np.full(scene.shape, -1)
+    n = int(np.count_nonzero(free))
+    index[free] = np.arange(n)
+    pad_i = np.pad(index, 1, constant_values=-1)
+    pad_v = np.pad(np.where(free, 0.0, scene.values), 1, constant_values=scene.outside)
+    r, c = np.nonzero(free)
+    rows, cols, rhs = [np.arange(n)], [np.arange(n)], np.zeros(n)
+    vals = [np.full(n, 4.0)]
+    for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+        j = pad_i[r + 1 + dr, c + 1 + dc]
+        inside = j >= 0
+        rows.append(index[r, c][inside])
+        cols.append(j[inside])
+        vals.append(-np.ones(int(inside.sum())))
+        rhs += np.where(inside, 0.0, pad_v[r + 1 + dr, c + 1 + dc])
+    a = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                      shape=(n, n))
+    u = np.array(scene.values, dtype=np.float64)
+    u[free] = spsolve(a.tocsc(), rhs)
+    return u
+
+
+def field_error(u, ref, representation, scene):
+    """``u`` against ``ref`` in the representation's norm: ``max |du|`` for the temperature,
+    the largest relative error of ``w`` for the complement and the log field (cells where
+    one is zero and the other not: infinite)."""
+    free = scene.kind == 0
+    u, ref = np.asarray(u, dtype=np.float64)[free], np.asarray(ref, dtype=np.float64)[free]
+    if representation == "temperature":
+        return float(np.abs(u - ref).max(initial=0.0))
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        if representation == "complement":
+            zero = (u == 0) != (ref == 0)
+            rel = np.where(ref > 0, np.abs(u - ref) / ref, 0.0)
+        else:
+            zero = np.isfinite(u) != np.isfinite(ref)
+            rel = np.where(np.isfinite(ref), np.abs(np.expm1(u - ref)), 0.0)
+    if zero.any() or np.isnan(rel).any():
+        return float("inf")
+    return float(rel.max(initial=0.0))
+
+
+def measure(case, arch, repeats=3, quiet=False, ref=None):
+    """Solve ``case`` on the current arch ``repeats`` times (fewer when a run is long),
+    check its field against ``ref`` (:func:`reference`) before its times count, and return
+    its row: a field that is wrong is a failed row with its error."""
+    import resource
+
+    from .agents import percent_valid
+    from .solvers import direct, solve
+
+    scene = case.load()
+    label = f"{arch} {Path(case.scene).stem} {case.size or ''} {case.method} omega={case.omega}"
+    runs, setup = [], None
+    for k in range(max(1, repeats)):
+        if case.method == "direct":
+            direct._factors.clear()                   # a cold set-up each time
         with Progress(label, quiet=quiet) as bar:
-            runs.append(solve(scene, case.method, omega=case.omega, progress=bar.solver_callback(),
-                              representation="temperature"))
+            runs.append(solve(scene, case.method, omega=case.omega,
+                              progress=bar.solver_callback(), representation=case.representation))
+        if case.method == "direct" and k == 0:        # the same goal again: the solve alone
+            again = solve(scene, "direct", representation=case.representation)
+            setup = max(runs[-1].seconds - again.seconds, 0.0)
         if runs[-1].seconds > REPEAT_BELOW_SECONDS:
             break
     r = runs[0]
+    u = r.u
+    if os.environ.get(FAULT_VARIABLE) == case.method:          # test-only: a wrong field
+        u = u * 1.5 if case.representation != "log" else u + 1.0
+    common = dict(omega_used=r.omega, iterations=r.iterations, converged=r.converged,
+                  max_change=r.max_change, repeats=len(runs),
+                  peak_mib=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+    error = field_error(u, ref, case.representation, scene) if ref is not None else None
+    bound = CHECK_BOUND[case.representation]
+    if error is None or not error <= bound:
+        why = ("no reference" if error is None else
+               f"error {error:.3g} against the reference, more than {bound:g}")
+        return row_for(case, arch, status=f"failed: {why}", error=error, check="failed",
+                       **common)
     seconds = statistics.median(x.seconds for x in runs)
-    return row_for(case, arch, omega_used=r.omega, status="ok", iterations=r.iterations,
-                   converged=r.converged, max_change=r.max_change, seconds=seconds,
-                   repeats=len(runs), compile_seconds=r.compile_seconds,
-                   cell_updates_per_second=r.iterations * r.free_cells / seconds if seconds else None)
+    solve_seconds = seconds - (setup or 0.0)
+    per = (1e9 * solve_seconds / (r.iterations * r.free_cells)
+           if r.iterations and r.free_cells else None)
+    return row_for(case, arch, status="ok", error=error, check="ok",
+                   percent_valid=percent_valid(scene, u, case.representation),
+                   setup_seconds=setup, seconds=seconds, compile_seconds=r.compile_seconds,
+                   ns_per_cell_update=per,
+                   cell_updates_per_second=r.iterations * r.free_cells / seconds
+                   if seconds and r.iterations else None, **common)
 
 
 def _worker(arch):
-    """Child process: read ``{"cases", "repeats", "quiet"}`` on stdin, print ``ROW`` lines."""
+    """Child process: read ``{"cases", "repeats", "quiet", "references", "budget"}`` on
+    stdin, print ``ROW`` lines (``arch`` ``reference``: compute the references and save
+    them, one ``.npy`` per field, under the job's ``references`` folder)."""
+    import time
+
     from . import backend
 
     job = json.load(sys.stdin)
+    cases = [Case(**c) for c in job["cases"]]
+    folder = Path(job["references"])
+    if arch == "reference":
+        backend.init("cpu")
+        for c in cases:
+            f = folder / f"{_field_name(c)}.npy"
+            if not f.exists():
+                np.save(f, reference(c))
+            print("ROW {}", flush=True)
+        return
     backend.init(arch)
-    for c in job["cases"]:
-        case = Case(**c)
-        try:
-            row = measure(case, arch, job["repeats"], job["quiet"])
-        except LbbcError as e:
-            row = row_for(case, arch, status=f"failed: {e}")
+    t0, spent = time.perf_counter(), {}
+    for c in cases:
+        f = folder / f"{_field_name(c)}.npy"
+        left = job["budget"] - (time.perf_counter() - t0) if job["budget"] else None
+        guess = _estimate(spent, c)
+        if left is not None and guess is not None and guess > left:
+            row = row_for(c, arch, status=f"skipped: --budget (estimated {guess:.1f} s, "
+                                           f"{max(left, 0):.1f} s left)")
+        else:
+            try:
+                row = measure(c, arch, job["repeats"], job["quiet"],
+                              np.load(f) if f.exists() else None)
+            except LbbcError as e:
+                row = row_for(c, arch, status=f"failed: {e}")
+            if row["seconds"] is not None:
+                spent[(c.method, c.representation)] = (row["seconds"] * row["repeats"],
+                                                       _cells(c))
         print("ROW " + json.dumps(row), flush=True)
 
 
-def _run_arch(arch, cases, repeats, quiet, on_row):
-    """Run ``cases`` in a child process for ``arch``; rows of what it could not finish
-    say why.  Interrupting kills the child and re-raises."""
+def _cells(case):
+    return int(np.count_nonzero(case.load().kind != 1))
+
+
+def _estimate(spent, case):
+    """Seconds ``case`` may take, from the last row of its method and representation
+    (scaled as cells^1.5, a relaxation's and a factorization's growth); None when none ran."""
+    if (case.method, case.representation) not in spent:
+        return None
+    seconds, cells = spent[(case.method, case.representation)]
+    return seconds * (_cells(case) / max(cells, 1)) ** 1.5
+
+
+def _field_name(case):
+    import hashlib
+
+    return hashlib.sha1(json.dumps(case.field_key).encode()).hexdigest()[:20]
+
+
+def _run_arch(arch, cases, job, quiet, on_row):
+    """Run ``cases`` in a child process for ``arch`` (``reference``: the CPU child that
+    computes the references); rows of what it could not finish say why.  Interrupting kills
+    the child and re-raises."""
     from .backend import probe
 
-    info = probe(arch)
+    info = probe("cpu" if arch == "reference" else arch)
     if not info["available"]:
         for c in cases:
             on_row(row_for(c, arch, status=f"unavailable: {info['reason']}"))
         return
-    job = json.dumps({"cases": [asdict(c) for c in cases], "repeats": repeats, "quiet": quiet})
+    job = json.dumps(job | {"cases": [asdict(c) for c in cases], "quiet": quiet})
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     # stderr goes to a file, never a pipe: a pipe nobody reads while stdout streams would
     # fill and stall the child (and so this loop) once it held 64 KiB of progress lines
@@ -201,8 +427,10 @@ def _run_arch(arch, cases, repeats, quiet, on_row):
             on_row(row_for(c, arch, status=f"unavailable: {why}"))
 
 
-def run(cases, archs=("cpu",), repeats=3, out=None, quiet=False):
-    """Run the bench; with ``out``, results are (re)written there after every row.
+def run(cases, archs=("cpu",), repeats=3, out=None, quiet=False, budget=None):
+    """Run the bench: the references first (a CPU child), then each arch's child; with
+    ``out``, results are (re)written there after every row.  ``budget`` (seconds per arch)
+    skips a case whose estimate would not fit, in a row that says so.
 
     Returns
     -------
@@ -212,21 +440,37 @@ def run(cases, archs=("cpu",), repeats=3, out=None, quiet=False):
     rows = []
     total = len(cases) * len(archs)
     bar = Progress("bench", total=total, quiet=quiet, delay=0.0)
+    distinct = list({c.field_key: c for c in cases}.values())
+    refs = Progress("bench: references", total=len(distinct), quiet=quiet, delay=0.0)
+    made = []
+
+    def on_reference(row):
+        if row.get("status", "").startswith("unavailable"):
+            raise LbbcError(f"bench: the references: {row['status']}")
+        made.append(row)
+        refs.update(len(made))
 
     def on_row(row):
         rows.append(row)
         if out is not None:
             write_results(rows, out, figures=False)
-        bar.update(len(rows), f"{row['arch']} {row['scene']} {row['size']} {row['method']} "
-                              f"{row['omega']}: {row['iterations'] or row['status']}")
+        bar.update(len(rows), f"{row['arch']} {row['scene']} {row['size'] or ''} "
+                              f"{row['representation']} {row['method']} {row['omega']}: "
+                              f"{row['iterations'] if row['status'] == 'ok' else row['status']}")
 
-    try:
-        for arch in archs:
-            _run_arch(arch, cases, repeats, quiet, on_row)
-    finally:
-        bar.close()
-        if out is not None and rows:
-            write_results(rows, out)
+    with tempfile.TemporaryDirectory(prefix="lbbc-bench-") as folder:
+        try:
+            _run_arch("reference", distinct, {"references": folder, "repeats": 1,
+                                              "budget": None}, quiet, on_reference)
+            refs.close()
+            for arch in archs:
+                _run_arch(arch, cases, {"references": folder, "repeats": repeats,
+                                        "budget": budget}, quiet, on_row)
+        finally:
+            refs.close()
+            bar.close()
+            if out is not None and rows:
+                write_results(rows, out)
     return rows
 
 
@@ -250,6 +494,7 @@ def table1_markdown(rows):
            f"The paper's numbers (Intel Core 2 Duo, 3 GHz) stand beside ours at omega = "
            f"{PAPER_OMEGA} (its regime); auto omega has no paper counterpart. Stopping rule: "
            "the first iteration whose max change is below 1e-10.", ""]
+    rows = [r for r in rows if r["size"] is not None and r["representation"] == "temperature"]
     groups = list(dict.fromkeys((r["arch"], r["scene"]) for r in rows))
     for arch, scene in groups:
         out += [f"## {scene} on {arch}", "",
@@ -279,9 +524,43 @@ def table1_markdown(rows):
     return "\n".join(out)
 
 
+def rows_markdown(rows):
+    """Every row of a bench and its checks, one table per arch."""
+    out = ["# Bench rows, each checked before it was timed", "",
+           "*error*: against the reference (SuperLU for the temperature, the CPU's direct solve "
+           "for the complement and the log field), `max |du|` or the largest relative error of "
+           f"`w`; a row counts only below {', '.join(f'{k} {v:g}' for k, v in CHECK_BOUND.items())}. "
+           "*% valid*: the cells whose plain descent reaches the goal. Seconds are medians; "
+           "*set-up*: the direct method's factorization, apart from its solve; compile apart. "
+           "Omega only for the families that relax; every other method runs once.", ""]
+    for arch in dict.fromkeys(r["arch"] for r in rows):
+        out += [f"## {arch}", "",
+                "| input | goal | representation | method | omega | status | iterations | "
+                "error | check | % valid | set-up s | solve s | compile s | ns / cell-update | "
+                "peak MiB |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        for r in rows:
+            if r["arch"] != arch:
+                continue
+            name = r["scene"] + (f" {r['size']}" if r["size"] else "")
+            goal = "-" if r["goal"] is None else f"({r['goal'][0]}, {r['goal'][1]})"
+            w = ("-" if r["omega"] is None else
+                 f"auto ({_fmt(r['omega_used'], '.4f')})" if r["omega"] == "auto" else r["omega"])
+            status = r["status"] if r["status"] == "ok" else r["status"].replace("|", "/")
+            solve = (r["seconds"] - (r["setup_seconds"] or 0.0)) if r["seconds"] is not None else None
+            out.append(f"| {name} | {goal} | {r['representation']} | {r['method']} | {w} | "
+                       f"{status} | {_fmt(r['iterations'], 'd')} | {_fmt(r['error'], '.2g')} | "
+                       f"{r['check'] or '-'} | {_fmt(r['percent_valid'], '.1f')} | "
+                       f"{_fmt(r['setup_seconds'], '.3f')} | {_fmt(solve, '.3f')} | "
+                       f"{_fmt(r['compile_seconds'], '.2f')} | {_fmt(r['ns_per_cell_update'], '.1f')} | "
+                       f"{_fmt(r['peak_mib'], '.0f')} |")
+        out.append("")
+    return "\n".join(out)
+
+
 def fig2_rows(rows, omega):
     """``{method, size, iterations}`` of the ok rows at ``omega`` (gs at any), first arch and scene."""
-    ok = [r for r in rows if r["status"] == "ok"]
+    ok = [r for r in rows if r["status"] == "ok" and r["size"] is not None
+          and r["representation"] == "temperature"]
     if not ok:
         return []
     arch, scene = ok[0]["arch"], ok[0]["scene"]
@@ -295,10 +574,11 @@ def write_results(rows, out, figures=True):
     from . import plot
 
     out = Path(out)
-    written = [out / "bench.csv", out / "bench.json", out / "table1.md"]
+    written = [out / "bench.csv", out / "bench.json", out / "table1.md", out / "rows.md"]
     write_text(written[0], to_csv(rows))
     write_text(written[1], json_text(rows))
     write_text(written[2], table1_markdown(rows))
+    write_text(written[3], rows_markdown(rows))
     for omega, tag in ((PAPER_OMEGA, "paper-omega"), ("auto", "auto-omega")):
         pts = fig2_rows(rows, omega)
         if figures and pts:

@@ -4,7 +4,9 @@ import csv
 import json
 
 import pytest
-from conftest import MAPS, SCENES
+from conftest import DATA, MAPS, SCENES
+
+ROS = DATA / "ros" / "nav2_tb3_sandbox" / "tb3_sandbox.yaml"
 from PIL import Image
 
 from lbbc_taichi import bench
@@ -98,24 +100,88 @@ def test_scan_rejects_a_bad_range(capsys):
 
 def test_bench_rows_files_and_unavailable_arch(tmp_path, capsys):
     out = tmp_path / "b"
-    code = main(["bench", "--scenes", "fig3a", "--sizes", "32", "40", "--methods", "gs", "4egsor",
-                 "--arch", "cpu", "opengl", "--repeats", "2", "--out", str(out), "--json", "--quiet"])
+    code = main(["bench", "fig3a", "--sizes", "32", "40", "--methods", "gs", "4egsor",
+                 "--repeats", "2", "--out", str(out), "--json", "--quiet"])
     data = json.loads(capsys.readouterr().out)
     assert code == 0
     rows = data["rows"]
-    assert len(rows) == 2 * 2 * 3                    # archs x sizes x (gs, 4egsor 1.88, 4egsor auto)
-    cpu = [r for r in rows if r["arch"] == "cpu"]
-    assert all(r["status"] == "ok" and r["converged"] and r["max_change"] < 1e-10 for r in cpu)
-    assert {r["repeats"] for r in cpu} == {2}
+    assert len(rows) == 2 * 3                        # sizes x (gs, 4egsor 1.88, 4egsor auto)
+    assert all(r["status"] == "ok" and r["converged"] and r["max_change"] < 1e-10
+               and r["check"] == "ok" and r["error"] < 1e-6 for r in rows)
+    assert {r["repeats"] for r in rows} == {2}
     assert set(bench.FIELDS) == set(rows[0])
-    gl = [r for r in rows if r["arch"] == "opengl"]
+    # the library keeps an arch that does not start as rows that say so; the CLI refuses it
+    gl = bench.run(bench.plan(["fig3a"], [32], ["sor"], ["auto"]), ["opengl"], repeats=1,
+                   quiet=True)
     assert all(r["status"].startswith("unavailable") or r["status"] == "ok" for r in gl)
+    if not any(r["status"] == "ok" for r in gl):
+        assert main(["bench", "fig3a", "--sizes", "32", "--arch", "opengl", "--out",
+                     str(tmp_path / "gl")]) == 2
+        assert not (tmp_path / "gl").exists()
     with open(out / "bench.csv") as f:
         assert len(list(csv.DictReader(f))) == len(rows)
     assert json.loads((out / "bench.json").read_text()) == json.loads(json.dumps(rows))
     assert "## fig3a on cpu" in (out / "table1.md").read_text()
     _png(out / "fig2-paper-omega.png")
     _png(out / "fig2-auto-omega.png")
+
+
+def test_bench_on_maps_every_representation_checked(tmp_path, capsys):
+    """A .map with --goals and a ROS map with --goal-xy, every representation: each row is
+    checked against its reference; omega only where a family relaxes; strict JSON."""
+    out = tmp_path / "m"
+    assert main(["bench", str(MAPS["random"][0]), "--goals", str(MAPS["random"][1]),
+                 "--limit", "2", "--representation", "all", "--methods", "sor", "direct",
+                 "ordered-4eg", "mgcg", "--omega", "auto", "--repeats", "1", "--out", str(out),
+                 "--json", "--quiet"]) == 0
+    text = capsys.readouterr().out
+    rows = json.loads(text)["rows"]
+    assert "NaN" not in text and "Infinity" not in text
+    assert json.loads((out / "bench.json").read_text()) == rows
+    got = {(r["representation"], r["method"], str(r["omega"])) for r in rows}
+    assert got == {("temperature", "sor", "auto"), ("temperature", "direct", "None"),
+                   ("temperature", "mgcg", "None"), ("complement", "sor", "auto"),
+                   ("complement", "direct", "None"), ("complement", "mgcg", "None"),
+                   ("log", "direct", "None"), ("log", "ordered-4eg", "None")}
+    assert len(rows) == 2 * len(got) and len({tuple(r["goal"]) for r in rows}) == 2
+    for r in rows:
+        if r["check"] == "ok":
+            assert r["seconds"] is not None and r["error"] <= bench.CHECK_BOUND[r["representation"]]
+        else:
+            assert r["seconds"] is None and r["status"].startswith("failed: error")
+    assert all(r["check"] == "ok" for r in rows if r["method"] != "mgcg")
+    assert all(r["setup_seconds"] is not None for r in rows if r["method"] == "direct")
+    assert "| log | ordered-4eg |" in (out / "rows.md").read_text()
+    ros = tmp_path / "ros"
+    assert main(["bench", str(ROS), "--goal-xy", "2.125", "0.025", "--methods", "direct",
+                 "--repeats", "1", "--out", str(ros), "--json", "--quiet"]) == 0
+    (row,) = json.loads(capsys.readouterr().out)["rows"]
+    assert row["check"] == "ok" and row["goal"] == [183, 242] and row["representation"] == "log"
+
+
+def test_a_wrong_field_is_a_failed_row_and_the_budget_skips(tmp_path, monkeypatch):
+    monkeypatch.setenv(bench.FAULT_VARIABLE, "4egsor")
+    rows = bench.run(bench.plan(["fig3a"], [24, 32], ["sor", "4egsor"], ["auto"]), ["cpu"],
+                     repeats=1, quiet=True, budget=1e-3)
+    by = {(r["method"], r["size"]): r for r in rows}
+    assert by[("4egsor", 24)]["status"].startswith("failed: error")
+    assert by[("4egsor", 24)]["seconds"] is None and by[("4egsor", 24)]["check"] == "failed"
+    assert by[("sor", 24)]["check"] == "ok"
+    # the second size of sor is estimated from the first and would not fit in 1 ms
+    assert by[("sor", 32)]["status"].startswith("skipped: --budget (estimated")
+
+
+def test_bench_bad_input_is_one_line(tmp_path, capsys):
+    m = str(MAPS["random"][0])
+    for argv, match in ((["bench", m], "a map needs its goals"),
+                        (["bench", m, "--goal", "1", "1", "--sizes", "64"], "only scene files"),
+                        (["bench", "fig3a", "--methods", "nosuch"], "unknown method"),
+                        (["bench", m, "--limit", "3", "--goal", "1", "1"], "--limit"),
+                        (["bench", "fig3a", "--representation", "heat"], "invalid choice")):
+        assert main(argv + ["--out", str(tmp_path / "x")]) == 2, argv
+        err = capsys.readouterr().err.strip()
+        assert "\n" not in err and match in err, (argv, err)
+    assert not (tmp_path / "x").exists()
 
 
 def test_bench_keeps_finished_rows_when_interrupted(tmp_path, monkeypatch):
