@@ -67,7 +67,8 @@ FAULT_VARIABLE = "LBBC_BENCH_FAULT"
 
 FIELDS = ("arch", "scene", "size", "goal", "representation", "method", "omega", "omega_used",
           "status", "iterations", "converged", "max_change", "error", "check",
-          "percent_valid", "setup_seconds", "seconds", "repeats", "compile_seconds",
+          "percent_valid", "setup_seconds", "seconds", "seconds_min", "seconds_max", "repeats",
+          "compile_seconds",
           "ns_per_cell_update", "cell_updates_per_second", "peak_mib", "paper_iterations",
           "paper_max_error", "paper_seconds")
 
@@ -275,35 +276,38 @@ def field_error(u, ref, representation, scene):
     return float(rel.max(initial=0.0))
 
 
-def measure(case, arch, repeats=3, quiet=False, ref=None):
-    """Solve ``case`` on the current arch ``repeats`` times (fewer when a run is long),
-    check its field against ``ref`` (:func:`reference`) before its times count, and return
-    its row: a field that is wrong is a failed row with its error."""
+def _timed(case, scene, quiet, label):
+    """One solve of ``case``: ``(result, set-up seconds)`` -- for the direct method a cold
+    set-up, then the same goal again, whose time is the solve alone (None otherwise)."""
+    from .solvers import direct, solve
+
+    if case.method == "direct":
+        direct._factors.clear()
+    with Progress(label, quiet=quiet) as bar:
+        r = solve(scene, case.method, omega=case.omega, progress=bar.solver_callback(),
+                  representation=case.representation)
+    setup = None
+    if case.method == "direct":
+        again = solve(scene, "direct", representation=case.representation)
+        setup = max(r.seconds - again.seconds, 0.0)
+    return r, setup
+
+
+def measure(case, arch, quiet=False, ref=None):
+    """Solve ``case`` once on the current arch and check its field against ``ref``
+    (:func:`reference`) before its time counts: ``(row, result, set-up seconds)``, a field
+    that is wrong a failed row with its error (and no time)."""
     import resource
 
     from .agents import percent_valid
-    from .solvers import direct, solve
 
     scene = case.load()
-    label = f"{arch} {Path(case.scene).stem} {case.size or ''} {case.method} omega={case.omega}"
-    runs, setup = [], None
-    for k in range(max(1, repeats)):
-        if case.method == "direct":
-            direct._factors.clear()                   # a cold set-up each time
-        with Progress(label, quiet=quiet) as bar:
-            runs.append(solve(scene, case.method, omega=case.omega,
-                              progress=bar.solver_callback(), representation=case.representation))
-        if case.method == "direct" and k == 0:        # the same goal again: the solve alone
-            again = solve(scene, "direct", representation=case.representation)
-            setup = max(runs[-1].seconds - again.seconds, 0.0)
-        if runs[-1].seconds > REPEAT_BELOW_SECONDS:
-            break
-    r = runs[0]
+    r, setup = _timed(case, scene, quiet, _label(case, arch))
     u = r.u
     if os.environ.get(FAULT_VARIABLE) == case.method:          # test-only: a wrong field
         u = u * 1.5 if case.representation != "log" else u + 1.0
     common = dict(omega_used=r.omega, iterations=r.iterations, converged=r.converged,
-                  max_change=r.max_change, repeats=len(runs),
+                  max_change=r.max_change, compile_seconds=r.compile_seconds,
                   peak_mib=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
     error = field_error(u, ref, case.representation, scene) if ref is not None else None
     bound = CHECK_BOUND[case.representation]
@@ -311,23 +315,41 @@ def measure(case, arch, repeats=3, quiet=False, ref=None):
         why = ("no reference" if error is None else
                f"error {error:.3g} against the reference, more than {bound:g}")
         return row_for(case, arch, status=f"failed: {why}", error=error, check="failed",
-                       **common)
-    seconds = statistics.median(x.seconds for x in runs)
+                       **common), r, setup
+    row = row_for(case, arch, status="ok", error=error, check="ok",
+                  percent_valid=percent_valid(scene, u, case.representation), **common)
+    return _with_times(row, [(r.seconds, setup)], r), r, setup
+
+
+def _label(case, arch):
+    return f"{arch} {Path(case.scene).stem} {case.size or ''} {case.method} omega={case.omega}"
+
+
+def _with_times(row, samples, r):
+    """``row`` with the medians (and spread) of its ``samples`` ``(seconds, set-up)``."""
+    import resource
+
+    seconds = statistics.median(t for t, _ in samples)
+    setups = [u for _, u in samples if u is not None]
+    setup = statistics.median(setups) if setups else None
     solve_seconds = seconds - (setup or 0.0)
     per = (1e9 * solve_seconds / (r.iterations * r.free_cells)
            if r.iterations and r.free_cells else None)
-    return row_for(case, arch, status="ok", error=error, check="ok",
-                   percent_valid=percent_valid(scene, u, case.representation),
-                   setup_seconds=setup, seconds=seconds, compile_seconds=r.compile_seconds,
-                   ns_per_cell_update=per,
-                   cell_updates_per_second=r.iterations * r.free_cells / seconds
-                   if seconds and r.iterations else None, **common)
+    return row | dict(seconds=seconds, seconds_min=min(t for t, _ in samples),
+                      seconds_max=max(t for t, _ in samples), setup_seconds=setup,
+                      repeats=len(samples), ns_per_cell_update=per,
+                      cell_updates_per_second=(r.iterations * r.free_cells / seconds
+                                               if seconds and r.iterations else None),
+                      peak_mib=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
 
 
 def _worker(arch):
     """Child process: read ``{"cases", "repeats", "quiet", "references", "budget"}`` on
-    stdin, print ``ROW`` lines (``arch`` ``reference``: compute the references and save
-    them, one ``.npy`` per field, under the job's ``references`` folder)."""
+    stdin and print ``ROW`` lines, round-robin: every case once (checked), then again for
+    each further repeat, each time the case's row with its times so far (``index`` says
+    which case; a later line replaces an earlier one).  ``arch`` ``reference``: compute the
+    references and save them, one ``.npy`` per field, under the job's ``references``
+    folder."""
     import time
 
     from . import backend
@@ -337,31 +359,41 @@ def _worker(arch):
     folder = Path(job["references"])
     if arch == "reference":
         backend.init("cpu")
-        for c in cases:
+        for k, c in enumerate(cases):
             f = folder / f"{_field_name(c)}.npy"
             if not f.exists():
                 np.save(f, reference(c))
-            print("ROW {}", flush=True)
+            print("ROW " + json.dumps({"index": k}), flush=True)
         return
     backend.init(arch)
     t0, spent = time.perf_counter(), {}
-    for c in cases:
-        f = folder / f"{_field_name(c)}.npy"
-        left = job["budget"] - (time.perf_counter() - t0) if job["budget"] else None
-        guess = _estimate(spent, c)
-        if left is not None and guess is not None and guess > left:
-            row = row_for(c, arch, status=f"skipped: --budget (estimated {guess:.1f} s, "
-                                           f"{max(left, 0):.1f} s left)")
-        else:
+    rows, samples = [None] * len(cases), [[] for _ in cases]
+    for rep in range(job["repeats"]):
+        for k, c in enumerate(cases):
+            if rep and (rows[k]["status"] != "ok" or rows[k]["seconds"] > REPEAT_BELOW_SECONDS):
+                continue                             # failed, skipped, or too long to repeat
+            left = job["budget"] - (time.perf_counter() - t0) if job["budget"] else None
+            guess = _estimate(spent, c)
+            if left is not None and guess is not None and guess > left:
+                if not rep:
+                    rows[k] = row_for(c, arch, status=f"skipped: --budget (estimated "
+                                                      f"{guess:.1f} s, {max(left, 0):.1f} s left)")
+                    print("ROW " + json.dumps(rows[k] | {"index": k}), flush=True)
+                continue
             try:
-                row = measure(c, arch, job["repeats"], job["quiet"],
-                              np.load(f) if f.exists() else None)
+                if not rep:
+                    f = folder / f"{_field_name(c)}.npy"
+                    rows[k], r, setup = measure(c, arch, job["quiet"],
+                                                np.load(f) if f.exists() else None)
+                else:
+                    r, setup = _timed(c, c.load(), job["quiet"], _label(c, arch))
+                if rows[k]["status"] == "ok":
+                    samples[k].append((r.seconds, setup))
+                    rows[k] = _with_times(rows[k], samples[k], r)
+                    spent[(c.method, c.representation)] = (r.seconds, _cells(c))
             except LbbcError as e:
-                row = row_for(c, arch, status=f"failed: {e}")
-            if row["seconds"] is not None:
-                spent[(c.method, c.representation)] = (row["seconds"] * row["repeats"],
-                                                       _cells(c))
-        print("ROW " + json.dumps(row), flush=True)
+                rows[k] = row_for(c, arch, status=f"failed: {e}")
+            print("ROW " + json.dumps(rows[k] | {"index": k}), flush=True)
 
 
 def _cells(case):
@@ -369,8 +401,9 @@ def _cells(case):
 
 
 def _estimate(spent, case):
-    """Seconds ``case`` may take, from the last row of its method and representation
-    (scaled as cells^1.5, a relaxation's and a factorization's growth); None when none ran."""
+    """Seconds one run of ``case`` may take, from the last run of its method and
+    representation (scaled as cells^1.5, a relaxation's and a factorization's growth);
+    None when none ran."""
     if (case.method, case.representation) not in spent:
         return None
     seconds, cells = spent[(case.method, case.representation)]
@@ -402,14 +435,15 @@ def _run_arch(arch, cases, job, quiet, on_row):
         child = subprocess.Popen([sys.executable, "-m", "lbbc_taichi.bench", arch],
                                  stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                  stderr=log if quiet else None, text=True, env=env)
-        done = 0
+        seen = set()
         try:
             child.stdin.write(job)
             child.stdin.close()
             for line in child.stdout:
                 if line.startswith("ROW "):
-                    on_row(json.loads(line[4:]))
-                    done += 1
+                    row = json.loads(line[4:])
+                    seen.add(row["index"])
+                    on_row(row)
             code = child.wait()
         except BaseException:
             child.kill()
@@ -417,6 +451,7 @@ def _run_arch(arch, cases, job, quiet, on_row):
             raise
         log.seek(0)
         err = log.read() if quiet else ""
+    done = len(seen)
     if done < len(cases):
         if code < 0:
             why = f"crashed ({signal.Signals(-code).name})"
@@ -439,7 +474,8 @@ def run(cases, archs=("cpu",), repeats=3, out=None, quiet=False, budget=None):
     """
     rows = []
     total = len(cases) * len(archs)
-    bar = Progress("bench", total=total, quiet=quiet, delay=0.0)
+    bar = Progress("bench", total=total * repeats, quiet=quiet, delay=0.0)
+    lines = [0]
     distinct = list({c.field_key: c for c in cases}.values())
     refs = Progress("bench: references", total=len(distinct), quiet=quiet, delay=0.0)
     made = []
@@ -450,11 +486,19 @@ def run(cases, archs=("cpu",), repeats=3, out=None, quiet=False, budget=None):
         made.append(row)
         refs.update(len(made))
 
-    def on_row(row):
-        rows.append(row)
+    where = {}
+
+    def on_row(row):                             # a later row of a case replaces its earlier
+        key = (row["arch"], row.pop("index", None))
+        if key[1] is not None and key in where:
+            rows[where[key]] = row
+        else:
+            where[key] = len(rows)
+            rows.append(row)
         if out is not None:
             write_results(rows, out, figures=False)
-        bar.update(len(rows), f"{row['arch']} {row['scene']} {row['size'] or ''} "
+        lines[0] += 1
+        bar.update(lines[0], f"{row['arch']} {row['scene']} {row['size'] or ''} "
                               f"{row['representation']} {row['method']} {row['omega']}: "
                               f"{row['iterations'] if row['status'] == 'ok' else row['status']}")
 
@@ -532,12 +576,14 @@ def rows_markdown(rows):
            f"`w`; a row counts only below {', '.join(f'{k} {v:g}' for k, v in CHECK_BOUND.items())}. "
            "*% valid*: the cells whose plain descent reaches the goal. Seconds are medians; "
            "*set-up*: the direct method's factorization, apart from its solve; compile apart. "
-           "Omega only for the families that relax; every other method runs once.", ""]
+           "Repeats run round-robin: every case once, then again. Omega only for the families "
+           "that relax; every other method runs once.", ""]
     for arch in dict.fromkeys(r["arch"] for r in rows):
         out += [f"## {arch}", "",
                 "| input | goal | representation | method | omega | status | iterations | "
-                "error | check | % valid | set-up s | solve s | compile s | ns / cell-update | "
-                "peak MiB |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+                "error | check | % valid | set-up s | solve s | seconds min-max (repeats) | "
+                "compile s | ns / cell-update | peak MiB |",
+                "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in rows:
             if r["arch"] != arch:
                 continue
@@ -547,10 +593,12 @@ def rows_markdown(rows):
                  f"auto ({_fmt(r['omega_used'], '.4f')})" if r["omega"] == "auto" else r["omega"])
             status = r["status"] if r["status"] == "ok" else r["status"].replace("|", "/")
             solve = (r["seconds"] - (r["setup_seconds"] or 0.0)) if r["seconds"] is not None else None
+            spread = (f"{r['seconds_min']:.3f}-{r['seconds_max']:.3f} ({r['repeats']})"
+                      if r.get("seconds_min") is not None else "-")
             out.append(f"| {name} | {goal} | {r['representation']} | {r['method']} | {w} | "
                        f"{status} | {_fmt(r['iterations'], 'd')} | {_fmt(r['error'], '.2g')} | "
                        f"{r['check'] or '-'} | {_fmt(r['percent_valid'], '.1f')} | "
-                       f"{_fmt(r['setup_seconds'], '.3f')} | {_fmt(solve, '.3f')} | "
+                       f"{_fmt(r['setup_seconds'], '.3f')} | {_fmt(solve, '.3f')} | {spread} | "
                        f"{_fmt(r['compile_seconds'], '.2f')} | {_fmt(r['ns_per_cell_update'], '.1f')} | "
                        f"{_fmt(r['peak_mib'], '.0f')} |")
         out.append("")
