@@ -64,6 +64,9 @@ CHECK_BOUND = {"temperature": 1e-6, "complement": 1e-3, "log": 1e-3}
 #: A test-only fault: a method named in this variable has its fields spoiled before the
 #: check, which must then fail the row.
 FAULT_VARIABLE = "LBBC_BENCH_FAULT"
+#: Points of a row's convergence history kept (in ``bench.json``) for the figure of its
+#: measure against seconds.
+HISTORY_POINTS = 64
 
 FIELDS = ("arch", "scene", "size", "goal", "representation", "method", "omega", "omega_used",
           "status", "iterations", "converged", "max_change", "error", "check",
@@ -316,8 +319,12 @@ def measure(case, arch, quiet=False, ref=None):
                f"error {error:.3g} against the reference, more than {bound:g}")
         return row_for(case, arch, status=f"failed: {why}", error=error, check="failed",
                        **common), r, setup
+    history = np.asarray(r.history, dtype=np.float64)
+    if len(history) > HISTORY_POINTS:            # for the figure: at most HISTORY_POINTS
+        history = history[np.unique(np.geomspace(1, len(history), HISTORY_POINTS).astype(int) - 1)]
     row = row_for(case, arch, status="ok", error=error, check="ok",
-                  percent_valid=percent_valid(scene, u, case.representation), **common)
+                  percent_valid=percent_valid(scene, u, case.representation),
+                  history=[float(v) for v in history], **common)
     return _with_times(row, [(r.seconds, setup)], r), r, setup
 
 
@@ -627,6 +634,10 @@ def write_results(rows, out, figures=True):
     write_text(written[1], json_text(rows))
     write_text(written[2], table1_markdown(rows))
     write_text(written[3], rows_markdown(rows))
+    if figures and any(r["status"] == "ok" for r in rows):
+        for ext in ("png", "svg"):
+            written.append(plot.save_seconds_by_method(rows, out / f"seconds-by-method.{ext}"))
+            written.append(plot.save_residual_vs_seconds(rows, out / f"residual-vs-seconds.{ext}"))
     for omega, tag in ((PAPER_OMEGA, "paper-omega"), ("auto", "auto-omega")):
         pts = fig2_rows(rows, omega)
         if figures and pts:

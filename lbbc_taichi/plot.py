@@ -224,6 +224,59 @@ def save_iterations_vs_size(rows, dest, title="Fig. 2: iterations against size")
     return _save(fig, dest)
 
 
+def save_seconds_by_method(rows, dest, title="seconds per method"):
+    """Bars of each checked row's seconds (set-up hatched apart from solve), one group per
+    input, goal and representation, one bar per method and omega: ``rows`` of
+    :mod:`lbbc_taichi.bench`."""
+    plt = _plt()
+    ok = [r for r in rows if r.get("status") == "ok" and r.get("seconds") is not None]
+    groups = list(dict.fromkeys((r["arch"], r["scene"], r["size"], str(r["goal"]),
+                                 r["representation"]) for r in ok))
+    fig, axes = plt.subplots(len(groups), 1, figsize=(8, 2.6 * max(len(groups), 1)),
+                             squeeze=False)
+    for ax, g in zip(axes[:, 0], groups):
+        mine = [r for r in ok if (r["arch"], r["scene"], r["size"], str(r["goal"]),
+                                  r["representation"]) == g]
+        names = [r["method"] + ("" if r["omega"] is None else f" {r['omega']}") for r in mine]
+        setup = [r["setup_seconds"] or 0.0 for r in mine]
+        solve = [r["seconds"] - s for r, s in zip(mine, setup)]
+        x = np.arange(len(mine))
+        ax.bar(x, solve, color="tab:blue", label="solve")
+        ax.bar(x, setup, bottom=solve, color="tab:orange", hatch="//", label="set-up")
+        ax.set_xticks(x, names, rotation=30, ha="right", fontsize=7)
+        ax.set_yscale("log")
+        ax.set_ylabel("seconds")
+        arch, scene, size, goal, rep = g
+        ax.set_title(f"{scene}{f' {size}' if size else ''} goal {goal}: {rep} on {arch}",
+                     fontsize=9)
+        ax.grid(True, axis="y", alpha=0.3)
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return _save(fig, dest)
+
+
+def save_residual_vs_seconds(rows, dest, title="convergence against time"):
+    """Each checked iterative row's measure (``history``: its criterion per iteration) over
+    its seconds, so that methods whose iterations cost differently compare."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for r in rows:
+        h = r.get("history")
+        if r.get("status") != "ok" or not h or not r.get("seconds"):
+            continue
+        t = np.linspace(0.0, r["seconds"] - (r.get("setup_seconds") or 0.0), len(h) + 1)[1:]
+        size = f" {r['size']}" if r.get("size") else ""
+        ax.plot(t, h, label=f"{r['scene']}{size} {r['arch']} {r['representation']} {r['method']}"
+                            + ("" if r["omega"] is None else f" {r['omega']}"), linewidth=1)
+    ax.set_yscale("log")
+    ax.set_xscale("log")
+    if ax.get_lines():
+        ax.legend(fontsize=6)
+    return _finish_chart(fig, ax, dest, "seconds", "change (the method's criterion)", title,
+                         legend=False)
+
+
 def save_scan(scan, dest, title="iterations against omega"):
     """``{omega: iterations}`` from an omega scan."""
     plt = _plt()

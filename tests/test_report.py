@@ -109,7 +109,9 @@ def test_bench_rows_files_and_unavailable_arch(tmp_path, capsys):
     assert all(r["status"] == "ok" and r["converged"] and r["max_change"] < 1e-10
                and r["check"] == "ok" and r["error"] < 1e-6 for r in rows)
     assert {r["repeats"] for r in rows} == {2}
-    assert set(bench.FIELDS) == set(rows[0])
+    assert set(rows[0]) == set(bench.FIELDS) | {"history"}          # history: JSON only
+    _png(out / "seconds-by-method.png")
+    _png(out / "residual-vs-seconds.png")
     # the library keeps an arch that does not start as rows that say so; the CLI refuses it
     gl = bench.run(bench.plan(["fig3a"], [32], ["sor"], ["auto"]), ["opengl"], repeats=1,
                    quiet=True)
