@@ -60,6 +60,8 @@ CASE_KEYS = {"controllers", "representations", "methods", "paths"}
 PATHS = ("grid", "smooth", "taut")
 #: Goals per task unless the suite says otherwise.
 BATCH = 64
+#: Times a task the scheduler cancelled (its worker died with its map's data) is resubmitted.
+TASK_RETRIES = 3
 #: The keys every row holds first.
 ROW_KEYS = ("map", "query", "controller", "representation", "method", "paths", "status",
             "length",
@@ -351,6 +353,8 @@ def run_suite(path, *, scheduler="local", workers=None, out="lbbc-suite", progre
     if not todo and progress:
         progress("plan", plan_info)
     if todo:
+        from concurrent.futures import CancelledError
+
         from dask.distributed import as_completed
 
         client, cluster, threads = _client(scheduler, workers)
@@ -363,10 +367,27 @@ def run_suite(path, *, scheduler="local", workers=None, out="lbbc-suite", progre
             shared = {name: client.scatter(kind, broadcast=True) for name, kind in kinds.items()}
             futures = {client.submit(run_task, shared[t.map_name], t.map_name, t, seed, threads,
                                      key=f"lbbc-{t.key}", pure=False): t for t in todo}
-            done_queries = 0
-            for k, future in enumerate(as_completed(futures), start=1):
+            done_queries, tries, k = 0, {}, 0
+            pending = as_completed(futures)
+            for future in pending:
                 task = futures[future]
-                _write_rows(out, task, future.result())
+                try:
+                    rows = future.result()
+                except CancelledError:
+                    # a worker that died can take a map's scattered copy with it, and the
+                    # scheduler forgets the tasks that needed it: scatter it again, resubmit
+                    tries[task.key] = tries.get(task.key, 0) + 1
+                    if tries[task.key] > TASK_RETRIES:
+                        raise
+                    shared[task.map_name] = client.scatter(kinds[task.map_name], broadcast=True)
+                    again = client.submit(run_task, shared[task.map_name], task.map_name, task,
+                                          seed, threads, key=f"lbbc-{task.key}-{tries[task.key]}",
+                                          pure=False)
+                    futures[again] = task
+                    pending.add(again)
+                    continue
+                k += 1
+                _write_rows(out, task, rows)
                 done_queries += task.queries
                 if progress:
                     elapsed = time.perf_counter() - started
