@@ -100,11 +100,16 @@ def main():
     ap.add_argument("--queries", type=int, default=200)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--out", default=str(ROOT / "bench" / "results"))
+    ap.add_argument("--radius", type=float, default=0.0,
+                    help="plan for a body of this radius (cells, Scene.with_radius); 0.5 keeps "
+                         "every cell and asks the curves for an A* path's clearance")
     a = ap.parse_args()
     lt.init("cpu")
     rows = []
     for name, scen in MAPS:
         scene = lt.load_scene(DATA / f"{name}.map")
+        if a.radius > 0:
+            scene = scene.with_radius(a.radius)
         queries = lt.load_scenarios(DATA / scen)[:a.queries]
         groups = by_goal(range(len(queries)), queries)
         fields = lt.solve_many(scene, [g for g, _ in groups])
@@ -179,7 +184,8 @@ def main():
         rows.append(row)
         print(row, flush=True)
     lines = ["# Grid walks, streamlines and taut curves on the shared maps", "",
-             f"`python bench/paths.py --queries {a.queries} --repeats {a.repeats}` (cpu, float64, "
+             f"`python bench/paths.py --queries {a.queries} --repeats {a.repeats}"
+             + (f" --radius {a.radius:g}" if a.radius > 0 else "") + "` (cpu, float64, "
              "the default log field by direct; this 2-core VM). Per map, the .scen's first "
              f"{a.queries} queries. *walk*: LBBC's grid walk; *curve*: the streamline "
              "(`plan(smooth=True)`); *taut*: the curve pulled taut (`shorten=True`); *A\\**: an "
@@ -217,7 +223,10 @@ def main():
             f"{r['fallbacks_median']:.0f}, {r['fallbacks_max']} | "
             f"{r['walk_ms_per_1000']:.0f} / {r['curve_ms_per_1000']:.0f} / "
             f"{r['taut_ms_per_1000']:.0f} |")
-    write_text(Path(a.out) / "paths.md", "\n".join(lines) + "\n")
+    if a.radius > 0:
+        lines[0] += f", for a body of radius {a.radius:g} cells"
+    name = "paths.md" if a.radius <= 0 else f"paths-radius-{a.radius:g}.md"
+    write_text(Path(a.out) / name, "\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":
