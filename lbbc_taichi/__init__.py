@@ -21,6 +21,7 @@ from .agents import (CONTROLLERS, Params, PlanResult, TeamResult, percent_valid,
 from .backend import available_archs, init, probe
 from .errors import LbbcError
 from .fieldio import load_field, save_field
+from .lifelong import LifelongResult, plan_lifelong
 from .planner import Planner
 from .representation import REPRESENTATIONS
 from .scenarios import run_scenarios
@@ -36,4 +37,5 @@ __all__ = ["init", "available_archs", "probe", "LbbcError", "Scene", "SceneBuild
            "solve_many", "omega_scan", "available_methods", "SolveResult", "REPRESENTATIONS",
            "plan", "PlanResult", "Params", "plan_together", "TeamResult", "CONTROLLERS",
            "percent_valid", "run_scenarios", "save_field", "load_field", "label_regions",
-           "random_free_cells", "run_suite", "Planner", "__version__"]
+           "random_free_cells", "run_suite", "Planner", "plan_lifelong", "LifelongResult",
+           "__version__"]

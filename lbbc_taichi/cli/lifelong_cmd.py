@@ -1,0 +1,87 @@
+"""``lbbc lifelong MAP --agents N --steps T``: robots that take the next task when they
+finish one (:func:`..lifelong.plan_lifelong`)."""
+
+from pathlib import Path
+
+from .common import (add_backend_args, add_json_arg, add_planner_arg, add_quiet_arg, at_least,
+                     emit, seed, use_planner)
+
+HELP = "lifelong tasks: N robots serve a queue of goals for T steps, never colliding"
+
+
+def add_args(p):
+    p.add_argument("map", help="the map (.map, .yaml, .png, .toml)")
+    p.add_argument("--agents", type=at_least(1), required=True, metavar="N",
+                   help="robots, from distinct random free cells (with --seed)")
+    tasks = p.add_mutually_exclusive_group(required=True)
+    tasks.add_argument("--tasks", metavar="FILE", help="a CSV of goal cells, row,col per line: "
+                                                      "the queue, in order")
+    tasks.add_argument("--random-tasks", type=at_least(1), metavar="K",
+                       help="K random free cells of the robots' region (with --seed)")
+    p.add_argument("--steps", type=at_least(1), required=True, metavar="T")
+    p.add_argument("--window", type=at_least(1), default=None, metavar="W",
+                   help="steps planned together before arrivals take their next task (8)")
+    p.add_argument("--controller", default="descent", choices=("descent", "lbbc"))
+    p.add_argument("--seed", type=seed, default=0, help="the draws' and the priorities' seed (0)")
+    p.add_argument("--gif", metavar="OUT", help="write an animation of the robots to OUT (.gif)")
+    add_planner_arg(p)
+    add_quiet_arg(p)
+    add_backend_args(p)
+    add_json_arg(p)
+
+
+def run(args):
+    import numpy as np
+
+    from .. import backend
+    from ..errors import LbbcError
+    from ..lifelong import WINDOW, plan_lifelong
+    from ..planner import Planner
+    from ..scene import WALL, label_regions, load_scene, read_cells
+
+    if args.gif is not None and (Path(args.gif).suffix.lower() != ".gif" or Path(args.gif).is_dir()):
+        raise LbbcError(f"--gif: expected a file name ending in .gif, got {args.gif!r}")
+    scene = use_planner(args, load_scene(args.map))
+    labels = label_regions(scene)
+    if not (labels >= 0).any():
+        raise LbbcError(f"{args.map}: the map has no free cell; expected one")
+    big = np.bincount(labels[labels >= 0]).argmax()
+    region = np.argwhere(labels == big)
+    if args.agents > len(region):
+        raise LbbcError(f"--agents {args.agents}: the map's largest region has {len(region)} "
+                        f"free cells; expected at most {len(region)}")
+    rng = np.random.default_rng(args.seed)
+    starts = region[rng.choice(len(region), size=args.agents, replace=False)]
+    if args.tasks:
+        tasks = read_cells(args.tasks)
+        if not len(tasks):
+            raise LbbcError(f"{args.tasks}: no cells; expected row,col lines")
+        for k, cell in enumerate(tasks):
+            if not (0 <= cell[0] < scene.shape[0] and 0 <= cell[1] < scene.shape[1]) \
+                    or scene.kind[tuple(cell)] == WALL:
+                raise LbbcError(f"{args.tasks}: line {k + 1}: {cell.tolist()} is not a free cell "
+                                f"of the {scene.shape[0]}x{scene.shape[1]} map; expected one")
+    else:
+        tasks = region[rng.choice(len(region), size=args.random_tasks)]
+    backend.init(args.arch, args.precision)
+    r = plan_lifelong(scene, starts, tasks, steps=args.steps, window=args.window or WINDOW,
+                      controller=args.controller, seed=args.seed, planner=Planner(scene))
+    if args.gif is not None:
+        from ..plot import save_animation
+
+        save_animation(scene, None, [r.paths[:, i] for i in range(args.agents)], args.gif,
+                       frames=200)
+    service = r.service
+    summary = {"map": scene.name, "agents": args.agents, "steps": args.steps,
+               "tasks_done": r.tasks_done, "throughput": r.throughput,
+               "service_median": float(np.median(service)) if len(service) else None,
+               "service_p90": float(np.percentile(service, 90)) if len(service) else None,
+               "conflicts": r.conflicts, "seconds_per_step": r.seconds_per_step,
+               "windows": r.windows,
+               "finished": [[int(t), int(i), [int(c) for c in g]] for t, i, g in r.finished]}
+    text = (f"{scene.name}: {args.agents} robots, {args.steps} steps: {r.tasks_done} tasks done "
+            f"({r.throughput:.3f} per step), service median "
+            f"{summary['service_median'] if summary['service_median'] is not None else '-'} "
+            f"steps, conflicts {r.conflicts}; {1e3 * r.seconds_per_step:.1f} ms per step over "
+            f"{r.windows} windows" + (f"\nAnimation in {args.gif}" if args.gif else ""))
+    emit(args, summary, text)

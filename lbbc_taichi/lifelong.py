@@ -1,0 +1,151 @@
+"""Lifelong tasks: robots that get their next goal when they finish one, never colliding.
+
+Windowed PIBT, the League of Robot Runners' winning scheme without its neighbourhood search:
+the team (:func:`.agents.plan_together`, PIBT on the device) steps toward its current goals
+for at most ``window`` steps; every robot that is on its goal at the end of a window and
+has stayed there (``TeamResult.arrival``) has finished its task at its arrival step and
+takes the next task of the queue; the next window starts where the last one ended, so the
+whole run is one collision-free path per robot.  A window ends early when every robot is
+home.  Fields of new goals come from one :class:`.Planner` of the map (its set-up once, its
+fields kept within its byte bound).
+"""
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .checks import count
+from .errors import LbbcError
+
+#: Steps of a window unless the caller says otherwise: short enough that a robot that
+#: arrives early waits little for its next task, long enough that a window's set-up (the
+#: team's fields, the kernels' launch) is paid rarely.
+WINDOW = 8
+
+
+@dataclass(frozen=True, eq=False)
+class LifelongResult:
+    """Robots served from a queue of tasks (:func:`plan_lifelong`).
+
+    Attributes
+    ----------
+    tasks_done : int
+        Tasks finished within ``steps``.
+    throughput : float
+        Tasks per step.
+    service : ndarray of int
+        Each finished task's steps from its assignment to its robot's arrival, in the order
+        they finished.
+    finished : list of (step, robot, (row, col))
+        When, by whom and where each task was finished.
+    paths : ndarray (steps + 1, n, 2) int or None
+        Every robot's cell at every step (``record_paths``).
+    conflicts : int
+        Vertex, swap and crossing conflicts in ``paths`` (:func:`.team_conflicts`): 0.
+    seconds_per_step : float
+        Wall seconds per step, the planning of every window included.
+    windows : int
+        Windows planned.
+    """
+
+    tasks_done: int
+    throughput: float
+    service: np.ndarray
+    finished: list
+    paths: object
+    conflicts: int
+    seconds_per_step: float
+    windows: int
+
+
+def plan_lifelong(scene, starts, tasks, *, steps, window=WINDOW, controller="descent", seed=0,
+                  planner=None, record_paths=True):
+    """Serve ``tasks`` with robots from ``starts`` for ``steps`` steps.
+
+    Parameters
+    ----------
+    scene : Scene
+        The map (its goal, if any, is not used).
+    starts : array-like (n, 2)
+        Distinct free cells.
+    tasks : array-like (k, 2), or a list of n such lists
+        A queue of goal cells, each given to the next robot that finishes its task (the
+        first ``n`` to the robots, in order); or one queue per robot.
+    steps : int >= 1
+    window : int >= 1
+        Steps planned together before the robots that arrived take their next task.
+    controller, seed
+        As for :func:`.agents.plan_together`.
+    planner : Planner, optional
+        The map's set-up (default: a new one of ``scene``).
+
+    Returns
+    -------
+    LifelongResult
+    """
+    from .agents import team_conflicts
+    from .planner import Planner
+
+    name = scene.name or "scene"
+    steps = count(steps, "steps", 1)
+    window = count(window, "window", 1)
+    starts = np.asarray(starts, dtype=np.int64).reshape(-1, 2)
+    n = len(starts)
+    if n == 0:
+        raise LbbcError(f"{name}: starts: none given; expected at least one robot")
+    per_robot = isinstance(tasks, (list, tuple)) and len(tasks) == n and len(tasks) > 0 \
+        and all(np.asarray(t).ndim == 2 for t in tasks)
+    queues = ([[tuple(int(v) for v in c) for c in np.asarray(t).reshape(-1, 2)] for t in tasks]
+              if per_robot else None)
+    shared = None if per_robot else [tuple(int(v) for v in c)
+                                     for c in np.asarray(tasks, dtype=np.int64).reshape(-1, 2)]
+    for k, cell in enumerate(shared if shared is not None else sum(queues, [])):
+        scene.with_goal(cell)            # in the grid and free, or a one-line error naming it
+    planner = Planner(scene) if planner is None else planner
+
+    def next_task(i):
+        queue = queues[i] if queues is not None else shared
+        return queue.pop(0) if queue else None
+
+    here = [tuple(int(v) for v in s) for s in starts]
+    goals, assigned = [], []
+    for i in range(n):
+        task = next_task(i)
+        goals.append(task if task is not None else here[i])
+        assigned.append(0 if task is not None else None)
+    recorded = [np.asarray(here)[None]] if record_paths else None
+    finished, service = [], []
+    t, windows = 0, 0
+    t0 = time.perf_counter()
+    while t < steps:
+        span = min(window, steps - t)
+        team = planner.team(here, goals, controller=controller, seed=seed + windows,
+                            max_steps=span, record_paths=True)
+        windows += 1
+        ran = max(int(team.steps), 1 if team.steps == 0 else 0)
+        path = team.paths
+        if len(path) < ran + 1:                               # nobody moved: one wait
+            path = np.concatenate([path, path[-1:]])
+        if record_paths:
+            recorded.append(path[1:ran + 1])
+        here = [tuple(int(v) for v in c) for c in path[ran]]
+        for i in range(n):
+            if assigned[i] is None or team.arrival[i] < 0 or here[i] != goals[i]:
+                continue
+            done_at = t + int(team.arrival[i])
+            finished.append((done_at, i, goals[i]))
+            service.append(done_at - assigned[i])
+            task = next_task(i)
+            goals[i] = task if task is not None else here[i]
+            assigned[i] = t + ran if task is not None else None
+        t += ran
+    seconds = time.perf_counter() - t0
+    paths = np.concatenate(recorded)[:steps + 1] if record_paths else None
+    conflicts = (sum(len(v) for v in team_conflicts(paths).values())
+                 if paths is not None else 0)
+    finished.sort()
+    return LifelongResult(tasks_done=len(finished), throughput=len(finished) / steps,
+                          service=np.asarray([s for s in service], dtype=np.int64),
+                          finished=finished, paths=paths, conflicts=conflicts,
+                          seconds_per_step=seconds / steps, windows=windows)

@@ -1,0 +1,75 @@
+"""Lifelong tasks: robots that take the next goal when they finish one, checked against an
+independent conflict check and against the tasks' own cells and order."""
+
+import json
+
+import numpy as np
+import pytest
+from conftest import MAPS
+
+import lbbc_taichi as lt
+from lbbc_taichi import LbbcError, load_scene
+from lbbc_taichi.agents import team_conflicts
+from lbbc_taichi.cli import main
+
+
+@pytest.fixture(scope="module")
+def warehouse():
+    return load_scene(MAPS["warehouse"][0])
+
+
+def _draw(scene, n, k, seed=0):
+    labels = lt.label_regions(scene)
+    region = np.argwhere(labels == np.bincount(labels[labels >= 0]).argmax())
+    rng = np.random.default_rng(seed)
+    return region[rng.choice(len(region), n, replace=False)], region[rng.choice(len(region), k)]
+
+
+def test_robots_serve_the_queue_without_a_conflict(warehouse):
+    starts, tasks = _draw(warehouse, 20, 200)
+    r = lt.plan_lifelong(warehouse, starts, tasks, steps=150)
+    assert r.paths.shape == (151, 20, 2) and np.array_equal(r.paths[0], starts)
+    assert r.conflicts == 0 == sum(len(v) for v in team_conflicts(r.paths).values())
+    assert np.all(np.abs(np.diff(r.paths, axis=0)).max(axis=2) <= 1)       # a cell a step
+    assert np.all(warehouse.kind[r.paths[..., 0], r.paths[..., 1]] != lt.WALL)
+    assert r.tasks_done > 20 and r.throughput == r.tasks_done / 150
+    for step, robot, goal in r.finished:                   # each finish is where it says
+        assert tuple(r.paths[step, robot]) == goal
+    # the queue in order: robot i's first task is tasks[i]; each later one the next unused
+    first = {}
+    for step, robot, goal in r.finished:
+        first.setdefault(robot, goal)
+    assert all(first[i] == tuple(tasks[i]) for i in first)
+    assert len(r.service) == r.tasks_done and (r.service >= 0).all()
+
+
+def test_per_robot_queues(warehouse):
+    starts, _ = _draw(warehouse, 3, 0, seed=1)
+    _, cells = _draw(warehouse, 1, 6, seed=2)
+    queues = [cells[:2], cells[2:4], cells[4:]]
+    r = lt.plan_lifelong(warehouse, starts, queues, steps=400, window=4)
+    done = {}
+    for _, robot, goal in r.finished:
+        done.setdefault(robot, []).append(goal)
+    for i, q in enumerate(queues):
+        assert done.get(i, []) == [tuple(c) for c in q][:len(done.get(i, []))]
+    assert r.tasks_done == 6 and r.conflicts == 0
+
+
+def test_lifelong_cli_and_bad_input(warehouse, tmp_path, capsys):
+    m = str(MAPS["warehouse"][0])
+    assert main(["lifelong", m, "--agents", "10", "--random-tasks", "50", "--steps", "60",
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["conflicts"] == 0 and out["tasks_done"] == len(out["finished"])
+    wall = tuple(int(v) for v in np.argwhere(warehouse.kind == lt.WALL)[0])
+    bad = tmp_path / "tasks.csv"
+    bad.write_text(f"{wall[0]},{wall[1]}\n")
+    for argv, match in ((["--tasks", str(bad)], "line 1"),
+                        (["--random-tasks", "5", "--agents", "100000"], "--agents 100000")):
+        base = ["lifelong", m, "--steps", "5"] + (["--agents", "3"] if "--agents" not in argv else [])
+        assert main(base + argv) == 2
+        err = capsys.readouterr().err.strip()
+        assert "\n" not in err and match in err, err
+    with pytest.raises(LbbcError, match="steps"):
+        lt.plan_lifelong(warehouse, [(1, 1)], [(2, 2)], steps=0)
