@@ -41,6 +41,7 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 import lbbc_taichi as lt  # noqa: E402
 from lbbc_taichi.files import write_text  # noqa: E402
+from lbbc_taichi.scene import largest_region  # noqa: E402
 from lbbc_taichi.solvers import direct  # noqa: E402
 
 DATA = ROOT / "tests" / "data"
@@ -85,25 +86,16 @@ def maps(skip_ros):
 
 
 def goal_cells(scene, count, seed):
-    labels = lt.label_regions(scene)
-    big = np.bincount(labels[labels >= 0]).argmax()
-    cells = np.argwhere(labels == big)
+    cells = largest_region(scene)
     pick = np.random.default_rng(seed).choice(len(cells), size=count, replace=False)
     return [tuple(int(v) for v in cells[k]) for k in pick]
 
 
 def laplacian(scene):
-    import scipy.sparse as sp
-
     free = scene.kind != lt.WALL
     index = np.full(scene.shape, -1)
-    n = int(np.count_nonzero(free))
-    index[free] = np.arange(n)
-    rows, cols = direct._couplings(free, index)
-    a = sp.csc_matrix((np.concatenate([np.full(n, 4.0), -np.ones(rows.size)]),
-                       (np.concatenate([np.arange(n), rows]),
-                        np.concatenate([np.arange(n), cols]))), shape=(n, n))
-    return a, index
+    index[free] = np.arange(int(np.count_nonzero(free)))
+    return direct.laplacian(free, index), index
 
 
 def peak_mib():
@@ -133,7 +125,7 @@ def bench_map(scene, repeats, seed):
     cells = goal_cells(scene, repeats * (1 + sum(BATCHES) + 8), seed)
     pool = iter(rng.permutation(len(cells)).tolist())
     for rep in range(repeats):
-        direct._factors.clear()                            # a cold set-up each round
+        direct.clear_cache()                            # a cold set-up each round
         t0 = time.perf_counter()
         planner = lt.Planner(scene)
         times["setup"].append(time.perf_counter() - t0)
@@ -180,7 +172,7 @@ def bench_map(scene, repeats, seed):
         planner.update(block=block)
         edit = time.perf_counter() - t
         mine = planner.field(goal).u
-        direct._factors.clear()
+        direct.clear_cache()
         t = time.perf_counter()
         cold = lt.Planner(scene.with_edits(block=block))
         cold_s = time.perf_counter() - t
@@ -190,7 +182,7 @@ def bench_map(scene, repeats, seed):
         row[f"edit{k}"] = edit
         row[f"edit{k}_cold"] = cold_s
         row[f"edit{k}_error"] = float(np.abs(mine[fin] - ref[fin]).max()) if same else float("inf")
-        direct._factors.clear()
+        direct.clear_cache()
     row["peak_mib"] = peak_mib()
     return row
 

@@ -104,7 +104,7 @@ class Planner:
 
     def __init__(self, scene, method=None, representation=DEFAULT, _factor=None, **options):
         from . import backend
-        from .solvers import _options, get_method
+        from .solvers import _options
 
         if not isinstance(scene, Scene):
             raise LbbcError(f"Planner: expected a Scene, got {type(scene).__name__}")
@@ -128,9 +128,8 @@ class Planner:
             from .solvers import direct
 
             base = scene.kind != WALL
-            self.factor = _factor if _factor is not None else direct.map_factor(base)
-            direct.keep(base, self.factor)
-        get_method(self.resolved_method)
+            self.factor = (direct.map_factor(base) if _factor is None
+                           else direct.keep(base, _factor))
 
     def __repr__(self):
         h, w = self.scene.shape

@@ -11,6 +11,7 @@ import numpy as np
 from ..checks import positive
 from ..errors import DirectTooLargeWarning, LbbcError, NotConvergedWarning
 from ..representation import DEFAULT, REPRESENTATIONS, check_representation
+from ..scene import WALL
 from . import point, block, direct, multigrid  # noqa: F401,I001  (registers the methods, in order)
 from . import check, ordered  # noqa: F401  (ordered registers the log field's sweeps)
 from .driver import run
@@ -29,6 +30,12 @@ DEFAULT_METHOD = {"log": "direct", "temperature": "4egsor", "complement": "4egso
 DIRECT_MEMORY_SHARE = 0.5
 #: The log field's default for a map whose factorization would not fit.
 LARGE_LOG_METHOD = "ordered-4eg"
+#: The memory a batch of fields (``solve_many``) may take unless the caller says otherwise.
+BATCH_MEMORY = 1 << 29
+#: Sweeps the log field's ordered sweeps may take by default, per cell of ``H + W``: the
+#: most measured is 22,812 sweeps on a 512^2 city map (22 per cell of H + W); the shared
+#: maps take 666-674 at 512^2.
+ORDERED_SWEEPS_PER_SIDE = 40
 
 
 def direct_budget():
@@ -36,12 +43,6 @@ def direct_budget():
     from ..scene.model import available_memory
 
     return int(DIRECT_MEMORY_SHARE * available_memory())
-#: The memory a batch of fields (``solve_many``) may take unless the caller says otherwise.
-BATCH_MEMORY = 1 << 29
-#: Sweeps the log field's ordered sweeps may take by default, per cell of ``H + W``: the
-#: most measured is 22,812 sweeps on a 512^2 city map (22 per cell of H + W); the shared
-#: maps take 666-674 at 512^2.
-ORDERED_SWEEPS_PER_SIDE = 40
 
 
 def get_method(name):
@@ -70,10 +71,10 @@ def _options(scene, method, omega, tol, max_iter, initial, progress, representat
 
     check_representation(representation)
     note = ""
-    if method in (None, "direct"):
-        cells = int(np.count_nonzero(scene.kind != 1))
+    if (method or DEFAULT_METHOD[representation]) == "direct":
+        cells = int(np.count_nonzero(scene.kind != WALL))
         need, budget = direct.estimate_bytes(cells), direct_budget()
-        if (method or DEFAULT_METHOD[representation]) == "direct" and need > budget:
+        if need > budget:
             what = (f"{scene.name or 'scene'}: direct: a factorization of {cells:,} cells may "
                     f"take {need / 2**30:.1f} GiB, more than the {budget / 2**30:.1f} GiB "
                     "it may use")

@@ -86,12 +86,7 @@ class Factor:
             saved[k], dtype=npdt if k.endswith(("coef", "pivots")) else np.int32),
             fdt if k.endswith(("coef", "pivots")) else ti.i32) for k in self.ARRAYS]
         self.nnz = int(saved["col_indices"].size)
-        col_indptr, col_indices = saved["col_indptr"], saved["col_indices"]
-        counts = np.diff(col_indptr)
-        parent = np.full(self.n, -1, dtype=np.int64)     # the elimination tree: a column's
-        has = counts > 0                                 # first row below the diagonal
-        if has.any():
-            parent[has] = np.minimum.reduceat(col_indices, col_indptr[:-1][has])
+        parent = tree_parents(saved["col_indptr"], saved["col_indices"])
         self.parent = backend.to_device(parent.astype(np.int32), ti.i32)
         self.position = np.empty(self.n, dtype=np.int64)
         self.position[self.order] = np.arange(self.n)      # a cell's row in the factor
@@ -101,13 +96,13 @@ class Factor:
         self.serial = arch == "cpu"
         if not self.serial:
             lower = self._lower(saved)
+            by_rows = self.rows(lower)
             forward, backward = levels(lower)
             self.schedule = [
                 (backend.to_device(rows.astype(np.int32), ti.i32), launches(bounds, work[rows]))
-                for (rows, bounds), work in ((forward, np.diff(lower.tocsr().indptr)),
+                for (rows, bounds), work in ((forward, np.diff(by_rows[0].to_numpy())),
                                              (backward, np.diff(saved["col_indptr"])))]
             self.depth = len(forward[1]) - 1
-            self.rows()
 
     @property
     def nbytes(self):
@@ -121,11 +116,12 @@ class Factor:
         return sp.csc_matrix((-np.asarray(saved["col_coef"], dtype=np.float64),
                               saved["col_indices"], saved["col_indptr"]), shape=(self.n, self.n))
 
-    def rows(self):
-        """``L`` by rows on the device (indptr, indices, minus the entries), made once."""
+    def rows(self, lower=None):
+        """``L`` by rows on the device (indptr, indices, minus the entries), made once (from
+        ``lower``, ``L`` by columns on the host, where the caller has it)."""
         if self._by_rows is None:
             fdt, npdt = backend.float_types()
-            by_rows = self._lower().tocsr()
+            by_rows = (self._lower() if lower is None else lower).tocsr()
             self._by_rows = (backend.to_device(by_rows.indptr.astype(np.int32), ti.i32),
                              backend.to_device(by_rows.indices.astype(np.int32), ti.i32),
                              backend.to_device((-by_rows.data).astype(npdt), fdt))
@@ -133,13 +129,8 @@ class Factor:
 
     def _factorize(self, free):
         import qdldl
-        import scipy.sparse as sp
 
-        rows, cols = _couplings(free, self.index)
-        a = sp.csc_matrix((np.concatenate([np.full(self.n, 4.0), -np.ones(rows.size)]),
-                           (np.concatenate([np.arange(self.n), rows]),
-                            np.concatenate([np.arange(self.n), cols]))), shape=(self.n, self.n))
-        lower, diag, order = qdldl.Solver(a).factors()     # lower: CSC, strictly lower
+        lower, diag, order = qdldl.Solver(laplacian(free, self.index)).factors()  # CSC, strict
         if lower.data.max(initial=0.0) > 0.0 or diag.min(initial=1.0) <= 0.0:
             raise RuntimeError("direct: the factor of an M-matrix has a positive entry off its "
                                "diagonal or a pivot <= 0; the exact solves need neither")
@@ -213,10 +204,10 @@ def levels(lower):
     """
     n = lower.shape[0]
     counts = np.diff(lower.indptr)
-    parent = np.arange(n)
-    has = counts > 0
-    parent[has] = np.minimum.reduceat(lower.indices, lower.indptr[:-1][has]) if has.any() else []
-    depth = has.astype(np.int64)
+    parent = tree_parents(lower.indptr, lower.indices)
+    roots = parent < 0
+    parent[roots] = np.flatnonzero(roots)                 # a root is its own parent here
+    depth = (counts > 0).astype(np.int64)
     up = parent.copy()
     while True:                                   # depth[i] += depth[up[i]], up = up[up]
         nxt = up[up]
@@ -250,6 +241,30 @@ def launches(bounds, entries):
         elif hi > lo:
             out.append((lo, hi, bool(work[hi] - work[lo] <= SERIAL_WORK)))
     return out
+
+
+def tree_parents(indptr, indices):
+    """The elimination tree of a factor's structure, ``L`` by columns (``indptr``,
+    ``indices``, strictly lower): each column's parent is its first row below the diagonal,
+    ``-1`` for a root (an empty column)."""
+    counts = np.diff(indptr)
+    parent = np.full(len(counts), -1, dtype=np.int64)
+    has = counts > 0
+    if has.any():
+        parent[has] = np.minimum.reduceat(indices, indptr[:-1][has])
+    return parent
+
+
+def laplacian(free, index):
+    """The 5-point matrix of the cells ``free`` (CSC): 4 on the diagonal, -1 between free
+    4-neighbours; ``index`` numbers the free cells (-1 elsewhere)."""
+    import scipy.sparse as sp
+
+    n = int(np.count_nonzero(free))
+    rows, cols = _couplings(free, index)
+    return sp.csc_matrix((np.concatenate([np.full(n, 4.0), -np.ones(rows.size)]),
+                          (np.concatenate([np.arange(n), rows]),
+                           np.concatenate([np.arange(n), cols]))), shape=(n, n))
 
 
 def _couplings(free, index):
@@ -412,18 +427,26 @@ def map_factor(base):
     (or from a saved factor :func:`offer` put there)."""
     key = _key(base)
     if key not in _factors:
-        keep(base, Factor(base, saved=_offered.pop(key[:2], None)))
+        return keep(base, Factor(base, saved=_offered.pop(key[:2], None)), key)
     _factors.move_to_end(key)
     return _factors[key]
 
 
-def keep(base, factor):
-    """Put ``factor`` (of the open cells ``base``) in the per-process cache, the oldest out
-    while the cache holds more than ``FACTOR_CACHE_BYTES`` (the newest always stays)."""
-    _factors[_key(base)] = factor
-    _factors.move_to_end(_key(base))
+def keep(base, factor, key=None):
+    """Put ``factor`` (of the open cells ``base``; ``key`` its cache key where the caller has
+    it) in the per-process cache as its newest, the oldest out while the cache holds more
+    than ``FACTOR_CACHE_BYTES`` (the newest always stays); returns ``factor``."""
+    key = _key(base) if key is None else key
+    _factors[key] = factor
+    _factors.move_to_end(key)
     while len(_factors) > 1 and sum(f.nbytes for f in _factors.values()) > FACTOR_CACHE_BYTES:
         _factors.popitem(last=False)
+    return factor
+
+
+def clear_cache():
+    """Drop every cached factorization (a cold set-up next time: the benches time one)."""
+    _factors.clear()
 
 
 def cached_factors():
