@@ -18,6 +18,7 @@ row and never leaves a broken file.
 """
 
 import csv
+import functools
 import io
 import json
 import math
@@ -121,8 +122,9 @@ def map_goals(scene, path, goal=None, goal_xy=None, goals=None, limit=None, rand
               seed=0):
     """The goals of a map for the bench: ``goal``, ``goal_xy`` (metres, ROS maps), the
     distinct goals of the ``.scen`` ``goals`` (the first ``limit``), or ``random_goals``
-    random connected free cells (``seed``); one of them, else a one-line error."""
-    from .scene import random_free_cells, scenarios_for
+    random free cells of the largest region (``seed``); one of them, else a one-line
+    error."""
+    from .scene import largest_region, random_free_cells, scenarios_for
 
     given = [g is not None for g in (goal, goal_xy, goals, random_goals)]
     if sum(given) != 1:
@@ -137,9 +139,7 @@ def map_goals(scene, path, goal=None, goal_xy=None, goals=None, limit=None, rand
         if not cells:
             raise LbbcError(f"{goals}: the file holds no queries; expected at least one")
         return [scene.with_goal(g).goal for g in cells]
-    free = scene.kind != 1
-    centre = tuple(int(v) for v in np.argwhere(free)[0])
-    probe = scene.with_goal(centre)
+    probe = scene.with_goal(tuple(int(v) for v in largest_region(scene)[0]))
     return [tuple(int(v) for v in c) for c in random_free_cells(probe, random_goals, seed)]
 
 
@@ -285,7 +285,7 @@ def _timed(case, scene, quiet, label):
     from .solvers import direct, solve
 
     if case.method == "direct":
-        direct._factors.clear()
+        direct.clear_cache()
     with Progress(label, quiet=quiet) as bar:
         r = solve(scene, case.method, omega=case.omega, progress=bar.solver_callback(),
                   representation=case.representation)
@@ -404,7 +404,15 @@ def _worker(arch):
 
 
 def _cells(case):
-    return int(np.count_nonzero(case.load().kind != 1))
+    return _open_cells(case.scene, case.size)
+
+
+@functools.lru_cache(maxsize=None)
+def _open_cells(path, size):
+    """The open cells of an input at a size (loaded once per worker: a goal changes none)."""
+    from .scene import WALL, load_scene
+
+    return int(np.count_nonzero(load_scene(path, size=size).kind != WALL))
 
 
 def _estimate(spent, case):

@@ -85,6 +85,7 @@ def plan_lifelong(scene, starts, tasks, *, steps, window=WINDOW, controller="des
     LifelongResult
     """
     from .agents import team_conflicts
+    from .agents.swarm import _checked_starts
     from .planner import Planner
 
     name = scene.name or "scene"
@@ -96,12 +97,12 @@ def plan_lifelong(scene, starts, tasks, *, steps, window=WINDOW, controller="des
         raise LbbcError(f"{name}: starts: none given; expected at least one robot")
     per_robot = isinstance(tasks, (list, tuple)) and len(tasks) == n and len(tasks) > 0 \
         and all(np.asarray(t).ndim == 2 for t in tasks)
-    queues = ([[tuple(int(v) for v in c) for c in np.asarray(t).reshape(-1, 2)] for t in tasks]
-              if per_robot else None)
-    shared = None if per_robot else [tuple(int(v) for v in c)
-                                     for c in np.asarray(tasks, dtype=np.int64).reshape(-1, 2)]
-    for k, cell in enumerate(shared if shared is not None else sum(queues, [])):
-        scene.with_goal(cell)            # in the grid and free, or a one-line error naming it
+
+    def cells(queue, key):                 # in the grid and free, or one line naming the cell
+        return [tuple(int(v) for v in c) for c in _checked_starts(scene, queue, key=key)]
+
+    queues = ([cells(t, f"tasks[{i}]") for i, t in enumerate(tasks)] if per_robot else None)
+    shared = None if per_robot else cells(tasks, "tasks")
     planner = Planner(scene) if planner is None else planner
 
     def next_task(i):
@@ -123,7 +124,7 @@ def plan_lifelong(scene, starts, tasks, *, steps, window=WINDOW, controller="des
         team = planner.team(here, goals, controller=controller, seed=seed + windows,
                             max_steps=span, record_paths=True)
         windows += 1
-        ran = max(int(team.steps), 1 if team.steps == 0 else 0)
+        ran = max(int(team.steps), 1)
         path = team.paths
         if len(path) < ran + 1:                               # nobody moved: one wait
             path = np.concatenate([path, path[-1:]])
@@ -146,6 +147,6 @@ def plan_lifelong(scene, starts, tasks, *, steps, window=WINDOW, controller="des
                  if paths is not None else 0)
     finished.sort()
     return LifelongResult(tasks_done=len(finished), throughput=len(finished) / steps,
-                          service=np.asarray([s for s in service], dtype=np.int64),
+                          service=np.asarray(service, dtype=np.int64),
                           finished=finished, paths=paths, conflicts=conflicts,
                           seconds_per_step=seconds / steps, windows=windows)

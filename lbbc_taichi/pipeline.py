@@ -55,24 +55,24 @@ def run_scene(scene, out, method=None, omega=None, seed=0, swarm=300, quiet=Fals
     curves = None
     if smooth:
         lbbc = plans["lbbc"]
+        from .agents.curves import metrics
+        from .agents.taut import shorten_all
+
         smooth_plan = plan(scene, field, starts=lbbc.starts, controller="lbbc", seed=seed,
                            regions=labels, smooth=True)
-        taut = (plan(scene, field, starts=lbbc.starts, controller="lbbc", seed=seed,
-                     regions=labels, smooth=True, shorten=True) if shorten else None)
+        taut = shorten_all(scene, smooth_plan.curves) if shorten else None   # these curves, taut
         fig("curves", plot.save_curves_figure, scene, field, walks=lbbc.paths,
-            curves=smooth_plan.curves, taut=taut.curves if taut else None,
+            curves=smooth_plan.curves, taut=taut,
             title=f"{scene.name}: LBBC walks, streamlines" + (", taut curves" if taut else ""))
-        from .agents.curves import metrics
-
         walks = metrics(scene, [p.astype(float) for p in lbbc.paths])   # measured as curves
         curves = [{"start": a["start"], "walk_status": a["status"],
                    **{f"walk_{k}": v for k, v in w.items()},
                    **{k: v for k, v in c.items() if k.startswith("smooth_")}}
                   for a, w, c in zip(lbbc.rows(), walks, smooth_plan.rows())]
         if taut:
-            for row, t in zip(curves, taut.rows()):
-                row |= {k.replace("smooth_", "taut_"): v for k, v in t.items()
-                        if k.startswith("smooth_")}
+            for row, t in zip(curves, metrics(scene, taut)):
+                row |= {"taut_status": row["smooth_status"]} | {f"taut_{k}": v
+                                                               for k, v in t.items()}
     if len(field.history):                            # the direct method has no iterations
         fig("convergence", plot.save_convergence, {f"{field.method} (omega {field.omega:.4f})"
                                                    if field.omega == field.omega else field.method:

@@ -330,7 +330,7 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
     curves = status = falls = None
     if smooth:
         curves, status, falls = _streamlines(scene, u, representation, starts, reachable,
-                                             16 * (p.max_steps + 1), memory)
+                                             CURVE_POINTS_PER_STEP * (p.max_steps + 1), memory)
         if shorten:
             from .taut import shorten_all
 
@@ -341,6 +341,11 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
                       starts=starts, seconds=seconds, setup_seconds=setup,
                       controller=controller, params=p, seed=int(seed), launches=launches,
                       curves=curves, curve_status=status, fallbacks=falls, _scene=scene)
+
+
+#: Points a curve may hold per step a grid walk may take (``plan``'s ``max_steps``): its
+#: steps are at most ``MAX_STEP`` and, near corners, shorter.
+CURVE_POINTS_PER_STEP = 16
 
 
 def _streamlines(scene, u, representation, starts, reachable, max_points, memory,
@@ -380,10 +385,10 @@ def curve_statuses(scene, u, starts, representation=None):
     ``timeout``), and the fall-back counts."""
     scene.require_goal()
     starts = np.asarray(starts, dtype=np.int64).reshape(-1, 2)
-    h, w = scene.shape
+    steps = Params().resolved(scene.shape).max_steps
     _, status, falls = _streamlines(scene, u, representation, starts,
-                                    np.ones(len(starts), dtype=bool), 16 * (8 * (h + w) + 1),
-                                    0, record=False)
+                                    np.ones(len(starts), dtype=bool),
+                                    CURVE_POINTS_PER_STEP * (steps + 1), 0, record=False)
     return status, falls
 
 

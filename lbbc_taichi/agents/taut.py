@@ -11,9 +11,9 @@ Each curve is pulled in rounds on the device (one thread per curve, as the strea
 then pull again, every other round from the curve's far end back (a forward pull leaves each
 vertex where the chord from the one before it leaves the corner, past the corner; a pull the
 other way draws it back onto the corner), until two rounds in a row, one each way, shorten
-it by less than ``TOL`` (relative), or after ``ROUNDS``.  Each chord replaces the stretch it spans, so a round never lengthens the
-curve, and every chord is clear, so the result keeps ``radius`` from every wall square
-(its ends excepted, as the curve's own).  A chord may skip a stretch that goes around an
+it by less than ``TOL`` (relative), or after ``ROUNDS``.  Each chord replaces the stretch it
+spans, so a round never lengthens the curve, and every chord is clear, so the result keeps
+``radius`` from every wall square (its ends excepted, as the curve's own).  A chord may skip a stretch that goes around an
 obstacle the chord passes on the other side; it is then a different (shorter, clear) path.
 
 A curve of length ``L`` and ``k`` points never needs more than ``ceil(L / SPACING) + k``

@@ -14,7 +14,7 @@ def add_args(p):
 def run(args):
     from ..agents.streamline import ARCHS as CURVE_ARCHS
 
-    rows = [probe(a) for a in ARCHS]
+    rows = [dict(probe(a)) for a in ARCHS]          # probe's answers are cached: copies
     for r in rows:                # the direct method: one thread per goal on the CPU, level-
         ok = r["available"]       # scheduled triangular solves elsewhere; curves need f64 exp
         r["direct"] = ("serial" if r["arch"] == "cpu" else "level-scheduled") if ok else None

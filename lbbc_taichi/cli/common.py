@@ -86,6 +86,20 @@ def add_scene_args(p):
     add_planner_arg(p)
 
 
+def add_gif_arg(p, what):
+    p.add_argument("--gif", metavar="OUT", help=f"write an animation of {what} to OUT (.gif)")
+
+
+def check_gif(args):
+    """``--gif``: a file name ending in .gif, refused before any work."""
+    from pathlib import Path
+
+    from ..errors import LbbcError
+
+    if args.gif is not None and (Path(args.gif).suffix.lower() != ".gif" or Path(args.gif).is_dir()):
+        raise LbbcError(f"--gif: expected a file name ending in .gif, got {args.gif!r}")
+
+
 def add_planner_arg(p):
     p.add_argument("--planner", metavar="FILE",
                    help="a planner of this map (lbbc prepare): its set-up instead of a new one")

@@ -1,10 +1,8 @@
 """``lbbc lifelong MAP --agents N --steps T``: robots that take the next task when they
 finish one (:func:`..lifelong.plan_lifelong`)."""
 
-from pathlib import Path
-
-from .common import (add_backend_args, add_json_arg, add_planner_arg, add_quiet_arg, at_least,
-                     emit, seed, use_planner)
+from .common import (add_backend_args, add_gif_arg, add_json_arg, add_planner_arg, add_quiet_arg,
+                     at_least, check_gif, emit, seed, use_planner)
 
 HELP = "lifelong tasks: N robots serve a queue of goals for T steps, never colliding"
 
@@ -23,7 +21,7 @@ def add_args(p):
                    help="steps planned together before arrivals take their next task (8)")
     p.add_argument("--controller", default="descent", choices=("descent", "lbbc"))
     p.add_argument("--seed", type=seed, default=0, help="the draws' and the priorities' seed (0)")
-    p.add_argument("--gif", metavar="OUT", help="write an animation of the robots to OUT (.gif)")
+    add_gif_arg(p, "the robots")
     add_planner_arg(p)
     add_quiet_arg(p)
     add_backend_args(p)
@@ -37,16 +35,11 @@ def run(args):
     from ..errors import LbbcError
     from ..lifelong import WINDOW, plan_lifelong
     from ..planner import Planner
-    from ..scene import WALL, label_regions, load_scene, read_cells
+    from ..scene import WALL, largest_region, load_scene, read_cells
 
-    if args.gif is not None and (Path(args.gif).suffix.lower() != ".gif" or Path(args.gif).is_dir()):
-        raise LbbcError(f"--gif: expected a file name ending in .gif, got {args.gif!r}")
+    check_gif(args)
     scene = use_planner(args, load_scene(args.map))
-    labels = label_regions(scene)
-    if not (labels >= 0).any():
-        raise LbbcError(f"{args.map}: the map has no free cell; expected one")
-    big = np.bincount(labels[labels >= 0]).argmax()
-    region = np.argwhere(labels == big)
+    region = largest_region(scene)
     if args.agents > len(region):
         raise LbbcError(f"--agents {args.agents}: the map's largest region has {len(region)} "
                         f"free cells; expected at most {len(region)}")

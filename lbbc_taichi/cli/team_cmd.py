@@ -1,10 +1,8 @@
 """``lbbc team MAP SCEN --agents N``: the first N queries of a MAPF scenario as one team
 (or ``--robots FILE``: starts and goals from a CSV)."""
 
-from pathlib import Path
-
-from .common import (add_backend_args, add_json_arg, add_planner_arg, add_quiet_arg, at_least, emit,
-                     seed, use_planner)
+from .common import (add_backend_args, add_gif_arg, add_json_arg, add_planner_arg, add_quiet_arg,
+                     at_least, check_gif, emit, seed, use_planner)
 
 HELP = "plan the first N queries of a .scen file (or a CSV of robots) as one team that never collides"
 
@@ -29,7 +27,7 @@ def add_args(p):
     p.add_argument("--max-steps", type=at_least(1), default=None,
                    help="synchronous steps at most (default 8 (H + W))")
     p.add_argument("--seed", type=seed, default=0, help="the priorities' tie-breaking seed (0)")
-    p.add_argument("--gif", metavar="OUT", help="write an animation of the team to OUT (.gif)")
+    add_gif_arg(p, "the team")
     add_planner_arg(p)
     add_backend_args(p)
     add_quiet_arg(p)
@@ -43,8 +41,7 @@ def run(args):
     from ..progress import Progress
     from ..scene import Scenario, load_scene, read_cells, scenarios_for
 
-    if args.gif is not None and (Path(args.gif).suffix.lower() != ".gif" or Path(args.gif).is_dir()):
-        raise LbbcError(f"--gif: expected a file name ending in .gif, got {args.gif!r}")
+    check_gif(args)
     if (args.scen is None) == (args.robots is None):
         raise LbbcError("scen, --robots: expected a .scen file or --robots FILE, one of them")
     scene = use_planner(args, load_scene(args.map))

@@ -7,7 +7,8 @@ from .builder import SceneBuilder
 from .maps import (Scenario, load_image, load_movingai_map, load_ros_yaml, load_scenarios,
                    read_cells, scenarios_for)
 from .model import FREE, GOAL, WALL, Scene, check_fits
-from .regions import clearance, goal_connected, label_regions, random_free_cells
+from .regions import (clearance, goal_connected, label_regions, largest_region,
+                      random_free_cells)
 from .toml_scene import read_scene_file
 
 LOADERS = {
@@ -64,5 +65,5 @@ def load_scene(path, size=None, *, threshold=128, unknown="blocked"):
 
 __all__ = ["FREE", "WALL", "GOAL", "Scene", "SceneBuilder", "Scenario", "load_scene",
            "load_scenarios", "scenarios_for", "load_movingai_map", "load_ros_yaml", "load_image",
-           "read_scene_file", "read_cells", "check_fits", "LOADERS", "label_regions",
+           "read_scene_file", "read_cells", "check_fits", "LOADERS", "label_regions", "largest_region",
            "goal_connected", "clearance", "random_free_cells"]

@@ -49,6 +49,15 @@ def clearance(scene):
 MAX_CELLS = 100_000_000
 
 
+def largest_region(scene, labels=None):
+    """The cells ``(k, 2)`` of the largest region of free cells (:func:`label_regions`), in
+    row-major order; an error when the map has no free cell."""
+    labels = label_regions(scene) if labels is None else labels
+    if not (labels >= 0).any():
+        raise LbbcError(f"{scene.name or 'scene'}: the map has no free cell; expected one")
+    return np.argwhere(labels == np.bincount(labels[labels >= 0]).argmax())
+
+
 def random_free_cells(scene, count, seed=0, labels=None):
     """``count`` free cells drawn with ``seed`` (an integer >= 0) among those joined to the
     goal (or, on a scene without a goal, among all free cells), sorted, ``(count, 2)``
