@@ -71,7 +71,7 @@ HISTORY_POINTS = 64
 
 FIELDS = ("arch", "scene", "size", "goal", "representation", "method", "omega", "omega_used",
           "status", "iterations", "converged", "max_change", "error", "check",
-          "percent_valid", "setup_seconds", "seconds", "seconds_min", "seconds_max", "repeats",
+          "percent_valid", "estimate_seconds", "setup_seconds", "seconds", "seconds_min", "seconds_max", "repeats",
           "compile_seconds",
           "ns_per_cell_update", "cell_updates_per_second", "peak_mib", "paper_iterations",
           "paper_max_error", "paper_seconds")
@@ -375,16 +375,22 @@ def _worker(arch):
     backend.init(arch)
     t0, spent = time.perf_counter(), {}
     rows, samples = [None] * len(cases), [[] for _ in cases]
+    ahead, probe_seconds = _probe(cases)
+    runs = [e * (job["repeats"] if e <= REPEAT_BELOW_SECONDS else 1) for e in ahead]
+    print("EST " + json.dumps({"seconds": sum(runs) + probe_seconds, "runs": len(cases),
+                               "probe_seconds": probe_seconds}), flush=True)
     for rep in range(job["repeats"]):
         for k, c in enumerate(cases):
             if rep and (rows[k]["status"] != "ok" or rows[k]["seconds"] > REPEAT_BELOW_SECONDS):
                 continue                             # failed, skipped, or too long to repeat
             left = job["budget"] - (time.perf_counter() - t0) if job["budget"] else None
             guess = _estimate(spent, c)
+            guess = ahead[k] if guess is None else guess
             if left is not None and guess is not None and guess > left:
                 if not rep:
                     rows[k] = row_for(c, arch, status=f"skipped: --budget (estimated "
-                                                      f"{guess:.1f} s, {max(left, 0):.1f} s left)")
+                                                      f"{guess:.3g} s, {max(left, 0):.3g} s left)",
+                                      estimate_seconds=ahead[k])
                     print("ROW " + json.dumps(rows[k] | {"index": k}), flush=True)
                 continue
             try:
@@ -392,6 +398,7 @@ def _worker(arch):
                     f = folder / f"{_field_name(c)}.npy"
                     rows[k], r, setup = measure(c, arch, job["quiet"],
                                                 np.load(f) if f.exists() else None)
+                    rows[k]["estimate_seconds"] = ahead[k]
                 else:
                     r, setup = _timed(c, c.load(), job["quiet"], _label(c, arch))
                 if rows[k]["status"] == "ok":
@@ -399,7 +406,7 @@ def _worker(arch):
                     rows[k] = _with_times(rows[k], samples[k], r)
                     spent[(c.method, c.representation)] = (r.seconds, _cells(c))
             except LbbcError as e:
-                rows[k] = row_for(c, arch, status=f"failed: {e}")
+                rows[k] = row_for(c, arch, status=f"failed: {e}", estimate_seconds=ahead[k])
             print("ROW " + json.dumps(rows[k] | {"index": k}), flush=True)
 
 
@@ -417,12 +424,45 @@ def _open_cells(path, size):
 
 def _estimate(spent, case):
     """Seconds one run of ``case`` may take, from the last run of its method and
-    representation (scaled as cells^1.5, a relaxation's and a factorization's growth);
-    None when none ran."""
+    representation (scaled by its method's growth, :attr:`.Method.growth`); None when none
+    ran."""
     if (case.method, case.representation) not in spent:
         return None
     seconds, cells = spent[(case.method, case.representation)]
-    return seconds * (_cells(case) / max(cells, 1)) ** 1.5
+    return _scaled(seconds, case, _cells(case) / max(cells, 1))
+
+
+def _scaled(seconds, case, ratio):
+    from .solvers import get_method
+
+    return seconds * ratio ** get_method(case.method).growth
+
+
+#: The side of the open square map on which each method, representation and omega of a
+#: bench is solved once before the runs: what the before-run estimate scales up.
+PROBE_SIZE = 48
+
+
+def _probe(cases):
+    """Before-run estimates: the seconds of each case, from its method, representation and
+    omega solved on a ``PROBE_SIZE``^2 open map (twice: the first compiles their kernels,
+    the second is timed), scaled to the case's cells by its method's growth; and the
+    probe's seconds."""
+    import time
+
+    from .scene import WALL, SceneBuilder
+
+    t0 = time.perf_counter()
+    scene = SceneBuilder(PROBE_SIZE).outer_wall().build().with_goal((PROBE_SIZE // 2,) * 2)
+    cells = int(np.count_nonzero(scene.kind != WALL))
+    seconds = {}
+    for c in cases:
+        key = (c.method, c.representation, str(c.omega))
+        if key not in seconds:                       # the second of two: warm
+            seconds[key] = min(_timed(c, scene, True, "probe")[0].seconds for _ in range(2))
+    out = [_scaled(seconds[(c.method, c.representation, str(c.omega))], c, _cells(c) / cells)
+           for c in cases]
+    return out, time.perf_counter() - t0
 
 
 def _field_name(case):
@@ -431,10 +471,10 @@ def _field_name(case):
     return hashlib.sha1(json.dumps(case.field_key).encode()).hexdigest()[:20]
 
 
-def _run_arch(arch, cases, job, quiet, on_row):
+def _run_arch(arch, cases, job, quiet, on_row, on_estimate=None):
     """Run ``cases`` in a child process for ``arch`` (``reference``: the CPU child that
-    computes the references); rows of what it could not finish say why.  Interrupting kills
-    the child and re-raises."""
+    computes the references); rows of what it could not finish say why; its before-run
+    estimate goes to ``on_estimate``.  Interrupting kills the child and re-raises."""
     from .backend import probe
 
     info = probe("cpu" if arch == "reference" else arch)
@@ -459,6 +499,8 @@ def _run_arch(arch, cases, job, quiet, on_row):
                     row = json.loads(line[4:])
                     seen.add(row["index"])
                     on_row(row)
+                elif line.startswith("EST ") and on_estimate is not None:
+                    on_estimate(arch, json.loads(line[4:]))
             code = child.wait()
         except BaseException:
             child.kill()
@@ -479,8 +521,10 @@ def _run_arch(arch, cases, job, quiet, on_row):
 
 def run(cases, archs=("cpu",), repeats=3, out=None, quiet=False, budget=None):
     """Run the bench: the references first (a CPU child), then each arch's child; with
-    ``out``, results are (re)written there after every row.  ``budget`` (seconds per arch)
-    skips a case whose estimate would not fit, in a row that says so.
+    ``out``, results are (re)written there after every row.  Each arch's child first probes
+    every method (:func:`_probe`) and says on stderr how long its runs should take;
+    ``budget`` (seconds per arch, the probe included) skips a case whose estimate (from the
+    probe, then from its method's last run) would not fit, in a row that says so.
 
     Returns
     -------
@@ -503,6 +547,15 @@ def run(cases, archs=("cpu",), repeats=3, out=None, quiet=False, budget=None):
 
     where = {}
 
+    def on_estimate(arch, est):
+        if not quiet:
+            fits = ("" if budget is None else
+                    f"; --budget {budget:g} s" + (" skips what would not fit"
+                                                  if est["seconds"] > budget else ""))
+            print(f"bench: {arch}: about {est['seconds']:.3g} s for {est['runs']} runs "
+                  f"(estimated from each method solved on a {PROBE_SIZE}x{PROBE_SIZE} "
+                  f"map, {est['probe_seconds']:.2g} s){fits}", file=sys.stderr, flush=True)
+
     def on_row(row):                             # a later row of a case replaces its earlier
         key = (row["arch"], row.pop("index", None))
         if key[1] is not None and key in where:
@@ -524,7 +577,7 @@ def run(cases, archs=("cpu",), repeats=3, out=None, quiet=False, budget=None):
             refs.close()
             for arch in archs:
                 _run_arch(arch, cases, {"references": folder, "repeats": repeats,
-                                        "budget": budget}, quiet, on_row)
+                                        "budget": budget}, quiet, on_row, on_estimate)
         finally:
             refs.close()
             bar.close()

@@ -161,16 +161,25 @@ def test_bench_on_maps_every_representation_checked(tmp_path, capsys):
     assert row["check"] == "ok" and row["goal"] == [183, 242] and row["representation"] == "log"
 
 
-def test_a_wrong_field_is_a_failed_row_and_the_budget_skips(tmp_path, monkeypatch):
+def test_a_wrong_field_is_a_failed_row(monkeypatch):
     monkeypatch.setenv(bench.FAULT_VARIABLE, "4egsor")
-    rows = bench.run(bench.plan(["fig3a"], [24, 32], ["sor", "4egsor"], ["auto"]), ["cpu"],
-                     repeats=1, quiet=True, budget=1e-3)
-    by = {(r["method"], r["size"]): r for r in rows}
-    assert by[("4egsor", 24)]["status"].startswith("failed: error")
-    assert by[("4egsor", 24)]["seconds"] is None and by[("4egsor", 24)]["check"] == "failed"
-    assert by[("sor", 24)]["check"] == "ok"
-    # the second size of sor is estimated from the first and would not fit in 1 ms
-    assert by[("sor", 32)]["status"].startswith("skipped: --budget (estimated")
+    rows = bench.run(bench.plan(["fig3a"], [24], ["sor", "4egsor"], ["auto"]), ["cpu"],
+                     repeats=1, quiet=True)
+    by = {r["method"]: r for r in rows}
+    assert by["4egsor"]["status"].startswith("failed: error")
+    assert by["4egsor"]["seconds"] is None and by["4egsor"]["check"] == "failed"
+    assert by["sor"]["check"] == "ok" and by["sor"]["seconds"] > 0
+    # every row carries its before-run estimate, from the probe of its method
+    assert all(r["estimate_seconds"] > 0 for r in rows)
+
+
+def test_the_budget_skips_what_the_probe_says_would_not_fit(capsys):
+    rows = bench.run(bench.plan(["fig3a"], [24, 32], ["sor"], ["auto"]), ["cpu"],
+                     repeats=1, quiet=False, budget=1e-3)
+    err = capsys.readouterr().err
+    assert "bench: cpu: about" in err and "--budget 0.001 s skips what would not fit" in err
+    assert [r["status"].split(" (")[0] for r in rows] == ["skipped: --budget"] * 2
+    assert all(r["seconds"] is None and r["estimate_seconds"] > 0 for r in rows)
 
 
 def test_bench_bad_input_is_one_line(tmp_path, capsys):

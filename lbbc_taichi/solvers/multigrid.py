@@ -411,8 +411,8 @@ def solve_family(scenes, opts, conjugate):
 TOLS = {"temperature": DEFAULT_TOL, "complement": DEFAULT_TOL}
 CRITERIA = {"temperature": "residual", "complement": "residual"}
 register(Method("mg", unit=(2, 2), relaxed=False, solver=lambda s, o: solve_family(s, o, False),
-                tols=TOLS, criteria=CRITERIA,
+                tols=TOLS, criteria=CRITERIA, growth=1.0,
                 description="multigrid V-cycles, 4EG block smoother, Galerkin aggregation"))
 register(Method("mgcg", unit=(2, 2), relaxed=False, solver=lambda s, o: solve_family(s, o, True),
-                tols=TOLS, criteria=CRITERIA,
+                tols=TOLS, criteria=CRITERIA, growth=1.0,
                 description="CG preconditioned by one symmetric multigrid V-cycle"))

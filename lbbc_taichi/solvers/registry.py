@@ -53,6 +53,11 @@ class Method:
     criteria : dict
         What ``tol`` bounds, per representation (a key of :data:`CRITERIA`).
     description : str
+    growth : float
+        How its seconds grow with the free cells ``n`` on maps of one kind, as ``n^growth``
+        (from the measured scaling: a relaxation at its optimal omega and a factorization
+        1.5, Gauss-Seidel and Jacobi 2, multigrid 1): what the bench extrapolates its
+        before-run estimate from.
     """
 
     name: str
@@ -65,6 +70,7 @@ class Method:
     criteria: dict = field(default_factory=lambda: {"temperature": "max change",
                                                     "complement": "relative change"})
     description: str = ""
+    growth: float = 1.5
 
     @property
     def iterative(self):
