@@ -19,7 +19,9 @@ streets, seeded), the shared ROS maps -- in one run on this machine:
 * map edits of 1, 10 and 100 cells (random free cells blocked, away from the goal):
   ``Planner.update`` against a cold ``Planner`` of the edited map, and the largest
   difference of their fields (log w, unreachable cells included);
-* the factor's bytes, and the process's peak resident memory after the map.
+* the factor's bytes, and the peak resident memory of a process of its own that sets the map
+  up and answers one goal;
+* a saved planner loaded cold, with its first goal, against the cold set-up.
 
 Round-robin: each repeat runs every contender once on the same goals.  Writes fields.md and
 fields.json.
@@ -29,7 +31,9 @@ import argparse
 import json
 import resource
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -119,10 +123,10 @@ def bench_map(scene, repeats, seed):
            "free_cells": int(np.count_nonzero(scene.kind != lt.WALL))}
     graph, index = dijkstra_graph(scene)
     a, cindex = laplacian(scene)
-    times = {k: [] for k in ["setup", "first", "cholmod_factor", "cholmod_solve", "dijkstra",
+    times = {k: [] for k in ["setup", "first", "load_first", "cholmod_factor", "cholmod_solve", "dijkstra",
                              "fmm"] + [f"batch{b}" for b in BATCHES]}
     rng = np.random.default_rng(seed)
-    cells = goal_cells(scene, repeats * (1 + sum(BATCHES) + 8), seed)
+    cells = goal_cells(scene, repeats * (2 + sum(BATCHES) + 8), seed)
     pool = iter(rng.permutation(len(cells)).tolist())
     for rep in range(repeats):
         direct.clear_cache()                            # a cold set-up each round
@@ -132,6 +136,14 @@ def bench_map(scene, repeats, seed):
         first = cells[next(pool)]
         planner.field(first)
         times["first"].append(time.perf_counter() - t0)
+        with tempfile.TemporaryDirectory() as folder:       # saved, then loaded cold
+            planner.save(Path(folder) / "planner.npz")
+            del planner
+            direct.clear_cache()
+            t = time.perf_counter()
+            planner = lt.Planner.load(Path(folder) / "planner.npz", scene)
+            planner.field(cells[next(pool)])
+            times["load_first"].append(time.perf_counter() - t)
         for b in BATCHES:
             batch = [cells[next(pool)] for _ in range(b)]
             t = time.perf_counter()
@@ -184,7 +196,22 @@ def bench_map(scene, repeats, seed):
         row[f"edit{k}_error"] = float(np.abs(mine[fin] - ref[fin]).max()) if same else float("inf")
         direct.clear_cache()
     row["peak_mib"] = peak_mib()
+    row["setup_peak_mib"] = setup_peak_mib(scene)
     return row
+
+
+def setup_peak_mib(scene):
+    """The peak resident memory of a process that loads ``scene``'s map, sets it up and
+    answers one goal (MiB): what a planner of the map needs on its own."""
+    with tempfile.TemporaryDirectory() as folder:
+        np.save(Path(folder) / "kind.npy", scene.kind)
+        code = ("import resource, sys, numpy as np, lbbc_taichi as lt; lt.init('cpu'); "
+                "k = np.load(sys.argv[1]); s = lt.Scene(k, k.astype(float)); "
+                "p = lt.Planner(s); p.field(tuple(np.argwhere(k == lt.FREE)[0])); "
+                "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)")
+        out = subprocess.run([sys.executable, "-c", code, str(Path(folder) / "kind.npy")],
+                             capture_output=True, text=True, check=True, cwd=ROOT)
+    return float(out.stdout.split()[-1])
 
 
 def fmt(v, digits=3):
@@ -209,19 +236,24 @@ def main():
     lines = ["# A map's set-up and its goals' fields, beside CHOLMOD, Dijkstra and fast marching",
              "", f"`python bench/fields.py --repeats {a.repeats}` (cpu, float64; this 2-core VM; "
              "medians of round-robin repeats). Seconds. *set-up*: `Planner(scene)` cold; *first*: "
-             "set-up and one goal; *per goal*: `Planner.fields` in batches of 1, 8, 64 (fresh "
+             "set-up and one goal; *saved: load + first*: `Planner.load` of the saved set-up and one "
+             "goal, in a process whose cache holds none (its share of the cold set-up); "
+             "*per goal*: `Planner.fields` in batches of 1, 8, 64 (fresh "
              "goals each). CHOLMOD: `cholesky(A)` of the same 5-point matrix, then `f(e_g)` per "
              "goal (float64, which underflows where the log field does not). Dijkstra: scipy "
-             "csgraph, 8-connected; FMM: scikit-fmm's distance.", "",
-             "| map | free cells | set-up | first | per goal: 1 / 8 / 64 | CHOLMOD factor / "
-             "per goal | Dijkstra | FMM | factor entries | factor MiB | peak MiB |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "csgraph, 8-connected; FMM: scikit-fmm's distance. *Set-up peak*: the peak resident memory "
+             "of a process of its own that loads the map, sets it up and answers one goal.", "",
+             "| map | free cells | set-up | first | saved: load + first | per goal: 1 / 8 / 64 "
+             "| CHOLMOD factor / per goal | Dijkstra | FMM | factor entries | factor MiB | "
+             "set-up peak MiB |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['map']} | {r['free_cells']:,} | {fmt(r['setup'])} | {fmt(r['first'])} | "
+                     f"{fmt(r['load_first'])} ({100 * r['load_first'] / r['setup']:.0f} %) | "
                      f"{fmt(r['batch1'], 4)} / {fmt(r['batch8'], 4)} / {fmt(r['batch64'], 4)} | "
                      f"{fmt(r['cholmod_factor'])} / {fmt(r['cholmod_solve'], 4)} | "
                      f"{fmt(r['dijkstra'], 4)} | {fmt(r['fmm'], 4)} | {r['factor_entries']:,} | "
-                     f"{r['factor_mib']:.0f} | {r['peak_mib']:.0f} |")
+                     f"{r['factor_mib']:.0f} | {r['setup_peak_mib']:.0f} |")
     lines += ["", "Map edits: k random free cells blocked (`Planner.update`) against a cold set-up "
               "of the edited map, seconds, and the largest |log w| difference of the goal's field "
               "(unreachable cells compared too; inf if they differ):", "",

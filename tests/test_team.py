@@ -126,9 +126,13 @@ def test_head_on_in_a_corridor_one_backs_into_the_pocket():
 def test_a_deadlock_ends_stuck_before_max_steps():
     scene = ascii_scene(["......"])                       # no room to pass
     starts, goals = [(0, 0), (0, 5)], [(0, 5), (0, 0)]
-    r = lt.plan_together(scene, starts, goals, max_steps=500, patience=20)
+    r = lt.plan_together(scene, starts, goals, max_steps=500, patience=20, complete=False)
     check_team(scene, r, starts, goals)
     assert r.status == ["stuck", "stuck"] and r.steps < 500
+    # the search goes on from there and proves that no plan exists
+    r = lt.plan_together(scene, starts, goals, max_steps=500, patience=20)
+    check_team(scene, r, starts, goals)
+    assert r.status == ["unsolvable", "unsolvable"]
 
 
 def test_one_robot_alone_walks_as_plan_descends():

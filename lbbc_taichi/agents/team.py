@@ -43,6 +43,7 @@ from ..scene import WALL
 from ..scene.regions import label_regions
 from ..solvers import solve_many
 from .behaviours import legal_moves
+from . import lacam
 from .conflicts import count_conflicts
 from .swarm import PATH_MEMORY, _checked_starts, _seed_states, finite_cost
 from .team_rank import (ARRIVAL, BEST, COLUMNS, COST_AT, FLOAT_COLUMNS, GID, GOAL, IDLE, LENGTH,
@@ -50,6 +51,8 @@ from .team_rank import (ARRIVAL, BEST, COLUMNS, COST_AT, FLOAT_COLUMNS, GID, GOA
 from .team_resolve import _pibt
 from .team_result import TeamResult
 
+#: Seconds LaCAM's search may take by default, after PIBT alone stopped short.
+TIME_LIMIT = 10.0
 #: ``descent``: down the field, PIBT's pushes out of the way; ``lbbc``: and LBBC's
 #: find-slope wander for the robots of a deadlocked team.
 TEAM_CONTROLLERS = ("descent", "lbbc")
@@ -128,7 +131,7 @@ def _checked_fields(scene, fields, goals, gid, distinct):
 
 def plan_together(scene, starts, goals, *, controller="descent", fields=None, max_steps=None,
                   seed=0, patience=None, record_paths=True, memory=None, progress=None,
-                  **solve_options):
+                  complete=True, time_limit=None, **solve_options):
     """Step every robot toward its own goal, one cell per step, never two on one cell.
 
     Parameters
@@ -157,6 +160,15 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
         Bytes the paths and the fields' descent keys may take together (default 1 GiB).
     progress : callable, optional
         ``progress(step, robots_home)`` after every step.
+    complete : bool
+        Where PIBT alone stops short of bringing every robot that can reach its goal home
+        (``stuck``, ``livelock`` or ``max_steps``), go on from there with LaCAM's search
+        (:mod:`.lacam`): it finds a plan whenever one exists (every robot ``reached``),
+        proves there is none (``unsolvable``), or runs out of ``time_limit``
+        (``timeout``).  ``False``: PIBT alone.  Robots that share a goal cannot all stand
+        on it: the search is then skipped.
+    time_limit : float > 0, optional
+        Seconds the search may take (default ``TIME_LIMIT``).
 
     Returns
     -------
@@ -199,6 +211,7 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
         raise LbbcError(f"{name}: starts[{dup}]: {starts[dup].tolist()} repeats starts[{orig}]; "
                         "expected distinct cells, one robot each")
     check_seed(seed)
+    time_limit = TIME_LIMIT if time_limit is None else _positive(time_limit, "time_limit")
     max_steps = 8 * (h + w) if max_steps is None else count(max_steps, "max_steps", 1)
     patience = h + w if patience is None else count(patience, "patience", 1)
     memory = PATH_MEMORY if memory is None else count(memory, "memory", 1)
@@ -260,22 +273,67 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
             how = "stuck"
             break
     moving = (state.column("length") > walked)[inv]        # moved since: a livelock
+    arrival = state.column("arrival").astype(np.int64)
+    cost_at = state.column("cost_at").astype(np.float64)
+    run_cost = state.column("run_cost").astype(np.float64)
+    length = state.column("length").astype(np.float64)
+    flat = state.paths.to_numpy()[:step + 1].astype(np.int64) if record_paths else None
+    searched = None
+    if how != "done" and complete and want > 0 and len(distinct) == n:
+        searched, configs, _ = lacam.search(
+            state, gcodes[order], home, state.moves.to_numpy(), cost, gid[order], w,
+            stamp=step + 1, time_limit=time_limit, cap=cap,
+            node_budget=max(1, (memory - need) // (8 * n + lacam.NODE_OVERHEAD)))
+        more = configs[1:]
+        if len(more):
+            arrival, cost_at, run_cost, length = _go_on(configs, step, w, gcodes[order],
+                                                        arrival, cost_at, run_cost, length)
+            step += len(more)
+            if record_paths:
+                flat = np.concatenate([flat, more])
     seconds = time.perf_counter() - t0
-    arrival = state.column("arrival").astype(np.int64)[inv]
-    cost_at = state.column("cost_at").astype(np.float64)[inv]
-    run_cost = state.column("run_cost").astype(np.float64)[inv]
-    status = ["reached" if a >= 0 else "unreachable" if not ok else "timeout" if how == "timeout"
+    arrival, cost_at, run_cost, length = (a[inv] for a in (arrival, cost_at, run_cost, length))
+    late = {"solved": "timeout", "unsolvable": "unsolvable", "timeout": "timeout"}
+    status = ["reached" if a >= 0 else "unreachable" if not ok
+              else late[searched] if searched else "timeout" if how == "timeout"
               else "livelock" if m else "stuck" for a, ok, m in zip(arrival, reachable, moving)]
     paths = np.empty((0, n, 2), dtype=np.int64)
     if record_paths:
-        flat = state.paths.to_numpy()[:step + 1, inv].astype(np.int64)
+        flat = flat[:, inv]
         paths = np.stack([flat // w, flat % w], axis=-1)
-    return TeamResult(paths=paths, status=status, arrival=arrival,
-                      length=state.column("length").astype(np.float64)[inv],
+    return TeamResult(paths=paths, status=status, arrival=arrival, length=length,
                       cost=np.where(arrival >= 0, cost_at, run_cost), steps=step,
                       conflicts=count_conflicts(paths) if record_paths else None,
                       starts=starts, goals=goals, seconds=seconds, setup_seconds=setup,
                       controller=controller, seed=int(seed))
+
+
+def _go_on(configs, step, w, goals, arrival, cost_at, run_cost, length):
+    """Each robot's ``arrival``, ``cost_at``, ``run_cost`` and ``length`` after it walks on
+    through ``configs`` (cells as codes, the first where it stood at ``step``), by the
+    rules of the team's own moves: a step costs 1, a diagonal one sqrt 2; the arrival is
+    the step from which it stays on its goal."""
+    src, dst = configs[:-1], configs[1:]
+    diag = (np.abs(dst // w - src // w) == 1) & (np.abs(dst % w - src % w) == 1)
+    step_cost = np.where(diag, np.sqrt(2.0), 1.0)
+    moved = src != dst
+    length = length + (step_cost * moved).sum(axis=0)
+    run = run_cost + np.cumsum(step_cost, axis=0)              # after each further step
+    away = configs != goals                                    # (T' + 1, n)
+    last_away = np.where(away.any(axis=0),
+                         len(configs) - 1 - np.argmax(away[::-1], axis=0), -1)
+    home = ~away[-1]
+    stayed = home & (last_away < 0)                            # home all along the search
+    new_arrival = np.where(stayed, arrival, np.where(home, step + last_away + 1, -1))
+    at = np.clip(last_away, 0, len(run) - 1)
+    new_cost_at = np.where(stayed, cost_at, run[at, np.arange(configs.shape[1])])
+    return new_arrival, new_cost_at, run[-1], length
+
+
+def _positive(value, key):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+        raise LbbcError(f"{key}: expected seconds > 0, got {value!r}")
+    return float(value)
 
 
 def _reachable_home(state, reachable):
@@ -327,6 +385,7 @@ class _State:
         self.onext, self.bnext = zeros(h * w, ti.i32), zeros(h * w, ti.i32)
         self.cand, self.ckey = zeros((n, 9), ti.i32), zeros((n, 9), fdt)
         self.hist = zeros(max_steps + 2, ti.i32)
+        self.fixed = zeros(n, ti.i32, -1)           # no robot's next cell fixed beforehand
 
     def column(self, name):
         """One column of the robots' state on the host: ``"arrival"``, ``"length"``, ..."""
@@ -341,6 +400,6 @@ class _State:
         _rank_all(self.cost, self.moves, self.roomy, self.occ, self.cand, self.ckey, self.robot,
                   int(wander))
         _pibt(self.moves, self.occ, self.onext, self.bnext, self.cand, self.robot, self.hist,
-              step + 1)
+              self.fixed, step + 1)
         _move(self.cost, self.moves, self.occ, self.robot, self.robotf, self.paths, self.counts,
               step, cap, record)

@@ -35,12 +35,14 @@ def _free_to_enter(robot: ti.template(), occ: ti.template(), onext: ti.template(
 
 @ti.kernel
 def _pibt(moves: nd2, occ: nd1, onext: nd1, bnext: nd1, cand: nd2, robot: nd2, hist: nd1,
-          stamp: ti.i32):
+          fixed: nd1, stamp: ti.i32):
     """PIBT on the ranked candidates, one robot after another in priority order (most steps
     since its goal first, ties by rank): a robot takes its best candidate that no robot
     holds next and that makes no swap; a robot on it is pushed (it must move, recursively,
     with an explicit stack) and, failing that, the next candidate is tried.  A robot that
-    backs away for a swap pulls its partner into its cell."""
+    backs away for a swap pulls its partner into its cell.  A robot with ``fixed[i] >= 0``
+    (LaCAM's constraints, :mod:`.lacam`) takes that cell first, whatever it costs the
+    others: the caller checks the step."""
     w = moves.shape[1]
     n = robot.shape[0]
     top_level = hist.shape[0] - 1
@@ -51,6 +53,14 @@ def _pibt(moves: nd2, occ: nd1, onext: nd1, bnext: nd1, cand: nd2, robot: nd2, h
     for i in range(n):
         robot[i, NXT] = -1
         hist[top_level - ti.min(robot[i, LEVEL], top_level)] += 1
+    ti.loop_config(serialize=True)
+    for i in range(n):
+        if fixed[i] >= 0:
+            d = STAY
+            if fixed[i] != robot[i, POS]:
+                d = _direction(robot[i, POS], fixed[i], w)
+            _take(onext, bnext, robot[i, POS], d, fixed[i], stamp, w)
+            robot[i, NXT] = fixed[i]
     ti.loop_config(serialize=True)
     for k in range(1, top_level + 1):
         hist[k] += hist[k - 1]

@@ -74,7 +74,8 @@ class Factor:
         self.index = np.full(free.shape, -1, dtype=np.int64)
         self.n = int(np.count_nonzero(free))
         self.index[free] = np.arange(self.n)
-        if saved is None:
+        fresh = saved is None
+        if fresh:
             saved = self._factorize(free)
         self.order = np.asarray(saved["order"], dtype=np.int64)
         if self.order.shape != (self.n,) or saved["inverse_pivots"].shape != (self.n,):
@@ -82,26 +83,30 @@ class Factor:
                              f"the map has {self.n} free cells")
         fdt, npdt = backend.float_types()
         self.f64 = npdt == np.float64
-        self.arrays = [backend.to_device(np.ascontiguousarray(
-            saved[k], dtype=npdt if k.endswith(("coef", "pivots")) else np.int32),
-            fdt if k.endswith(("coef", "pivots")) else ti.i32) for k in self.ARRAYS]
         self.nnz = int(saved["col_indices"].size)
         parent = tree_parents(saved["col_indptr"], saved["col_indices"])
         self.parent = backend.to_device(parent.astype(np.int32), ti.i32)
+        arch, _ = backend.require()
+        self.serial = arch == "cpu"
+        lower = None if self.serial else self._lower(saved)
+        self.arrays = []
+        for k in self.ARRAYS:          # one at a time, a fresh factor's host copy let go
+            real = k.endswith(("coef", "pivots"))
+            host = saved.pop(k) if fresh else saved[k]
+            self.arrays.append(backend.to_device(np.ascontiguousarray(
+                host, dtype=npdt if real else np.int32), fdt if real else ti.i32))
+            del host
         self.position = np.empty(self.n, dtype=np.int64)
         self.position[self.order] = np.arange(self.n)      # a cell's row in the factor
         self._position = None
         self._by_rows = None
-        arch, _ = backend.require()
-        self.serial = arch == "cpu"
         if not self.serial:
-            lower = self._lower(saved)
             by_rows = self.rows(lower)
             forward, backward = levels(lower)
             self.schedule = [
                 (backend.to_device(rows.astype(np.int32), ti.i32), launches(bounds, work[rows]))
                 for (rows, bounds), work in ((forward, np.diff(by_rows[0].to_numpy())),
-                                             (backward, np.diff(saved["col_indptr"])))]
+                                             (backward, np.diff(lower.indptr)))]
             self.depth = len(forward[1]) - 1
 
     @property
@@ -134,8 +139,9 @@ class Factor:
         if lower.data.max(initial=0.0) > 0.0 or diag.min(initial=1.0) <= 0.0:
             raise RuntimeError("direct: the factor of an M-matrix has a positive entry off its "
                                "diagonal or a pivot <= 0; the exact solves need neither")
+        np.negative(lower.data, out=lower.data)
         return {"col_indptr": lower.indptr, "col_indices": lower.indices,
-                "col_coef": -lower.data, "inverse_pivots": 1.0 / diag, "order": order}
+                "col_coef": lower.data, "inverse_pivots": 1.0 / diag, "order": order}
 
     def export(self):
         """The factor's arrays (:attr:`ARRAYS` and ``order``), as host numpy arrays: what

@@ -1,0 +1,141 @@
+"""LaCAM's completeness (plan_together(complete=True)) against an independent search: a
+breadth-first search over every joint configuration of a small team, in plain Python."""
+
+import itertools
+from collections import deque
+
+import numpy as np
+import pytest
+from test_team import ascii_scene, check_team
+
+import lbbc_taichi as lt
+from lbbc_taichi import WALL, LbbcError
+
+
+def _moves(scene, cell):
+    """Staying and every 8-neighbour step that enters no wall and cuts no corner."""
+    h, w = scene.shape
+    free = scene.kind != WALL
+    r, c = cell
+    out = [cell]
+    for dr, dc in itertools.product((-1, 0, 1), repeat=2):
+        if (dr, dc) == (0, 0):
+            continue
+        rr, cc = r + dr, c + dc
+        if not (0 <= rr < h and 0 <= cc < w and free[rr, cc]):
+            continue
+        if dr and dc and not (free[r + dr, c] and free[r, c + dc]):
+            continue
+        out.append((rr, cc))
+    return out
+
+
+def _legal(a, b):
+    """A joint step from ``a`` to ``b``: no shared cell, no swap, no two diagonals across one
+    2x2 block."""
+    if len(set(b)) != len(b):
+        return False
+    blocks = set()
+    for i, (p, q) in enumerate(zip(a, b)):
+        for j in range(i):
+            if p != q and b[j] == p and a[j] == q:
+                return False
+        if abs(p[0] - q[0]) == 1 and abs(p[1] - q[1]) == 1:
+            block = (min(p[0], q[0]), min(p[1], q[1]))
+            if block in blocks:
+                return False
+            blocks.add(block)
+    return True
+
+
+def shortest_makespan(scene, starts, goals):
+    """The fewest joint steps from ``starts`` to ``goals`` (None: no plan exists)."""
+    start, goal = tuple(map(tuple, starts)), tuple(map(tuple, goals))
+    seen, frontier = {start: 0}, deque([start])
+    while frontier:
+        a = frontier.popleft()
+        if a == goal:
+            return seen[a]
+        for b in itertools.product(*(_moves(scene, p) for p in a)):
+            if b not in seen and _legal(a, b):
+                seen[b] = seen[a] + 1
+                frontier.append(b)
+    return None
+
+
+# Small teams that PIBT alone leaves short of home (found by a seeded random search over
+# 4x5-cell maps), each solvable by the independent search.
+SOLVABLE = [
+    (["######",
+      "#...##",
+      "###..#",
+      "#.#.##",
+      "######"], [(1, 1), (2, 3)], [(2, 3), (1, 2)]),
+    (["######",
+      "##..##",
+      "###..#",
+      "##..##",
+      "######"], [(3, 3), (3, 2), (1, 2)], [(2, 4), (2, 3), (3, 3)]),
+]
+# ... and teams that no plan brings home: they must pass each other on a path.
+UNSOLVABLE = [
+    (["######",
+      "#..#.#",
+      "##..##",
+      "#.####",
+      "######"], [(2, 2), (1, 1), (1, 2)], [(1, 2), (2, 2), (2, 3)]),
+    (["####",
+      "#..#",
+      "####"], [(1, 1), (1, 2)], [(1, 2), (1, 1)]),
+]
+
+
+@pytest.mark.parametrize("rows, starts, goals", SOLVABLE)
+def test_lacam_brings_home_a_team_that_pibt_alone_does_not(rows, starts, goals):
+    scene = ascii_scene(rows)
+    assert shortest_makespan(scene, starts, goals) is not None
+    alone = lt.plan_together(scene, starts, goals, complete=False)
+    assert not alone.success
+    r = lt.plan_together(scene, starts, goals)                 # complete=True: the default
+    check_team(scene, r, starts, goals)
+    assert r.success and r.makespan >= shortest_makespan(scene, starts, goals)
+
+
+@pytest.mark.parametrize("rows, starts, goals", UNSOLVABLE)
+def test_lacam_proves_a_team_unsolvable(rows, starts, goals):
+    scene = ascii_scene(rows)
+    assert shortest_makespan(scene, starts, goals) is None
+    r = lt.plan_together(scene, starts, goals)
+    check_team(scene, r, starts, goals)
+    assert not r.success and "unsolvable" in r.status
+    assert set(r.status) <= {"unsolvable", "reached"}
+
+
+def test_a_ring_rotates_and_a_full_grid_of_fifteen_gets_home():
+    ring = ascii_scene(["...", ".#.", "..."])
+    cells = [(0, 0), (0, 1), (0, 2), (1, 2), (2, 2), (2, 1), (2, 0), (1, 0)]
+    goals = cells[1:] + cells[:1]                           # each one cell on: all at once
+    assert shortest_makespan(ring, cells, goals) == 1
+    r = lt.plan_together(ring, cells, goals)
+    check_team(ring, r, cells, goals)
+    assert r.success
+    grid = ascii_scene(["....", "....", "....", "...."])
+    rng = np.random.default_rng(3)
+    every = [(i, j) for i in range(4) for j in range(4)]
+    starts = [every[k] for k in rng.permutation(16)[:15]]
+    goals = [every[k] for k in rng.permutation(16)[:15]]
+    r = lt.plan_together(grid, starts, goals)
+    check_team(grid, r, starts, goals)
+    assert r.success
+
+
+def test_the_search_stops_at_its_time_limit_and_bad_limits_are_one_line():
+    scene = ascii_scene(UNSOLVABLE[0][0])
+    with pytest.raises(LbbcError, match="time_limit") as e:
+        lt.plan_together(scene, [(1, 1)], [(1, 2)], time_limit=0)
+    assert "\n" not in str(e.value)
+    # a corridor too long to exhaust in a millisecond: timeout, never a wrong answer
+    corridor = ascii_scene(["." * 40])
+    r = lt.plan_together(corridor, [(0, 0), (0, 39)], [(0, 39), (0, 0)], time_limit=1e-3)
+    check_team(corridor, r, [(0, 0), (0, 39)], [(0, 39), (0, 0)])
+    assert set(r.status) <= {"timeout", "unsolvable"} and not r.success
