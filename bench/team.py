@@ -3,9 +3,10 @@ against the lower bound, seconds, conflicts; and robot-steps per second for a bi
 
     python bench/team.py [--repeats 3] [--big 100000] [--big-steps 200] [--out bench/results]
 
-Teams are the first N queries of each map's ``.scen`` (N = 50, 100, 200, 400 on
-random-32-32-20 and warehouse, 100 and 400 on maze-128), run with both controllers,
-round-robin: every repeat runs every case once.  Seconds are ``TeamResult.seconds``
+Teams are the first N queries of each map's ``.scen`` (N = 50, 100, 200, 300, 400 and the
+file's full count on random-32-32-20 and warehouse, 100 and 400 on maze-128), run complete
+(PIBT, then LaCAM's search where it stops short: the default), with PIBT alone, and with
+LBBC's wander then LaCAM, round-robin: every repeat runs every case once.  Seconds are ``TeamResult.seconds``
 (stepping; the fields' direct solves and set-up apart), medians of the repeats; the plans
 themselves do not change between repeats (same seed).  The lower bound is the sum of the
 ``.scen`` optimal lengths.  Conflicts are counted by :mod:`lbbc_taichi.agents.conflicts`.
@@ -26,15 +27,19 @@ from lbbc_taichi.files import write_text
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "tests" / "data" / "movingai"
-CASES = [("random-32-32-20", "random-32-32-20-random-1.scen", (50, 100, 200, 400)),
-         ("warehouse-10-20-10-2-1", "warehouse-10-20-10-2-1-even-3.scen", (50, 100, 200, 400)),
+#: N = None: the ``.scen``'s full count.
+CASES = [("random-32-32-20", "random-32-32-20-random-1.scen", (50, 100, 200, 300, 400, None)),
+         ("warehouse-10-20-10-2-1", "warehouse-10-20-10-2-1-even-3.scen",
+          (50, 100, 200, 300, 400, None)),
          ("maze-128-128-10", "maze-128-128-10-even-2.scen", (100, 400))]
-CONTROLLERS = ("descent", "lbbc")
+#: (controller, complete): PIBT then LaCAM where it stops short (the default), PIBT alone,
+#: and LBBC's wander then LaCAM.
+VARIANTS = (("descent", True), ("descent", False), ("lbbc", True))
 
 
-def run_case(scene, team, controller):
+def run_case(scene, team, controller, complete):
     r = lt.plan_together(scene, [q.start for q in team], [q.goal for q in team],
-                         controller=controller)
+                         controller=controller, complete=complete)
     bound = sum(q.optimal_length for q in team)
     return {"reached_percent": 100.0 * r.reached.mean(), "success": r.success,
             "makespan": r.makespan, "soc_ratio": r.sum_of_costs / bound,
@@ -65,19 +70,21 @@ def main(argv=None):
     lt.init("cpu")
     maps = {name: (lt.load_scene(DATA / f"{name}.map"), lt.load_scenarios(DATA / scen))
             for name, scen, _ in CASES}
-    keys = [(name, n, c) for name, _, ns in CASES for n in ns for c in CONTROLLERS]
+    keys = [(name, n or len(maps[name][1]), c, full) for name, _, ns in CASES for n in ns
+            for c, full in VARIANTS]
     runs = {k: [] for k in keys}
     for _ in range(a.repeats):
-        for name, n, c in keys:
+        for name, n, c, full in keys:
             scene, queries = maps[name]
-            runs[(name, n, c)].append(run_case(scene, queries[:n], c))
-            print(name, n, c, json.dumps(runs[(name, n, c)][-1]), file=sys.stderr, flush=True)
+            runs[(name, n, c, full)].append(run_case(scene, queries[:n], c, full))
+            print(name, n, c, full, json.dumps(runs[(name, n, c, full)][-1]), file=sys.stderr,
+                  flush=True)
     rows = []
     for k, v in runs.items():
         row = dict(v[-1])
         row["seconds"] = statistics.median(x["seconds"] for x in v)
         row["setup_seconds"] = statistics.median(x["setup_seconds"] for x in v)
-        rows.append({"map": k[0], "robots": k[1], "controller": k[2]} | row)
+        rows.append({"map": k[0], "robots": k[1], "controller": k[2], "complete": k[3]} | row)
     big = [big_team(a.big, a.big_steps) for _ in range(a.repeats)]
     big_row = dict(big[-1])
     big_row["seconds"] = statistics.median(b["seconds"] for b in big)
@@ -96,13 +103,14 @@ def markdown(rows, big, a):
              "last arrival) over the sum of the `.scen` optimal lengths; conflicts from the "
              "independent check (vertex + swap + crossing diagonals); seconds: stepping, "
              "median of the repeats (set-up: the direct solves of the fields and the device "
-             "arrays).", "",
-             "| map | robots | controller | reached % | makespan | SoC / LB | conflicts | "
-             "stepping s | set-up s | end |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "arrays; stepping includes LaCAM's search).", "",
+             "| map | robots | controller | complete | reached % | makespan | SoC / LB | "
+             "conflicts | stepping s | set-up s | end |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         end = ", ".join(f"{k} {v}" for k, v in r["status"].items())
         lines.append(f"| {r['map']} | {r['robots']} | {r['controller']} | "
+                     f"{'LaCAM' if r['complete'] else 'PIBT alone'} | "
                      f"{r['reached_percent']:.1f} | {r['makespan']} | {r['soc_ratio']:.3f} | "
                      f"{r['conflicts']} | {r['seconds']:.3f} | {r['setup_seconds']:.3f} | {end} |")
     lines += ["", f"Big team: {big['robots']:,} robots on random512-20-0, {big['goals']} shared "

@@ -122,7 +122,7 @@ def plan_lifelong(scene, starts, tasks, *, steps, window=WINDOW, controller="des
     while t < steps:
         span = min(window, steps - t)
         team = planner.team(here, goals, controller=controller, seed=seed + windows,
-                            max_steps=span, record_paths=True)
+                            max_steps=span, record_paths=True, complete=False)  # a window
         windows += 1
         ran = max(int(team.steps), 1)
         path = team.paths

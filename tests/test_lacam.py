@@ -139,3 +139,15 @@ def test_the_search_stops_at_its_time_limit_and_bad_limits_are_one_line():
     r = lt.plan_together(corridor, [(0, 0), (0, 39)], [(0, 39), (0, 0)], time_limit=1e-3)
     check_team(corridor, r, [(0, 0), (0, 39)], [(0, 39), (0, 0)])
     assert set(r.status) <= {"timeout", "unsolvable"} and not r.success
+
+
+def test_cli_team_time_limit_and_incomplete(capsys):
+    from conftest import MAPS
+
+    from lbbc_taichi.cli import main
+
+    m, s = MAPS["random"]
+    assert main(["team", str(m), str(s), "--agents", "3", "--time-limit", "0", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "time_limit" in err
+    assert main(["team", str(m), str(s), "--agents", "3", "--incomplete", "--json"]) == 0

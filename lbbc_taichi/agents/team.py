@@ -148,7 +148,8 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
         One per robot, each solved for that robot's goal (default: :func:`.solve_many` over
         the distinct goals, with ``**solve_options``).
     max_steps : int >= 1, optional
-        Synchronous steps at most (default ``8 * (H + W)``): then ``status="timeout"``.
+        Synchronous steps of PIBT at most (default ``8 * (H + W)``): then
+        ``status="timeout"`` with ``complete=False``, LaCAM's search from there otherwise.
     seed : int in [0, 2^63)
         The tie-breaking ranks and ``lbbc``'s wander.
     patience : int >= 1, optional

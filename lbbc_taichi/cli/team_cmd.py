@@ -2,7 +2,7 @@
 (or ``--robots FILE``: starts and goals from a CSV)."""
 
 from .common import (add_backend_args, add_gif_arg, add_json_arg, add_planner_arg, add_quiet_arg,
-                     at_least, check_gif, emit, seed, use_planner)
+                     at_least, check_gif, emit, real, seed, use_planner)
 
 HELP = "plan the first N queries of a .scen file (or a CSV of robots) as one team that never collides"
 
@@ -27,6 +27,12 @@ def add_args(p):
     p.add_argument("--max-steps", type=at_least(1), default=None,
                    help="synchronous steps at most (default 8 (H + W))")
     p.add_argument("--seed", type=seed, default=0, help="the priorities' tie-breaking seed (0)")
+    p.add_argument("--incomplete", action="store_true",
+                   help="PIBT alone: no LaCAM search where it stops short of bringing every "
+                        "robot home")
+    p.add_argument("--time-limit", type=real, default=None, metavar="SECONDS",
+                   help="seconds LaCAM's search may take after PIBT alone stopped short "
+                        "(default 10): then robots not home are 'timeout'")
     add_gif_arg(p, "the team")
     add_planner_arg(p)
     add_backend_args(p)
@@ -62,7 +68,8 @@ def run(args):
     with Progress(f"team {scene.name}", quiet=args.quiet or args.json) as bar:
         r = plan_together(scene, [q.start for q in team], [q.goal for q in team],
                           controller=args.controller, max_steps=args.max_steps, seed=args.seed,
-                          patience=args.patience,
+                          patience=args.patience, complete=not args.incomplete,
+                          time_limit=args.time_limit,
                           progress=lambda step, home: bar.update(step, f"steps, {home}/{len(team)} home"))
     known = [q.optimal_length for q in team if q.optimal_length == q.optimal_length]
     bound = sum(known) if len(known) == len(team) else None
