@@ -131,6 +131,28 @@ def float_types():
     return (ti.f64, np.float64) if precision == "f64" else (ti.f32, np.float32)
 
 
+def kernel_array(array, dtype):
+    """``array`` as a kernel's argument of numpy ``dtype``: on the CPU the numpy array itself
+    (a kernel reads and writes it in place: no copy, no second allocation), elsewhere a
+    copy on the device (:func:`to_device`)."""
+    import numpy as np
+    import taichi as ti
+
+    array = np.ascontiguousarray(array, dtype=dtype)
+    if require()[0] == "cpu":
+        return array
+    kinds = {np.dtype(np.int32): ti.i32, np.dtype(np.float64): ti.f64,
+             np.dtype(np.float32): ti.f32, np.dtype(np.uint8): ti.u8}
+    return to_device(array, kinds[np.dtype(dtype)])
+
+
+def host(array):
+    """A kernel argument (:func:`kernel_array`) or a Taichi ndarray as a numpy array."""
+    import numpy as np
+
+    return array if isinstance(array, np.ndarray) else array.to_numpy()
+
+
 def to_device(array, dtype):
     """A Taichi ndarray of ``dtype`` holding a copy of ``array`` (for a vector ``dtype``,
     the last axis of ``array`` holds the vectors)."""

@@ -303,16 +303,17 @@ def map_key(scene):
 def read(path, scene):
     """``(header, factor arrays or None)`` of the planner file ``path``, checked: a planner,
     of this package version, of ``scene``'s map; else a one-line error."""
+    import zipfile
+
     from . import __version__
 
     path = Path(path)
     try:
-        with np.load(path, allow_pickle=False) as z:
-            header = json.loads(str(z["header"]))
-            data = {k: z[k] for k in z.files}
+        data = _mapped(path)
+        header = json.loads(str(data["header"]))
     except FileNotFoundError:
         raise LbbcError(f"{path}: no such file; expected a planner (lbbc prepare)") from None
-    except (OSError, ValueError, KeyError, EOFError) as e:
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as e:
         raise LbbcError(f"{path}: not a planner file ({str(e)[:80]}); expected one that lbbc "
                         "prepare wrote") from None
     if not isinstance(header, dict) or header.get("format") != FORMAT:
@@ -327,6 +328,43 @@ def read(path, scene):
                         f"({'x'.join(map(str, scene.shape))}): prepare it again")
     saved = {k[len("factor_"):]: v for k, v in data.items() if k.startswith("factor_")}
     return header, (saved or None)
+
+
+def _mapped(path):
+    """The arrays of the ``.npz`` at ``path``, each mapped from the file where it is stored
+    whole (``np.savez``'s way: no compression), so that loading reads only what a solve
+    touches, when it touches it; read as usual otherwise.  The zip's checksums are not
+    read: every field still checks its own residual before it is returned."""
+    import zipfile
+
+    out = {}
+    with zipfile.ZipFile(path) as z, open(path, "rb") as fh:
+        for info in z.infolist():
+            name = info.filename[:-4] if info.filename.endswith(".npy") else info.filename
+            if info.compress_type != zipfile.ZIP_STORED:
+                with z.open(info) as member:
+                    out[name] = np.lib.format.read_array(member, allow_pickle=False)
+                continue
+            fh.seek(info.header_offset)
+            local = fh.read(30)
+            if local[:4] != b"PK\x03\x04":
+                raise ValueError(f"member {info.filename}: no local header")
+            start = info.header_offset + 30 + int.from_bytes(local[26:28], "little") \
+                + int.from_bytes(local[28:30], "little")
+            fh.seek(start)
+            version = np.lib.format.read_magic(fh)
+            read_header = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                           else np.lib.format.read_array_header_2_0)
+            shape, fortran, dtype = read_header(fh)
+            if dtype.hasobject:
+                raise ValueError(f"member {info.filename}: objects; expected numbers")
+            if int(np.prod(shape)) == 0 or dtype.kind in "US":
+                fh.seek(start)
+                out[name] = np.lib.format.read_array(fh, allow_pickle=False)
+                continue
+            out[name] = np.memmap(path, dtype=dtype, mode="c", offset=fh.tell(), shape=shape,
+                                  order="F" if fortran else "C")
+    return out
 
 
 def preload(path, scene):

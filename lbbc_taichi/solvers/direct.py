@@ -62,7 +62,8 @@ class Factor:
     which cut a serial solve short from 48^2 cells on.
     """
 
-    #: The factor's arrays on the device, in order: ``L`` by columns (indptr, indices, minus
+    #: The factor's arrays on the device (on the CPU the numpy arrays themselves, which the
+    #: kernels read in place), in order: ``L`` by columns (indptr, indices, minus
     #: the entries) and ``1 / D``.  ``L`` by rows, which only a right-hand side that is not a
     #: unit vector needs (and the level schedules off the CPU), is made when first needed.
     ARRAYS = ("col_indptr", "col_indices", "col_coef", "inverse_pivots")
@@ -85,16 +86,15 @@ class Factor:
         self.f64 = npdt == np.float64
         self.nnz = int(saved["col_indices"].size)
         parent = tree_parents(saved["col_indptr"], saved["col_indices"])
-        self.parent = backend.to_device(parent.astype(np.int32), ti.i32)
+        self.parent = backend.kernel_array(parent, np.int32)
         arch, _ = backend.require()
         self.serial = arch == "cpu"
         lower = None if self.serial else self._lower(saved)
         self.arrays = []
         for k in self.ARRAYS:          # one at a time, a fresh factor's host copy let go
-            real = k.endswith(("coef", "pivots"))
             host = saved.pop(k) if fresh else saved[k]
-            self.arrays.append(backend.to_device(np.ascontiguousarray(
-                host, dtype=npdt if real else np.int32), fdt if real else ti.i32))
+            self.arrays.append(backend.kernel_array(
+                host, npdt if k.endswith(("coef", "pivots")) else np.int32))
             del host
         self.position = np.empty(self.n, dtype=np.int64)
         self.position[self.order] = np.arange(self.n)      # a cell's row in the factor
@@ -105,7 +105,7 @@ class Factor:
             forward, backward = levels(lower)
             self.schedule = [
                 (backend.to_device(rows.astype(np.int32), ti.i32), launches(bounds, work[rows]))
-                for (rows, bounds), work in ((forward, np.diff(by_rows[0].to_numpy())),
+                for (rows, bounds), work in ((forward, np.diff(backend.host(by_rows[0]))),
                                              (backward, np.diff(lower.indptr)))]
             self.depth = len(forward[1]) - 1
 
@@ -125,11 +125,11 @@ class Factor:
         """``L`` by rows on the device (indptr, indices, minus the entries), made once (from
         ``lower``, ``L`` by columns on the host, where the caller has it)."""
         if self._by_rows is None:
-            fdt, npdt = backend.float_types()
+            _, npdt = backend.float_types()
             by_rows = (self._lower() if lower is None else lower).tocsr()
-            self._by_rows = (backend.to_device(by_rows.indptr.astype(np.int32), ti.i32),
-                             backend.to_device(by_rows.indices.astype(np.int32), ti.i32),
-                             backend.to_device((-by_rows.data).astype(npdt), fdt))
+            self._by_rows = (backend.kernel_array(by_rows.indptr, np.int32),
+                             backend.kernel_array(by_rows.indices, np.int32),
+                             backend.kernel_array(-by_rows.data, npdt))
         return self._by_rows
 
     def _factorize(self, free):
@@ -146,7 +146,8 @@ class Factor:
     def export(self):
         """The factor's arrays (:attr:`ARRAYS` and ``order``), as host numpy arrays: what
         :class:`Factor` takes back as ``saved``."""
-        return {k: a.to_numpy() for k, a in zip(self.ARRAYS, self.arrays)} | {"order": self.order}
+        return ({k: backend.host(a) for k, a in zip(self.ARRAYS, self.arrays)}
+                | {"order": self.order})
 
     def solve(self, rhs=None, units=None):
         """``A^-1 b`` for each row ``b`` of ``rhs`` (B x n, non-negative), or for each unit
@@ -173,7 +174,7 @@ class Factor:
         self.compile_seconds = time.perf_counter() - t0
         self._substitute(m, e, start, units is not None)
         if self._position is None:
-            self._position = backend.to_device(self.position.astype(np.int32), ti.i32)
+            self._position = backend.kernel_array(self.position, np.int32)
         om = ti.ndarray(fdt, shape=(batch, self.n))
         oe = ti.ndarray(ti.i32, shape=(batch, self.n))
         _gather(m, e, self._position, om, oe)        # back to the cells' order
