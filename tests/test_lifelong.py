@@ -63,9 +63,13 @@ def test_lifelong_cli_and_bad_input(warehouse, tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["conflicts"] == 0 and out["tasks_done"] == len(out["finished"])
     wall = tuple(int(v) for v in np.argwhere(warehouse.kind == lt.WALL)[0])
-    bad = tmp_path / "tasks.csv"
-    bad.write_text(f"{wall[0]},{wall[1]}\n")
-    for argv, match in ((["--tasks", str(bad)], "line 1"),
+    free = tuple(int(v) for v in np.argwhere(warehouse.kind == lt.FREE)[0])
+    bad = tmp_path / "tasks.csv"              # a header, a comment, a free cell, then a wall
+    bad.write_text(f"row,col\n# the queue\n{free[0]},{free[1]}\n{wall[0]},{wall[1]}\n")
+    empty = tmp_path / "empty.csv"
+    empty.write_text("row,col\n")
+    for argv, match in ((["--tasks", str(bad)], "line 4: "),
+                        (["--tasks", str(empty)], "no lines"),
                         (["--random-tasks", "5", "--agents", "100000"], "--agents 100000")):
         base = ["lifelong", m, "--steps", "5"] + (["--agents", "3"] if "--agents" not in argv else [])
         assert main(base + argv) == 2

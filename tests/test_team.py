@@ -222,3 +222,21 @@ def test_cli_team_json_gif_and_bad_input(tmp_path, capsys):
     assert main(["team", str(m), str(other), "--agents", "5"]) == 2
     assert "expected 32x32" in capsys.readouterr().err
     assert not (tmp_path / "x.png").exists()
+
+
+def test_cli_team_robots_file_errors_name_the_line(tmp_path, capsys):
+    m, _ = MAPS["random"]
+    scene = load_scene(m)
+    free = [tuple(int(v) for v in c) for c in np.argwhere(scene.kind != WALL)[:3]]
+    wall = tuple(int(v) for v in np.argwhere(scene.kind == WALL)[0])
+    cases = {"wall.csv": (f"# robots\n{free[0][0]},{free[0][1]},{free[1][0]},{free[1][1]}\n"
+                          f"{free[2][0]},{free[2][1]},{wall[0]},{wall[1]}\n", "line 3: the goal"),
+             "twice.csv": (f"start_row,start_col,goal_row,goal_col\n"
+                           f"{free[0][0]},{free[0][1]},{free[1][0]},{free[1][1]}\n\n"
+                           f"{free[0][0]},{free[0][1]},{free[2][0]},{free[2][1]}\n",
+                           "line 4: the start")}
+    for name, (text, match) in cases.items():
+        (tmp_path / name).write_text(text)
+        assert main(["team", str(m), "--robots", str(tmp_path / name)]) == 2
+        err = capsys.readouterr().err.strip()
+        assert "\n" not in err and match in err, err

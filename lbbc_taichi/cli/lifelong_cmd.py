@@ -46,13 +46,11 @@ def run(args):
     rng = np.random.default_rng(args.seed)
     starts = region[rng.choice(len(region), size=args.agents, replace=False)]
     if args.tasks:
-        tasks = read_cells(args.tasks)
-        if not len(tasks):
-            raise LbbcError(f"{args.tasks}: no cells; expected row,col lines")
-        for k, cell in enumerate(tasks):
+        tasks, lines = read_cells(args.tasks, lines=True)
+        for line, cell in zip(lines, tasks):
             if not (0 <= cell[0] < scene.shape[0] and 0 <= cell[1] < scene.shape[1]) \
                     or scene.kind[tuple(cell)] == WALL:
-                raise LbbcError(f"{args.tasks}: line {k + 1}: {cell.tolist()} is not a free cell "
+                raise LbbcError(f"{args.tasks}: line {line}: {cell.tolist()} is not a free cell "
                                 f"of the {scene.shape[0]}x{scene.shape[1]} map; expected one")
     else:
         tasks = region[rng.choice(len(region), size=args.random_tasks)]

@@ -45,14 +45,27 @@ def run(args):
     from ..agents.team import plan_together
     from ..errors import LbbcError
     from ..progress import Progress
-    from ..scene import Scenario, load_scene, read_cells, scenarios_for
+    from ..scene import WALL, Scenario, load_scene, read_cells, scenarios_for
 
     check_gif(args)
     if (args.scen is None) == (args.robots is None):
         raise LbbcError("scen, --robots: expected a .scen file or --robots FILE, one of them")
     scene = use_planner(args, load_scene(args.map))
     if args.robots is not None:
-        cells = read_cells(args.robots, ("start_row", "start_col", "goal_row", "goal_col"))
+        cells, lines = read_cells(args.robots, ("start_row", "start_col", "goal_row",
+                                                "goal_col"), lines=True)
+        seen = {}
+        for line, (a, b, c, d) in zip(lines, cells.tolist()):
+            for what, cell in (("start", (a, b)), ("goal", (c, d))):
+                if not (0 <= cell[0] < scene.shape[0] and 0 <= cell[1] < scene.shape[1]) \
+                        or scene.kind[cell] == WALL:
+                    raise LbbcError(f"{args.robots}: line {line}: the {what} {list(cell)} is not "
+                                    f"a free cell of the {scene.shape[0]}x{scene.shape[1]} map; "
+                                    "expected one")
+            if (a, b) in seen:
+                raise LbbcError(f"{args.robots}: line {line}: the start {[a, b]} repeats line "
+                                f"{seen[(a, b)]}'s; expected one robot a cell")
+            seen[(a, b)] = line
         queries = [Scenario(0, scene.name, (int(a), int(b)), (int(c), int(d)), float("nan"))
                    for a, b, c, d in cells]
         source, agents = args.robots, args.agents or len(queries)

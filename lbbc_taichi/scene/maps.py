@@ -153,17 +153,18 @@ def scenarios_for(scene, path):
     return queries
 
 
-def read_cells(path, columns=("row", "col")):
+def read_cells(path, columns=("row", "col"), lines=False):
     """Integers from a CSV file, one line of ``columns`` each (default a cell: ``row,col``;
-    a header line and ``#`` comments are skipped); ``(n, len(columns))`` int64."""
+    a header line and ``#`` comments are skipped); ``(n, len(columns))`` int64, and with
+    ``lines`` the file's line number of each (for errors that name the line)."""
     what = ",".join(columns)
     text = _read_bytes(path, f"a CSV file of {what} lines")
     try:
-        lines = text.decode("utf-8").splitlines()
+        text_lines = text.decode("utf-8").splitlines()
     except UnicodeDecodeError:
         raise LbbcError(f"{path}: line 1: expected text (a CSV file of {what} lines)") from None
-    cells = []
-    for n, ln in enumerate(lines, start=1):
+    cells, numbers = [], []
+    for n, ln in enumerate(text_lines, start=1):
         ln = ln.split("#", 1)[0].strip()
         if not ln:
             continue
@@ -174,9 +175,11 @@ def read_cells(path, columns=("row", "col")):
             raise LbbcError(f"{path}: line {n}: expected {len(columns)} integers {what}, got "
                             f"{ln[:40]!r}")
         cells.append([int(f) for f in fields])
+        numbers.append(n)
     if not cells:
         raise LbbcError(f"{path}: no lines; expected lines of {what}")
-    return np.array(cells, dtype=np.int64)
+    out = np.array(cells, dtype=np.int64)
+    return (out, numbers) if lines else out
 
 
 # --- images and ROS map_server ---------------------------------------------
