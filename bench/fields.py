@@ -202,13 +202,15 @@ def bench_map(scene, repeats, seed):
 
 def setup_peak_mib(scene):
     """The peak resident memory of a process that loads ``scene``'s map, sets it up and
-    answers one goal (MiB): what a planner of the map needs on its own."""
+    answers one goal (MiB, its ``VmHWM``: ``ru_maxrss`` would count the parent's pages at
+    the fork): what a planner of the map needs on its own."""
     with tempfile.TemporaryDirectory() as folder:
         np.save(Path(folder) / "kind.npy", scene.kind)
-        code = ("import resource, sys, numpy as np, lbbc_taichi as lt; lt.init('cpu'); "
+        code = ("import sys, numpy as np, lbbc_taichi as lt; lt.init('cpu'); "
                 "k = np.load(sys.argv[1]); s = lt.Scene(k, k.astype(float)); "
                 "p = lt.Planner(s); p.field(tuple(np.argwhere(k == lt.FREE)[0])); "
-                "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)")
+                "print([int(ln.split()[1]) / 1024 for ln in open('/proc/self/status') "
+                "if ln.startswith('VmHWM')][0])")
         out = subprocess.run([sys.executable, "-c", code, str(Path(folder) / "kind.npy")],
                              capture_output=True, text=True, check=True, cwd=ROOT)
     return float(out.stdout.split()[-1])

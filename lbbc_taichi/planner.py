@@ -249,11 +249,18 @@ class Planner:
     # -- edits --------------------------------------------------------------------------
 
     def update(self, block=(), free=()):
-        """Make the cells ``block`` walls and the cells ``free`` free, and set the map up
-        again (:meth:`.Scene.with_edits`): every field after it is that of a cold set-up of
-        the edited map.  Returns the planner."""
+        """Make the cells ``block`` walls and the cells ``free`` free (:meth:`.Scene.with_edits`)
+        and set the edited map up: the factorization re-factors only the rows the edit
+        changes (:meth:`.direct.Factor.edited`) where every cell it opens had a row in it
+        (a cell that was free when the map was first set up), and is made again otherwise.
+        Every field after it is that of a cold set-up of the edited map.  Returns the
+        planner."""
         edited = self.scene.with_edits(block=block, free=free)
-        fresh = Planner(edited, self.method, self.representation, **self.options)
+        factor = None
+        if self.factor is not None:
+            factor = self.factor.edited(edited.kind != WALL)
+        fresh = Planner(edited, self.method, self.representation, _factor=factor,
+                        **self.options)
         self.__dict__.update(fresh.__dict__)
         return self
 

@@ -116,9 +116,30 @@ def test_edits_equal_a_cold_set_up(edit):
         edited = scene.with_edits(block=block, free=free)
     cold = solve(edited.with_goal(goal))
     _same_field(planner.field(goal).u, cold.u, tol=1e-10)
+    # an edit that opens no cell the map did not have re-factors only the rows it changes
+    partial = getattr(planner.factor, "refactored_rows", None)
+    if edit in ("block", "cut", "reopen"):
+        assert 0 < partial < planner.factor.n
+    else:                                  # (4, 12) was a wall: the map is factored again
+        assert partial is None
     if edit == "cut":
         assert not np.isfinite(cold.u[10, 20])                 # unreachable, and so reported
     assert np.array_equal(planner.scene.kind, edited.kind)
+
+
+def test_edits_of_a_maze_equal_a_cold_set_up_and_save_with_their_structure(maze, tmp_path):
+    goal = _goals(maze, 1, seed=5)[0]
+    cells = [c for c in _goals(maze, 40, seed=6) if c != goal][:30]
+    planner = lt.Planner(maze)
+    planner.update(block=cells[:20])
+    planner.update(free=cells[:5], block=cells[20:])   # some reopened, more blocked
+    edited = maze.with_edits(block=cells[5:])
+    assert np.array_equal(planner.scene.kind, edited.kind)
+    assert 0 < planner.factor.refactored_rows < planner.factor.n
+    cold = solve(edited.with_goal(goal))
+    _same_field(planner.field(goal).u, cold.u, tol=1e-10)
+    back = lt.Planner.load(planner.save(tmp_path / "edited.npz"), edited)
+    np.testing.assert_array_equal(back.field(goal).u, planner.field(goal).u)
 
 
 def test_bad_edits_are_one_line(maze):

@@ -20,6 +20,7 @@ Any other scene (hot or warm walls, a goal of several cells) is factored itself
 """
 
 import collections
+import copy
 import hashlib
 import time
 
@@ -70,11 +71,22 @@ class Factor:
 
     def __init__(self, free, saved=None):
         """Factor the 5-point matrix of ``free``, or take the arrays of a saved factor of it
-        (``saved``: :meth:`export`'s dict, checked against ``free``)."""
+        (``saved``: :meth:`export`'s dict, checked against ``free``).
+
+        A factor edited in place of a cold one (:meth:`edited`) keeps the rows of the cells
+        it was made for, its *structure* (``self.free``): a cell blocked since is a row of
+        its own (coupled to none), ``self.open`` the map's open cells."""
+        self.open = free
+        if saved is not None and "structure" in saved:
+            free = np.asarray(saved["structure"], dtype=bool)
+            if free.shape != self.open.shape or np.any(self.open & ~free):
+                raise ValueError("the saved factor's cells do not hold the map's open cells")
+        self.free = free
         self.shape = free.shape
         self.index = np.full(free.shape, -1, dtype=np.int64)
         self.n = int(np.count_nonzero(free))
         self.index[free] = np.arange(self.n)
+        self._upper = None
         fresh = saved is None
         if fresh:
             saved = self._factorize(free)
@@ -144,10 +156,53 @@ class Factor:
                 "col_coef": lower.data, "inverse_pivots": 1.0 / diag, "order": order}
 
     def export(self):
-        """The factor's arrays (:attr:`ARRAYS` and ``order``), as host numpy arrays: what
+        """The factor's arrays (:attr:`ARRAYS` and ``order``; ``structure``, the cells it
+        has rows for, where edits blocked some), as host numpy arrays: what
         :class:`Factor` takes back as ``saved``."""
-        return ({k: backend.host(a) for k, a in zip(self.ARRAYS, self.arrays)}
-                | {"order": self.order})
+        out = ({k: backend.host(a) for k, a in zip(self.ARRAYS, self.arrays)}
+               | {"order": self.order})
+        return out | ({"structure": self.free} if np.any(self.free != self.open) else {})
+
+    def edited(self, open_cells):
+        """The factor of the map whose open cells are ``open_cells``, made from this one by
+        re-factoring only the rows the edit changes: the rows of ``L`` that are ancestors,
+        in the elimination tree, of a coupling that opened or closed (a blocked cell stays
+        a row, coupled to none).  Exact as a cold factorization in this order is: for an
+        M-matrix every sum is of terms of one sign, so an entry that the edit makes zero is
+        computed as exactly zero.  None where it cannot be done so: a cell outside the
+        structure opened, or off the CPU (one device thread would run every row)."""
+        if not self.serial or np.any(open_cells & ~self.free):
+            return None
+        if self._upper is None:
+            self._upper = _upper_structure(self.free, self.index, self.position)
+        indptr, rows, ca, cb = self._upper
+        open_rows = np.zeros(self.n, dtype=bool)
+        open_rows[self.index[open_cells]] = True
+        coupled = np.zeros(self.n, dtype=bool)
+        coupled[self.index[self.open]] = True
+        pair, other = cb >= 0, np.maximum(cb, 0)
+        now = np.where(pair, np.where(open_rows[ca] & open_rows[other], -1.0, 0.0), 4.0)
+        before = np.where(pair, np.where(coupled[ca] & coupled[other], -1.0, 0.0), 4.0)
+        columns = np.repeat(np.arange(self.n, dtype=np.int32), np.diff(indptr))
+        starts = np.unique(columns[now != before]).astype(np.int32)
+        out = copy.copy(self)
+        out.open = open_cells
+        out._by_rows = None
+        _, npdt = backend.float_types()
+        out.arrays = list(self.arrays[:2]) + [np.array(a) for a in self.arrays[2:]]
+        affected = np.zeros(self.n, dtype=np.int32)
+        if starts.size:
+            _mark_ancestors(self.parent, starts, affected)
+        todo = np.flatnonzero(affected).astype(np.int32)
+        if todo.size:
+            lp, li, lc, dinv = out.arrays
+            _refactor(indptr, rows, now.astype(npdt), self.parent, lp, li, lc, dinv,
+                      np.zeros(self.n, dtype=npdt), np.full(self.n, -1, dtype=np.int32),
+                      np.empty(self.n, dtype=np.int32), np.empty(self.n, dtype=np.int32), todo)
+            if lc.min(initial=0.0) < 0.0 or dinv.min(initial=1.0) <= 0.0:
+                return None              # (never seen: an M-matrix's factor has neither)
+        out.refactored_rows = int(todo.size)
+        return out
 
     def solve(self, rhs=None, units=None):
         """``A^-1 b`` for each row ``b`` of ``rhs`` (B x n, non-negative), or for each unit
@@ -260,6 +315,85 @@ def tree_parents(indptr, indices):
     if has.any():
         parent[has] = np.minimum.reduceat(indices, indptr[:-1][has])
     return parent
+
+
+def _upper_structure(free, index, position):
+    """The upper triangle of the 5-point matrix of ``free`` in the factor's order
+    (``position``: a cell's row), by columns: ``(indptr, rows, a, b)``, each entry's two
+    cells (``index`` numbers), ``b = -1`` on the diagonal."""
+    import scipy.sparse as sp
+
+    n = int(np.count_nonzero(free))
+    ci, cj = _couplings(free, index)
+    keep = position[ci] < position[cj]
+    ci, cj = ci[keep], cj[keep]
+    a = np.concatenate([np.arange(n), ci])
+    b = np.concatenate([np.full(n, -1), cj])
+    row, col = position[a], position[np.where(b >= 0, b, a)]
+    entry = sp.csc_matrix((np.arange(1, a.size + 1, dtype=np.float64), (row, col)), shape=(n, n))
+    entry.sort_indices()
+    which = entry.data.astype(np.int64) - 1
+    return (entry.indptr.astype(np.int32), entry.indices.astype(np.int32),
+            a[which].astype(np.int64), b[which].astype(np.int64))
+
+
+@ti.kernel
+def _mark_ancestors(parent: nd1, starts: nd1, mark: nd1):
+    """``mark[k] = 1`` for every row on a path up the elimination tree from ``starts``."""
+    ti.loop_config(serialize=True)
+    for s in range(starts.shape[0]):
+        k = starts[s]
+        while k >= 0:
+            if mark[k] == 1:
+                break
+            mark[k] = 1
+            k = parent[k]
+
+
+@ti.kernel
+def _refactor(up: nd1, ui: nd1, ux: nd1, parent: nd1, lp: nd1, li: nd1, lc: nd1, dinv: nd1,
+              y: nd1, flag: nd1, pattern: nd1, stack: nd1, rows: nd1):
+    """Rows ``rows`` (ascending) of ``L`` and ``D`` again, in place, from the upper
+    triangle ``up, ui, ux`` of the edited matrix in the factor's order (its structure the
+    factor's): the up-looking ``LDL^T`` of each row -- a sparse triangular solve over the
+    row's pattern, the reach of its column in the elimination tree, descendants first --
+    with every other row as it is.  Plain loads and stores (Taichi makes ``+=`` on an
+    array atomic, which cost 5x here)."""
+    ti.loop_config(serialize=True)
+    for q in range(rows.shape[0]):
+        k = rows[q]
+        d = 0.0
+        top = 0
+        flag[k] = k
+        for p in range(up[k], up[k + 1]):
+            i = ui[p]
+            if i == k:
+                d = ux[p]
+            else:
+                y[i] = ux[p]
+                depth = 0
+                while flag[i] != k:                   # up the tree to a marked row
+                    flag[i] = k
+                    stack[depth] = i
+                    depth = depth + 1
+                    i = parent[i]
+                while depth > 0:                      # ancestors first, in order
+                    depth = depth - 1
+                    pattern[top] = stack[depth]
+                    top = top + 1
+        for r in range(top):
+            j = pattern[top - 1 - r]                  # descendants before ancestors
+            yj = y[j]
+            s = lp[j]
+            while li[s] < k:                          # the rows above k: y_i -= l_ij y_j
+                i = li[s]
+                y[i] = y[i] + lc[s] * yj
+                s = s + 1
+            lkj = yj * dinv[j]
+            d = d - yj * lkj
+            lc[s] = -lkj                              # (li[s] == k: the entry's place)
+            y[j] = 0.0
+        dinv[k] = 1.0 / d
 
 
 def laplacian(free, index):
@@ -475,7 +609,8 @@ def green_fields(scenes, memory):
         goals = [factor.index[tuple(np.argwhere(s.kind == GOAL)[0])] for s in batch]
         for s, g, row in zip(batch, goals, factor.solve(units=goals)):
             field = np.full(s.shape, -np.inf)
-            field[base] = row - row[g] + np.log(1.0 - s.values[s.kind == GOAL][0])
+            field[factor.free] = row - row[g] + np.log(1.0 - s.values[s.kind == GOAL][0])
+            field[~base] = -np.inf                  # cells an edit blocked (rows of their own)
             out.append(field)
     return out, factor.compile_seconds
 
