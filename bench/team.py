@@ -11,7 +11,9 @@ LBBC's wander then LaCAM, round-robin: every repeat runs every case once.  Secon
 themselves do not change between repeats (same seed).  The lower bound is the sum of the
 ``.scen`` optimal lengths.  Conflicts are counted by :mod:`lbbc_taichi.agents.conflicts`.
 The big team: ``--big`` robots on distinct random free cells of random512-20-0, heading for
-64 shared goals, ``--big-steps`` steps without recorded paths.  Writes team.md and team.json.
+64 shared goals, ``--big-steps`` steps without recorded paths.  Lifelong: 100, 200 and 400
+robots on the warehouse map for 1,000 steps (:data:`LIFELONG`).  Writes team.md and
+team.json.
 """
 
 import argparse
@@ -60,6 +62,26 @@ def big_team(n, steps):
             "reached": int(r.reached.sum())}
 
 
+#: Lifelong runs: robots on the warehouse, steps, random tasks (seeded) per robot.
+LIFELONG = ("warehouse-10-20-10-2-1", (100, 200, 400), 1000, 20)
+
+
+def lifelong(scene, n, steps, per_robot):
+    """``n`` robots on distinct random cells of the largest region serving a shared queue of
+    ``per_robot * n`` random tasks for ``steps`` steps (windowed PIBT)."""
+    from lbbc_taichi.scene import largest_region
+
+    region = largest_region(scene)
+    rng = np.random.default_rng(n)
+    starts = region[rng.choice(len(region), n, replace=False)]
+    tasks = region[rng.choice(len(region), per_robot * n)]
+    r = lt.plan_lifelong(scene, starts, tasks, steps=steps)
+    return {"robots": n, "steps": steps, "tasks_done": r.tasks_done, "throughput": r.throughput,
+            "service_median": float(np.median(r.service)) if len(r.service) else None,
+            "longest_wait": r.longest_wait, "conflicts": r.conflicts,
+            "ms_per_step": 1e3 * r.seconds_per_step}
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=3)
@@ -89,13 +111,18 @@ def main(argv=None):
     big_row = dict(big[-1])
     big_row["seconds"] = statistics.median(b["seconds"] for b in big)
     big_row["robot_steps_per_second"] = statistics.median(b["robot_steps_per_second"] for b in big)
-    write_text(Path(a.out) / "team.json", json.dumps({"teams": rows, "big": big_row}, indent=1))
-    text = markdown(rows, big_row, a)
+    name, counts, steps, per = LIFELONG
+    life = [lifelong(lt.load_scene(DATA / f"{name}.map"), n, steps, per) for n in counts]
+    for row in life:
+        print("lifelong", json.dumps(row), file=sys.stderr, flush=True)
+    write_text(Path(a.out) / "team.json", json.dumps({"teams": rows, "big": big_row,
+                                                      "lifelong": life}, indent=1))
+    text = markdown(rows, big_row, a, life)
     write_text(Path(a.out) / "team.md", text)
     print(text)
 
 
-def markdown(rows, big, a):
+def markdown(rows, big, a, life=()):
     lines = ["# Robots that see each other (cpu, 2 cores)", "",
              f"`python bench/team.py --repeats {a.repeats} --big {a.big} --big-steps "
              f"{a.big_steps}`.  Teams: the first N queries of each `.scen`; SoC / LB: the sum "
@@ -117,6 +144,18 @@ def markdown(rows, big, a):
               f"goals, {big['steps']} steps without recorded paths: {big['seconds']:.2f} s "
               f"stepping, **{big['robot_steps_per_second']:.3g} robot-steps/s** (median of "
               f"{a.repeats}; set-up {big['setup_seconds']:.2f} s).", ""]
+    if life:
+        lines += [f"Lifelong (`lt.plan_lifelong`, windowed PIBT, windows of 8 steps) on "
+                  f"{LIFELONG[0]}: a shared queue of {LIFELONG[3]} random tasks per robot, "
+                  f"{LIFELONG[2]} steps, one run each; the longest wait is the longest any task "
+                  "waited, finished (its service) or not (its age at the end).", "",
+                  "| robots | tasks done | throughput (tasks / step) | service median | "
+                  "longest wait | conflicts | ms / step |", "|---|---|---|---|---|---|---|"]
+        for r in life:
+            lines.append(f"| {r['robots']} | {r['tasks_done']} | {r['throughput']:.3f} | "
+                         f"{r['service_median']} | {r['longest_wait']} | {r['conflicts']} | "
+                         f"{r['ms_per_step']:.1f} |")
+        lines.append("")
     return "\n".join(lines)
 
 

@@ -47,6 +47,9 @@ class LifelongResult:
         Wall seconds per step, the planning of every window included.
     windows : int
         Windows planned.
+    waiting : ndarray of int
+        Per robot, the steps since its current task was assigned, at the end (-1: no task
+        left to it): with ``service``, how long any task has waited, finished or not.
     """
 
     tasks_done: int
@@ -57,6 +60,12 @@ class LifelongResult:
     conflicts: int
     seconds_per_step: float
     windows: int
+    waiting: np.ndarray = None
+
+    @property
+    def longest_wait(self):
+        """The longest any task has waited: finished (its service) or not (its age)."""
+        return int(max(self.service.max(initial=0), self.waiting.max(initial=0)))
 
 
 def plan_lifelong(scene, starts, tasks, *, steps, window=WINDOW, controller="descent", seed=0,
@@ -121,8 +130,10 @@ def plan_lifelong(scene, starts, tasks, *, steps, window=WINDOW, controller="des
     t0 = time.perf_counter()
     while t < steps:
         span = min(window, steps - t)
+        waited = [0 if a is None else t - a for a in assigned]    # PIBT's priorities
         team = planner.team(here, goals, controller=controller, seed=seed + windows,
-                            max_steps=span, record_paths=True, complete=False)  # a window
+                            max_steps=span, record_paths=True, complete=False,  # a window
+                            priorities=waited)
         windows += 1
         ran = max(int(team.steps), 1)
         path = team.paths
@@ -149,4 +160,6 @@ def plan_lifelong(scene, starts, tasks, *, steps, window=WINDOW, controller="des
     return LifelongResult(tasks_done=len(finished), throughput=len(finished) / steps,
                           service=np.asarray(service, dtype=np.int64),
                           finished=finished, paths=paths, conflicts=conflicts,
-                          seconds_per_step=seconds / steps, windows=windows)
+                          seconds_per_step=seconds / steps, windows=windows,
+                          waiting=np.array([-1 if a is None else t - a for a in assigned],
+                                           dtype=np.int64))

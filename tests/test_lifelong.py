@@ -33,6 +33,9 @@ def test_robots_serve_the_queue_without_a_conflict(warehouse):
     assert np.all(np.abs(np.diff(r.paths, axis=0)).max(axis=2) <= 1)       # a cell a step
     assert np.all(warehouse.kind[r.paths[..., 0], r.paths[..., 1]] != lt.WALL)
     assert r.tasks_done > 20 and r.throughput == r.tasks_done / 150
+    # every robot has a task at the end (200 queued, fewer done); none older than the run
+    assert r.waiting.shape == (20,) and np.all((r.waiting >= 0) & (r.waiting <= 150))
+    assert r.longest_wait == max(r.service.max(), r.waiting.max())
     for step, robot, goal in r.finished:                   # each finish is where it says
         assert tuple(r.paths[step, robot]) == goal
     # the queue in order: robot i's first task is tasks[i]; each later one the next unused

@@ -194,6 +194,7 @@ def test_bad_teams_are_one_line_errors(starts, goals, match):
     ({"max_steps": 0}, "max_steps"), ({"patience": 0}, "patience"),
     ({"memory": 10}, "more than memory"), ({"fields": []}, "one per robot"),
     ({"omega": 3.0}, "omega"), ({"fields": [None], "tol": 1e-3}, "beside fields="),
+    ({"priorities": [-1]}, "priorities"), ({"priorities": [1, 2]}, "one per robot"),
 ])
 def test_bad_options_are_one_line_errors(option, match):
     scene = ascii_scene(["...", "...", "..."])

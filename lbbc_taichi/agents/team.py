@@ -131,7 +131,7 @@ def _checked_fields(scene, fields, goals, gid, distinct):
 
 def plan_together(scene, starts, goals, *, controller="descent", fields=None, max_steps=None,
                   seed=0, patience=None, record_paths=True, memory=None, progress=None,
-                  complete=True, time_limit=None, **solve_options):
+                  complete=True, time_limit=None, priorities=None, **solve_options):
     """Step every robot toward its own goal, one cell per step, never two on one cell.
 
     Parameters
@@ -170,6 +170,10 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
         on it: the search is then skipped.
     time_limit : float > 0, optional
         Seconds the search may take (default ``TIME_LIMIT``).
+    priorities : array-like (n,) of int >= 0, optional
+        Each robot's PIBT priority level to start from (default 0: none has waited): a
+        caller that plans in windows (:func:`.plan_lifelong`) carries how long each robot
+        has waited, so that no robot is left behind for ever.
 
     Returns
     -------
@@ -242,14 +246,20 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
     # ranks and random states follow the robot, so the order changes no result.
     order = np.lexsort((codes, gid))
     inv = np.argsort(order)
+    levels = np.zeros(n, dtype=np.int64)
+    if priorities is not None:
+        levels = np.asarray(priorities, dtype=np.int64).reshape(-1)
+        if levels.shape != (n,) or (levels < 0).any():
+            raise LbbcError(f"priorities: expected {n} integers >= 0, one per robot")
+    cap = max_steps + int(levels.max(initial=0))
     state = _State(scene, cost, codes[order], gcodes[order], gid[order],
                    np.random.default_rng(seed).permutation(n)[order],
-                   _seed_states(n, int(seed))[order], max_steps, record_paths, npdt, fdt)
+                   _seed_states(n, int(seed))[order], cap, record_paths, npdt, fdt,
+                   levels[order], max_steps)
     home = reachable[order]
     ti.sync()
     setup = time.perf_counter() - t_start
     t0 = time.perf_counter()
-    cap = max_steps
     patience_left, step, how = patience, 0, "timeout"
     want = int(reachable.sum())
     if np.all((codes == gcodes)[reachable]):                 # home already: no step to take
@@ -345,7 +355,8 @@ def _reachable_home(state, reachable):
 class _State:
     """The device arrays of one team."""
 
-    def __init__(self, scene, cost, codes, gcodes, gid, rank, rng, max_steps, record, npdt, fdt):
+    def __init__(self, scene, cost, codes, gcodes, gid, rank, rng, cap, record, npdt, fdt,
+                 levels, max_steps):
         h, w = scene.shape
         n = len(codes)
 
@@ -373,6 +384,7 @@ class _State:
         robot = np.zeros((n, len(COLUMNS)), dtype=np.int32)     # the columns of team_rank
         robot[:, POS], robot[:, GID], robot[:, GOAL] = codes, gid, gcodes
         robot[:, ARRIVAL] = np.where(at_goal, 0, -1)
+        robot[:, LEVEL] = np.where(at_goal, 0, levels)
         robot[:, WHO] = who                          # robot by rank: PIBT's tie-break order
         robot[:, RNG] = rng
         robotf = np.zeros((n, len(FLOAT_COLUMNS)), dtype=npdt)
@@ -385,7 +397,7 @@ class _State:
         self.occ = dev(occ, ti.i32)
         self.onext, self.bnext = zeros(h * w, ti.i32), zeros(h * w, ti.i32)
         self.cand, self.ckey = zeros((n, 9), ti.i32), zeros((n, 9), fdt)
-        self.hist = zeros(max_steps + 2, ti.i32)
+        self.hist = zeros(cap + 2, ti.i32)          # one bucket per priority level
         self.fixed = zeros(n, ti.i32, -1)           # no robot's next cell fixed beforehand
 
     def column(self, name):

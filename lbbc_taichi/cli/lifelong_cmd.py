@@ -68,11 +68,12 @@ def run(args):
                "service_median": float(np.median(service)) if len(service) else None,
                "service_p90": float(np.percentile(service, 90)) if len(service) else None,
                "conflicts": r.conflicts, "seconds_per_step": r.seconds_per_step,
-               "windows": r.windows,
+               "windows": r.windows, "longest_wait": r.longest_wait,
                "finished": [[int(t), int(i), [int(c) for c in g]] for t, i, g in r.finished]}
     text = (f"{scene.name}: {args.agents} robots, {args.steps} steps: {r.tasks_done} tasks done "
             f"({r.throughput:.3f} per step), service median "
             f"{summary['service_median'] if summary['service_median'] is not None else '-'} "
-            f"steps, conflicts {r.conflicts}; {1e3 * r.seconds_per_step:.1f} ms per step over "
+            f"steps, longest wait {r.longest_wait} steps, conflicts {r.conflicts}; "
+            f"{1e3 * r.seconds_per_step:.1f} ms per step over "
             f"{r.windows} windows" + (f"\nAnimation in {args.gif}" if args.gif else ""))
     emit(args, summary, text)
