@@ -66,17 +66,18 @@ def big_team(n, steps):
 LIFELONG = ("warehouse-10-20-10-2-1", (100, 200, 400), 1000, 20)
 
 
-def lifelong(scene, n, steps, per_robot):
+def lifelong(scene, n, steps, per_robot, complete):
     """``n`` robots on distinct random cells of the largest region serving a shared queue of
-    ``per_robot * n`` random tasks for ``steps`` steps (windowed PIBT)."""
+    ``per_robot * n`` random tasks for ``steps`` steps (windowed PIBT; ``complete``: LaCAM's
+    search for a window once a task has waited too long)."""
     from lbbc_taichi.scene import largest_region
 
     region = largest_region(scene)
     rng = np.random.default_rng(n)
     starts = region[rng.choice(len(region), n, replace=False)]
     tasks = region[rng.choice(len(region), per_robot * n)]
-    r = lt.plan_lifelong(scene, starts, tasks, steps=steps)
-    return {"robots": n, "steps": steps, "tasks_done": r.tasks_done, "throughput": r.throughput,
+    r = lt.plan_lifelong(scene, starts, tasks, steps=steps, complete=complete)
+    return {"robots": n, "complete": complete, "searches": r.searches, "steps": steps, "tasks_done": r.tasks_done, "throughput": r.throughput,
             "service_median": float(np.median(r.service)) if len(r.service) else None,
             "longest_wait": r.longest_wait, "conflicts": r.conflicts,
             "ms_per_step": 1e3 * r.seconds_per_step}
@@ -112,7 +113,8 @@ def main(argv=None):
     big_row["seconds"] = statistics.median(b["seconds"] for b in big)
     big_row["robot_steps_per_second"] = statistics.median(b["robot_steps_per_second"] for b in big)
     name, counts, steps, per = LIFELONG
-    life = [lifelong(lt.load_scene(DATA / f"{name}.map"), n, steps, per) for n in counts]
+    life = [lifelong(lt.load_scene(DATA / f"{name}.map"), n, steps, per, full)
+            for n in counts for full in (True, False)]
     for row in life:
         print("lifelong", json.dumps(row), file=sys.stderr, flush=True)
     write_text(Path(a.out) / "team.json", json.dumps({"teams": rows, "big": big_row,
@@ -148,11 +150,15 @@ def markdown(rows, big, a, life=()):
         lines += [f"Lifelong (`lt.plan_lifelong`, windowed PIBT, windows of 8 steps) on "
                   f"{LIFELONG[0]}: a shared queue of {LIFELONG[3]} random tasks per robot, "
                   f"{LIFELONG[2]} steps, one run each; the longest wait is the longest any task "
-                  "waited, finished (its service) or not (its age at the end).", "",
-                  "| robots | tasks done | throughput (tasks / step) | service median | "
-                  "longest wait | conflicts | ms / step |", "|---|---|---|---|---|---|---|"]
+                  "waited, finished (its service) or not (its age at the end); *complete*: a "
+                  "window goes on with LaCAM's search once a task has waited 2 (H + W) steps "
+                  "(*searches*: how many), up to the jammed robots' arrival.", "",
+                  "| robots | complete | searches | tasks done | throughput (tasks / step) | "
+                  "service median | longest wait | conflicts | ms / step |",
+                  "|---|---|---|---|---|---|---|---|---|"]
         for r in life:
-            lines.append(f"| {r['robots']} | {r['tasks_done']} | {r['throughput']:.3f} | "
+            lines.append(f"| {r['robots']} | {'LaCAM' if r['complete'] else 'PIBT alone'} | "
+                         f"{r['searches']} | {r['tasks_done']} | {r['throughput']:.3f} | "
                          f"{r['service_median']} | {r['longest_wait']} | {r['conflicts']} | "
                          f"{r['ms_per_step']:.1f} |")
         lines.append("")

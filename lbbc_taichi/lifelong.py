@@ -18,6 +18,10 @@ import numpy as np
 from .checks import count
 from .errors import LbbcError
 
+#: A task that has waited this many times ``H + W`` steps sends the next window to LaCAM's
+#: search (``complete``), which may take at most ``JAM_SECONDS``.
+JAM = 2
+JAM_SECONDS = 5.0
 #: Steps of a window unless the caller says otherwise: short enough that a robot that
 #: arrives early waits little for its next task, long enough that a window's set-up (the
 #: team's fields, the kernels' launch) is paid rarely.
@@ -50,6 +54,8 @@ class LifelongResult:
     waiting : ndarray of int
         Per robot, the steps since its current task was assigned, at the end (-1: no task
         left to it): with ``service``, how long any task has waited, finished or not.
+    searches : int
+        Windows that went on with LaCAM's search (``complete``).
     """
 
     tasks_done: int
@@ -61,6 +67,7 @@ class LifelongResult:
     seconds_per_step: float
     windows: int
     waiting: np.ndarray = None
+    searches: int = 0
 
     @property
     def longest_wait(self):
@@ -68,8 +75,27 @@ class LifelongResult:
         return int(max(self.service.max(initial=0), self.waiting.max(initial=0)))
 
 
+def _parked(here, goals, waited):
+    """Goals one a robot for a search: where two robots head for one cell (or one for the
+    cell another stays on), the one that has waited less stays where it is this time."""
+    out = list(goals)
+    while True:
+        owner = {}
+        clash = None
+        for i in sorted(range(len(out)), key=lambda i: -waited[i]):
+            if out[i] in owner:
+                clash = i
+                break
+            owner[out[i]] = i
+        if clash is None:
+            return out
+        out[clash] = here[clash]
+        if here[clash] in owner and owner[here[clash]] != clash:   # its cell is another's
+            out[owner[here[clash]]] = here[owner[here[clash]]]     # goal: that one waits
+
+
 def plan_lifelong(scene, starts, tasks, *, steps, window=WINDOW, controller="descent", seed=0,
-                  planner=None, record_paths=True):
+                  planner=None, record_paths=True, complete=True):
     """Serve ``tasks`` with robots from ``starts`` for ``steps`` steps.
 
     Parameters
@@ -88,6 +114,11 @@ def plan_lifelong(scene, starts, tasks, *, steps, window=WINDOW, controller="des
         As for :func:`.agents.plan_together`.
     planner : Planner, optional
         The map's set-up (default: a new one of ``scene``).
+    complete : bool
+        Once a task has waited ``JAM`` times ``H + W`` steps (robots jammed in an aisle,
+        which PIBT alone may never untangle), the window goes on with LaCAM's search
+        (:func:`.agents.plan_together`, ``complete=True``, at most ``JAM_SECONDS``) until
+        every robot stands on its current goal.  ``False``: PIBT windows only.
 
     Returns
     -------
@@ -128,14 +159,23 @@ def plan_lifelong(scene, starts, tasks, *, steps, window=WINDOW, controller="des
     finished, service = [], []
     t, windows = 0, 0
     t0 = time.perf_counter()
+    jam = JAM * sum(scene.shape)
+    searches = 0
     while t < steps:
         span = min(window, steps - t)
         waited = [0 if a is None else t - a for a in assigned]    # PIBT's priorities
-        team = planner.team(here, goals, controller=controller, seed=seed + windows,
-                            max_steps=span, record_paths=True, complete=False,  # a window
+        search = complete and max(waited) >= jam
+        searches += search
+        team = planner.team(here, _parked(here, goals, waited) if search else goals,
+                            controller=controller, seed=seed + windows, max_steps=span,
+                            record_paths=True, complete=search, time_limit=JAM_SECONDS,
                             priorities=waited)
         windows += 1
         ran = max(int(team.steps), 1)
+        if search:                 # the search's plan up to the jammed robots' arrivals
+            jammed = [i for i in range(n) if waited[i] >= jam and team.arrival[i] >= 0]
+            if jammed:
+                ran = max(1, min(ran, max(int(team.arrival[i]) for i in jammed)))
         path = team.paths
         if len(path) < ran + 1:                               # nobody moved: one wait
             path = np.concatenate([path, path[-1:]])
@@ -143,9 +183,11 @@ def plan_lifelong(scene, starts, tasks, *, steps, window=WINDOW, controller="des
             recorded.append(path[1:ran + 1])
         here = [tuple(int(v) for v in c) for c in path[ran]]
         for i in range(n):
-            if assigned[i] is None or team.arrival[i] < 0 or here[i] != goals[i]:
+            if assigned[i] is None or not 0 <= team.arrival[i] <= ran or here[i] != goals[i]:
                 continue
             done_at = t + int(team.arrival[i])
+            if done_at > steps:                     # after the run (a search went on)
+                continue
             finished.append((done_at, i, goals[i]))
             service.append(done_at - assigned[i])
             task = next_task(i)
@@ -161,5 +203,6 @@ def plan_lifelong(scene, starts, tasks, *, steps, window=WINDOW, controller="des
                           service=np.asarray(service, dtype=np.int64),
                           finished=finished, paths=paths, conflicts=conflicts,
                           seconds_per_step=seconds / steps, windows=windows,
-                          waiting=np.array([-1 if a is None else t - a for a in assigned],
-                                           dtype=np.int64))
+                          waiting=np.array([-1 if a is None else max(0, min(t, steps) - a)
+                                            for a in assigned], dtype=np.int64),
+                          searches=searches)

@@ -80,3 +80,14 @@ def test_lifelong_cli_and_bad_input(warehouse, tmp_path, capsys):
         assert "\n" not in err and match in err, err
     with pytest.raises(LbbcError, match="steps"):
         lt.plan_lifelong(warehouse, [(1, 1)], [(2, 2)], steps=0)
+
+
+def test_a_search_window_gets_distinct_goals_the_longest_waiting_first():
+    from lbbc_taichi.lifelong import _parked
+
+    here = [(0, 0), (0, 1), (0, 2), (0, 3)]
+    goals = [(5, 5), (5, 5), (0, 0), (0, 2)]        # 0 and 1 share a goal; 2 heads for 0's cell
+    out = _parked(here, goals, waited=[1, 9, 3, 0])
+    assert len(set(out)) == 4
+    assert out[1] == (5, 5) and out[0] == (0, 0)    # 1 waited longer; 0 stays, so 2 waits too
+    assert out[2] == (0, 2) and out[3] == (0, 3)    # 2 on its own cell: 3, heading there, waits
