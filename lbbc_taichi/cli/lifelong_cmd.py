@@ -20,6 +20,9 @@ def add_args(p):
     p.add_argument("--window", type=at_least(1), default=None, metavar="W",
                    help="steps planned together before arrivals take their next task (8)")
     p.add_argument("--controller", default="descent", choices=("descent", "lbbc"))
+    p.add_argument("--incomplete", action="store_true",
+                   help="PIBT windows only: no LaCAM search when a task has waited 2 (H + W) "
+                        "steps")
     p.add_argument("--seed", type=seed, default=0, help="the draws' and the priorities' seed (0)")
     add_gif_arg(p, "the robots")
     add_planner_arg(p)
@@ -56,7 +59,8 @@ def run(args):
         tasks = region[rng.choice(len(region), size=args.random_tasks)]
     backend.init(args.arch, args.precision)
     r = plan_lifelong(scene, starts, tasks, steps=args.steps, window=args.window or WINDOW,
-                      controller=args.controller, seed=args.seed, planner=Planner(scene))
+                      controller=args.controller, seed=args.seed, planner=Planner(scene),
+                      complete=not args.incomplete)
     if args.gif is not None:
         from ..plot import save_animation
 
@@ -68,7 +72,7 @@ def run(args):
                "service_median": float(np.median(service)) if len(service) else None,
                "service_p90": float(np.percentile(service, 90)) if len(service) else None,
                "conflicts": r.conflicts, "seconds_per_step": r.seconds_per_step,
-               "windows": r.windows, "longest_wait": r.longest_wait,
+               "windows": r.windows, "longest_wait": r.longest_wait, "searches": r.searches,
                "finished": [[int(t), int(i), [int(c) for c in g]] for t, i, g in r.finished]}
     text = (f"{scene.name}: {args.agents} robots, {args.steps} steps: {r.tasks_done} tasks done "
             f"({r.throughput:.3f} per step), service median "
