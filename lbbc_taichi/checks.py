@@ -1,5 +1,5 @@
-"""Checks of the integers a caller passes (counts, seeds, sizes): each returns the value as a
-plain ``int`` or raises a one-line :class:`LbbcError` naming the key and what was expected.
+"""Checks of the numbers a caller passes (counts, seeds, sizes, seconds): each returns the
+value as a plain ``int`` (``float`` for seconds) or raises a one-line :class:`LbbcError` naming the key and what was expected.
 ``bool`` is refused though Python counts it an ``int``; numpy integers are accepted."""
 
 import numpy as np
@@ -39,3 +39,10 @@ def positive(value, key, what="integer"):
 def seed(value, key="seed"):
     """``value`` as a seed: an integer in [0, 2^63)."""
     return integer(value, key, low=0, high=SEED_LIMIT, expected="an integer in [0, 2^63)")
+
+
+def seconds(value, key):
+    """``value`` as seconds: a number > 0 (``float``; infinity for no limit)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+        raise LbbcError(f"{key}: expected seconds > 0, got {value!r}")
+    return float(value)

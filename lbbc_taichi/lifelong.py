@@ -76,7 +76,7 @@ class LifelongResult:
 
 
 def _parked(here, goals, waited):
-    """Goals one a robot for a search: where two robots head for one cell (or one for the
+    """Distinct goals for a search: where two robots head for one cell (or one for the
     cell another stays on), the one that has waited less stays where it is this time."""
     out = list(goals)
     while True:

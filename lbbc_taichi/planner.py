@@ -30,6 +30,7 @@ goal when asked (and keeps the fields all the same).
 
 import collections
 import json
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -310,8 +311,6 @@ def map_key(scene):
 def read(path, scene):
     """``(header, factor arrays or None)`` of the planner file ``path``, checked: a planner,
     of this package version, of ``scene``'s map; else a one-line error."""
-    import zipfile
-
     from . import __version__
 
     path = Path(path)
@@ -342,8 +341,6 @@ def _mapped(path):
     whole (``np.savez``'s way: no compression), so that loading reads only what a solve
     touches, when it touches it; read as usual otherwise.  The zip's checksums are not
     read: every field still checks its own residual before it is returned."""
-    import zipfile
-
     out = {}
     with zipfile.ZipFile(path) as z, open(path, "rb") as fh:
         for info in z.infolist():

@@ -37,6 +37,7 @@ import taichi as ti
 from .. import backend
 from ..checks import count
 from ..checks import seed as check_seed
+from ..checks import seconds as check_seconds
 from ..errors import LbbcError
 from ..representation import descent_key, field_values
 from ..scene import WALL
@@ -216,7 +217,7 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
         raise LbbcError(f"{name}: starts[{dup}]: {starts[dup].tolist()} repeats starts[{orig}]; "
                         "expected distinct cells, one robot each")
     check_seed(seed)
-    time_limit = TIME_LIMIT if time_limit is None else _positive(time_limit, "time_limit")
+    time_limit = TIME_LIMIT if time_limit is None else check_seconds(time_limit, "time_limit")
     max_steps = 8 * (h + w) if max_steps is None else count(max_steps, "max_steps", 1)
     patience = h + w if patience is None else count(patience, "patience", 1)
     memory = PATH_MEMORY if memory is None else count(memory, "memory", 1)
@@ -304,9 +305,8 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
                 flat = np.concatenate([flat, more])
     seconds = time.perf_counter() - t0
     arrival, cost_at, run_cost, length = (a[inv] for a in (arrival, cost_at, run_cost, length))
-    late = {"solved": "timeout", "unsolvable": "unsolvable", "timeout": "timeout"}
-    status = ["reached" if a >= 0 else "unreachable" if not ok
-              else late[searched] if searched else "timeout" if how == "timeout"
+    status = ["reached" if a >= 0 else "unreachable" if not ok   # (after "solved": none)
+              else searched if searched else "timeout" if how == "timeout"
               else "livelock" if m else "stuck" for a, ok, m in zip(arrival, reachable, moving)]
     paths = np.empty((0, n, 2), dtype=np.int64)
     if record_paths:
@@ -339,12 +339,6 @@ def _go_on(configs, step, w, goals, arrival, cost_at, run_cost, length):
     at = np.clip(last_away, 0, len(run) - 1)
     new_cost_at = np.where(stayed, cost_at, run[at, np.arange(configs.shape[1])])
     return new_arrival, new_cost_at, run[-1], length
-
-
-def _positive(value, key):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
-        raise LbbcError(f"{key}: expected seconds > 0, got {value!r}")
-    return float(value)
 
 
 def _reachable_home(state, reachable):

@@ -150,6 +150,18 @@ def starts_of(args, scene):
     return scene.with_starts([tuple(c) for c in cells]).starts
 
 
+def check_free_line(scene, path, line, cell, what=""):
+    """A one-line error naming ``path``'s ``line`` unless ``cell`` (read from it) is a free
+    cell of ``scene`` (``what``: "the start ", ...)."""
+    from ..errors import LbbcError
+    from ..scene import WALL
+
+    r, c = (int(v) for v in cell)
+    if not (0 <= r < scene.shape[0] and 0 <= c < scene.shape[1]) or scene.kind[r, c] == WALL:
+        raise LbbcError(f"{path}: line {line}: {what}{[r, c]} is not a free cell of the "
+                        f"{scene.shape[0]}x{scene.shape[1]} map; expected one")
+
+
 def add_backend_args(p):
     p.add_argument("--arch", default="cpu", choices=ARCHS, help="Taichi backend (default cpu)")
     p.add_argument("--precision", default="f64", choices=("f64", "f32"))

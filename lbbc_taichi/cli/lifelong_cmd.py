@@ -2,7 +2,7 @@
 finish one (:func:`..lifelong.plan_lifelong`)."""
 
 from .common import (add_backend_args, add_gif_arg, add_json_arg, add_planner_arg, add_quiet_arg,
-                     at_least, check_gif, emit, seed, use_planner)
+                     at_least, check_free_line, check_gif, emit, seed, use_planner)
 
 HELP = "lifelong tasks: N robots serve a queue of goals for T steps, never colliding"
 
@@ -38,7 +38,7 @@ def run(args):
     from ..errors import LbbcError
     from ..lifelong import WINDOW, plan_lifelong
     from ..planner import Planner
-    from ..scene import WALL, largest_region, load_scene, read_cells
+    from ..scene import largest_region, load_scene, read_cells
 
     check_gif(args)
     scene = use_planner(args, load_scene(args.map))
@@ -51,10 +51,7 @@ def run(args):
     if args.tasks:
         tasks, lines = read_cells(args.tasks, lines=True)
         for line, cell in zip(lines, tasks):
-            if not (0 <= cell[0] < scene.shape[0] and 0 <= cell[1] < scene.shape[1]) \
-                    or scene.kind[tuple(cell)] == WALL:
-                raise LbbcError(f"{args.tasks}: line {line}: {cell.tolist()} is not a free cell "
-                                f"of the {scene.shape[0]}x{scene.shape[1]} map; expected one")
+            check_free_line(scene, args.tasks, line, cell)
     else:
         tasks = region[rng.choice(len(region), size=args.random_tasks)]
     backend.init(args.arch, args.precision)

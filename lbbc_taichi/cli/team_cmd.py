@@ -2,7 +2,7 @@
 (or ``--robots FILE``: starts and goals from a CSV)."""
 
 from .common import (add_backend_args, add_gif_arg, add_json_arg, add_planner_arg, add_quiet_arg,
-                     at_least, check_gif, emit, real, seed, use_planner)
+                     at_least, check_free_line, check_gif, emit, real, seed, use_planner)
 
 HELP = "plan the first N queries of a .scen file (or a CSV of robots) as one team that never collides"
 
@@ -45,7 +45,7 @@ def run(args):
     from ..agents.team import plan_together
     from ..errors import LbbcError
     from ..progress import Progress
-    from ..scene import WALL, Scenario, load_scene, read_cells, scenarios_for
+    from ..scene import Scenario, load_scene, read_cells, scenarios_for
 
     check_gif(args)
     if (args.scen is None) == (args.robots is None):
@@ -56,12 +56,8 @@ def run(args):
                                                 "goal_col"), lines=True)
         seen = {}
         for line, (a, b, c, d) in zip(lines, cells.tolist()):
-            for what, cell in (("start", (a, b)), ("goal", (c, d))):
-                if not (0 <= cell[0] < scene.shape[0] and 0 <= cell[1] < scene.shape[1]) \
-                        or scene.kind[cell] == WALL:
-                    raise LbbcError(f"{args.robots}: line {line}: the {what} {list(cell)} is not "
-                                    f"a free cell of the {scene.shape[0]}x{scene.shape[1]} map; "
-                                    "expected one")
+            check_free_line(scene, args.robots, line, (a, b), "the start ")
+            check_free_line(scene, args.robots, line, (c, d), "the goal ")
             if (a, b) in seen:
                 raise LbbcError(f"{args.robots}: line {line}: the start {[a, b]} repeats line "
                                 f"{seen[(a, b)]}'s; expected one robot a cell")
