@@ -7,8 +7,7 @@ from conftest import MAPS, SCENES, direct_solve
 import lbbc_taichi as lt
 from lbbc_taichi import FREE, GOAL, WALL, LbbcError, Scene, SceneBuilder, load_scene
 from lbbc_taichi.solvers import get_method
-from lbbc_taichi.solvers.multigrid import coarse_levels
-from lbbc_taichi.solvers.grid import tile
+from lbbc_taichi.solvers.multigrid import SLOT, Hierarchy
 
 MG = ["mg", "mgcg"]
 
@@ -84,22 +83,99 @@ def test_complement_to_an_absolute_tolerance(method):
     assert np.abs(w.u - (1.0 - u.u)).max() <= 1e-8
 
 
-def test_coarse_operators_are_galerkin_products():
-    """Level 1's operator is P^T A P for the unit aggregation, A the free cells' 5-point matrix."""
+def _operators(h):
+    """Every level's matrix and prolongation, rebuilt from the hierarchy's arrays on the
+    levels' padded indices: level 0's 5-point matrix of the free cells, coarser levels' from
+    their stored stencils, and ``P`` from the weights (independent of the kernels' loops)."""
     import scipy.sparse as sp
-    from conftest import _laplacian
 
-    scene = load_scene(MAPS["random"][0]).with_goal((5, 16))
-    a, fr, fc = _laplacian(scene)
-    grid = tile(scene, 2, 2)
-    d, right, down = coarse_levels(grid)[0]
-    agg = (fr // 2 + 1) * d.shape[1] + (fc // 2 + 1)       # the unit of each free cell
-    p = sp.csr_matrix((np.ones(fr.size), (np.arange(fr.size), agg)), shape=(fr.size, d.size))
-    g = (p.T @ a @ p).toarray()
-    idx = np.arange(d.size).reshape(d.shape)
-    assert np.array_equal(np.diag(g), d.ravel())
-    assert np.array_equal(-g[idx[:, :-1].ravel(), idx[:, 1:].ravel()], right[:, :-1].ravel())
-    assert np.array_equal(-g[idx[:-1].ravel(), idx[1:].ravel()], down[:-1].ravel())
+    st, wts = h.st.reshape(-1, 5), h.wts.reshape(-1, 4)
+    mats, ps = [], []
+    for l, (_, o, hl, wl, ow) in enumerate(h.levels):
+        W, n = wl + 2, (hl + 2) * (wl + 2)
+        i, j = np.divmod(np.arange(n), W)
+        inner = (i >= 1) & (i <= hl) & (j >= 1) & (j <= wl)
+        rows, cols, vals = [], [], []
+        if l == 0:
+            free = h.mask.astype(bool) & inner
+            rows, cols, vals = [np.flatnonzero(free)], [np.flatnonzero(free)], [np.full(free.sum(), 4.0)]
+            for k in (1, W):
+                both = np.flatnonzero(free[:-k] & free[k:])
+                rows += [both, both + k]
+                cols += [both + k, both]
+                vals += [-np.ones(both.size)] * 2
+        else:
+            for (di, dj), slot in SLOT.items():
+                q = np.flatnonzero(inner & (st[o:o + n, slot] != 0.0))
+                v = st[o + q, slot] * (1.0 if slot == 0 else -1.0)
+                rows += [q] if slot == 0 else [q, q + di * W + dj]
+                cols += [q] if slot == 0 else [q + di * W + dj, q]
+                vals += [v] if slot == 0 else [v, v]
+        mats.append(sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                                  shape=(n, n)))
+        if l + 1 < len(h.levels):
+            hc, wc = h.levels[l + 1][2:4]
+            Wc = wc + 2
+            base = ((i - 1) // 2 + 1) * Wc + (j - 1) // 2 + 1
+            q = np.flatnonzero(inner)
+            prow, pcol, pval = [], [], []
+            for s, off in enumerate((0, 1, Wc, Wc + 1)):
+                live = wts[ow + q, s] != 0.0
+                prow.append(q[live])
+                pcol.append(base[q[live]] + off)
+                pval.append(wts[ow + q[live], s])
+            ps.append(sp.csr_matrix((np.concatenate(pval), (np.concatenate(prow), np.concatenate(pcol))),
+                                    shape=(n, (hc + 2) * Wc)))
+    return mats, ps
+
+
+@pytest.mark.parametrize("case", ["random", "maze", "peers"])
+def test_coarse_operators_are_galerkin_products(case):
+    """Every coarse level's stencil is P^T A P of the level above, and ``P`` interpolates a
+    constant exactly two cells or more from any fixed cell (its weights sum to 1 there)."""
+    from scipy.ndimage import binary_erosion
+
+    scene = (load_scene(SCENES / "peers.toml", size=64) if case == "peers" else
+             load_scene(MAPS[case][0]).with_goal((5, 16) if case == "random" else (1, 1)))
+    h = Hierarchy(scene, "temperature")
+    mats, ps = _operators(h)
+    assert len(mats) >= 3
+    for l, p in enumerate(ps):
+        g = (p.T @ mats[l] @ p).toarray()
+        assert np.abs(g - mats[l + 1].toarray()).max() <= 1e-12 * max(1.0, np.abs(g).max())
+    sums = np.asarray(ps[0].sum(axis=1)).ravel().reshape(scene.shape[0] + 2, -1)[1:-1, 1:-1]
+    f = scene.free
+    open_ = binary_erosion(f, np.ones((5, 5), dtype=bool), border_value=0)
+    assert np.allclose(sums[open_], 1.0) and (case != "peers" or open_.sum() > 1000)
+    assert np.all(sums[~f] == 0.0) and np.all(sums <= 1.0 + 1e-12)
+
+
+@pytest.mark.parametrize("column", [31, 32, 33])
+def test_one_cell_walls_hold_on_every_level(column):
+    """A one-cell wall across the map, at an odd or even column: no coarse point of any level
+    interpolates to both sides (the composite prolongation never crosses it), and the
+    solves match SuperLU's (the far side, cut off from the goal, at the walls' 1)."""
+    kind = np.zeros((70, 90), dtype=np.uint8)
+    kind[[0, -1], :] = kind[:, [0, -1]] = WALL
+    kind[:, column] = WALL
+    kind[40, 10] = GOAL
+    scene = Scene(kind, np.where(kind == WALL, 1.0, 0.0), goal=(40, 10))
+    h = Hierarchy(scene, "temperature")
+    _, ps = _operators(h)
+    left = np.zeros((72, 92), dtype=bool)
+    left[1:-1, 1:column + 1] = True
+    composite = ps[0]
+    for p in ps[1:] + [None]:
+        support = composite.tocsc()
+        for c in range(support.shape[1]):
+            rows = support.indices[support.indptr[c]:support.indptr[c + 1]]
+            assert left.ravel()[rows].all() or not left.ravel()[rows].any()
+        if p is not None:
+            composite = composite @ p
+    for method in MG:
+        r = _temperature(scene, method)
+        assert r.converged
+        assert np.abs(r.u - direct_solve(scene)).max() <= 1e-8
 
 
 def test_the_registry_holds_families():

@@ -1,22 +1,32 @@
-"""Multigrid with 4EGSOR's block smoother: ``mg`` (V-cycles) and ``mgcg`` (conjugate
-gradients preconditioned by one symmetric V-cycle), for the temperature and the complement.
+"""Black-box multigrid (Dendy's BoxMG): ``mg`` (V-cycles) and ``mgcg`` (conjugate gradients
+preconditioned by one symmetric V-cycle), for the temperature and the complement.
 
-Levels.  Level 0 is the scene in the sweeps' layout (2x2 units, :mod:`.grid`).  Level 1
-has one cell per unit, and each coarser level one cell per 2x2 cells: aggregation, with
-the coarse operator Galerkin's ``P^T A P`` for ``P`` piecewise constant.  With the
-5-point stencil that operator is 5-point again, with integer coefficients: the diagonal
-counts the free cells' equations inside an aggregate, a coupling the free-free pairs
-across two neighbouring aggregates.  So walls and the goal stay exactly where they are on
-every level -- cells couple only through free cells -- with no rediscretisation that a
-one-cell wall would slip through.
+Levels.  Level 0 is the scene's 5-point system of its free cells; every coarser level
+keeps every other point of the one above in each direction (standard coarsening: level
+``l + 1`` has ``ceil(h / 2) x ceil(w / 2)`` points).  The prolongation ``P`` depends on
+the operator (Dendy 1982): a point that is also a coarse point takes its value; a point
+between two coarse points in a row interpolates them with weights from its stencil
+collapsed onto that row (the column sums to its left and right over its diagonal less its
+couplings up and down), and one between two in a column likewise; a point between four
+solves its own equation for the values of its eight neighbours.  A fixed cell (wall, goal)
+has no coupling, so the weights of its neighbours fall short of 1 beside it: the error is
+zero there, on every level, and a one-cell wall cuts the interpolation across it.  The
+coarse operators are Galerkin's ``P^T A P``: 9-point stencils, stored by their symmetric
+half (centre, east, south, south-east, south-west).  A coarse point that no free cell
+interpolates from is fixed.
 
-V-cycle on ``A e = r`` (zero Dirichlet values): pre-smooth (level 0: one red-black
-4EG block Gauss-Seidel sweep, colour 0 then 1; coarser levels: point red-black
-Gauss-Seidel with the level's coefficients), restrict the residual (its sum over an
-aggregate), recurse, add the coarse correction to every free cell of the aggregate,
-post-smooth in the reverse colour order.  The cycle is then a symmetric operator, a
-preconditioner for CG.  The coarsest level (at most ``COARSEST`` cells a side) is swept
-until it stops changing.
+V-cycle on ``A e = r`` from ``e = 0``: pre-smooth (level 0: red-black point Gauss-Seidel,
+exact for 5 points; coarser levels: four-colour point Gauss-Seidel, colour
+``(i % 2, j % 2)``, exact for 9 points), the residual restricted by ``P^T``, recurse, add
+``P`` times the coarse correction, post-smooth in the reverse colour order: a symmetric
+operator, a preconditioner for CG.  The coarsest level (at most ``COARSEST`` points a side)
+is solved with its inverse, computed at set-up.  Level 0 runs as three launches a cycle;
+every coarser level runs in one launch, serially (``_coarse_cycle``): Taichi's CPU backend
+spends about 100 us starting each parallel loop, more than a small level's whole sweep.
+
+Every level lives in one padded array per quantity: level ``l``'s points ``(i, j)``,
+``1 <= i <= h_l``, ``1 <= j <= w_l``, at ``offset_l + i (w_l + 2) + j``; the ring around them
+is zero (no coupling, no weight), so no loop tests a border.
 
 Stopping rule: ``max |r| / 4``, the largest change one Jacobi sweep would make at the
 current iterate.  The paper's rule bounds the largest change of the last sweep, which
@@ -32,330 +42,517 @@ import numpy as np
 import taichi as ti
 
 from .. import backend
-from .driver import start_values
-from .grid import tile
-from .kernels import serial_sweeps, unit_row
+from .kernels import serial_sweeps
 from .registry import Method, register
 from .result import SolveResult
-from .stencil import FULL, Unit, block_table, place, unit_residual, unit_solve
 
-#: The coarsest level has at most this many cells along a side.
-COARSEST = 4
-#: Symmetric (lexicographic, forward and back) sweeps of the coarsest level (at most 16 cells).
-COARSEST_SWEEPS = 40
-#: Sweeps before and after the coarse correction, on every level.
-SWEEPS = 2
-#: The coarse correction is scaled up: a piecewise-constant prolongation makes it too
-#: small for smooth errors (about half), and CG tolerates more of the scaling than plain
-#: V-cycles, which diverged at 1.6 (iterations on peers 512^2: mg 483 at 1.0, 91 at 1.4;
-#: mgcg 24 at 1.8 with two sweeps).
-SCALE = {"mg": 1.4, "mgcg": 1.8}
+#: The coarsest level has at most this many points along a side (solved by its inverse).
+COARSEST = 8
+#: Gauss-Seidel sweeps before and after the coarse correction, on every level.
+SWEEPS = 1
 #: The default tolerance on ``max |r| / 4`` (checked against SuperLU in the tests: 1e-8).
 DEFAULT_TOL = 1e-12
 
 nd1 = ti.types.ndarray(ndim=1)
 nd2 = ti.types.ndarray(ndim=2)
-nd3 = ti.types.ndarray(ndim=3)
+
+#: The eight neighbours' offsets.
+NEAR = ((0, 1), (0, -1), (1, 0), (-1, 0), (1, 1), (-1, -1), (1, -1), (-1, 1))
+#: Where a coarse coupling ``(di, dj)`` is stored (the symmetric half).
+SLOT = {(0, 0): 0, (0, 1): 1, (1, 0): 2, (1, 1): 3, (1, -1): 4}
 
 
-def coarse_levels(grid):
-    """``[(d, right, down), ...]``: the Galerkin operator of each level from 1 down, as the
-    diagonal and the couplings to the right and the lower neighbour (float64 arrays)."""
-    hu, t_units = grid.pattern.shape[1], grid.pattern.shape[2]
-    cells = np.zeros((hu * 2, 2 * t_units * 2), dtype=bool)
-    cells[2:2 + grid.shape[0], 2:2 + grid.shape[1]] = grid.unpack(grid.free)
-    f = cells.reshape(hu, 2, 2 * t_units, 2).astype(np.int64)
-    inside = (f[:, 0, :, 0] * f[:, 0, :, 1] + f[:, 1, :, 0] * f[:, 1, :, 1]
-              + f[:, 0, :, 0] * f[:, 1, :, 0] + f[:, 0, :, 1] * f[:, 1, :, 1])
-    d = 4 * f.sum(axis=(1, 3)) - 2 * inside
-    right = np.zeros_like(d)
-    right[:, :-1] = (f[:, :, :-1, 1] * f[:, :, 1:, 0]).sum(axis=1)
-    down = np.zeros_like(d)
-    down[:-1, :] = (f[:-1, 1, :, :] * f[1:, 0, :, :]).sum(axis=-1)
-    levels = [(d, right, down)]
-    while max(d.shape) > COARSEST:
-        h, w = d.shape
-        pad = ((0, h % 2), (0, w % 2))
-        d4, r4, w4 = (np.pad(a, pad).reshape((h + 1) // 2, 2, (w + 1) // 2, 2) for a in (d, right, down))
-        d = d4.sum(axis=(1, 3)) - 2 * r4[:, :, :, 0].sum(axis=1) - 2 * w4[:, 0, :, :].sum(axis=-1)
-        right, down = r4[:, :, :, 1].sum(axis=1), w4[:, 1, :, :].sum(axis=-1)
-        levels.append((d, right, down))
-    return [tuple(a.astype(np.float64) for a in level) for level in levels]
-
-
-# --- level 0: the units ----------------------------------------------------------------
-
-@ti.kernel
-def _fine_smooth(e: nd3, r: nd3, tab: nd3, pat: nd3, reverse: ti.template(), serial: ti.template()):
-    """One red-black block Gauss-Seidel sweep of ``A e = r`` (zero on fixed cells)."""
-    for step in ti.static(range(2)):
-        colour = ti.static(1 - step if reverse else step)
-        ti.loop_config(serialize=serial)
-        for I in range(1, pat.shape[1] - 1):
-            s, lo, hi = unit_row(colour, I, pat.shape[2])
-            for t in range(lo, hi):
-                p = ti.cast(pat[colour, I, t], ti.i32)
-                at = place(0, colour, I, t, s)
-                if p == ti.static(FULL[4]):
-                    e[colour, I, t] = unit_solve(e, e, tab, p, at, ti.static(Unit(2, 2, True)), 0,
-                                                 r[colour, I, t])
-                elif p != 0:                              # (zero on its fixed cells)
-                    e[colour, I, t] = unit_solve(e, e, tab, p, at, ti.static(Unit(2, 2, False)), 0,
-                                                 r[colour, I, t])
-
-
-@ti.kernel
-def _fine_residual(x: nd3, rhs: nd3, pat: nd3, out: nd3, coarse: nd2, sign: float,
-                   serial: ti.template()):
-    """``out = sign * (rhs + sum of neighbours - 4 x)`` on the free cells, and each unit's sum
-    of it into ``coarse`` (level 1's right-hand side)."""
-    for colour in ti.static(range(2)):
-        ti.loop_config(serialize=serial)
-        for I in range(1, pat.shape[1] - 1):
-            s, lo, hi = unit_row(colour, I, pat.shape[2])
-            for t in range(lo, hi):
-                p = ti.cast(pat[colour, I, t], ti.i32)
-                res = ti.Vector([0.0] * 4)
-                at = place(0, colour, I, t, s)
-                if p == ti.static(FULL[4]):
-                    res = sign * unit_residual(x, p, at, ti.static(Unit(2, 2, True)),
-                                               rhs[colour, I, t])
-                elif p != 0:
-                    res = sign * unit_residual(x, p, at, ti.static(Unit(2, 2, False)),
-                                               rhs[colour, I, t])
-                out[colour, I, t] = res
-                coarse[I, 2 * t + s] = res.sum()
-
-
-@ti.kernel
-def _fine_prolong(e: nd3, pat: nd3, coarse: nd2, scale: float, serial: ti.template()):
-    """Add each unit's coarse correction, times ``scale``, to its free cells."""
-    for colour in ti.static(range(2)):
-        ti.loop_config(serialize=serial)
-        for I in range(1, pat.shape[1] - 1):
-            s, lo, hi = unit_row(colour, I, pat.shape[2])
-            for t in range(lo, hi):
-                p = ti.cast(pat[colour, I, t], ti.i32)
-                if p != 0:
-                    add = e[colour, I, t]
-                    for k in ti.static(range(4)):
-                        if (p >> k) & 1:
-                            add[k] += scale * coarse[I, 2 * t + s]
-                    e[colour, I, t] = add
-
-
-@ti.kernel
-def _zero(y: nd3, coarse: nd2, serial: ti.template()):
-    """Zero a level-0 vector and a level's array."""
-    ti.loop_config(serialize=serial)
-    for c, I in ti.ndrange(2, y.shape[1]):
-        for t in range(y.shape[2]):
-            y[c, I, t] = ti.Vector([0.0] * 4)
-    ti.loop_config(serialize=serial)
-    for i in range(coarse.shape[0]):
-        for j in range(coarse.shape[1]):
-            coarse[i, j] = 0.0
-
-
-@ti.kernel
-def _combine(y: nd3, a: float, x: nd3, b: float, serial: ti.template()):
-    """``y = a y + b x``."""
-    ti.loop_config(serialize=serial)
-    for c, I in ti.ndrange(2, y.shape[1]):
-        for t in range(y.shape[2]):
-            y[c, I, t] = a * y[c, I, t] + b * x[c, I, t]
-
-
-@ti.kernel
-def _cg_step(x: nd3, r: nd3, p: nd3, q: nd3, alpha: float, out: nd1, serial: ti.template()):
-    """``x += alpha p``, ``r -= alpha q``, and ``max |r|`` into ``out[0]``."""
-    out[0] = 0.0
-    ti.loop_config(serialize=serial)
-    for c, I in ti.ndrange(2, x.shape[1]):
-        acc = 0.0
-        for t in range(x.shape[2]):
-            x[c, I, t] += alpha * p[c, I, t]
-            r[c, I, t] -= alpha * q[c, I, t]
-            acc = ti.max(acc, ti.abs(r[c, I, t]).max())
-        ti.atomic_max(out[0], acc)
-
-
-@ti.kernel
-def _reduce(x: nd3, y: nd3, out: nd1, largest: ti.template(), serial: ti.template()):
-    """``out[0]``: the dot product of ``x`` and ``y``, or (``largest``) ``max |x|``; a
-    row's share is summed locally, one atomic per row."""
-    out[0] = 0.0
-    ti.loop_config(serialize=serial)
-    for c, I in ti.ndrange(2, x.shape[1]):
-        acc = 0.0
-        for t in range(x.shape[2]):
-            if ti.static(largest):
-                acc = ti.max(acc, ti.abs(x[c, I, t]).max())
-            else:
-                acc += x[c, I, t].dot(y[c, I, t])
-        if ti.static(largest):
-            ti.atomic_max(out[0], acc)
-        else:
-            out[0] += acc
-
-
-# --- coarse levels: a 5-point operator with coefficients ---------------------------------
+# --- a level's operator: 5 points from the free mask (level 0), or a stored 9-point stencil
 
 @ti.func
-def _near_sum(x: ti.template(), right: ti.template(), down: ti.template(), i, j):
-    h, w = x.shape[0], x.shape[1]
+def _coupling(op: ti.template(), q, W, di: ti.template(), dj: ti.template(), five: ti.template()):
+    """``-A[q, q + (di, dj)]`` (>= 0)."""
     out = 0.0
-    if j + 1 < w:
-        out += right[i, j] * x[i, j + 1]
-    if j > 0:
-        out += right[i, j - 1] * x[i, j - 1]
-    if i + 1 < h:
-        out += down[i, j] * x[i + 1, j]
-    if i > 0:
-        out += down[i - 1, j] * x[i - 1, j]
+    if ti.static(five):
+        if ti.static(di == 0 or dj == 0):
+            out = ti.cast(op[q] * op[q + di * W + dj], float)
+    elif ti.static((di, dj) in SLOT):
+        out = op[5 * q + SLOT[(di, dj)]]
+    else:
+        out = op[5 * (q + di * W + dj) + SLOT[(-di, -dj)]]
     return out
 
 
 @ti.func
-def _relax(x: ti.template(), b: ti.template(), d: ti.template(), right: ti.template(),
-           down: ti.template(), i, j):
-    if d[i, j] > 0.0:
-        x[i, j] = (b[i, j] + _near_sum(x, right, down, i, j)) / d[i, j]
+def _centre(op: ti.template(), q, five: ti.template()):
+    """``A[q, q]``; 0 on a fixed point."""
+    out = 0.0
+    if ti.static(five):
+        out = 4.0 * ti.cast(op[q], float)
+    else:
+        out = op[5 * q]
+    return out
 
 
-@ti.kernel
-def _coarse_smooth(x: nd2, b: nd2, d: nd2, right: nd2, down: nd2, reverse: ti.template(),
-                   zero: ti.template(), serial: ti.template()):
-    """One red-black point Gauss-Seidel sweep of the level's ``A x = b`` (``zero``: from
-    ``x = 0``, set first)."""
-    if ti.static(zero):
-        ti.loop_config(serialize=serial)
-        for i in range(x.shape[0]):
-            for j in range(x.shape[1]):
-                x[i, j] = 0.0
-    for step in ti.static(range(2)):
-        colour = ti.static(1 - step if reverse else step)
-        ti.loop_config(serialize=serial)
-        for i in range(x.shape[0]):
-            for q in range((x.shape[1] - (i + colour) % 2 + 1) // 2):
-                _relax(x, b, d, right, down, i, 2 * q + (i + colour) % 2)
+@ti.func
+def _near(x: ti.template(), op: ti.template(), q, W, five: ti.template()):
+    """``sum_k -A[q, k] x[k]`` over the neighbours.  On level 0 every neighbour counts: a
+    fixed one holds the field's value there (its part of the right-hand side), or 0."""
+    out = 0.0
+    if ti.static(five):
+        out = x[q - 1] + x[q + 1] + x[q - W] + x[q + W]
+    else:
+        for k in ti.static(range(8)):
+            di, dj = ti.static(NEAR[k])
+            out += _coupling(op, q, W, di, dj, False) * x[q + di * W + dj]
+    return out
 
 
-@ti.kernel
-def _coarsest(x: nd2, b: nd2, d: nd2, right: nd2, down: nd2, sweeps: ti.i32):
-    """``sweeps`` symmetric Gauss-Seidel sweeps of the coarsest level from ``x = 0``, in one
-    serial loop."""
-    ti.loop_config(serialize=True)
-    for q in range(x.shape[0] * x.shape[1]):
-        x[q // x.shape[1], q % x.shape[1]] = 0.0
-    ti.loop_config(serialize=True)
-    for _ in range(sweeps):
-        for q in range(2 * x.shape[0] * x.shape[1]):
-            k = q if q < x.shape[0] * x.shape[1] else 2 * x.shape[0] * x.shape[1] - 1 - q
-            _relax(x, b, d, right, down, k // x.shape[1], k % x.shape[1])
+@ti.func
+def _colour_pass(x: ti.template(), b: ti.template(), op: ti.template(), o, h, w,
+                 colour: ti.template(), zero: ti.template(), five: ti.template()):
+    """Relax every point of one colour: red-black ``(i + j) % 2`` on level 0, four colours
+    ``(i % 2, j % 2)`` coarser.  ``zero``: the first pass from ``x = 0`` (neighbours are 0)."""
+    W = w + 2
+    if ti.static(five):
+        for i in range(1, h + 1):
+            j0 = 1 + (i + 1 + colour) % 2
+            for t in range((w - j0 + 2) // 2):
+                q = o + i * W + j0 + 2 * t
+                if op[q]:
+                    if ti.static(zero):
+                        x[q] = b[q] * 0.25
+                    else:
+                        x[q] = (b[q] + _near(x, op, q, W, True)) * 0.25
+    else:
+        i0, j0 = 2 - colour // 2, 2 - colour % 2
+        for s in range((h - i0 + 2) // 2):
+            for t in range((w - j0 + 2) // 2):
+                q = o + (i0 + 2 * s) * W + j0 + 2 * t
+                c = op[5 * q]
+                if c > 0.0:
+                    if ti.static(zero):
+                        x[q] = b[q] / c
+                    else:
+                        x[q] = (b[q] + _near(x, op, q, W, False)) / c
 
 
-@ti.kernel
-def _coarse_residual(x: nd2, b: nd2, d: nd2, right: nd2, down: nd2, coarse: nd2,
-                     serial: ti.template()):
-    """The level's residual ``b - A x``, summed over each 2x2 block into ``coarse``."""
-    ti.loop_config(serialize=serial)
-    for I, J in ti.ndrange(coarse.shape[0], coarse.shape[1]):
+@ti.func
+def _smooth(x: ti.template(), b: ti.template(), op: ti.template(), o, h, w,
+            reverse: ti.template(), zero: ti.template(), five: ti.template(), ordered: ti.template()):
+    """``SWEEPS`` Gauss-Seidel sweeps, colours in order (or reversed); ``zero``: from
+    ``x = 0``.  Red-black needs no clearing: each colour reads only the other, and the first
+    pass takes the other as 0.  Four colours read three others: the level is cleared first.
+    ``ordered`` (a coarse level in a serial loop): one lexicographic pass a sweep instead,
+    backwards for ``reverse``, which reads memory in order."""
+    colours = ti.static(2 if five else 4)
+    if ti.static(zero and not five):
+        W = w + 2
+        for i in range(h + 2):
+            for j in range(W):
+                x[o + i * W + j] = 0.0
+    if ti.static(ordered):
+        W = w + 2
+        for sweep in range(SWEEPS):
+            for m in range(h * w):
+                k = h * w - 1 - m if ti.static(reverse) else m
+                q = o + (k // w + 1) * W + k % w + 1
+                c = op[5 * q]
+                if c > 0.0:
+                    x[q] = (b[q] + _near(x, op, q, W, False)) / c
+    for sweep in ti.static(range(SWEEPS if not ordered else 0)):
+        for step in ti.static(range(colours)):
+            colour = ti.static(colours - 1 - step if reverse else step)
+            _colour_pass(x, b, op, o, h, w, colour, zero and sweep == 0 and step == 0, five)
+
+
+@ti.func
+def _restrict(x: ti.template(), b: ti.template(), op: ti.template(), r: ti.template(), o, h, w,
+              wts: ti.template(), ow, bc: ti.template(), oc, hc, wc, five: ti.template()):
+    """``r = b - A x`` on the level, then ``bc = P^T r`` on the next (each coarse point
+    gathers the 3 x 3 points around its own)."""
+    W, Wc = w + 2, wc + 2
+    for i, j in ti.ndrange((1, h + 1), (1, w + 1)):
+        q = i * W + j
+        c = _centre(op, o + q, five)
+        v = 0.0
+        if c > 0.0:
+            v = b[o + q] - c * x[o + q] + _near(x, op, o + q, W, five)
+        r[o + q] = v
+    for I, J in ti.ndrange((1, hc + 1), (1, wc + 1)):
         acc = 0.0
-        for a, c in ti.static(ti.ndrange(2, 2)):
-            i, j = 2 * I + a, 2 * J + c
-            if i < x.shape[0] and j < x.shape[1]:
-                if d[i, j] > 0.0:
-                    acc += b[i, j] - d[i, j] * x[i, j] + _near_sum(x, right, down, i, j)
-        coarse[I, J] = acc
+        for d, e in ti.static(ti.ndrange(3, 3)):
+            q = (2 * I - 2 + d) * W + 2 * J - 2 + e
+            acc += wts[4 * (ow + q) + ti.static((1 if d == 0 else 0) * 2 + (1 if e == 0 else 0))] * r[o + q]
+        bc[oc + I * Wc + J] = acc
+
+
+@ti.func
+def _prolong(x: ti.template(), o, h, w, wts: ti.template(), ow, xc: ti.template(), oc, wc):
+    """``x += P xc``: each point adds its weights times the four coarse points around it."""
+    W, Wc = w + 2, wc + 2
+    for i, j in ti.ndrange((1, h + 1), (1, w + 1)):
+        q = i * W + j
+        c = oc + ((i - 1) // 2 + 1) * Wc + (j - 1) // 2 + 1
+        p = 4 * (ow + q)
+        x[o + q] += (wts[p] * xc[c] + wts[p + 1] * xc[c + 1] + wts[p + 2] * xc[c + Wc]
+                     + wts[p + 3] * xc[c + Wc + 1])
+
+
+# --- set-up: the prolongation and the Galerkin operator of each level ---------------------
+
+@ti.kernel
+def _weights(op: ti.types.ndarray(), o: int, h: int, w: int, wts: nd1, ow: int, five: ti.template(),
+             serial: ti.template()):
+    """The prolongation's weights from level (``op``, ``o``) to the next: at each point, its
+    weights to the coarse points ``(I, J), (I, J + 1), (I + 1, J), (I + 1, J + 1)``,
+    ``(I, J)`` = the point's real indices halved."""
+    W = w + 2
+    ti.loop_config(serialize=serial)
+    for i, j in ti.ndrange((1, h + 1), (1, w + 1)):
+        q = i * W + j
+        c = _centre(op, o + q, five)
+        p = ti.Vector([0.0, 0.0, 0.0, 0.0])
+        if c > 0.0:
+            if (i - 1) % 2 == 0 and (j - 1) % 2 == 0:
+                p[0] = 1.0
+            elif (i - 1) % 2 == 0:                            # between two in a row
+                den = c - _coupling(op, o + q, W, -1, 0, five) - _coupling(op, o + q, W, 1, 0, five)
+                if den > 0.0:
+                    p[0] = (_coupling(op, o + q, W, -1, -1, five) + _coupling(op, o + q, W, 0, -1, five)
+                            + _coupling(op, o + q, W, 1, -1, five)) / den
+                    p[1] = (_coupling(op, o + q, W, -1, 1, five) + _coupling(op, o + q, W, 0, 1, five)
+                            + _coupling(op, o + q, W, 1, 1, five)) / den
+            elif (j - 1) % 2 == 0:                            # between two in a column
+                den = c - _coupling(op, o + q, W, 0, -1, five) - _coupling(op, o + q, W, 0, 1, five)
+                if den > 0.0:
+                    p[0] = (_coupling(op, o + q, W, -1, -1, five) + _coupling(op, o + q, W, -1, 0, five)
+                            + _coupling(op, o + q, W, -1, 1, five)) / den
+                    p[2] = (_coupling(op, o + q, W, 1, -1, five) + _coupling(op, o + q, W, 1, 0, five)
+                            + _coupling(op, o + q, W, 1, 1, five)) / den
+        for k in ti.static(range(4)):
+            wts[4 * (ow + q) + k] = p[k]
+    ti.loop_config(serialize=serial)
+    for i, j in ti.ndrange((1, h + 1), (1, w + 1)):         # between four: its own equation
+        q = i * W + j
+        c = _centre(op, o + q, five)
+        if (i - 1) % 2 == 1 and (j - 1) % 2 == 1 and c > 0.0:
+            p = ti.Vector([0.0, 0.0, 0.0, 0.0])
+            for k in ti.static(range(8)):
+                di, dj = ti.static(NEAR[k])
+                a = _coupling(op, o + q, W, di, dj, five)
+                n = 4 * (ow + q + di * W + dj)
+                for s in ti.static(range(4)):
+                    si, sj = ti.static(s // 2 + (1 if di == 1 else 0), s % 2 + (1 if dj == 1 else 0))
+                    if ti.static(si <= 1 and sj <= 1):
+                        p[si * 2 + sj] += a * wts[n + s]
+            for k in ti.static(range(4)):
+                wts[4 * (ow + q) + k] = p[k] / c
+
+
+#: The stored couplings' offsets, by slot; every point's offset and its eight neighbours'.
+STORED = tuple(SLOT)
+AROUND = ((0, 0),) + NEAR
+#: The weights a point of each parity can have: (0, 0) its own coarse point, (0, 1) the two
+#: in its row, (1, 0) the two in its column, (1, 1) all four.
+LIVE = {(0, 0): (0,), (0, 1): (0, 1), (1, 0): (0, 2), (1, 1): (0, 1, 2, 3)}
+
+
+def _galerkin_term(d, q, k):
+    """For the coupling ``(P^T A P)[a, a + STORED[d]]``, the fine point ``q = 2a + AROUND[q]``
+    and its neighbour ``q + AROUND[k]``: ``(q's weight slot towards a, k's towards a + d)``
+    where both can be nonzero, else ``()`` (known from the parities alone)."""
+    (dI, dJ), (qi, qj), (di, dj) = STORED[d], AROUND[q], AROUND[k]
+    s = (1 if qi < 0 else 0) * 2 + (1 if qj < 0 else 0)
+    ki, kj = qi + di, qj + dj
+    t = (dI - ki // 2, dJ - kj // 2)
+    if s in LIVE[(qi % 2, qj % 2)] and t[0] in (0, 1) and t[1] in (0, 1) \
+            and t[0] * 2 + t[1] in LIVE[(ki % 2, kj % 2)]:
+        return s, t[0] * 2 + t[1]
+    return ()
 
 
 @ti.kernel
-def _coarse_prolong(x: nd2, d: nd2, coarse: nd2, scale: float, serial: ti.template()):
+def _galerkin(op: ti.types.ndarray(), o: int, w: int, wts: nd1, ow: int, st: nd1, oc: int,
+              hc: int, wc: int, five: ti.template(), serial: ti.template()):
+    """The next level's stencil ``P^T A P`` (its symmetric half): each coarse point ``a``
+    gathers ``sum over q, k of P[q, a] A[q, k] P[k, a + d]`` over the terms that can be
+    nonzero (:func:`_galerkin_term`)."""
+    W, Wc = w + 2, wc + 2
     ti.loop_config(serialize=serial)
-    for i, j in ti.ndrange(x.shape[0], x.shape[1]):
-        if d[i, j] > 0.0:
-            x[i, j] += scale * coarse[i // 2, j // 2]
+    for I, J in ti.ndrange((1, hc + 1), (1, wc + 1)):
+        at = 5 * (oc + I * Wc + J)
+        for d in ti.static(range(5)):
+            acc = 0.0
+            for n in ti.static(range(9)):
+                for k in ti.static(range(9)):
+                    term = ti.static(_galerkin_term(d, n, k))
+                    if ti.static(len(term) == 2):
+                        qi, qj = ti.static(AROUND[n])
+                        di, dj = ti.static(AROUND[k])
+                        q = (2 * I - 1 + qi) * W + 2 * J - 1 + qj
+                        a = 0.0
+                        if ti.static(k == 0):
+                            a = _centre(op, o + q, five)
+                        else:
+                            a = -_coupling(op, o + q, W, di, dj, five)
+                        acc += wts[4 * (ow + q) + term[0]] * a * wts[4 * (ow + q + di * W + dj) + term[1]]
+            st[at + d] = acc if ti.static(d == 0) else -acc
+
+
+# --- the cycle --------------------------------------------------------------------------
+
+@ti.func
+def _down_level(x: ti.template(), b: ti.template(), op: ti.template(), r: ti.template(), o, h, w,
+                wts: ti.template(), ow, bc: ti.template(), oc, hc, wc, five: ti.template(),
+                ordered: ti.template()):
+    _smooth(x, b, op, o, h, w, False, True, five, ordered)
+    _restrict(x, b, op, r, o, h, w, wts, ow, bc, oc, hc, wc, five)
+
+
+@ti.func
+def _up_level(x: ti.template(), b: ti.template(), op: ti.template(), o, h, w, wts: ti.template(),
+              ow, xc: ti.template(), oc, wc, five: ti.template(), ordered: ti.template()):
+    _prolong(x, o, h, w, wts, ow, xc, oc, wc)
+    _smooth(x, b, op, o, h, w, True, False, five, ordered)
+
+
+@ti.kernel
+def _down(x: nd1, b: nd1, op: ti.types.ndarray(), r: nd1, o: int, h: int, w: int, wts: nd1, ow: int,
+          bc: nd1, oc: int, hc: int, wc: int, five: ti.template(), serial: ti.template()):
+    """One level on the way down: pre-smooth ``A x = b`` from ``x = 0``, restrict its
+    residual into the next level's ``bc``."""
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+        for _ in range(1):
+            _down_level(x, b, op, r, o, h, w, wts, ow, bc, oc, hc, wc, five, False)
+    else:
+        _down_level(x, b, op, r, o, h, w, wts, ow, bc, oc, hc, wc, five, False)
+
+
+@ti.kernel
+def _up(x: nd1, b: nd1, op: ti.types.ndarray(), o: int, h: int, w: int, wts: nd1, ow: int,
+        xc: nd1, oc: int, wc: int, five: ti.template(), serial: ti.template()):
+    """One level on the way up: add the next level's correction, post-smooth."""
+    if ti.static(serial):
+        ti.loop_config(serialize=True)
+        for _ in range(1):
+            _up_level(x, b, op, o, h, w, wts, ow, xc, oc, wc, five, False)
+    else:
+        _up_level(x, b, op, o, h, w, wts, ow, xc, oc, wc, five, False)
+
+
+@ti.kernel
+def _coarse_cycle(x: nd1, b: nd1, r: nd1, st: nd1, wts: nd1, meta: nd2, first: int, inverse: nd2):
+    """The V-cycle of the coarse levels from ``first`` down on ``A x = b`` (``first``'s
+    ``b`` set), serially: ``meta[l] = (offset, h, w, weights' offset)`` of coarse level
+    ``l``; the last is solved by ``inverse`` over its padded points."""
+    n = meta.shape[0]
+    ti.loop_config(serialize=True)
+    for _ in range(1):
+        for l in range(first, n - 1):
+            o, h, w, ow = meta[l, 0], meta[l, 1], meta[l, 2], meta[l, 3]
+            _down_level(x, b, st, r, o, h, w, wts, ow, b, meta[l + 1, 0], meta[l + 1, 1],
+                        meta[l + 1, 2], False, True)
+        o = meta[n - 1, 0]
+        for p in range(inverse.shape[0]):
+            acc = 0.0
+            for k in range(inverse.shape[0]):
+                acc += inverse[p, k] * b[o + k]
+            x[o + p] = acc
+        for m in range(n - 1 - first):
+            l = n - 2 - m
+            o, h, w, ow = meta[l, 0], meta[l, 1], meta[l, 2], meta[l, 3]
+            _up_level(x, b, st, o, h, w, wts, ow, x, meta[l + 1, 0], meta[l + 1, 2], False, True)
+
+
+# --- level 0's vectors: residual, CG ------------------------------------------------------
+
+#: Elements a reduction adds up locally before one atomic operation.
+CHUNK = 512
+
+
+@ti.kernel
+def _residual(x: nd1, mask: nd1, out: nd1, h: int, w: int, sign: float, sums: nd1,
+              serial: ti.template()):
+    """``out = sign (sum of neighbours - 4 x)`` on the free cells (with the fixed cells'
+    values in ``x``: the field's residual; zero there: ``-A x``), and into ``sums``:
+    ``max |out|`` and ``x . out``."""
+    W = w + 2
+    sums[0], sums[1] = 0.0, 0.0
+    ti.loop_config(serialize=serial)
+    for i in range(1, h + 1):
+        top, dot = 0.0, 0.0
+        for j in range(1, w + 1):
+            q = i * W + j
+            v = 0.0
+            if mask[q]:
+                v = sign * (_near(x, mask, q, W, True) - 4.0 * x[q])
+            out[q] = v
+            top = ti.max(top, ti.abs(v))
+            dot += x[q] * v
+        ti.atomic_max(sums[0], top)
+        sums[1] += dot
+
+
+@ti.kernel
+def _combine(y: nd1, a: float, x: nd1, b: float, serial: ti.template()):
+    """``y = a y + b x``."""
+    ti.loop_config(serialize=serial)
+    for k in range(y.shape[0]):
+        y[k] = a * y[k] + b * x[k]
+
+
+@ti.kernel
+def _cg_step(x: nd1, r: nd1, p: nd1, q: nd1, alpha: float, sums: nd1, serial: ti.template()):
+    """``x += alpha p``, ``r -= alpha q``, and ``max |r|`` into ``sums[0]``."""
+    sums[0] = 0.0
+    n = x.shape[0]
+    ti.loop_config(serialize=serial)
+    for c in range((n + CHUNK - 1) // CHUNK):
+        top = 0.0
+        for k in range(c * CHUNK, ti.min(n, c * CHUNK + CHUNK)):
+            x[k] += alpha * p[k]
+            r[k] -= alpha * q[k]
+            top = ti.max(top, ti.abs(r[k]))
+        ti.atomic_max(sums[0], top)
+
+
+@ti.kernel
+def _dot(x: nd1, y: nd1, sums: nd1, serial: ti.template()):
+    """``sums[1]``: the dot product of ``x`` and ``y``."""
+    sums[1] = 0.0
+    n = x.shape[0]
+    ti.loop_config(serialize=serial)
+    for c in range((n + CHUNK - 1) // CHUNK):
+        acc = 0.0
+        for k in range(c * CHUNK, ti.min(n, c * CHUNK + CHUNK)):
+            acc += x[k] * y[k]
+        sums[1] += acc
+
+
+def level_shapes(shape):
+    """The real shapes of the levels, level 0 first, down to at most ``COARSEST`` a side
+    (at least two levels)."""
+    shapes = [tuple(shape)]
+    while len(shapes) == 1 or max(shapes[-1]) > COARSEST:
+        h, w = shapes[-1]
+        shapes.append(((h + 1) // 2, (w + 1) // 2))
+    return shapes
+
+
+def memory_bytes(shape, precision="f64"):
+    """The bytes a hierarchy of a grid of ``shape`` holds: level 0's six vectors, mask and
+    weights, and every coarser level's three vectors, stencil and weights."""
+    f = 8 if precision == "f64" else 4
+    sizes = [(h + 2) * (w + 2) for h, w in level_shapes(shape)]
+    return sizes[0] * (6 * f + 1 + 4 * f) + sum(sizes[1:]) * (3 * f + 5 * f + 4 * f)
 
 
 class Hierarchy:
     """A scene's levels on the device and the V-cycle over them."""
 
-    def __init__(self, scene, representation, scale, serial=None):
+    def __init__(self, scene, representation, serial=None, initial=None):
         arch, _ = backend.require()
         fdt, npdt = backend.float_types()                 # the runtime's precision
-        self.scale = scale
-        self.grid = grid = tile(scene, 2, 2)
-        self.serial = serial_sweeps(arch, grid.values.size) if serial is None else serial
-        vec = ti.types.vector(4, fdt)
-        self.x = backend.to_device(start_values(grid, representation).astype(npdt), vec)
-        zeros = np.zeros(grid.values.shape, dtype=npdt)
-        self.r, self.e, self.z, self.p, self.q, self.zero = (backend.to_device(zeros, vec) for _ in range(6))
-        self.pat = backend.to_device(grid.pattern, ti.u8)
-        self.tab = backend.to_device(block_table(2, 2).astype(npdt), fdt)
-        self.levels = []
-        for d, right, down in coarse_levels(grid):
-            arrays = {"d": d, "right": right, "down": down, "x": np.zeros_like(d), "b": np.zeros_like(d)}
-            self.levels.append({k: backend.to_device(v.astype(npdt), fdt) for k, v in arrays.items()})
-        self.scalar = ti.ndarray(fdt, shape=1)
+        h, w = scene.shape
+        self.shape = scene.shape
+        self.serial = serial_sweeps(arch, h * w) if serial is None else serial
+        free = scene.free
+        values = np.where(free, 0.0, scene.values)
+        outside = scene.outside
+        if representation == "complement":
+            values, outside = np.where(free, 0.0, 1.0 - values), 1.0 - outside
+        if initial is not None:
+            values = np.where(free, np.asarray(initial, dtype=np.float64), values)
+        vec = backend.kernel_array                        # on the CPU: numpy arrays, no copies
+        self.x = vec(np.pad(values, 1, constant_values=outside).ravel(), npdt)
+        self.r, self.z, self.p, self.q, self.s = (vec(np.zeros((h + 2) * (w + 2)), npdt) for _ in range(5))
+        self.mask = vec(np.pad(free, 1).ravel(), np.uint8)
+        shapes = level_shapes(scene.shape)
+        sizes = [(a + 2) * (b + 2) for a, b in shapes]
+        wo = np.concatenate([[0], np.cumsum(sizes[:-1])])         # weights: levels 0 .. L-2
+        co = np.concatenate([[0], np.cumsum(sizes[1:])])          # the rest: levels 1 .. L-1
+        self.shapes = shapes
+        self.wts = vec(np.zeros(4 * int(wo[-1])), npdt)              # 4 weights a point
+        self.st = vec(np.zeros(5 * int(co[-1])), npdt)               # 5 coefficients a point
+        self.xc, self.bc, self.rc = (vec(np.zeros(int(co[-1])), npdt) for _ in range(3))
+        # every level's (operator, offset, shape, weights' offset); level 0's is the mask
+        self.levels = [(self.mask, 0) + shapes[0] + (0,)] + [
+            (self.st, int(co[l - 1])) + shapes[l] + (int(wo[l]) if l < len(shapes) - 1 else 0,)
+            for l in range(1, len(shapes))]
+        for l, (op, o, hl, wl, ow) in enumerate(self.levels[:-1]):
+            serial = serial_sweeps(arch, hl * wl)
+            _weights(op, o, hl, wl, self.wts, ow, l == 0, serial)
+            _galerkin(op, o, wl, self.wts, ow, self.st, self.levels[l + 1][1], *shapes[l + 1], l == 0, serial)
+        self.meta = vec(np.asarray([lv[1:] for lv in self.levels[1:]]), np.int32)
+        self.inverse = vec(self._coarsest_inverse(*self.levels[-1][1:4]), npdt)
+        # the coarse levels that run a launch each (parallel); the rest run in one
+        self.alone = [l for l in range(1, len(shapes) - 1)
+                      if not serial_sweeps(arch, shapes[l][0] * shapes[l][1])]
+        self.sums = vec(np.zeros(2), npdt)              # max |r|, a dot product
 
-    def residual(self, x, rhs, out, sign=1.0):
-        """``out = sign (rhs + sum - 4 x)`` on level 0 (and its restriction into level 1)."""
-        _fine_residual(x, rhs, self.pat, out, self.levels[0]["b"], sign, self.serial)
+    def _coarsest_inverse(self, o, h, w):
+        """The inverse of the coarsest level's operator over its padded points (zero rows and
+        columns on its fixed ones), from its stencil."""
+        W, n = w + 2, (h + 2) * (w + 2)
+        st = backend.host(self.st).reshape(-1, 5)[o:o + n]
+        a = np.zeros((n, n))
+        for (di, dj), slot in SLOT.items():
+            for q in range(n):
+                k = q + di * W + dj
+                if 0 <= k < n and st[q, slot] != 0.0:
+                    v = st[q, 0] if slot == 0 else -st[q, slot]
+                    a[q, k] = a[k, q] = v
+        live = st[:, 0] > 0.0
+        inv = np.zeros((n, n))
+        if live.any():
+            inv[np.ix_(live, live)] = np.linalg.inv(a[np.ix_(live, live)])
+        return inv
+
+    def residual(self, x, out, sign=1.0):
+        """``out = sign (sum - 4 x)`` on the free cells of level 0; ``(max |out|, x . out)``."""
+        h, w = self.shape
+        _residual(x, self.mask, out, h, w, sign, self.sums, self.serial)
+        sums = backend.host(self.sums)
+        return float(sums[0]), float(sums[1])
 
     def vcycle(self, r, e):
         """``e`` = one symmetric V-cycle for ``A e = r``, from ``e = 0``."""
-        _zero(e, self.levels[0]["x"], self.serial)
-        for _ in range(SWEEPS):
-            _fine_smooth(e, r, self.tab, self.pat, False, self.serial)
-        self.residual(e, r, self.q)                      # q: scratch; level 1's b is what counts
-        self._coarse(0)
-        _fine_prolong(e, self.pat, self.levels[0]["x"], self.scale, self.serial)
-        for _ in range(SWEEPS):
-            _fine_smooth(e, r, self.tab, self.pat, True, self.serial)
-
-    def _coarse(self, k):
-        lv = self.levels[k]
-        args = (lv["x"], lv["b"], lv["d"], lv["right"], lv["down"])
-        if k == len(self.levels) - 1:
-            _coarsest(*args, COARSEST_SWEEPS)
-            return
-        for sweep in range(SWEEPS):
-            _coarse_smooth(*args, False, sweep == 0, self.serial)
-        _coarse_residual(*args, self.levels[k + 1]["b"], self.serial)
-        self._coarse(k + 1)
-        _coarse_prolong(lv["x"], lv["d"], self.levels[k + 1]["x"], self.scale, self.serial)
-        for _ in range(SWEEPS):
-            _coarse_smooth(*args, True, False, self.serial)
+        lv, serial = self.levels, self.serial
+        for l in [0] + self.alone:                        # down, a launch per level
+            x, b, res = (e, r, self.s) if l == 0 else (self.xc, self.bc, self.rc)
+            op, o, h, w, ow = lv[l]
+            _, oc, hc, wc, _ = lv[l + 1]
+            _down(x, b, op, res, o, h, w, self.wts, ow, self.bc, oc, hc, wc, l == 0, serial and l == 0)
+        _coarse_cycle(self.xc, self.bc, self.rc, self.st, self.wts, self.meta, len(self.alone), self.inverse)
+        for l in reversed([0] + self.alone):              # and up
+            x, b = (e, r) if l == 0 else (self.xc, self.bc)
+            op, o, h, w, ow = lv[l]
+            _, oc, _, wc, _ = lv[l + 1]
+            _up(x, b, op, o, h, w, self.wts, ow, self.xc, oc, wc, l == 0, serial and l == 0)
 
     def dot(self, a, b):
-        _reduce(a, b, self.scalar, False, self.serial)
-        return float(self.scalar.to_numpy()[0])
+        _dot(a, b, self.sums, self.serial)
+        return float(backend.host(self.sums)[1])
 
-    def largest(self, a):
-        _reduce(a, a, self.scalar, True, self.serial)
-        return float(self.scalar.to_numpy()[0])
+    def field(self):
+        h, w = self.shape
+        return np.ascontiguousarray(backend.host(self.x).reshape(h + 2, w + 2)[1:-1, 1:-1], dtype=np.float64)
 
 
 def _iterate(h, opts, conjugate):
     """V-cycles or preconditioned CG on the field ``h.x``; the history of ``max |r| / 4``."""
     history = []
-    h.residual(h.x, h.zero, h.r)
-    change = h.largest(h.r) / 4.0
+    change = h.residual(h.x, h.r)[0] / 4.0
     if conjugate:
         h.vcycle(h.r, h.z)
-        h.p.copy_from(h.z)
+        _combine(h.p, 0.0, h.z, 1.0, h.serial)
         rz = h.dot(h.r, h.z)
     while change >= opts.tol and len(history) < opts.max_iter:
         if conjugate:
-            h.residual(h.p, h.zero, h.q, -1.0)           # q = A p (p is zero on fixed cells)
-            _cg_step(h.x, h.r, h.p, h.q, rz / h.dot(h.p, h.q), h.scalar, h.serial)
-            change = float(h.scalar.to_numpy()[0]) / 4.0
+            pq = h.residual(h.p, h.q, -1.0)[1]           # q = A p (p is zero on fixed cells)
+            _cg_step(h.x, h.r, h.p, h.q, rz / pq, h.sums, h.serial)
+            change = float(backend.host(h.sums)[0]) / 4.0
         else:
-            h.vcycle(h.r, h.e)
-            _combine(h.x, 1.0, h.e, 1.0, h.serial)
-            h.residual(h.x, h.zero, h.r)
-            change = h.largest(h.r) / 4.0
+            h.vcycle(h.r, h.z)
+            _combine(h.x, 1.0, h.z, 1.0, h.serial)
+            change = h.residual(h.x, h.r)[0] / 4.0
         history.append(change)
         if opts.progress is not None:
             opts.progress(len(history), change)
@@ -373,7 +570,7 @@ def _compile(opts, conjugate, serial):
 
     t0 = time.perf_counter()
     room = SceneBuilder(32).outer_wall().goal((16, 16)).build()
-    h = Hierarchy(room, opts.representation, SCALE["mgcg" if conjugate else "mg"], serial)
+    h = Hierarchy(room, opts.representation, serial)
     _iterate(h, replace(opts, max_iter=1, progress=None), conjugate)
     ti.sync()
     return time.perf_counter() - t0
@@ -383,22 +580,17 @@ def solve_family(scenes, opts, conjugate):
     """The ``mg`` or ``mgcg`` results for ``scenes``, one after the other, in the runtime's
     precision; the kernels are compiled first, apart from the solve's time."""
     arch, _ = backend.require()          # one shape: one loop form, compiled once
-    serial = serial_sweeps(arch, tile(scenes[0], 2, 2).values.size)
+    serial = serial_sweeps(arch, scenes[0].shape[0] * scenes[0].shape[1])
     compile_seconds = _compile(opts, conjugate, serial)
     out = []
     for scene in scenes:
         t0 = time.perf_counter()
-        h = Hierarchy(scene, opts.representation, SCALE["mgcg" if conjugate else "mg"])
-        if opts.initial is not None:
-            inner = h.grid.unpack(start_values(h.grid, opts.representation))
-            inner[scene.free] = np.asarray(opts.initial, dtype=np.float64)[scene.free]
-            h.x.from_numpy(h.grid.pack(inner, start_values(h.grid, opts.representation)))
+        h = Hierarchy(scene, opts.representation, initial=opts.initial)
         setup = time.perf_counter() - t0
         t1 = time.perf_counter()
         history, converged = _iterate(h, opts, conjugate)
-        field = np.ascontiguousarray(h.grid.unpack(h.x.to_numpy()), dtype=np.float64)
         out.append(SolveResult(
-            u=field, iterations=len(history), converged=converged,
+            u=h.field(), iterations=len(history), converged=converged,
             max_change=float(history[-1]) if len(history) else 0.0, omega=float("nan"),
             method="mgcg" if conjugate else "mg", arch=opts.arch, precision=opts.precision,
             seconds=time.perf_counter() - t1 + setup, compile_seconds=compile_seconds,
@@ -410,9 +602,10 @@ def solve_family(scenes, opts, conjugate):
 
 TOLS = {"temperature": DEFAULT_TOL, "complement": DEFAULT_TOL}
 CRITERIA = {"temperature": "residual", "complement": "residual"}
-register(Method("mg", unit=(2, 2), relaxed=False, solver=lambda s, o: solve_family(s, o, False),
+register(Method("mg", unit=(1, 1), relaxed=False, solver=lambda s, o: solve_family(s, o, False),
                 tols=TOLS, criteria=CRITERIA, growth=1.0,
-                description="multigrid V-cycles, 4EG block smoother, Galerkin aggregation"))
-register(Method("mgcg", unit=(2, 2), relaxed=False, solver=lambda s, o: solve_family(s, o, True),
+                description="black-box multigrid V-cycles (Dendy's operator-dependent "
+                            "interpolation, Galerkin 9-point levels)"))
+register(Method("mgcg", unit=(1, 1), relaxed=False, solver=lambda s, o: solve_family(s, o, True),
                 tols=TOLS, criteria=CRITERIA, growth=1.0,
-                description="CG preconditioned by one symmetric multigrid V-cycle"))
+                description="CG preconditioned by one symmetric black-box multigrid V-cycle"))
