@@ -1,12 +1,15 @@
-"""How the temperature solvers scale: 4EGSOR, mg, mgcg, pyamg and SuperLU from 256^2 up.
+"""How the temperature solvers scale: 4EGSOR, mg, mgcg, pyamg (Ruge-Stuben and smoothed
+aggregation), CHOLMOD and SuperLU from 256^2 up.
 
     pip install -e '.[bench]'
     python bench/scaling.py [--sizes 256 512 1024 2048 4096] [--repeats 3]
                             [--skip 4egsor:2048 superlu:1024] [--out bench/results]
 
-Scenes: ``scenes/peers.toml`` at each ``--sizes``, and the shared real maps
-(``maze-128-128-10``, ``maze512-1-1``, ``random512-20-0``) with the goal of their last
-query.  Each size runs in its own child process, round-robin: every repeat runs every
+Scenes: ``scenes/peers.toml`` at each ``--sizes``, every Moving AI map in
+``tests/data/movingai`` with the goal of its last query, and the ROS warehouse beside the
+project (``../shared/maps/ros/nav2_warehouse``, where present) with a goal in the middle of
+its largest free region.  CHOLMOD (scikit-sparse 0.4 on the system's SuiteSparse) is
+skipped, with a line on stderr, where it is not installed.  Each size runs in its own child process, round-robin: every repeat runs every
 contender once.  Per contender: median seconds (set-up apart where there is one: our
 level hierarchy and tiling are inside ``seconds``, pyamg's Ruge-Stuben hierarchy is not),
 iterations or cycles, the largest error against SuperLU where SuperLU fits, and the peak
@@ -28,8 +31,18 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-CONTENDERS = ("4egsor", "mg", "mgcg", "pyamg", "superlu")
-MAPS = ("maze-128-128-10", "maze512-1-1", "random512-20-0")
+CONTENDERS = ("4egsor", "mg", "mgcg", "pyamg", "pyamg-sa", "cholmod", "superlu")
+PEERS = ("pyamg", "pyamg-sa", "cholmod")
+MAPS = tuple(sorted(p.stem for p in (ROOT / "tests" / "data" / "movingai").glob("*.map")))
+WAREHOUSE = ROOT.parent / "shared" / "maps" / "ros" / "nav2_warehouse"
+
+
+def has_cholmod():
+    try:
+        import sksparse.cholmod  # noqa: F401
+    except ImportError:
+        return False
+    return True
 
 
 def load(case):
@@ -37,6 +50,12 @@ def load(case):
 
     if case.startswith("peers-"):
         return lt.load_scene(ROOT / "scenes" / "peers.toml", size=int(case.split("-")[1]))
+    if case == "warehouse":
+        from lbbc_taichi.scene import largest_region
+
+        scene = lt.load_scene(sorted(WAREHOUSE.glob("*.yaml"))[0])
+        cells = largest_region(scene)
+        return scene.with_goal(tuple(int(v) for v in cells[len(cells) // 2]))
     m = ROOT / "tests" / "data" / "movingai" / f"{case}.map"
     scen = sorted(m.parent.glob(m.stem + "*.scen"))[0]
     return lt.load_scene(m).with_goal(lt.load_scenarios(scen)[-1].goal)
@@ -56,10 +75,17 @@ def run_one(name, scene, system):
 
         x = spl.spsolve(a.tocsc(), b)
         setup, its = 0.0, 0
+    elif name == "cholmod":
+        from sksparse.cholmod import cholesky
+
+        factor = cholesky(a.tocsc())
+        setup = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        x, its = factor(b), 0
     else:
         import pyamg
 
-        ml = pyamg.ruge_stuben_solver(a)
+        ml = pyamg.ruge_stuben_solver(a) if name == "pyamg" else pyamg.smoothed_aggregation_solver(a)
         setup = time.perf_counter() - t0
         t0 = time.perf_counter()
         res = []
@@ -127,10 +153,16 @@ def main(argv=None):
         return child(case, [n for n in names.split(",") if n], int(repeats), mem == "1")
     skip = {s.split(":")[0]: int(s.split(":")[1]) for s in a.skip}
     cases = [f"peers-{n}" for n in a.sizes] + (list(MAPS) if a.maps else [])
+    cases += ["warehouse"] if a.maps and WAREHOUSE.is_dir() else []
+    contenders = CONTENDERS
+    if not has_cholmod():
+        print("scaling: CHOLMOD (scikit-sparse) is not installed: its rows are left out",
+              file=sys.stderr)
+        contenders = tuple(n for n in CONTENDERS if n != "cholmod")
     report = []
     for case in cases:
         side = int(case.split("-")[1]) if case.startswith("peers-") else 512
-        names = [n for n in CONTENDERS if side <= skip.get(n, 1 << 30)]
+        names = [n for n in contenders if side <= skip.get(n, 1 << 30)]
         entry = spawn([case, ",".join(names), str(a.repeats), "0"])
         entry["base_mib"] = spawn([case, "", "1", "1"])["maxrss_kib"] / 1024
         for row in entry["rows"]:
@@ -153,18 +185,26 @@ def markdown(report, a):
              "peak resident set of a child that runs one contender once, and of one that only "
              "loads the scene and builds its sparse matrix (base); error: the largest difference "
              "from SuperLU's field. Ours stop at their default tolerances (4EGSOR: max change "
-             "1e-10; mg, mgcg: max |r|/4 < 1e-12); pyamg (Ruge-Stuben, CG) at a relative "
-             "residual of 1e-12.", "",
-             "| scene | cells | solver | iterations | set-up s | solve s | ns per cell | error | peak MiB | base MiB |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "1e-10; mg, mgcg: max |r|/4 < 1e-12, their set-up inside `solve s`); pyamg "
+             "(Ruge-Stuben `pyamg`, smoothed aggregation `pyamg-sa`, both with CG) at a relative "
+             "residual of 1e-12; CHOLMOD: factor (set-up) and one solve. `ns/cell/cycle`: all "
+             "seconds over cells and cycles. `x best peer`: the fastest of pyamg, pyamg-sa and "
+             "CHOLMOD in the same child (set-up + solve) over this row's.", "",
+             "| scene | cells | solver | cycles | set-up s | solve s | ns/cell | ns/cell/cycle "
+             "| x best peer | error | peak MiB | base MiB |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for e in report:
         cells = e["shape"][0] * e["shape"][1]
+        totals = {r["solver"]: r["setup_seconds"] + r["seconds"] for r in e["rows"]}
+        best = min((totals[n] for n in PEERS if n in totals), default=None)
         for r in e["rows"]:
-            total = r["setup_seconds"] + r["seconds"]
+            total = totals[r["solver"]]
             err = "-" if r["error_vs_superlu"] is None else f"{r['error_vs_superlu']:.1e}"
+            per = f"{1e9 * total / cells / r['iterations']:.0f}" if r["iterations"] else "-"
+            ratio = "-" if best is None else f"{best / total:.2f}"
             lines.append(f"| {e['case']} | {cells:,} | {r['solver']} | {r['iterations']:.0f} | "
                          f"{r['setup_seconds']:.3f} | {r['seconds']:.3f} | {1e9 * total / cells:.0f} | "
-                         f"{err} | {r['peak_mib']:.0f} | {e['base_mib']:.0f} |")
+                         f"{per} | {ratio} | {err} | {r['peak_mib']:.0f} | {e['base_mib']:.0f} |")
     return "\n".join(lines) + "\n"
 
 

@@ -35,6 +35,7 @@ omega): both stop when the field no longer moves by ``tol``.  Unlike a small cha
 slowly converging sweep, a small residual also bounds the error: ``|e| <= |A^-1| |r|``.
 """
 
+import sys
 import time
 from dataclasses import replace
 
@@ -52,6 +53,8 @@ COARSEST = 8
 SWEEPS = 1
 #: The default tolerance on ``max |r| / 4`` (checked against SuperLU in the tests: 1e-8).
 DEFAULT_TOL = 1e-12
+#: A hierarchy estimated at this many bytes or more says so on stderr before it is built.
+SAY_BYTES = 1 << 30
 
 nd1 = ti.types.ndarray(ndim=1)
 nd2 = ti.types.ndarray(ndim=2)
@@ -367,14 +370,28 @@ def _coarse_cycle(x: nd1, b: nd1, r: nd1, st: nd1, wts: nd1, meta: nd2, first: i
 CHUNK = 512
 
 
+@ti.func
+def _gather(parts: ti.template(), start, n, sums: ti.template(), slot: ti.template()):
+    """``sums[0] = max(parts[start:start + n])`` or ``sums[1] =`` their sum, in one serial loop: no
+    backend needs float atomics (Vulkan's lack 64-bit ones)."""
+    ti.loop_config(serialize=True)
+    for _ in range(1):
+        acc = 0.0
+        for k in range(start, start + n):
+            if ti.static(slot == 0):
+                acc = ti.max(acc, parts[k])
+            else:
+                acc += parts[k]
+        sums[slot] = acc
+
+
 @ti.kernel
-def _residual(x: nd1, mask: nd1, out: nd1, h: int, w: int, sign: float, sums: nd1,
+def _residual(x: nd1, mask: nd1, out: nd1, h: int, w: int, sign: float, sums: nd1, parts: nd1,
               serial: ti.template()):
     """``out = sign (sum of neighbours - 4 x)`` on the free cells (with the fixed cells'
     values in ``x``: the field's residual; zero there: ``-A x``), and into ``sums``:
-    ``max |out|`` and ``x . out``."""
+    ``max |out|`` and ``x . out`` (``parts``: scratch, each row's share)."""
     W = w + 2
-    sums[0], sums[1] = 0.0, 0.0
     ti.loop_config(serialize=serial)
     for i in range(1, h + 1):
         top, dot = 0.0, 0.0
@@ -386,8 +403,9 @@ def _residual(x: nd1, mask: nd1, out: nd1, h: int, w: int, sign: float, sums: nd
             out[q] = v
             top = ti.max(top, ti.abs(v))
             dot += x[q] * v
-        ti.atomic_max(sums[0], top)
-        sums[1] += dot
+        parts[i - 1], parts[h + i - 1] = top, dot
+    _gather(parts, 0, h, sums, 0)
+    _gather(parts, h, h, sums, 1)
 
 
 @ti.kernel
@@ -399,31 +417,35 @@ def _combine(y: nd1, a: float, x: nd1, b: float, serial: ti.template()):
 
 
 @ti.kernel
-def _cg_step(x: nd1, r: nd1, p: nd1, q: nd1, alpha: float, sums: nd1, serial: ti.template()):
-    """``x += alpha p``, ``r -= alpha q``, and ``max |r|`` into ``sums[0]``."""
-    sums[0] = 0.0
-    n = x.shape[0]
+def _cg_step(x: nd1, r: nd1, p: nd1, q: nd1, n: int, alpha: float, sums: nd1, parts: nd1,
+             serial: ti.template()):
+    """``x += alpha p``, ``r -= alpha q`` (``n`` long), and ``max |r|`` into ``sums[0]``."""
+    chunks = (n + CHUNK - 1) // CHUNK
     ti.loop_config(serialize=serial)
-    for c in range((n + CHUNK - 1) // CHUNK):
+    for c in range(chunks):
         top = 0.0
-        for k in range(c * CHUNK, ti.min(n, c * CHUNK + CHUNK)):
-            x[k] += alpha * p[k]
-            r[k] -= alpha * q[k]
-            top = ti.max(top, ti.abs(r[k]))
-        ti.atomic_max(sums[0], top)
+        for k in range(c * CHUNK, c * CHUNK + CHUNK):
+            if k < n:
+                x[k] += alpha * p[k]
+                r[k] -= alpha * q[k]
+                top = ti.max(top, ti.abs(r[k]))
+        parts[c] = top
+    _gather(parts, 0, chunks, sums, 0)
 
 
 @ti.kernel
-def _dot(x: nd1, y: nd1, sums: nd1, serial: ti.template()):
-    """``sums[1]``: the dot product of ``x`` and ``y``."""
-    sums[1] = 0.0
-    n = x.shape[0]
+def _dot(x: nd1, y: nd1, n: int, sums: nd1, parts: nd1, serial: ti.template()):
+    """``sums[1]``: the dot product of ``x`` and ``y`` (``n`` long).  (A kernel's
+    ``x.shape[0]`` kept in a variable does not compile for Vulkan.)"""
+    chunks = (n + CHUNK - 1) // CHUNK
     ti.loop_config(serialize=serial)
-    for c in range((n + CHUNK - 1) // CHUNK):
+    for c in range(chunks):
         acc = 0.0
-        for k in range(c * CHUNK, ti.min(n, c * CHUNK + CHUNK)):
-            acc += x[k] * y[k]
-        sums[1] += acc
+        for k in range(c * CHUNK, c * CHUNK + CHUNK):
+            if k < n:
+                acc += x[k] * y[k]
+        parts[c] = acc
+    _gather(parts, 0, chunks, sums, 1)
 
 
 def level_shapes(shape):
@@ -448,9 +470,13 @@ class Hierarchy:
     """A scene's levels on the device and the V-cycle over them."""
 
     def __init__(self, scene, representation, serial=None, initial=None):
-        arch, _ = backend.require()
-        fdt, npdt = backend.float_types()                 # the runtime's precision
+        arch, precision = backend.require()
+        _, npdt = backend.float_types()                   # the runtime's precision
         h, w = scene.shape
+        need = memory_bytes(scene.shape, precision)
+        if need >= SAY_BYTES:
+            print(f"multigrid: the levels of a {h} x {w} grid take about {need / 2**30:.1f} GiB",
+                  file=sys.stderr, flush=True)
         self.shape = scene.shape
         self.serial = serial_sweeps(arch, h * w) if serial is None else serial
         free = scene.free
@@ -486,6 +512,7 @@ class Hierarchy:
         self.alone = [l for l in range(1, len(shapes) - 1)
                       if not serial_sweeps(arch, shapes[l][0] * shapes[l][1])]
         self.sums = vec(np.zeros(2), npdt)              # max |r|, a dot product
+        self.parts = vec(np.zeros(2 * h + self.x.shape[0] // CHUNK + 1), npdt)   # reductions' shares
 
     def _coarsest_inverse(self, o, h, w):
         """The inverse of the coarsest level's operator over its padded points (zero rows and
@@ -508,7 +535,7 @@ class Hierarchy:
     def residual(self, x, out, sign=1.0):
         """``out = sign (sum - 4 x)`` on the free cells of level 0; ``(max |out|, x . out)``."""
         h, w = self.shape
-        _residual(x, self.mask, out, h, w, sign, self.sums, self.serial)
+        _residual(x, self.mask, out, h, w, sign, self.sums, self.parts, self.serial)
         sums = backend.host(self.sums)
         return float(sums[0]), float(sums[1])
 
@@ -528,7 +555,7 @@ class Hierarchy:
             _up(x, b, op, o, h, w, self.wts, ow, self.xc, oc, wc, l == 0, serial and l == 0)
 
     def dot(self, a, b):
-        _dot(a, b, self.sums, self.serial)
+        _dot(a, b, a.shape[0], self.sums, self.parts, self.serial)
         return float(backend.host(self.sums)[1])
 
     def field(self):
@@ -547,7 +574,7 @@ def _iterate(h, opts, conjugate):
     while change >= opts.tol and len(history) < opts.max_iter:
         if conjugate:
             pq = h.residual(h.p, h.q, -1.0)[1]           # q = A p (p is zero on fixed cells)
-            _cg_step(h.x, h.r, h.p, h.q, rz / pq, h.sums, h.serial)
+            _cg_step(h.x, h.r, h.p, h.q, h.x.shape[0], rz / pq, h.sums, h.parts, h.serial)
             change = float(backend.host(h.sums)[0]) / 4.0
         else:
             h.vcycle(h.r, h.z)
