@@ -145,6 +145,8 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--skip", nargs="*", default=["4egsor:2048", "superlu:2048"])
     ap.add_argument("--maps", action=argparse.BooleanOptionalAction, default=True)
+    ap.add_argument("--memory", action=argparse.BooleanOptionalAction, default=True,
+                    help="measure each contender's peak memory in a child of its own")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results"))
     ap.add_argument("--child", nargs=4, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
@@ -161,12 +163,14 @@ def main(argv=None):
         contenders = tuple(n for n in CONTENDERS if n != "cholmod")
     report = []
     for case in cases:
-        side = int(case.split("-")[1]) if case.startswith("peers-") else 512
+        side = int(case.split("-")[1]) if case.startswith("peers-") else \
+            1674 if case == "warehouse" else 512
         names = [n for n in contenders if side <= skip.get(n, 1 << 30)]
         entry = spawn([case, ",".join(names), str(a.repeats), "0"])
-        entry["base_mib"] = spawn([case, "", "1", "1"])["maxrss_kib"] / 1024
+        entry["base_mib"] = spawn([case, "", "1", "1"])["maxrss_kib"] / 1024 if a.memory else None
         for row in entry["rows"]:
-            row["peak_mib"] = spawn([case, row["solver"], "1", "1"])["maxrss_kib"] / 1024
+            row["peak_mib"] = spawn([case, row["solver"], "1", "1"])["maxrss_kib"] / 1024 \
+                if a.memory else None
         report.append(entry)
         print(json.dumps(entry), file=sys.stderr, flush=True)
     out = Path(a.out)
@@ -177,10 +181,14 @@ def main(argv=None):
     print(markdown(report, a))
 
 
+def mib(v):
+    return "-" if v is None else f"{v:.0f}"
+
+
 def markdown(report, a):
     lines = ["# Scaling of the temperature solvers", "",
              f"`python bench/scaling.py --sizes {' '.join(map(str, a.sizes))} --repeats {a.repeats}"
-             f" --skip {' '.join(a.skip)}` on this 2-core machine, cpu backend, float64. Medians "
+             f" --skip {' '.join(a.skip)}{'' if a.memory else ' --no-memory'}` on this 2-core machine, cpu backend, float64. Medians "
              "of round-robin repeats in one child process per scene; peak memory: the "
              "peak resident set of a child that runs one contender once, and of one that only "
              "loads the scene and builds its sparse matrix (base); error: the largest difference "
@@ -204,7 +212,7 @@ def markdown(report, a):
             ratio = "-" if best is None else f"{best / total:.2f}"
             lines.append(f"| {e['case']} | {cells:,} | {r['solver']} | {r['iterations']:.0f} | "
                          f"{r['setup_seconds']:.3f} | {r['seconds']:.3f} | {1e9 * total / cells:.0f} | "
-                         f"{per} | {ratio} | {err} | {r['peak_mib']:.0f} | {e['base_mib']:.0f} |")
+                         f"{per} | {ratio} | {err} | {mib(r['peak_mib'])} | {mib(e['base_mib'])} |")
     return "\n".join(lines) + "\n"
 
 
