@@ -20,9 +20,10 @@ exact for 5 points; coarser levels: four-colour point Gauss-Seidel, colour
 ``(i % 2, j % 2)``, exact for 9 points), the residual restricted by ``P^T``, recurse, add
 ``P`` times the coarse correction, post-smooth in the reverse colour order: a symmetric
 operator, a preconditioner for CG.  The coarsest level (at most ``COARSEST`` points a side)
-is solved with its inverse, computed at set-up.  Level 0 runs as three launches a cycle;
-every coarser level runs in one launch, serially (``_coarse_cycle``): Taichi's CPU backend
-spends about 100 us starting each parallel loop, more than a small level's whole sweep.
+is solved with its inverse, computed at set-up.  Level 0 runs as two launches a cycle (down
+and up); every coarser level too small for threads runs in one launch, serially
+(``_coarse_cycle``, lexicographic sweeps): Taichi's CPU backend spends about 100 us
+starting each parallel loop, more than a small level's whole sweep.
 
 Every level lives in one padded array per quantity: level ``l``'s points ``(i, j)``,
 ``1 <= i <= h_l``, ``1 <= j <= w_l``, at ``offset_l + i (w_l + 2) + j``; the ring around them
