@@ -468,7 +468,8 @@ def memory_bytes(shape, precision="f64"):
 
 
 class Hierarchy:
-    """A scene's levels on the device and the V-cycle over them."""
+    """A scene's levels on the device and the V-cycle over them.  ``serial``: every level's
+    loop form (serialized or not); by default each level's by its size."""
 
     def __init__(self, scene, representation, serial=None, initial=None):
         arch, precision = backend.require()
@@ -479,7 +480,11 @@ class Hierarchy:
             print(f"multigrid: the levels of a {h} x {w} grid take about {need / 2**30:.1f} GiB",
                   file=sys.stderr, flush=True)
         self.shape = scene.shape
-        self.serial = serial_sweeps(arch, h * w) if serial is None else serial
+
+        def serial_at(cells):
+            return serial_sweeps(arch, cells) if serial is None else serial
+
+        self.serial = serial_at(h * w)
         free = scene.free
         values = np.where(free, 0.0, scene.values)
         outside = scene.outside
@@ -504,14 +509,13 @@ class Hierarchy:
             (self.st, int(co[l - 1])) + shapes[l] + (int(wo[l]) if l < len(shapes) - 1 else 0,)
             for l in range(1, len(shapes))]
         for l, (op, o, hl, wl, ow) in enumerate(self.levels[:-1]):
-            serial = serial_sweeps(arch, hl * wl)
-            _weights(op, o, hl, wl, self.wts, ow, l == 0, serial)
-            _galerkin(op, o, wl, self.wts, ow, self.st, self.levels[l + 1][1], *shapes[l + 1], l == 0, serial)
+            _weights(op, o, hl, wl, self.wts, ow, l == 0, serial_at(hl * wl))
+            _galerkin(op, o, wl, self.wts, ow, self.st, self.levels[l + 1][1], *shapes[l + 1], l == 0,
+                      serial_at(hl * wl))
         self.meta = vec(np.asarray([lv[1:] for lv in self.levels[1:]]), np.int32)
         self.inverse = vec(self._coarsest_inverse(*self.levels[-1][1:4]), npdt)
         # the coarse levels that run a launch each (parallel); the rest run in one
-        self.alone = [l for l in range(1, len(shapes) - 1)
-                      if not serial_sweeps(arch, shapes[l][0] * shapes[l][1])]
+        self.alone = [l for l in range(1, len(shapes) - 1) if not serial_at(shapes[l][0] * shapes[l][1])]
         self.sums = vec(np.zeros(2), npdt)              # max |r|, a dot product
         self.parts = vec(np.zeros(2 * h + self.x.shape[0] // CHUNK + 1), npdt)   # reductions' shares
 
@@ -592,14 +596,15 @@ def _iterate(h, opts, conjugate):
 
 
 def _compile(opts, conjugate, serial):
-    """Compile (or load) every kernel of a solve on a 32^2 room, in the same loop form as
-    the solve's; the seconds it took."""
+    """Compile (or load) every kernel of a solve on a 32^2 room, in the loop forms of the
+    solve's (a parallel level 0 has serial coarse levels below it); the seconds it took."""
     from ..scene import SceneBuilder
 
     t0 = time.perf_counter()
     room = SceneBuilder(32).outer_wall().goal((16, 16)).build()
-    h = Hierarchy(room, opts.representation, serial)
-    _iterate(h, replace(opts, max_iter=1, progress=None), conjugate)
+    for form in {serial, True}:
+        h = Hierarchy(room, opts.representation, form)
+        _iterate(h, replace(opts, max_iter=1, progress=None), conjugate)
     ti.sync()
     return time.perf_counter() - t0
 
