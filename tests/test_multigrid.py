@@ -7,7 +7,7 @@ from conftest import MAPS, SCENES, direct_solve
 import lbbc_taichi as lt
 from lbbc_taichi import FREE, GOAL, WALL, LbbcError, Scene, SceneBuilder, load_scene
 from lbbc_taichi.solvers import get_method
-from lbbc_taichi.solvers.multigrid import SLOT, Hierarchy
+from lbbc_taichi.solvers.multigrid import INVERSE, SLOT, STRIDE, Hierarchy
 
 MG = ["mg", "mgcg"]
 
@@ -89,7 +89,7 @@ def _operators(h):
     their stored stencils, and ``P`` from the weights (independent of the kernels' loops)."""
     import scipy.sparse as sp
 
-    st, wts = h.st.reshape(-1, 5), h.wts.reshape(-1, 4)
+    st, wts = h.st.reshape(-1, STRIDE), h.wts.reshape(-1, 4)
     mats, ps = [], []
     for l, (_, o, hl, wl, ow) in enumerate(h.levels):
         W, n = wl + 2, (hl + 2) * (wl + 2)
@@ -143,6 +143,9 @@ def test_coarse_operators_are_galerkin_products(case):
     for l, p in enumerate(ps):
         g = (p.T @ mats[l] @ p).toarray()
         assert np.abs(g - mats[l + 1].toarray()).max() <= 1e-12 * max(1.0, np.abs(g).max())
+        diagonal, inverse = np.diag(g), h.st.reshape(-1, STRIDE)[h.levels[l + 1][1]:, INVERSE][:g.shape[0]]
+        live = diagonal > 1e-12 * np.abs(g).max()
+        assert np.allclose(inverse[live] * diagonal[live], 1.0, rtol=1e-12) and not inverse[~live].any()
     sums = np.asarray(ps[0].sum(axis=1)).ravel().reshape(scene.shape[0] + 2, -1)[1:-1, 1:-1]
     f = scene.free
     open_ = binary_erosion(f, np.ones((5, 5), dtype=bool), border_value=0)

@@ -62,8 +62,12 @@ nd2 = ti.types.ndarray(ndim=2)
 
 #: The eight neighbours' offsets.
 NEAR = ((0, 1), (0, -1), (1, 0), (-1, 0), (1, 1), (-1, -1), (1, -1), (-1, 1))
-#: Where a coarse coupling ``(di, dj)`` is stored (the symmetric half).
+#: Where a coarse coupling ``(di, dj)`` is stored (the symmetric half); slot ``INVERSE``
+#: holds ``1 / A[q, q]`` (0 on a fixed point), so a sweep multiplies rather than divides.
 SLOT = {(0, 0): 0, (0, 1): 1, (1, 0): 2, (1, 1): 3, (1, -1): 4}
+INVERSE = 5
+#: Coefficients stored a coarse point.
+STRIDE = 6
 
 
 # --- a level's operator: 5 points from the free mask (level 0), or a stored 9-point stencil
@@ -76,9 +80,9 @@ def _coupling(op: ti.template(), q, W, di: ti.template(), dj: ti.template(), fiv
         if ti.static(di == 0 or dj == 0):
             out = ti.cast(op[q] * op[q + di * W + dj], float)
     elif ti.static((di, dj) in SLOT):
-        out = op[5 * q + SLOT[(di, dj)]]
+        out = op[STRIDE * q + SLOT[(di, dj)]]
     else:
-        out = op[5 * (q + di * W + dj) + SLOT[(-di, -dj)]]
+        out = op[STRIDE * (q + di * W + dj) + SLOT[(-di, -dj)]]
     return out
 
 
@@ -89,7 +93,7 @@ def _centre(op: ti.template(), q, five: ti.template()):
     if ti.static(five):
         out = 4.0 * ti.cast(op[q], float)
     else:
-        out = op[5 * q]
+        out = op[STRIDE * q]
     return out
 
 
@@ -128,12 +132,10 @@ def _colour_pass(x: ti.template(), b: ti.template(), op: ti.template(), o, h, w,
         for s in range((h - i0 + 2) // 2):
             for t in range((w - j0 + 2) // 2):
                 q = o + (i0 + 2 * s) * W + j0 + 2 * t
-                c = op[5 * q]
-                if c > 0.0:
-                    if ti.static(zero):
-                        x[q] = b[q] / c
-                    else:
-                        x[q] = (b[q] + _near(x, op, q, W, False)) / c
+                if ti.static(zero):
+                    x[q] = b[q] * op[STRIDE * q + INVERSE]
+                else:
+                    x[q] = (b[q] + _near(x, op, q, W, False)) * op[STRIDE * q + INVERSE]
 
 
 @ti.func
@@ -153,12 +155,11 @@ def _smooth(x: ti.template(), b: ti.template(), op: ti.template(), o, h, w,
     if ti.static(ordered):
         W = w + 2
         for sweep in range(SWEEPS):
-            for m in range(h * w):
-                k = h * w - 1 - m if ti.static(reverse) else m
-                q = o + (k // w + 1) * W + k % w + 1
-                c = op[5 * q]
-                if c > 0.0:
-                    x[q] = (b[q] + _near(x, op, q, W, False)) / c
+            for m in range(h):
+                i = h - m if ti.static(reverse) else m + 1
+                for n in range(w):
+                    q = o + i * W + (w - n if ti.static(reverse) else n + 1)
+                    x[q] = (b[q] + _near(x, op, q, W, False)) * op[STRIDE * q + INVERSE]
     for sweep in ti.static(range(SWEEPS if not ordered else 0)):
         for step in ti.static(range(colours)):
             colour = ti.static(colours - 1 - step if reverse else step)
@@ -171,31 +172,34 @@ def _restrict(x: ti.template(), b: ti.template(), op: ti.template(), r: ti.templ
     """``r = b - A x`` on the level, then ``bc = P^T r`` on the next (each coarse point
     gathers the 3 x 3 points around its own)."""
     W, Wc = w + 2, wc + 2
-    for i, j in ti.ndrange((1, h + 1), (1, w + 1)):
-        q = i * W + j
-        c = _centre(op, o + q, five)
-        v = 0.0
-        if c > 0.0:
-            v = b[o + q] - c * x[o + q] + _near(x, op, o + q, W, five)
-        r[o + q] = v
-    for I, J in ti.ndrange((1, hc + 1), (1, wc + 1)):
-        acc = 0.0
-        for d, e in ti.static(ti.ndrange(3, 3)):
-            q = (2 * I - 2 + d) * W + 2 * J - 2 + e
-            acc += wts[4 * (ow + q) + ti.static((1 if d == 0 else 0) * 2 + (1 if e == 0 else 0))] * r[o + q]
-        bc[oc + I * Wc + J] = acc
+    for i in range(1, h + 1):
+        for j in range(1, w + 1):
+            q = i * W + j
+            c = _centre(op, o + q, five)
+            v = 0.0
+            if c > 0.0:
+                v = b[o + q] - c * x[o + q] + _near(x, op, o + q, W, five)
+            r[o + q] = v
+    for I in range(1, hc + 1):
+        for J in range(1, wc + 1):
+            acc = 0.0
+            for d, e in ti.static(ti.ndrange(3, 3)):
+                q = (2 * I - 2 + d) * W + 2 * J - 2 + e
+                acc += wts[4 * (ow + q) + ti.static((1 if d == 0 else 0) * 2 + (1 if e == 0 else 0))] * r[o + q]
+            bc[oc + I * Wc + J] = acc
 
 
 @ti.func
 def _prolong(x: ti.template(), o, h, w, wts: ti.template(), ow, xc: ti.template(), oc, wc):
     """``x += P xc``: each point adds its weights times the four coarse points around it."""
     W, Wc = w + 2, wc + 2
-    for i, j in ti.ndrange((1, h + 1), (1, w + 1)):
-        q = i * W + j
-        c = oc + ((i - 1) // 2 + 1) * Wc + (j - 1) // 2 + 1
-        p = 4 * (ow + q)
-        x[o + q] += (wts[p] * xc[c] + wts[p + 1] * xc[c + 1] + wts[p + 2] * xc[c + Wc]
-                     + wts[p + 3] * xc[c + Wc + 1])
+    for i in range(1, h + 1):
+        for j in range(1, w + 1):
+            q = i * W + j
+            c = oc + ((i - 1) // 2 + 1) * Wc + (j - 1) // 2 + 1
+            p = 4 * (ow + q)
+            x[o + q] += (wts[p] * xc[c] + wts[p + 1] * xc[c + 1] + wts[p + 2] * xc[c + Wc]
+                         + wts[p + 3] * xc[c + Wc + 1])
 
 
 # --- set-up: the prolongation and the Galerkin operator of each level ---------------------
@@ -208,45 +212,47 @@ def _weights(op: ti.types.ndarray(), o: int, h: int, w: int, wts: nd1, ow: int, 
     ``(I, J)`` = the point's real indices halved."""
     W = w + 2
     ti.loop_config(serialize=serial)
-    for i, j in ti.ndrange((1, h + 1), (1, w + 1)):
-        q = i * W + j
-        c = _centre(op, o + q, five)
-        p = ti.Vector([0.0, 0.0, 0.0, 0.0])
-        if c > 0.0:
-            if (i - 1) % 2 == 0 and (j - 1) % 2 == 0:
-                p[0] = 1.0
-            elif (i - 1) % 2 == 0:                            # between two in a row
-                den = c - _coupling(op, o + q, W, -1, 0, five) - _coupling(op, o + q, W, 1, 0, five)
-                if den > 0.0:
-                    p[0] = (_coupling(op, o + q, W, -1, -1, five) + _coupling(op, o + q, W, 0, -1, five)
-                            + _coupling(op, o + q, W, 1, -1, five)) / den
-                    p[1] = (_coupling(op, o + q, W, -1, 1, five) + _coupling(op, o + q, W, 0, 1, five)
-                            + _coupling(op, o + q, W, 1, 1, five)) / den
-            elif (j - 1) % 2 == 0:                            # between two in a column
-                den = c - _coupling(op, o + q, W, 0, -1, five) - _coupling(op, o + q, W, 0, 1, five)
-                if den > 0.0:
-                    p[0] = (_coupling(op, o + q, W, -1, -1, five) + _coupling(op, o + q, W, -1, 0, five)
-                            + _coupling(op, o + q, W, -1, 1, five)) / den
-                    p[2] = (_coupling(op, o + q, W, 1, -1, five) + _coupling(op, o + q, W, 1, 0, five)
-                            + _coupling(op, o + q, W, 1, 1, five)) / den
-        for k in ti.static(range(4)):
-            wts[4 * (ow + q) + k] = p[k]
-    ti.loop_config(serialize=serial)
-    for i, j in ti.ndrange((1, h + 1), (1, w + 1)):         # between four: its own equation
-        q = i * W + j
-        c = _centre(op, o + q, five)
-        if (i - 1) % 2 == 1 and (j - 1) % 2 == 1 and c > 0.0:
+    for i in range(1, h + 1):
+        for j in range(1, w + 1):
+            q = i * W + j
+            c = _centre(op, o + q, five)
             p = ti.Vector([0.0, 0.0, 0.0, 0.0])
-            for k in ti.static(range(8)):
-                di, dj = ti.static(NEAR[k])
-                a = _coupling(op, o + q, W, di, dj, five)
-                n = 4 * (ow + q + di * W + dj)
-                for s in ti.static(range(4)):
-                    si, sj = ti.static(s // 2 + (1 if di == 1 else 0), s % 2 + (1 if dj == 1 else 0))
-                    if ti.static(si <= 1 and sj <= 1):
-                        p[si * 2 + sj] += a * wts[n + s]
+            if c > 0.0:
+                if (i - 1) % 2 == 0 and (j - 1) % 2 == 0:
+                    p[0] = 1.0
+                elif (i - 1) % 2 == 0:                            # between two in a row
+                    den = c - _coupling(op, o + q, W, -1, 0, five) - _coupling(op, o + q, W, 1, 0, five)
+                    if den > 0.0:
+                        p[0] = (_coupling(op, o + q, W, -1, -1, five) + _coupling(op, o + q, W, 0, -1, five)
+                                + _coupling(op, o + q, W, 1, -1, five)) / den
+                        p[1] = (_coupling(op, o + q, W, -1, 1, five) + _coupling(op, o + q, W, 0, 1, five)
+                                + _coupling(op, o + q, W, 1, 1, five)) / den
+                elif (j - 1) % 2 == 0:                            # between two in a column
+                    den = c - _coupling(op, o + q, W, 0, -1, five) - _coupling(op, o + q, W, 0, 1, five)
+                    if den > 0.0:
+                        p[0] = (_coupling(op, o + q, W, -1, -1, five) + _coupling(op, o + q, W, -1, 0, five)
+                                + _coupling(op, o + q, W, -1, 1, five)) / den
+                        p[2] = (_coupling(op, o + q, W, 1, -1, five) + _coupling(op, o + q, W, 1, 0, five)
+                                + _coupling(op, o + q, W, 1, 1, five)) / den
             for k in ti.static(range(4)):
-                wts[4 * (ow + q) + k] = p[k] / c
+                wts[4 * (ow + q) + k] = p[k]
+    ti.loop_config(serialize=serial)
+    for i in range(1, h + 1):                             # between four: its own equation
+        for j in range(1, w + 1):
+            q = i * W + j
+            c = _centre(op, o + q, five)
+            if (i - 1) % 2 == 1 and (j - 1) % 2 == 1 and c > 0.0:
+                p = ti.Vector([0.0, 0.0, 0.0, 0.0])
+                for k in ti.static(range(8)):
+                    di, dj = ti.static(NEAR[k])
+                    a = _coupling(op, o + q, W, di, dj, five)
+                    n = 4 * (ow + q + di * W + dj)
+                    for s in ti.static(range(4)):
+                        si, sj = ti.static(s // 2 + (1 if di == 1 else 0), s % 2 + (1 if dj == 1 else 0))
+                        if ti.static(si <= 1 and sj <= 1):
+                            p[si * 2 + sj] += a * wts[n + s]
+                for k in ti.static(range(4)):
+                    wts[4 * (ow + q) + k] = p[k] / c
 
 
 #: The stored couplings' offsets, by slot; every point's offset and its eight neighbours'.
@@ -279,24 +285,27 @@ def _galerkin(op: ti.types.ndarray(), o: int, w: int, wts: nd1, ow: int, st: nd1
     nonzero (:func:`_galerkin_term`)."""
     W, Wc = w + 2, wc + 2
     ti.loop_config(serialize=serial)
-    for I, J in ti.ndrange((1, hc + 1), (1, wc + 1)):
-        at = 5 * (oc + I * Wc + J)
-        for d in ti.static(range(5)):
-            acc = 0.0
-            for n in ti.static(range(9)):
-                for k in ti.static(range(9)):
-                    term = ti.static(_galerkin_term(d, n, k))
-                    if ti.static(len(term) == 2):
-                        qi, qj = ti.static(AROUND[n])
-                        di, dj = ti.static(AROUND[k])
-                        q = (2 * I - 1 + qi) * W + 2 * J - 1 + qj
-                        a = 0.0
-                        if ti.static(k == 0):
-                            a = _centre(op, o + q, five)
-                        else:
-                            a = -_coupling(op, o + q, W, di, dj, five)
-                        acc += wts[4 * (ow + q) + term[0]] * a * wts[4 * (ow + q + di * W + dj) + term[1]]
-            st[at + d] = acc if ti.static(d == 0) else -acc
+    for I in range(1, hc + 1):
+        for J in range(1, wc + 1):
+            at = STRIDE * (oc + I * Wc + J)
+            for d in ti.static(range(5)):
+                acc = 0.0
+                for n in ti.static(range(9)):
+                    for k in ti.static(range(9)):
+                        term = ti.static(_galerkin_term(d, n, k))
+                        if ti.static(len(term) == 2):
+                            qi, qj = ti.static(AROUND[n])
+                            di, dj = ti.static(AROUND[k])
+                            q = (2 * I - 1 + qi) * W + 2 * J - 1 + qj
+                            a = 0.0
+                            if ti.static(k == 0):
+                                a = _centre(op, o + q, five)
+                            else:
+                                a = -_coupling(op, o + q, W, di, dj, five)
+                            acc += wts[4 * (ow + q) + term[0]] * a * wts[4 * (ow + q + di * W + dj) + term[1]]
+                st[at + d] = acc if ti.static(d == 0) else -acc
+                if ti.static(d == 0):
+                    st[at + INVERSE] = 1.0 / acc if acc > 0.0 else 0.0
 
 
 # --- the cycle --------------------------------------------------------------------------
@@ -464,7 +473,7 @@ def memory_bytes(shape, precision="f64"):
     weights, and every coarser level's three vectors, stencil and weights."""
     f = 8 if precision == "f64" else 4
     sizes = [(h + 2) * (w + 2) for h, w in level_shapes(shape)]
-    return sizes[0] * (6 * f + 1 + 4 * f) + sum(sizes[1:]) * (3 * f + 5 * f + 4 * f)
+    return sizes[0] * (6 * f + 1 + 4 * f) + sum(sizes[1:]) * (3 * f + STRIDE * f + 4 * f)
 
 
 class Hierarchy:
@@ -502,7 +511,7 @@ class Hierarchy:
         co = np.concatenate([[0], np.cumsum(sizes[1:])])          # the rest: levels 1 .. L-1
         self.shapes = shapes
         self.wts = vec(np.zeros(4 * int(wo[-1])), npdt)              # 4 weights a point
-        self.st = vec(np.zeros(5 * int(co[-1])), npdt)               # 5 coefficients a point
+        self.st = vec(np.zeros(STRIDE * int(co[-1])), npdt)          # STRIDE coefficients a point
         self.xc, self.bc, self.rc = (vec(np.zeros(int(co[-1])), npdt) for _ in range(3))
         # every level's (operator, offset, shape, weights' offset); level 0's is the mask
         self.levels = [(self.mask, 0) + shapes[0] + (0,)] + [
@@ -523,7 +532,7 @@ class Hierarchy:
         """The inverse of the coarsest level's operator over its padded points (zero rows and
         columns on its fixed ones), from its stencil."""
         W, n = w + 2, (h + 2) * (w + 2)
-        st = backend.host(self.st).reshape(-1, 5)[o:o + n]
+        st = backend.host(self.st).reshape(-1, STRIDE)[o:o + n]
         a = np.zeros((n, n))
         for (di, dj), slot in SLOT.items():
             for q in range(n):
