@@ -98,6 +98,16 @@ def _centre(op: ti.template(), q, five: ti.template()):
 
 
 @ti.func
+def _free(v, op: ti.template(), q, five: ti.template()):
+    """``v`` on a free point, 0 on a fixed one, without a branch (a map's walls would make it
+    mispredict).  A coarse level's fixed point has no couplings: ``v`` is 0 there already."""
+    out = v
+    if ti.static(five):
+        out = v * ti.cast(op[q], float)
+    return out
+
+
+@ti.func
 def _near(x: ti.template(), op: ti.template(), q, W, five: ti.template()):
     """``sum_k -A[q, k] x[k]`` over the neighbours.  On level 0 every neighbour counts: a
     fixed one holds the field's value there (its part of the right-hand side), or 0."""
@@ -122,11 +132,10 @@ def _colour_pass(x: ti.template(), b: ti.template(), op: ti.template(), o, h, w,
             j0 = 1 + (i + 1 + colour) % 2
             for t in range((w - j0 + 2) // 2):
                 q = o + i * W + j0 + 2 * t
-                if op[q]:
-                    if ti.static(zero):
-                        x[q] = b[q] * 0.25
-                    else:
-                        x[q] = (b[q] + _near(x, op, q, W, True)) * 0.25
+                if ti.static(zero):
+                    x[q] = b[q] * 0.25
+                else:
+                    x[q] = _free((b[q] + _near(x, op, q, W, True)) * 0.25, op, q, True)
     else:
         i0, j0 = 2 - colour // 2, 2 - colour % 2
         for s in range((h - i0 + 2) // 2):
@@ -174,12 +183,8 @@ def _restrict(x: ti.template(), b: ti.template(), op: ti.template(), r: ti.templ
     W, Wc = w + 2, wc + 2
     for i in range(1, h + 1):
         for j in range(1, w + 1):
-            q = i * W + j
-            c = _centre(op, o + q, five)
-            v = 0.0
-            if c > 0.0:
-                v = b[o + q] - c * x[o + q] + _near(x, op, o + q, W, five)
-            r[o + q] = v
+            q = o + i * W + j
+            r[q] = _free(b[q] - _centre(op, q, five) * x[q] + _near(x, op, q, W, five), op, q, five)
     for I in range(1, hc + 1):
         for J in range(1, wc + 1):
             acc = 0.0
@@ -378,6 +383,14 @@ def _coarse_cycle(x: nd1, b: nd1, r: nd1, st: nd1, wts: nd1, meta: nd2, first: i
 
 #: Elements a reduction adds up locally before one atomic operation.
 CHUNK = 512
+#: Partial sums (maxima) a reduction keeps: one chain of dependent additions would wait for
+#: each before the next (about 4 cycles apiece); four run side by side.
+LANES = 4
+
+
+@ti.func
+def _lanes():
+    return ti.Vector([0.0] * LANES)
 
 
 @ti.func
@@ -404,16 +417,16 @@ def _residual(x: nd1, mask: nd1, out: nd1, h: int, w: int, sign: float, sums: nd
     W = w + 2
     ti.loop_config(serialize=serial)
     for i in range(1, h + 1):
-        top, dot = 0.0, 0.0
-        for j in range(1, w + 1):
-            q = i * W + j
-            v = 0.0
-            if mask[q]:
-                v = sign * (_near(x, mask, q, W, True) - 4.0 * x[q])
-            out[q] = v
-            top = ti.max(top, ti.abs(v))
-            dot += x[q] * v
-        parts[i - 1], parts[h + i - 1] = top, dot
+        top, dot = _lanes(), _lanes()
+        for g in range((w + LANES - 1) // LANES):
+            for u in ti.static(range(LANES)):
+                if g * LANES + u < w:
+                    q = i * W + 1 + g * LANES + u
+                    v = _free(sign * (_near(x, mask, q, W, True) - 4.0 * x[q]), mask, q, True)
+                    out[q] = v
+                    top[u] = ti.max(top[u], ti.abs(v))
+                    dot[u] += x[q] * v
+        parts[i - 1], parts[h + i - 1] = top.max(), dot.sum()
     _gather(parts, 0, h, sums, 0)
     _gather(parts, h, h, sums, 1)
 
@@ -433,13 +446,15 @@ def _cg_step(x: nd1, r: nd1, p: nd1, q: nd1, n: int, alpha: float, sums: nd1, pa
     chunks = (n + CHUNK - 1) // CHUNK
     ti.loop_config(serialize=serial)
     for c in range(chunks):
-        top = 0.0
-        for k in range(c * CHUNK, c * CHUNK + CHUNK):
-            if k < n:
-                x[k] += alpha * p[k]
-                r[k] -= alpha * q[k]
-                top = ti.max(top, ti.abs(r[k]))
-        parts[c] = top
+        top = _lanes()
+        for g in range(CHUNK // LANES):
+            for u in ti.static(range(LANES)):
+                k = c * CHUNK + g * LANES + u
+                if k < n:
+                    x[k] += alpha * p[k]
+                    r[k] -= alpha * q[k]
+                    top[u] = ti.max(top[u], ti.abs(r[k]))
+        parts[c] = top.max()
     _gather(parts, 0, chunks, sums, 0)
 
 
@@ -450,11 +465,13 @@ def _dot(x: nd1, y: nd1, n: int, sums: nd1, parts: nd1, serial: ti.template()):
     chunks = (n + CHUNK - 1) // CHUNK
     ti.loop_config(serialize=serial)
     for c in range(chunks):
-        acc = 0.0
-        for k in range(c * CHUNK, c * CHUNK + CHUNK):
-            if k < n:
-                acc += x[k] * y[k]
-        parts[c] = acc
+        acc = _lanes()
+        for g in range(CHUNK // LANES):
+            for u in ti.static(range(LANES)):
+                k = c * CHUNK + g * LANES + u
+                if k < n:
+                    acc[u] += x[k] * y[k]
+        parts[c] = acc.sum()
     _gather(parts, 0, chunks, sums, 1)
 
 
