@@ -60,8 +60,8 @@ SAY_BYTES = 1 << 30
 nd1 = ti.types.ndarray(ndim=1)
 nd2 = ti.types.ndarray(ndim=2)
 
-#: The eight neighbours' offsets.
-NEAR = ((0, 1), (0, -1), (1, 0), (-1, 0), (1, 1), (-1, -1), (1, -1), (-1, 1))
+#: The eight neighbours' offsets, those along the row last: a lexicographic sweep waits on them.
+NEAR = ((1, 0), (-1, 0), (1, 1), (-1, -1), (1, -1), (-1, 1), (0, 1), (0, -1))
 #: Where a coarse coupling ``(di, dj)`` is stored (the symmetric half); slot ``INVERSE``
 #: holds ``1 / A[q, q]`` (0 on a fixed point), so a sweep multiplies rather than divides.
 SLOT = {(0, 0): 0, (0, 1): 1, (1, 0): 2, (1, 1): 3, (1, -1): 4}
