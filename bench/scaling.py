@@ -15,6 +15,15 @@ level hierarchy and tiling are inside ``seconds``, pyamg's Ruge-Stuben hierarchy
 iterations or cycles, the largest error against SuperLU where SuperLU fits, and the peak
 resident memory of a separate child that runs only that contender once, beside that of
 a child that only loads the scene and builds its matrix (``base MiB``).  ``--skip NAME:N`` leaves NAME out above N cells a side.
+Work units: a solve's seconds over those of one 4EGSOR sweep (``4egsor`` at omega 1.9,
+the difference of ``2 SWEEP_COUNT`` and ``SWEEP_COUNT`` sweeps, timed in the same child,
+round-robin with the rest), so ``WU/cycle``
+is what one cycle costs in sweeps of the paper's method.  The bandwidth bound: the bytes a
+cycle must move at the least, ``BYTES`` per cell (the V-cycle's 160: reading and writing
+about 120 bytes a fine cell, times 4/3 for the coarse levels; CG's vector updates add
+``q = A p``, ``x += a p``, ``r -= a q``, ``r . z`` and ``p = z + b p``: 104 more; ``mg`` adds
+``x += e`` and the residual: 40), over the bandwidth of a numpy copy of 256 MiB measured in
+the same child (read + write); ``of bound`` is that time over the measured one.
 Writes scaling.md and scaling.json.
 """
 
@@ -33,6 +42,10 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 CONTENDERS = ("4egsor", "mg", "mgcg", "pyamg", "pyamg-sa", "cholmod", "superlu")
 PEERS = ("pyamg", "pyamg-sa", "cholmod")
+#: 4EGSOR sweeps timed for the work units (twice this, less this).
+SWEEP_COUNT = 50
+#: Bytes per fine cell a cycle must move at the least (see the module's docstring).
+BYTES = {"mg": 160 + 40, "mgcg": 160 + 104}
 MAPS = tuple(sorted(p.stem for p in (ROOT / "tests" / "data" / "movingai").glob("*.map")))
 WAREHOUSE = ROOT.parent / "shared" / "maps" / "ros" / "nav2_warehouse"
 
@@ -97,6 +110,35 @@ def run_one(name, scene, system):
     return u, its, setup, seconds
 
 
+def copy_bandwidth():
+    """Bytes a second a numpy copy of 256 MiB moves (read + write), the best of 5."""
+    a = np.ones(1 << 25)
+    b = np.empty_like(a)
+    best = float("inf")
+    for _ in range(5):
+        t0 = time.perf_counter()
+        np.copyto(b, a)
+        best = min(best, time.perf_counter() - t0)
+    return 2 * a.nbytes / best
+
+
+def sweep_seconds(scene):
+    """The seconds of one 4EGSOR sweep on ``scene``: solves of ``2 SWEEP_COUNT`` and of
+    ``SWEEP_COUNT`` sweeps at omega 1.9, their difference over ``SWEEP_COUNT`` (what a solve
+    spends once, its tiling and read-backs, cancels)."""
+    import warnings
+
+    import lbbc_taichi as lt
+
+    seconds = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for count in (2 * SWEEP_COUNT, SWEEP_COUNT):
+            seconds.append(lt.solve(scene, "4egsor", representation="temperature", omega=1.9,
+                                    tol=1e-300, max_iter=count).seconds)
+    return (seconds[0] - seconds[1]) / SWEEP_COUNT
+
+
 def child(case, names, repeats, memory_only):
     import lbbc_taichi as lt
     from peers import system
@@ -112,16 +154,19 @@ def child(case, names, repeats, memory_only):
     for name in names:                                 # warm-up: compile, import
         if name in ("4egsor", "mg", "mgcg"):
             lt.solve(scene, name, representation="temperature", max_iter=2)
+    sweep_seconds(scene)
     runs = {n: [] for n in names}
-    fields = {}
+    fields, sweeps = {}, []
     for _ in range(repeats):
+        sweeps.append(sweep_seconds(scene))
         for name in names:
             u, its, setup, seconds = run_one(name, scene, sysm)
             runs[name].append((its, setup, seconds))
             fields[name] = u
     exact = fields.get("superlu")
     out = {"case": case, "shape": list(scene.shape),
-           "free_cells": int(np.count_nonzero(scene.kind == 0)), "rows": []}
+           "free_cells": int(np.count_nonzero(scene.kind == 0)), "rows": [],
+           "sweep_seconds": statistics.median(sweeps), "bandwidth": copy_bandwidth()}
     for name in names:
         its, setup, seconds = (statistics.median(v[k] for v in runs[name]) for k in range(3))
         err = float(np.abs(fields[name] - exact).max()) if exact is not None else None
@@ -197,10 +242,13 @@ def markdown(report, a):
              "(Ruge-Stuben `pyamg`, smoothed aggregation `pyamg-sa`, both with CG) at a relative "
              "residual of 1e-12; CHOLMOD: factor (set-up) and one solve. `ns/cell/cycle`: all "
              "seconds over cells and cycles. `x best peer`: the fastest of pyamg, pyamg-sa and "
-             "CHOLMOD in the same child (set-up + solve) over this row's.", "",
+             "CHOLMOD in the same child (set-up + solve) over this row's. `WU`: set-up + solve "
+             "in 4EGSOR sweeps of the same scene, `WU/cycle` per cycle; `of bound`: the bandwidth "
+             f"bound ({BYTES['mg']} bytes a cell a cycle for mg, {BYTES['mgcg']} for mgcg, at the "
+             "copy bandwidth of the scene's child, second table) over the measured seconds.", "",
              "| scene | cells | solver | cycles | set-up s | solve s | ns/cell | ns/cell/cycle "
-             "| x best peer | error | peak MiB | base MiB |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| WU | WU/cycle | of bound | x best peer | error | peak MiB | base MiB |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for e in report:
         cells = e["shape"][0] * e["shape"][1]
         totals = {r["solver"]: r["setup_seconds"] + r["seconds"] for r in e["rows"]}
@@ -210,9 +258,17 @@ def markdown(report, a):
             err = "-" if r["error_vs_superlu"] is None else f"{r['error_vs_superlu']:.1e}"
             per = f"{1e9 * total / cells / r['iterations']:.0f}" if r["iterations"] else "-"
             ratio = "-" if best is None else f"{best / total:.2f}"
+            wu = total / e["sweep_seconds"]
+            per_wu = f"{wu / r['iterations']:.1f}" if r["iterations"] else "-"
+            bound = "-" if r["solver"] not in BYTES else \
+                f"{BYTES[r['solver']] * cells * r['iterations'] / e['bandwidth'] / total:.0%}"
             lines.append(f"| {e['case']} | {cells:,} | {r['solver']} | {r['iterations']:.0f} | "
                          f"{r['setup_seconds']:.3f} | {r['seconds']:.3f} | {1e9 * total / cells:.0f} | "
-                         f"{per} | {ratio} | {err} | {mib(r['peak_mib'])} | {mib(e['base_mib'])} |")
+                         f"{per} | {wu:.0f} | {per_wu} | {bound} | {ratio} | {err} | "
+                         f"{mib(r['peak_mib'])} | {mib(e['base_mib'])} |")
+    lines += ["", "| scene | 4EGSOR sweep ms | copy GB/s |", "|---|---|---|"]
+    lines += [f"| {e['case']} | {1e3 * e['sweep_seconds']:.2f} | {e['bandwidth'] / 1e9:.1f} |"
+              for e in report]
     return "\n".join(lines) + "\n"
 
 
