@@ -47,6 +47,23 @@ def test_multigrid_matches_superlu_at_the_default_tolerance(references, case, me
     assert r.max_change < r.tol <= r.history[-2]
 
 
+@pytest.mark.parametrize("conjugate", [False, True])
+@pytest.mark.parametrize("serial", [True, False])
+@pytest.mark.parametrize("case", ["peers-128", "odd-37x53", "maze-80"])
+def test_both_loop_forms_match_superlu(references, case, serial, conjugate):
+    """The serial form (the whole V-cycle in one launch, lexicographic coarse sweeps) and the
+    parallel one (a launch a pass, four colours on coarse levels: a GPU's) both solve."""
+    from types import SimpleNamespace
+
+    from lbbc_taichi.solvers.multigrid import _iterate
+
+    scene, exact = references[case]
+    h = Hierarchy(scene, "temperature", serial=serial)
+    history, converged = _iterate(h, SimpleNamespace(tol=1e-12, max_iter=80, progress=None), conjugate)
+    assert converged and len(history) <= (15 if conjugate else 30)
+    assert np.abs(h.field() - exact).max() <= 1e-8
+
+
 @pytest.mark.parametrize("poly", ["x2-y2", "xy"])
 @pytest.mark.parametrize("method", MG)
 def test_harmonic_polynomials(method, poly):

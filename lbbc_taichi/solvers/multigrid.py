@@ -20,10 +20,13 @@ exact for 5 points; coarser levels: four-colour point Gauss-Seidel, colour
 ``(i % 2, j % 2)``, exact for 9 points), the residual restricted by ``P^T``, recurse, add
 ``P`` times the coarse correction, post-smooth in the reverse colour order: a symmetric
 operator, a preconditioner for CG.  The coarsest level (at most ``COARSEST`` points a side)
-is solved with its inverse, computed at set-up.  Level 0 runs as two launches a cycle (down
-and up); every coarser level too small for threads runs in one launch, serially
-(``_coarse_cycle``, lexicographic sweeps): Taichi's CPU backend spends about 100 us
-starting each parallel loop, more than a small level's whole sweep.
+is solved with its inverse, computed at set-up.  A grid too small for threads runs its whole
+V-cycle in one serial launch (``_serial_cycle``, with the dot product CG needs next): a
+launch costs about 60 us from Python, ten array arguments about 140.  A larger one runs
+level 0 as two launches (down and up), a launch per level for each coarse level big enough
+for threads, and the rest in one serial launch (``_coarse_cycle``); Taichi's CPU backend
+spends about 100 us starting each parallel loop, more than a small level's whole sweep.
+Every serial coarse level sweeps lexicographically, the parallel ones by four colours.
 
 Every level lives in one padded array per quantity: level ``l``'s points ``(i, j)``,
 ``1 <= i <= h_l``, ``1 <= j <= w_l``, at ``offset_l + i (w_l + 2) + j``; the ring around them
@@ -355,28 +358,55 @@ def _up(x: nd1, b: nd1, op: ti.types.ndarray(), o: int, h: int, w: int, wts: nd1
         _up_level(x, b, op, o, h, w, wts, ow, xc, oc, wc, five, False)
 
 
+@ti.func
+def _coarse_levels(x: ti.template(), b: ti.template(), r: ti.template(), st: ti.template(),
+                   wts: ti.template(), meta: ti.template(), first, inverse: ti.template()):
+    """The V-cycle of the coarse levels from ``first`` down on ``A x = b`` (``first``'s
+    ``b`` set), in a serial loop: ``meta[l] = (offset, h, w, weights' offset)`` of coarse
+    level ``l``; the last is solved by ``inverse`` over its padded points."""
+    n = meta.shape[0]
+    for l in range(first, n - 1):
+        o, h, w, ow = meta[l, 0], meta[l, 1], meta[l, 2], meta[l, 3]
+        _down_level(x, b, st, r, o, h, w, wts, ow, b, meta[l + 1, 0], meta[l + 1, 1],
+                    meta[l + 1, 2], False, True)
+    o = meta[n - 1, 0]
+    for p in range(inverse.shape[0]):
+        acc = 0.0
+        for k in range(inverse.shape[0]):
+            acc += inverse[p, k] * b[o + k]
+        x[o + p] = acc
+    for m in range(n - 1 - first):
+        l = n - 2 - m
+        o, h, w, ow = meta[l, 0], meta[l, 1], meta[l, 2], meta[l, 3]
+        _up_level(x, b, st, o, h, w, wts, ow, x, meta[l + 1, 0], meta[l + 1, 2], False, True)
+
+
 @ti.kernel
 def _coarse_cycle(x: nd1, b: nd1, r: nd1, st: nd1, wts: nd1, meta: nd2, first: int, inverse: nd2):
-    """The V-cycle of the coarse levels from ``first`` down on ``A x = b`` (``first``'s
-    ``b`` set), serially: ``meta[l] = (offset, h, w, weights' offset)`` of coarse level
-    ``l``; the last is solved by ``inverse`` over its padded points."""
-    n = meta.shape[0]
+    """:func:`_coarse_levels` in one launch, below levels that run in parallel."""
     ti.loop_config(serialize=True)
     for _ in range(1):
-        for l in range(first, n - 1):
-            o, h, w, ow = meta[l, 0], meta[l, 1], meta[l, 2], meta[l, 3]
-            _down_level(x, b, st, r, o, h, w, wts, ow, b, meta[l + 1, 0], meta[l + 1, 1],
-                        meta[l + 1, 2], False, True)
-        o = meta[n - 1, 0]
-        for p in range(inverse.shape[0]):
-            acc = 0.0
-            for k in range(inverse.shape[0]):
-                acc += inverse[p, k] * b[o + k]
-            x[o + p] = acc
-        for m in range(n - 1 - first):
-            l = n - 2 - m
-            o, h, w, ow = meta[l, 0], meta[l, 1], meta[l, 2], meta[l, 3]
-            _up_level(x, b, st, o, h, w, wts, ow, x, meta[l + 1, 0], meta[l + 1, 2], False, True)
+        _coarse_levels(x, b, r, st, wts, meta, first, inverse)
+
+
+@ti.kernel
+def _serial_cycle(e: nd1, r: nd1, s: nd1, mask: nd1, h: int, w: int, xc: nd1, bc: nd1, rc: nd1,
+                  st: nd1, wts: nd1, meta: nd2, inverse: nd2, n: int, sums: nd1):
+    """The whole V-cycle for ``A e = r`` in one serial launch (a grid too small for threads:
+    each launch costs about 60 us from Python), and ``r . e`` into ``sums[1]``, which CG
+    needs next."""
+    ti.loop_config(serialize=True)
+    for _ in range(1):
+        _down_level(e, r, mask, s, 0, h, w, wts, 0, bc, meta[0, 0], meta[0, 1], meta[0, 2], True, False)
+        _coarse_levels(xc, bc, rc, st, wts, meta, 0, inverse)
+        _up_level(e, r, mask, 0, h, w, wts, 0, xc, meta[0, 0], meta[0, 2], True, False)
+        acc = _lanes()
+        for g in range(n // LANES):
+            for u in ti.static(range(LANES)):
+                acc[u] += r[g * LANES + u] * e[g * LANES + u]
+        for k in range(n // LANES * LANES, n):
+            acc[0] += r[k] * e[k]
+        sums[1] = acc.sum()
 
 
 # --- level 0's vectors: residual, CG ------------------------------------------------------
@@ -570,9 +600,13 @@ class Hierarchy:
         sums = backend.host(self.sums)
         return float(sums[0]), float(sums[1])
 
-    def vcycle(self, r, e):
-        """``e`` = one symmetric V-cycle for ``A e = r``, from ``e = 0``."""
+    def vcycle(self, r, e, dot=False):
+        """``e`` = one symmetric V-cycle for ``A e = r``, from ``e = 0``; ``r . e`` if ``dot``."""
         lv, serial = self.levels, self.serial
+        if serial and not self.alone:
+            _serial_cycle(e, r, self.s, self.mask, *self.shape, self.xc, self.bc, self.rc, self.st,
+                          self.wts, self.meta, self.inverse, r.shape[0], self.sums)
+            return float(backend.host(self.sums)[1]) if dot else None
         for l in [0] + self.alone:                        # down, a launch per level
             x, b, res = (e, r, self.s) if l == 0 else (self.xc, self.bc, self.rc)
             op, o, h, w, ow = lv[l]
@@ -584,6 +618,7 @@ class Hierarchy:
             op, o, h, w, ow = lv[l]
             _, oc, _, wc, _ = lv[l + 1]
             _up(x, b, op, o, h, w, self.wts, ow, self.xc, oc, wc, l == 0, serial and l == 0)
+        return self.dot(r, e) if dot else None
 
     def dot(self, a, b):
         _dot(a, b, a.shape[0], self.sums, self.parts, self.serial)
@@ -599,9 +634,8 @@ def _iterate(h, opts, conjugate):
     history = []
     change = h.residual(h.x, h.r)[0] / 4.0
     if conjugate:
-        h.vcycle(h.r, h.z)
+        rz = h.vcycle(h.r, h.z, dot=True)
         _combine(h.p, 0.0, h.z, 1.0, h.serial)
-        rz = h.dot(h.r, h.z)
     while change >= opts.tol and len(history) < opts.max_iter:
         if conjugate:
             pq = h.residual(h.p, h.q, -1.0)[1]           # q = A p (p is zero on fixed cells)
@@ -615,8 +649,7 @@ def _iterate(h, opts, conjugate):
         if opts.progress is not None:
             opts.progress(len(history), change)
         if conjugate and change >= opts.tol:
-            h.vcycle(h.r, h.z)
-            rz, old = h.dot(h.r, h.z), rz
+            rz, old = h.vcycle(h.r, h.z, dot=True), rz
             _combine(h.p, rz / old, h.z, 1.0, h.serial)
     return np.asarray(history), change < opts.tol
 
