@@ -46,6 +46,8 @@ from ..solvers import solve_many
 from .behaviours import legal_moves
 from . import lacam
 from .conflicts import count_conflicts
+from .refine import plan_costs
+from .refine import refine as improve
 from .swarm import PATH_MEMORY, _checked_starts, _seed_states, finite_cost
 from .team_rank import (ARRIVAL, BEST, COLUMNS, COST_AT, FLOAT_COLUMNS, GID, GOAL, IDLE, LENGTH,
                         LEVEL, NXT, POS, RNG, RUN_COST, WHO, _rank_all, _roomy, nd1, nd2, nd3)
@@ -132,7 +134,7 @@ def _checked_fields(scene, fields, goals, gid, distinct):
 
 def plan_together(scene, starts, goals, *, controller="descent", fields=None, max_steps=None,
                   seed=0, patience=None, record_paths=True, memory=None, progress=None,
-                  complete=True, time_limit=None, priorities=None, **solve_options):
+                  complete=True, time_limit=None, priorities=None, refine=False, **solve_options):
     """Step every robot toward its own goal, one cell per step, never two on one cell.
 
     Parameters
@@ -170,7 +172,12 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
         (``timeout``).  ``False``: PIBT alone.  Robots that share a goal cannot all stand
         on it: the search is then skipped.
     time_limit : float > 0, optional
-        Seconds the search may take (default ``TIME_LIMIT``).
+        Seconds the search (and the refinement) may take (default ``TIME_LIMIT``).
+    refine : bool
+        When every robot got home, spend what remains of ``time_limit`` lowering the plan's
+        sum of costs by large-neighbourhood search (:mod:`.refine`): the cost never rises,
+        and ``TeamResult.refinement`` holds it over time.  Needs recorded paths and distinct
+        goals (else nothing is refined).
     priorities : array-like (n,) of int >= 0, optional
         Each robot's PIBT priority level to start from (default 0: none has waited): a
         caller that plans in windows (:func:`.plan_lifelong`) carries how long each robot
@@ -303,8 +310,15 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
             step += len(more)
             if record_paths:
                 flat = np.concatenate([flat, more])
-    seconds = time.perf_counter() - t0
     arrival, cost_at, run_cost, length = (a[inv] for a in (arrival, cost_at, run_cost, length))
+    refinement = ()
+    if refine and record_paths and len(distinct) == n and (arrival >= 0).all():
+        flat, refinement = improve(flat[:, inv], gcodes, state.moves.to_numpy().ravel(), w,
+                                   seconds=time_limit - (time.perf_counter() - t0), seed=seed)
+        flat, step = flat[:, order], len(flat) - 1
+        arrival, cost_run, length = plan_costs(flat[:, inv], gcodes, w)
+        cost_at = run_cost = cost_run
+    seconds = time.perf_counter() - t0
     status = ["reached" if a >= 0 else "unreachable" if not ok   # (after "solved": none)
               else searched if searched else "timeout" if how == "timeout"
               else "livelock" if m else "stuck" for a, ok, m in zip(arrival, reachable, moving)]
@@ -316,7 +330,7 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
                       cost=np.where(arrival >= 0, cost_at, run_cost), steps=step,
                       conflicts=count_conflicts(paths) if record_paths else None,
                       starts=starts, goals=goals, seconds=seconds, setup_seconds=setup,
-                      controller=controller, seed=int(seed))
+                      controller=controller, seed=int(seed), refinement=tuple(refinement))
 
 
 def _go_on(configs, step, w, goals, arrival, cost_at, run_cost, length):

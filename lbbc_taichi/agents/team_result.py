@@ -26,7 +26,10 @@ class TeamResult:
     conflicts : dict of {"vertex", "swap", "cross"} -> int, from :mod:`.conflicts`'
         independent check of ``paths`` (``None`` when paths were not recorded)
     starts, goals : ndarray (n, 2)
-    seconds : float (stepping; the fields and set-up apart in ``setup_seconds``)
+    seconds : float (stepping, the search and the refinement; the fields and set-up apart in
+        ``setup_seconds``)
+    refinement : tuple of (seconds, sum of costs): the plan's cost before refinement, then
+        after each improvement, seconds counted from its start (empty: not refined)
     """
 
     paths: np.ndarray
@@ -42,6 +45,7 @@ class TeamResult:
     setup_seconds: float
     controller: str
     seed: int
+    refinement: tuple = ()
 
     @property
     def success(self):
@@ -80,4 +84,5 @@ class TeamResult:
                 "steps": self.steps, "sum_of_costs": self.sum_of_costs,
                 "conflicts": self.conflicts, "seconds": self.seconds,
                 "setup_seconds": self.setup_seconds, "controller": self.controller,
-                "seed": self.seed, "status": {s: self.status.count(s) for s in sorted(set(self.status))}}
+                "seed": self.seed, "refinement": [list(p) for p in self.refinement],
+                "status": {s: self.status.count(s) for s in sorted(set(self.status))}}
