@@ -97,3 +97,19 @@ def test_two_robots_in_an_open_room_end_on_their_bounds():
     check_team(scene, r, starts, goals)
     assert r.sum_of_costs == pytest.approx(10.0) and r.refinement[-1][1] == pytest.approx(10.0)
     assert r.refinement[0][1] > 10.0
+
+
+def test_the_cli_refines_and_reports_the_cost_it_came_from(capsys):
+    import json
+
+    from lbbc_taichi.cli import main
+
+    m, s = MAPS["random"]
+    assert main(["team", str(m), str(s), "--agents", "30", "--refine", "--time-limit", "1",
+                 "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)["summary"]
+    steps = [c for _, c in data["refinement"]]
+    assert data["success"] and data["conflicts"] == {"vertex": 0, "swap": 0, "cross": 0}
+    assert data["sum_of_costs"] == pytest.approx(steps[-1]) and steps == sorted(steps, reverse=True)
+    assert main(["team", str(m), str(s), "--agents", "3", "--refine", "--time-limit", "-1"]) == 2
+    assert "time_limit" in capsys.readouterr().err

@@ -31,8 +31,11 @@ def add_args(p):
                    help="PIBT alone: no LaCAM search where it stops short of bringing every "
                         "robot home")
     p.add_argument("--time-limit", type=real, default=None, metavar="SECONDS",
-                   help="seconds LaCAM's search may take after PIBT alone stopped short "
+                   help="seconds LaCAM's search (and --refine) may take after PIBT alone "
                         "(default 10): then robots not home are 'timeout'")
+    p.add_argument("--refine", action="store_true",
+                   help="when every robot got home, spend what remains of --time-limit "
+                        "lowering the sum of costs (large-neighbourhood search; never raises it)")
     add_gif_arg(p, "the team")
     add_planner_arg(p)
     add_backend_args(p)
@@ -78,7 +81,7 @@ def run(args):
         r = plan_together(scene, [q.start for q in team], [q.goal for q in team],
                           controller=args.controller, max_steps=args.max_steps, seed=args.seed,
                           patience=args.patience, complete=not args.incomplete,
-                          time_limit=args.time_limit,
+                          time_limit=args.time_limit, refine=args.refine,
                           progress=lambda step, home: bar.update(step, f"steps, {home}/{len(team)} home"))
     known = [q.optimal_length for q in team if q.optimal_length == q.optimal_length]
     bound = sum(known) if len(known) == len(team) else None
@@ -100,6 +103,8 @@ def run(args):
             + (f" = {r.sum_of_costs / bound:.3f} x the lower bound {bound:.1f}" if bound else
                " (no lower bound: the robots' optimal lengths are not known)" if bound is None
                else " (lower bound 0)")
+            + (f" (refined from {r.refinement[0][1]:.1f} in {len(r.refinement) - 1} steps)"
+               if r.refinement else "")
             + f", conflicts {r.total_conflicts} (vertex {c['vertex']}, swap {c['swap']}, cross "
             f"{c['cross']}); {r.seconds:.2f} s stepping, {r.setup_seconds:.2f} s set-up"
             + (f"\nAnimation in {args.gif}" if args.gif else ""))
