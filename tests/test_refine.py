@@ -62,7 +62,8 @@ def test_a_lone_robot_gets_the_shortest_path_of_its_map():
         plan = rf._Plan(paths, np.array([goal[0] * w + goal[1]]), h, w, 4 * (h + w))
         plan.take(0)
         buffers = (np.empty((2, h * w)), np.empty(len(plan.t)), np.empty(plan.occ.shape, np.int8))
-        path, cost = rf._replan(plan, 0, paths[0, 0], moves, 4.0 * (h + w), buffers)
+        togo = rf.cost_to_go(rf.move_graph(moves, w), [goal[0] * w + goal[1]])[0]
+        path, cost = rf._replan(plan, 0, paths[0, 0], moves, togo, 4.0 * (h + w), buffers)
         assert cost == pytest.approx(exact, abs=1e-9)
         assert cost == pytest.approx(q.optimal_length, abs=1e-6)
         cells = np.stack([path // w, path % w], axis=-1)[:, None]

@@ -15,7 +15,8 @@ over the time-expanded grid: ``cost[t, v]`` is the least cost of standing on ``v
 that meets no other robot: none on ``v`` at ``t``, none coming the other way (a swap), no
 diagonal across the same 2 x 2 block (a crossing).  The robot arrives at the first step from
 which nobody else stands on its goal; its cost is that step's.  States that cannot beat
-the budget left (their cost plus the octile distance to the goal) are dropped.
+the budget left (their cost plus the cell's cost to the goal alone, Dijkstra's) are dropped.
+Delays are counted from each robot's cost alone.
 
 Costs are the team's: 1 for a wait or an orthogonal move, sqrt 2 for a diagonal, up to the
 step from which the robot stays on its goal.  Cells are codes ``r * w + c``.
@@ -50,11 +51,12 @@ def _box(t, sr, sc, gr, gc, budget, h, w):
 
 
 @ti.kernel
-def _cheapest(occ: nd2, moves: nd1, start: int, goal: int, horizon: int, budget: float, h: int,
-              w: int, now: nd2, arrive: nd1, pred: nd2):
+def _cheapest(occ: nd2, moves: nd1, togo: nd1, start: int, goal: int, horizon: int, budget: float,
+              h: int, w: int, now: nd2, arrive: nd1, pred: nd2):
     """The least cost of each cell at each step ``t <= horizon`` among the robots of ``occ``
     (``occ[t, v]``: who stands on ``v`` at ``t``, -1 nobody): ``arrive[t]``, the goal's,
     and ``pred[t, v]``, the move that reached ``v`` (its direction, ``WAIT``, -1 none).
+    ``togo``: each cell's cost to the goal alone (what a state needs at the least).
     ``now``: steps ``t`` and ``t - 1`` (each step writes its box, having cleared the box
     of two steps before: everything else holds ``UNREACHED``)."""
     ti.loop_config(serialize=True)
@@ -77,8 +79,7 @@ def _cheapest(occ: nd2, moves: nd1, start: int, goal: int, horizon: int, budget:
                 for c in range(c0, c1 + 1):
                     v = r * w + c
                     best, how = UNREACHED, -1
-                    dr, dc = ti.abs(r - gr), ti.abs(c - gc)
-                    ahead = ti.max(dr, dc) + (ti.sqrt(2.0) - 1.0) * ti.min(dr, dc)
+                    ahead = togo[v]
                     # a cost is at least its steps: skip what cannot reach the goal in budget
                     if occ[t, v] < 0 and t + ahead < budget:
                         if now[prev, v] + 1.0 + ahead < budget:
@@ -134,6 +135,33 @@ def plan_costs(paths, goals, w):
     return arrival, cost, length
 
 
+#: Bytes of cost-to-go maps a refinement keeps (the robots' goals, computed as needed).
+TOGO_MEMORY = 256 << 20
+
+
+def move_graph(moves, w):
+    """The map's legal moves as a sparse matrix of their costs (scipy), the same both ways."""
+    import scipy.sparse as sp
+
+    src, dst, val = [], [], []
+    for d in range(8):
+        go = np.flatnonzero(moves >> d & 1)
+        src.append(go)
+        dst.append(go + D_ROW[d] * w + D_COL[d])
+        val.append(np.full(go.size, math.sqrt(2.0) if D_ROW[d] and D_COL[d] else 1.0))
+    return sp.csr_matrix((np.concatenate(val), (np.concatenate(src), np.concatenate(dst))),
+                         shape=(moves.size, moves.size))
+
+
+def cost_to_go(graph, goals):
+    """Each cell's cost to each of ``goals`` for a robot alone (Dijkstra over ``graph``),
+    ``UNREACHED`` where it cannot get there."""
+    from scipy.sparse.csgraph import dijkstra
+
+    out = dijkstra(graph, indices=np.asarray(goals))
+    return np.where(np.isfinite(out), out, UNREACHED)
+
+
 class _Plan:
     """The paths being refined, padded to ``horizon + 1`` steps (each robot on its goal at
     the end), and who stands where at each step."""
@@ -158,9 +186,9 @@ class _Plan:
         self.occ[self.t, path] = i
 
 
-def _replan(plan, i, start, moves, budget, buffers):
+def _replan(plan, i, start, moves, togo, budget, buffers):
     """Robot ``i``'s cheapest path among the robots in ``plan.occ`` for less than ``budget``,
-    and its cost, or ``None``."""
+    and its cost, or ``None`` (``togo``: every cell's cost to its goal alone)."""
     goal, w = int(plan.goals[i]), plan.w
     busy = np.flatnonzero(plan.occ[:, goal] >= 0)
     first = int(busy[-1]) + 1 if busy.size else 0                # from then on nobody is there
@@ -168,8 +196,8 @@ def _replan(plan, i, start, moves, budget, buffers):
     if first > horizon:
         return None
     now, arrive, pred = buffers
-    _cheapest(plan.occ, moves, int(start), goal, horizon, float(budget), plan.h, w, now, arrive,
-              pred)
+    _cheapest(plan.occ, moves, togo, int(start), goal, horizon, float(budget), plan.h, w, now,
+              arrive, pred)
     at = arrive[first:horizon + 1]
     if not (at < budget).any():
         return None
@@ -199,15 +227,25 @@ def refine(paths, goals, moves, w, *, seconds, seed=0, neighbourhood=NEIGHBOURHO
     plan = _Plan(paths, goals, moves.size // w, w, horizon)
     history = [(0.0, float(plan.cost.sum()))]
     starts = paths[0]
-    sr, sc, gr, gc = starts // w, starts % w, goals // w, goals % w
-    dr, dc = np.abs(sr - gr), np.abs(sc - gc)
-    octile = np.maximum(dr, dc) + (math.sqrt(2.0) - 1.0) * np.minimum(dr, dc)
+    graph = move_graph(moves, w)
+    chunk = max(1, TOGO_MEMORY // (8 * moves.size))
+    alone = np.concatenate([cost_to_go(graph, goals[k:k + chunk])[np.arange(chunk)[:n - k],
+                                                                   starts[k:k + chunk]]
+                            for k in range(0, n, chunk)])      # each robot's cost alone
+    togo = {}                                      # goals' cost-to-go maps, as they are needed
+
+    def to(i):
+        if i not in togo:
+            if len(togo) >= chunk:
+                togo.clear()
+            togo[i] = cost_to_go(graph, [goals[i]])[0]
+        return togo[i]
     buffers = (np.empty((2, moves.size)), np.empty(horizon + 1),
                np.empty(plan.occ.shape, dtype=np.int8))
     k = min(neighbourhood, n)
     rounds = 0
     while n > 0 and time.perf_counter() - t0 < seconds:
-        delay = np.maximum(plan.cost - octile, 0.0)
+        delay = np.maximum(plan.cost - alone, 0.0)
         if delay.sum() < 1e-9:                     # every robot on its bound: nothing to gain
             break
         if rounds % 2 == 0:
@@ -223,11 +261,11 @@ def refine(paths, goals, moves, w, *, seconds, seed=0, neighbourhood=NEIGHBOURHO
         budget = sum(c for _, c in old)
         for i in chosen:
             plan.take(i)
-        done, later = [], float(octile[chosen].sum())
+        done, later = [], float(alone[chosen].sum())
         for i in chosen:                   # each within what the rest leave at the least
-            later -= octile[i]
+            later -= alone[i]
             left = budget - sum(c for _, c in done) - later
-            got = _replan(plan, i, starts[i], moves, left - 1e-9, buffers)
+            got = _replan(plan, i, starts[i], moves, to(i), left - 1e-9, buffers)
             if got is None:
                 break
             plan.put(i, *got)
