@@ -114,3 +114,14 @@ def test_the_cli_refines_and_reports_the_cost_it_came_from(capsys):
     assert data["sum_of_costs"] == pytest.approx(steps[-1]) and steps == sorted(steps, reverse=True)
     assert main(["team", str(m), str(s), "--agents", "3", "--refine", "--time-limit", "-1"]) == 2
     assert "time_limit" in capsys.readouterr().err
+
+
+def test_a_refinement_that_does_not_fit_in_memory_says_so_and_keeps_the_plan():
+    scene = lt.load_scene(MAPS["random"][0])
+    team = lt.load_scenarios(MAPS["random"][1])[:30]
+    starts, goals = [q.start for q in team], [q.goal for q in team]
+    plain = lt.plan_together(scene, starts, goals)
+    with pytest.warns(RuntimeWarning, match="refine: .* MiB, more than"):
+        r = lt.plan_together(scene, starts, goals, refine=True, memory=600_000)
+    assert r.refinement == () and r.sum_of_costs == plain.sum_of_costs
+    assert np.array_equal(r.paths, plain.paths)

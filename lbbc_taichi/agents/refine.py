@@ -213,6 +213,18 @@ def _replan(plan, i, start, moves, togo, budget, buffers):
     return path, float(arrive[t_arrive])
 
 
+def horizon_of(paths, goals, w):
+    """The steps a refinement plans over: the plan's and its costliest robot's (room to wait)."""
+    return len(paths) - 1 + int(math.ceil(plan_costs(paths, goals, w)[1].max(initial=0.0)))
+
+
+def memory_bytes(paths, goals, w, cells):
+    """The bytes :func:`refine` takes for ``paths`` on a map of ``cells`` cells: who stands
+    where at each step, the moves that reached each cell, and the cost-to-go maps."""
+    steps = horizon_of(paths, goals, w) + 1
+    return steps * cells * 5 + min(TOGO_MEMORY, 8 * cells * paths.shape[1])
+
+
 def refine(paths, goals, moves, w, *, seconds, seed=0, neighbourhood=NEIGHBOURHOOD):
     """Paths of no higher sum of costs than ``paths`` (``(T+1, n)`` codes, every robot home
     at the end, distinct ``goals``), found in about ``seconds``, and the cost over time:
@@ -222,8 +234,7 @@ def refine(paths, goals, moves, w, *, seconds, seed=0, neighbourhood=NEIGHBOURHO
     rng = np.random.default_rng(seed)
     n = paths.shape[1]
     goals = np.asarray(goals, dtype=paths.dtype)
-    cost0 = plan_costs(paths, goals, w)[1]
-    horizon = len(paths) - 1 + int(math.ceil(cost0.max()))       # room to wait longer
+    horizon = horizon_of(paths, goals, w)
     plan = _Plan(paths, goals, moves.size // w, w, horizon)
     history = [(0.0, float(plan.cost.sum()))]
     starts = paths[0]
@@ -240,6 +251,7 @@ def refine(paths, goals, moves, w, *, seconds, seed=0, neighbourhood=NEIGHBOURHO
                 togo.clear()
             togo[i] = cost_to_go(graph, [goals[i]])[0]
         return togo[i]
+
     buffers = (np.empty((2, moves.size)), np.empty(horizon + 1),
                np.empty(plan.occ.shape, dtype=np.int8))
     k = min(neighbourhood, n)

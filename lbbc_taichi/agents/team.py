@@ -30,6 +30,7 @@ closer to its goal for half of ``patience`` steps, each robot that has not come 
 """
 
 import time
+import warnings
 
 import numpy as np
 import taichi as ti
@@ -46,6 +47,7 @@ from ..solvers import solve_many
 from .behaviours import legal_moves
 from . import lacam
 from .conflicts import count_conflicts
+from .refine import memory_bytes as refine_bytes
 from .refine import plan_costs
 from .refine import refine as improve
 from .swarm import PATH_MEMORY, _checked_starts, _seed_states, finite_cost
@@ -177,7 +179,8 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
         When every robot got home, spend what remains of ``time_limit`` lowering the plan's
         sum of costs by large-neighbourhood search (:mod:`.refine`): the cost never rises,
         and ``TeamResult.refinement`` holds it over time.  Needs recorded paths and distinct
-        goals (else nothing is refined).
+        goals (else nothing is refined); its arrays count in ``memory`` (where they do not
+        fit: a ``RuntimeWarning``, and the plan unrefined).
     priorities : array-like (n,) of int >= 0, optional
         Each robot's PIBT priority level to start from (default 0: none has waited): a
         caller that plans in windows (:func:`.plan_lifelong`) carries how long each robot
@@ -313,11 +316,17 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
     arrival, cost_at, run_cost, length = (a[inv] for a in (arrival, cost_at, run_cost, length))
     refinement = ()
     if refine and record_paths and len(distinct) == n and (arrival >= 0).all():
-        flat, refinement = improve(flat[:, inv], gcodes, state.moves.to_numpy().ravel(), w,
-                                   seconds=time_limit - (time.perf_counter() - t0), seed=seed)
-        flat, step = flat[:, order], len(flat) - 1
-        arrival, cost_run, length = plan_costs(flat[:, inv], gcodes, w)
-        cost_at = run_cost = cost_run
+        more = refine_bytes(flat, gcodes[order], w, h * w)
+        if more > memory - need:
+            warnings.warn(f"refine: the plan's refinement would take {more / 2**20:.0f} MiB, more "
+                          f"than the {max(memory - need, 0) / 2**20:.0f} MiB memory= leaves; "
+                          "the plan is returned unrefined", RuntimeWarning, stacklevel=2)
+        else:
+            flat, refinement = improve(flat[:, inv], gcodes, state.moves.to_numpy().ravel(), w,
+                                       seconds=time_limit - (time.perf_counter() - t0), seed=seed)
+            flat, step = flat[:, order], len(flat) - 1
+            arrival, cost_run, length = plan_costs(flat[:, inv], gcodes, w)
+            cost_at = run_cost = cost_run
     seconds = time.perf_counter() - t0
     status = ["reached" if a >= 0 else "unreachable" if not ok   # (after "solved": none)
               else searched if searched else "timeout" if how == "timeout"
