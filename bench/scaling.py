@@ -15,9 +15,9 @@ level hierarchy and tiling are inside ``seconds``, pyamg's Ruge-Stuben hierarchy
 iterations or cycles, the largest error against SuperLU where SuperLU fits, and the peak
 resident memory of a separate child that runs only that contender once, beside that of
 a child that only loads the scene and builds its matrix (``base MiB``).  ``--skip NAME:N`` leaves NAME out above N cells a side.
-Work units: a solve's seconds over those of one 4EGSOR sweep (``4egsor`` at omega 1.9,
-the difference of ``2 SWEEP_COUNT`` and ``SWEEP_COUNT`` sweeps, timed in the same child,
-round-robin with the rest), so ``WU/cycle``
+Work units: a solve's seconds over those of one 4EGSOR sweep (400 sweeps at omega 1.9
+launched back to back, as ``bench/profile.py`` times them, in the same child, round-robin
+with the rest; the median of the repeats), so ``WU/cycle``
 is what one cycle costs in sweeps of the paper's method.  The bandwidth bound: the bytes a
 cycle must move at the least, ``BYTES`` per cell (the V-cycle's 160: reading and writing
 about 120 bytes a fine cell, times 4/3 for the coarse levels; CG's vector updates add
@@ -42,8 +42,6 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 CONTENDERS = ("4egsor", "mg", "mgcg", "pyamg", "pyamg-sa", "cholmod", "superlu")
 PEERS = ("pyamg", "pyamg-sa", "cholmod")
-#: 4EGSOR sweeps timed for the work units (twice this, less this).
-SWEEP_COUNT = 50
 #: Bytes per fine cell a cycle must move at the least (see the module's docstring).
 BYTES = {"mg": 160 + 40, "mgcg": 160 + 104}
 MAPS = tuple(sorted(p.stem for p in (ROOT / "tests" / "data" / "movingai").glob("*.map")))
@@ -123,20 +121,17 @@ def copy_bandwidth():
 
 
 def sweep_seconds(scene):
-    """The seconds of one 4EGSOR sweep on ``scene``: solves of ``2 SWEEP_COUNT`` and of
-    ``SWEEP_COUNT`` sweeps at omega 1.9, their difference over ``SWEEP_COUNT`` (what a solve
-    spends once, its tiling and read-backs, cancels)."""
-    import warnings
+    """The seconds of one 4EGSOR sweep on ``scene``: ``bench/profile.py``'s sweeps alone
+    (400 launched back to back at omega 1.9, no read-back), over their count."""
+    import importlib.util
 
-    import lbbc_taichi as lt
+    from lbbc_taichi.solvers import get_method
 
-    seconds = []
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        for count in (2 * SWEEP_COUNT, SWEEP_COUNT):
-            seconds.append(lt.solve(scene, "4egsor", representation="temperature", omega=1.9,
-                                    tol=1e-300, max_iter=count).seconds)
-    return (seconds[0] - seconds[1]) / SWEEP_COUNT
+    path = Path(__file__).with_name("profile.py")        # (not the standard library's profile)
+    spec = importlib.util.spec_from_file_location("bench_profile", path)
+    profile = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(profile)
+    return profile.sweeps_only(scene, get_method("4egsor"), False, 1) / profile.ITERS
 
 
 def child(case, names, repeats, memory_only):
