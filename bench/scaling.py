@@ -28,6 +28,7 @@ Writes scaling.md and scaling.json.
 """
 
 import argparse
+import functools
 import json
 import resource
 import statistics
@@ -120,17 +121,24 @@ def copy_bandwidth():
     return 2 * a.nbytes / best
 
 
+@functools.cache
+def _profile():
+    """``bench/profile.py`` (not the standard library's ``profile``), loaded once."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("bench_profile",
+                                                  Path(__file__).with_name("profile.py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def sweep_seconds(scene):
     """The seconds of one 4EGSOR sweep on ``scene``: ``bench/profile.py``'s sweeps alone
     (400 launched back to back at omega 1.9, no read-back), over their count."""
-    import importlib.util
-
     from lbbc_taichi.solvers import get_method
 
-    path = Path(__file__).with_name("profile.py")        # (not the standard library's profile)
-    spec = importlib.util.spec_from_file_location("bench_profile", path)
-    profile = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(profile)
+    profile = _profile()
     return profile.sweeps_only(scene, get_method("4egsor"), False, 1) / profile.ITERS
 
 

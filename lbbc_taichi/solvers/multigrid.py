@@ -400,13 +400,7 @@ def _serial_cycle(e: nd1, r: nd1, s: nd1, mask: nd1, h: int, w: int, xc: nd1, bc
         _down_level(e, r, mask, s, 0, h, w, wts, 0, bc, meta[0, 0], meta[0, 1], meta[0, 2], True, False)
         _coarse_levels(xc, bc, rc, st, wts, meta, 0, inverse)
         _up_level(e, r, mask, 0, h, w, wts, 0, xc, meta[0, 0], meta[0, 2], True, False)
-        acc = _lanes()
-        for g in range(n // LANES):
-            for u in ti.static(range(LANES)):
-                acc[u] += r[g * LANES + u] * e[g * LANES + u]
-        for k in range(n // LANES * LANES, n):
-            acc[0] += r[k] * e[k]
-        sums[1] = acc.sum()
+        sums[1] = _dot_range(r, e, 0, n)
 
 
 # --- level 0's vectors: residual, CG ------------------------------------------------------
@@ -421,6 +415,18 @@ LANES = 4
 @ti.func
 def _lanes():
     return ti.Vector([0.0] * LANES)
+
+
+@ti.func
+def _dot_range(x: ti.template(), y: ti.template(), start, stop):
+    """``x[start:stop] . y[start:stop]``, in ``LANES`` partial sums."""
+    acc = _lanes()
+    for g in range((stop - start + LANES - 1) // LANES):
+        for u in ti.static(range(LANES)):
+            k = start + g * LANES + u
+            if k < stop:
+                acc[u] += x[k] * y[k]
+    return acc.sum()
 
 
 @ti.func
@@ -495,13 +501,7 @@ def _dot(x: nd1, y: nd1, n: int, sums: nd1, parts: nd1, serial: ti.template()):
     chunks = (n + CHUNK - 1) // CHUNK
     ti.loop_config(serialize=serial)
     for c in range(chunks):
-        acc = _lanes()
-        for g in range(CHUNK // LANES):
-            for u in ti.static(range(LANES)):
-                k = c * CHUNK + g * LANES + u
-                if k < n:
-                    acc[u] += x[k] * y[k]
-        parts[c] = acc.sum()
+        parts[c] = _dot_range(x, y, c * CHUNK, ti.min(c * CHUNK + CHUNK, n))
     _gather(parts, 0, chunks, sums, 1)
 
 
