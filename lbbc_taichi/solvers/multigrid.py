@@ -206,8 +206,8 @@ def _prolong(x: ti.template(), o, h, w, wts: ti.template(), ow, xc: ti.template(
             q = i * W + j
             c = oc + ((i - 1) // 2 + 1) * Wc + (j - 1) // 2 + 1
             p = 4 * (ow + q)
-            x[o + q] += (wts[p] * xc[c] + wts[p + 1] * xc[c + 1] + wts[p + 2] * xc[c + Wc]
-                         + wts[p + 3] * xc[c + Wc + 1])
+            x[o + q] = x[o + q] + (wts[p] * xc[c] + wts[p + 1] * xc[c + 1] + wts[p + 2] * xc[c + Wc]
+                                   + wts[p + 3] * xc[c + Wc + 1])
 
 
 # --- set-up: the prolongation and the Galerkin operator of each level ---------------------
@@ -487,8 +487,8 @@ def _cg_step(x: nd1, r: nd1, p: nd1, q: nd1, n: int, alpha: float, sums: nd1, pa
             for u in ti.static(range(LANES)):
                 k = c * CHUNK + g * LANES + u
                 if k < n:
-                    x[k] += alpha * p[k]
-                    r[k] -= alpha * q[k]
+                    x[k] = x[k] + alpha * p[k]
+                    r[k] = r[k] - alpha * q[k]
                     top[u] = ti.max(top[u], ti.abs(r[k]))
         parts[c] = top.max()
     _gather(parts, 0, chunks, sums, 0)
