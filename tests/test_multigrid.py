@@ -103,10 +103,11 @@ def test_complement_to_an_absolute_tolerance(method):
 def _operators(h):
     """Every level's matrix and prolongation, rebuilt from the hierarchy's arrays on the
     levels' padded indices: level 0's 5-point matrix of the free cells, coarser levels' from
-    their stored stencils, and ``P`` from the weights (independent of the kernels' loops)."""
+    their stored stencils, and ``P`` from the weights (independent of the kernels' loops), in
+    float64."""
     import scipy.sparse as sp
 
-    st, wts = h.st.reshape(-1, STRIDE), h.wts.reshape(-1, 4)
+    st, wts = h.st.reshape(-1, STRIDE).astype(np.float64), h.wts.reshape(-1, 4).astype(np.float64)
     mats, ps = [], []
     for l, (_, o, hl, wl, ow) in enumerate(h.levels):
         W, n = wl + 2, (hl + 2) * (wl + 2)
@@ -148,8 +149,9 @@ def _operators(h):
 
 @pytest.mark.parametrize("case", ["random", "maze", "peers"])
 def test_coarse_operators_are_galerkin_products(case):
-    """Every coarse level's stencil is P^T A P of the level above, and ``P`` interpolates a
-    constant exactly two cells or more from any fixed cell (its weights sum to 1 there)."""
+    """Every coarse level's stencil is P^T A P of the level above, rounded to the V-cycle's
+    float32 entry by entry, and ``P`` interpolates a constant exactly two cells or more from
+    any fixed cell (its weights sum to 1 there, to float32's rounding)."""
     from scipy.ndimage import binary_erosion
 
     scene = (load_scene(SCENES / "peers.toml", size=64) if case == "peers" else
@@ -157,17 +159,18 @@ def test_coarse_operators_are_galerkin_products(case):
     h = Hierarchy(scene, "temperature")
     mats, ps = _operators(h)
     assert len(mats) >= 3
+    eps = np.finfo(np.float32).eps
     for l, p in enumerate(ps):
         g = (p.T @ mats[l] @ p).toarray()
-        assert np.abs(g - mats[l + 1].toarray()).max() <= 1e-12 * max(1.0, np.abs(g).max())
+        assert np.all(np.abs(g - mats[l + 1].toarray()) <= eps * np.abs(g) + 1e-12 * np.abs(g).max())
         diagonal, inverse = np.diag(g), h.st.reshape(-1, STRIDE)[h.levels[l + 1][1]:, INVERSE][:g.shape[0]]
         live = diagonal > 1e-12 * np.abs(g).max()
-        assert np.allclose(inverse[live] * diagonal[live], 1.0, rtol=1e-12) and not inverse[~live].any()
+        assert np.allclose(inverse[live] * diagonal[live], 1.0, rtol=4 * eps, atol=0) and not inverse[~live].any()
     sums = np.asarray(ps[0].sum(axis=1)).ravel().reshape(scene.shape[0] + 2, -1)[1:-1, 1:-1]
     f = scene.free
     open_ = binary_erosion(f, np.ones((5, 5), dtype=bool), border_value=0)
-    assert np.allclose(sums[open_], 1.0) and (case != "peers" or open_.sum() > 1000)
-    assert np.all(sums[~f] == 0.0) and np.all(sums <= 1.0 + 1e-12)
+    assert np.allclose(sums[open_], 1.0, rtol=0, atol=4 * eps) and (case != "peers" or open_.sum() > 1000)
+    assert np.all(sums[~f] == 0.0) and np.all(sums <= 1.0 + 4 * eps)
 
 
 @pytest.mark.parametrize("column", [31, 32, 33])
@@ -217,3 +220,23 @@ def test_too_few_iterations_is_not_converged_and_bad_options_are_errors():
         _temperature(s, "mg", omega=1.5)
     with pytest.raises(LbbcError, match="max_iter"):
         _temperature(s, "mgcg", max_iter=0)
+
+
+@pytest.mark.parametrize("serial", [True, False])
+def test_the_v_cycle_is_a_symmetric_positive_operator(serial):
+    """CG needs its preconditioner symmetric and positive: ``s . B r = r . B s`` and
+    ``r . B r > 0`` for the V-cycle ``B`` on random residuals, to float32's rounding (a
+    post-smoothing that is not the pre-smoothing's reverse would miss by percents)."""
+    scene = load_scene(SCENES / "peers.toml", size=96)
+    h = Hierarchy(scene, "temperature", serial=serial)
+    free = np.pad(scene.free, 1).ravel()
+    rng = np.random.default_rng(7)
+    r, s = (np.where(free, rng.standard_normal(free.size), 0.0) for _ in range(2))
+    out = []
+    for v in (r, s):
+        h.r[:] = v
+        h.vcycle(h.r, h.z)
+        out.append(np.asarray(h.z, dtype=np.float64).copy())
+    br, bs = out
+    assert abs(s @ br - r @ bs) <= 1e-5 * np.sqrt((r @ br) * (s @ bs))
+    assert r @ br > 0 and s @ bs > 0 and np.all(br[~free] == 0.0)

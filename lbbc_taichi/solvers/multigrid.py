@@ -28,6 +28,15 @@ for threads, and the rest in one serial launch (``_coarse_cycle``); Taichi's CPU
 spends about 100 us starting each parallel loop, more than a small level's whole sweep.
 Every serial coarse level sweeps lexicographically, the parallel ones by four colours.
 
+Precision.  The V-cycle's arrays -- its correction, its scratch residual, the weights, the
+coarse levels' stencils and vectors -- are float32 whatever the runtime's precision, and
+its arithmetic is the runtime's: it is CG's preconditioner (or ``mg``'s correction), while
+the iterate, the residual and the stopping rule stay in the runtime's precision.  A cycle
+rounds its correction by about 1e-7, far below the 0.1 it leaves of the error, so the cycle
+counts are those of float64 cycles and the converged field is exact as before; a cycle
+moves about half the bytes, and the hierarchy holds 40 % fewer.  (Single-precision
+multigrid inside double-precision CG: Kronbichler & Ljungkvist 2019, Goeddeke 2010.)
+
 Every level lives in one padded array per quantity: level ``l``'s points ``(i, j)``,
 ``1 <= i <= h_l``, ``1 <= j <= w_l``, at ``offset_l + i (w_l + 2) + j``; the ring around them
 is zero (no coupling, no weight), so no loop tests a border.
@@ -55,6 +64,9 @@ from .result import SolveResult
 COARSEST = 8
 #: Gauss-Seidel sweeps before and after the coarse correction, on every level.
 SWEEPS = 1
+#: Rows a lexicographic sweep updates side by side, each two points behind the one above
+#: (which it must follow): the same order's result, with ``WAVE`` independent chains.
+WAVE = 4
 #: The default tolerance on ``max |r| / 4`` (checked against SuperLU in the tests: 1e-8).
 DEFAULT_TOL = 1e-12
 #: A hierarchy estimated at this many bytes or more says so on stderr before it is built.
@@ -62,6 +74,15 @@ SAY_BYTES = 1 << 30
 
 nd1 = ti.types.ndarray(ndim=1)
 nd2 = ti.types.ndarray(ndim=2)
+
+#: The V-cycle's arrays' type (see Precision above), in Taichi and numpy.
+INNER, INNER_NP = ti.f32, np.float32
+
+
+@ti.func
+def _inner(v):
+    """``v`` as stored in a V-cycle's array."""
+    return ti.cast(v, INNER)
 
 #: The eight neighbours' offsets, those along the row last: a lexicographic sweep waits on them.
 NEAR = ((1, 0), (-1, 0), (1, 1), (-1, -1), (1, -1), (-1, 1), (0, 1), (0, -1))
@@ -136,18 +157,18 @@ def _colour_pass(x: ti.template(), b: ti.template(), op: ti.template(), o, h, w,
             for t in range((w - j0 + 2) // 2):
                 q = o + i * W + j0 + 2 * t
                 if ti.static(zero):
-                    x[q] = b[q] * 0.25
+                    x[q] = _inner(b[q] * 0.25)
                 else:
-                    x[q] = _free((b[q] + _near(x, op, q, W, True)) * 0.25, op, q, True)
+                    x[q] = _inner(_free((b[q] + _near(x, op, q, W, True)) * 0.25, op, q, True))
     else:
         i0, j0 = 2 - colour // 2, 2 - colour % 2
         for s in range((h - i0 + 2) // 2):
             for t in range((w - j0 + 2) // 2):
                 q = o + (i0 + 2 * s) * W + j0 + 2 * t
                 if ti.static(zero):
-                    x[q] = b[q] * op[STRIDE * q + INVERSE]
+                    x[q] = _inner(b[q] * op[STRIDE * q + INVERSE])
                 else:
-                    x[q] = (b[q] + _near(x, op, q, W, False)) * op[STRIDE * q + INVERSE]
+                    x[q] = _inner((b[q] + _near(x, op, q, W, False)) * op[STRIDE * q + INVERSE])
 
 
 @ti.func
@@ -157,21 +178,26 @@ def _smooth(x: ti.template(), b: ti.template(), op: ti.template(), o, h, w,
     ``x = 0``.  Red-black needs no clearing: each colour reads only the other, and the first
     pass takes the other as 0.  Four colours read three others: the level is cleared first.
     ``ordered`` (a coarse level in a serial loop): one lexicographic pass a sweep instead,
-    backwards for ``reverse``, which reads memory in order."""
+    backwards for ``reverse``, which reads memory in order; ``WAVE`` rows at a time, each two
+    points behind the row before it, which has then updated every neighbour the point reads
+    new (the same result as row after row, bit for bit)."""
     colours = ti.static(2 if five else 4)
     if ti.static(zero and not five):
         W = w + 2
         for i in range(h + 2):
             for j in range(W):
-                x[o + i * W + j] = 0.0
+                x[o + i * W + j] = _inner(0.0)
     if ti.static(ordered):
         W = w + 2
         for sweep in range(SWEEPS):
-            for m in range(h):
-                i = h - m if ti.static(reverse) else m + 1
-                for n in range(w):
-                    q = o + i * W + (w - n if ti.static(reverse) else n + 1)
-                    x[q] = (b[q] + _near(x, op, q, W, False)) * op[STRIDE * q + INVERSE]
+            for p in range((h + WAVE - 1) // WAVE):
+                for t in range(w + 2 * (WAVE - 1)):
+                    for k in ti.static(range(WAVE)):
+                        m, n = p * WAVE + k, t - 2 * k
+                        if m < h and 0 <= n < w:
+                            i = h - m if ti.static(reverse) else m + 1
+                            q = o + i * W + (w - n if ti.static(reverse) else n + 1)
+                            x[q] = _inner((b[q] + _near(x, op, q, W, False)) * op[STRIDE * q + INVERSE])
     for sweep in ti.static(range(SWEEPS if not ordered else 0)):
         for step in ti.static(range(colours)):
             colour = ti.static(colours - 1 - step if reverse else step)
@@ -187,14 +213,14 @@ def _restrict(x: ti.template(), b: ti.template(), op: ti.template(), r: ti.templ
     for i in range(1, h + 1):
         for j in range(1, w + 1):
             q = o + i * W + j
-            r[q] = _free(b[q] - _centre(op, q, five) * x[q] + _near(x, op, q, W, five), op, q, five)
+            r[q] = _inner(_free(b[q] - _centre(op, q, five) * x[q] + _near(x, op, q, W, five), op, q, five))
     for I in range(1, hc + 1):
         for J in range(1, wc + 1):
             acc = 0.0
             for d, e in ti.static(ti.ndrange(3, 3)):
                 q = (2 * I - 2 + d) * W + 2 * J - 2 + e
                 acc += wts[4 * (ow + q) + ti.static((1 if d == 0 else 0) * 2 + (1 if e == 0 else 0))] * r[o + q]
-            bc[oc + I * Wc + J] = acc
+            bc[oc + I * Wc + J] = _inner(acc)
 
 
 @ti.func
@@ -206,8 +232,8 @@ def _prolong(x: ti.template(), o, h, w, wts: ti.template(), ow, xc: ti.template(
             q = i * W + j
             c = oc + ((i - 1) // 2 + 1) * Wc + (j - 1) // 2 + 1
             p = 4 * (ow + q)
-            x[o + q] = x[o + q] + (wts[p] * xc[c] + wts[p + 1] * xc[c + 1] + wts[p + 2] * xc[c + Wc]
-                                   + wts[p + 3] * xc[c + Wc + 1])
+            x[o + q] = _inner(x[o + q] + (wts[p] * xc[c] + wts[p + 1] * xc[c + 1] + wts[p + 2] * xc[c + Wc]
+                                          + wts[p + 3] * xc[c + Wc + 1]))
 
 
 # --- set-up: the prolongation and the Galerkin operator of each level ---------------------
@@ -243,7 +269,7 @@ def _weights(op: ti.types.ndarray(), o: int, h: int, w: int, wts: nd1, ow: int, 
                         p[2] = (_coupling(op, o + q, W, 1, -1, five) + _coupling(op, o + q, W, 1, 0, five)
                                 + _coupling(op, o + q, W, 1, 1, five)) / den
             for k in ti.static(range(4)):
-                wts[4 * (ow + q) + k] = p[k]
+                wts[4 * (ow + q) + k] = _inner(p[k])
     ti.loop_config(serialize=serial)
     for i in range(1, h + 1):                             # between four: its own equation
         for j in range(1, w + 1):
@@ -260,7 +286,7 @@ def _weights(op: ti.types.ndarray(), o: int, h: int, w: int, wts: nd1, ow: int, 
                         if ti.static(si <= 1 and sj <= 1):
                             p[si * 2 + sj] += a * wts[n + s]
                 for k in ti.static(range(4)):
-                    wts[4 * (ow + q) + k] = p[k] / c
+                    wts[4 * (ow + q) + k] = _inner(p[k] / c)
 
 
 #: The stored couplings' offsets, by slot; every point's offset and its eight neighbours'.
@@ -311,9 +337,10 @@ def _galerkin(op: ti.types.ndarray(), o: int, w: int, wts: nd1, ow: int, st: nd1
                             else:
                                 a = -_coupling(op, o + q, W, di, dj, five)
                             acc += wts[4 * (ow + q) + term[0]] * a * wts[4 * (ow + q + di * W + dj) + term[1]]
-                st[at + d] = acc if ti.static(d == 0) else -acc
+                stored = _inner(acc if ti.static(d == 0) else -acc)
+                st[at + d] = stored
                 if ti.static(d == 0):
-                    st[at + INVERSE] = 1.0 / acc if acc > 0.0 else 0.0
+                    st[at + INVERSE] = _inner(1.0 / stored if stored > 0.0 else 0.0)
 
 
 # --- the cycle --------------------------------------------------------------------------
@@ -374,7 +401,7 @@ def _coarse_levels(x: ti.template(), b: ti.template(), r: ti.template(), st: ti.
         acc = 0.0
         for k in range(inverse.shape[0]):
             acc += inverse[p, k] * b[o + k]
-        x[o + p] = acc
+        x[o + p] = _inner(acc)
     for m in range(n - 1 - first):
         l = n - 2 - m
         o, h, w, ow = meta[l, 0], meta[l, 1], meta[l, 2], meta[l, 3]
@@ -516,11 +543,12 @@ def level_shapes(shape):
 
 
 def memory_bytes(shape, precision="f64"):
-    """The bytes a hierarchy of a grid of ``shape`` holds: level 0's six vectors, mask and
-    weights, and every coarser level's three vectors, stencil and weights."""
-    f = 8 if precision == "f64" else 4
+    """The bytes a hierarchy of a grid of ``shape`` holds: level 0's four vectors in the
+    runtime's precision, two of the V-cycle's (float32), mask and weights, and every coarser
+    level's three vectors, stencil and weights (float32)."""
+    f, g = (8 if precision == "f64" else 4), np.dtype(INNER_NP).itemsize
     sizes = [(h + 2) * (w + 2) for h, w in level_shapes(shape)]
-    return sizes[0] * (6 * f + 1 + 4 * f) + sum(sizes[1:]) * (3 * f + STRIDE * f + 4 * f)
+    return sizes[0] * (4 * f + 2 * g + 1 + 4 * g) + sum(sizes[1:]) * (3 + STRIDE + 4) * g
 
 
 class Hierarchy:
@@ -549,17 +577,23 @@ class Hierarchy:
         if initial is not None:
             values = np.where(free, np.asarray(initial, dtype=np.float64), values)
         vec = backend.kernel_array                        # on the CPU: numpy arrays, no copies
+
+        def zeros(n, dtype=INNER_NP):
+            return vec(np.zeros(n, dtype), dtype)
+
+        n = (h + 2) * (w + 2)
         self.x = vec(np.pad(values, 1, constant_values=outside).ravel(), npdt)
-        self.r, self.z, self.p, self.q, self.s = (vec(np.zeros((h + 2) * (w + 2)), npdt) for _ in range(5))
+        self.r, self.p, self.q = (zeros(n, npdt) for _ in range(3))    # CG's: the runtime's precision
+        self.z, self.s = zeros(n), zeros(n)                           # the V-cycle's correction, scratch
         self.mask = vec(np.pad(free, 1).ravel(), np.uint8)
         shapes = level_shapes(scene.shape)
         sizes = [(a + 2) * (b + 2) for a, b in shapes]
         wo = np.concatenate([[0], np.cumsum(sizes[:-1])])         # weights: levels 0 .. L-2
         co = np.concatenate([[0], np.cumsum(sizes[1:])])          # the rest: levels 1 .. L-1
         self.shapes = shapes
-        self.wts = vec(np.zeros(4 * int(wo[-1])), npdt)              # 4 weights a point
-        self.st = vec(np.zeros(STRIDE * int(co[-1])), npdt)          # STRIDE coefficients a point
-        self.xc, self.bc, self.rc = (vec(np.zeros(int(co[-1])), npdt) for _ in range(3))
+        self.wts = zeros(4 * int(wo[-1]))                 # 4 weights a point
+        self.st = zeros(STRIDE * int(co[-1]))             # STRIDE coefficients a point
+        self.xc, self.bc, self.rc = (zeros(int(co[-1])) for _ in range(3))
         # every level's (operator, offset, shape, weights' offset); level 0's is the mask
         self.levels = [(self.mask, 0) + shapes[0] + (0,)] + [
             (self.st, int(co[l - 1])) + shapes[l] + (int(wo[l]) if l < len(shapes) - 1 else 0,)
@@ -569,11 +603,11 @@ class Hierarchy:
             _galerkin(op, o, wl, self.wts, ow, self.st, self.levels[l + 1][1], *shapes[l + 1], l == 0,
                       serial_at(hl * wl))
         self.meta = vec(np.asarray([lv[1:] for lv in self.levels[1:]]), np.int32)
-        self.inverse = vec(self._coarsest_inverse(*self.levels[-1][1:4]), npdt)
+        self.inverse = vec(self._coarsest_inverse(*self.levels[-1][1:4]), INNER_NP)
         # the coarse levels that run a launch each (parallel); the rest run in one
         self.alone = [l for l in range(1, len(shapes) - 1) if not serial_at(shapes[l][0] * shapes[l][1])]
-        self.sums = vec(np.zeros(2), npdt)              # max |r|, a dot product
-        self.parts = vec(np.zeros(2 * h + self.x.shape[0] // CHUNK + 1), npdt)   # reductions' shares
+        self.sums = zeros(2, npdt)                        # max |r|, a dot product
+        self.parts = zeros(2 * h + n // CHUNK + 1, npdt)  # reductions' shares
 
     def _coarsest_inverse(self, o, h, w):
         """The inverse of the coarsest level's operator over its padded points (zero rows and
@@ -591,7 +625,7 @@ class Hierarchy:
         inv = np.zeros((n, n))
         if live.any():
             inv[np.ix_(live, live)] = np.linalg.inv(a[np.ix_(live, live)])
-        return inv
+        return (inv + inv.T) / 2.0                        # symmetric to the last bit, rounded or not
 
     def residual(self, x, out, sign=1.0):
         """``out = sign (sum - 4 x)`` on the free cells of level 0; ``(max |out|, x . out)``."""
