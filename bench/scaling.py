@@ -19,11 +19,12 @@ Work units: a solve's seconds over those of one 4EGSOR sweep (400 sweeps at omeg
 launched back to back, as ``bench/profile.py`` times them, in the same child, round-robin
 with the rest; the median of the repeats), so ``WU/cycle``
 is what one cycle costs in sweeps of the paper's method.  The bandwidth bound: the bytes a
-cycle must move at the least, ``BYTES`` per cell (the V-cycle's 160: reading and writing
-about 120 bytes a fine cell, times 4/3 for the coarse levels; CG's vector updates add
-``q = A p``, ``x += a p``, ``r -= a q``, ``r . z`` and ``p = z + b p``: 104 more; ``mg`` adds
-``x += e`` and the residual: 40), over the bandwidth of a numpy copy of 256 MiB measured in
-the same child (read + write); ``of bound`` is that time over the measured one.
+cycle must move at the least, ``BYTES`` per cell (the V-cycle's 80: reading and writing
+about 15 of its float32 values a fine cell, times 4/3 for the coarse levels; CG's float64
+vector updates add ``q = A p``, ``x += a p``, ``r -= a q``, ``r . z`` and ``p = z + b p``:
+104 more; ``mg`` adds ``x += e`` and the residual: 40), over the bandwidth of a numpy copy
+of 256 MiB measured in the same child (read + write); ``of bound`` is that time over the
+measured one.
 Writes scaling.md and scaling.json.
 """
 
@@ -44,7 +45,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 CONTENDERS = ("4egsor", "mg", "mgcg", "pyamg", "pyamg-sa", "cholmod", "superlu")
 PEERS = ("pyamg", "pyamg-sa", "cholmod")
 #: Bytes per fine cell a cycle must move at the least (see the module's docstring).
-BYTES = {"mg": 160 + 40, "mgcg": 160 + 104}
+BYTES = {"mg": 80 + 40, "mgcg": 80 + 104}
 MAPS = tuple(sorted(p.stem for p in (ROOT / "tests" / "data" / "movingai").glob("*.map")))
 WAREHOUSE = ROOT.parent / "shared" / "maps" / "ros" / "nav2_warehouse"
 
