@@ -72,7 +72,10 @@ def _compare_with_vulkan(cases):
             assert np.abs(b.u[fin] - ref[fin]).max() <= (1e-9 if c[1] == "direct" else 1e-4), c
         else:
             assert np.abs(b.u[fin] - a.u[fin]).max() <= 1e-9, c
-            assert abs(b.iterations - a.iterations) <= 1, c
+            # multigrid's coarse levels sweep lexicographically on the CPU and by four colours
+            # on a device: other smoothers, a few cycles apart (mg on the maze: 20 and 23)
+            slack = max(1, a.iterations // 5) if c[1] in ("mg", "mgcg") else 1
+            assert abs(b.iterations - a.iterations) <= slack, c
         assert b.omega == pytest.approx(a.omega, abs=1e-9, nan_ok=True), c     # Lanczos
 
 
