@@ -1,7 +1,8 @@
 """Robots that see each other, on the MAPF benchmark maps: success, makespan, sum of costs
 against the lower bound, seconds, conflicts; and robot-steps per second for a big team.
 
-    python bench/team.py [--repeats 3] [--big 100000] [--big-steps 200] [--out bench/results]
+    python bench/team.py [--repeats 3] [--big 10000 100000] [--big-steps 200] [--scale-only]
+                         [--out bench/results]
 
 Teams are the first N queries of each map's ``.scen`` (N = 50, 100, 200, 300, 400 and the
 file's full count on random-32-32-20 and warehouse, 100 and 400 on maze-128), run complete
@@ -10,10 +11,12 @@ LBBC's wander then LaCAM, round-robin: every repeat runs every case once.  Secon
 (stepping; the fields' direct solves and set-up apart), medians of the repeats; the plans
 themselves do not change between repeats (same seed).  The lower bound is the sum of the
 ``.scen`` optimal lengths.  Conflicts are counted by :mod:`lbbc_taichi.agents.conflicts`.
-The big team: ``--big`` robots on distinct random free cells of random512-20-0, heading for
-64 shared goals, ``--big-steps`` steps without recorded paths.  Lifelong: 100, 200 and 400
-robots on the warehouse map for 1,000 steps (:data:`LIFELONG`).  Writes team.md and
-team.json.
+The big teams: each ``--big`` count of robots on distinct random free cells of
+random512-20-0, heading for 64 shared goals, ``--big-steps`` steps without recorded paths;
+milliseconds a step and robot-steps a second, medians of the repeats (the first run of a
+process also loads the kernels).  Lifelong: 100, 200 and 400 robots on the warehouse map for
+1,000 steps (:data:`LIFELONG`).  Writes team.md and team.json; with ``--scale-only`` only
+the big teams, to team-scale.md and team-scale.json.
 """
 
 import argparse
@@ -59,7 +62,37 @@ def big_team(n, steps):
                          patience=steps)
     return {"robots": n, "goals": 64, "steps": r.steps, "seconds": r.seconds,
             "setup_seconds": r.setup_seconds, "robot_steps_per_second": r.robot_steps_per_second,
-            "reached": int(r.reached.sum())}
+            "reached": int(r.reached.sum()), "density": n / int(np.count_nonzero(scene.free))}
+
+
+def big_teams(counts, steps, repeats):
+    """Each count's big team, round-robin over ``repeats``: the last run's row with the
+    medians of the seconds, the milliseconds a step and the robot-steps a second."""
+    runs = {n: [] for n in counts}
+    for _ in range(repeats):
+        for n in counts:
+            runs[n].append(big_team(n, steps))
+            print("big", json.dumps(runs[n][-1]), file=sys.stderr, flush=True)
+    out = []
+    for n, v in runs.items():
+        row = dict(v[-1])
+        for k in ("seconds", "setup_seconds", "robot_steps_per_second"):
+            row[k] = statistics.median(b[k] for b in v)
+        row["ms_per_step"] = statistics.median(1e3 * b["seconds"] / b["steps"] for b in v)
+        out.append(row)
+    return out
+
+
+def big_lines(big, repeats):
+    lines = [f"Big teams on random512-20-0 (64 shared goals, no recorded paths; medians of "
+             f"{repeats}):", "",
+             "| robots | density | steps | ms / step | robot-steps / s | set-up s |",
+             "|---|---|---|---|---|---|"]
+    for b in big:
+        lines.append(f"| {b['robots']:,} | {100 * b['density']:.1f} % | {b['steps']} | "
+                     f"{b['ms_per_step']:.2f} | {b['robot_steps_per_second']:.3g} | "
+                     f"{b['setup_seconds']:.2f} |")
+    return lines + [""]
 
 
 #: Lifelong runs: robots on the warehouse, steps, random tasks (seeded) per robot.
@@ -86,11 +119,22 @@ def lifelong(scene, n, steps, per_robot, complete):
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--big", type=int, default=100_000)
+    ap.add_argument("--big", type=int, nargs="+", default=[10_000, 100_000])
     ap.add_argument("--big-steps", type=int, default=200)
+    ap.add_argument("--scale-only", action="store_true")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results"))
     a = ap.parse_args(argv)
     lt.init("cpu")
+    if a.scale_only:
+        big = big_teams(a.big, a.big_steps, a.repeats)
+        write_text(Path(a.out) / "team-scale.json", json.dumps(big, indent=1))
+        text = "\n".join(["# Big teams (cpu, 2 cores)", "",
+                          f"`python bench/team.py --repeats {a.repeats} --big "
+                          f"{' '.join(map(str, a.big))} --big-steps {a.big_steps} --scale-only`.",
+                          ""] + big_lines(big, a.repeats))
+        write_text(Path(a.out) / "team-scale.md", text)
+        print(text)
+        return
     maps = {name: (lt.load_scene(DATA / f"{name}.map"), lt.load_scenarios(DATA / scen))
             for name, scen, _ in CASES}
     keys = [(name, n or len(maps[name][1]), c, full) for name, _, ns in CASES for n in ns
@@ -108,26 +152,23 @@ def main(argv=None):
         row["seconds"] = statistics.median(x["seconds"] for x in v)
         row["setup_seconds"] = statistics.median(x["setup_seconds"] for x in v)
         rows.append({"map": k[0], "robots": k[1], "controller": k[2], "complete": k[3]} | row)
-    big = [big_team(a.big, a.big_steps) for _ in range(a.repeats)]
-    big_row = dict(big[-1])
-    big_row["seconds"] = statistics.median(b["seconds"] for b in big)
-    big_row["robot_steps_per_second"] = statistics.median(b["robot_steps_per_second"] for b in big)
+    big = big_teams(a.big, a.big_steps, a.repeats)
     name, counts, steps, per = LIFELONG
     life = [lifelong(lt.load_scene(DATA / f"{name}.map"), n, steps, per, full)
             for n in counts for full in (True, False)]
     for row in life:
         print("lifelong", json.dumps(row), file=sys.stderr, flush=True)
-    write_text(Path(a.out) / "team.json", json.dumps({"teams": rows, "big": big_row,
+    write_text(Path(a.out) / "team.json", json.dumps({"teams": rows, "big": big,
                                                       "lifelong": life}, indent=1))
-    text = markdown(rows, big_row, a, life)
+    text = markdown(rows, big, a, life)
     write_text(Path(a.out) / "team.md", text)
     print(text)
 
 
 def markdown(rows, big, a, life=()):
     lines = ["# Robots that see each other (cpu, 2 cores)", "",
-             f"`python bench/team.py --repeats {a.repeats} --big {a.big} --big-steps "
-             f"{a.big_steps}`.  Teams: the first N queries of each `.scen`; SoC / LB: the sum "
+             f"`python bench/team.py --repeats {a.repeats} --big {' '.join(map(str, a.big))} "
+             f"--big-steps {a.big_steps}`.  Teams: the first N queries of each `.scen`; SoC / LB: the sum "
              "of costs (1 per wait or orthogonal move, sqrt 2 per diagonal, up to each robot's "
              "last arrival) over the sum of the `.scen` optimal lengths; conflicts from the "
              "independent check (vertex + swap + crossing diagonals); seconds: stepping, "
@@ -142,10 +183,7 @@ def markdown(rows, big, a, life=()):
                      f"{'LaCAM' if r['complete'] else 'PIBT alone'} | "
                      f"{r['reached_percent']:.1f} | {r['makespan']} | {r['soc_ratio']:.3f} | "
                      f"{r['conflicts']} | {r['seconds']:.3f} | {r['setup_seconds']:.3f} | {end} |")
-    lines += ["", f"Big team: {big['robots']:,} robots on random512-20-0, {big['goals']} shared "
-              f"goals, {big['steps']} steps without recorded paths: {big['seconds']:.2f} s "
-              f"stepping, **{big['robot_steps_per_second']:.3g} robot-steps/s** (median of "
-              f"{a.repeats}; set-up {big['setup_seconds']:.2f} s).", ""]
+    lines += [""] + big_lines(big, a.repeats)
     if life:
         lines += [f"Lifelong (`lt.plan_lifelong`, windowed PIBT, windows of 8 steps) on "
                   f"{LIFELONG[0]}: a shared queue of {LIFELONG[3]} random tasks per robot, "
