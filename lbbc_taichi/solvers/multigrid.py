@@ -34,7 +34,7 @@ its arithmetic is the runtime's: it is CG's preconditioner (or ``mg``'s correcti
 the iterate, the residual and the stopping rule stay in the runtime's precision.  A cycle
 rounds its correction by about 1e-7, far below the 0.1 it leaves of the error, so the cycle
 counts are those of float64 cycles and the converged field is exact as before; a cycle
-moves about half the bytes, and the hierarchy holds 40 % fewer.  (Single-precision
+moves about half the bytes, and the hierarchy holds a third fewer.  (Single-precision
 multigrid inside double-precision CG: Kronbichler & Ljungkvist 2019, Goeddeke 2010.)
 
 Every level lives in one padded array per quantity: level ``l``'s points ``(i, j)``,
@@ -505,7 +505,10 @@ def _combine(y: nd1, a: float, x: nd1, b: float, serial: ti.template()):
 @ti.kernel
 def _cg_step(x: nd1, r: nd1, p: nd1, q: nd1, n: int, alpha: float, sums: nd1, parts: nd1,
              serial: ti.template()):
-    """``x += alpha p``, ``r -= alpha q`` (``n`` long), and ``max |r|`` into ``sums[0]``."""
+    """``x += alpha p``, ``r -= alpha q`` (``n`` long), and ``max |r|`` into ``sums[0]``.
+    Plain loads and stores: Taichi makes ``+=`` on an array element atomic in a parallel
+    loop unless the index is the loop's own (a compare-exchange loop: 54 against 8 ms at
+    2048^2)."""
     chunks = (n + CHUNK - 1) // CHUNK
     ti.loop_config(serialize=serial)
     for c in range(chunks):
