@@ -29,8 +29,9 @@ spends about 100 us starting each parallel loop, more than a small level's whole
 Every serial coarse level sweeps lexicographically, the parallel ones by four colours.
 
 Precision.  The V-cycle's arrays -- its correction, its scratch residual, the weights, the
-coarse levels' stencils and vectors -- are float32 whatever the runtime's precision, and
-its arithmetic is the runtime's: it is CG's preconditioner (or ``mg``'s correction), while
+coarse levels' stencils and vectors -- are float32 whatever the runtime's precision, and so
+is the coarse levels' arithmetic (level 0 adds the runtime's residual in its precision): it
+is CG's preconditioner (or ``mg``'s correction), while
 the iterate, the residual and the stopping rule stay in the runtime's precision.  A cycle
 rounds its correction by about 1e-7, far below the 0.1 it leaves of the error, so the cycle
 counts are those of float64 cycles and the converged field is exact as before; a cycle
@@ -98,27 +99,26 @@ STRIDE = 6
 
 @ti.func
 def _coupling(op: ti.template(), q, W, di: ti.template(), dj: ti.template(), five: ti.template()):
-    """``-A[q, q + (di, dj)]`` (>= 0)."""
-    out = 0.0
+    """``-A[q, q + (di, dj)]`` (>= 0): level 0's in the runtime's precision, a coarse
+    level's as stored (float32, which its sums keep: no conversions)."""
     if ti.static(five):
+        out = 0.0
         if ti.static(di == 0 or dj == 0):
             out = ti.cast(op[q] * op[q + di * W + dj], float)
+        return out
     elif ti.static((di, dj) in SLOT):
-        out = op[STRIDE * q + SLOT[(di, dj)]]
+        return op[STRIDE * q + SLOT[(di, dj)]]
     else:
-        out = op[STRIDE * (q + di * W + dj) + SLOT[(-di, -dj)]]
-    return out
+        return op[STRIDE * (q + di * W + dj) + SLOT[(-di, -dj)]]
 
 
 @ti.func
 def _centre(op: ti.template(), q, five: ti.template()):
     """``A[q, q]``; 0 on a fixed point."""
-    out = 0.0
     if ti.static(five):
-        out = 4.0 * ti.cast(op[q], float)
+        return 4.0 * ti.cast(op[q], float)
     else:
-        out = op[STRIDE * q]
-    return out
+        return op[STRIDE * q]
 
 
 @ti.func
@@ -134,15 +134,16 @@ def _free(v, op: ti.template(), q, five: ti.template()):
 @ti.func
 def _near(x: ti.template(), op: ti.template(), q, W, five: ti.template()):
     """``sum_k -A[q, k] x[k]`` over the neighbours.  On level 0 every neighbour counts: a
-    fixed one holds the field's value there (its part of the right-hand side), or 0."""
-    out = 0.0
+    fixed one holds the field's value there (its part of the right-hand side), or 0.  A
+    coarse level's sum is float32, as its values are."""
     if ti.static(five):
-        out = x[q - 1] + x[q + 1] + x[q - W] + x[q + W]
+        return x[q - 1] + x[q + 1] + x[q - W] + x[q + W]
     else:
+        out = ti.cast(0.0, INNER)
         for k in ti.static(range(8)):
             di, dj = ti.static(NEAR[k])
             out += _coupling(op, q, W, di, dj, False) * x[q + di * W + dj]
-    return out
+        return out
 
 
 @ti.func
@@ -216,7 +217,7 @@ def _restrict(x: ti.template(), b: ti.template(), op: ti.template(), r: ti.templ
             r[q] = _inner(_free(b[q] - _centre(op, q, five) * x[q] + _near(x, op, q, W, five), op, q, five))
     for I in range(1, hc + 1):
         for J in range(1, wc + 1):
-            acc = 0.0
+            acc = ti.cast(0.0, INNER)
             for d, e in ti.static(ti.ndrange(3, 3)):
                 q = (2 * I - 2 + d) * W + 2 * J - 2 + e
                 acc += wts[4 * (ow + q) + ti.static((1 if d == 0 else 0) * 2 + (1 if e == 0 else 0))] * r[o + q]
@@ -398,7 +399,7 @@ def _coarse_levels(x: ti.template(), b: ti.template(), r: ti.template(), st: ti.
                     meta[l + 1, 2], False, True)
     o = meta[n - 1, 0]
     for p in range(inverse.shape[0]):
-        acc = 0.0
+        acc = ti.cast(0.0, INNER)
         for k in range(inverse.shape[0]):
             acc += inverse[p, k] * b[o + k]
         x[o + p] = _inner(acc)
