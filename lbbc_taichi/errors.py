@@ -24,3 +24,10 @@ class DirectTooLargeWarning(LbbcWarning):
     """The log field's default method, ``direct``, would need more memory for its
     factorization than it may take: the ordered sweeps solve the field instead (the result's
     ``method`` says which).  The CLI prints it as one line."""
+
+
+class DirectInexactWarning(LbbcWarning):
+    """The log field's default method, ``direct``, gave a field that fails its check: on a
+    large cluttered map the factorization (float64) can lose couplings below float64's
+    range.  The ordered sweeps finished that field from the direct one (the result's
+    ``method`` and ``note`` say so).  The CLI prints it as one line."""

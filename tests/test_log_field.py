@@ -192,3 +192,55 @@ def test_lbbc_moves_as_descent_does_where_the_field_has_a_slope():
         assert np.array_equal(lb.paths[0], d.paths[0])
         paper = plan(g, f, starts=[q.start], controller="lbbc-paper")
         assert paper.status == ["reached"] and paper.lengths[0] >= d.lengths[0] - 1e-9
+
+
+def test_a_direct_field_that_fails_its_check_is_finished_by_the_sweeps(monkeypatch):
+    """The default log field hands a direct field that fails its check to the ordered
+    sweeps, with a warning and a note, and gets the exact field back; naming ``direct``
+    keeps the error.  (The direct field is spoiled here at one far cell: on a random 1024^2
+    map the float64 factor itself loses couplings, see the slow test below.)"""
+    from lbbc_taichi.solvers import direct
+
+    goal = load_scenarios(MAPS["random"][1])[-1].goal
+    scene = load_scene(MAPS["random"][0]).with_goal(goal)
+    exact = solve(scene)
+    far = np.unravel_index(np.where(np.isfinite(exact.u), exact.u, np.inf).argmin(), scene.shape)
+    green = direct.green_fields
+
+    def spoiled(scenes, memory):
+        fields, seconds = green(scenes, memory)
+        for f in fields:
+            f[far] += 5.0
+        return fields, seconds
+
+    monkeypatch.setattr(direct, "green_fields", spoiled)
+    with pytest.warns(lt.errors.DirectInexactWarning, match="ordered-4eg sweeps finished it"):
+        r = solve(scene)
+    assert r.method == "ordered-4eg" and r.converged and "failed its check" in r.note
+    fin = np.isfinite(exact.u)
+    assert np.array_equal(fin, np.isfinite(r.u))
+    assert np.abs(r.u[fin] - exact.u[fin]).max() <= 1e-4
+    with pytest.raises(LbbcError, match="field is wrong"):
+        solve(scene, "direct")
+    with pytest.warns(lt.errors.DirectInexactWarning):
+        many = solve_many(load_scene(MAPS["random"][0]), [goal])
+    assert many[0].method == "ordered-4eg" and np.array_equal(many[0].u, r.u)
+
+
+@pytest.mark.slow
+def test_the_default_log_field_on_a_random_1024_map_whose_factor_underflows():
+    """random512-20-0 tiled 2 x 2: QDLDL's float64 factor loses 5,536 couplings to 0, and
+    the direct field of a goal near the border fails its check (residual 54.7 where the
+    field is near e^-800); the default solve hands it to the sweeps and returns a field
+    that passes."""
+    from lbbc_taichi import WALL, Scene
+
+    kind = np.tile(load_scene(LARGE_MAPS["random512"][0]).kind, (2, 2))
+    kind[[0, -1], :] = WALL
+    kind[:, [0, -1]] = WALL
+    scene = Scene(kind, np.where(kind == WALL, 1.0, 0.0)).with_goal((1008, 248))
+    with pytest.warns(lt.errors.DirectInexactWarning):
+        r = solve(scene)
+    assert r.method == "ordered-4eg" and r.converged
+    with pytest.raises(LbbcError, match="field is wrong"):
+        solve(scene, "direct")

@@ -9,7 +9,7 @@ from dataclasses import replace
 import numpy as np
 
 from ..checks import positive
-from ..errors import DirectTooLargeWarning, LbbcError, NotConvergedWarning
+from ..errors import DirectInexactWarning, DirectTooLargeWarning, LbbcError, NotConvergedWarning
 from ..representation import DEFAULT, REPRESENTATIONS, check_representation
 from ..scene import WALL
 from . import point, block, direct, multigrid  # noqa: F401,I001  (registers the methods, in order)
@@ -70,7 +70,7 @@ def _options(scene, method, omega, tol, max_iter, initial, progress, representat
     from .. import backend
 
     check_representation(representation)
-    note = ""
+    note, chosen = "", method is not None
     if (method or DEFAULT_METHOD[representation]) == "direct":
         cells = int(np.count_nonzero(scene.kind != WALL))
         need, budget = direct.estimate_bytes(cells), direct_budget()
@@ -103,7 +103,7 @@ def _options(scene, method, omega, tol, max_iter, initial, progress, representat
     memory = BATCH_MEMORY if memory is None else positive(memory, "memory", "number of bytes")
     return SolveOptions(method=m, representation=representation, omega=omega, tol=tol,
                         max_iter=max_iter, initial=initial, progress=progress, arch=arch,
-                        precision=precision, memory=int(memory), note=note)
+                        precision=precision, memory=int(memory), note=note, chosen=chosen)
 
 
 def solve(scene, method=None, *, omega=None, tol=None, max_iter=None, initial=None,
@@ -121,7 +121,10 @@ def solve(scene, method=None, *, omega=None, tol=None, max_iter=None, initial=No
         ``direct`` (one sparse factorization and exact triangular solves, :mod:`.direct`)
         for all three.  Default: ``direct`` for the log field (``ordered-4eg``, with a
         :class:`DirectTooLargeWarning`, where a factorization may take more memory than
-        ``direct_budget()``), ``4egsor`` for the temperature and the
+        ``direct_budget()``; a direct field that fails its check -- the float64 factor of a
+        large cluttered map can lose couplings below float64's range -- is finished by
+        ``ordered-4eg``'s sweeps from it, with a :class:`DirectInexactWarning`; a named
+        ``direct`` raises instead), ``4egsor`` for the temperature and the
         complement (``DEFAULT_METHOD``).  A method that does not solve the representation
         is refused in one line naming those that do.
     omega : float in (0, 2), "auto" or None
@@ -187,7 +190,9 @@ def solve(scene, method=None, *, omega=None, tol=None, max_iter=None, initial=No
 
 def _solve(scenes, opts):
     """One :class:`SolveResult` per scene (one shape), by the method's family, each checked
-    (:mod:`.check`): a field that says it converged and is not a solution is an error."""
+    (:mod:`.check`): a field that says it converged and is not a solution is an error --
+    but for the log field's default, the direct method, whose failed field goes on to the
+    ordered sweeps (:func:`_finish_inexact`)."""
     m = opts.method
     results = (m.solver(scenes, opts) if m.solver is not None
                else [_relax(scene, opts) for scene in scenes])
@@ -195,8 +200,13 @@ def _solve(scenes, opts):
     crit = m.criterion(opts.representation)
     def checked(pair):
         s, r = pair
-        return replace(r, residual=check.verify(s, r, limit, crit), criterion=crit,
-                       note=opts.note)
+        try:
+            return replace(r, residual=check.verify(s, r, limit, crit), criterion=crit,
+                           note=opts.note)
+        except LbbcError:
+            if m.name != "direct" or opts.chosen or opts.representation != "log":
+                raise
+            return None                    # handed on below (kernels from this thread only)
 
     if len(scenes) > 1:                          # numpy's ufuncs let go of the GIL: the
         from concurrent.futures import ThreadPoolExecutor   # checks of a batch in threads
@@ -205,6 +215,7 @@ def _solve(scenes, opts):
             out = list(pool.map(checked, zip(scenes, results)))
     else:
         out = [checked((scenes[0], results[0]))]
+    out = [_finish_inexact(s, r, opts) if c is None else c for s, r, c in zip(scenes, results, out)]
     short = [r for r in out if not r.converged]
     if short:
         r = short[0]
@@ -214,6 +225,22 @@ def _solve(scenes, opts):
             f"raise max_iter{' or use the direct method' if m.name != 'direct' else ''}"),
             stacklevel=3)
     return out
+
+
+def _finish_inexact(scene, result, opts):
+    """The log field of ``scene`` by ``LARGE_LOG_METHOD``'s sweeps from the direct method's
+    ``result``, which failed its check: on a large cluttered map the float64 factorization
+    can lose couplings below float64's range (a random 1024^2 map lost 5,536 entries of its
+    factor; its fields went wrong where they fall below about e^-700)."""
+    r = check.residual(scene, result.u, "log", precision=result.precision)
+    note = (f"{scene.name or 'scene'}: direct: the field failed its check (residual {r:.3g}; "
+            "its factor can lose couplings below float64's range): the "
+            f"{LARGE_LOG_METHOD} sweeps finished it")
+    warnings.warn(DirectInexactWarning(note), stacklevel=5)
+    opts = _options(scene, LARGE_LOG_METHOD, None, None, None, result.u, opts.progress, "log")
+    out = _solve([scene], replace(opts, note=note))[0]
+    return replace(out, seconds=out.seconds + result.seconds,
+                   compile_seconds=out.compile_seconds + result.compile_seconds)
 
 
 def _relax(scene, opts):

@@ -155,7 +155,9 @@ class SolveOptions:
 
     ``tol`` and ``max_iter`` are ``None`` for a method without iterations; ``memory``
     bounds the bytes a batch of fields may take; ``progress(iterations, change)``;
-    ``note`` why the method is not the one asked for (the results carry it).
+    ``note`` why the method is not the one asked for (the results carry it); ``chosen``
+    whether the caller named the method (a default one may hand a field on, see
+    :func:`lbbc_taichi.solvers._solve`).
     """
 
     method: Method
@@ -169,3 +171,4 @@ class SolveOptions:
     precision: str
     memory: int
     note: str = ""
+    chosen: bool = True
