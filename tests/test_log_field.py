@@ -198,7 +198,7 @@ def test_a_direct_field_that_fails_its_check_is_finished_by_the_sweeps(monkeypat
     """The default log field hands a direct field that fails its check to the ordered
     sweeps, with a warning and a note, and gets the exact field back; naming ``direct``
     keeps the error.  (The direct field is spoiled here at one far cell: on a random 1024^2
-    map the float64 factor itself loses couplings, see the slow test below.)"""
+    map the float64 factor itself loses couplings, see the next test.)"""
     from lbbc_taichi.solvers import direct
 
     goal = load_scenarios(MAPS["random"][1])[-1].goal
@@ -227,7 +227,6 @@ def test_a_direct_field_that_fails_its_check_is_finished_by_the_sweeps(monkeypat
     assert many[0].method == "ordered-4eg" and np.array_equal(many[0].u, r.u)
 
 
-@pytest.mark.slow
 def test_the_default_log_field_on_a_random_1024_map_whose_factor_underflows():
     """random512-20-0 tiled 2 x 2: QDLDL's float64 factor loses 5,536 couplings to 0, and
     the direct field of a goal near the border fails its check (residual 54.7 where the
