@@ -173,8 +173,7 @@ class _Plan:
         self.goals, self.w = goals, w
         self.occ = np.full((horizon + 1, cells), -1, dtype=np.int32)
         self.t = np.arange(horizon + 1)
-        for i in range(n):
-            self.occ[self.t, self.paths[:, i]] = i
+        self.occ[self.t[:, None], self.paths] = np.arange(n)
         self.cost = plan_costs(self.paths, goals, w)[1]
 
     def take(self, i):

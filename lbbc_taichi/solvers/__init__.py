@@ -204,7 +204,7 @@ def _solve(scenes, opts):
             return replace(r, residual=check.verify(s, r, limit, crit), criterion=crit,
                            note=opts.note)
         except LbbcError:
-            if m.name != "direct" or opts.chosen or opts.representation != "log":
+            if m.name != "direct" or opts.chosen:      # (a default direct is the log field's)
                 raise
             return None                    # handed on below (kernels from this thread only)
 

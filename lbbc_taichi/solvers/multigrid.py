@@ -31,8 +31,8 @@ Every serial coarse level sweeps lexicographically, the parallel ones by four co
 Precision.  The V-cycle's arrays -- its correction, its scratch residual, the weights, the
 coarse levels' stencils and vectors -- are float32 whatever the runtime's precision, and so
 is the coarse levels' arithmetic (level 0 adds the runtime's residual in its precision): it
-is CG's preconditioner (or ``mg``'s correction), while
-the iterate, the residual and the stopping rule stay in the runtime's precision.  A cycle
+is CG's preconditioner (or ``mg``'s correction), while the iterate, the residual and the
+stopping rule stay in the runtime's precision.  A cycle
 rounds its correction by about 1e-7, far below the 0.1 it leaves of the error, so the cycle
 counts are those of float64 cycles and the converged field is exact as before; a cycle
 moves about half the bytes, and the hierarchy holds a third fewer.  (Single-precision
@@ -84,6 +84,7 @@ INNER, INNER_NP = ti.f32, np.float32
 def _inner(v):
     """``v`` as stored in a V-cycle's array."""
     return ti.cast(v, INNER)
+
 
 #: The eight neighbours' offsets, those along the row last: a lexicographic sweep waits on them.
 NEAR = ((1, 0), (-1, 0), (1, 1), (-1, -1), (1, -1), (-1, 1), (0, 1), (0, -1))
@@ -433,7 +434,7 @@ def _serial_cycle(e: nd1, r: nd1, s: nd1, mask: nd1, h: int, w: int, xc: nd1, bc
 
 # --- level 0's vectors: residual, CG ------------------------------------------------------
 
-#: Elements a reduction adds up locally before one atomic operation.
+#: Elements a reduction adds up locally before it writes its share (``_gather`` sums them).
 CHUNK = 512
 #: Partial sums (maxima) a reduction keeps: one chain of dependent additions would wait for
 #: each before the next (about 4 cycles apiece); four run side by side.
