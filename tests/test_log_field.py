@@ -2,6 +2,7 @@
 references far below float64's range; validity on every shared map; solve_many; defaults."""
 
 import json
+import warnings
 
 import numpy as np
 import pytest
@@ -227,19 +228,77 @@ def test_a_direct_field_that_fails_its_check_is_finished_by_the_sweeps(monkeypat
     assert many[0].method == "ordered-4eg" and np.array_equal(many[0].u, r.u)
 
 
-def test_the_default_log_field_on_a_random_1024_map_whose_factor_underflows():
-    """random512-20-0 tiled 2 x 2: QDLDL's float64 factor loses 5,536 couplings to 0, and
-    the direct field of a goal near the border fails its check (residual 54.7 where the
-    field is near e^-800); the default solve hands it to the sweeps and returns a field
-    that passes."""
+def test_a_factor_that_underflows_in_float64_is_factored_in_scaled_arithmetic():
+    """random512-20-0 tiled 2 x 2: QDLDL's float64 factor loses 5,536 couplings to exactly 0
+    (the direct field of a goal near the border then failed its check, residual 54.7, where
+    the field is near e^-800).  The factor is made again in scaled arithmetic: every entry
+    QDLDL holds exactly is the same to rounding, the lost ones are there (below 2^-1022),
+    and the goals' fields pass their check, from the direct method itself."""
+    import qdldl
+
     from lbbc_taichi import WALL, Scene
+    from lbbc_taichi.solvers import direct
 
     kind = np.tile(load_scene(LARGE_MAPS["random512"][0]).kind, (2, 2))
     kind[[0, -1], :] = WALL
     kind[:, [0, -1]] = WALL
-    scene = Scene(kind, np.where(kind == WALL, 1.0, 0.0)).with_goal((1008, 248))
-    with pytest.warns(lt.errors.DirectInexactWarning):
-        r = solve(scene)
-    assert r.method == "ordered-4eg" and r.converged
-    with pytest.raises(LbbcError, match="field is wrong"):
-        solve(scene, "direct")
+    scene = Scene(kind, np.where(kind == WALL, 1.0, 0.0))
+    factor = direct.map_factor(kind != WALL)
+    lower, diag, order = qdldl.Solver(direct.laplacian(factor.free, factor.index)).factors()
+    assert factor.scaled and np.array_equal(order, factor.order)
+    mine = factor.arrays[2] * np.exp2(factor.exponents.astype(np.float64))
+    held = -lower.data >= direct.EXACT_FLOOR
+    assert np.count_nonzero(lower.data == 0.0) > 5000 and np.all(factor.arrays[2] > 0.0)
+    assert np.abs(mine[held] / -lower.data[held] - 1.0).max() <= 1e-13
+    assert np.abs(factor.arrays[3] * diag - 1.0).max() <= 1e-14
+    assert np.count_nonzero(factor.exponents < -1022) > 5000
+    goals = [(1008, 248), (1008, 42), (447, 1014), (995, 354)]      # the four that failed
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", lt.errors.DirectInexactWarning)
+        results = solve_many(scene, goals)
+    assert all(r.method == "direct" and r.converged for r in results)
+    assert min(r.u[np.isfinite(r.u)].min() for r in results) < -745    # below float64's range
+
+
+def test_the_scaled_factorization_gives_the_tree_fields_on_a_perfect_maze(maze512, monkeypatch):
+    """Every factor made in scaled arithmetic (the floor raised to 1): the same fields as
+    tree elimination, and as QDLDL's float64 factor, to the last digits."""
+    from lbbc_taichi.solvers import direct
+
+    g = maze512.with_goal((255, 255))
+    plain = solve(g)
+    direct.clear_cache()
+    monkeypatch.setattr(direct, "EXACT_FLOOR", 1.0)
+    try:
+        r = solve(g)
+        assert direct.map_factor(maze512.kind != 1).scaled
+    finally:
+        direct.clear_cache()
+    exact = tree_log_field(g)
+    fin = np.isfinite(exact)
+    assert np.array_equal(fin, np.isfinite(r.u))
+    assert np.abs(r.u[fin] - exact[fin]).max() <= 1e-9
+    assert np.abs(r.u[fin] - plain.u[fin]).max() <= 1e-10
+
+
+def test_float32_direct_field_on_a_cluttered_map_is_the_float64_one():
+    """random512-20-0's factor has 186,412 entries below float32's range (smallest 6e-210):
+    float32 stored them as 0 and every direct field failed its check (residual inf).  Held
+    as mantissas and exponents, the float32 field is float64's to float32's rounding, on
+    the CPU and on Vulkan (the level-scheduled solves)."""
+    base = load_scene(LARGE_MAPS["random512"][0])
+    g = base.with_goal(load_scenarios(LARGE_MAPS["random512"][1])[-1].goal)
+    ref = solve(g)
+    fin = np.isfinite(ref.u)
+    archs = ["cpu"] + (["vulkan"] if lt.probe("vulkan")["available"] else [])
+    for arch in archs:
+        try:
+            lt.init(arch, "f32")
+            with warnings.catch_warnings():
+                warnings.simplefilter("error", lt.errors.DirectInexactWarning)
+                r = solve(g)
+        finally:
+            lt.init("cpu", "f64")
+        assert r.method == "direct" and r.precision == "f32" and r.arch == arch
+        assert np.array_equal(fin, np.isfinite(r.u)) and ref.u[fin].min() < -500
+        assert np.abs(r.u[fin] - ref.u[fin]).max() <= 1e-5, arch      # measured 1.3e-6

@@ -97,8 +97,19 @@ def _room_with_a_door():
     return lt.Scene(kind, kind.astype(float), name="rooms")
 
 
+@pytest.fixture(params=["plain", "scaled"])
+def factors(request, monkeypatch):
+    """Factors as QDLDL's float64 gives them, or every one made again in scaled arithmetic
+    (as a large cluttered map's is: the floor raised to 1)."""
+    direct.clear_cache()
+    if request.param == "scaled":
+        monkeypatch.setattr(direct, "EXACT_FLOOR", 1.0)
+    yield request.param
+    direct.clear_cache()
+
+
 @pytest.mark.parametrize("edit", ["block", "free", "both", "cut", "reopen"])
-def test_edits_equal_a_cold_set_up(edit):
+def test_edits_equal_a_cold_set_up(edit, factors):
     scene = _room_with_a_door()
     goal = (5, 5)
     block, free = {"block": ([(3, 7), (4, 7), (5, 8)], []),
@@ -107,6 +118,7 @@ def test_edits_equal_a_cold_set_up(edit):
                    "cut": ([(10, 12)], []),                     # the door: the right room cut off
                    "reopen": ([], [])}[edit]
     planner = lt.Planner(scene)
+    assert planner.factor.scaled == (factors == "scaled")
     if edit == "reopen":
         planner.update(block=[(10, 12)])
         planner.update(free=[(10, 12)])
@@ -127,7 +139,8 @@ def test_edits_equal_a_cold_set_up(edit):
     assert np.array_equal(planner.scene.kind, edited.kind)
 
 
-def test_edits_of_a_maze_equal_a_cold_set_up_and_save_with_their_structure(maze, tmp_path):
+def test_edits_of_a_maze_equal_a_cold_set_up_and_save_with_their_structure(maze, tmp_path,
+                                                                          factors):
     goal = _goals(maze, 1, seed=5)[0]
     cells = [c for c in _goals(maze, 40, seed=6) if c != goal][:30]
     planner = lt.Planner(maze)
@@ -139,6 +152,7 @@ def test_edits_of_a_maze_equal_a_cold_set_up_and_save_with_their_structure(maze,
     cold = solve(edited.with_goal(goal))
     _same_field(planner.field(goal).u, cold.u, tol=1e-10)
     back = lt.Planner.load(planner.save(tmp_path / "edited.npz"), edited)
+    assert back.factor.scaled == planner.factor.scaled == (factors == "scaled")
     np.testing.assert_array_equal(back.field(goal).u, planner.field(goal).u)
 
 

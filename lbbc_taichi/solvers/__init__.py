@@ -121,10 +121,10 @@ def solve(scene, method=None, *, omega=None, tol=None, max_iter=None, initial=No
         ``direct`` (one sparse factorization and exact triangular solves, :mod:`.direct`)
         for all three.  Default: ``direct`` for the log field (``ordered-4eg``, with a
         :class:`DirectTooLargeWarning`, where a factorization may take more memory than
-        ``direct_budget()``; a direct field that fails its check -- the float64 factor of a
-        large cluttered map can lose couplings below float64's range -- is finished by
-        ``ordered-4eg``'s sweeps from it, with a :class:`DirectInexactWarning`; a named
-        ``direct`` raises instead), ``4egsor`` for the temperature and the
+        ``direct_budget()``; a direct field that fails its check -- off the CPU, the float64
+        factor of a large cluttered map can lose couplings below float64's range -- is
+        finished by ``ordered-4eg``'s sweeps from it, with a :class:`DirectInexactWarning`;
+        a named ``direct`` raises instead), ``4egsor`` for the temperature and the
         complement (``DEFAULT_METHOD``).  A method that does not solve the representation
         is refused in one line naming those that do.
     omega : float in (0, 2), "auto" or None
@@ -231,7 +231,9 @@ def _finish_inexact(scene, result, opts):
     """The log field of ``scene`` by ``LARGE_LOG_METHOD``'s sweeps from the direct method's
     ``result``, which failed its check: on a large cluttered map the float64 factorization
     can lose couplings below float64's range (a random 1024^2 map lost 5,536 entries of its
-    factor; its fields went wrong where they fall below about e^-700)."""
+    factor; its fields went wrong where they fall below about e^-700).  On the CPU such a
+    factor is made again in scaled arithmetic (:data:`.direct.EXACT_FLOOR`); a device
+    keeps the float64 one."""
     r = check.residual(scene, result.u, "log", precision=result.precision)
     note = (f"{scene.name or 'scene'}: direct: the field failed its check (residual {r:.3g}; "
             "its factor can lose couplings below float64's range): the "

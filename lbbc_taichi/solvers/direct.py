@@ -4,7 +4,10 @@ The complement ``w = 1 - u`` solves ``A w = b`` on the free cells, ``A`` the 5-p
 matrix (4 on the diagonal, -1 between free neighbours), a symmetric M-matrix.  QDLDL
 factors it as ``P A P^T = (I + L) D (I + L)^T`` after a fill-reducing order, and every
 entry of ``L`` is at most zero: the fill of an M-matrix is a sum of non-positive
-products, and the pivots ``D`` stay at or above 2.  Both triangular solves are then
+products, and the pivots ``D`` stay at or above 2.  Where an entry of QDLDL's float64
+factor falls so low that terms below float64's range were lost (a large cluttered map), the
+numbers are made again in scaled arithmetic, every sum of one sign as well, and kept as
+mantissas and exponents.  Both triangular solves are then
 sums of non-negative terms only.  Run in
 scaled arithmetic (:mod:`.scaled`, one Taichi kernel), they give every value to its
 last bits of relative precision however small it is -- 1e-4000 in a 512^2 maze --
@@ -41,6 +44,11 @@ WIDE_LEVEL = 64
 #: ... of at most this many rows and entries: lavapipe ends a shader invocation's loops
 #: after 65,535 passes in all (measured: a serial solve was cut short from 48^2 cells on).
 SERIAL_WORK = 16384
+#: QDLDL's float64 factor holds each entry to its last bits while every entry is at least
+#: this: a product that underflowed (below 2^-1022) was then under 2^-120 of every sum it
+#: fell out of.  A factor with a smaller entry (a large cluttered map: 5,536 entries of a
+#: random 1024^2 map's are exactly 0) is factored again in scaled arithmetic (:func:`_refactor`).
+EXACT_FLOOR = 2.0 ** -900
 
 nd1 = ti.types.ndarray(ndim=1)
 nd2 = ti.types.ndarray(ndim=2)
@@ -52,6 +60,8 @@ class Factor:
 
     QDLDL factors it (an LDL^T factorization after an approximate-minimum-degree order);
     for an M-matrix every entry of ``L`` is at most zero and ``D`` stays at or above 2.
+    Where its float64 numbers are not exact (an entry below :data:`EXACT_FLOOR`), the CPU
+    makes them again in scaled arithmetic (:func:`_refactor`).
     ``index[r, c]`` is a free cell's row of ``A`` (-1 elsewhere); row ``i`` of the
     factor is row ``order[i]`` of ``A``.
 
@@ -67,6 +77,9 @@ class Factor:
     #: kernels read in place), in order: ``L`` by columns (indptr, indices, minus
     #: the entries) and ``1 / D``.  ``L`` by rows, which only a right-hand side that is not a
     #: unit vector needs (and the level schedules off the CPU), is made when first needed.
+    #: A *scaled* factor (:attr:`scaled`; one with an entry below the running precision's
+    #: range, or below :data:`EXACT_FLOOR`) holds its entries as mantissas in ``col_coef``
+    #: and powers of two in ``col_exponents`` (:attr:`exponents`), as :mod:`.scaled` does.
     ARRAYS = ("col_indptr", "col_indices", "col_coef", "inverse_pivots")
 
     def __init__(self, free, saved=None):
@@ -108,6 +121,10 @@ class Factor:
             self.arrays.append(backend.kernel_array(
                 host, npdt if k.endswith(("coef", "pivots")) else np.int32))
             del host
+        self.scaled = "col_exponents" in saved
+        if self.scaled and saved["col_exponents"].shape != (self.nnz,):
+            raise ValueError("the saved factor's exponents do not match its entries")
+        self.exponents = backend.kernel_array(saved.get("col_exponents", np.zeros(1)), np.int32)
         self.position = np.empty(self.n, dtype=np.int64)
         self.position[self.order] = np.arange(self.n)      # a cell's row in the factor
         self._position = None
@@ -123,28 +140,38 @@ class Factor:
 
     @property
     def nbytes(self):
-        arrays = self.arrays + (list(self._by_rows) if self._by_rows else [])
+        arrays = self.arrays + [self.exponents] + (list(self._by_rows) if self._by_rows else [])
         return int(sum(a.shape[0] for a in arrays) * (8 if self.f64 else 4) + 8 * self.index.size)
 
     def _lower(self, saved=None):
+        """``L``'s structure by columns on the host (CSC), each entry's value its place in
+        ``col_coef`` plus one."""
         import scipy.sparse as sp
 
         saved = self.export() if saved is None else saved
-        return sp.csc_matrix((-np.asarray(saved["col_coef"], dtype=np.float64),
-                              saved["col_indices"], saved["col_indptr"]), shape=(self.n, self.n))
+        return sp.csc_matrix((np.arange(1.0, self.nnz + 1.0), saved["col_indices"],
+                              saved["col_indptr"]), shape=(self.n, self.n))
 
     def rows(self, lower=None):
-        """``L`` by rows on the device (indptr, indices, minus the entries), made once (from
-        ``lower``, ``L`` by columns on the host, where the caller has it)."""
+        """``L`` by rows on the device (indptr, indices, minus the entries and their
+        exponents, as by columns), made once (from ``lower``, :meth:`_lower`'s, where the
+        caller has it)."""
         if self._by_rows is None:
             _, npdt = backend.float_types()
             by_rows = (self._lower() if lower is None else lower).tocsr()
+            place = by_rows.data.astype(np.int64) - 1
             self._by_rows = (backend.kernel_array(by_rows.indptr, np.int32),
                              backend.kernel_array(by_rows.indices, np.int32),
-                             backend.kernel_array(-by_rows.data, npdt))
+                             backend.kernel_array(backend.host(self.arrays[2])[place], npdt),
+                             backend.kernel_array(backend.host(self.exponents)[place]
+                                                  if self.scaled else np.zeros(1), np.int32))
         return self._by_rows
 
     def _factorize(self, free):
+        """QDLDL's order, structure and float64 factor; where an entry of it fell below
+        :data:`EXACT_FLOOR`, the numbers again in scaled arithmetic (:func:`_refactor`, on
+        the CPU: one serial kernel, which a device would run on one thread); where one falls
+        below the running precision's range, the entries as mantissas and exponents."""
         import qdldl
 
         lower, diag, order = qdldl.Solver(laplacian(free, self.index)).factors()  # CSC, strict
@@ -152,8 +179,35 @@ class Factor:
             raise RuntimeError("direct: the factor of an M-matrix has a positive entry off its "
                                "diagonal or a pivot <= 0; the exact solves need neither")
         np.negative(lower.data, out=lower.data)
-        return {"col_indptr": lower.indptr, "col_indices": lower.indices,
-                "col_coef": lower.data, "inverse_pivots": 1.0 / diag, "order": order}
+        out = {"col_indptr": lower.indptr.astype(np.int32), "order": order,
+               "col_indices": lower.indices.astype(np.int32)}
+        smallest = lower.data.min(initial=1.0)
+        _, npdt = backend.float_types()
+        if smallest < EXACT_FLOOR and backend.require()[0] == "cpu":
+            del lower
+            return out | self._scaled_numbers(free, out)
+        out["inverse_pivots"] = 1.0 / diag
+        if smallest < np.finfo(npdt).tiny:
+            out["col_coef"], out["col_exponents"] = scaled.from_float(lower.data)
+        else:
+            out["col_coef"] = lower.data
+        return out
+
+    def _scaled_numbers(self, free, structure):
+        """``col_coef``, ``col_exponents`` and ``inverse_pivots`` of the factor whose order
+        and structure are ``structure``'s, every row by :func:`_refactor` (scaled)."""
+        _, npdt = backend.float_types()
+        position = np.empty(self.n, dtype=np.int64)
+        position[structure["order"]] = np.arange(self.n)
+        self._upper = indptr, rows, _, other = _upper_structure(free, self.index, position)
+        lp, li = structure["col_indptr"], structure["col_indices"]
+        coef, exps = np.zeros(li.size, dtype=npdt), np.zeros(li.size, dtype=np.int32)
+        dinv, lost = np.empty(self.n, dtype=npdt), np.zeros(1, dtype=np.int32)
+        _refactor(indptr, rows, np.where(other >= 0, -1.0, 4.0).astype(npdt),
+                  tree_parents(lp, li).astype(np.int32), lp, li, coef, exps, dinv,
+                  *_refactor_scratch(self.n, npdt), np.arange(self.n, dtype=np.int32), lost,
+                  True, npdt == np.float64)
+        return {"col_coef": coef, "col_exponents": exps, "inverse_pivots": dinv}
 
     def export(self):
         """The factor's arrays (:attr:`ARRAYS` and ``order``; ``structure``, the cells it
@@ -161,6 +215,7 @@ class Factor:
         :class:`Factor` takes back as ``saved``."""
         out = ({k: backend.host(a) for k, a in zip(self.ARRAYS, self.arrays)}
                | {"order": self.order})
+        out |= {"col_exponents": backend.host(self.exponents)} if self.scaled else {}
         return out | ({"structure": self.free} if np.any(self.free != self.open) else {})
 
     def edited(self, open_cells):
@@ -190,17 +245,18 @@ class Factor:
         out._by_rows = None
         _, npdt = backend.float_types()
         out.arrays = list(self.arrays[:2]) + [np.array(a) for a in self.arrays[2:]]
+        out.exponents = np.array(self.exponents)
         affected = np.zeros(self.n, dtype=np.int32)
         if starts.size:
             _mark_ancestors(self.parent, starts, affected)
         todo = np.flatnonzero(affected).astype(np.int32)
         if todo.size:
             lp, li, lc, dinv = out.arrays
-            _refactor(indptr, rows, now.astype(npdt), self.parent, lp, li, lc, dinv,
-                      np.zeros(self.n, dtype=npdt), np.full(self.n, -1, dtype=np.int32),
-                      np.empty(self.n, dtype=np.int32), np.empty(self.n, dtype=np.int32), todo)
-            if lc.min(initial=0.0) < 0.0 or dinv.min(initial=1.0) <= 0.0:
-                return None              # (never seen: an M-matrix's factor has neither)
+            lost = np.zeros(1, dtype=np.int32)
+            _refactor(indptr, rows, now.astype(npdt), self.parent, lp, li, lc, out.exponents,
+                      dinv, *_refactor_scratch(self.n, npdt), todo, lost, self.scaled, self.f64)
+            if lost[0] or lc.min(initial=0.0) < 0.0 or dinv.min(initial=1.0) <= 0.0:
+                return None              # an entry below the plain factor's range: a cold one
         out.refactored_rows = int(todo.size)
         return out
 
@@ -242,15 +298,18 @@ class Factor:
 
     def _substitute(self, m, e, start, units, compile_only=False):
         up, ui, uc, dinv = self.arrays
-        lp, li, lc = (up, ui, uc) if units and self.serial else self.rows()   # (unread)
+        ux = self.exponents
+        lp, li, lc, lx = (up, ui, uc, ux) if units and self.serial else self.rows()  # (unread)
         if self.serial:
-            _substitute(lp, li, lc, up, ui, uc, dinv, self.parent, start, m, e,
-                        0 if compile_only else m.shape[0], self.f64)
+            _substitute(lp, li, lc, lx, up, ui, uc, ux, dinv, self.parent, start, m, e,
+                        0 if compile_only else m.shape[0], self.scaled, self.f64)
             return
-        for (rows, spans), coef, backward in zip(self.schedule, ((lp, li, lc), (up, ui, uc)),
+        for (rows, spans), coef, backward in zip(self.schedule,
+                                                 ((lp, li, lc, lx), (up, ui, uc, ux)),
                                                  (False, True)):
             for lo, hi, serial in ([(0, 0, False), (0, 0, True)] if compile_only else spans):
-                _level_rows(*coef, dinv, rows, lo, hi - lo, m, e, backward, serial, self.f64)
+                _level_rows(*coef, dinv, rows, lo, hi - lo, m, e, backward, serial,
+                            self.scaled, self.f64)
 
 
 def levels(lower):
@@ -350,16 +409,34 @@ def _mark_ancestors(parent: nd1, starts: nd1, mark: nd1):
             k = parent[k]
 
 
+@ti.func
+def _entry(coef: ti.template(), exps: ti.template(), k, scaled_factor: ti.template(),
+           f64: ti.template()):
+    """Entry ``k`` of a factor (minus ``l``) as a mantissa and an exponent."""
+    m, e = coef[k], 0
+    if ti.static(scaled_factor):
+        e = exps[k]
+    else:
+        m, e = scaled.normalised(m, 0, f64)
+    return m, e
+
+
 @ti.kernel
-def _refactor(up: nd1, ui: nd1, ux: nd1, parent: nd1, lp: nd1, li: nd1, lc: nd1, dinv: nd1,
-              y: nd1, flag: nd1, pattern: nd1, stack: nd1, rows: nd1):
+def _refactor(up: nd1, ui: nd1, ux: nd1, parent: nd1, lp: nd1, li: nd1, lc: nd1, lx: nd1,
+              dinv: nd1, zm: nd1, ze: nd1, flag: nd1, pattern: nd1, stack: nd1, rows: nd1,
+              lost: nd1, scaled_factor: ti.template(), f64: ti.template()):
     """Rows ``rows`` (ascending) of ``L`` and ``D`` again, in place, from the upper
-    triangle ``up, ui, ux`` of the edited matrix in the factor's order (its structure the
+    triangle ``up, ui, ux`` of the matrix in the factor's order (its structure the
     factor's): the up-looking ``LDL^T`` of each row -- a sparse triangular solve over the
     row's pattern, the reach of its column in the elimination tree, descendants first --
-    with every other row as it is.  Plain loads and stores (Taichi makes ``+=`` on an
-    array atomic, which cost 5x here)."""
+    with every other row as it is.  In scaled arithmetic: ``z = -y`` is a sum of
+    non-negative terms (an M-matrix's), so no entry is lost below a float's range; stored
+    as mantissas ``lc`` and exponents ``lx`` (``scaled_factor``), or as plain numbers, where
+    ``lost[0]`` counts the entries that fell below their range.  ``d`` is a difference, but
+    at least 2.  Plain loads and stores (Taichi makes ``+=`` on an array atomic, which cost
+    5x here)."""
     ti.loop_config(serialize=True)
+    floor = ti.static(-1022 if f64 else -126)
     for q in range(rows.shape[0]):
         k = rows[q]
         d = 0.0
@@ -370,7 +447,7 @@ def _refactor(up: nd1, ui: nd1, ux: nd1, parent: nd1, lp: nd1, li: nd1, lc: nd1,
             if i == k:
                 d = ux[p]
             else:
-                y[i] = ux[p]
+                zm[i], ze[i] = scaled.normalised(-ux[p], 0, f64)
                 depth = 0
                 while flag[i] != k:                   # up the tree to a marked row
                     flag[i] = k
@@ -383,17 +460,32 @@ def _refactor(up: nd1, ui: nd1, ux: nd1, parent: nd1, lp: nd1, li: nd1, lc: nd1,
                     top = top + 1
         for r in range(top):
             j = pattern[top - 1 - r]                  # descendants before ancestors
-            yj = y[j]
+            jm, je = zm[j], ze[j]
             s = lp[j]
-            while li[s] < k:                          # the rows above k: y_i -= l_ij y_j
+            while li[s] < k:                          # the rows above k: z_i += (-l_ij) z_j
                 i = li[s]
-                y[i] = y[i] + lc[s] * yj
+                cm, ce = _entry(lc, lx, s, scaled_factor, f64)
+                am, ae = scaled.add(zm[i], ze[i], cm * jm, ce + je, f64)
+                zm[i], ze[i] = scaled.normalised(am, ae, f64)
                 s = s + 1
-            lkj = yj * dinv[j]
-            d = d - yj * lkj
-            lc[s] = -lkj                              # (li[s] == k: the entry's place)
-            y[j] = 0.0
+            km, ke = scaled.normalised(jm * dinv[j], je, f64)      # -l_kj
+            d = d - jm * km * scaled.power_of_two(je + ke, f64)
+            if ti.static(scaled_factor):
+                lc[s], lx[s] = km, ke                 # (li[s] == k: the entry's place)
+            else:
+                lc[s] = km * scaled.power_of_two(ke, f64)
+                if km > 0.0 and ke < floor:
+                    lost[0] = lost[0] + 1
+            zm[j], ze[j] = 0.0, ti.static(scaled.ZERO_EXPONENT)
         dinv[k] = 1.0 / d
+
+
+def _refactor_scratch(n, npdt):
+    """:func:`_refactor`'s work arrays for a factor of ``n`` rows: ``z`` (zero) and the
+    pattern's flags, list and stack."""
+    return (np.zeros(n, dtype=npdt), np.full(n, scaled.ZERO_EXPONENT, dtype=np.int32),
+            np.full(n, -1, dtype=np.int32), np.empty(n, dtype=np.int32),
+            np.empty(n, dtype=np.int32))
 
 
 def laplacian(free, index):
@@ -418,28 +510,42 @@ def _couplings(free, index):
 
 
 @ti.func
-def _row(indptr: ti.template(), indices: ti.template(), coef: ti.template(), m: ti.template(),
-         e: ti.template(), b, i, am, ae, f64: ti.template()):
+def _term(coef: ti.template(), exps: ti.template(), k, m: ti.template(), e: ti.template(), b, j,
+          scaled_factor: ti.template()):
+    """``coef_k x_j`` for right-hand side ``b``: a mantissa and an exponent."""
+    te = e[b, j]
+    if ti.static(scaled_factor):
+        te = te + exps[k]
+    return coef[k] * m[b, j], te
+
+
+@ti.func
+def _row(indptr: ti.template(), indices: ti.template(), coef: ti.template(),
+         exps: ti.template(), m: ti.template(), e: ti.template(), b, i, am, ae,
+         scaled_factor: ti.template(), f64: ti.template()):
     """``a + sum_j coef_ij x_j`` over row ``i`` of a factor but its diagonal, in scaled
     arithmetic (``a`` is ``(am, ae)``)."""
     sm, se = am, ae
     for k in range(indptr[i], indptr[i + 1]):
         j = indices[k]
         if j != i:
-            sm, se = scaled.add(sm, se, coef[k] * m[b, j], e[b, j], f64)
+            tm, te = _term(coef, exps, k, m, e, b, j, scaled_factor)
+            sm, se = scaled.add(sm, se, tm, te, f64)
     return sm, se
 
 
 @ti.kernel
-def _substitute(lp: nd1, li: nd1, lc: nd1, up: nd1, ui: nd1, uc: nd1, dinv: nd1, parent: nd1,
-                start: nd1, m: nd2, e: nd2, batch: ti.i32, f64: ti.template()):
+def _substitute(lp: nd1, li: nd1, lc: nd1, lx: nd1, up: nd1, ui: nd1, uc: nd1, ux: nd1,
+                dinv: nd1, parent: nd1, start: nd1, m: nd2, e: nd2, batch: ti.i32,
+                scaled_factor: ti.template(), f64: ti.template()):
     """Overwrite each right-hand side ``b`` (a row of ``m``, ``e``) with
     ``(I + L)^-T D^-1 (I + L)^-1 b``: the forward solve row by row
     (``y_i = b_i + sum_j (-l_ij) y_j``) -- or, for a unit vector (``start[b]``, its row,
     ``>= 0``), column by column along its path up the elimination tree (``parent``), the
     only rows it makes non-zero -- then the backward one
     (``x_i = y_i / d_i + sum_j (-l_ji) x_j``); every term is non-negative (``lc``, ``uc``
-    hold minus the entries of ``L`` and ``L^T``)."""
+    hold minus the entries of ``L`` and ``L^T``; ``lx``, ``ux`` their exponents where the
+    factor is scaled)."""
     n = dinv.shape[0]
     for q in range(batch * THREAD_STRIDE):
         if q % THREAD_STRIDE == 0:
@@ -449,20 +555,23 @@ def _substitute(lp: nd1, li: nd1, lc: nd1, up: nd1, ui: nd1, uc: nd1, dinv: nd1,
                 while j >= 0:                        # y_j is final: scatter it up its column
                     for k in range(up[j], up[j + 1]):
                         i = ui[k]
-                        sm, se = scaled.add(m[b, i], e[b, i], uc[k] * m[b, j], e[b, j], f64)
+                        tm, te = _term(uc, ux, k, m, e, b, j, scaled_factor)
+                        sm, se = scaled.add(m[b, i], e[b, i], tm, te, f64)
                         xm, xe = scaled.normalised(sm, se, f64)
                         m[b, i] = xm
                         e[b, i] = xe
                     j = parent[j]
             else:
                 for i in range(n):
-                    am, ae = _row(lp, li, lc, m, e, b, i, m[b, i], e[b, i], f64)
+                    am, ae = _row(lp, li, lc, lx, m, e, b, i, m[b, i], e[b, i],
+                                  scaled_factor, f64)
                     xm, xe = scaled.normalised(am, ae, f64)
                     m[b, i] = xm
                     e[b, i] = xe
             for r in range(n):
                 i = n - 1 - r
-                am, ae = _row(up, ui, uc, m, e, b, i, m[b, i] * dinv[i], e[b, i], f64)
+                am, ae = _row(up, ui, uc, ux, m, e, b, i, m[b, i] * dinv[i], e[b, i],
+                              scaled_factor, f64)
                 xm, xe = scaled.normalised(am, ae, f64)
                 m[b, i] = xm
                 e[b, i] = xe
@@ -489,32 +598,34 @@ def _gather(m: nd2, e: nd2, position: nd1, om: nd2, oe: nd2):
 
 @ti.func
 def _solve_row(indptr: ti.template(), indices: ti.template(), coef: ti.template(),
-               dinv: ti.template(), m: ti.template(), e: ti.template(), b, i,
-               backward: ti.template(), f64: ti.template()):
+               exps: ti.template(), dinv: ti.template(), m: ti.template(), e: ti.template(),
+               b, i, backward: ti.template(), scaled_factor: ti.template(), f64: ti.template()):
     """Row ``i`` of the forward solve (``y_i = b_i + sum_j (-l_ij) y_j``) or of the backward
     one (``x_i = y_i / d_i + sum_j (-l_ji) x_j``) for right-hand side ``b``."""
     am = m[b, i]
     if ti.static(backward):
         am *= dinv[i]
-    sm, se = _row(indptr, indices, coef, m, e, b, i, am, e[b, i], f64)
+    sm, se = _row(indptr, indices, coef, exps, m, e, b, i, am, e[b, i], scaled_factor, f64)
     xm, xe = scaled.normalised(sm, se, f64)
     m[b, i] = xm
     e[b, i] = xe
 
 
 @ti.kernel
-def _level_rows(indptr: nd1, indices: nd1, coef: nd1, dinv: nd1, rows: nd1, lo: ti.i32,
-                count: ti.i32, m: nd2, e: nd2, backward: ti.template(), serial: ti.template(),
-                f64: ti.template()):
+def _level_rows(indptr: nd1, indices: nd1, coef: nd1, exps: nd1, dinv: nd1, rows: nd1,
+                lo: ti.i32, count: ti.i32, m: nd2, e: nd2, backward: ti.template(),
+                serial: ti.template(), scaled_factor: ti.template(), f64: ti.template()):
     """Rows ``rows[lo:lo + count]`` of a triangular solve for every right-hand side: all in
     parallel (one level), or one after the other (a run of narrow levels)."""
     if ti.static(serial):
         for b in range(m.shape[0]):
             for k in range(count):
-                _solve_row(indptr, indices, coef, dinv, m, e, b, rows[lo + k], backward, f64)
+                _solve_row(indptr, indices, coef, exps, dinv, m, e, b, rows[lo + k], backward,
+                           scaled_factor, f64)
     else:
         for b, k in ti.ndrange(m.shape[0], count):
-            _solve_row(indptr, indices, coef, dinv, m, e, b, rows[lo + k], backward, f64)
+            _solve_row(indptr, indices, coef, exps, dinv, m, e, b, rows[lo + k], backward,
+                       scaled_factor, f64)
 
 
 def green_applies(scene):
