@@ -207,15 +207,28 @@ def _smooth(x: ti.template(), b: ti.template(), op: ti.template(), o, h, w,
 
 
 @ti.func
+def _point_residual(x: ti.template(), b: ti.template(), op: ti.template(), q, W, five: ti.template()):
+    """``(b - A x)[q]``, as a V-cycle stores it."""
+    return _inner(_free(b[q] - _centre(op, q, five) * x[q] + _near(x, op, q, W, five), op, q, five))
+
+
+@ti.func
 def _restrict(x: ti.template(), b: ti.template(), op: ti.template(), r: ti.template(), o, h, w,
               wts: ti.template(), ow, bc: ti.template(), oc, hc, wc, five: ti.template()):
     """``r = b - A x`` on the level, then ``bc = P^T r`` on the next (each coarse point
     gathers the 3 x 3 points around its own)."""
     W, Wc = w + 2, wc + 2
     for i in range(1, h + 1):
-        for j in range(1, w + 1):
+        for g in range(w // LANES):                       # LANES at a time, stores last
+            at = o + i * W + 1 + g * LANES
+            v = ti.Vector([0.0] * LANES, dt=INNER)
+            for u in ti.static(range(LANES)):
+                v[u] = _point_residual(x, b, op, at + u, W, five)
+            for u in ti.static(range(LANES)):
+                r[at + u] = v[u]
+        for j in range(w // LANES * LANES + 1, w + 1):
             q = o + i * W + j
-            r[q] = _inner(_free(b[q] - _centre(op, q, five) * x[q] + _near(x, op, q, W, five), op, q, five))
+            r[q] = _point_residual(x, b, op, q, W, five)
     for I in range(1, hc + 1):
         for J in range(1, wc + 1):
             acc = ti.cast(0.0, INNER)
@@ -230,12 +243,24 @@ def _prolong(x: ti.template(), o, h, w, wts: ti.template(), ow, xc: ti.template(
     """``x += P xc``: each point adds its weights times the four coarse points around it."""
     W, Wc = w + 2, wc + 2
     for i in range(1, h + 1):
-        for j in range(1, w + 1):
-            q = i * W + j
-            c = oc + ((i - 1) // 2 + 1) * Wc + (j - 1) // 2 + 1
-            p = 4 * (ow + q)
-            x[o + q] = _inner(x[o + q] + (wts[p] * xc[c] + wts[p + 1] * xc[c + 1] + wts[p + 2] * xc[c + Wc]
-                                          + wts[p + 3] * xc[c + Wc + 1]))
+        for g in range(w // LANES):                       # LANES at a time, stores last
+            v = ti.Vector([0.0] * LANES, dt=INNER)
+            for u in ti.static(range(LANES)):
+                v[u] = _prolonged(x, o, i, 1 + g * LANES + u, W, wts, ow, xc, oc, Wc)
+            for u in ti.static(range(LANES)):
+                x[o + i * W + 1 + g * LANES + u] = v[u]
+        for j in range(w // LANES * LANES + 1, w + 1):
+            x[o + i * W + j] = _prolonged(x, o, i, j, W, wts, ow, xc, oc, Wc)
+
+
+@ti.func
+def _prolonged(x: ti.template(), o, i, j, W, wts: ti.template(), ow, xc: ti.template(), oc, Wc):
+    """``(x + P xc)`` at point ``(i, j)``: its weights times the four coarse points around it."""
+    q = i * W + j
+    c = oc + ((i - 1) // 2 + 1) * Wc + (j - 1) // 2 + 1
+    p = 4 * (ow + q)
+    return _inner(x[o + q] + (wts[p] * xc[c] + wts[p + 1] * xc[c + 1] + wts[p + 2] * xc[c + Wc]
+                              + wts[p + 3] * xc[c + Wc + 1]))
 
 
 # --- set-up: the prolongation and the Galerkin operator of each level ---------------------
@@ -436,9 +461,11 @@ def _serial_cycle(e: nd1, r: nd1, s: nd1, mask: nd1, h: int, w: int, xc: nd1, bc
 
 #: Elements a reduction adds up locally before it writes its share (``_gather`` sums them).
 CHUNK = 512
-#: Partial sums (maxima) a reduction keeps: one chain of dependent additions would wait for
-#: each before the next (about 4 cycles apiece); four run side by side.
-LANES = 4
+#: Points a row's reduction takes at a time: their loads and arithmetic first, then their
+#: stores.  LLVM vectorizes that (``LANES`` partial sums and maxima side by side); a loop
+#: that stores as it goes is not vectorized, since Taichi's code reloads every array's
+#: address after each store (seen in the IR).  ``_residual`` at 4096^2: 16 against 28 ms.
+LANES = 8
 
 
 @ti.func
@@ -448,14 +475,13 @@ def _lanes():
 
 @ti.func
 def _dot_range(x: ti.template(), y: ti.template(), start, stop):
-    """``x[start:stop] . y[start:stop]``, in ``LANES`` partial sums."""
-    acc = _lanes()
-    for g in range((stop - start + LANES - 1) // LANES):
-        for u in ti.static(range(LANES)):
-            k = start + g * LANES + u
-            if k < stop:
-                acc[u] += x[k] * y[k]
-    return acc.sum()
+    """``x[start:stop] . y[start:stop]``: a plain loop, which LLVM vectorizes (fast math lets
+    it keep partial sums; it stores nothing).  At 4096^2: 7-12 ms against 23 in ``LANES``
+    sums with a test per element."""
+    acc = 0.0
+    for k in range(start, stop):
+        acc += x[k] * y[k]
+    return acc
 
 
 @ti.func
@@ -473,6 +499,11 @@ def _gather(parts: ti.template(), start, n, sums: ti.template(), slot: ti.templa
         sums[slot] = acc
 
 
+@ti.func
+def _level0_residual(x: ti.template(), mask: ti.template(), q, W, sign):
+    return _free(sign * (_near(x, mask, q, W, True) - 4.0 * x[q]), mask, q, True)
+
+
 @ti.kernel
 def _residual(x: nd1, mask: nd1, out: nd1, h: int, w: int, sign: float, sums: nd1, parts: nd1,
               serial: ti.template()):
@@ -483,15 +514,23 @@ def _residual(x: nd1, mask: nd1, out: nd1, h: int, w: int, sign: float, sums: nd
     ti.loop_config(serialize=serial)
     for i in range(1, h + 1):
         top, dot = _lanes(), _lanes()
-        for g in range((w + LANES - 1) // LANES):
+        for g in range(w // LANES):
+            at = i * W + 1 + g * LANES
+            v, here = _lanes(), _lanes()
             for u in ti.static(range(LANES)):
-                if g * LANES + u < w:
-                    q = i * W + 1 + g * LANES + u
-                    v = _free(sign * (_near(x, mask, q, W, True) - 4.0 * x[q]), mask, q, True)
-                    out[q] = v
-                    top[u] = ti.max(top[u], ti.abs(v))
-                    dot[u] += x[q] * v
-        parts[i - 1], parts[h + i - 1] = top.max(), dot.sum()
+                here[u] = x[at + u]
+                v[u] = _level0_residual(x, mask, at + u, W, sign)
+            top = ti.max(top, ti.abs(v))
+            dot += here * v
+            for u in ti.static(range(LANES)):
+                out[at + u] = v[u]
+        most, total = top.max(), dot.sum()
+        for j in range(w // LANES * LANES + 1, w + 1):
+            q = i * W + j
+            v = _level0_residual(x, mask, q, W, sign)
+            out[q] = v
+            most, total = ti.max(most, ti.abs(v)), total + x[q] * v
+        parts[i - 1], parts[h + i - 1] = most, total
     _gather(parts, 0, h, sums, 0)
     _gather(parts, h, h, sums, 1)
 
@@ -510,18 +549,27 @@ def _cg_step(x: nd1, r: nd1, p: nd1, q: nd1, n: int, alpha: float, sums: nd1, pa
     """``x += alpha p``, ``r -= alpha q`` (``n`` long), and ``max |r|`` into ``sums[0]``.
     Plain loads and stores: Taichi makes ``+=`` on an array element atomic in a parallel
     loop unless the index is the loop's own (a compare-exchange loop: 54 against 8 ms at
-    2048^2)."""
+    2048^2); ``LANES`` at a time, stores last."""
     chunks = (n + CHUNK - 1) // CHUNK
     ti.loop_config(serialize=serial)
     for c in range(chunks):
         top = _lanes()
         for g in range(CHUNK // LANES):
-            for u in ti.static(range(LANES)):
-                k = c * CHUNK + g * LANES + u
-                if k < n:
+            at = c * CHUNK + g * LANES
+            if at + LANES <= n:
+                nx, nr = _lanes(), _lanes()
+                for u in ti.static(range(LANES)):
+                    nx[u] = x[at + u] + alpha * p[at + u]
+                    nr[u] = r[at + u] - alpha * q[at + u]
+                top = ti.max(top, ti.abs(nr))
+                for u in ti.static(range(LANES)):
+                    x[at + u] = nx[u]
+                    r[at + u] = nr[u]
+            else:
+                for k in range(at, n):
                     x[k] = x[k] + alpha * p[k]
                     r[k] = r[k] - alpha * q[k]
-                    top[u] = ti.max(top[u], ti.abs(r[k]))
+                    top[0] = ti.max(top[0], ti.abs(r[k]))
         parts[c] = top.max()
     _gather(parts, 0, chunks, sums, 0)
 
