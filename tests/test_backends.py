@@ -159,3 +159,32 @@ def test_smooth_curves_refuse_vulkan_in_one_line():
             lt.plan(scene, field, starts=lt.random_free_cells(scene, 3, seed=1), smooth=True)
     finally:
         lt.init("cpu", "f64")
+
+
+def test_vulkan_teams_are_the_cpus_past_a_launchs_loop_limit(monkeypatch):
+    """A team's serial resolution in one launch was cut short on lavapipe from about 5,000
+    robots on (6,000: 18,525 collisions in 60 steps, returned as a plan).  In launches of
+    bounded passes Vulkan gives the CPU's plans; one launch of 100,000 robots' resolution
+    (cut short, as measured from about 60,000 on) is caught by the step's check and refused
+    in one line."""
+    from lbbc_taichi.agents import team_resolve
+
+    if not lt.probe("vulkan")["available"]:
+        pytest.skip(f"vulkan unavailable here: {lt.probe('vulkan')['reason']}")
+    scene = load_scene(LARGE_MAPS["random512"][0])
+    cells = np.unique(np.asarray(lt.random_free_cells(scene, 110_000, seed=1)), axis=0)
+    np.random.default_rng(1).shuffle(cells)
+    goals = cells[-64:][np.arange(100_000) % 64]
+    plans = {}
+    try:
+        for arch in ("cpu", "vulkan"):
+            lt.init(arch, "f32")
+            plans[arch] = lt.plan_together(scene, cells[:8000], goals[:8000], max_steps=30,
+                                           patience=30, complete=False)
+        monkeypatch.setattr(team_resolve, "SERIAL_PASSES", 1 << 30)     # one launch a loop
+        with pytest.raises(LbbcError, match="ended a step's serial resolution early"):
+            lt.plan_together(scene, cells[:100_000], goals, max_steps=3, complete=False)
+    finally:
+        lt.init("cpu", "f64")
+    assert plans["vulkan"].total_conflicts == 0
+    assert np.array_equal(plans["vulkan"].paths, plans["cpu"].paths)

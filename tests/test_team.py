@@ -6,11 +6,14 @@ import json
 
 import numpy as np
 import pytest
-from conftest import MAPS
+import taichi as ti
+from conftest import LARGE_MAPS, MAPS
 
 import lbbc_taichi as lt
 from lbbc_taichi import WALL, LbbcError, Scene, load_scenarios, load_scene
 from lbbc_taichi.agents import illegal_moves, octile_length, team_conflicts
+from lbbc_taichi.agents.team_rank import _target
+from lbbc_taichi.agents.team_resolve import _direction
 from lbbc_taichi.cli import main
 
 
@@ -241,3 +244,45 @@ def test_cli_team_robots_file_errors_name_the_line(tmp_path, capsys):
         assert main(["team", str(m), "--robots", str(tmp_path / name)]) == 2
         err = capsys.readouterr().err.strip()
         assert "\n" not in err and match in err, err
+
+
+def _busy_team(n, seed=1):
+    """``n`` robots on distinct random cells of random512-20-0 for 64 shared goals."""
+    scene = load_scene(LARGE_MAPS["random512"][0])
+    cells = np.unique(np.asarray(lt.random_free_cells(scene, 2 * n, seed=seed)), axis=0)
+    np.random.default_rng(seed).shuffle(cells)
+    return scene, cells[:n], cells[n:n + 64][np.arange(n) % 64]
+
+
+def test_robots_that_contend_with_none_move_in_parallel_as_the_serial_resolution_moves_them(
+        monkeypatch):
+    """The parallel pass first (``UNCONTENDED_FIRST``): every plan is the serial
+    resolution's, step for step -- 20,000 robots on a 512^2 map, and LaCAM's search on a
+    32^2 map at 29 % density -- and the share in contention is measured."""
+    from lbbc_taichi.agents import team_resolve
+
+    scene, starts, goals = _busy_team(20_000)
+    small = load_scene(MAPS["random"][0])
+    cells = np.asarray(lt.random_free_cells(small, 400, seed=8))
+    for case in ((scene, starts, goals, dict(max_steps=40, patience=40, complete=False)),
+                 (small, cells[:240], cells[160:400], dict(max_steps=200, complete=True))):
+        plans = {}
+        for flag in (False, True):
+            monkeypatch.setattr(team_resolve, "UNCONTENDED_FIRST", flag)
+            plans[flag] = lt.plan_together(*case[:3], **case[3], memory=2 << 30)
+        assert np.array_equal(plans[True].paths, plans[False].paths)
+        assert plans[True].total_conflicts == 0 and 0.0 < plans[True].contended < 1.0
+        assert np.isnan(plans[False].contended) and plans[False].summary()["contended"] is None
+
+
+@ti.kernel
+def _directions(w: ti.i32, out: ti.types.ndarray()):
+    for d in range(8):
+        a = 5 * w + 5
+        out[d] = _direction(a, _target(a, d, w), w)
+
+
+def test_the_direction_of_a_step_inverts_the_move_tables():
+    out = np.zeros(8, dtype=np.int32)
+    _directions(17, out)
+    assert out.tolist() == list(range(8))

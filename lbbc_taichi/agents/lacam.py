@@ -28,7 +28,6 @@ import numpy as np
 import taichi as ti
 
 from .team_rank import LEVEL, NXT, POS, WHO, _rank_all, nd1, nd2
-from .team_resolve import _pibt
 
 #: Rows and columns of the directions 0-7 (``behaviours.d_row``, ``d_col``), on the host.
 D_ROW = (-1, -1, 0, 1, 1, 1, 0, -1)
@@ -149,8 +148,7 @@ def search(state, goals, reachable, moves, cost, gid, w, *, stamp, time_limit, n
         _rank_all(state.cost, state.moves, state.roomy, state.occ, state.cand, state.ckey,
                   state.robot, 0)
         stamp += 1
-        _pibt(state.moves, state.occ, state.onext, state.bnext, state.cand, state.robot,
-              state.hist, state.fixed, stamp)
+        state.resolve(stamp)
         nxt = state.robot.to_numpy()[:, NXT].astype(np.int32)
         if not step_is_legal(node.config, nxt, w):
             continue

@@ -53,7 +53,7 @@ from .refine import refine as improve
 from .swarm import PATH_MEMORY, _checked_starts, _seed_states, finite_cost
 from .team_rank import (ARRIVAL, BEST, COLUMNS, COST_AT, FLOAT_COLUMNS, GID, GOAL, IDLE, LENGTH,
                         LEVEL, NXT, POS, RNG, RUN_COST, WHO, _rank_all, _roomy, nd1, nd2, nd3)
-from .team_resolve import _pibt
+from . import team_resolve
 from .team_result import TeamResult
 
 #: Seconds LaCAM's search may take by default, after PIBT alone stopped short.
@@ -272,6 +272,7 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
     setup = time.perf_counter() - t_start
     t0 = time.perf_counter()
     patience_left, step, how = patience, 0, "timeout"
+    uncontended = 0                       # robot-steps the parallel pass moved
     want = int(reachable.sum())
     if np.all((codes == gcodes)[reachable]):                 # home already: no step to take
         how = "done"
@@ -280,7 +281,8 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
         state.step(step, cap, controller == "lbbc" and 2 * patience_left <= patience,
                    record_paths)
         step += 1
-        at_goal, improved = state.counts.to_numpy()
+        at_goal, improved, alone = state.counts.to_numpy()
+        uncontended += int(alone)
         if progress is not None:
             progress(step, int(at_goal))
         if at_goal == n or (at_goal >= want and _reachable_home(state, home)):
@@ -294,6 +296,7 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
         if patience_left == 0:
             how = "stuck"
             break
+    stepped = step                        # the synchronous steps (a search's come after)
     moving = (state.column("length") > walked)[inv]        # moved since: a livelock
     arrival = state.column("arrival").astype(np.int64)
     cost_at = state.column("cost_at").astype(np.float64)
@@ -339,7 +342,9 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
                       cost=np.where(arrival >= 0, cost_at, run_cost), steps=step,
                       conflicts=count_conflicts(paths) if record_paths else None,
                       starts=starts, goals=goals, seconds=seconds, setup_seconds=setup,
-                      controller=controller, seed=int(seed), refinement=tuple(refinement))
+                      controller=controller, seed=int(seed), refinement=tuple(refinement),
+                      contended=(1.0 - uncontended / (n * stepped)
+                                 if stepped and team_resolve.UNCONTENDED_FIRST else float("nan")))
 
 
 def _go_on(configs, step, w, goals, arrival, cost_at, run_cost, length):
@@ -407,7 +412,10 @@ class _State:
         robotf = np.zeros((n, len(FLOAT_COLUMNS)), dtype=npdt)
         robotf[:, BEST] = best
         self.robot, self.robotf = dev(robot, ti.i32), dev(robotf, fdt)
-        self.counts = zeros(2, ti.i32)
+        self.counts = zeros(3, ti.i32)              # on goals, came closer, moved uncontended
+        self.claims, self.settled = zeros((4, h * w), ti.i32, -1), zeros(n, ti.i32)
+        self.serial = backend.current()[0] == "cpu"     # else resolved in launches, checked
+        self.checked = zeros(1, ti.i32)
         self.cost, self.moves = dev(cost, fdt), moves
         self.roomy = ti.ndarray(ti.u8, shape=scene.shape)
         _roomy(moves, self.roomy)
@@ -424,12 +432,15 @@ class _State:
             return self.robot.to_numpy()[:, COLUMNS.index(key)]
         return self.robotf.to_numpy()[:, FLOAT_COLUMNS.index(key)]
 
+    def resolve(self, stamp):
+        """Every robot's next cell (column ``NXT``): :func:`.team_resolve.resolve`."""
+        team_resolve.resolve(self, stamp)
+
     def step(self, step, cap, wander, record):
         """One synchronous step: rank (parallel), PIBT (serial), move (parallel)."""
         self.counts.fill(0)
         _rank_all(self.cost, self.moves, self.roomy, self.occ, self.cand, self.ckey, self.robot,
                   int(wander))
-        _pibt(self.moves, self.occ, self.onext, self.bnext, self.cand, self.robot, self.hist,
-              self.fixed, step + 1)
+        self.resolve(step + 1)
         _move(self.cost, self.moves, self.occ, self.robot, self.robotf, self.paths, self.counts,
               step, cap, record)

@@ -30,6 +30,9 @@ class TeamResult:
         ``setup_seconds``)
     refinement : tuple of (seconds, sum of costs): the plan's cost before refinement, then
         after each improvement, seconds counted from its start (empty: not refined)
+    contended : float (the share of the synchronous steps' robot moves that the serial
+        resolution decided, where :data:`.team_resolve.UNCONTENDED_FIRST` moved the rest in
+        a parallel pass; NaN where it is off)
     """
 
     paths: np.ndarray
@@ -46,6 +49,7 @@ class TeamResult:
     controller: str
     seed: int
     refinement: tuple = ()
+    contended: float = float("nan")
 
     @property
     def success(self):
@@ -85,4 +89,5 @@ class TeamResult:
                 "conflicts": self.conflicts, "seconds": self.seconds,
                 "setup_seconds": self.setup_seconds, "controller": self.controller,
                 "seed": self.seed, "refinement": [list(p) for p in self.refinement],
+                "contended": None if np.isnan(self.contended) else self.contended,
                 "status": {s: self.status.count(s) for s in sorted(set(self.status))}}
