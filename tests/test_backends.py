@@ -188,3 +188,19 @@ def test_vulkan_teams_are_the_cpus_past_a_launchs_loop_limit(monkeypatch):
         lt.init("cpu", "f64")
     assert plans["vulkan"].total_conflicts == 0
     assert np.array_equal(plans["vulkan"].paths, plans["cpu"].paths)
+
+
+def test_a_refinement_off_the_cpu_says_it_is_not_done():
+    """On lavapipe the refinement's serial kernel was cut short and a plan came back
+    unrefined without a word; now it says so."""
+    if not lt.probe("vulkan")["available"]:
+        pytest.skip(f"vulkan unavailable here: {lt.probe('vulkan')['reason']}")
+    scene = load_scene(MAPS["random"][0])
+    cells = np.asarray(lt.random_free_cells(scene, 40, seed=2))
+    try:
+        lt.init("vulkan", "f32")
+        with pytest.warns(RuntimeWarning, match="runs on the cpu backend only"):
+            r = lt.plan_together(scene, cells[:20], cells[20:], refine=True, time_limit=2)
+    finally:
+        lt.init("cpu", "f64")
+    assert r.success and r.refinement == () and r.total_conflicts == 0

@@ -46,7 +46,7 @@ from ..scene.regions import label_regions
 from ..solvers import solve_many
 from .behaviours import legal_moves
 from . import lacam
-from .conflicts import count_conflicts
+from .conflicts import count_conflicts, illegal_moves
 from .refine import memory_bytes as refine_bytes
 from .refine import plan_costs
 from .refine import refine as improve
@@ -65,9 +65,11 @@ TEAM_CONTROLLERS = ("descent", "lbbc")
 
 @ti.kernel
 def _move(cost: nd3, moves: nd2, occ: nd1, robot: nd2, robotf: nd2, paths: nd2, counts: nd1,
-          step: ti.i32, cap: ti.i32, record: ti.template()):
+          step: ti.i32, cap: ti.i32, record: ti.template(), serial: ti.template()):
     """Every robot to its next cell, in parallel: leave, then enter; arrivals, costs and
-    the progress counters (``counts``: robots on their goals, robots that came closer)."""
+    the progress counters (``counts``: robots on their goals, robots that came closer), on
+    one thread where ``serial`` (the CPU: no contended atomics; a device's serial loop ends
+    early past 65,535 passes on lavapipe)."""
     w = moves.shape[1]
     for i in range(robot.shape[0]):
         occ[robot[i, POS]] = -1
@@ -101,7 +103,7 @@ def _move(cost: nd3, moves: nd2, occ: nd1, robot: nd2, robotf: nd2, paths: nd2, 
                 robot[i, IDLE] = 0
             else:
                 robot[i, IDLE] += 1
-    ti.loop_config(serialize=True)                 # no contended atomics
+    ti.loop_config(serialize=serial)
     for i in range(robot.shape[0]):
         if robot[i, ARRIVAL] >= 0:
             counts[0] += 1
@@ -180,7 +182,9 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
         sum of costs by large-neighbourhood search (:mod:`.refine`): the cost never rises,
         and ``TeamResult.refinement`` holds it over time.  Needs recorded paths and distinct
         goals (else nothing is refined); its arrays count in ``memory`` (where they do not
-        fit: a ``RuntimeWarning``, and the plan unrefined).
+        fit: a ``RuntimeWarning``, and the plan unrefined).  On the CPU backend only (off it:
+        a ``RuntimeWarning``, and the plan unrefined: on lavapipe its serial kernel was cut
+        short, and a warehouse plan of 200 robots came back unrefined without a word).
     priorities : array-like (n,) of int >= 0, optional
         Each robot's PIBT priority level to start from (default 0: none has waited): a
         caller that plans in windows (:func:`.plan_lifelong`) carries how long each robot
@@ -320,7 +324,12 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
     refinement = ()
     if refine and record_paths and len(distinct) == n and (arrival >= 0).all():
         more = refine_bytes(flat, gcodes[order], w, h * w)
-        if more > memory - need:
+        if not state.serial:
+            warnings.warn(f"refine: the refinement runs on the cpu backend only (its cheapest-"
+                          f"path kernel is one serial launch a robot, which the "
+                          f"{backend.current()[0]} backend may end early); the plan is "
+                          "returned unrefined", RuntimeWarning, stacklevel=2)
+        elif more > memory - need:
             warnings.warn(f"refine: the plan's refinement would take {more / 2**20:.0f} MiB, more "
                           f"than the {max(memory - need, 0) / 2**20:.0f} MiB memory= leaves; "
                           "the plan is returned unrefined", RuntimeWarning, stacklevel=2)
@@ -335,12 +344,18 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
               else searched if searched else "timeout" if how == "timeout"
               else "livelock" if m else "stuck" for a, ok, m in zip(arrival, reachable, moving)]
     paths = np.empty((0, n, 2), dtype=np.int64)
+    conflicts = None
     if record_paths:
         flat = flat[:, inv]
         paths = np.stack([flat // w, flat % w], axis=-1)
+        conflicts = count_conflicts(paths)            # the independent check, and a guard
+        wrong = sum(conflicts.values()) + len(illegal_moves(scene, paths))
+        if wrong:
+            raise LbbcError(f"team: the plan on the {backend.current()[0]} backend has {wrong} "
+                            "conflicts or illegal moves; it is not returned")
     return TeamResult(paths=paths, status=status, arrival=arrival, length=length,
                       cost=np.where(arrival >= 0, cost_at, run_cost), steps=step,
-                      conflicts=count_conflicts(paths) if record_paths else None,
+                      conflicts=conflicts,
                       starts=starts, goals=goals, seconds=seconds, setup_seconds=setup,
                       controller=controller, seed=int(seed), refinement=tuple(refinement),
                       contended=(1.0 - uncontended / (n * stepped)
@@ -443,4 +458,4 @@ class _State:
                   int(wander))
         self.resolve(step + 1)
         _move(self.cost, self.moves, self.occ, self.robot, self.robotf, self.paths, self.counts,
-              step, cap, record)
+              step, cap, record, self.serial)
