@@ -428,9 +428,10 @@ class _State:
         robotf[:, BEST] = best
         self.robot, self.robotf = dev(robot, ti.i32), dev(robotf, fdt)
         self.counts = zeros(3, ti.i32)              # on goals, came closer, moved uncontended
-        self.claims, self.settled = zeros((4, h * w), ti.i32, -1), zeros(n, ti.i32)
         self.serial = backend.current()[0] == "cpu"     # else resolved in launches, checked
-        self.checked = zeros(1, ti.i32)
+        scratch = not self.serial or team_resolve.UNCONTENDED_FIRST     # the claims' owners
+        self.claims = zeros((4, h * w if scratch else 1), ti.i32, -1)
+        self.settled, self.checked = zeros(n, ti.i32), zeros(1, ti.i32)
         self.cost, self.moves = dev(cost, fdt), moves
         self.roomy = ti.ndarray(ti.u8, shape=scene.shape)
         _roomy(moves, self.roomy)

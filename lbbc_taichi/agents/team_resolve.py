@@ -1,4 +1,4 @@
-"""A team step's second kernel: PIBT, priority inheritance with backtracking (Okumura,
+"""A team step's second stage: PIBT, priority inheritance with backtracking (Okumura,
 Machida, Défago and Tamura, AI Journal 2022), on the ranked candidates, one robot after
 another in priority order on one device thread, with an explicit stack.  Off the CPU the
 serial loops run in launches of a bounded number of passes, and every step is checked on
@@ -86,7 +86,7 @@ def _uncontended(occ: ti.template(), onext: ti.template(), bnext: ti.template(),
                  state: ti.template(), counts: ti.template(), stamp, w):
     """The robots that contend with none take their best cells, in ``ROUNDS`` parallel
     rounds (see the module's note); ``counts[2]``: how many.  ``state[i]``: 1 a swap's
-    partner (never alone), ``2 + r`` decided in round ``r`` (``1 + ROUNDS``: beforehand,
+    partner (never alone), ``2 + r`` decided in round ``r`` (``2 + ROUNDS``: beforehand,
     its cell fixed), else 0.  A robot's best cell may hold a robot that an earlier round
     decided away (not into the cell it leaves: that would be a swap)."""
     n = robot.shape[0]
@@ -186,9 +186,9 @@ def _pibt(moves: nd2, occ: nd1, onext: nd1, bnext: nd1, cand: nd2, robot: nd2, s
     after another, until the loops have run ``budget`` passes (``progress[0]``: the next
     root; the roots after it wait for the next launch): a robot takes its best candidate
     that no robot holds next and that makes no swap; a robot on it is pushed (it must move,
-    recursively, with an explicit stack) and, failing that, the next candidate is tried.  A robot that backs away for a
-    swap pulls its partner into its cell.  A fixed robot took its cell first, whatever it
-    costs the others: the caller checks the step."""
+    recursively, with an explicit stack) and, failing that, the next candidate is tried.  A
+    robot that backs away for a swap pulls its partner into its cell.  A fixed robot took
+    its cell first, whatever it costs the others: the caller checks the step."""
     w = moves.shape[1]
     n = robot.shape[0]
     ti.loop_config(serialize=True)

@@ -5,12 +5,11 @@ matrix (4 on the diagonal, -1 between free neighbours), a symmetric M-matrix.  Q
 factors it as ``P A P^T = (I + L) D (I + L)^T`` after a fill-reducing order, and every
 entry of ``L`` is at most zero: the fill of an M-matrix is a sum of non-positive
 products, and the pivots ``D`` stay at or above 2.  Where an entry of QDLDL's float64
-factor falls so low that terms below float64's range were lost (a large cluttered map), the
-numbers are made again in scaled arithmetic, every sum of one sign as well, and kept as
-mantissas and exponents.  Both triangular solves are then
-sums of non-negative terms only.  Run in
-scaled arithmetic (:mod:`.scaled`, one Taichi kernel), they give every value to its
-last bits of relative precision however small it is -- 1e-4000 in a 512^2 maze --
+factor falls so low that terms below float64's range were lost (a large cluttered map),
+the numbers are made again in scaled arithmetic, every sum of one sign as well, and kept
+as mantissas and exponents.  Both triangular solves are then sums of non-negative terms
+only.  Run in scaled arithmetic (:mod:`.scaled`, one Taichi kernel), they give every value
+to its last bits of relative precision however small it is -- 1e-4000 in a 512^2 maze --
 where float64 underflows below 1e-308 and an iteration needs thousands of sweeps to
 carry the goal's value out to the far cells.
 
@@ -47,7 +46,7 @@ SERIAL_WORK = 16384
 #: QDLDL's float64 factor holds each entry to its last bits while every entry is at least
 #: this: a product that underflowed (below 2^-1022) was then under 2^-120 of every sum it
 #: fell out of.  A factor with a smaller entry (a large cluttered map: 5,536 entries of a
-#: random 1024^2 map's are exactly 0) is factored again in scaled arithmetic (:func:`_refactor`).
+#: random 1024^2 map's are exactly 0) is made again in scaled arithmetic (:func:`_refactor`).
 EXACT_FLOOR = 2.0 ** -900
 
 nd1 = ti.types.ndarray(ndim=1)
