@@ -56,28 +56,28 @@ ROUNDS = 3
 
 
 @ti.func
+def _claim(claims: ti.template(), row: ti.template(), at, i, mark: ti.template(), stamp):
+    """Claim ``claims[row, at]`` for robot ``i`` (the last robot to write it), or
+    (``mark``) mark it ``stamp`` in ``claims[row + 2]`` where another robot claimed it too."""
+    if ti.static(mark):
+        if claims[row, at] != i:
+            claims[row + 2, at] = stamp
+    else:
+        claims[row, at] = i
+
+
+@ti.func
 def _claims(claims: ti.template(), cand: ti.template(), robot: ti.template(), i, w,
             mark: ti.template(), stamp):
-    """The cells robot ``i``'s moves enter and the blocks its diagonals cross: claim each
-    (``claims[0]``, ``claims[1]``: the last robot to write it), or (``mark``) mark each
-    that another robot claimed too (``claims[2]``, ``claims[3]`` = ``stamp``)."""
+    """:func:`_claim` the cells robot ``i``'s moves enter (row 0) and the blocks its
+    diagonals cross (row 1)."""
     p = robot[i, POS]
     for k in range(robot[i, NCAND]):
         d = cand[i, k]
         if d != STAY:
-            u = _target(p, d, w)
-            if ti.static(mark):
-                if claims[0, u] != i:
-                    claims[2, u] = stamp
-            else:
-                claims[0, u] = i
+            _claim(claims, 0, _target(p, d, w), i, mark, stamp)
             if d % 2 == 1:
-                b = _block(p, d, w)
-                if ti.static(mark):
-                    if claims[1, b] != i:
-                        claims[3, b] = stamp
-                else:
-                    claims[1, b] = i
+                _claim(claims, 1, _block(p, d, w), i, mark, stamp)
 
 
 @ti.func
