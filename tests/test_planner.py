@@ -271,3 +271,23 @@ def test_bad_events_are_one_line(tmp_path, body, match):
     f.write_text("size = 16\ngoal = [8, 8]\n" + body)
     with pytest.raises(LbbcError, match=match):
         load_scene(f)
+
+
+def test_a_float64_planner_file_loaded_in_float32_keeps_its_small_entries(tmp_path):
+    """random512-20-0's factor has entries below float32's range: a planner saved in
+    float64 and loaded in float32 holds them as mantissas and exponents (they were rounded
+    to 0 and every field failed its check, to the sweeps)."""
+    base = load_scene(LARGE_MAPS["random512"][0])
+    goal = _goals(base, 1, seed=9)[0]
+    planner = lt.Planner(base)
+    assert not planner.factor.scaled
+    path = planner.save(tmp_path / "random512.npz")
+    ref = planner.field(goal).u
+    try:
+        lt.init("cpu", "f32")
+        back = lt.Planner.load(path, base)
+        r = back.field(goal)
+    finally:
+        lt.init("cpu", "f64")
+    assert back.factor.scaled and r.method == "direct" and r.precision == "f32"
+    _same_field(r.u, ref, tol=1e-5)
