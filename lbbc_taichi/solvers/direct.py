@@ -108,10 +108,10 @@ class Factor:
                              f"the map has {self.n} free cells")
         fdt, npdt = backend.float_types()
         self.f64 = npdt == np.float64
-        if not fresh and "col_exponents" not in saved and \
-                np.asarray(saved["col_coef"]).min(initial=1.0) < np.finfo(npdt).tiny:
-            saved = saved | dict(zip(("col_coef", "col_exponents"),   # (float32 from a float64 file)
-                                     scaled.from_float(saved["col_coef"])))
+        if not fresh and "col_exponents" not in saved:      # float32 from a float64 file:
+            coef = np.asarray(saved["col_coef"])               # (an edit's zeros are exact)
+            if coef.min(initial=1.0, where=coef > 0.0) < np.finfo(npdt).tiny:
+                saved = saved | dict(zip(("col_coef", "col_exponents"), scaled.from_float(coef)))
         self.nnz = int(saved["col_indices"].size)
         parent = tree_parents(saved["col_indptr"], saved["col_indices"])
         self.parent = backend.kernel_array(parent, np.int32)
