@@ -29,5 +29,6 @@ class DirectTooLargeWarning(LbbcWarning):
 class DirectInexactWarning(LbbcWarning):
     """The log field's default method, ``direct``, gave a field that fails its check: on a
     large cluttered map the factorization (float64) can lose couplings below float64's
-    range, which only the CPU factors again in scaled arithmetic.  The ordered sweeps finished that field from the direct one (the result's
-    ``method`` and ``note`` say so).  The CLI prints it as one line."""
+    range, which only the CPU factors again in scaled arithmetic.  The ordered sweeps
+    finished that field from the direct one (the result's ``method`` and ``note`` say so).
+    The CLI prints it as one line."""

@@ -431,7 +431,8 @@ class _State:
         self.serial = backend.current()[0] == "cpu"     # else resolved in launches, checked
         scratch = not self.serial or team_resolve.UNCONTENDED_FIRST     # the claims' owners
         self.claims = zeros((4, h * w if scratch else 1), ti.i32, -1)
-        self.settled, self.checked = zeros(n, ti.i32), zeros(1, ti.i32)
+        self.settled = zeros(n, ti.i32)
+        self.progress, self.checked = zeros(1, ti.i32), zeros(1, ti.i32)  # PIBT's next root, a check
         self.cost, self.moves = dev(cost, fdt), moves
         self.roomy = ti.ndarray(ti.u8, shape=scene.shape)
         _roomy(moves, self.roomy)

@@ -322,8 +322,8 @@ def resolve(team, stamp):
     lo = 0
     while lo < n:
         _pibt(team.moves, team.occ, team.onext, team.bnext, team.cand, team.robot, stamp, lo,
-              2**31 - 1 if serial else SERIAL_PASSES, team.checked)
-        lo = n if serial else int(team.checked.to_numpy()[0])
+              2**31 - 1 if serial else SERIAL_PASSES, team.progress)
+        lo = n if serial else int(team.progress.to_numpy()[0])
     if not serial:                    # a device may end a launch's loops early: look
         team.checked.fill(0)
         _check(team.robot, team.occ, team.claims, team.moves, team.checked)

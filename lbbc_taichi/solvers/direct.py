@@ -198,7 +198,8 @@ class Factor:
 
     def _scaled_numbers(self, free, structure):
         """``col_coef``, ``col_exponents`` and ``inverse_pivots`` of the factor whose order
-        and structure are ``structure``'s, every row by :func:`_refactor` (scaled)."""
+        and structure are ``structure``'s, every row by :func:`_refactor` (scaled); the
+        upper triangle it reads is kept for :meth:`edited`."""
         _, npdt = backend.float_types()
         position = np.empty(self.n, dtype=np.int64)
         position[structure["order"]] = np.arange(self.n)
@@ -413,15 +414,13 @@ def _mark_ancestors(parent: nd1, starts: nd1, mark: nd1):
 
 
 @ti.func
-def _entry(coef: ti.template(), exps: ti.template(), k, scaled_factor: ti.template(),
-           f64: ti.template()):
-    """Entry ``k`` of a factor (minus ``l``) as a mantissa and an exponent."""
-    m, e = coef[k], 0
+def _entry(coef: ti.template(), exps: ti.template(), k, scaled_factor: ti.template()):
+    """Entry ``k`` of a factor (minus ``l``): its mantissa and exponent, or (a plain
+    factor) its value and 0."""
+    e = 0
     if ti.static(scaled_factor):
         e = exps[k]
-    else:
-        m, e = scaled.normalised(m, 0, f64)
-    return m, e
+    return coef[k], e
 
 
 @ti.kernel
@@ -467,7 +466,7 @@ def _refactor(up: nd1, ui: nd1, ux: nd1, parent: nd1, lp: nd1, li: nd1, lc: nd1,
             s = lp[j]
             while li[s] < k:                          # the rows above k: z_i += (-l_ij) z_j
                 i = li[s]
-                cm, ce = _entry(lc, lx, s, scaled_factor, f64)
+                cm, ce = _entry(lc, lx, s, scaled_factor)
                 am, ae = scaled.add(zm[i], ze[i], cm * jm, ce + je, f64)
                 zm[i], ze[i] = scaled.normalised(am, ae, f64)
                 s = s + 1
@@ -516,10 +515,8 @@ def _couplings(free, index):
 def _term(coef: ti.template(), exps: ti.template(), k, m: ti.template(), e: ti.template(), b, j,
           scaled_factor: ti.template()):
     """``coef_k x_j`` for right-hand side ``b``: a mantissa and an exponent."""
-    te = e[b, j]
-    if ti.static(scaled_factor):
-        te = te + exps[k]
-    return coef[k] * m[b, j], te
+    cm, ce = _entry(coef, exps, k, scaled_factor)
+    return cm * m[b, j], ce + e[b, j]
 
 
 @ti.func
