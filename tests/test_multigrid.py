@@ -7,9 +7,13 @@ from conftest import MAPS, SCENES, direct_solve
 import lbbc_taichi as lt
 from lbbc_taichi import FREE, GOAL, WALL, LbbcError, Scene, SceneBuilder, load_scene
 from lbbc_taichi.solvers import get_method
-from lbbc_taichi.solvers.multigrid import INVERSE, SLOT, STRIDE, Hierarchy
+from lbbc_taichi.solvers.multigrid import BANDS, COLOURS, INVERSE, SLOT, STRIDE, Hierarchy
 
 MG = ["mg", "mgcg"]
+#: The loop forms: the whole V-cycle in one serial launch (lexicographic coarse sweeps), and
+#: a launch a pass with the coarse levels on threads, in bands (the CPU's) or by four colours
+#: (the other backends').
+FORMS = {"serial": (True, None), "bands": (False, BANDS), "colours": (False, COLOURS)}
 
 
 def _temperature(scene, method, **kw):
@@ -48,17 +52,17 @@ def test_multigrid_matches_superlu_at_the_default_tolerance(references, case, me
 
 
 @pytest.mark.parametrize("conjugate", [False, True])
-@pytest.mark.parametrize("serial", [True, False])
+@pytest.mark.parametrize("form", sorted(FORMS))
 @pytest.mark.parametrize("case", ["peers-128", "odd-37x53", "maze-80"])
-def test_both_loop_forms_match_superlu(references, case, serial, conjugate):
-    """The serial form (the whole V-cycle in one launch, lexicographic coarse sweeps) and the
-    parallel one (a launch a pass, four colours on coarse levels: a GPU's) both solve."""
+def test_every_loop_form_matches_superlu(references, case, form, conjugate):
+    """Each loop form (:data:`FORMS`) solves."""
     from types import SimpleNamespace
 
     from lbbc_taichi.solvers.multigrid import _iterate
 
     scene, exact = references[case]
-    h = Hierarchy(scene, "temperature", serial=serial)
+    serial, order = FORMS[form]
+    h = Hierarchy(scene, "temperature", serial=serial, order=order)
     history, converged = _iterate(h, SimpleNamespace(tol=1e-12, max_iter=80, progress=None), conjugate)
     assert converged and len(history) <= (15 if conjugate else 30)
     assert np.abs(h.field() - exact).max() <= 1e-8
@@ -222,13 +226,14 @@ def test_too_few_iterations_is_not_converged_and_bad_options_are_errors():
         _temperature(s, "mgcg", max_iter=0)
 
 
-@pytest.mark.parametrize("serial", [True, False])
-def test_the_v_cycle_is_a_symmetric_positive_operator(serial):
+@pytest.mark.parametrize("form", sorted(FORMS))
+def test_the_v_cycle_is_a_symmetric_positive_operator(form):
     """CG needs its preconditioner symmetric and positive: ``s . B r = r . B s`` and
     ``r . B r > 0`` for the V-cycle ``B`` on random residuals, to float32's rounding (a
     post-smoothing that is not the pre-smoothing's reverse would miss by percents)."""
     scene = load_scene(SCENES / "peers.toml", size=96)
-    h = Hierarchy(scene, "temperature", serial=serial)
+    serial, order = FORMS[form]
+    h = Hierarchy(scene, "temperature", serial=serial, order=order)
     free = np.pad(scene.free, 1).ravel()
     rng = np.random.default_rng(7)
     r, s = (np.where(free, rng.standard_normal(free.size), 0.0) for _ in range(2))
@@ -240,3 +245,41 @@ def test_the_v_cycle_is_a_symmetric_positive_operator(serial):
     br, bs = out
     assert abs(s @ br - r @ bs) <= 1e-5 * np.sqrt((r @ br) * (s @ bs))
     assert r @ br > 0 and s @ bs > 0 and np.all(br[~free] == 0.0)
+
+
+@pytest.mark.parametrize("serial", [True, False])
+def test_level_0_fused_passes_are_a_textbook_two_grid_cycle(serial):
+    """On a grid whose next level is the coarsest, the V-cycle (level 0's fused passes) equals
+    a two-grid cycle written out in numpy: a red-black sweep from 0, the residual, ``P^T``,
+    the exact solve of ``P^T A P``, ``+ P``, the sweep reversed (to float32's rounding)."""
+    import scipy.sparse as sp
+
+    scene = load_scene(SCENES / "peers.toml", size=14)
+    h = Hierarchy(scene, "temperature", serial=serial)
+    assert len(h.levels) == 2
+    mats, ps = _operators(h)
+    a, p = mats[0], ps[0]
+    hh, ww = scene.shape
+    n = (hh + 2) * (ww + 2)
+    free = np.pad(scene.free, 1).ravel()
+    i, j = np.divmod(np.arange(n), ww + 2)
+    red, black = free & ((i + j) % 2 == 0), free & ((i + j) % 2 == 1)
+    r = np.where(free, np.random.default_rng(3).standard_normal(n), 0.0)
+
+    near = sp.diags(a.diagonal()) - a          # the couplings, >= 0
+
+    def relax(e, points):                      # e = (r + sum of neighbours) / 4 there
+        e[points] = (r[points] + (near @ e)[points]) / 4.0
+        return e
+
+    e = relax(relax(np.zeros(n), red), black)
+    coarse = p.T @ (r - a @ e)
+    g = (p.T @ a @ p).toarray()
+    live = np.diag(g) > 0
+    ec = np.zeros(coarse.size)
+    ec[live] = np.linalg.solve(g[np.ix_(live, live)], coarse[live])
+    expect = relax(relax(e + p @ ec, black), red)
+    h.r[:] = r
+    h.vcycle(h.r, h.z)
+    got = np.asarray(h.z, dtype=np.float64)
+    assert np.abs(got - expect).max() <= 1e-5 * np.abs(expect).max() and np.all(got[~free] == 0.0)

@@ -15,20 +15,26 @@ coarse operators are Galerkin's ``P^T A P``: 9-point stencils, stored by their s
 half (centre, east, south, south-east, south-west).  A coarse point that no free cell
 interpolates from is fixed.
 
-V-cycle on ``A e = r`` from ``e = 0``: pre-smooth (level 0: red-black point Gauss-Seidel,
-exact for 5 points; coarser levels: four-colour point Gauss-Seidel, colour
+V-cycle on ``A e = r`` from ``e = 0``: pre-smooth (one Gauss-Seidel sweep: level 0
+red-black, exact for 5 points; a coarser level lexicographic, or by four colours
 ``(i % 2, j % 2)``, exact for 9 points), the residual restricted by ``P^T``, recurse, add
-``P`` times the coarse correction, post-smooth in the reverse colour order: a symmetric
-operator, a preconditioner for CG.  The coarsest level (at most ``COARSEST`` points a side)
+``P`` times the coarse correction, post-smooth in the reverse order: a symmetric operator,
+a preconditioner for CG.  Level 0 fuses its passes where the data allow: its pre-smoothing
+from ``e = 0`` is one pass (a black point's red neighbours are ``r / 4``), its residual is
+then zero on black points and the black neighbours' sum on red ones, computed inside the
+restriction (never stored), and the post-smoothing's black pass reads its red neighbours
+as prolonged (the prolongation's value at a black point is overwritten unread, at a red
+one read only there): two passes down and two up, where there were four and three.  The coarsest level (at most ``COARSEST`` points a side)
 is solved with its inverse, computed at set-up.  A grid too small for threads runs its whole
 V-cycle in one serial launch (``_serial_cycle``, with the dot product CG needs next): a
 launch costs about 60 us from Python, ten array arguments about 140.  A larger one runs
 level 0 as two launches (down and up), a launch per level for each coarse level big enough
 for threads, and the rest in one serial launch (``_coarse_cycle``); Taichi's CPU backend
 spends about 100 us starting each parallel loop, more than a small level's whole sweep.
-Every serial coarse level sweeps lexicographically, the parallel ones by four colours.
+Every serial coarse level sweeps lexicographically; a parallel one on the CPU too, in bands
+of rows on the threads (:func:`_bands`), and by four colours on the other backends.
 
-Precision.  The V-cycle's arrays -- its correction, its scratch residual, the weights, the
+Precision.  The V-cycle's arrays -- its correction, the weights, the
 coarse levels' stencils and vectors -- are float32 whatever the runtime's precision, and so
 is the coarse levels' arithmetic (level 0 adds the runtime's residual in its precision): it
 is CG's preconditioner (or ``mg``'s correction), while the iterate, the residual and the
@@ -49,6 +55,7 @@ omega): both stop when the field no longer moves by ``tol``.  Unlike a small cha
 slowly converging sweep, a small residual also bounds the error: ``|e| <= |A^-1| |r|``.
 """
 
+import os
 import sys
 import time
 from dataclasses import replace
@@ -57,14 +64,17 @@ import numpy as np
 import taichi as ti
 
 from .. import backend
-from .kernels import serial_sweeps
+from .kernels import ITERATIONS_PER_THREAD, serial_sweeps
 from .registry import Method, register
 from .result import SolveResult
 
 #: The coarsest level has at most this many points along a side (solved by its inverse).
 COARSEST = 8
-#: Gauss-Seidel sweeps before and after the coarse correction, on every level.
-SWEEPS = 1
+#: How a level's sweep orders its points: by colours (level 0 everywhere, and a coarse level
+#: off the CPU), lexicographically in one serial loop, or in bands of rows on the CPU's threads.
+COLOURS, SERIAL, BANDS = 0, 1, 2
+#: A coarse level's sweep on threads cuts it into this many bands a thread (:func:`_bands`).
+BANDS_A_THREAD = 4
 #: Rows a lexicographic sweep updates side by side, each two points behind the one above
 #: (which it must follow): the same order's result, with ``WAVE`` independent chains.
 WAVE = 4
@@ -149,73 +159,214 @@ def _near(x: ti.template(), op: ti.template(), q, W, five: ti.template()):
 
 @ti.func
 def _colour_pass(x: ti.template(), b: ti.template(), op: ti.template(), o, h, w,
-                 colour: ti.template(), zero: ti.template(), five: ti.template()):
+                 colour: ti.template(), five: ti.template()):
     """Relax every point of one colour: red-black ``(i + j) % 2`` on level 0, four colours
-    ``(i % 2, j % 2)`` coarser.  ``zero``: the first pass from ``x = 0`` (neighbours are 0)."""
+    ``(i % 2, j % 2)`` coarser."""
     W = w + 2
     if ti.static(five):
         for i in range(1, h + 1):
             j0 = 1 + (i + 1 + colour) % 2
             for t in range((w - j0 + 2) // 2):
                 q = o + i * W + j0 + 2 * t
-                if ti.static(zero):
-                    x[q] = _inner(b[q] * 0.25)
-                else:
-                    x[q] = _inner(_free((b[q] + _near(x, op, q, W, True)) * 0.25, op, q, True))
+                x[q] = _inner(_free((b[q] + _near(x, op, q, W, True)) * 0.25, op, q, True))
     else:
         i0, j0 = 2 - colour // 2, 2 - colour % 2
         for s in range((h - i0 + 2) // 2):
             for t in range((w - j0 + 2) // 2):
                 q = o + (i0 + 2 * s) * W + j0 + 2 * t
-                if ti.static(zero):
-                    x[q] = _inner(b[q] * op[STRIDE * q + INVERSE])
-                else:
+                x[q] = _inner((b[q] + _near(x, op, q, W, False)) * op[STRIDE * q + INVERSE])
+
+
+@ti.func
+def _rows(x: ti.template(), b: ti.template(), op: ti.template(), o, w, lo, hi, reverse: ti.template()):
+    """One lexicographic Gauss-Seidel pass over rows ``lo .. hi`` of a coarse level (backwards
+    for ``reverse``, which reads memory in order); ``WAVE`` rows at a time, each two points
+    behind the row before it, which has then updated every neighbour the point reads new
+    (the same result as row after row, bit for bit)."""
+    W, n = w + 2, hi - lo + 1
+    for p in range((n + WAVE - 1) // WAVE):
+        for t in range(w + 2 * (WAVE - 1)):
+            for k in ti.static(range(WAVE)):
+                m, c = p * WAVE + k, t - 2 * k
+                if m < n and 0 <= c < w:
+                    i = hi - m if ti.static(reverse) else lo + m
+                    q = o + i * W + (w - c if ti.static(reverse) else c + 1)
                     x[q] = _inner((b[q] + _near(x, op, q, W, False)) * op[STRIDE * q + INVERSE])
 
 
 @ti.func
-def _smooth(x: ti.template(), b: ti.template(), op: ti.template(), o, h, w,
-            reverse: ti.template(), zero: ti.template(), five: ti.template(), ordered: ti.template()):
-    """``SWEEPS`` Gauss-Seidel sweeps, colours in order (or reversed); ``zero``: from
-    ``x = 0``.  Red-black needs no clearing: each colour reads only the other, and the first
-    pass takes the other as 0.  Four colours read three others: the level is cleared first.
-    ``ordered`` (a coarse level in a serial loop): one lexicographic pass a sweep instead,
-    backwards for ``reverse``, which reads memory in order; ``WAVE`` rows at a time, each two
-    points behind the row before it, which has then updated every neighbour the point reads
-    new (the same result as row after row, bit for bit)."""
-    colours = ti.static(2 if five else 4)
-    if ti.static(zero and not five):
+def _bands(x: ti.template(), b: ti.template(), op: ti.template(), o, h, w, band, spread,
+           reverse: ti.template()):
+    """One Gauss-Seidel sweep of a coarse level on threads: the level cut into bands of
+    ``band`` rows, the even bands side by side, then the odd ones (reversed: odd first), each
+    by :func:`_rows`.  Two bands of one parity are a band apart, beyond a 9-point stencil's
+    reach, so this is a lexicographic sweep of the level in that order, exactly (and its
+    reverse, the reverse one).  ``spread``: loop iterations a band (:func:`band_plan`)."""
+    bands = (h + band - 1) // band
+    for phase in ti.static(range(2)):
+        parity = ti.static(1 - phase if reverse else phase)
+        for t in range((bands + 1 - parity) // 2 * spread):
+            if t % spread == 0:
+                lo = (2 * (t // spread) + parity) * band + 1
+                _rows(x, b, op, o, w, lo, ti.min(lo + band - 1, h), reverse)
+
+
+def band_plan(rows, threads=None):
+    """``(band, spread)`` for :func:`_bands` on a level of ``rows`` rows: ``BANDS_A_THREAD``
+    bands a thread, each a multiple of ``WAVE`` rows, and ``spread`` loop iterations a band,
+    enough to give every thread ``ITERATIONS_PER_THREAD`` (Taichi's CPU backend gives a loop of
+    ``n`` iterations at most ``n // 512`` threads, in contiguous shares)."""
+    threads = threads or os.cpu_count() or 1
+    band = WAVE * max(1, -(-rows // (WAVE * BANDS_A_THREAD * threads)))
+    per_phase = max(1, -(-rows // band) // 2)
+    return band, -(-ITERATIONS_PER_THREAD * threads // per_phase)
+
+
+@ti.func
+def _smooth(x: ti.template(), b: ti.template(), op: ti.template(), o, h, w, band, spread,
+            reverse: ti.template(), zero: ti.template(), order: ti.template()):
+    """One Gauss-Seidel sweep of a coarse level; ``zero``: from ``x = 0`` (the level is
+    cleared first).  ``order``: ``COLOURS``, the four in order (or reversed); ``SERIAL`` (in a
+    serial loop): one lexicographic pass (:func:`_rows`), backwards for ``reverse``; ``BANDS``
+    (on the CPU's threads): :func:`_bands`."""
+    if ti.static(zero):
         W = w + 2
         for i in range(h + 2):
             for j in range(W):
                 x[o + i * W + j] = _inner(0.0)
-    if ti.static(ordered):
-        W = w + 2
-        for sweep in range(SWEEPS):
-            for p in range((h + WAVE - 1) // WAVE):
-                for t in range(w + 2 * (WAVE - 1)):
-                    for k in ti.static(range(WAVE)):
-                        m, n = p * WAVE + k, t - 2 * k
-                        if m < h and 0 <= n < w:
-                            i = h - m if ti.static(reverse) else m + 1
-                            q = o + i * W + (w - n if ti.static(reverse) else n + 1)
-                            x[q] = _inner((b[q] + _near(x, op, q, W, False)) * op[STRIDE * q + INVERSE])
-    for sweep in ti.static(range(SWEEPS if not ordered else 0)):
-        for step in ti.static(range(colours)):
-            colour = ti.static(colours - 1 - step if reverse else step)
-            _colour_pass(x, b, op, o, h, w, colour, zero and sweep == 0 and step == 0, five)
+    if ti.static(order == SERIAL):
+        _rows(x, b, op, o, w, 1, h, reverse)
+    elif ti.static(order == BANDS):
+        _bands(x, b, op, o, h, w, band, spread, reverse)
+    else:
+        for step in ti.static(range(4)):
+            _colour_pass(x, b, op, o, h, w, ti.static(3 - step if reverse else step), False)
+
+
+# --- level 0: one red-black sweep each way, fused with the residual and the transfers -----
+
+@ti.func
+def _presmoothed(b: ti.template(), mask: ti.template(), q, W, red: ti.template()):
+    """A level-0 point's value after one red-black sweep of ``A x = b`` from ``x = 0``: ``b / 4``
+    on a red point, ``(b + its red neighbours' b / 4) / 4`` on a black one (as the two passes
+    round it; ``b`` is 0 on fixed cells)."""
+    out = _inner(b[q] * 0.25)
+    if ti.static(not red):
+        near = _inner(b[q - 1] * 0.25) + _inner(b[q + 1] * 0.25) + _inner(b[q - W] * 0.25) \
+            + _inner(b[q + W] * 0.25)
+        out = _inner(_free((b[q] + near) * 0.25, mask, q, True))
+    return out
 
 
 @ti.func
-def _point_residual(x: ti.template(), b: ti.template(), op: ti.template(), q, W, five: ti.template()):
-    """``(b - A x)[q]``, as a V-cycle stores it."""
-    return _inner(_free(b[q] - _centre(op, q, five) * x[q] + _near(x, op, q, W, five), op, q, five))
+def _presmooth(x: ti.template(), b: ti.template(), mask: ti.template(), h, w):
+    """Level 0's pre-smoothing, both colours in one pass (:func:`_presmoothed`), ``LANES``
+    points at a time, stores last.  Point ``(i, j)`` is red where ``i + j`` is even."""
+    W = w + 2
+    for i in range(1, h + 1):
+        if i % 2 == 1:
+            _presmooth_row(x, b, mask, i * W, w, W, 0)
+        else:
+            _presmooth_row(x, b, mask, i * W, w, W, 1)
+
+
+@ti.func
+def _presmooth_row(x: ti.template(), b: ti.template(), mask: ti.template(), at, w, W,
+                   red: ti.template()):
+    """Row ``at`` of :func:`_presmooth`, its red points at ``j - 1`` of parity ``red``."""
+    for g in range(w // LANES):
+        v = ti.Vector([0.0] * LANES, dt=INNER)
+        for u in ti.static(range(LANES)):
+            v[u] = _presmoothed(b, mask, at + 1 + g * LANES + u, W, u % 2 == red)
+        for u in ti.static(range(LANES)):
+            x[at + 1 + g * LANES + u] = v[u]
+    for j in range(w // LANES * LANES + 1, w + 1):
+        if (j - 1) % 2 == red:
+            x[at + j] = _presmoothed(b, mask, at + j, W, True)
+        else:
+            x[at + j] = _presmoothed(b, mask, at + j, W, False)
+
+
+@ti.func
+def _red_residual(x: ti.template(), mask: ti.template(), q, W, last, clamp: ti.template()):
+    """The residual at a red point ``q`` after :func:`_presmooth`: its black neighbours' sum
+    (its own ``4 x`` is ``b``; a black point's residual is 0, its equation just solved).
+    ``clamp``: ``q`` may be on the ring, whose neighbours may lie outside ``0 .. last``."""
+    n, s, west, east = q - W, q + W, q - 1, q + 1
+    if ti.static(clamp):
+        n, s, west, east = ti.max(n, 0), ti.min(s, last), ti.max(west, 0), ti.min(east, last)
+    return _free(x[west] + x[east] + x[n] + x[s], mask, q, True)
+
+
+@ti.func
+def _restrict0(x: ti.template(), mask: ti.template(), h, w, wts: ti.template(), bc: ti.template(),
+               oc, hc, wc):
+    """``bc = P^T r`` for level 0's residual after :func:`_presmooth`, without storing ``r``:
+    each coarse point gathers its red fine points' (:func:`_red_residual`)."""
+    W, Wc, last = w + 2, wc + 2, (h + 2) * (w + 2) - 1
+    for I in range(1, hc + 1):
+        for J in range(1, wc + 1):
+            acc = ti.cast(0.0, INNER)
+            for d, e in ti.static(ti.ndrange(3, 3)):
+                if ti.static((d + e) % 2 == 0):
+                    q = (2 * I - 2 + d) * W + 2 * J - 2 + e
+                    slot = ti.static((1 if d == 0 else 0) * 2 + (1 if e == 0 else 0))
+                    acc += wts[4 * q + slot] * _red_residual(x, mask, q, W, last, d != 1)
+            bc[oc + I * Wc + J] = _inner(acc)
+
+
+@ti.func
+def _postsmooth(x: ti.template(), b: ti.template(), mask: ti.template(), h, w, wts: ti.template(),
+                xc: ti.template(), oc, wc):
+    """``x += P xc`` on level 0, then one red-black sweep in reverse (black, red), in two
+    passes: the black points from their red neighbours as prolonged (a black point's own
+    prolonged value would be overwritten unread, and a red one's is read only there), then
+    the red ones.  The same numbers as the three passes, bit for bit."""
+    W = w + 2
+    for i in range(1, h + 1):
+        if i % 2 == 1:
+            _black_row(x, b, mask, i, w, W, wts, xc, oc, wc, 2)
+        else:
+            _black_row(x, b, mask, i, w, W, wts, xc, oc, wc, 1)
+    _colour_pass(x, b, mask, 0, h, w, 0, True)
+
+
+@ti.func
+def _black_row(x: ti.template(), b: ti.template(), mask: ti.template(), i, w, W, wts: ti.template(),
+               xc: ti.template(), oc, wc, j0: ti.template()):
+    """Row ``i`` of :func:`_postsmooth`'s black pass, its black points at ``j0, j0 + 2, ...``,
+    ``LANES`` at a time, stores last."""
+    Wc, n = wc + 2, (w - j0 + 2) // 2
+    for g in range(n // LANES):
+        v = ti.Vector([0.0] * LANES, dt=INNER)
+        for u in ti.static(range(LANES)):
+            v[u] = _black(x, b, mask, i, j0 + 2 * (g * LANES + u), W, wts, xc, oc, Wc)
+        for u in ti.static(range(LANES)):
+            x[i * W + j0 + 2 * (g * LANES + u)] = v[u]
+    for t in range(n // LANES * LANES, n):
+        x[i * W + j0 + 2 * t] = _black(x, b, mask, i, j0 + 2 * t, W, wts, xc, oc, Wc)
+
+
+@ti.func
+def _black(x: ti.template(), b: ti.template(), mask: ti.template(), i, j, W, wts: ti.template(),
+           xc: ti.template(), oc, Wc):
+    """Black point ``(i, j)`` relaxed from its four red neighbours as prolonged."""
+    near = _prolonged(x, 0, i, j - 1, W, wts, 0, xc, oc, Wc) + _prolonged(x, 0, i, j + 1, W, wts, 0, xc, oc, Wc) \
+        + _prolonged(x, 0, i - 1, j, W, wts, 0, xc, oc, Wc) + _prolonged(x, 0, i + 1, j, W, wts, 0, xc, oc, Wc)
+    q = i * W + j
+    return _inner(_free((b[q] + near) * 0.25, mask, q, True))
+
+
+@ti.func
+def _point_residual(x: ti.template(), b: ti.template(), op: ti.template(), q, W):
+    """``(b - A x)[q]`` on a coarse level."""
+    return b[q] - _centre(op, q, False) * x[q] + _near(x, op, q, W, False)
 
 
 @ti.func
 def _restrict(x: ti.template(), b: ti.template(), op: ti.template(), r: ti.template(), o, h, w,
-              wts: ti.template(), ow, bc: ti.template(), oc, hc, wc, five: ti.template()):
-    """``r = b - A x`` on the level, then ``bc = P^T r`` on the next (each coarse point
+              wts: ti.template(), ow, bc: ti.template(), oc, hc, wc):
+    """``r = b - A x`` on a coarse level, then ``bc = P^T r`` on the next (each coarse point
     gathers the 3 x 3 points around its own)."""
     W, Wc = w + 2, wc + 2
     for i in range(1, h + 1):
@@ -223,12 +374,12 @@ def _restrict(x: ti.template(), b: ti.template(), op: ti.template(), r: ti.templ
             at = o + i * W + 1 + g * LANES
             v = ti.Vector([0.0] * LANES, dt=INNER)
             for u in ti.static(range(LANES)):
-                v[u] = _point_residual(x, b, op, at + u, W, five)
+                v[u] = _point_residual(x, b, op, at + u, W)
             for u in ti.static(range(LANES)):
                 r[at + u] = v[u]
         for j in range(w // LANES * LANES + 1, w + 1):
             q = o + i * W + j
-            r[q] = _point_residual(x, b, op, q, W, five)
+            r[q] = _point_residual(x, b, op, q, W)
     for I in range(1, hc + 1):
         for J in range(1, wc + 1):
             acc = ti.cast(0.0, INNER)
@@ -374,42 +525,53 @@ def _galerkin(op: ti.types.ndarray(), o: int, w: int, wts: nd1, ow: int, st: nd1
 
 @ti.func
 def _down_level(x: ti.template(), b: ti.template(), op: ti.template(), r: ti.template(), o, h, w,
-                wts: ti.template(), ow, bc: ti.template(), oc, hc, wc, five: ti.template(),
-                ordered: ti.template()):
-    _smooth(x, b, op, o, h, w, False, True, five, ordered)
-    _restrict(x, b, op, r, o, h, w, wts, ow, bc, oc, hc, wc, five)
+                wts: ti.template(), ow, bc: ti.template(), oc, hc, wc, band, spread, five: ti.template(),
+                order: ti.template()):
+    """Pre-smooth ``A x = b`` from ``x = 0``, restrict its residual into the next level's ``bc``."""
+    if ti.static(five):
+        _presmooth(x, b, op, h, w)
+        _restrict0(x, op, h, w, wts, bc, oc, hc, wc)
+    else:
+        _smooth(x, b, op, o, h, w, band, spread, False, True, order)
+        _restrict(x, b, op, r, o, h, w, wts, ow, bc, oc, hc, wc)
 
 
 @ti.func
 def _up_level(x: ti.template(), b: ti.template(), op: ti.template(), o, h, w, wts: ti.template(),
-              ow, xc: ti.template(), oc, wc, five: ti.template(), ordered: ti.template()):
-    _prolong(x, o, h, w, wts, ow, xc, oc, wc)
-    _smooth(x, b, op, o, h, w, True, False, five, ordered)
+              ow, xc: ti.template(), oc, wc, band, spread, five: ti.template(), order: ti.template()):
+    """Add the next level's correction ``P xc``, post-smooth (the pre-smoothing reversed)."""
+    if ti.static(five):
+        _postsmooth(x, b, op, h, w, wts, xc, oc, wc)
+    else:
+        _prolong(x, o, h, w, wts, ow, xc, oc, wc)
+        _smooth(x, b, op, o, h, w, band, spread, True, False, order)
 
 
 @ti.kernel
 def _down(x: nd1, b: nd1, op: ti.types.ndarray(), r: nd1, o: int, h: int, w: int, wts: nd1, ow: int,
-          bc: nd1, oc: int, hc: int, wc: int, five: ti.template(), serial: ti.template()):
+          bc: nd1, oc: int, hc: int, wc: int, band: int, spread: int, five: ti.template(), serial: ti.template(),
+          order: ti.template()):
     """One level on the way down: pre-smooth ``A x = b`` from ``x = 0``, restrict its
     residual into the next level's ``bc``."""
     if ti.static(serial):
         ti.loop_config(serialize=True)
         for _ in range(1):
-            _down_level(x, b, op, r, o, h, w, wts, ow, bc, oc, hc, wc, five, False)
+            _down_level(x, b, op, r, o, h, w, wts, ow, bc, oc, hc, wc, band, spread, five, order)
     else:
-        _down_level(x, b, op, r, o, h, w, wts, ow, bc, oc, hc, wc, five, False)
+        _down_level(x, b, op, r, o, h, w, wts, ow, bc, oc, hc, wc, band, spread, five, order)
 
 
 @ti.kernel
 def _up(x: nd1, b: nd1, op: ti.types.ndarray(), o: int, h: int, w: int, wts: nd1, ow: int,
-        xc: nd1, oc: int, wc: int, five: ti.template(), serial: ti.template()):
+        xc: nd1, oc: int, wc: int, band: int, spread: int, five: ti.template(), serial: ti.template(),
+        order: ti.template()):
     """One level on the way up: add the next level's correction, post-smooth."""
     if ti.static(serial):
         ti.loop_config(serialize=True)
         for _ in range(1):
-            _up_level(x, b, op, o, h, w, wts, ow, xc, oc, wc, five, False)
+            _up_level(x, b, op, o, h, w, wts, ow, xc, oc, wc, band, spread, five, order)
     else:
-        _up_level(x, b, op, o, h, w, wts, ow, xc, oc, wc, five, False)
+        _up_level(x, b, op, o, h, w, wts, ow, xc, oc, wc, band, spread, five, order)
 
 
 @ti.func
@@ -422,7 +584,7 @@ def _coarse_levels(x: ti.template(), b: ti.template(), r: ti.template(), st: ti.
     for l in range(first, n - 1):
         o, h, w, ow = meta[l, 0], meta[l, 1], meta[l, 2], meta[l, 3]
         _down_level(x, b, st, r, o, h, w, wts, ow, b, meta[l + 1, 0], meta[l + 1, 1],
-                    meta[l + 1, 2], False, True)
+                    meta[l + 1, 2], 1, 1, False, SERIAL)
     o = meta[n - 1, 0]
     for p in range(inverse.shape[0]):
         acc = ti.cast(0.0, INNER)
@@ -432,7 +594,7 @@ def _coarse_levels(x: ti.template(), b: ti.template(), r: ti.template(), st: ti.
     for m in range(n - 1 - first):
         l = n - 2 - m
         o, h, w, ow = meta[l, 0], meta[l, 1], meta[l, 2], meta[l, 3]
-        _up_level(x, b, st, o, h, w, wts, ow, x, meta[l + 1, 0], meta[l + 1, 2], False, True)
+        _up_level(x, b, st, o, h, w, wts, ow, x, meta[l + 1, 0], meta[l + 1, 2], 1, 1, False, SERIAL)
 
 
 @ti.kernel
@@ -444,16 +606,16 @@ def _coarse_cycle(x: nd1, b: nd1, r: nd1, st: nd1, wts: nd1, meta: nd2, first: i
 
 
 @ti.kernel
-def _serial_cycle(e: nd1, r: nd1, s: nd1, mask: nd1, h: int, w: int, xc: nd1, bc: nd1, rc: nd1,
+def _serial_cycle(e: nd1, r: nd1, mask: nd1, h: int, w: int, xc: nd1, bc: nd1, rc: nd1,
                   st: nd1, wts: nd1, meta: nd2, inverse: nd2, n: int, sums: nd1):
     """The whole V-cycle for ``A e = r`` in one serial launch (a grid too small for threads:
     each launch costs about 60 us from Python), and ``r . e`` into ``sums[1]``, which CG
     needs next."""
     ti.loop_config(serialize=True)
     for _ in range(1):
-        _down_level(e, r, mask, s, 0, h, w, wts, 0, bc, meta[0, 0], meta[0, 1], meta[0, 2], True, False)
+        _down_level(e, r, mask, rc, 0, h, w, wts, 0, bc, meta[0, 0], meta[0, 1], meta[0, 2], 1, 1, True, COLOURS)
         _coarse_levels(xc, bc, rc, st, wts, meta, 0, inverse)
-        _up_level(e, r, mask, 0, h, w, wts, 0, xc, meta[0, 0], meta[0, 2], True, False)
+        _up_level(e, r, mask, 0, h, w, wts, 0, xc, meta[0, 0], meta[0, 2], 1, 1, True, COLOURS)
         sums[1] = _dot_range(r, e, 0, n)
 
 
@@ -597,18 +759,20 @@ def level_shapes(shape):
 
 def memory_bytes(shape, precision="f64"):
     """The bytes a hierarchy of a grid of ``shape`` holds: level 0's four vectors in the
-    runtime's precision, two of the V-cycle's (float32), mask and weights, and every coarser
-    level's three vectors, stencil and weights (float32)."""
+    runtime's precision, the V-cycle's correction (float32), mask and weights, and every
+    coarser level's three vectors, stencil and weights (float32)."""
     f, g = (8 if precision == "f64" else 4), np.dtype(INNER_NP).itemsize
     sizes = [(h + 2) * (w + 2) for h, w in level_shapes(shape)]
-    return sizes[0] * (4 * f + 2 * g + 1 + 4 * g) + sum(sizes[1:]) * (3 + STRIDE + 4) * g
+    return sizes[0] * (4 * f + g + 1 + 4 * g) + sum(sizes[1:]) * (3 + STRIDE + 4) * g
 
 
 class Hierarchy:
     """A scene's levels on the device and the V-cycle over them.  ``serial``: every level's
-    loop form (serialized or not); by default each level's by its size."""
+    loop form (serialized or not); by default each level's by its size.  ``order``: how a
+    coarse level that runs on threads sweeps, ``BANDS`` or ``COLOURS``; by default bands on
+    the CPU, colours elsewhere."""
 
-    def __init__(self, scene, representation, serial=None, initial=None):
+    def __init__(self, scene, representation, serial=None, initial=None, order=None):
         arch, precision = backend.require()
         _, npdt = backend.float_types()                   # the runtime's precision
         h, w = scene.shape
@@ -637,7 +801,7 @@ class Hierarchy:
         n = (h + 2) * (w + 2)
         self.x = vec(np.pad(values, 1, constant_values=outside).ravel(), npdt)
         self.r, self.p, self.q = (zeros(n, npdt) for _ in range(3))    # CG's: the runtime's precision
-        self.z, self.s = zeros(n), zeros(n)                           # the V-cycle's correction, scratch
+        self.z = zeros(n)                                             # the V-cycle's correction
         self.mask = vec(np.pad(free, 1).ravel(), np.uint8)
         shapes = level_shapes(scene.shape)
         sizes = [(a + 2) * (b + 2) for a, b in shapes]
@@ -659,6 +823,9 @@ class Hierarchy:
         self.inverse = vec(self._coarsest_inverse(*self.levels[-1][1:4]), INNER_NP)
         # the coarse levels that run a launch each (parallel); the rest run in one
         self.alone = [l for l in range(1, len(shapes) - 1) if not serial_at(shapes[l][0] * shapes[l][1])]
+        order = (BANDS if arch == "cpu" else COLOURS) if order is None else order
+        self.order = [COLOURS] + [order] * (len(shapes) - 1)     # level 0: red-black
+        self.bands = [band_plan(hl) for hl, _ in shapes]
         self.sums = zeros(2, npdt)                        # max |r|, a dot product
         self.parts = zeros(2 * h + n // CHUNK + 1, npdt)  # reductions' shares
 
@@ -691,20 +858,22 @@ class Hierarchy:
         """``e`` = one symmetric V-cycle for ``A e = r``, from ``e = 0``; ``r . e`` if ``dot``."""
         lv, serial = self.levels, self.serial
         if serial and not self.alone:
-            _serial_cycle(e, r, self.s, self.mask, *self.shape, self.xc, self.bc, self.rc, self.st,
+            _serial_cycle(e, r, self.mask, *self.shape, self.xc, self.bc, self.rc, self.st,
                           self.wts, self.meta, self.inverse, r.shape[0], self.sums)
             return float(backend.host(self.sums)[1]) if dot else None
         for l in [0] + self.alone:                        # down, a launch per level
-            x, b, res = (e, r, self.s) if l == 0 else (self.xc, self.bc, self.rc)
+            x, b = (e, r) if l == 0 else (self.xc, self.bc)
             op, o, h, w, ow = lv[l]
             _, oc, hc, wc, _ = lv[l + 1]
-            _down(x, b, op, res, o, h, w, self.wts, ow, self.bc, oc, hc, wc, l == 0, serial and l == 0)
+            _down(x, b, op, self.rc, o, h, w, self.wts, ow, self.bc, oc, hc, wc, *self.bands[l], l == 0,
+                  serial and l == 0, self.order[l])
         _coarse_cycle(self.xc, self.bc, self.rc, self.st, self.wts, self.meta, len(self.alone), self.inverse)
         for l in reversed([0] + self.alone):              # and up
             x, b = (e, r) if l == 0 else (self.xc, self.bc)
             op, o, h, w, ow = lv[l]
             _, oc, _, wc, _ = lv[l + 1]
-            _up(x, b, op, o, h, w, self.wts, ow, self.xc, oc, wc, l == 0, serial and l == 0)
+            _up(x, b, op, o, h, w, self.wts, ow, self.xc, oc, wc, *self.bands[l], l == 0,
+                serial and l == 0, self.order[l])
         return self.dot(r, e) if dot else None
 
     def dot(self, a, b):
