@@ -110,6 +110,11 @@ def generation():
     return _state["generation"]
 
 
+def threads():
+    """The CPU thread limit given to :func:`init` (``None``: one per core)."""
+    return _state["threads"]
+
+
 def current():
     """``(arch, precision)`` of the running Taichi, or ``(None, None)``."""
     return _state["arch"], _state["precision"]

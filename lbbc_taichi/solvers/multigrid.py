@@ -24,8 +24,9 @@ from ``e = 0`` is one pass (a black point's red neighbours are ``r / 4``), its r
 then zero on black points and the black neighbours' sum on red ones, computed inside the
 restriction (never stored), and the post-smoothing's black pass reads its red neighbours
 as prolonged (the prolongation's value at a black point is overwritten unread, at a red
-one read only there): two passes down and two up, where there were four and three.  The coarsest level (at most ``COARSEST`` points a side)
-is solved with its inverse, computed at set-up.  A grid too small for threads runs its whole
+one read only there): two passes down and two up, where there were four and three.  The
+coarsest level (at most ``COARSEST`` points a side) is solved with its inverse, computed at
+set-up.  A grid too small for threads runs its whole
 V-cycle in one serial launch (``_serial_cycle``, with the dot product CG needs next): a
 launch costs about 60 us from Python, ten array arguments about 140.  A larger one runs
 level 0 as two launches (down and up), a launch per level for each coarse level big enough
@@ -211,12 +212,11 @@ def _bands(x: ti.template(), b: ti.template(), op: ti.template(), o, h, w, band,
                 _rows(x, b, op, o, w, lo, ti.min(lo + band - 1, h), reverse)
 
 
-def band_plan(rows, threads=None):
+def band_plan(rows, threads):
     """``(band, spread)`` for :func:`_bands` on a level of ``rows`` rows: ``BANDS_A_THREAD``
     bands a thread, each a multiple of ``WAVE`` rows, and ``spread`` loop iterations a band,
     enough to give every thread ``ITERATIONS_PER_THREAD`` (Taichi's CPU backend gives a loop of
     ``n`` iterations at most ``n // 512`` threads, in contiguous shares)."""
-    threads = threads or os.cpu_count() or 1
     band = WAVE * max(1, -(-rows // (WAVE * BANDS_A_THREAD * threads)))
     per_phase = max(1, -(-rows // band) // 2)
     return band, -(-ITERATIONS_PER_THREAD * threads // per_phase)
@@ -825,7 +825,8 @@ class Hierarchy:
         self.alone = [l for l in range(1, len(shapes) - 1) if not serial_at(shapes[l][0] * shapes[l][1])]
         order = (BANDS if arch == "cpu" else COLOURS) if order is None else order
         self.order = [COLOURS] + [order] * (len(shapes) - 1)     # level 0: red-black
-        self.bands = [band_plan(hl) for hl, _ in shapes]
+        threads = backend.threads() or os.cpu_count() or 1
+        self.bands = [band_plan(hl, threads) for hl, _ in shapes]
         self.sums = zeros(2, npdt)                        # max |r|, a dot product
         self.parts = zeros(2 * h + n // CHUNK + 1, npdt)  # reductions' shares
 
