@@ -31,6 +31,10 @@ COMPLEMENT_FLOOR = {"f64": float(np.finfo(np.float64).tiny), "f32": float(np.fin
 #: three times the largest change (measured: at most 1.0x on fig3b, rooms and maze-128 for
 #: every method and representation; multigrid's criterion is the residual itself).
 SWEEP_FACTOR = 8.0
+#: The log field's check clips each neighbour's log ratio to this: a ratio to a cell at
+#: ``w = 0`` (``-inf``) counts ``e^-60`` (1e-26), not 0, and one of a wrong field at least
+#: ``e^60`` -- an infinite residual is then about 1e25 (a harmonic field's are within ln 4).
+EXP_CLIP = 60.0
 #: The residual an exact solve leaves, per precision: rounding in sums of positive terms.
 EXACT_RESIDUAL = {"f64": 1e-9, "f32": 1e-3}
 
@@ -50,7 +54,7 @@ def residual(scene, field, representation, absolute=False, precision="f64"):
     if not free.any():
         return 0.0
     f = np.asarray(field, dtype=np.float64)
-    if np.isnan(f[free]).any():
+    if np.isnan(f).any() and np.isnan(f[free]).any():      # (the first test is the fast one)
         return float("inf")
     if representation == "temperature":
         u = np.where(free, f, scene.values)
@@ -65,11 +69,13 @@ def residual(scene, field, representation, absolute=False, precision="f64"):
         mean = _neighbour_sum(w, 1.0 - scene.outside) / 4.0
         scale = 1.0 if absolute else np.maximum(np.maximum(w, mean), COMPLEMENT_FLOOR[precision])
         return float((np.abs(w - mean) / scale)[free].max())
+    # full-grid passes only: no boolean indexing or masked reduction, and no NaN or
+    # infinity into exp (numpy's exp takes a slow path for them); 4.6 against 11 ms at 512^2
     with np.errstate(divide="ignore"):
-        p = f.copy()
-        p[~free] = np.log(w_fixed[~free])
+        p = np.where(free, f, np.log(w_fixed, out=np.full(f.shape, -np.inf),
+                                     where=~free & (w_fixed > 0)))
         outside = np.log(1.0 - scene.outside) if scene.outside < 1.0 else -np.inf
-    if np.isposinf(p[free]).any():
+    if not p.max() < np.inf:                            # +inf on a free cell
         return float("inf")
     pad = np.pad(p, 1, constant_values=outside)
     lost = free & np.isneginf(p)
@@ -78,15 +84,21 @@ def residual(scene, field, representation, absolute=False, precision="f64"):
             if (lost & np.isfinite(nb)).any():
                 return float("inf")                 # w = 0 beside w > 0: not harmonic
     held = free & ~lost
-    if not held.any():
-        return 0.0
-    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-        rows = np.exp(pad[1:, 1:-1] - pad[:-1, 1:-1])     # one exp per edge: w_below / w_above
-        cols = np.exp(pad[1:-1, 1:] - pad[1:-1, :-1])     # and w_right / w_left; the edge's
-        ratio = rows[1:] + cols[:, 1:]                    # other way is 1 / it
+    np.maximum(pad, -1e300, out=pad)                # w = 0 as a finite log far below
+    with np.errstate(over="ignore", divide="ignore"):
+        edges = []
+        for d in (pad[1:, 1:-1] - pad[:-1, 1:-1], pad[1:-1, 1:] - pad[1:-1, :-1]):
+            np.clip(d, -EXP_CLIP, EXP_CLIP, out=d)  # w_below / w_above, w_right / w_left
+            edges.append(np.exp(d, out=d))          # (one exp per edge; its other way is 1 / it)
+        rows, cols = edges
+        ratio = rows[1:] + cols[:, 1:]
         ratio += 1.0 / rows[:-1]
         ratio += 1.0 / cols[:, :-1]
-    return float(np.abs(1.0 - 0.25 * ratio[held]).max())
+    ratio *= -0.25
+    ratio += 1.0
+    np.abs(ratio, out=ratio)
+    ratio *= held                                   # (finite everywhere, by the clip)
+    return float(ratio.max())
 
 
 def bound(iterative, tol, precision):
