@@ -151,6 +151,18 @@ def kernel_array(array, dtype):
     return to_device(array, kinds[np.dtype(dtype)])
 
 
+def empty(shape, dtype):
+    """An uninitialised kernel argument of numpy ``dtype``: on the CPU a numpy array (not
+    zeroed, as a Taichi ndarray is), elsewhere a Taichi ndarray on the device."""
+    import numpy as np
+    import taichi as ti
+
+    if require()[0] == "cpu":
+        return np.empty(shape, dtype=dtype)
+    kinds = {np.dtype(np.int32): ti.i32, np.dtype(np.float64): ti.f64, np.dtype(np.float32): ti.f32}
+    return ti.ndarray(kinds[np.dtype(dtype)], shape=shape)
+
+
 def host(array):
     """A kernel argument (:func:`kernel_array`) or a Taichi ndarray as a numpy array."""
     import numpy as np

@@ -273,8 +273,7 @@ class Factor:
         if units is not None:
             rows = self.position[np.asarray(units, dtype=np.int64)].astype(np.int32)
             batch = len(rows)
-            m = ti.ndarray(fdt, shape=(batch, self.n))
-            e = ti.ndarray(ti.i32, shape=(batch, self.n))
+            m, e = backend.empty((batch, self.n), npdt), backend.empty((batch, self.n), np.int32)
             start = backend.to_device(rows, ti.i32)
             _set_units(m, e, start)                  # on the device: no host arrays
         else:
@@ -290,14 +289,13 @@ class Factor:
         self._substitute(m, e, start, units is not None)
         if self._position is None:
             self._position = backend.kernel_array(self.position, np.int32)
-        om = ti.ndarray(fdt, shape=(batch, self.n))
-        oe = ti.ndarray(ti.i32, shape=(batch, self.n))
+        om, oe = backend.empty((batch, self.n), npdt), backend.empty((batch, self.n), np.int32)
         _gather(m, e, self._position, om, oe)        # back to the cells' order
         del m, e
-        logx = om.to_numpy().astype(np.float64, copy=False)
+        logx = backend.host(om).astype(np.float64, copy=False)
         with np.errstate(divide="ignore"):
             np.log(logx, out=logx)                   # a zero: -inf, plus a finite number
-        logx += oe.to_numpy() * np.log(2.0)
+        logx += backend.host(oe) * np.log(2.0)
         return logx
 
     def _substitute(self, m, e, start, units, compile_only=False):
@@ -631,9 +629,8 @@ def _level_rows(indptr: nd1, indices: nd1, coef: nd1, exps: nd1, dinv: nd1, rows
 def green_applies(scene):
     """Whether ``scene``'s field is a normalised Green's function of its map: one goal
     cell, and every wall and the outside at temperature 1 (``w = 0``)."""
-    walls = scene.kind == WALL
-    return (np.count_nonzero(scene.kind == GOAL) == 1 and scene.outside == 1.0
-            and bool(np.all(scene.values[walls] == 1.0)))
+    return (scene.outside == 1.0 and np.count_nonzero(scene.kind == GOAL) == 1
+            and not np.any((scene.values != 1.0) & (scene.kind == WALL)))
 
 
 #: Entries of a factor per ``n log2 n`` (``n`` free cells) that :func:`estimate_bytes`
@@ -714,15 +711,18 @@ def green_fields(scenes, memory):
     base = scenes[0].kind != WALL
     factor = map_factor(base)
     size = max(1, memory // (32 * factor.n + 16 * base.size))
+    rows_at = np.flatnonzero(factor.free)            # the factor's rows' cells, flat
+    blocked = np.flatnonzero(factor.free & ~base)    # cells an edit blocked (rows of their own)
     out = []
     for k in range(0, len(scenes), size):
         batch = scenes[k:k + size]
-        goals = [factor.index[tuple(np.argwhere(s.kind == GOAL)[0])] for s in batch]
-        for s, g, row in zip(batch, goals, factor.solve(units=goals)):
-            field = np.full(s.shape, -np.inf)
-            field[factor.free] = row - row[g] + np.log(1.0 - s.values[s.kind == GOAL][0])
-            field[~base] = -np.inf                  # cells an edit blocked (rows of their own)
-            out.append(field)
+        at = [int(np.flatnonzero(s.kind.ravel() == GOAL)[0]) for s in batch]
+        goals = factor.index.ravel()[at]
+        for s, a, g, row in zip(batch, at, goals, factor.solve(units=goals)):
+            field = np.full(s.kind.size, -np.inf)
+            field[rows_at] = row - row[g] + np.log(1.0 - s.values.flat[a])
+            field[blocked] = -np.inf
+            out.append(field.reshape(s.shape))
     return out, factor.compile_seconds
 
 
