@@ -432,11 +432,14 @@ def _refactor(up: nd1, ui: nd1, ux: nd1, parent: nd1, lp: nd1, li: nd1, lc: nd1,
     with every other row as it is.  In scaled arithmetic: ``z = -y`` is a sum of
     non-negative terms (an M-matrix's), so no entry is lost below a float's range; stored
     as mantissas ``lc`` and exponents ``lx`` (``scaled_factor``), or as plain numbers, where
-    ``lost[0]`` counts the entries that fell below their range.  ``d`` is a difference, but
-    at least 2.  Plain loads and stores (Taichi makes ``+=`` on an array atomic, which cost
-    5x here)."""
+    ``lost[0]`` counts the entries that fell below their range.  A plain float64 factor's
+    rows are made in plain arithmetic (twice as fast: a 1-cell edit of the ROS warehouse
+    4.6 against 8.9 s), exact as QDLDL's numbers are above :data:`EXACT_FLOOR`, and
+    ``lost[0]`` counts the entries below it.  ``d`` is a difference, but at least 2.  Plain
+    loads and stores (Taichi makes ``+=`` on an array atomic, which cost 5x here)."""
     ti.loop_config(serialize=True)
     floor = ti.static(-1022 if f64 else -126)
+    plain = ti.static(f64 and not scaled_factor)
     for q in range(rows.shape[0]):
         k = rows[q]
         d = 0.0
@@ -447,7 +450,10 @@ def _refactor(up: nd1, ui: nd1, ux: nd1, parent: nd1, lp: nd1, li: nd1, lc: nd1,
             if i == k:
                 d = ux[p]
             else:
-                zm[i], ze[i] = scaled.normalised(-ux[p], 0, f64)
+                if ti.static(plain):
+                    zm[i] = -ux[p]
+                else:
+                    zm[i], ze[i] = scaled.normalised(-ux[p], 0, f64)
                 depth = 0
                 while flag[i] != k:                   # up the tree to a marked row
                     flag[i] = k
@@ -460,23 +466,36 @@ def _refactor(up: nd1, ui: nd1, ux: nd1, parent: nd1, lp: nd1, li: nd1, lc: nd1,
                     top = top + 1
         for r in range(top):
             j = pattern[top - 1 - r]                  # descendants before ancestors
-            jm, je = zm[j], ze[j]
             s = lp[j]
-            while li[s] < k:                          # the rows above k: z_i += (-l_ij) z_j
-                i = li[s]
-                cm, ce = _entry(lc, lx, s, scaled_factor)
-                am, ae = scaled.add(zm[i], ze[i], cm * jm, ce + je, f64)
-                zm[i], ze[i] = scaled.normalised(am, ae, f64)
-                s = s + 1
-            km, ke = scaled.normalised(jm * dinv[j], je, f64)      # -l_kj
-            d = d - jm * km * scaled.power_of_two(je + ke, f64)
-            if ti.static(scaled_factor):
-                lc[s], lx[s] = km, ke                 # (li[s] == k: the entry's place)
-            else:
-                lc[s] = km * scaled.power_of_two(ke, f64)
-                if km > 0.0 and ke < floor:
+            if ti.static(plain):
+                zj = zm[j]
+                while li[s] < k:                      # the rows above k: z_i += (-l_ij) z_j
+                    i = li[s]
+                    zm[i] = zm[i] + lc[s] * zj
+                    s = s + 1
+                kj = zj * dinv[j]                     # -l_kj
+                d = d - zj * kj
+                lc[s] = kj                            # (li[s] == k: the entry's place)
+                if kj > 0.0 and kj < ti.static(EXACT_FLOOR):
                     lost[0] = lost[0] + 1
-            zm[j], ze[j] = 0.0, ti.static(scaled.ZERO_EXPONENT)
+                zm[j] = 0.0
+            else:
+                jm, je = zm[j], ze[j]
+                while li[s] < k:                      # the rows above k: z_i += (-l_ij) z_j
+                    i = li[s]
+                    cm, ce = _entry(lc, lx, s, scaled_factor)
+                    am, ae = scaled.add(zm[i], ze[i], cm * jm, ce + je, f64)
+                    zm[i], ze[i] = scaled.normalised(am, ae, f64)
+                    s = s + 1
+                km, ke = scaled.normalised(jm * dinv[j], je, f64)      # -l_kj
+                d = d - jm * km * scaled.power_of_two(je + ke, f64)
+                if ti.static(scaled_factor):
+                    lc[s], lx[s] = km, ke             # (li[s] == k: the entry's place)
+                else:
+                    lc[s] = km * scaled.power_of_two(ke, f64)
+                    if km > 0.0 and ke < floor:
+                        lost[0] = lost[0] + 1
+                zm[j], ze[j] = 0.0, ti.static(scaled.ZERO_EXPONENT)
         dinv[k] = 1.0 / d
 
 
