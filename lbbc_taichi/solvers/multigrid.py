@@ -179,7 +179,8 @@ def _colour_pass(x: ti.template(), b: ti.template(), op: ti.template(), o, h, w,
 
 
 @ti.func
-def _rows(x: ti.template(), b: ti.template(), op: ti.template(), o, w, lo, hi, reverse: ti.template()):
+def _rows(x: ti.template(), b: ti.template(), op: ti.template(), o, w, lo, hi,
+          reverse: ti.template()):
     """One lexicographic Gauss-Seidel pass over rows ``lo .. hi`` of a coarse level (backwards
     for ``reverse``, which reads memory in order); ``WAVE`` rows at a time, each two points
     behind the row before it, which has then updated every neighbour the point reads new
@@ -351,8 +352,11 @@ def _black_row(x: ti.template(), b: ti.template(), mask: ti.template(), i, w, W,
 def _black(x: ti.template(), b: ti.template(), mask: ti.template(), i, j, W, wts: ti.template(),
            xc: ti.template(), oc, Wc):
     """Black point ``(i, j)`` relaxed from its four red neighbours as prolonged."""
-    near = _prolonged(x, 0, i, j - 1, W, wts, 0, xc, oc, Wc) + _prolonged(x, 0, i, j + 1, W, wts, 0, xc, oc, Wc) \
-        + _prolonged(x, 0, i - 1, j, W, wts, 0, xc, oc, Wc) + _prolonged(x, 0, i + 1, j, W, wts, 0, xc, oc, Wc)
+    west = _prolonged(x, 0, i, j - 1, W, wts, 0, xc, oc, Wc)
+    east = _prolonged(x, 0, i, j + 1, W, wts, 0, xc, oc, Wc)
+    north = _prolonged(x, 0, i - 1, j, W, wts, 0, xc, oc, Wc)
+    south = _prolonged(x, 0, i + 1, j, W, wts, 0, xc, oc, Wc)
+    near = west + east + north + south                # (the order _near adds them in)
     q = i * W + j
     return _inner(_free((b[q] + near) * 0.25, mask, q, True))
 
@@ -525,8 +529,8 @@ def _galerkin(op: ti.types.ndarray(), o: int, w: int, wts: nd1, ow: int, st: nd1
 
 @ti.func
 def _down_level(x: ti.template(), b: ti.template(), op: ti.template(), r: ti.template(), o, h, w,
-                wts: ti.template(), ow, bc: ti.template(), oc, hc, wc, band, spread, five: ti.template(),
-                order: ti.template()):
+                wts: ti.template(), ow, bc: ti.template(), oc, hc, wc, band, spread,
+                five: ti.template(), order: ti.template()):
     """Pre-smooth ``A x = b`` from ``x = 0``, restrict its residual into the next level's ``bc``."""
     if ti.static(five):
         _presmooth(x, b, op, h, w)
@@ -538,7 +542,8 @@ def _down_level(x: ti.template(), b: ti.template(), op: ti.template(), r: ti.tem
 
 @ti.func
 def _up_level(x: ti.template(), b: ti.template(), op: ti.template(), o, h, w, wts: ti.template(),
-              ow, xc: ti.template(), oc, wc, band, spread, five: ti.template(), order: ti.template()):
+              ow, xc: ti.template(), oc, wc, band, spread, five: ti.template(),
+              order: ti.template()):
     """Add the next level's correction ``P xc``, post-smooth (the pre-smoothing reversed)."""
     if ti.static(five):
         _postsmooth(x, b, op, h, w, wts, xc, oc, wc)
@@ -549,8 +554,8 @@ def _up_level(x: ti.template(), b: ti.template(), op: ti.template(), o, h, w, wt
 
 @ti.kernel
 def _down(x: nd1, b: nd1, op: ti.types.ndarray(), r: nd1, o: int, h: int, w: int, wts: nd1, ow: int,
-          bc: nd1, oc: int, hc: int, wc: int, band: int, spread: int, five: ti.template(), serial: ti.template(),
-          order: ti.template()):
+          bc: nd1, oc: int, hc: int, wc: int, band: int, spread: int, five: ti.template(),
+          serial: ti.template(), order: ti.template()):
     """One level on the way down: pre-smooth ``A x = b`` from ``x = 0``, restrict its
     residual into the next level's ``bc``."""
     if ti.static(serial):
@@ -563,8 +568,8 @@ def _down(x: nd1, b: nd1, op: ti.types.ndarray(), r: nd1, o: int, h: int, w: int
 
 @ti.kernel
 def _up(x: nd1, b: nd1, op: ti.types.ndarray(), o: int, h: int, w: int, wts: nd1, ow: int,
-        xc: nd1, oc: int, wc: int, band: int, spread: int, five: ti.template(), serial: ti.template(),
-        order: ti.template()):
+        xc: nd1, oc: int, wc: int, band: int, spread: int, five: ti.template(),
+        serial: ti.template(), order: ti.template()):
     """One level on the way up: add the next level's correction, post-smooth."""
     if ti.static(serial):
         ti.loop_config(serialize=True)
@@ -594,7 +599,8 @@ def _coarse_levels(x: ti.template(), b: ti.template(), r: ti.template(), st: ti.
     for m in range(n - 1 - first):
         l = n - 2 - m
         o, h, w, ow = meta[l, 0], meta[l, 1], meta[l, 2], meta[l, 3]
-        _up_level(x, b, st, o, h, w, wts, ow, x, meta[l + 1, 0], meta[l + 1, 2], 1, 1, False, SERIAL)
+        _up_level(x, b, st, o, h, w, wts, ow, x, meta[l + 1, 0], meta[l + 1, 2], 1, 1, False,
+                  SERIAL)
 
 
 @ti.kernel
@@ -613,7 +619,8 @@ def _serial_cycle(e: nd1, r: nd1, mask: nd1, h: int, w: int, xc: nd1, bc: nd1, r
     needs next."""
     ti.loop_config(serialize=True)
     for _ in range(1):
-        _down_level(e, r, mask, rc, 0, h, w, wts, 0, bc, meta[0, 0], meta[0, 1], meta[0, 2], 1, 1, True, COLOURS)
+        _down_level(e, r, mask, rc, 0, h, w, wts, 0, bc, meta[0, 0], meta[0, 1], meta[0, 2], 1, 1,
+                    True, COLOURS)
         _coarse_levels(xc, bc, rc, st, wts, meta, 0, inverse)
         _up_level(e, r, mask, 0, h, w, wts, 0, xc, meta[0, 0], meta[0, 2], 1, 1, True, COLOURS)
         sums[1] = _dot_range(r, e, 0, n)
@@ -866,8 +873,8 @@ class Hierarchy:
             x, b = (e, r) if l == 0 else (self.xc, self.bc)
             op, o, h, w, ow = lv[l]
             _, oc, hc, wc, _ = lv[l + 1]
-            _down(x, b, op, self.rc, o, h, w, self.wts, ow, self.bc, oc, hc, wc, *self.bands[l], l == 0,
-                  serial and l == 0, self.order[l])
+            _down(x, b, op, self.rc, o, h, w, self.wts, ow, self.bc, oc, hc, wc, *self.bands[l],
+                  l == 0, serial and l == 0, self.order[l])
         _coarse_cycle(self.xc, self.bc, self.rc, self.st, self.wts, self.meta, len(self.alone), self.inverse)
         for l in reversed([0] + self.alone):              # and up
             x, b = (e, r) if l == 0 else (self.xc, self.bc)
