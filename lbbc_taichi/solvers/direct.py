@@ -722,6 +722,12 @@ def cached_factors():
     return [(f.n, f.nbytes) for f in _factors.values()]
 
 
+#: Goals a unit solve takes at a time: its work arrays (24 bytes a cell a goal) are then
+#: the same memory each time, not fresh pages (a fresh 2 MiB costs about 0.9 ms here in page
+#: faults): maze512, 64 goals, 7.1-11.7 against 6.4-7.1 ms a goal.
+SOLVE_CHUNK = 8
+
+
 def green_fields(scenes, memory):
     """Log fields of one-goal scenes on one map (each ``green_applies``) from one
     factorization of the map: ``log w = log G_g - log G_g[g] + log(1 - u_goal)``, the
@@ -733,6 +739,7 @@ def green_fields(scenes, memory):
     rows_at = np.flatnonzero(factor.free)            # the factor's rows' cells, flat
     blocked = np.flatnonzero(factor.free & ~base)    # cells an edit blocked (rows of their own)
     out = []
+    size = min(size, SOLVE_CHUNK)
     for k in range(0, len(scenes), size):
         batch = scenes[k:k + size]
         at = [int(np.flatnonzero(s.kind.ravel() == GOAL)[0]) for s in batch]
