@@ -141,14 +141,11 @@ def kernel_array(array, dtype):
     (a kernel reads and writes it in place: no copy, no second allocation), elsewhere a
     copy on the device (:func:`to_device`)."""
     import numpy as np
-    import taichi as ti
 
     array = np.ascontiguousarray(array, dtype=dtype)
     if require()[0] == "cpu":
         return array
-    kinds = {np.dtype(np.int32): ti.i32, np.dtype(np.float64): ti.f64,
-             np.dtype(np.float32): ti.f32, np.dtype(np.uint8): ti.u8}
-    return to_device(array, kinds[np.dtype(dtype)])
+    return to_device(array, _taichi_type(dtype))
 
 
 def empty(shape, dtype):
@@ -159,8 +156,17 @@ def empty(shape, dtype):
 
     if require()[0] == "cpu":
         return np.empty(shape, dtype=dtype)
-    kinds = {np.dtype(np.int32): ti.i32, np.dtype(np.float64): ti.f64, np.dtype(np.float32): ti.f32}
-    return ti.ndarray(kinds[np.dtype(dtype)], shape=shape)
+    return ti.ndarray(_taichi_type(dtype), shape=shape)
+
+
+def _taichi_type(dtype):
+    """The Taichi type of a kernel argument of numpy ``dtype``."""
+    import numpy as np
+    import taichi as ti
+
+    kinds = {np.dtype(np.int32): ti.i32, np.dtype(np.float64): ti.f64,
+             np.dtype(np.float32): ti.f32, np.dtype(np.uint8): ti.u8}
+    return kinds[np.dtype(dtype)]
 
 
 def host(array):

@@ -70,7 +70,7 @@ def residual(scene, field, representation, absolute=False, precision="f64"):
         scale = 1.0 if absolute else np.maximum(np.maximum(w, mean), COMPLEMENT_FLOOR[precision])
         return float((np.abs(w - mean) / scale)[free].max())
     # full-grid passes only: no boolean indexing or masked reduction, and no NaN or
-    # infinity into exp (numpy's exp takes a slow path for them); 4.6 against 11 ms at 512^2
+    # infinity into exp (numpy's exp takes a slow path for them); 4.9 against 11 ms at 512^2
     with np.errstate(divide="ignore"):
         p = np.where(free, f, np.log(w_fixed, out=np.full(f.shape, -np.inf),
                                      where=~free & (w_fixed > 0)))

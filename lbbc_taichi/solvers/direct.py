@@ -724,22 +724,21 @@ def cached_factors():
 
 #: Goals a unit solve takes at a time: its work arrays (24 bytes a cell a goal) are then
 #: the same memory each time, not fresh pages (a fresh 2 MiB costs about 0.9 ms here in page
-#: faults): maze512, 64 goals, 7.1-11.7 against 6.4-7.1 ms a goal.
+#: faults): a fresh planner's batch of 64 maze512 goals, 10.5-11.0 against 7.4 ms a goal.
 SOLVE_CHUNK = 8
 
 
 def green_fields(scenes, memory):
     """Log fields of one-goal scenes on one map (each ``green_applies``) from one
     factorization of the map: ``log w = log G_g - log G_g[g] + log(1 - u_goal)``, the
-    goals' solves in batches of as many as ``memory`` bytes allow.  Returns the fields and
+    goals' solves ``SOLVE_CHUNK`` at a time (fewer where ``memory`` bytes allow fewer).  Returns the fields and
     the seconds spent compiling."""
     base = scenes[0].kind != WALL
     factor = map_factor(base)
-    size = max(1, memory // (32 * factor.n + 16 * base.size))
+    size = max(1, min(SOLVE_CHUNK, memory // (32 * factor.n + 16 * base.size)))
     rows_at = np.flatnonzero(factor.free)            # the factor's rows' cells, flat
     blocked = np.flatnonzero(factor.free & ~base)    # cells an edit blocked (rows of their own)
     out = []
-    size = min(size, SOLVE_CHUNK)
     for k in range(0, len(scenes), size):
         batch = scenes[k:k + size]
         at = [int(np.flatnonzero(s.kind.ravel() == GOAL)[0]) for s in batch]
