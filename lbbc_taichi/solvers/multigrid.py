@@ -323,41 +323,41 @@ def _postsmooth(x: ti.template(), b: ti.template(), mask: ti.template(), h, w, w
     passes: the black points from their red neighbours as prolonged (a black point's own
     prolonged value would be overwritten unread, and a red one's is read only there), then
     the red ones.  The same numbers as the three passes, bit for bit."""
-    W = w + 2
     for i in range(1, h + 1):
         if i % 2 == 1:
-            _black_row(x, b, mask, i, w, W, wts, xc, oc, wc, 2)
+            _black_row(x, b, mask, i, h, w, wts, xc, oc, wc, 2)
         else:
-            _black_row(x, b, mask, i, w, W, wts, xc, oc, wc, 1)
+            _black_row(x, b, mask, i, h, w, wts, xc, oc, wc, 1)
     _colour_pass(x, b, mask, 0, h, w, 0, True)
 
 
 @ti.func
-def _black_row(x: ti.template(), b: ti.template(), mask: ti.template(), i, w, W, wts: ti.template(),
-               xc: ti.template(), oc, wc, j0: ti.template()):
+def _black_row(x: ti.template(), b: ti.template(), mask: ti.template(), i, h, w,
+               wts: ti.template(), xc: ti.template(), oc, wc, j0: ti.template()):
     """Row ``i`` of :func:`_postsmooth`'s black pass, its black points at ``j0, j0 + 2, ...``,
     ``LANES`` at a time, stores last."""
-    Wc, n = wc + 2, (w - j0 + 2) // 2
+    W, Wc, n = w + 2, wc + 2, (w - j0 + 2) // 2
     for g in range(n // LANES):
         v = ti.Vector([0.0] * LANES, dt=INNER)
         for u in ti.static(range(LANES)):
-            v[u] = _black(x, b, mask, i, j0 + 2 * (g * LANES + u), W, wts, xc, oc, Wc)
+            v[u] = _black(x, b, mask, i, j0 + 2 * (g * LANES + u), h, w, wts, xc, oc, Wc)
         for u in ti.static(range(LANES)):
             x[i * W + j0 + 2 * (g * LANES + u)] = v[u]
     for t in range(n // LANES * LANES, n):
-        x[i * W + j0 + 2 * t] = _black(x, b, mask, i, j0 + 2 * t, W, wts, xc, oc, Wc)
+        x[i * W + j0 + 2 * t] = _black(x, b, mask, i, j0 + 2 * t, h, w, wts, xc, oc, Wc)
 
 
 @ti.func
-def _black(x: ti.template(), b: ti.template(), mask: ti.template(), i, j, W, wts: ti.template(),
-           xc: ti.template(), oc, Wc):
-    """Black point ``(i, j)`` relaxed from its four red neighbours as prolonged."""
-    west = _prolonged(x, 0, i, j - 1, W, wts, 0, xc, oc, Wc)
-    east = _prolonged(x, 0, i, j + 1, W, wts, 0, xc, oc, Wc)
-    north = _prolonged(x, 0, i - 1, j, W, wts, 0, xc, oc, Wc)
-    south = _prolonged(x, 0, i + 1, j, W, wts, 0, xc, oc, Wc)
+def _black(x: ti.template(), b: ti.template(), mask: ti.template(), i, j, h, w,
+           wts: ti.template(), xc: ti.template(), oc, Wc):
+    """Black point ``(i, j)`` relaxed from its four red neighbours as prolonged (a neighbour
+    on the ring as well: 0 there)."""
+    west = _prolonged(x, 0, i, j - 1, h, w, wts, 0, xc, oc, Wc)
+    east = _prolonged(x, 0, i, j + 1, h, w, wts, 0, xc, oc, Wc)
+    north = _prolonged(x, 0, i - 1, j, h, w, wts, 0, xc, oc, Wc)
+    south = _prolonged(x, 0, i + 1, j, h, w, wts, 0, xc, oc, Wc)
     near = west + east + north + south                # (the order _near adds them in)
-    q = i * W + j
+    q = i * (w + 2) + j
     return _inner(_free((b[q] + near) * 0.25, mask, q, True))
 
 
@@ -401,18 +401,22 @@ def _prolong(x: ti.template(), o, h, w, wts: ti.template(), ow, xc: ti.template(
         for g in range(w // LANES):                       # LANES at a time, stores last
             v = ti.Vector([0.0] * LANES, dt=INNER)
             for u in ti.static(range(LANES)):
-                v[u] = _prolonged(x, o, i, 1 + g * LANES + u, W, wts, ow, xc, oc, Wc)
+                v[u] = _prolonged(x, o, i, 1 + g * LANES + u, h, w, wts, ow, xc, oc, Wc)
             for u in ti.static(range(LANES)):
                 x[o + i * W + 1 + g * LANES + u] = v[u]
         for j in range(w // LANES * LANES + 1, w + 1):
-            x[o + i * W + j] = _prolonged(x, o, i, j, W, wts, ow, xc, oc, Wc)
+            x[o + i * W + j] = _prolonged(x, o, i, j, h, w, wts, ow, xc, oc, Wc)
 
 
 @ti.func
-def _prolonged(x: ti.template(), o, i, j, W, wts: ti.template(), ow, xc: ti.template(), oc, Wc):
-    """``(x + P xc)`` at point ``(i, j)``: its weights times the four coarse points around it."""
-    q = i * W + j
-    c = oc + ((i - 1) // 2 + 1) * Wc + (j - 1) // 2 + 1
+def _prolonged(x: ti.template(), o, i, j, h, w, wts: ti.template(), ow, xc: ti.template(), oc,
+               Wc):
+    """``(x + P xc)`` at point ``(i, j)`` of an ``h x w`` level: its weights times the four
+    coarse points around it.  A point on the ring (``x`` and its weights 0 there) reads the
+    coarse points of the level's nearest point: those around it may lie past the next
+    level's array."""
+    q = i * (w + 2) + j
+    c = oc + ((ti.min(ti.max(i, 1), h) - 1) // 2 + 1) * Wc + (ti.min(ti.max(j, 1), w) - 1) // 2 + 1
     p = 4 * (ow + q)
     return _inner(x[o + q] + (wts[p] * xc[c] + wts[p + 1] * xc[c + 1] + wts[p + 2] * xc[c + Wc]
                               + wts[p + 3] * xc[c + Wc + 1]))
@@ -494,11 +498,13 @@ def _galerkin_term(d, q, k):
 
 
 @ti.kernel
-def _galerkin(op: ti.types.ndarray(), o: int, w: int, wts: nd1, ow: int, st: nd1, oc: int,
-              hc: int, wc: int, five: ti.template(), serial: ti.template()):
+def _galerkin(op: ti.types.ndarray(), o: int, h: int, w: int, wts: nd1, ow: int, st: nd1,
+              oc: int, hc: int, wc: int, five: ti.template(), serial: ti.template()):
     """The next level's stencil ``P^T A P`` (its symmetric half): each coarse point ``a``
     gathers ``sum over q, k of P[q, a] A[q, k] P[k, a + d]`` over the terms that can be
-    nonzero (:func:`_galerkin_term`)."""
+    nonzero (:func:`_galerkin_term`).  A ``q`` on the level's ring has no weights; its ``A``
+    and its neighbour's weight are read at the nearest point of the level (``r``), whose
+    neighbours lie inside its arrays."""
     W, Wc = w + 2, wc + 2
     ti.loop_config(serialize=serial)
     for I in range(1, hc + 1):
@@ -512,13 +518,15 @@ def _galerkin(op: ti.types.ndarray(), o: int, w: int, wts: nd1, ow: int, st: nd1
                         if ti.static(len(term) == 2):
                             qi, qj = ti.static(AROUND[n])
                             di, dj = ti.static(AROUND[k])
-                            q = (2 * I - 1 + qi) * W + 2 * J - 1 + qj
+                            i, j = 2 * I - 1 + qi, 2 * J - 1 + qj
+                            q = i * W + j
+                            r = ti.min(ti.max(i, 1), h) * W + ti.min(ti.max(j, 1), w)
                             a = 0.0
                             if ti.static(k == 0):
-                                a = _centre(op, o + q, five)
+                                a = _centre(op, o + r, five)
                             else:
-                                a = -_coupling(op, o + q, W, di, dj, five)
-                            acc += wts[4 * (ow + q) + term[0]] * a * wts[4 * (ow + q + di * W + dj) + term[1]]
+                                a = -_coupling(op, o + r, W, di, dj, five)
+                            acc += wts[4 * (ow + q) + term[0]] * a * wts[4 * (ow + r + di * W + dj) + term[1]]
                 stored = _inner(acc if ti.static(d == 0) else -acc)
                 st[at + d] = stored
                 if ti.static(d == 0):
@@ -824,7 +832,7 @@ class Hierarchy:
             for l in range(1, len(shapes))]
         for l, (op, o, hl, wl, ow) in enumerate(self.levels[:-1]):
             _weights(op, o, hl, wl, self.wts, ow, l == 0, serial_at(hl * wl))
-            _galerkin(op, o, wl, self.wts, ow, self.st, self.levels[l + 1][1], *shapes[l + 1], l == 0,
+            _galerkin(op, o, hl, wl, self.wts, ow, self.st, self.levels[l + 1][1], *shapes[l + 1], l == 0,
                       serial_at(hl * wl))
         self.meta = vec(np.asarray([lv[1:] for lv in self.levels[1:]]), np.int32)
         self.inverse = vec(self._coarsest_inverse(*self.levels[-1][1:4]), INNER_NP)
