@@ -2,9 +2,9 @@
 
 Nothing here runs at import.  ``init`` starts Taichi once; calling it again with
 the same arch and precision does nothing, with another it resets Taichi (every
-Taichi field and ndarray made before becomes invalid).  Probing an arch runs in a
-child process, since some backends (OpenGL on a machine without a GPU) kill the
-process that tries them.
+Taichi field and ndarray made before becomes invalid, and frees nothing of the next
+program when collected).  Probing an arch runs in a child process, since some backends
+(OpenGL on a machine without a GPU) kill the process that tries them.
 """
 
 import contextlib
@@ -95,6 +95,7 @@ def init(arch="cpu", precision="f64", *, offline_cache=True, threads=None):
     import taichi as ti
 
     if _state["arch"] is not None:
+        _disown_ndarrays()
         ti.reset()
     fp = ti.f64 if precision == "f64" else ti.f32
     extra = {"cpu_max_num_threads": threads} if threads else {}
@@ -103,6 +104,32 @@ def init(arch="cpu", precision="f64", *, offline_cache=True, threads=None):
                 offline_cache=offline_cache, log_level=ti.WARN, **extra)
     _state.update(arch=arch, precision=precision, threads=threads,
                   generation=_state["generation"] + 1)
+
+
+def _free_nothing(ndarray):
+    """The ``__del__`` of an ndarray whose program :func:`init` reset (its memory went with
+    that program)."""
+
+
+@functools.lru_cache(maxsize=None)
+def _disowned(cls):
+    return type(f"Disowned{cls.__name__}", (cls,), {"__del__": _free_nothing})
+
+
+def _disown_ndarrays():
+    """Before ``ti.reset()``: free the ndarrays nothing holds (while their program lives),
+    and disown those still held.  Taichi 1.7's ndarray frees itself, when collected, in the
+    program running *then*: after a reset, that is the new program, and its pointer, now
+    dangling, can be a live array's of the new program (seen: arrays made after an
+    ``init`` read another array's numbers once an array made before it was collected)."""
+    import gc
+
+    from taichi.lang._ndarray import Ndarray
+
+    gc.collect()
+    for obj in gc.get_objects():
+        if isinstance(obj, Ndarray) and type(obj).__del__ is not _free_nothing:
+            obj.__class__ = _disowned(type(obj))
 
 
 def generation():

@@ -79,6 +79,36 @@ def _compare_with_vulkan(cases):
         assert b.omega == pytest.approx(a.omega, abs=1e-9, nan_ok=True), c     # Lanczos
 
 
+def test_arrays_made_before_an_init_free_nothing_of_the_next_program():
+    """Taichi frees a collected ndarray in the program running when it is collected: an
+    array made before a reset freed, at its dangling address, a live array of the new
+    program (before the fix, in most runs of one round: 3-4 of 400 arrays read another
+    array's numbers)."""
+    import gc
+
+    import taichi as ti
+
+    def made(count, size, value):
+        arrays = [ti.ndarray(ti.i32, shape=size(i)) for i in range(count)]
+        for i, a in enumerate(arrays):
+            a.from_numpy(np.full(size(i), value(i), np.int32))
+        return arrays
+
+    try:
+        for _ in range(4):
+            lt.init("cpu", "f32")
+            old = [ti.ndarray(ti.i32, shape=4) for _ in range(200)]
+            lt.init("cpu", "f64")
+            new = made(400, lambda i: i % 7 + 1, lambda i: i)
+            del old
+            gc.collect()
+            filler = made(400, lambda i: 9, lambda i: -5)
+            assert all(np.array_equal(a.to_numpy(), np.full(i % 7 + 1, i)) for i, a in enumerate(new))
+            del new, filler
+    finally:
+        lt.init("cpu", "f64")
+
+
 def test_vulkan_gives_the_cpu_fields_on_real_maps():
     _compare_with_vulkan(VULKAN_CASES)
 
