@@ -124,13 +124,25 @@ class Planner:
         self.resolved_method = opts.method.name
         self.note = opts.note                # why it is not the default's direct method
         self._fields = collections.OrderedDict()
-        self.factor = None
+        self._factor = None
         if self.resolved_method == "direct":
             from .solvers import direct
 
             base = scene.kind != WALL
-            self.factor = (direct.map_factor(base) if _factor is None
-                           else direct.keep(base, _factor))
+            self._factor = (direct.map_factor(base) if _factor is None
+                            else direct.keep(base, _factor))
+
+    @property
+    def factor(self):
+        """The map's factorization (``None`` where the method needs none), set up again if
+        :func:`.init` reset Taichi since it was made (its device arrays went with that
+        program)."""
+        from . import backend
+        from .solvers import direct
+
+        if self._factor is not None and self._factor.generation != backend.generation():
+            self._factor = direct.map_factor(self.scene.kind != WALL)
+        return self._factor
 
     def __repr__(self):
         h, w = self.scene.shape

@@ -47,6 +47,26 @@ def test_planner_fields_equal_solve(maze):
                                         representation="temperature").u)
 
 
+def test_a_planner_outlives_a_restart_of_taichi(maze):
+    """A planner set up on Vulkan keeps working after ``lt.init`` restarted Taichi on
+    another arch and back (its factor's device arrays went with the first program: it sets
+    the map up again), and its fields stay the CPU's."""
+    if not lt.probe("vulkan")["available"]:
+        pytest.skip(f"vulkan unavailable here: {lt.probe('vulkan')['reason']}")
+    goals = _goals(maze, 3, seed=5)
+    try:
+        lt.init("vulkan", "f64")
+        planner = lt.Planner(maze)
+        first = planner.field(goals[0]).u
+        lt.init("cpu", "f64")
+        lt.init("vulkan", "f64")
+        later = [r.u for r in planner.fields(goals[1:])]
+    finally:
+        lt.init("cpu", "f64")
+    for goal, u in zip(goals, [first] + later):
+        _same_field(u, solve(maze.with_goal(goal)).u)
+
+
 def test_planner_equals_tree_elimination_on_a_perfect_maze():
     scene = load_scene(LARGE_MAPS["maze512"][0])
     planner = lt.Planner(scene)
@@ -287,7 +307,8 @@ def test_a_float64_planner_file_loaded_in_float32_keeps_its_small_entries(tmp_pa
         lt.init("cpu", "f32")
         back = lt.Planner.load(path, base)
         r = back.field(goal)
+        scaled = back.factor.scaled
     finally:
         lt.init("cpu", "f64")
-    assert back.factor.scaled and r.method == "direct" and r.precision == "f32"
+    assert scaled and r.method == "direct" and r.precision == "f32"
     _same_field(r.u, ref, tol=1e-5)

@@ -88,6 +88,7 @@ class Factor:
         A factor edited in place of a cold one (:meth:`edited`) keeps the rows of the cells
         it was made for, its *structure* (``self.free``): a cell blocked since is a row of
         its own (coupled to none), ``self.open`` the map's open cells."""
+        self.generation = backend.generation()       # the Taichi start its arrays belong to
         self.open = free
         if saved is not None and "structure" in saved:
             free = np.asarray(saved["structure"], dtype=bool)
@@ -705,6 +706,8 @@ def keep(base, factor, key=None):
     it) in the per-process cache as its newest, the oldest out while the cache holds more
     than ``FACTOR_CACHE_BYTES`` (the newest always stays); returns ``factor``."""
     key = _key(base) if key is None else key
+    for stale in [k for k in _factors if k[2] != key[2]]:   # of an earlier Taichi start
+        del _factors[stale]
     _factors[key] = factor
     _factors.move_to_end(key)
     while len(_factors) > 1 and sum(f.nbytes for f in _factors.values()) > FACTOR_CACHE_BYTES:
