@@ -37,10 +37,8 @@ def run(args):
             else:
                 bar.update(info["done"], f"tasks, {info['queries_per_second']:.1f} queries/s")
 
-        if args.quiet or args.json:
-            progress = None
         s = run_suite(args.suite, scheduler=args.scheduler, workers=args.workers,
-                      out=args.out, progress=progress)
+                      out=args.out, progress=None if args.quiet or args.json else progress)
     out = Path(args.out)
     def fmt(v):
         return "-" if v is None else f"{v:.4f}"
