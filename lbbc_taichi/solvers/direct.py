@@ -109,8 +109,9 @@ class Factor:
                              f"the map has {self.n} free cells")
         fdt, npdt = backend.float_types()
         self.f64 = npdt == np.float64
-        if not fresh and "col_exponents" not in saved:      # float32 from a float64 file:
-            coef = np.asarray(saved["col_coef"])               # (an edit's zeros are exact)
+        if not (fresh or self.f64) and "col_exponents" not in saved:
+            coef = np.asarray(saved["col_coef"])     # float32 from a float64 file (an edit's
+                                                     # zeros are exact)
             if coef.min(initial=1.0, where=coef > 0.0) < np.finfo(npdt).tiny:
                 saved = saved | dict(zip(("col_coef", "col_exponents"), scaled.from_float(coef)))
         self.nnz = int(saved["col_indices"].size)
@@ -369,13 +370,13 @@ def launches(bounds, entries):
 
 def tree_parents(indptr, indices):
     """The elimination tree of a factor's structure, ``L`` by columns (``indptr``,
-    ``indices``, strictly lower): each column's parent is its first row below the diagonal,
-    ``-1`` for a root (an empty column)."""
-    counts = np.diff(indptr)
-    parent = np.full(len(counts), -1, dtype=np.int64)
-    has = counts > 0
-    if has.any():
-        parent[has] = np.minimum.reduceat(indices, indptr[:-1][has])
+    ``indices``, strictly lower, rows ascending in a column: QDLDL's, and so every edit's
+    and saved file's): each column's parent is its first row below the diagonal, ``-1`` for
+    a root (an empty column)."""
+    indptr = np.asarray(indptr)
+    parent = np.full(len(indptr) - 1, -1, dtype=np.int64)
+    has = np.flatnonzero(indptr[1:] > indptr[:-1])
+    parent[has] = np.asarray(indices)[indptr[has]]
     return parent
 
 
