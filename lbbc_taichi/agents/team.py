@@ -52,7 +52,7 @@ from .refine import plan_costs
 from .refine import refine as improve
 from .swarm import PATH_MEMORY, _checked_starts, _seed_states, finite_cost
 from .team_rank import (ARRIVAL, BEST, COLUMNS, COST_AT, FLOAT_COLUMNS, GID, GOAL, IDLE, LENGTH,
-                        LEVEL, NXT, POS, RNG, RUN_COST, WHO, _rank_all, _roomy, nd1, nd2, nd3)
+                        LEVEL, NXT, POS, RNG, RUN_COST, STAY, WHO, _rank_all, _roomy, nd1, nd2)
 from . import team_resolve
 from .team_result import TeamResult
 
@@ -64,15 +64,20 @@ TEAM_CONTROLLERS = ("descent", "lbbc")
 
 
 @ti.kernel
-def _move(cost: nd3, moves: nd2, occ: nd1, robot: nd2, robotf: nd2, paths: nd2, counts: nd1,
-          step: ti.i32, cap: ti.i32, record: ti.template(), serial: ti.template()):
+def _move(near: nd2, moves: nd2, occ: nd1, robot: nd2, robotf: nd2, paths: nd2, counts: nd1,
+          walked: nd1, snapshot: ti.i32, step: ti.i32, cap: ti.i32, record: ti.template(),
+          serial: ti.template()):
     """Every robot to its next cell, in parallel: leave, then enter; arrivals, costs and
     the progress counters (``counts``: robots on their goals, robots that came closer), on
     one thread where ``serial`` (the CPU: no contended atomics; a device's serial loop ends
-    early past 65,535 passes on lavapipe)."""
+    early past 65,535 passes on lavapipe).  ``snapshot``: first each robot's length walked
+    into ``walked`` (where a robot came closer the step before).  ``near``: the keys around
+    each robot, as the ranking read them (:func:`.team_rank._rank`)."""
     w = moves.shape[1]
     for i in range(robot.shape[0]):
         occ[robot[i, POS]] = -1
+        if snapshot != 0:
+            walked[i] = robotf[i, LENGTH]
     for i in range(robot.shape[0]):
         p, q = robot[i, POS], robot[i, NXT]
         occ[q] = i
@@ -85,7 +90,9 @@ def _move(cost: nd3, moves: nd2, occ: nd1, robot: nd2, robotf: nd2, paths: nd2, 
         robotf[i, RUN_COST] += step_cost
         if ti.static(record):
             paths[step + 1, i] = q
-        v = cost[robot[i, GID], q // w, q % w]
+        v = near[i, STAY]
+        if q != p:
+            v = near[i, team_resolve._direction(p, q, w)]
         if q == robot[i, GOAL]:
             if robot[i, ARRIVAL] < 0:
                 robot[i, ARRIVAL] = step + 1
@@ -280,12 +287,12 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
     want = int(reachable.sum())
     if np.all((codes == gcodes)[reachable]):                 # home already: no step to take
         how = "done"
-    walked = state.column("length")         # each robot's length when a robot last came closer
+    improved = False                # state.walked: each robot's length when one last came closer
     while how != "done" and step < max_steps:
         state.step(step, cap, controller == "lbbc" and 2 * patience_left <= patience,
-                   record_paths)
+                   record_paths, improved)
         step += 1
-        at_goal, improved, alone = state.counts.to_numpy()
+        at_goal, improved, alone = (int(v) for v in backend.host(state.counts))
         uncontended += int(alone)
         if progress is not None:
             progress(step, int(at_goal))
@@ -294,13 +301,13 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
             break
         if improved:
             patience_left = patience
-            walked = state.column("length")
         else:
             patience_left -= 1
         if patience_left == 0:
             how = "stuck"
             break
     stepped = step                        # the synchronous steps (a search's come after)
+    walked = state.column("length") if improved else backend.host(state.walked)
     moving = (state.column("length") > walked)[inv]        # moved since: a livelock
     arrival = state.column("arrival").astype(np.int64)
     cost_at = state.column("cost_at").astype(np.float64)
@@ -427,7 +434,9 @@ class _State:
         robotf = np.zeros((n, len(FLOAT_COLUMNS)), dtype=npdt)
         robotf[:, BEST] = best
         self.robot, self.robotf = dev(robot, ti.i32), dev(robotf, fdt)
-        self.counts = zeros(3, ti.i32)              # on goals, came closer, moved uncontended
+        # robots on goals, came closer, moved uncontended; lengths at the last snapshot
+        self.counts = backend.kernel_array(np.zeros(3), np.int32)
+        self.walked = backend.kernel_array(np.zeros(n), npdt)
         self.serial = backend.current()[0] == "cpu"     # else resolved in launches, checked
         scratch = not self.serial or team_resolve.UNCONTENDED_FIRST     # the claims' owners
         self.claims = zeros((4, h * w if scratch else 1), ti.i32, -1)
@@ -438,7 +447,8 @@ class _State:
         _roomy(moves, self.roomy)
         self.occ = dev(occ, ti.i32)
         self.onext, self.bnext = zeros(h * w, ti.i32), zeros(h * w, ti.i32)
-        self.cand, self.ckey = zeros((n, 9), ti.i32), zeros((n, 9), fdt)
+        self.cand, self.ckey, self.near = (zeros((n, 9), ti.i32), zeros((n, 9), fdt),
+                                           zeros((n, 9), fdt))
         self.hist = zeros(cap + 2, ti.i32)          # one bucket per priority level
         self.fixed = zeros(n, ti.i32, -1)           # no robot's next cell fixed beforehand
 
@@ -453,11 +463,12 @@ class _State:
         """Every robot's next cell (column ``NXT``): :func:`.team_resolve.resolve`."""
         team_resolve.resolve(self, stamp)
 
-    def step(self, step, cap, wander, record):
-        """One synchronous step: rank (parallel), PIBT (serial), move (parallel)."""
-        self.counts.fill(0)
-        _rank_all(self.cost, self.moves, self.roomy, self.occ, self.cand, self.ckey, self.robot,
-                  int(wander))
+    def step(self, step, cap, wander, record, snapshot=False):
+        """One synchronous step: rank (parallel), PIBT (serial), move (parallel);
+        ``snapshot``: each robot's length walked into ``walked`` first."""
+        self.counts.fill(0)                         # (a numpy array on the CPU: no copies)
+        _rank_all(self.cost, self.moves, self.roomy, self.occ, self.cand, self.ckey, self.near,
+                  self.robot, int(wander))
         self.resolve(step + 1)
-        _move(self.cost, self.moves, self.occ, self.robot, self.robotf, self.paths, self.counts,
-              step, cap, record, self.serial)
+        _move(self.near, self.moves, self.occ, self.robot, self.robotf, self.paths, self.counts,
+              self.walked, int(snapshot), step, cap, record, self.serial)

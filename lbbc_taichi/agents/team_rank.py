@@ -45,16 +45,18 @@ def _block(pos, d, w):
 
 @ti.func
 def _rank(cost: ti.template(), moves: ti.template(), robot: ti.template(), cand: ti.template(),
-          ckey: ti.template(), g, r, c, i, wander):
+          ckey: ti.template(), near: ti.template(), g, r, c, i, wander):
     """Robot ``i``'s candidates at ``(r, c)``: stay and its legal moves, coldest first (a
     stable insertion on the keys ``ckey``, stay first among equals), or in a random order,
-    stay last."""
+    stay last; ``near[i, d]``: the key of the cell in direction ``d`` (``STAY``: its own)."""
     n = 1
     cand[i, 0] = STAY
     ckey[i, 0] = cost[g, r, c]
+    near[i, STAY] = ckey[i, 0]
     for d in range(8):
         if can_move(moves, r, c, d):
             v = cost[g, r + d_row(d), c + d_col(d)]
+            near[i, d] = v
             k = n
             if wander:
                 x = ti.cast(robot[i, RNG], ti.u32)
@@ -172,20 +174,21 @@ def _reverse(cand: ti.template(), i, m):
 
 
 @ti.kernel
-def _rank_all(cost: nd3, moves: nd2, roomy: nd2, occ: nd1, cand: nd2, ckey: nd2, robot: nd2,
-              stalled: ti.i32):
+def _rank_all(cost: nd3, moves: nd2, roomy: nd2, occ: nd1, cand: nd2, ckey: nd2, near: nd2,
+              robot: nd2, stalled: ti.i32):
     """Every robot's candidates for this step, in parallel (``robot``: each robot's state,
     by the columns of :data:`COLUMNS`).  A robot that must swap places with a neighbour in
     a corridor reverses them, to back away and pull the other after it until there is room
     to pass (Okumura's swap, LaCAM3); column ``PARTNER`` is that neighbour, and
     ``PENDING`` 1 where the swap is off once the neighbour has decided its move.
     ``roomy``: each cell's neighbours that are no dead end; three or more leave room to
-    pass whoever stands where, so the walk is skipped."""
+    pass whoever stands where, so the walk is skipped.  ``near``: the keys around each robot
+    (:func:`_rank`)."""
     w = moves.shape[1]
     for i in range(robot.shape[0]):
         p = robot[i, POS]
         wander = stalled != 0 and robot[i, IDLE] >= STALL and p != robot[i, GOAL]
-        _rank(cost, moves, robot, cand, ckey, robot[i, GID], p // w, p % w, i, wander)
+        _rank(cost, moves, robot, cand, ckey, near, robot[i, GID], p // w, p % w, i, wander)
         best = cand[i, 0]
         robot[i, PARTNER] = -1
         robot[i, PENDING] = 0
