@@ -442,7 +442,7 @@ class _State:
         self.claims = zeros((4, h * w if scratch else 1), ti.i32, -1)
         self.settled = zeros(n, ti.i32)
         self.progress, self.checked = zeros(1, ti.i32), zeros(1, ti.i32)  # PIBT's next root, a check
-        self.cost, self.moves = dev(cost, fdt), moves
+        self.cost, self.moves = backend.kernel_array(cost, npdt), moves
         self.roomy = ti.ndarray(ti.u8, shape=scene.shape)
         _roomy(moves, self.roomy)
         self.occ = dev(occ, ti.i32)
