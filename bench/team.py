@@ -1,8 +1,8 @@
 """Robots that see each other, on the MAPF benchmark maps: success, makespan, sum of costs
 against the lower bound, seconds, conflicts; and robot-steps per second for a big team.
 
-    python bench/team.py [--repeats 3] [--big 10000 100000] [--big-steps 200] [--scale-only]
-                         [--out bench/results]
+    python bench/team.py [--repeats 3] [--big 10000 100000] [--big-1024 100000]
+                         [--big-steps 200] [--scale-only] [--out bench/results]
 
 Teams are the first N queries of each map's ``.scen`` (N = 50, 100, 200, 300, 400 and the
 file's full count on random-32-32-20 and warehouse, 100 and 400 on maze-128), run complete
@@ -12,7 +12,8 @@ LBBC's wander then LaCAM, round-robin: every repeat runs every case once.  Secon
 themselves do not change between repeats (same seed).  The lower bound is the sum of the
 ``.scen`` optimal lengths.  Conflicts are counted by :mod:`lbbc_taichi.agents.conflicts`.
 The big teams: each ``--big`` count of robots on distinct random free cells of
-random512-20-0, heading for 64 shared goals, ``--big-steps`` steps without recorded paths;
+random512-20-0 (each ``--big-1024`` count: of that map tiled 2 x 2, 1024^2 in an outer wall),
+heading for 64 shared goals, ``--big-steps`` steps without recorded paths;
 milliseconds a step and robot-steps a second, medians of the repeats (the first run of a
 process also loads the kernels).  Lifelong: 100, 200 and 400 robots on the warehouse map for
 1,000 steps (:data:`LIFELONG`).  Writes team.md and team.json; with ``--scale-only`` only
@@ -53,28 +54,42 @@ def run_case(scene, team, controller, complete):
             "status": {s: r.status.count(s) for s in sorted(set(r.status))}}
 
 
-def big_team(n, steps):
+def big_map(tiles):
+    """random512-20-0, tiled ``tiles x tiles`` (in an outer wall where tiled)."""
     scene = lt.load_scene(DATA / "random512-20-0.map")
+    if tiles == 1:
+        return scene
+    kind = np.tile(scene.kind, (tiles, tiles))
+    kind[[0, -1], :] = lt.WALL
+    kind[:, [0, -1]] = lt.WALL
+    return lt.Scene(kind, np.where(kind == lt.WALL, 1.0, 0.0), name=f"random512-20-0 x{tiles}^2")
+
+
+def big_team(n, steps, tiles=1):
+    scene = big_map(tiles)
     cells = np.unique(np.asarray(lt.random_free_cells(scene, 2 * n, seed=1)), axis=0)
     np.random.default_rng(0).shuffle(cells)
     goals = cells[n:n + 64][np.arange(n) % 64]
     r = lt.plan_together(scene, cells[:n], goals, record_paths=False, max_steps=steps,
                          patience=steps)
-    return {"robots": n, "goals": 64, "steps": r.steps, "seconds": r.seconds,
+    return {"map": scene.name, "size": scene.shape[0], "robots": n, "goals": 64,
+            "steps": r.steps, "seconds": r.seconds,
             "setup_seconds": r.setup_seconds, "robot_steps_per_second": r.robot_steps_per_second,
             "reached": int(r.reached.sum()), "density": n / int(np.count_nonzero(scene.free))}
 
 
-def big_teams(counts, steps, repeats):
-    """Each count's big team, round-robin over ``repeats``: the last run's row with the
-    medians of the seconds, the milliseconds a step and the robot-steps a second."""
-    runs = {n: [] for n in counts}
+def big_teams(counts, steps, repeats, counts_1024=()):
+    """Each count's big team (``counts`` on the 512^2 map, ``counts_1024`` on it tiled to
+    1024^2), round-robin over ``repeats``: the last run's row with the medians of the
+    seconds, the milliseconds a step and the robot-steps a second."""
+    cases = [(n, 1) for n in counts] + [(n, 2) for n in counts_1024]
+    runs = {c: [] for c in cases}
     for _ in range(repeats):
-        for n in counts:
-            runs[n].append(big_team(n, steps))
-            print("big", json.dumps(runs[n][-1]), file=sys.stderr, flush=True)
+        for n, tiles in cases:
+            runs[(n, tiles)].append(big_team(n, steps, tiles))
+            print("big", json.dumps(runs[(n, tiles)][-1]), file=sys.stderr, flush=True)
     out = []
-    for n, v in runs.items():
+    for v in runs.values():
         row = dict(v[-1])
         for k in ("seconds", "setup_seconds", "robot_steps_per_second"):
             row[k] = statistics.median(b[k] for b in v)
@@ -84,12 +99,13 @@ def big_teams(counts, steps, repeats):
 
 
 def big_lines(big, repeats):
-    lines = [f"Big teams on random512-20-0 (64 shared goals, no recorded paths; medians of "
-             f"{repeats}):", "",
-             "| robots | density | steps | ms / step | robot-steps / s | set-up s |",
-             "|---|---|---|---|---|---|"]
+    lines = [f"Big teams on random512-20-0 and on it tiled 2 x 2 (1024^2; 64 shared goals, no "
+             f"recorded paths; medians of {repeats}):", "",
+             "| map | robots | density | steps | ms / step | robot-steps / s | set-up s |",
+             "|---|---|---|---|---|---|---|"]
     for b in big:
-        lines.append(f"| {b['robots']:,} | {100 * b['density']:.1f} % | {b['steps']} | "
+        lines.append(f"| {b['size']}^2 | {b['robots']:,} | {100 * b['density']:.1f} % | "
+                     f"{b['steps']} | "
                      f"{b['ms_per_step']:.2f} | {b['robot_steps_per_second']:.3g} | "
                      f"{b['setup_seconds']:.2f} |")
     return lines + [""]
@@ -120,17 +136,20 @@ def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--big", type=int, nargs="+", default=[10_000, 100_000])
+    ap.add_argument("--big-1024", type=int, nargs="*", default=[100_000])
     ap.add_argument("--big-steps", type=int, default=200)
     ap.add_argument("--scale-only", action="store_true")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results"))
     a = ap.parse_args(argv)
     lt.init("cpu")
     if a.scale_only:
-        big = big_teams(a.big, a.big_steps, a.repeats)
+        big = big_teams(a.big, a.big_steps, a.repeats, a.big_1024)
         write_text(Path(a.out) / "team-scale.json", json.dumps(big, indent=1))
         text = "\n".join(["# Big teams (cpu, 2 cores)", "",
                           f"`python bench/team.py --repeats {a.repeats} --big "
-                          f"{' '.join(map(str, a.big))} --big-steps {a.big_steps} --scale-only`.",
+                          f"{' '.join(map(str, a.big))} --big-1024 "
+                          f"{' '.join(map(str, a.big_1024))} --big-steps {a.big_steps} "
+                          "--scale-only`.",
                           ""] + big_lines(big, a.repeats))
         write_text(Path(a.out) / "team-scale.md", text)
         print(text)
@@ -152,7 +171,7 @@ def main(argv=None):
         row["seconds"] = statistics.median(x["seconds"] for x in v)
         row["setup_seconds"] = statistics.median(x["setup_seconds"] for x in v)
         rows.append({"map": k[0], "robots": k[1], "controller": k[2], "complete": k[3]} | row)
-    big = big_teams(a.big, a.big_steps, a.repeats)
+    big = big_teams(a.big, a.big_steps, a.repeats, a.big_1024)
     name, counts, steps, per = LIFELONG
     life = [lifelong(lt.load_scene(DATA / f"{name}.map"), n, steps, per, full)
             for n in counts for full in (True, False)]
@@ -168,7 +187,7 @@ def main(argv=None):
 def markdown(rows, big, a, life=()):
     lines = ["# Robots that see each other (cpu, 2 cores)", "",
              f"`python bench/team.py --repeats {a.repeats} --big {' '.join(map(str, a.big))} "
-             f"--big-steps {a.big_steps}`.  Teams: the first N queries of each `.scen`; SoC / LB: the sum "
+             f"--big-1024 {' '.join(map(str, a.big_1024))} --big-steps {a.big_steps}`.  Teams: the first N queries of each `.scen`; SoC / LB: the sum "
              "of costs (1 per wait or orthogonal move, sqrt 2 per diagonal, up to each robot's "
              "last arrival) over the sum of the `.scen` optimal lengths; conflicts from the "
              "independent check (vertex + swap + crossing diagonals); seconds: stepping, "
