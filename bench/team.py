@@ -14,8 +14,8 @@ themselves do not change between repeats (same seed).  The lower bound is the su
 The big teams: each ``--big`` count of robots on distinct random free cells of
 random512-20-0 (each ``--big-1024`` count: of that map tiled 2 x 2, 1024^2 in an outer wall),
 heading for 64 shared goals, ``--big-steps`` steps without recorded paths;
-milliseconds a step and robot-steps a second, medians of the repeats (the first run of a
-process also loads the kernels).  Lifelong: 100, 200 and 400 robots on the warehouse map for
+milliseconds a step and robot-steps a second, medians of the repeats, after a short run that
+loads the kernels.  Lifelong: 100, 200 and 400 robots on the warehouse map for
 1,000 steps (:data:`LIFELONG`).  Writes team.md and team.json; with ``--scale-only`` only
 the big teams, to team-scale.md and team-scale.json.
 """
@@ -84,6 +84,7 @@ def big_teams(counts, steps, repeats, counts_1024=()):
     seconds, the milliseconds a step and the robot-steps a second."""
     cases = [(n, 1) for n in counts] + [(n, 2) for n in counts_1024]
     runs = {c: [] for c in cases}
+    big_team(1000, 5)                       # loads the kernels: no repeat times Taichi's start
     for _ in range(repeats):
         for n, tiles in cases:
             runs[(n, tiles)].append(big_team(n, steps, tiles))
