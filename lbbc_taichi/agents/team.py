@@ -447,8 +447,7 @@ class _State:
         _roomy(moves, self.roomy)
         self.occ = dev(occ, ti.i32)
         self.onext, self.bnext = zeros(h * w, ti.i32), zeros(h * w, ti.i32)
-        self.cand, self.ckey, self.near = (zeros((n, 9), ti.i32), zeros((n, 9), fdt),
-                                           zeros((n, 9), fdt))
+        self.cand, self.near = zeros((n, 9), ti.i32), zeros((n, 9), fdt)
         self.hist = zeros(cap + 2, ti.i32)          # one bucket per priority level
         self.fixed = zeros(n, ti.i32, -1)           # no robot's next cell fixed beforehand
 
@@ -467,8 +466,8 @@ class _State:
         """One synchronous step: rank (parallel), PIBT (serial), move (parallel);
         ``snapshot``: each robot's length walked into ``walked`` first."""
         self.counts.fill(0)                         # (a numpy array on the CPU: no copies)
-        _rank_all(self.cost, self.moves, self.roomy, self.occ, self.cand, self.ckey, self.near,
-                  self.robot, int(wander))
+        _rank_all(self.cost, self.moves, self.roomy, self.occ, self.cand, self.near, self.robot,
+                  int(wander))
         self.resolve(step + 1)
         _move(self.near, self.moves, self.occ, self.robot, self.robotf, self.paths, self.counts,
               self.walked, int(snapshot), step, cap, record, self.serial)

@@ -45,17 +45,25 @@ def _block(pos, d, w):
 
 @ti.func
 def _rank(cost: ti.template(), moves: ti.template(), robot: ti.template(), cand: ti.template(),
-          ckey: ti.template(), near: ti.template(), g, r, c, i, wander):
+          near: ti.template(), g, r, c, i, wander):
     """Robot ``i``'s candidates at ``(r, c)``: stay and its legal moves, coldest first (a
-    stable insertion on the keys ``ckey``, stay first among equals), or in a random order,
-    stay last; ``near[i, d]``: the key of the cell in direction ``d`` (``STAY``: its own)."""
+    stable insertion on their keys, stay first among equals), or in a random order, stay
+    last; ``near[i, d]``: the key of the cell in direction ``d`` (``STAY``: its own).  The
+    order is made in local arrays (registers) and written once."""
+    bits = ti.cast(moves[r, c], ti.i32)
+    h, w = moves.shape[0], moves.shape[1]
+    around = ti.Vector([0.0] * 8)
+    for d in ti.static(range(8)):               # every read first, side by side (an illegal
+        around[d] = cost[g, ti.min(ti.max(r + d_row(d), 0), h - 1),       # one, clamped
+                         ti.min(ti.max(c + d_col(d), 0), w - 1)]          # to the grid,
+    order = ti.Vector([STAY] * 9, dt=ti.i32)                              # is not used)
+    keys = ti.Vector([0.0] * 9)
+    keys[0] = cost[g, r, c]
+    near[i, STAY] = keys[0]
     n = 1
-    cand[i, 0] = STAY
-    ckey[i, 0] = cost[g, r, c]
-    near[i, STAY] = ckey[i, 0]
-    for d in range(8):
-        if can_move(moves, r, c, d):
-            v = cost[g, r + d_row(d), c + d_col(d)]
+    for d in ti.static(range(8)):
+        if (bits >> d) & 1 == 1:
+            v = around[d]
             near[i, d] = v
             k = n
             if wander:
@@ -65,23 +73,25 @@ def _rank(cost: ti.template(), moves: ti.template(), robot: ti.template(), cand:
                 x ^= x << 5
                 robot[i, RNG] = ti.cast(x, ti.i32)
                 k = ti.cast((x >> 8) % ti.cast(n + 1, ti.u32), ti.i32)  # Fisher-Yates, inside out
-                cand[i, n] = cand[i, k]
+                order[n] = order[k]
             else:
                 while k > 0:                    # (Taichi's "and" does not short-circuit)
-                    if v < ckey[i, k - 1]:
-                        cand[i, k] = cand[i, k - 1]
-                        ckey[i, k] = ckey[i, k - 1]
+                    if v < keys[k - 1]:
+                        order[k] = order[k - 1]
+                        keys[k] = keys[k - 1]
                         k -= 1
                     else:
                         break
-                ckey[i, k] = v
-            cand[i, k] = d
+                keys[k] = v
+            order[k] = d
             n += 1
     if wander:                                  # staying goes last
         for k in range(n):
-            if cand[i, k] == STAY:
-                cand[i, k] = cand[i, n - 1]
-                cand[i, n - 1] = STAY
+            if order[k] == STAY:
+                order[k] = order[n - 1]
+                order[n - 1] = STAY
+    for k in range(n):
+        cand[i, k] = order[k]
     robot[i, NCAND] = n
 
 
@@ -174,8 +184,8 @@ def _reverse(cand: ti.template(), i, m):
 
 
 @ti.kernel
-def _rank_all(cost: nd3, moves: nd2, roomy: nd2, occ: nd1, cand: nd2, ckey: nd2, near: nd2,
-              robot: nd2, stalled: ti.i32):
+def _rank_all(cost: nd3, moves: nd2, roomy: nd2, occ: nd1, cand: nd2, near: nd2, robot: nd2,
+              stalled: ti.i32):
     """Every robot's candidates for this step, in parallel (``robot``: each robot's state,
     by the columns of :data:`COLUMNS`).  A robot that must swap places with a neighbour in
     a corridor reverses them, to back away and pull the other after it until there is room
@@ -188,7 +198,7 @@ def _rank_all(cost: nd3, moves: nd2, roomy: nd2, occ: nd1, cand: nd2, ckey: nd2,
     for i in range(robot.shape[0]):
         p = robot[i, POS]
         wander = stalled != 0 and robot[i, IDLE] >= STALL and p != robot[i, GOAL]
-        _rank(cost, moves, robot, cand, ckey, near, robot[i, GID], p // w, p % w, i, wander)
+        _rank(cost, moves, robot, cand, near, robot[i, GID], p // w, p % w, i, wander)
         best = cand[i, 0]
         robot[i, PARTNER] = -1
         robot[i, PENDING] = 0
