@@ -188,7 +188,8 @@ def main(argv=None):
 def markdown(rows, big, a, life=()):
     lines = ["# Robots that see each other (cpu, 2 cores)", "",
              f"`python bench/team.py --repeats {a.repeats} --big {' '.join(map(str, a.big))} "
-             f"--big-1024 {' '.join(map(str, a.big_1024))} --big-steps {a.big_steps}`.  Teams: the first N queries of each `.scen`; SoC / LB: the sum "
+             f"--big-1024 {' '.join(map(str, a.big_1024))} --big-steps {a.big_steps}`.  "
+             "Teams: the first N queries of each `.scen`; SoC / LB: the sum "
              "of costs (1 per wait or orthogonal move, sqrt 2 per diagonal, up to each robot's "
              "last arrival) over the sum of the `.scen` optimal lengths; conflicts from the "
              "independent check (vertex + swap + crossing diagonals); seconds: stepping, "

@@ -103,7 +103,8 @@ def test_arrays_made_before_an_init_free_nothing_of_the_next_program():
             del old
             gc.collect()
             filler = made(400, lambda i: 9, lambda i: -5)
-            assert all(np.array_equal(a.to_numpy(), np.full(i % 7 + 1, i)) for i, a in enumerate(new))
+            assert all(np.array_equal(a.to_numpy(), np.full(i % 7 + 1, i))
+                       for i, a in enumerate(new))
             del new, filler
     finally:
         lt.init("cpu", "f64")
