@@ -52,11 +52,12 @@ def _rank(cost: ti.template(), moves: ti.template(), robot: ti.template(), cand:
     order is made in local arrays (registers) and written once."""
     bits = ti.cast(moves[r, c], ti.i32)
     h, w = moves.shape[0], moves.shape[1]
+    # every read first, side by side (an illegal neighbour's, clamped to the grid, unused)
     around = ti.Vector([0.0] * 8)
-    for d in ti.static(range(8)):               # every read first, side by side (an illegal
-        around[d] = cost[g, ti.min(ti.max(r + d_row(d), 0), h - 1),       # one, clamped
-                         ti.min(ti.max(c + d_col(d), 0), w - 1)]          # to the grid,
-    order = ti.Vector([STAY] * 9, dt=ti.i32)                              # is not used)
+    for d in ti.static(range(8)):
+        around[d] = cost[g, ti.min(ti.max(r + d_row(d), 0), h - 1),
+                         ti.min(ti.max(c + d_col(d), 0), w - 1)]
+    order = ti.Vector([STAY] * 9, dt=ti.i32)
     keys = ti.Vector([0.0] * 9)
     keys[0] = cost[g, r, c]
     near[i, STAY] = keys[0]
