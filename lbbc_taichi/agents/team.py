@@ -307,12 +307,12 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
             how = "stuck"
             break
     stepped = step                        # the synchronous steps (a search's come after)
-    walked = state.column("length") if improved else backend.host(state.walked)
-    moving = (state.column("length") > walked)[inv]        # moved since: a livelock
+    length = state.column("length").astype(np.float64)
+    walked = length if improved else backend.host(state.walked)
+    moving = (length > walked)[inv]                        # moved since: a livelock
     arrival = state.column("arrival").astype(np.int64)
     cost_at = state.column("cost_at").astype(np.float64)
     run_cost = state.column("run_cost").astype(np.float64)
-    length = state.column("length").astype(np.float64)
     flat = state.paths.to_numpy()[:step + 1].astype(np.int64) if record_paths else None
     searched = None
     if how != "done" and complete and want > 0 and len(distinct) == n:

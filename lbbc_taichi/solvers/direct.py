@@ -735,8 +735,8 @@ SOLVE_CHUNK = 8
 def green_fields(scenes, memory):
     """Log fields of one-goal scenes on one map (each ``green_applies``) from one
     factorization of the map: ``log w = log G_g - log G_g[g] + log(1 - u_goal)``, the
-    goals' solves ``SOLVE_CHUNK`` at a time (fewer where ``memory`` bytes allow fewer).  Returns the fields and
-    the seconds spent compiling."""
+    goals' solves ``SOLVE_CHUNK`` at a time (fewer where ``memory`` bytes allow fewer).
+    Returns the fields and the seconds spent compiling."""
     base = scenes[0].kind != WALL
     factor = map_factor(base)
     size = max(1, min(SOLVE_CHUNK, memory // (32 * factor.n + 16 * base.size)))
