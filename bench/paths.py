@@ -63,10 +63,10 @@ def astar_paths(scene, goal, starts):
     return out
 
 
-def string_pulled(scene, path, tree, centres):
+def string_pulled(scene, path):
     """The any-angle reference: ``path`` pulled taut by line of sight, independent of the
     planner's kernel -- from each kept point, advance while the next point is in sight
-    (the host's exact segment-against-square test, :func:`.curves.segment_clear`), then
+    (the exact line-of-sight rule, :func:`.curves.segment_clear`), then
     again over points every ``REF_SPACING`` along the result, every other round from the far
     end back, until two rounds in a row (one each way) stop shortening it."""
     pts, best, idle = path, None, 0
@@ -76,7 +76,7 @@ def string_pulled(scene, path, tree, centres):
         out, i = [pts[0]], 0
         while i < len(pts) - 1:
             j = i + 1
-            while j + 1 < len(pts) and cv.segment_clear(pts[i], pts[j + 1], tree, centres):
+            while j + 1 < len(pts) and cv.segment_clear(scene, pts[i], pts[j + 1]):
                 j += 1
             out.append(pts[j])
             i = j
@@ -132,7 +132,7 @@ def main():
             for k, (_, q) in enumerate(members):
                 if opt[k] <= 0 or astar[k] is None:
                     continue
-                ref = string_pulled(g, astar[k], tree, centres)
+                ref = string_pulled(g, astar[k])
                 for key, poly in (("astar", astar[k]), ("ref", ref)):
                     turn, _ = cv.turning(poly)
                     stats[key].append((cv.length(poly) / opt[k], cv.clearance(g, poly, tree, centres),
@@ -144,8 +144,8 @@ def main():
                 curve = plan.curves[k]
                 reached[0] += walk.status[k] == "reached"
                 reached[1] += plan.curve_status[k] == "reached"
-                contacts += (len(cv.wall_contacts(g, curve, tree, centres))
-                             + len(cv.wall_contacts(g, taut.curves[k], tree, centres)))
+                contacts += (len(cv.wall_contacts(g, curve))
+                             + len(cv.wall_contacts(g, taut.curves[k])))
                 for key, poly, ok in (("grid", grid, walk.status[k] == "reached"),
                                       ("curve", curve, plan.curve_status[k] == "reached"),
                                       ("taut", taut.curves[k], taut.curve_status[k] == "reached")):

@@ -9,40 +9,27 @@ import pytest
 from conftest import LARGE_MAPS, MAPS, SCENES
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from polygon import blocked as polygon_blocked
 
 import lbbc_taichi as lt
 from lbbc_taichi import LbbcError, Scene, load_scene, solve
 from lbbc_taichi.agents import curves as cv
+from lbbc_taichi.agents import taut
 from lbbc_taichi.cli import main
 
 
-def _segment_enters_square(a, b, centre):
-    """Brute force: does segment a-b pass through the open unit square at ``centre``?
-    Sample the segment densely and test strict interior membership (plus the midpoints of
-    the exact crossing interval, so grazing is not counted)."""
-    t = np.linspace(0.0, 1.0, 2001)[:, None]
-    p = a + t * (b - a)
-    inside = np.all(np.abs(p - centre) < 0.5 - 1e-7, axis=1)
-    return bool(inside.any())
-
-
-def _check_curves(scene, r):
-    from scipy.spatial import cKDTree
-
+def _check_curves(scene, r, curves=None):
+    """Every curve from its start's centre, every segment of it clear of the walls by the
+    kernel's rule and by the independent polygon test, a reached one on a goal's centre."""
     goal = np.argwhere(scene.kind == lt.GOAL)
-    walls = cv.wall_squares(scene)
-    tree = cKDTree(walls)
-    for k, (c, s) in enumerate(zip(r.curves, r.curve_status)):
+    walls = scene.kind == lt.WALL
+    for k, (c, s) in enumerate(zip(r.curves if curves is None else curves, r.curve_status)):
         assert np.array_equal(c[0], r.starts[k].astype(float)), k
         assert cv.wall_contacts(scene, c) == [], k
         if s == "reached":
             assert any(np.array_equal(c[-1], g.astype(float)) for g in goal), k
-        # spot-check the exact test against brute force on the segments nearest a wall
-        near = np.argsort(tree.query(c)[0])[:3]
-        for i in near:
-            if i + 1 < len(c):
-                for w in walls[np.abs(walls - c[i]).max(axis=1) < 2]:
-                    assert not _segment_enters_square(c[i], c[i + 1], w), (k, i)
+        for i in range(len(c) - 1):
+            assert not polygon_blocked(walls, tuple(c[i]), tuple(c[i + 1]), tol=1e-8), (k, i)
 
 
 @pytest.mark.parametrize("name", ["random", "maze", "warehouse", "rmtst01", "maze512", "random512"])
@@ -51,10 +38,12 @@ def test_curves_stay_off_the_walls_on_every_shared_map(name):
     scene = load_scene(path)
     free = np.argwhere(scene.kind == 0)
     scene = scene.with_goal(tuple(free[len(free) // 3]))
-    n = 40 if name.endswith("512") else 100
-    r = lt.plan(scene, solve(scene), starts=lt.random_free_cells(scene, n, seed=4), smooth=True)
+    n = 16 if name.endswith("512") else 100
+    starts = lt.random_free_cells(scene, n, seed=4)
+    r = lt.plan(scene, solve(scene), starts=starts, smooth=True)
     _check_curves(scene, r)
     assert r.curve_status.count("reached") == n                   # the log field: from anywhere
+    _check_curves(scene, r, taut.shorten_all(scene, r.curves))
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -73,6 +62,7 @@ def test_curves_on_random_obstacle_fields(seed, density):
         return                                            # the goal is walled in
     r = lt.plan(scene, solve(scene), starts=starts, smooth=True)
     _check_curves(scene, r)
+    _check_curves(scene, r, taut.shorten_all(scene, r.curves))
     assert set(r.curve_status) <= {"reached", "stuck"}
 
 

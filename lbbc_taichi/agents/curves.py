@@ -1,11 +1,11 @@
 """Metrics of continuous paths (polylines in cell units, cell ``(r, c)`` the square
-``[r - 0.5, r + 0.5] x [c - 0.5, c + 0.5]``), and the exact test of a segment against the
-wall squares.  numpy and scipy on the host: independent of the kernels that make the
-curves."""
+``[r - 0.5, r + 0.5] x [c - 0.5, c + 0.5]``): lengths, turning and clearance in numpy and
+scipy on the host; which segments the walls block by the one rule of :mod:`.sight`."""
 
 import numpy as np
 
 from ..scene import WALL
+from .sight import blocked
 
 
 def wall_squares(scene):
@@ -30,15 +30,15 @@ def _point_segment(p, a, b):
     return np.hypot(*(p - q).T)
 
 
-def _enters(a, b, centres, eps=1e-9):
-    """Whether each segment ``a -> b`` meets the interior of its square (Liang-Barsky on the
-    square shrunk by ``eps``: touching an edge or a corner is no entry)."""
+def _meets(a, b, centres):
+    """Whether each segment ``a -> b`` meets its (closed) square at ``centres``
+    (Liang-Barsky)."""
     t0, t1 = np.zeros(len(a)), np.ones(len(a))
     outside = np.zeros(len(a), dtype=bool)
     for axis in (0, 1):
         d = b[:, axis] - a[:, axis]
         for sign in (-1.0, 1.0):
-            q = 0.5 - eps - sign * (a[:, axis] - centres[:, axis])
+            q = 0.5 - sign * (a[:, axis] - centres[:, axis])
             pd = sign * d
             with np.errstate(divide="ignore", invalid="ignore"):
                 t = q / pd
@@ -56,7 +56,7 @@ def _segment_square(a, b, centres):
     for dy in (-0.5, 0.5):
         for dx in (-0.5, 0.5):
             d = np.minimum(d, _point_segment(centres + [dy, dx], a, b))
-    return np.where(_enters(a, b, centres, eps=0.0), 0.0, d)
+    return np.where(_meets(a, b, centres), 0.0, d)
 
 
 def _pairs(curve, tree, reach):
@@ -72,21 +72,13 @@ def _pairs(curve, tree, reach):
     return np.asarray(seg, dtype=np.int64), np.asarray(cen, dtype=np.int64)
 
 
-def wall_contacts(scene, curve, tree=None, centres=None):
-    """Indices of the segments of ``curve`` that enter a wall square (exact)."""
-    from scipy.spatial import cKDTree
-
+def wall_contacts(scene, curve):
+    """Indices of the segments of ``curve`` that the walls block for a point robot: that
+    enter a wall square, run along a seam or pass a pinch (:func:`.sight.blocked`)."""
     curve = np.asarray(curve, dtype=np.float64)
     if len(curve) < 2:
         return []
-    if tree is None:
-        centres = wall_squares(scene)
-        tree = cKDTree(centres)
-    seg, cen = _pairs(curve, tree, 0.75)
-    if not len(seg):
-        return []
-    hit = _enters(curve[:-1][seg], curve[1:][seg], centres[cen])
-    return sorted(set(seg[hit].tolist()))
+    return np.flatnonzero(blocked(scene, curve[:-1], curve[1:], radius=0.0)).tolist()
 
 
 def clearance(scene, curve, tree=None, centres=None):
@@ -140,16 +132,7 @@ def metrics(scene, curves):
     return out
 
 
-def segment_clear(a, b, tree, centres, radius=0.0):
-    """Whether the segment ``a -> b`` keeps at least ``radius`` from every wall square
-    (``radius`` 0: enters none), exactly: every square near it is tested
-    (:func:`_segment_square`)."""
-    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
-    near = tree.query_ball_point(0.5 * (a + b), 0.5 * np.hypot(*(b - a)) + radius + 0.75)
-    if not near:
-        return True
-    c = centres[near]
-    p, q = np.broadcast_to(a, c.shape), np.broadcast_to(b, c.shape)
-    if radius <= 0.0:
-        return not _enters(p, q, c).any()
-    return bool((_segment_square(p, q, c) >= radius - 1e-12).all())
+def segment_clear(scene, a, b, radius=0.0):
+    """Whether the segment ``a -> b`` keeps at least ``radius`` from the walls (``radius``
+    0: the walls do not block it), by the rule of :func:`.sight.blocked`."""
+    return not blocked(scene, a, b, radius=radius)[0]

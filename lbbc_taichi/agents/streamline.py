@@ -11,8 +11,8 @@ square by its largest value.  Walls hold ``w = 0``.
 
 Steps are Heun's (the average of the directions at both ends) with an error estimate
 ``h |d1 - d2| / 2``: a step is taken when that is at most ``STEP_TOL`` cells, ``V`` grows
-along it and the segment keeps off every wall square (an exact segment-against-square
-test; ``meta["radius"]`` away from it for a body's scene); otherwise the step is halved,
+along it and the segment keeps off the walls (the exact line-of-sight rule of :mod:`.sight`;
+``meta["radius"]`` away from them for a body's scene); otherwise the step is halved,
 and it grows ``GROWTH`` times after each success, between ``MIN_STEP`` and ``MAX_STEP``.  Where no step below ``MIN_STEP`` works -- the gradient
 vanishes (a saddle, or a flat of the temperature field) or a corner leaves no room -- the
 robot goes to its cell's centre and takes one step of the grid's descent walk (a legal
@@ -32,6 +32,7 @@ from .. import backend
 from ..errors import LbbcError
 from ..scene import GOAL, WALL
 from .behaviours import coldest, d_col, d_row, legal_moves
+from .sight import _blocked, wall_mask
 from .swarm import finite_cost
 
 #: The largest error estimate a step may have, in cells.
@@ -137,105 +138,6 @@ def _cell(y, x):
 
 
 @ti.func
-def _point_square(py, px, r, c):
-    dy = ti.max(ti.abs(py - r) - 0.5, 0.0)
-    dx = ti.max(ti.abs(px - c) - 0.5, 0.0)
-    return ti.sqrt(dy * dy + dx * dx)
-
-
-@ti.func
-def _point_segment(py, px, y0, x0, y1, x1):
-    dy, dx = y1 - y0, x1 - x0
-    t = ti.min(ti.max(((py - y0) * dy + (px - x0) * dx) / ti.max(dy * dy + dx * dx, 1e-300), 0.0), 1.0)
-    ey, ex = py - (y0 + t * dy), px - (x0 + t * dx)
-    return ti.sqrt(ey * ey + ex * ex)
-
-
-@ti.func
-def _square_hit(y0, x0, y1, x1, r, c, radius):
-    """Whether the segment comes closer than ``radius`` to the square of cell ``(r, c)`` --
-    with ``radius`` 0, whether it enters the square's interior -- exactly: clipped to the
-    square (Liang-Barsky) and, when it misses, measured (its ends to the square, the square's
-    corners to the segment)."""
-    hit = False
-    eps = ti.select(radius > 0.0, 0.0, 1e-9)             # touching an edge is no entry
-    t0, t1 = 0.0, 1.0
-    dy, dx = y1 - y0, x1 - x0
-    fr, fc = ti.cast(r, ti.f64), ti.cast(c, ti.f64)
-    for k in ti.static(range(4)):
-        p = ti.static((-1.0, 1.0, -1.0, 1.0)[k])
-        dd = dy if k < 2 else dx
-        o = y0 if k < 2 else x0
-        centre = fr if k < 2 else fc
-        q = 0.5 - eps - p * (o - centre)                 # inside: p (o + t dd - centre) <= q
-        pd = p * dd
-        if pd == 0.0:
-            if q < 0.0:
-                t0 = 2.0                                 # parallel and outside: no hit
-        else:
-            t = q / pd
-            if pd > 0.0:
-                t1 = ti.min(t1, t)
-            else:
-                t0 = ti.max(t0, t)
-    if t0 <= t1:
-        hit = True
-    elif radius > 0.0:
-        d = ti.min(_point_square(y0, x0, fr, fc), _point_square(y1, x1, fr, fc))
-        for k in ti.static(range(4)):
-            sy, sx = ti.static((-0.5, -0.5, 0.5, 0.5)[k], (-0.5, 0.5, -0.5, 0.5)[k])
-            d = ti.min(d, _point_segment(fr + sy, fc + sx, y0, x0, y1, x1))
-        hit = d < radius - 1e-12
-    return hit
-
-
-@ti.func
-def _is_wall(walls: ti.template(), r, c):
-    wall = True
-    if 0 <= r < walls.shape[0] and 0 <= c < walls.shape[1]:
-        wall = walls[r, c] != 0
-    return wall
-
-
-@ti.func
-def _blocked(walls: ti.template(), y0, x0, y1, x1, radius):
-    """Whether the segment comes closer than ``radius`` to a wall square of ``walls`` (or the
-    outside) -- with ``radius`` 0, whether it enters one -- exactly (:func:`_square_hit`).
-    The squares tested are those of a band along it: for each row (or column, along the
-    longer axis) whose slab, widened by ``radius``, the segment crosses, the columns within
-    ``radius + 0.5`` of the stretch inside that slab -- every square that can be that near,
-    at a cost that grows with the segment's length, not its bounding box's area."""
-    hit = False
-    steep = ti.abs(y1 - y0) >= ti.abs(x1 - x0)
-    a0, b0, a1, b1 = y0, x0, y1, x1                       # a: the long axis
-    if not steep:
-        a0, b0, a1, b1 = x0, y0, x1, y1
-    if a1 < a0:
-        a0, b0, a1, b1 = a1, b1, a0, b0
-    reach = radius + 0.5
-    lo = ti.cast(ti.floor(a0 - reach + 0.5), ti.i32)
-    hi = ti.cast(ti.floor(a1 + reach + 0.5), ti.i32)
-    for i in range(lo, hi + 1):
-        if not hit:
-            # the segment's stretch within the slab |a - i| <= reach, as b's range
-            s0, s1 = 0.0, 1.0
-            da = a1 - a0
-            if da > 0.0:
-                s0 = ti.max(0.0, (i - reach - a0) / da)
-                s1 = ti.min(1.0, (i + reach - a0) / da)
-            bs0, bs1 = b0 + s0 * (b1 - b0), b0 + s1 * (b1 - b0)
-            jlo = ti.cast(ti.floor(ti.min(bs0, bs1) - reach + 0.5), ti.i32)
-            jhi = ti.cast(ti.floor(ti.max(bs0, bs1) + reach + 0.5), ti.i32)
-            for j in range(jlo, jhi + 1):
-                r, c = i, j
-                if not steep:
-                    r, c = j, i
-                if not hit and _is_wall(walls, r, c):
-                    hit = _square_hit(y0, x0, y1, x1, r, c, radius)
-    return hit
-
-
-@ti.func
 def _emit(pts: ti.template(), offset: ti.template(), i, n, y, x, record: ti.template()):
     if ti.static(record):
         k = offset[i] + n
@@ -336,8 +238,7 @@ def trace(scene, key, value, outside, logscale, starts, max_points, memory=1 << 
         return [], [], np.zeros(0, dtype=np.int64)
     kind = backend.to_device(np.ascontiguousarray(scene.kind), ti.u8)
     radius = float(scene.meta.get("radius", 0.0))
-    walls = backend.to_device(np.ascontiguousarray(
-        scene.meta.get("walls", scene.kind == WALL)).astype(np.uint8), ti.u8)
+    walls = backend.to_device(wall_mask(scene), ti.u8)
     moves = ti.ndarray(ti.u8, shape=scene.shape)
     legal_moves(kind, moves)
     val = backend.to_device(np.where(np.isfinite(value), value, -BIG).astype(np.float64), ti.f64)

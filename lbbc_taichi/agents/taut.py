@@ -3,8 +3,8 @@
 Each curve is pulled in rounds on the device (one thread per curve, as the streamlines):
 
 1. *pull*: from each kept point, the farthest later point of the polyline in sight --
-   every candidate segment tested exactly against the wall squares, keeping ``radius``
-   from them (:func:`.streamline._blocked`) -- found by doubling then bisecting, and kept;
+   every candidate segment tested exactly against the walls, keeping ``radius``
+   from them (the rule of :mod:`.sight`) -- found by doubling then bisecting, and kept;
 2. *densify*: points added every ``SPACING`` cells along the pulled polyline, so that its
    vertices can slide toward the corners that hold it;
 
@@ -13,7 +13,7 @@ vertex where the chord from the one before it leaves the corner, past the corner
 other way draws it back onto the corner), until two rounds in a row, one each way, shorten
 it by less than ``TOL`` (relative), or after ``ROUNDS``.  Each chord replaces the stretch it
 spans, so a round never lengthens the curve, and every chord is clear, so the result keeps
-``radius`` from every wall square (its ends excepted, as the curve's own).  A chord may skip a stretch that goes around an
+``radius`` from the walls (its ends excepted, as the curve's own).  A chord may skip a stretch that goes around an
 obstacle the chord passes on the other side; it is then a different (shorter, clear) path.
 
 A curve of length ``L`` and ``k`` points never needs more than ``ceil(L / SPACING) + k``
@@ -25,8 +25,8 @@ import numpy as np
 import taichi as ti
 
 from .. import backend
-from ..scene import WALL
-from .streamline import THREAD_STRIDE, _blocked
+from .sight import _blocked, wall_mask
+from .streamline import THREAD_STRIDE
 
 #: Rounds of densify-then-pull at most, the spacing (cells) of the points a densification
 #: adds, and the relative shortening below which a round counts as idle (two idle rounds in
@@ -147,7 +147,7 @@ def shorten_all(scene, curves):
     host = np.zeros((total, 2))
     for f, c in zip(first, pts):
         host[f:f + len(c)] = c
-    walls = np.ascontiguousarray(scene.meta.get("walls", scene.kind == WALL)).astype(np.uint8)
+    walls = wall_mask(scene)
     a = backend.to_device(host, ti.f64)
     b = ti.ndarray(ti.f64, shape=(total, 2))
     out = ti.ndarray(ti.i32, shape=len(pts))
