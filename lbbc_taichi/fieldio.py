@@ -13,6 +13,7 @@ import numpy as np
 
 from .errors import LbbcError
 from .files import atomic_path, json_text
+from .provenance import code_digest
 from .representation import REPRESENTATIONS
 
 META_KEYS = ("iterations", "converged", "max_change", "omega", "method", "arch",
@@ -36,6 +37,7 @@ def save_field(path, scene, result):
     meta = {k: getattr(result, k, None) for k in META_KEYS}
     meta["scene"] = scene.name
     meta["representation"] = getattr(result, "representation", "temperature")
+    meta["code"] = code_digest()
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as f:
             np.savez_compressed(f, u=result.u, kind=scene.kind, values=scene.values,

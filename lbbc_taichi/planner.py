@@ -19,9 +19,10 @@ the planner keeps it.  Fields it has made are kept too, newest first, up to
 ``FIELD_CACHE_BYTES``.
 
 ``save(path)`` writes one ``.npz`` (no pickle): the map's cells and content digest, the
-package version, the solve options and the factor's arrays; ``Planner.load(path, scene)``
-checks the digest against ``scene`` and the version against this package's, and takes the
-factor back without factoring.  ``update(block=..., free=...)`` edits the map and sets it
+package version and source digest, the solve options, the factor's arrays and a checksum of
+each array; ``Planner.load(path, scene)`` checks the digest against ``scene``, the version
+and source against this package's, every checksum, and the factor's structure and signs
+(:func:`read`), and takes the factor back without factoring.  ``update(block=..., free=...)`` edits the map and sets it
 up again: its fields are those of a cold set-up of the edited map, exactly.
 
 Methods other than ``direct`` have no set-up to share; a planner of one of them solves each
@@ -29,14 +30,17 @@ goal when asked (and keeps the fields all the same).
 """
 
 import collections
+import hashlib
 import json
 import zipfile
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .errors import LbbcError
+from .provenance import code_digest
 from .representation import DEFAULT
 from .scene import WALL, Scene
 from .scene.model import map_digest
@@ -280,17 +284,20 @@ class Planner:
     # -- files --------------------------------------------------------------------------
 
     def save(self, path):
-        """Write the planner to ``path`` (``.npz``, written whole or not at all)."""
+        """Write the planner to ``path`` (``.npz``, written whole or not at all), each array
+        with its checksum in the header."""
         from . import __version__
         from .files import atomic_path
 
-        header = {"format": FORMAT, "version": __version__, "digest": map_key(self.scene),
-                  "name": self.scene.name, "method": self.method,
-                  "resolved_method": self.resolved_method,
-                  "representation": self.representation, "options": self.options}
-        arrays = {"walls": self.scene.kind == WALL, "header": np.array(json.dumps(header))}
+        arrays = {"walls": self.scene.kind == WALL}
         if self.factor is not None:
             arrays |= {f"factor_{k}": v for k, v in self.factor.export().items()}
+        header = {"format": FORMAT, "version": __version__, "code": code_digest(),
+                  "digest": map_key(self.scene), "name": self.scene.name,
+                  "method": self.method, "resolved_method": self.resolved_method,
+                  "representation": self.representation, "options": self.options,
+                  "checksums": {k: checksum(v) for k, v in arrays.items()}}
+        arrays["header"] = np.array(json.dumps(header))
         path = Path(path)
         with atomic_path(path) as tmp:
             with open(tmp, "wb") as fh:
@@ -320,12 +327,29 @@ def map_key(scene):
     return map_digest((scene.kind == WALL).astype(np.uint8))
 
 
+def checksum(array):
+    """A hex digest of an array's type, shape and bytes."""
+    a = np.ascontiguousarray(array)
+    h = hashlib.sha256(f"{a.dtype.str} {a.shape}".encode())
+    h.update(memoryview(a.reshape(-1).view(np.uint8)))
+    return h.hexdigest()[:32]
+
+
+#: The header's keys a planner needs, and their JSON types.
+HEADER_TYPES = {"method": (str, type(None)), "representation": str, "options": dict,
+                "checksums": dict}
+
+
 def read(path, scene):
     """``(header, factor arrays or None)`` of the planner file ``path``, checked: a planner,
-    of this package version, of ``scene``'s map; else a one-line error."""
+    of this package version and source (:func:`.provenance.code_digest`), of ``scene``'s
+    map; every array as the checksum the header holds for it says, and the factor's a
+    factor of that map (:func:`.solvers.direct.check_saved`); else a one-line error."""
     from . import __version__
+    from .solvers.direct import check_saved
 
     path = Path(path)
+    again = "expected the file lbbc prepare wrote (prepare it again)"
     try:
         data = _mapped(path)
         header = json.loads(str(data["header"]))
@@ -336,23 +360,51 @@ def read(path, scene):
                         "prepare wrote") from None
     if not isinstance(header, dict) or header.get("format") != FORMAT:
         raise LbbcError(f"{path}: not a planner file; expected one that lbbc prepare wrote")
-    if header.get("version") != __version__:
-        raise LbbcError(f"{path}: a planner of lbbc-taichi {header.get('version')}; "
-                        f"expected {__version__} (prepare it again)")
+    if header.get("version") != __version__ or header.get("code") != code_digest():
+        raise LbbcError(f"{path}: a planner of lbbc-taichi {header.get('version')} (code "
+                        f"{header.get('code')}); expected {__version__} (code {code_digest()}): "
+                        "prepare it again")
+    for key, types in HEADER_TYPES.items():
+        if not isinstance(header.get(key), types):
+            raise LbbcError(f"{path}: header key {key!r} is {header.get(key)!r}; {again}")
     if header.get("digest") != map_key(scene):
         shape = "x".join(map(str, data["walls"].shape)) if "walls" in data else "?"
         raise LbbcError(f"{path}: a planner of another map ({header.get('name')!r}, {shape}); "
                         f"expected one of {scene.name or 'this map'} "
                         f"({'x'.join(map(str, scene.shape))}): prepare it again")
+    sums = header["checksums"]
+    arrays = sorted(set(data) - {"header"})
+    if sorted(sums) != arrays:
+        odd = sorted(set(sums) ^ set(arrays))[0]
+        raise LbbcError(f"{path}: array {odd!r} is {'missing' if odd in sums else 'extra'} "
+                        f"against the header's checksums; {again}")
     saved = {k[len("factor_"):]: v for k, v in data.items() if k.startswith("factor_")}
+    wrong = None
+    with ThreadPoolExecutor(2) as pool:           # hashlib lets go of the GIL: both cores
+        sums_now = {name: pool.submit(checksum, data[name]) for name in arrays}
+        try:
+            if saved:
+                check_saved(saved, scene.kind != WALL)
+        except ValueError as e:
+            wrong = str(e)
+        for name in arrays:
+            if sums_now[name].result() != sums[name]:
+                raise LbbcError(f"{path}: array {name!r} fails its checksum (the file changed "
+                                f"after it was written); {again}")
+    if data["walls"].shape != scene.shape or not np.array_equal(data["walls"],
+                                                                scene.kind == WALL):
+        raise LbbcError(f"{path}: its walls are not the map's its header names; {again}")
+    if wrong is not None:
+        raise LbbcError(f"{path}: not a factor of this map (factor_{wrong}); {again}")
     return header, (saved or None)
 
 
 def _mapped(path):
     """The arrays of the ``.npz`` at ``path``, each mapped from the file where it is stored
-    whole (``np.savez``'s way: no compression), so that loading reads only what a solve
-    touches, when it touches it; read as usual otherwise.  The zip's checksums are not
-    read: every field still checks its own residual before it is returned."""
+    whole (``np.savez``'s way: no compression), so that loading copies nothing: each page is
+    read in place, once for its checksum, and again when a solve touches it; read as usual
+    otherwise.  The zip's checksums are not read: the header holds each array's own
+    (:func:`read` checks them)."""
     out = {}
     with zipfile.ZipFile(path) as z, open(path, "rb") as fh:
         for info in z.infolist():

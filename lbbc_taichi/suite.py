@@ -50,6 +50,7 @@ from .checks import SEED_LIMIT, is_integer, positive
 from .errors import LbbcError
 from .files import atomic_path, json_text, write_text
 from .representation import DEFAULT, check_representation
+from .provenance import code_digest
 from .scene.model import map_digest
 
 TOP_KEYS = {"maps", "cases", "batch", "seed"}
@@ -186,12 +187,13 @@ def read_suite(path):
 
 def task_digest(map_hash, case, groups, seed):
     """A hex digest of everything a task's rows depend on: the map's cells (``map_hash``,
-    :func:`map_digest`), each query (index, start, goal, optimal length), the case, the seed
-    and the package version."""
+    :func:`map_digest`), each query (index, start, goal, optimal length), the case, the seed,
+    the package version and its source's digest (:func:`.provenance.code_digest`)."""
     from . import __version__
 
     h = hashlib.sha256(map_hash.encode())
     h.update(json.dumps({"case": list(case), "seed": seed, "version": __version__,
+                         "code": code_digest(),
                          "queries": [[k, list(q.start), list(q.goal), q.optimal_length]
                                      for _, members in groups for k, q in members]}).encode())
     return h.hexdigest()
@@ -302,13 +304,12 @@ def _client(scheduler, workers):
 def _package_version():
     from . import __version__
 
-    return __version__
+    return f"{__version__} (code {code_digest()})"
 
 
 def _check_workers(client):
-    """Every worker imports this package: else a one-line error naming the worker."""
-    from . import __version__
-
+    """Every worker imports this package, of the same version and source: else a one-line
+    error naming the worker."""
     try:
         versions = client.run(_package_version)
     except Exception as e:                                  # a worker's ImportError, pickled
@@ -316,10 +317,11 @@ def _check_workers(client):
                         f"{str(e)[:100]}); expected the package on every worker") from None
     if not versions:
         raise LbbcError("scheduler: the cluster has no workers; expected at least one")
+    here = _package_version()
     for worker, version in versions.items():
-        if version != __version__:
+        if version != here:
             raise LbbcError(f"scheduler: worker {worker} has lbbc_taichi {version}; expected "
-                            f"{__version__}, as here")
+                            f"{here}, as here")
 
 
 def run_suite(path, *, scheduler="local", workers=None, out="lbbc-suite", progress=None):

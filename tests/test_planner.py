@@ -107,6 +107,91 @@ def test_save_and_load_round_trip_and_refuse_another_map(maze, tmp_path):
         lt.Planner.load(tmp_path / "old.npz", maze)
 
 
+def _rewrite(src, dst, change, forge):
+    """``src``'s arrays through ``change`` into ``dst``; with ``forge`` the header's checksums
+    made again to match (a file that lies about itself, not only a damaged one)."""
+    from lbbc_taichi.planner import checksum
+
+    with np.load(src, allow_pickle=False) as z:
+        arrays = {k: np.array(z[k]) for k in z.files}
+    change(arrays)
+    if forge:
+        header = json.loads(str(arrays["header"]))
+        header["checksums"] = {k: checksum(v) for k, v in arrays.items() if k != "header"}
+        arrays["header"] = np.array(json.dumps(header))
+    np.savez(dst, **arrays)
+
+
+def _set(name, k, value):
+    def change(arrays):
+        arrays[f"factor_{name}"][k] = value(arrays[f"factor_{name}"]) if callable(value) else value
+    return change
+
+
+LIES = {  # (change, what the forged file's error names)
+    "index": (_set("col_indices", 5, 10**8), "factor_col_indices: expected rows in"),
+    "order": (_set("order", 1, lambda a: a[0]), "factor_order: expected a permutation"),
+    "coef": (_set("col_coef", 7, lambda a: a[7] * 1.01), None),
+    "sign": (_set("col_coef", 3, -0.1), "factor_col_coef: expected finite numbers at least 0"),
+    "pivot": (_set("inverse_pivots", 2, 0.1), "factor_inverse_pivots: expected finite"),
+    "indptr": (_set("col_indptr", 4, lambda a: a[6]), "factor_col_indptr: expected a non-decr"),
+    "walls": (lambda a: a.__setitem__("walls", ~a["walls"]), "its walls are not the map's"),
+}
+
+
+@pytest.mark.parametrize("lie", sorted(LIES))
+def test_a_planner_file_that_lies_is_refused_in_one_line(lie, tmp_path, capsys):
+    """Each damage to a planner file fails its checksum; the same damage with checksums
+    forged to match fails the factor's structure and signs, where they can see it."""
+    scene = load_scene(MAPS["random"][0])
+    good = lt.Planner(scene).save(tmp_path / "good.npz")
+    change, forged_error = LIES[lie]
+    goal = [str(v) for v in _goals(scene, 1, seed=1)[0]]
+    for forge in (False, True):
+        bad = tmp_path / f"{lie}-{forge}.npz"
+        _rewrite(good, bad, change, forge)
+        if forge and forged_error is None:
+            continue                             # within its sign: only a checksum sees it
+        with pytest.raises(LbbcError) as e:
+            lt.Planner.load(bad, scene)
+        want = forged_error if forge else "fails its checksum"
+        assert want in str(e.value) and str(bad) in str(e.value), str(e.value)
+        assert main(["solve", str(MAPS["random"][0]), "--goal", *goal, "--planner",
+                     str(bad)]) == 2
+        err = capsys.readouterr().err.strip()
+        assert "\n" not in err and want in err
+
+
+def test_a_planner_file_with_an_index_out_of_range_does_not_crash_the_process(tmp_path):
+    """Before its checks, one entry of ``col_indices`` set to 10^8 ended the process with a
+    segmentation fault (exit 139): the CLI in a child process exits 2 with one line."""
+    import subprocess
+    import sys
+
+    scene = load_scene(MAPS["random"][0])
+    good = lt.Planner(scene).save(tmp_path / "good.npz")
+    bad = tmp_path / "bad.npz"
+    _rewrite(good, bad, LIES["index"][0], forge=True)
+    goal = [str(v) for v in _goals(scene, 1, seed=1)[0]]
+    cli = "import sys; from lbbc_taichi.cli import main; sys.exit(main(sys.argv[1:]))"
+    run = subprocess.run([sys.executable, "-c", cli, "solve", str(MAPS["random"][0]), "--goal",
+                          *goal, "--planner", str(bad)], capture_output=True, text=True,
+                         timeout=300)
+    assert run.returncode == 2, run.stderr[-500:]
+    assert len(run.stderr.strip().splitlines()) == 1 and "col_indices" in run.stderr
+
+
+def test_a_planner_of_other_code_is_refused(maze, tmp_path, monkeypatch):
+    """A planner file holds the digest of the source that made it: after a change of it the
+    file is refused in one line (prepare it again), not taken for this code's."""
+    import lbbc_taichi.planner as planner_module
+
+    path = lt.Planner(maze).save(tmp_path / "maze.npz")
+    monkeypatch.setattr(planner_module, "code_digest", lambda: "0123456789abcdef")
+    with pytest.raises(LbbcError, match="code 0123456789abcdef"):
+        lt.Planner.load(path, maze)
+
+
 def _room_with_a_door():
     """Two rooms joined by one door (row 10, col 12); the goal in the left room."""
     kind = np.zeros((21, 25), dtype=np.uint8)

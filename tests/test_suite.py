@@ -102,6 +102,27 @@ def test_a_rerun_skips_finished_tasks(tmp_path):
     assert not [e for e, _ in seen if e == "cluster"]          # nothing to run: no cluster
 
 
+def test_a_change_of_the_code_reruns_every_task_and_keeps_the_old_rows_apart(tmp_path,
+                                                                              monkeypatch):
+    """A task's digest holds the package source's (:func:`.provenance.code_digest`): rows
+    that other code wrote are never taken for this code's, however the version reads."""
+    import lbbc_taichi.suite as suite
+
+    path = _suite(tmp_path, maps=(("rmtst01", 8),))
+    out = tmp_path / "out"
+    run_suite(path, workers=1, out=out)
+    old = sorted(p.name for p in (out / "rows").glob("*.jsonl"))
+    # the workers are this process's code; only the digest the rows are filed under changes
+    monkeypatch.setattr(suite, "code_digest", lambda: "0123456789abcdef")
+    monkeypatch.setattr(suite, "_check_workers", lambda client: None)
+    seen = []
+    summary = run_suite(path, workers=1, out=out, progress=lambda e, i: seen.append((e, i)))
+    plan = next(i for e, i in seen if e == "plan")
+    assert plan["to_run"] == plan["tasks"] == len(old)
+    assert summary["stale_files"] == len(old) and summary["rows"] == 8
+    assert set(old) < {p.name for p in (out / "rows").glob("*.jsonl")}
+
+
 def test_a_changed_suite_reruns_what_changed_and_never_reads_old_rows(tmp_path):
     out = tmp_path / "out"
     m, s = MAPS["rmtst01"]

@@ -368,6 +368,73 @@ def launches(bounds, entries):
     return out
 
 
+def check_saved(saved, free):
+    """Raise ``ValueError`` naming the first way the arrays ``saved`` (:meth:`Factor.export`'s,
+    from a file) are not a factor of the 5-point matrix of the open cells ``free``, in one
+    pass over them (O(nnz)): each array's type and shape; ``order`` a permutation; ``L`` by
+    columns strictly lower, in range, rows ascending in each column, ``col_indptr`` from 0
+    to its entries and never falling; the signs of an M-matrix's factor (``col_coef`` holds
+    minus ``L``'s entries: each at least 0) and pivots (``1 / D`` at least 1/4, since no
+    pivot exceeds the diagonal's 4), every number finite.  What it cannot see (a coefficient
+    changed within its sign) the planner file's checksums do."""
+    def fail(name, expected):
+        raise ValueError(f"{name}: expected {expected}")
+
+    def array(name, kinds, ndim=1):
+        if name not in saved:
+            fail(name, "the array (it is missing)")
+        a = saved[name]
+        if not isinstance(a, np.ndarray) or a.dtype.kind not in kinds or a.ndim != ndim:
+            fail(name, f"a {ndim}-d array of {'integers' if kinds == 'i' else 'numbers'}, "
+                       f"got {getattr(a, 'dtype', type(a).__name__)} of {np.ndim(a)} d")
+        return a
+
+    structure = free
+    if "structure" in saved:
+        structure = saved["structure"]
+        if (not isinstance(structure, np.ndarray) or structure.dtype != bool
+                or structure.shape != free.shape):
+            fail("structure", f"a boolean mask of the map's shape {free.shape}")
+        if np.any(free & ~structure):
+            fail("structure", "cells holding every open cell of the map")
+    n = int(np.count_nonzero(structure))
+    for name, kinds in (("col_indptr", "i"), ("col_indices", "i"), ("order", "i"),
+                        ("col_coef", "f"), ("inverse_pivots", "f")):
+        array(name, kinds)
+    indptr, indices, order = saved["col_indptr"], saved["col_indices"], saved["order"]
+    coef, dinv = saved["col_coef"], saved["inverse_pivots"]
+    if order.shape != (n,) or dinv.shape != (n,) or indptr.shape != (n + 1,):
+        fail("order, inverse_pivots, col_indptr", f"{n}, {n} and {n + 1} entries for the "
+             f"map's {n} cells, got {order.size}, {dinv.size} and {indptr.size}")
+    nnz = indices.size
+    if coef.shape != (nnz,):
+        fail("col_coef", f"one number per entry of col_indices ({nnz}), got {coef.size}")
+    if "col_exponents" in saved and array("col_exponents", "i").shape != (nnz,):
+        fail("col_exponents", f"one per entry of col_indices ({nnz})")
+    if n and (order.min() < 0 or order.max() >= n
+              or np.count_nonzero(np.bincount(order, minlength=n)) != n):
+        fail("order", f"a permutation of 0..{n - 1}")
+    if indptr[0] != 0 or indptr[-1] != nnz or np.any(np.diff(indptr) < 0):
+        fail("col_indptr", f"a non-decreasing run from 0 to the {nnz} entries")
+    if nnz:
+        if indices.min() < 1 or indices.max() >= n:
+            fail("col_indices", f"rows in 1..{n - 1}")
+        step = np.diff(indices) > 0
+        step[indptr[1:-1][(indptr[1:-1] > 0) & (indptr[1:-1] < nnz)] - 1] = True
+        if not step.all():
+            fail("col_indices", "rows ascending within each column")
+        has = np.flatnonzero(indptr[1:] > indptr[:-1])
+        if np.any(indices[indptr[has]] <= has):
+            fail("col_indices", "rows below the diagonal (a strictly lower factor)")
+    # a NaN makes min and max NaN, and every comparison with it false
+    if not (coef.min(initial=0.0) >= 0.0 and coef.max(initial=0.0) < np.inf):
+        fail("col_coef", "finite numbers at least 0 (an M-matrix's factor has no positive "
+                         "entry off its diagonal)")
+    if not (dinv.min(initial=0.25) >= 0.25 * (1 - 1e-6) and dinv.max(initial=0.25) < np.inf):
+        fail("inverse_pivots", "finite numbers at least 1/4 (no pivot of the 5-point matrix "
+                               "is above 4 or at most 0)")
+
+
 def tree_parents(indptr, indices):
     """The elimination tree of a factor's structure, ``L`` by columns (``indptr``,
     ``indices``, strictly lower, rows ascending in a column: QDLDL's, and so every edit's
