@@ -113,7 +113,8 @@ def plan_lifelong(scene, starts, tasks, *, steps, window=WINDOW, controller="des
     controller, seed
         As for :func:`.agents.plan_together`.
     planner : Planner, optional
-        The map's set-up (default: a new one of ``scene``).
+        The map's set-up (default: a new one of ``scene``); one of another map's walls is
+        refused in one line.
     complete : bool
         Once a task has waited ``JAM`` times ``H + W`` steps (robots jammed in an aisle,
         which PIBT alone may never untangle), the window goes on with LaCAM's search
@@ -143,7 +144,13 @@ def plan_lifelong(scene, starts, tasks, *, steps, window=WINDOW, controller="des
 
     queues = ([cells(t, f"tasks[{i}]") for i, t in enumerate(tasks)] if per_robot else None)
     shared = None if per_robot else cells(tasks, "tasks")
-    planner = Planner(scene) if planner is None else planner
+    if planner is None:
+        planner = Planner(scene)
+    elif not isinstance(planner, Planner):
+        raise LbbcError(f"{name}: planner: expected a Planner of the map, got "
+                        f"{type(planner).__name__}")
+    else:
+        planner.require_map(scene)
 
     def next_task(i):
         queue = queues[i] if queues is not None else shared

@@ -43,7 +43,7 @@ from .errors import LbbcError
 from .provenance import code_digest
 from .representation import DEFAULT
 from .scene import WALL, Scene
-from .scene.model import map_digest
+from .scene.model import require_map, walls_digest
 
 #: Bytes of fields a planner keeps (its most recent goals').
 FIELD_CACHE_BYTES = 256 << 20
@@ -281,6 +281,13 @@ class Planner:
         self.__dict__.update(fresh.__dict__)
         return self
 
+    def require_map(self, scene, what="planner"):
+        """A one-line error unless ``scene`` has this planner's walls (a goal may differ)."""
+        radius = self.scene.meta.get("radius")
+        other = (f"{self.scene.name or 'a map'!r}, {'x'.join(map(str, self.scene.shape))}"
+                 + (f", for a body of radius {radius:g} cells" if radius else ""))
+        require_map(scene, map_key(self.scene), what, other)
+
     # -- files --------------------------------------------------------------------------
 
     def save(self, path):
@@ -294,6 +301,7 @@ class Planner:
             arrays |= {f"factor_{k}": v for k, v in self.factor.export().items()}
         header = {"format": FORMAT, "version": __version__, "code": code_digest(),
                   "digest": map_key(self.scene), "name": self.scene.name,
+                  "radius": float(self.scene.meta.get("radius", 0.0)),
                   "method": self.method, "resolved_method": self.resolved_method,
                   "representation": self.representation, "options": self.options,
                   "checksums": {k: checksum(v) for k, v in arrays.items()}}
@@ -324,7 +332,7 @@ class Planner:
 
 def map_key(scene):
     """The digest a planner is known by: of the map's walls (a goal is no part of it)."""
-    return map_digest((scene.kind == WALL).astype(np.uint8))
+    return walls_digest(scene)
 
 
 def checksum(array):
@@ -337,7 +345,7 @@ def checksum(array):
 
 #: The header's keys a planner needs, and their JSON types.
 HEADER_TYPES = {"method": (str, type(None)), "representation": str, "options": dict,
-                "checksums": dict}
+                "checksums": dict, "radius": (int, float)}
 
 
 def read(path, scene):
@@ -369,9 +377,12 @@ def read(path, scene):
             raise LbbcError(f"{path}: header key {key!r} is {header.get(key)!r}; {again}")
     if header.get("digest") != map_key(scene):
         shape = "x".join(map(str, data["walls"].shape)) if "walls" in data else "?"
-        raise LbbcError(f"{path}: a planner of another map ({header.get('name')!r}, {shape}); "
-                        f"expected one of {scene.name or 'this map'} "
-                        f"({'x'.join(map(str, scene.shape))}): prepare it again")
+        radius, want = header.get("radius", 0.0), float(scene.meta.get("radius", 0.0))
+        body = (lambda r: f", for a body of radius {r:g} cells" if r else ", for a point robot")
+        bodies = (body(radius), body(want)) if radius != want else ("", "")
+        raise LbbcError(f"{path}: a planner of another map ({header.get('name')!r}, {shape}"
+                        f"{bodies[0]}); expected one of {scene.name or 'this map'} "
+                        f"({'x'.join(map(str, scene.shape))}{bodies[1]}): prepare it again")
     sums = header["checksums"]
     arrays = sorted(set(data) - {"header"})
     if sorted(sums) != arrays:

@@ -91,3 +91,38 @@ def test_a_search_window_gets_distinct_goals_the_longest_waiting_first():
     assert len(set(out)) == 4
     assert out[1] == (5, 5) and out[0] == (0, 0)    # 1 waited longer; 0 stays, so 2 waits too
     assert out[2] == (0, 2) and out[3] == (0, 3)    # 2 on its own cell: 3, heading there, waits
+
+
+def _rooms():
+    """An open 16x16 room, and the same room with a wall down column 8 (a gap at row 14)."""
+    room = np.zeros((16, 16), dtype=np.uint8)
+    wall = room.copy()
+    wall[:, 8] = 1
+    wall[14, 8] = 0
+    return (lt.Scene(room, room.astype(float), name="open-room"),
+            lt.Scene(wall, wall.astype(float), name="walled-room"))
+
+
+def test_a_planner_or_a_field_of_another_map_is_refused():
+    """With the open room's planner, the walled room's robot went through the wall (step 11
+    against 26 with its own planner, 0 conflicts reported): every function that takes a
+    planner or fields refuses one of other walls in one line."""
+    room, walled = _rooms()
+    own = lt.plan_lifelong(walled, [(2, 2)], [(2, 13)], steps=60, planner=lt.Planner(walled))
+    assert own.tasks_done == 1 and own.finished[0][0] == 26
+    assert all(walled.kind[r, c] != lt.WALL for step in own.paths for r, c in step)
+    for other in (room, walled.with_radius(0.6)):
+        with pytest.raises(LbbcError, match="planner: of another map") as e:
+            lt.plan_lifelong(walled, [(2, 2)], [(2, 13)], steps=60, planner=lt.Planner(other))
+        assert "\n" not in str(e.value)
+    with pytest.raises(LbbcError, match="radius 0.6 cells"):
+        lt.plan_lifelong(walled, [(2, 2)], [(2, 13)], steps=60,
+                         planner=lt.Planner(walled.with_radius(0.6)))
+    field = lt.Planner(room).field((2, 13))
+    with pytest.raises(LbbcError, match=r"fields\[0\]: of another map"):
+        lt.plan_together(walled, [(2, 2)], [(2, 13)], fields=[field])
+    with pytest.raises(LbbcError, match="field: of another map"):
+        lt.plan(walled.with_goal((2, 13)), field, starts=[(2, 2)])
+    # a goal is no part of a map: the field of the goal's scene is taken for the map's team
+    same = lt.solve(walled.with_goal((2, 13)))
+    assert lt.plan_together(walled, [(2, 2)], [(2, 13)], fields=[same]).status == ["reached"]

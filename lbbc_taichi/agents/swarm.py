@@ -19,6 +19,7 @@ from ..representation import descent_key, field_values
 from .behaviours import (BEST, CLEAR, COL, HEAD, LENGTH, MOVING, N_FLOAT, N_INT, REACHED, RNG, ROW,
                          STATUS, STATUS_NAMES, STEPS, TIMEOUT, TURNS, UNREACHABLE, LAST, coldest,
                          descent_step, lbbc_step, legal_moves, load_agent, store_agent)
+from ..scene.model import require_map
 from ..scene.regions import clearance, goal_connected, label_regions
 
 #: ``lbbc`` steps down a descending slope first and uses the behaviours where the field has
@@ -264,6 +265,7 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
     cost = finite_cost(descent_key(*field_values(u, representation)), npdt)
     if cost.shape != scene.shape:
         raise LbbcError(f"field: expected shape {scene.shape}, got {cost.shape}")
+    require_map(scene, getattr(u, "walls", ""), "field")
     scene.require_goal()
     starts = _checked_starts(scene, scene.starts if starts is None else starts)
     check_seed(seed)

@@ -42,6 +42,7 @@ from ..checks import seconds as check_seconds
 from ..errors import LbbcError
 from ..representation import descent_key, field_values
 from ..scene import WALL
+from ..scene.model import require_map
 from ..scene.regions import label_regions
 from ..solvers import solve_many
 from .behaviours import legal_moves
@@ -119,9 +120,10 @@ def _move(near: nd2, moves: nd2, occ: nd1, robot: nd2, robotf: nd2, paths: nd2, 
 
 
 def _checked_fields(scene, fields, goals, gid, distinct):
-    """One field per distinct goal from ``fields`` (one per robot), each checked: in the
-    scene's shape and lowest (as a descent key) on its robot's goal, every robot's field;
-    otherwise a one-line error naming the robot."""
+    """One field per distinct goal from ``fields`` (one per robot), each checked: of the
+    scene's walls (where the field knows them), in its shape and lowest (as a descent key)
+    on its robot's goal, every robot's field; otherwise a one-line error naming the
+    robot."""
     fields = list(fields)
     if len(fields) != len(goals):
         raise LbbcError(f"fields: expected one per robot ({len(goals)}), got {len(fields)}")
@@ -129,6 +131,7 @@ def _checked_fields(scene, fields, goals, gid, distinct):
     seen = {}
     for i, res in enumerate(fields):
         if id(res) not in seen:
+            require_map(scene, getattr(res, "walls", ""), f"fields[{i}]")
             key = descent_key(*field_values(res))
             if key.shape != scene.shape:
                 raise LbbcError(f"fields[{i}]: expected shape {scene.shape}, got {key.shape}")

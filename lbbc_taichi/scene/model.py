@@ -87,6 +87,24 @@ def map_digest(kind):
     return h.hexdigest()
 
 
+def walls_digest(scene):
+    """The digest a map is known by to its planners and fields: of its walls (a goal and the
+    temperatures are no part of it)."""
+    return map_digest((scene.kind == WALL).astype(np.uint8))
+
+
+def require_map(scene, digest, what, other=""):
+    """A one-line error unless ``digest`` (a field's or a planner's :func:`walls_digest`;
+    "" where it is not known) is that of ``scene``'s walls; ``other`` describes the map it
+    is of, where known."""
+    if digest and digest != walls_digest(scene):
+        h, w = scene.shape
+        radius = scene.meta.get("radius")
+        body = f", for a body of radius {radius:g} cells" if radius else ""
+        raise LbbcError(f"{what}: of another map{' (' + other + ')' if other else ''}; expected "
+                        f"one of {scene.name or 'this map'}'s walls ({h}x{w}{body})")
+
+
 def check_fits(rows, cols, source=None):
     """Refuse a grid of ``rows x cols`` that would not fit in this machine's memory."""
     if rows < 1 or cols < 1:

@@ -12,6 +12,7 @@ from ..checks import positive
 from ..errors import DirectInexactWarning, DirectTooLargeWarning, LbbcError, NotConvergedWarning
 from ..representation import DEFAULT, REPRESENTATIONS, check_representation
 from ..scene import WALL
+from ..scene.model import walls_digest
 from . import point, block, direct, multigrid  # noqa: F401,I001  (registers the methods, in order)
 from . import check, ordered  # noqa: F401  (ordered registers the log field's sweeps)
 from .driver import run
@@ -198,11 +199,13 @@ def _solve(scenes, opts):
                else [_relax(scene, opts) for scene in scenes])
     limit = check.bound(m.iterative, opts.tol, opts.precision)
     crit = m.criterion(opts.representation)
+    walls = _walls_digests(scenes)
+
     def checked(pair):
-        s, r = pair
+        (s, r), key = pair, walls[id(pair[0])]
         try:
             return replace(r, residual=check.verify(s, r, limit, crit), criterion=crit,
-                           note=opts.note)
+                           note=opts.note, walls=key)
         except LbbcError:
             if m.name != "direct" or opts.chosen:      # (a default direct is the log field's)
                 raise
@@ -224,6 +227,18 @@ def _solve(scenes, opts):
             f"{r.max_change:.3g} > tol {r.tol:g}) for {len(short)} of {len(out)} field(s); "
             f"raise max_iter{' or use the direct method' if m.name != 'direct' else ''}"),
             stacklevel=3)
+    return out
+
+
+def _walls_digests(scenes):
+    """Each scene's :func:`.walls_digest` by ``id``, hashed once for scenes of equal walls
+    (a batch's goals)."""
+    out, first = {}, None
+    for s in scenes:
+        if first is not None and np.array_equal(s.kind == WALL, first.kind == WALL):
+            out[id(s)] = out[id(first)]
+        else:
+            first, out[id(s)] = s, walls_digest(s)
     return out
 
 

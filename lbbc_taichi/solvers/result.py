@@ -50,6 +50,9 @@ class SolveResult:
         ``"exact"`` (a direct solve; ``tol``, ``max_change`` and ``omega`` are then NaN).
     note : str
         Why ``method`` is not the default's (a factorization that would not fit), or "".
+    walls : str
+        The digest of the walls it was solved for (:func:`.scene.model.walls_digest`), by
+        which a planner or a team refuses a field of another map; "" where not known.
     """
 
     u: np.ndarray
@@ -71,6 +74,7 @@ class SolveResult:
     residual: float = float("nan")
     criterion: str = ""
     note: str = ""
+    walls: str = ""
 
     def descent_key(self):
         """The field as a cost that falls toward the goal in every representation
