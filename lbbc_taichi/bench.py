@@ -3,10 +3,12 @@
 For each arch x input x method x omega x representation it records iterations,
 ``max_change``, set-up and solve seconds (medians of repeats, round-robin over the cases),
 compile seconds, ns per cell-update and peak memory, and -- before a time counts -- checks
-the field against a reference: SuperLU (scipy) for the temperature, the CPU's direct solve
-(float64) for the complement and the log field, each in its own norm (``max |du|``, the
+the field of every run against a reference independent of the timed methods, one sparse
+LU solve (SuperLU, scipy) of the temperature or of the complement (for the log field
+compared in ``log w`` where ``w > 1e-250``), each in its own norm (``max |du|``, the
 largest relative error of ``w``), and the percent of cells its descent guides.  A field
-that is wrong is a failed row with its error, never a time.  Inputs are scene files
+that is wrong or did not converge, on any repeat, is a failed row with its error, never a
+time.  Inputs are scene files
 (``.toml``, drawn at each of ``sizes``) and maps (``.map``, ``.yaml``, ``.png``, ``.pgm``:
 their own cells, with their goals).  It writes ``bench.csv``, ``bench.json``, ``rows.md``
 (every row and its checks), Table I in markdown (the paper's numbers beside ours, on the
@@ -62,8 +64,12 @@ REPEAT_BELOW_SECONDS = 10.0
 #: (the error is about ``rho / (1 - rho)`` times the last change), so these catch wrong
 #: fields, not imprecise ones: the error column gives each row's own.
 CHECK_BOUND = {"temperature": 1e-6, "complement": 1e-3, "log": 1e-3}
+#: The log reference compares ``w`` where the LU solve's is above this: an M-matrix's LU
+#: without pivoting (SuperLU keeps the diagonal, the largest of each column) sums terms of
+#: one sign, so ``w`` keeps its relative precision while no product underflows.
+LOG_REFERENCE_FLOOR = 1e-250
 #: A test-only fault: a method named in this variable has its fields spoiled before the
-#: check, which must then fail the row.
+#: check, which must then fail the row (``METHOD@K``: its ``K``-th run only).
 FAULT_VARIABLE = "LBBC_BENCH_FAULT"
 #: Points of a row's convergence history kept (in ``bench.json``) for the figure of its
 #: measure against seconds.
@@ -220,28 +226,40 @@ def row_for(case, arch, **measured):
 
 
 def reference(case):
-    """The reference field of ``case`` (on the CPU, float64): SuperLU for the temperature,
-    the direct method for the complement and the log field."""
+    """The reference field of ``case`` (on the CPU, float64), independent of every method
+    the bench times: one sparse LU solve (scipy's SuperLU) of the 5-point equations, of the
+    temperature or of the complement ``w`` (walls 0, goal 1: the same equations with the
+    fixed values ``1 - u``); for the log field ``log w`` where ``w`` is above
+    ``LOG_REFERENCE_FLOOR``, ``-inf`` on the cells no path joins to the goal (a labelling,
+    :func:`.label_regions`), and NaN -- not compared -- between."""
+    from .scene import label_regions
+    from .scene.regions import goal_connected
+
     scene = case.load()
     if case.representation == "temperature":
-        return _superlu_temperature(scene)
-    from .solvers import solve
+        return _superlu(scene.kind, scene.values, scene.outside)
+    w = _superlu(scene.kind, 1.0 - scene.values, 1.0 - scene.outside)
+    if case.representation == "complement":
+        return w
+    joined = goal_connected(scene, label_regions(scene)) | (scene.kind != 0)
+    with np.errstate(divide="ignore"):
+        out = np.where(w > LOG_REFERENCE_FLOOR, np.log(np.maximum(w, 1e-300)), np.nan)
+    return np.where(joined, out, -np.inf)
 
-    return solve(scene, "direct", representation=case.representation).u
 
-
-def _superlu_temperature(scene):
-    """The temperature by one sparse LU solve (scipy's SuperLU) of the 5-point equations:
-    free cells harmonic, fixed cells and the outside at their temperatures."""
+def _superlu(kind, values, outside):
+    """The field of the 5-point equations by one sparse LU solve (scipy's SuperLU): free
+    cells (``kind`` 0) harmonic, fixed cells and the outside at ``values`` and
+    ``outside``."""
     import scipy.sparse as sp
     from scipy.sparse.linalg import spsolve
 
-    free = scene.kind == 0
-    index = np.full(scene.shape, -1)
+    free = kind == 0
+    index = np.full(kind.shape, -1)
     n = int(np.count_nonzero(free))
     index[free] = np.arange(n)
     pad_i = np.pad(index, 1, constant_values=-1)
-    pad_v = np.pad(np.where(free, 0.0, scene.values), 1, constant_values=scene.outside)
+    pad_v = np.pad(np.where(free, 0.0, values), 1, constant_values=outside)
     r, c = np.nonzero(free)
     rows, cols, rhs = [np.arange(n)], [np.arange(n)], np.zeros(n)
     vals = [np.full(n, 4.0)]
@@ -254,7 +272,7 @@ def _superlu_temperature(scene):
         rhs += np.where(inside, 0.0, pad_v[r + 1 + dr, c + 1 + dc])
     a = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                       shape=(n, n))
-    u = np.array(scene.values, dtype=np.float64)
+    u = np.array(values, dtype=np.float64)
     u[free] = spsolve(a.tocsc(), rhs)
     return u
 
@@ -262,8 +280,11 @@ def _superlu_temperature(scene):
 def field_error(u, ref, representation, scene):
     """``u`` against ``ref`` in the representation's norm: ``max |du|`` for the temperature,
     the largest relative error of ``w`` for the complement and the log field (cells where
-    one is zero and the other not: infinite)."""
+    one is zero and the other not: infinite; the log reference's NaN cells, where ``w`` is
+    too small for the LU solve's relative precision, are not compared)."""
     free = scene.kind == 0
+    if representation == "log":
+        free &= ~np.isnan(ref)
     u, ref = np.asarray(u, dtype=np.float64)[free], np.asarray(ref, dtype=np.float64)[free]
     if representation == "temperature":
         return float(np.abs(u - ref).max(initial=0.0))
@@ -296,34 +317,54 @@ def _timed(case, scene, quiet, label):
     return r, setup
 
 
+def _fault(case, u, run):
+    """Test-only: ``u`` spoiled where :data:`FAULT_VARIABLE` names the case's method (every
+    run) or ``METHOD@K`` (its ``K``-th run only)."""
+    fault = os.environ.get(FAULT_VARIABLE, "")
+    method, _, at = fault.partition("@")
+    if method != case.method or (at and int(at) != run):
+        return u
+    return u * 1.5 if case.representation != "log" else u + 1.0
+
+
+def verdict(case, scene, r, ref, run=1):
+    """``(error, why)`` of the result ``r`` of ``case``'s ``run``-th solve: its error against
+    ``ref`` (:func:`reference`), and why it fails (``None`` when it passes): not converged,
+    no reference, or an error above :data:`CHECK_BOUND`."""
+    u = _fault(case, r.u, run)
+    error = field_error(u, ref, case.representation, scene) if ref is not None else None
+    bound = CHECK_BOUND[case.representation]
+    if not r.converged:
+        return error, f"not converged ({r.iterations} iterations, {r.criterion} {r.max_change:.3g})"
+    if error is None:
+        return None, "no reference"
+    if not error <= bound:
+        return error, f"error {error:.3g} against the reference, more than {bound:g}"
+    return error, None
+
+
 def measure(case, arch, quiet=False, ref=None):
     """Solve ``case`` once on the current arch and check its field against ``ref``
     (:func:`reference`) before its time counts: ``(row, result, set-up seconds)``, a field
-    that is wrong a failed row with its error (and no time)."""
+    that is wrong or did not converge a failed row with its error (and no time)."""
     import resource
 
     from .agents import percent_valid
 
     scene = case.load()
     r, setup = _timed(case, scene, quiet, _label(case, arch))
-    u = r.u
-    if os.environ.get(FAULT_VARIABLE) == case.method:          # test-only: a wrong field
-        u = u * 1.5 if case.representation != "log" else u + 1.0
     common = dict(omega_used=r.omega, iterations=r.iterations, converged=r.converged,
                   max_change=r.max_change, compile_seconds=r.compile_seconds,
                   peak_mib=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
-    error = field_error(u, ref, case.representation, scene) if ref is not None else None
-    bound = CHECK_BOUND[case.representation]
-    if error is None or not error <= bound:
-        why = ("no reference" if error is None else
-               f"error {error:.3g} against the reference, more than {bound:g}")
+    error, why = verdict(case, scene, r, ref)
+    if why is not None:
         return row_for(case, arch, status=f"failed: {why}", error=error, check="failed",
                        **common), r, setup
     history = np.asarray(r.history, dtype=np.float64)
     if len(history) > HISTORY_POINTS:            # for the figure: at most HISTORY_POINTS
         history = history[np.unique(np.geomspace(1, len(history), HISTORY_POINTS).astype(int) - 1)]
     row = row_for(case, arch, status="ok", error=error, check="ok",
-                  percent_valid=percent_valid(scene, u, case.representation),
+                  percent_valid=percent_valid(scene, r.u, case.representation),
                   history=[float(v) for v in history], **common)
     return _with_times(row, [(r.seconds, setup)], r), r, setup
 
@@ -394,13 +435,20 @@ def _worker(arch):
                     print("ROW " + json.dumps(rows[k] | {"index": k}), flush=True)
                 continue
             try:
+                f = folder / f"{_field_name(c)}.npy"
+                ref = np.load(f) if f.exists() else None
                 if not rep:
-                    f = folder / f"{_field_name(c)}.npy"
-                    rows[k], r, setup = measure(c, arch, job["quiet"],
-                                                np.load(f) if f.exists() else None)
+                    rows[k], r, setup = measure(c, arch, job["quiet"], ref)
                     rows[k]["estimate_seconds"] = ahead[k]
-                else:
-                    r, setup = _timed(c, c.load(), job["quiet"], _label(c, arch))
+                else:                                # every repeat checked as the first
+                    scene = c.load()
+                    r, setup = _timed(c, scene, job["quiet"], _label(c, arch))
+                    error, why = verdict(c, scene, r, ref, run=rep + 1)
+                    if why is not None:                  # no time: a failed row
+                        rows[k] = row_for(c, arch, status=f"failed: repeat {rep + 1}: {why}",
+                                          check="failed", error=error, omega_used=r.omega,
+                                          iterations=r.iterations, converged=r.converged,
+                                          max_change=r.max_change, estimate_seconds=ahead[k])
                 if rows[k]["status"] == "ok":
                     samples[k].append((r.seconds, setup))
                     rows[k] = _with_times(rows[k], samples[k], r)
@@ -639,8 +687,9 @@ def table1_markdown(rows):
 def rows_markdown(rows):
     """Every row of a bench and its checks, one table per arch."""
     out = ["# Bench rows, each checked before it was timed", "",
-           "*error*: against the reference (SuperLU for the temperature, the CPU's direct solve "
-           "for the complement and the log field), `max |du|` or the largest relative error of "
+           "*error*: against the reference (one SuperLU solve of the temperature or the "
+           "complement; the log field's compared where w > 1e-250), every run's, `max |du|` "
+           "or the largest relative error of "
            f"`w`; a row counts only below {', '.join(f'{k} {v:g}' for k, v in CHECK_BOUND.items())}. "
            "*% valid*: the cells whose plain descent reaches the goal. Seconds are medians; "
            "*set-up*: the direct method's factorization, apart from its solve; compile apart. "

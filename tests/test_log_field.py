@@ -215,8 +215,17 @@ def test_a_direct_field_that_fails_its_check_is_finished_by_the_sweeps(monkeypat
         return fields, seconds
 
     monkeypatch.setattr(direct, "green_fields", spoiled)
-    with pytest.warns(lt.errors.DirectInexactWarning, match="ordered-4eg sweeps finished it"):
+    import lbbc_taichi.solvers as solvers
+    from dataclasses import replace as with_solver
+
+    starts, sweeps = [], solvers.METHODS["ordered-4eg"]
+    def watched(scenes, opts):                 # the sweeps start from a subsolution: cold
+        starts.append(opts.initial)
+        return sweeps.solver(scenes, opts)
+    monkeypatch.setitem(solvers.METHODS, "ordered-4eg", with_solver(sweeps, solver=watched))
+    with pytest.warns(lt.errors.DirectInexactWarning, match="ordered-4eg sweeps solved it again"):
         r = solve(scene)
+    assert starts == [None]
     assert r.method == "ordered-4eg" and r.converged and "failed its check" in r.note
     fin = np.isfinite(exact.u)
     assert np.array_equal(fin, np.isfinite(r.u))

@@ -173,6 +173,18 @@ def test_a_wrong_field_is_a_failed_row(monkeypatch):
     assert all(r["estimate_seconds"] > 0 for r in rows)
 
 
+def test_every_repeat_is_checked(monkeypatch):
+    """A field spoiled on a later run fails its row too: no repeat goes into the median
+    unchecked."""
+    monkeypatch.setenv(bench.FAULT_VARIABLE, "4egsor@2")
+    rows = bench.run(bench.plan(["fig3a"], [24], ["sor", "4egsor"], ["auto"]), ["cpu"],
+                     repeats=3, quiet=True)
+    by = {r["method"]: r for r in rows}
+    assert by["4egsor"]["status"].startswith("failed: repeat 2: error"), by["4egsor"]["status"]
+    assert by["4egsor"]["seconds"] is None and by["4egsor"]["check"] == "failed"
+    assert by["sor"]["check"] == "ok" and by["sor"]["repeats"] == 3
+
+
 def test_the_budget_skips_what_the_probe_says_would_not_fit(capsys):
     rows = bench.run(bench.plan(["fig3a"], [24, 32], ["sor"], ["auto"]), ["cpu"],
                      repeats=1, quiet=False, budget=1e-3)

@@ -243,18 +243,20 @@ def _walls_digests(scenes):
 
 
 def _finish_inexact(scene, result, opts):
-    """The log field of ``scene`` by ``LARGE_LOG_METHOD``'s sweeps from the direct method's
-    ``result``, which failed its check: on a large cluttered map the float64 factorization
-    can lose couplings below float64's range (a random 1024^2 map lost 5,536 entries of its
-    factor; its fields went wrong where they fall below about e^-700).  On the CPU such a
-    factor is made again in scaled arithmetic (:data:`.direct.EXACT_FLOOR`); a device
-    keeps the float64 one."""
+    """The log field of ``scene`` by ``LARGE_LOG_METHOD``'s sweeps, in place of the direct
+    method's ``result``, which failed its check: on a large cluttered map the float64
+    factorization can lose couplings below float64's range (a random 1024^2 map lost 5,536
+    entries of its factor; its fields went wrong where they fall below about e^-700).  On
+    the CPU such a factor is made again in scaled arithmetic (:data:`.direct.EXACT_FLOOR`);
+    a device keeps the float64 one.  The sweeps start cold, from a subsolution, as they
+    always do: a field that failed its check is not one, and from it the iterates would not
+    be valid descents from the first sweep on."""
     r = check.residual(scene, result.u, "log", precision=result.precision)
     note = (f"{scene.name or 'scene'}: direct: the field failed its check (residual {r:.3g}; "
             "its factor can lose couplings below float64's range): the "
-            f"{LARGE_LOG_METHOD} sweeps finished it")
+            f"{LARGE_LOG_METHOD} sweeps solved it again")
     warnings.warn(DirectInexactWarning(note), stacklevel=5)
-    opts = _options(scene, LARGE_LOG_METHOD, None, None, None, result.u, opts.progress, "log")
+    opts = _options(scene, LARGE_LOG_METHOD, None, None, None, None, opts.progress, "log")
     out = _solve([scene], replace(opts, note=note))[0]
     return replace(out, seconds=out.seconds + result.seconds,
                    compile_seconds=out.compile_seconds + result.compile_seconds)

@@ -16,6 +16,16 @@ that, in the sense its representation keeps:
 A NaN anywhere on a free cell is an infinite residual.  :func:`verify` turns a residual
 above a method's bound (:func:`bound`) into a one-line error, so a field that is not a
 solution is never reported ``converged``.
+
+What it proves, and what not.  A passed check bounds the residual -- how far each cell is
+from the mean of its neighbours -- not the error, the distance from the solution: the error
+is the residual carried through the inverse of the 5-point matrix, up to about ``N^2 / 8``
+times larger on a grid of side ``N``, and an iteration whose convergence rate is near 1
+stops with a small residual far from the solution.  Measured: ``gs`` on fig3b at 128 passes
+with a residual of 1.0e-10 and an error of 1.4e-7 against SuperLU (``4egsor``: 3.9e-11 and
+4.8e-10).  It does prove that the field is finite exactly where it must be, and that the
+log field's region of finite values is the goal's; the benchmark (:mod:`..bench`) measures
+the error itself against an independent sparse LU solve.
 """
 
 import numpy as np
