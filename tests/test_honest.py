@@ -34,9 +34,11 @@ def test_a_field_that_is_not_a_solution_is_never_reported_converged():
     good = solve(s)
     assert good.residual <= 1e-12 and check.residual(s, good.u, "log") == good.residual
     cut = good.u.copy()
-    cut[s.kind == 0][:10] = -np.inf                    # a copy: unchanged, still a solution
+    cut[tuple(np.argwhere(s.kind == 0)[:10].T)] = -np.inf   # w = 0 on ten cells of the region
+    assert check.residual(s, cut, "log") == np.inf
     far = np.argwhere(s.kind == 0)[-1]
-    cut[tuple(far)] = -np.inf                          # w = 0 beside w > 0
+    cut = good.u.copy()
+    cut[tuple(far)] = -np.inf                          # w = 0 beside w > 0, at one far cell
     assert check.residual(s, cut, "log") == np.inf
     off = good.u + np.where(s.kind == 0, 1e-3, 0.0)    # every free value 0.1 % too large
     assert 1e-4 < check.residual(s, off, "log") < 1e-3  # off where the goal's value enters
@@ -177,14 +179,39 @@ def test_multigrid_runs_in_float32_with_its_compile_apart():
         assert r.compile_seconds > 0, m
 
 
-def test_a_factor_that_breaks_its_sign_property_raises_even_under_python_O():
-    import ast
-    import inspect
+@pytest.mark.parametrize("broken", ["positive entry", "pivot at 0"])
+def test_a_factor_that_breaks_its_sign_property_raises_even_under_python_O(broken):
+    """QDLDL's factor with one entry of ``L`` made positive, or a pivot made 0, in a child
+    running ``python -O`` (no asserts): the set-up raises, naming the property."""
+    import subprocess
+    import sys
 
-    from lbbc_taichi.solvers import direct
-
-    tree = ast.parse(inspect.getsource(direct))
-    assert not [n for n in ast.walk(tree) if isinstance(n, ast.Assert)]
+    change = ("L.data[0] = abs(L.data[0]) + 0.1" if broken == "positive entry" else "d[3] = 0.0")
+    code = f"""
+import numpy as np, qdldl
+import lbbc_taichi as lt
+from lbbc_taichi.solvers import direct
+real = qdldl.Solver
+class Broken:
+    def __init__(self, a):
+        self.s = real(a)
+    def factors(self):
+        L, d, p = self.s.factors()
+        L, d = L.copy(), d.copy()
+        {change}
+        return L, d, p
+qdldl.Solver = Broken
+lt.init("cpu")
+try:
+    direct.Factor(np.ones((8, 8), dtype=bool))
+    print("no error")
+except RuntimeError as e:
+    print("raised:", e)
+"""
+    run = subprocess.run([sys.executable, "-O", "-c", code], capture_output=True, text=True,
+                         timeout=300)
+    assert run.returncode == 0, run.stderr[-500:]
+    assert "raised: direct: the factor of an M-matrix has a positive entry" in run.stdout
 
 
 def test_the_public_examples_run_as_written(monkeypatch):

@@ -33,8 +33,11 @@ def _goals(scene, k, seed=0):
 def test_planner_fields_equal_solve(maze):
     planner = lt.Planner(maze)
     goals = _goals(maze, 4)
-    for goal, r in zip(goals, planner.fields(goals)):
+    fields = planner.fields(goals)
+    direct.clear_cache()                   # the reference factors the map anew, not from the
+    for goal, r in zip(goals, fields):     # planner's factor in the process cache
         _same_field(r.u, solve(maze.with_goal(goal)).u)
+        assert solve(maze.with_goal(goal)).u is not r.u
     for rep in ("complement", "temperature"):
         p = lt.Planner(maze, "direct", representation=rep)
         np.testing.assert_allclose(p.field(goals[0]).u,
@@ -65,6 +68,29 @@ def test_a_planner_outlives_a_restart_of_taichi(maze):
         lt.init("cpu", "f64")
     for goal, u in zip(goals, [first] + later):
         _same_field(u, solve(maze.with_goal(goal)).u)
+
+
+def test_a_planner_outlives_a_restart_of_taichi_on_the_cpu(maze):
+    """The same on the CPU alone, across a change of precision: a float64 planner asked in
+    float32 answers in float32 (its factor set up again), and in float64 again after."""
+    goals = _goals(maze, 3, seed=7)
+    try:
+        planner = lt.Planner(maze)
+        first = planner.field(goals[0])
+        lt.init("cpu", "f32")
+        mid = planner.field(goals[1])
+        lt.init("cpu", "f64")
+        last = planner.field(goals[2])
+    finally:
+        lt.init("cpu", "f64")
+    direct.clear_cache()
+    assert (first.precision, mid.precision, last.precision) == ("f64", "f32", "f64")
+    for goal, r in ((goals[0], first), (goals[2], last)):
+        _same_field(r.u, solve(maze.with_goal(goal)).u)
+    ref = solve(maze.with_goal(goals[1])).u
+    fin = np.isfinite(ref)
+    assert np.array_equal(fin, np.isfinite(mid.u))
+    assert np.abs(np.expm1(mid.u[fin] - ref[fin])).max() <= 1e-3      # float32's relative
 
 
 def test_planner_equals_tree_elimination_on_a_perfect_maze():
@@ -231,6 +257,7 @@ def test_edits_equal_a_cold_set_up(edit, factors):
     else:
         planner.update(block=block, free=free)
         edited = scene.with_edits(block=block, free=free)
+    direct.clear_cache()                   # cold: not the edited factor the cache holds
     cold = solve(edited.with_goal(goal))
     _same_field(planner.field(goal).u, cold.u, tol=1e-10)
     # an edit that opens no cell the map did not have re-factors only the rows it changes
@@ -254,6 +281,7 @@ def test_edits_of_a_maze_equal_a_cold_set_up_and_save_with_their_structure(maze,
     edited = maze.with_edits(block=cells[5:])
     assert np.array_equal(planner.scene.kind, edited.kind)
     assert 0 < planner.factor.refactored_rows < planner.factor.n
+    direct.clear_cache()                   # cold: not the edited factor the cache holds
     cold = solve(edited.with_goal(goal))
     _same_field(planner.field(goal).u, cold.u, tol=1e-10)
     back = lt.Planner.load(planner.save(tmp_path / "edited.npz"), edited)

@@ -131,10 +131,10 @@ def _checked_fields(scene, fields, goals, gid, distinct):
     seen = {}
     for i, res in enumerate(fields):
         if id(res) not in seen:
-            require_map(scene, getattr(res, "walls", ""), f"fields[{i}]")
             key = descent_key(*field_values(res))
             if key.shape != scene.shape:
                 raise LbbcError(f"fields[{i}]: expected shape {scene.shape}, got {key.shape}")
+            require_map(scene, getattr(res, "walls", ""), f"fields[{i}]")
             with np.errstate(invalid="ignore"):
                 low = np.where(open_ & ~np.isnan(key), key, np.inf)
             seen[id(res)] = (low, np.unravel_index(int(np.argmin(low)), key.shape))
