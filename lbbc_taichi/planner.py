@@ -448,9 +448,11 @@ def _mapped(path):
 
 def preload(path, scene):
     """Check the planner file ``path`` against ``scene`` and let the first solve of its map
-    in this process take its factor instead of factoring (``--planner``)."""
+    in this process take its factor instead of factoring (``--planner``); returns the
+    file's header."""
     from .solvers import direct
 
-    _, saved = read(path, scene)
+    header, saved = read(path, scene)
     if saved is not None:
         direct.offer(scene.kind != WALL, saved)
+    return header

@@ -1,7 +1,10 @@
 """Progress lines on stderr for work that takes more than about a second."""
 
+import math
 import sys
 import time
+
+import numpy as np
 
 
 class Progress:
@@ -51,6 +54,56 @@ class Progress:
     def __exit__(self, *exc):
         self.close()
 
-    def solver_callback(self):
-        """A ``progress(iterations, max_change)`` callback for :func:`solve`."""
-        return lambda it, change: self.update(it, f"iterations, max change {change:.3g}")
+    def solver_callback(self, tol=None, guard=None):
+        """A ``progress(iterations, max_change)`` callback for :func:`solve`.  With ``tol``
+        the line gives the seconds left as well, once the change has fallen
+        (:class:`Remaining`), and ``guard(remaining)`` sees each estimate: it may raise, to
+        stop a solve that would run too long."""
+        left = Remaining(tol)
+
+        def callback(it, change):
+            seconds = left.add(it, change)
+            note = f"iterations, max change {change:.3g}"
+            if seconds is not None:
+                note += f", about {seconds:,.0f} s left" if np.isfinite(seconds) else \
+                    ", no end in sight (the change does not fall)"
+                if guard is not None:
+                    guard(left)
+            self.update(it, note)
+        return callback
+
+
+class Remaining:
+    """The seconds an iteration has left to reach ``tol``, from the rate its change falls
+    at: between two reports ``(iterations, change)`` a factor ``rate`` an iteration, so
+    ``log(tol / change) / log(rate)`` iterations more, at the seconds an iteration took."""
+
+    #: Seconds of reports before an estimate is given (the first sweeps fall unevenly).
+    SETTLE = 2.0
+
+    def __init__(self, tol):
+        self.tol, self.start, self.first = tol, time.perf_counter(), None
+        self.seconds = self.iterations = self.change = None
+
+    def add(self, it, change):
+        """The estimate after the report ``(it, change)``: None before there is one, inf
+        when the change does not fall."""
+        now = time.perf_counter()
+        self.iterations, self.change = it, change
+        if self.tol is None or not np.isfinite(change) or change <= 0:
+            return None
+        if self.first is None or now - self.start < self.SETTLE:
+            self.first = (it, change, now)
+            return None
+        it0, c0, t0 = self.first
+        if it <= it0:
+            return None
+        per = (now - t0) / (it - it0)
+        rate = (change / c0) ** (1.0 / (it - it0)) if c0 > 0 else 1.0
+        if change <= self.tol:
+            self.seconds = 0.0
+        elif not rate < 1.0:
+            self.seconds = float("inf")
+        else:
+            self.seconds = math.log(self.tol / change) / math.log(rate) * per
+        return self.seconds

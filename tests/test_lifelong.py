@@ -9,7 +9,7 @@ from conftest import MAPS
 
 import lbbc_taichi as lt
 from lbbc_taichi import LbbcError, load_scene
-from lbbc_taichi.agents import team_conflicts
+from lbbc_taichi.agents import illegal_moves, team_conflicts
 from lbbc_taichi.cli import main
 
 
@@ -32,6 +32,7 @@ def test_robots_serve_the_queue_without_a_conflict(warehouse):
     assert r.conflicts == 0 == sum(len(v) for v in team_conflicts(r.paths).values())
     assert np.all(np.abs(np.diff(r.paths, axis=0)).max(axis=2) <= 1)       # a cell a step
     assert np.all(warehouse.kind[r.paths[..., 0], r.paths[..., 1]] != lt.WALL)
+    assert illegal_moves(warehouse, r.paths) == []     # the windows' joins cut no corner
     assert r.tasks_done > 20 and r.throughput == r.tasks_done / 150
     # every robot has a task at the end (200 queued, fewer done); none older than the run
     assert r.waiting.shape == (20,) and np.all((r.waiting >= 0) & (r.waiting <= 150))
@@ -57,6 +58,7 @@ def test_per_robot_queues(warehouse):
     for i, q in enumerate(queues):
         assert done.get(i, []) == [tuple(c) for c in q][:len(done.get(i, []))]
     assert r.tasks_done == 6 and r.conflicts == 0
+    assert illegal_moves(warehouse, r.paths) == []
 
 
 def test_lifelong_cli_and_bad_input(warehouse, tmp_path, capsys):

@@ -335,6 +335,16 @@ def test_prepare_and_planner_on_the_cli(maze, tmp_path, capsys):
     assert "\n" not in err and "a planner of another map" in err
     assert main(["prepare", str(MAPS["maze"][0]), "--out", str(tmp_path / "x.txt")]) == 2
     assert not (tmp_path / "x.txt").exists()
+    capsys.readouterr()
+    # a method or representation whose solves would not use the planner: refused, not ignored
+    for extra in (["--method", "ordered-4eg"], ["--representation", "temperature"]):
+        assert main(["solve", str(MAPS["maze"][0]), "--goal", *goal, "--planner", str(out),
+                     *extra]) == 2
+        err = capsys.readouterr().err.strip()
+        assert "\n" not in err and "holds the direct method's set-up" in err, err
+    assert main(["solve", str(MAPS["maze"][0]), "--goal", *goal, "--planner", str(out),
+                 "--representation", "temperature", "--method", "direct", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["method"] == "direct"
 
 
 def test_the_sweeps_take_over_where_a_factor_would_not_fit(maze, monkeypatch, capsys):

@@ -107,11 +107,23 @@ def add_planner_arg(p):
 
 def use_planner(args, scene):
     """With ``--planner FILE``: check the file against ``scene``'s map and let its first
-    solve take the saved set-up (:func:`..planner.preload`)."""
+    solve take the saved set-up (:func:`..planner.preload`); a ``--method`` or
+    ``--representation`` whose solves would not use that set-up is refused, not ignored."""
     if getattr(args, "planner", None):
+        from ..errors import LbbcError
         from ..planner import preload
+        from ..solvers import DEFAULT_METHOD
 
-        preload(args.planner, scene)
+        header = preload(args.planner, scene)
+        planned = header.get("resolved_method") or header.get("method") or "direct"
+        rep = representation(args) if hasattr(args, "representation") else "log"
+        asked = getattr(args, "method", None) or DEFAULT_METHOD[rep]
+        if asked != planned:
+            how = (f"--method {args.method}" if getattr(args, "method", None)
+                   else f"--representation {rep} (solved by {asked})")
+            raise LbbcError(f"--planner: {args.planner} holds the {planned} method's set-up, "
+                            f"which {how} does not use; expected --method {planned}, or no "
+                            "--planner")
     return scene
 
 
@@ -189,6 +201,43 @@ def add_method_arg(p):
                    help=f"log field: {', '.join(available_methods('log'))}; temperature and "
                         f"complement: {', '.join(available_methods('temperature'))} (default: "
                         "direct for the log field, 4egsor for the others)")
+    p.add_argument("--force", action="store_true",
+                   help=f"run an iterative method even where its estimate passes {SLOW_FACTOR}x "
+                        "the direct method's (refused otherwise)")
+
+
+#: An iterative solve whose estimate passes this many times the direct method's (and
+#: ``SLOW_FLOOR`` seconds) is stopped in one line that names the faster way, unless --force.
+SLOW_FACTOR, SLOW_FLOOR = 10, 60.0
+
+
+def solve_progress(args, scene, bar, rep):
+    """The progress callback of the CLI's solve of ``scene``: the bar's line, with the
+    seconds left once the change has fallen, and -- without ``--force`` -- a one-line
+    refusal of an iterative method whose estimate passes ``SLOW_FACTOR`` times the direct
+    method's (:func:`..solvers.direct.estimate_seconds`) and ``SLOW_FLOOR`` seconds."""
+    import numpy as np
+
+    from ..errors import LbbcError
+    from ..scene import WALL
+    from ..solvers import DEFAULT_METHOD, direct, get_method
+
+    method = get_method(args.method or DEFAULT_METHOD[rep])
+    if not method.iterative:
+        return bar.solver_callback()
+    tol = args.tol if getattr(args, "tol", None) is not None else method.tols.get(rep)
+    fast = direct.estimate_seconds(int(np.count_nonzero(scene.kind != WALL)))
+
+    def guard(left):
+        if getattr(args, "force", False) or not left.seconds > max(SLOW_FACTOR * fast, SLOW_FLOOR):
+            return
+        ahead = f"about {left.seconds:,.0f} s more" if np.isfinite(left.seconds) else \
+            "no end in sight"
+        raise LbbcError(f"{method.name} on {scene.name or 'the map'}: {ahead} ({left.iterations:,} "
+                        f"iterations, change {left.change:.3g} falling to tol {tol:g}), over "
+                        f"{SLOW_FACTOR}x the direct method's estimated {fast:.1f} s; expected "
+                        "--method direct, or --force to run it")
+    return bar.solver_callback(tol, guard)
 
 
 def add_omega_tol_args(p):

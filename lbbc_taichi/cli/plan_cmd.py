@@ -2,7 +2,7 @@
 
 from .common import (add_backend_args, add_json_arg, add_method_arg, add_representation_arg,
                      add_scene_args, add_starts_args, at_least, check_shorten, emit,
-                     load_for_solving, representation, starts_of)
+                     load_for_solving, representation, solve_progress, starts_of)
 
 HELP = "plan paths from start points to the scene's goal"
 #: Above this many agents the output lists the totals, not one row per agent.
@@ -48,7 +48,13 @@ def run(args):
             raise LbbcError(f"{args.field}: --representation: the saved field is a {rep} field; "
                             f"expected --representation {rep} or none")
     else:
-        u, rep = solve(scene, args.method, representation=representation(args)).u, representation(args)
+        from ..progress import Progress
+
+        rep = representation(args)
+        with Progress(f"{args.method or 'solve'} on {scene.name}",
+                      quiet=getattr(args, "json", False)) as bar:
+            u = solve(scene, args.method, representation=rep,
+                      progress=solve_progress(args, scene, bar, rep)).u
     listed = len(starts) <= LISTED_AGENTS
     r = plan(scene, u, starts=starts, controller=args.controller, seed=args.seed,
              max_steps=args.max_steps, representation=rep, record_paths=listed,

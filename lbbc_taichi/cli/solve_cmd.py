@@ -2,7 +2,7 @@
 
 from .common import (add_backend_args, add_json_arg, add_method_arg, add_omega_tol_args,
                      add_quiet_arg, add_representation_arg, add_scene_args, at_least, emit,
-                     load_for_solving, representation)
+                     load_for_solving, representation, solve_progress)
 
 HELP = "solve Laplace's equation on a scene"
 
@@ -33,9 +33,10 @@ def run(args):
     from ..solvers import solve
 
     scene = load_for_solving(args)
+    rep = representation(args)
     with Progress(f"{args.method} on {scene.name}", quiet=args.quiet or args.json) as bar:
         r = solve(scene, args.method, omega=args.omega, tol=args.tol, max_iter=args.max_iter,
-                  progress=bar.solver_callback(), representation=representation(args))
+                  progress=solve_progress(args, scene, bar, rep), representation=rep)
     if args.save:
         from ..fieldio import save_field
 

@@ -737,6 +737,19 @@ def estimate_bytes(cells):
     return int(FILL_PER_N_LOG_N * n * np.log2(n) * PEAK_BYTES_PER_ENTRY + 64 * n)
 
 
+#: A cold set-up and first goal measured on this project's 2-core VM: city-1024's 656,602
+#: free cells in 1.7-1.9 s; :func:`estimate_seconds` scales it as a nested dissection's
+#: work does, ``n^1.5``.
+SETUP_MEASURED = (656_602, 1.9)
+
+
+def estimate_seconds(cells):
+    """About how long a factorization of ``cells`` free cells and its first goal take (an
+    order of magnitude, to tell a user what the faster way would cost)."""
+    n, seconds = SETUP_MEASURED
+    return seconds * (max(int(cells), 1) / n) ** 1.5
+
+
 #: Bytes of factorizations kept per process (on the device), by map content: the newest
 #: is always kept, older ones go first once the total passes this.  Tasks of one map on one
 #: worker, and every solve of a map in one process, share one factorization.
