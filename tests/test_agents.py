@@ -131,8 +131,8 @@ def test_scenarios_on_every_shared_map(name, controller):
         assert {"start", "goal", "optimal", "status", "length", "ratio", "turns",
                 "clearance"} <= set(q)
         if q["status"] == "reached":
-            # no walk beats the benchmark's optimal octile length; clearance >= 1 off the walls
+            # no walk beats the benchmark's optimal octile length; clearance >= 0.5 off the walls
             assert q["length"] >= q["optimal"] * (1 - 1e-5)        # .scen rounds to 6 digits
-            assert q["clearance"] >= 1.0 and q["turns"] >= 0
+            assert q["clearance"] >= 0.5 and q["turns"] >= 0
     if controller == "lbbc":
         assert summary["reached_percent"] >= (25.0 if name != "random" else 95.0)

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from conftest import MAPS, MOVINGAI, ROS_YAML, SCENES
 
+import lbbc_taichi as lt
 from lbbc_taichi import FREE, GOAL, WALL, LbbcError, SceneBuilder, load_scenarios, load_scene
 
 SCENE_FILES = sorted(SCENES.glob("*.toml"))
@@ -209,3 +210,26 @@ def test_loading_a_1024_map_is_vectorised(tmp_path):
     s = load_scene(tmp_path / "big.map")
     assert int((s.kind == WALL).sum()) == int((grid == ord("@")).sum())
     assert MOVINGAI.exists()
+
+
+def test_clearance_is_the_exact_distance_to_the_real_wall_squares():
+    """Each cell centre's clearance against brute force over every wall square (and the
+    ring outside the grid); a body's scene measures to the walls it was made from, not to
+    its grown ones (before: a walk 0.35 m from a ROS map's walls printed 0.10 m)."""
+    from lbbc_taichi.scene.regions import clearance
+
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        h, w = (int(v) for v in rng.integers(3, 14, 2))
+        kind = (rng.random((h, w)) < 0.3).astype(np.uint8)
+        scene = lt.Scene(kind, kind.astype(float))
+        squares = np.argwhere(np.pad(kind, 1, constant_values=1)) - 1.0
+        centres = np.argwhere(np.ones((h, w), dtype=bool))
+        d = np.maximum(np.abs(centres[:, None, :] - squares[None]) - 0.5, 0.0)
+        brute = np.sqrt((d ** 2).sum(axis=2)).min(axis=1).reshape(h, w)
+        np.testing.assert_allclose(clearance(scene), brute, rtol=0, atol=1e-12)
+    room = lt.SceneBuilder(24).outer_wall().build()
+    body = room.with_radius(2.5)
+    assert (body.kind == lt.WALL).sum() > (room.kind == lt.WALL).sum()
+    np.testing.assert_array_equal(clearance(body), clearance(room))
+    assert clearance(room)[12, 12] == pytest.approx(10.5)      # 11 cells in, less a half

@@ -78,7 +78,8 @@ class PlanResult:
     lengths : ndarray of float (octile length of each walk)
     steps : ndarray of int
     turns : ndarray of int (steps in another direction than the step before)
-    clearance : ndarray of float (smallest distance to a wall along each walk)
+    clearance : ndarray of float (the smallest distance from a cell centre of each walk to
+        the real walls' squares, :func:`.scene.regions.clearance`)
     starts : ndarray (n, 2)
     seconds : float (stepping only; compile and set-up apart in ``setup_seconds``)
     controller : str

@@ -38,11 +38,24 @@ def goal_connected(scene, labels=None):
 
 
 def clearance(scene):
-    """Euclidean distance (in cells) from each cell to the nearest wall or the grid's outside."""
+    """The Euclidean distance (in cells) from each cell's centre to the walls: the union of
+    the wall squares and the grid's outside, exactly, and always the real walls (those a
+    body's scene was made from, ``meta["walls"]``), 0 on a wall.
+
+    The point of a square nearest a cell's centre is one of its corners or the middle of
+    one of its sides, so one distance transform over the grid of half cells, whose points
+    are the centres, corners and side middles of every cell, gives it exactly."""
     from scipy import ndimage
 
-    open_ = np.pad(scene.kind != WALL, 1, constant_values=False)
-    return ndimage.distance_transform_edt(open_)[1:-1, 1:-1]
+    walls = np.pad(np.asarray(scene.meta.get("walls", scene.kind == WALL), dtype=bool), 1,
+                   constant_values=True)
+    h, w = walls.shape
+    marked = np.zeros((2 * h + 1, 2 * w + 1), dtype=bool)   # point (a, b): (a / 2, b / 2)
+    for da in range(3):                                      # of a padded cell's corner
+        for db in range(3):
+            marked[da:da + 2 * h:2, db:db + 2 * w:2] |= walls
+    half = ndimage.distance_transform_edt(~marked)
+    return half[3:2 * h - 2:2, 3:2 * w - 2:2] / 2.0
 
 
 #: The most random cells one call draws (each agent of a plan costs about 100 bytes).
