@@ -691,7 +691,9 @@ def rows_markdown(rows):
            "complement; the log field's compared where w > 1e-250), every run's, `max |du|` "
            "or the largest relative error of "
            f"`w`; a row counts only below {', '.join(f'{k} {v:g}' for k, v in CHECK_BOUND.items())}. "
-           "*% valid*: the cells whose plain descent reaches the goal. Seconds are medians; "
+           "*% valid*: the cells whose plain descent reaches the goal. Seconds are medians of "
+           "the runs a row counts, its *repeats* (fewer than asked where a run took over "
+           f"{REPEAT_BELOW_SECONDS:g} s or --budget left no room for another); "
            "*set-up*: the direct method's factorization, apart from its solve; compile apart. "
            "Repeats run round-robin: every case once, then again. Omega only for the families "
            "that relax; every other method runs once.", ""]

@@ -96,24 +96,32 @@ def save_scene_picture(scene, dest):
 
 def save_field_figure(scene, u, dest, paths=(), statuses=(), title=None, representation=None):
     """Fig. 3(a)-(c): the field as ``log10(1 - u)`` with walls, goal, starts and paths (an
-    X where a walk stopped short); the colours span the cells float64 resolves, and the
-    cells where it keeps nothing of ``1 - u`` are shown flat, in grey.  ``u`` is a
+    X where a walk stopped short); the colours span the cells float64 resolves, the cells
+    where it keeps nothing of ``1 - u`` are shown flat, in light grey, and those no path
+    joins to the goal (``unreachable``) in a darker grey.  ``u`` is a
     SolveResult or an array in ``representation``."""
     plt = _plt()
     from matplotlib.patches import Patch
 
+    from .scene.regions import goal_connected, label_regions
+
     values, flat = readable(u, scene, representation)
+    joined = goal_connected(scene, label_regions(scene))
+    lost, cut = flat & joined, flat & ~joined      # 1 - u underflowed; no path to the goal
     fig, ax = plt.subplots(figsize=(6, 6 * scene.shape[0] / max(scene.shape[1], 1)))
-    if flat.any():
-        ax.imshow(np.ma.masked_where(~flat, np.ones(scene.shape)), cmap="Greys", vmin=0, vmax=4,
-                  interpolation="nearest")
+    for mask, grey in ((lost, 1.0), (cut, 2.0)):
+        if mask.any():
+            ax.imshow(np.ma.masked_where(~mask, np.full(scene.shape, grey)), cmap="Greys",
+                      vmin=0, vmax=4, interpolation="nearest")
     if np.isfinite(values).any():
         im = ax.imshow(values, cmap="viridis", interpolation="nearest")
         fig.colorbar(im, ax=ax, shrink=0.8, label="log10(1 - u)")
     _decorate(ax, scene, paths, statuses)
     handles, labels = ax.get_legend_handles_labels()
-    if flat.any():
-        handles.append(Patch(color="0.85", label=f"flat: 1 - u lost ({100 * flat.mean():.0f} %)"))
+    if lost.any():
+        handles.append(Patch(color="0.85", label=f"flat: 1 - u lost ({100 * lost.mean():.0f} %)"))
+    if cut.any():
+        handles.append(Patch(color="0.65", label=f"unreachable ({100 * cut.mean():.0f} %)"))
     if statuses or flat.any():
         ax.legend(handles=handles, loc="lower right", fontsize=7)
     ax.set_title(title or scene.name)

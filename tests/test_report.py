@@ -3,14 +3,16 @@
 import csv
 import json
 
+import numpy as np
 import pytest
 from conftest import DATA, MAPS, SCENES
-
-ROS = DATA / "ros" / "nav2_tb3_sandbox" / "tb3_sandbox.yaml"
 from PIL import Image
 
+import lbbc_taichi as lt
 from lbbc_taichi import bench
 from lbbc_taichi.cli import main
+
+ROS = DATA / "ros" / "nav2_tb3_sandbox" / "tb3_sandbox.yaml"
 
 
 def _png(path, min_side=200):
@@ -240,3 +242,28 @@ def test_bench_plan_rejects_bad_input():
         bench.plan(["fig3a"], [4], ["sor"], ["auto"])
     with pytest.raises(LbbcError, match="starts"):           # too small for the scene's starts
         bench.plan(["fig3a"], [16], ["sor"], ["auto"])
+
+
+def test_bench_lists_only_the_files_it_wrote(tmp_path, capsys):
+    """A bench on a map writes no Fig. 2 (no sizes): its closing line names no fig2-*.png."""
+    out = tmp_path / "m"
+    assert main(["bench", str(MAPS["random"][0]), "--goals", str(MAPS["random"][1]), "--limit",
+                 "1", "--methods", "direct", "--repeats", "1", "--out", str(out), "--quiet"]) == 0
+    line = capsys.readouterr().out.strip().splitlines()[-1]
+    named = line.split("(", 1)[1].rstrip(")").split(", ")
+    assert line.startswith(f"Results in {out}/") and "fig2" not in line
+    assert set(named) == {p.name for p in out.iterdir()} and "bench.csv" in named
+
+
+def test_field_figures_call_unreachable_cells_unreachable(tmp_path, monkeypatch):
+    from lbbc_taichi import plot
+
+    kind = np.zeros((12, 12), dtype=np.uint8)
+    kind[:, 6] = 1                                   # the right half joins no path to the goal
+    scene = lt.Scene(kind, kind.astype(float), name="halves").with_goal((3, 3))
+    shown = {}
+    monkeypatch.setattr(plot, "_save", lambda fig, dest, dpi=110: shown.setdefault("fig", fig))
+    plot.save_field_figure(scene, lt.solve(scene), tmp_path / "f.png")
+    labels = [t.get_text() for t in shown["fig"].axes[0].get_legend().get_texts()]
+    assert any(t.startswith("unreachable (") for t in labels), labels
+    assert not any("1 - u lost" in t for t in labels), labels

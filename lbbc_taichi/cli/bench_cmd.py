@@ -78,10 +78,14 @@ def run(args):
         if not info["available"]:
             raise LbbcError(f"--arch {arch}: the backend does not start here "
                             f"({info['reason']}); expected one that `lbbc backends` lists")
+    import time
+
+    started = time.time()
     rows = bench.run(cases, args.archs, args.repeats, out=args.out, quiet=args.quiet or args.json,
                      budget=args.budget)
     out = Path(args.out)
-    text = (bench.rows_markdown(rows) + f"\nResults in {out}/ (bench.csv, bench.json, rows.md, "
-            "table1.md, fig2-*.png)")
+    written = sorted(p.name for p in out.iterdir() if p.is_file() and not p.name.startswith(".")
+                     and p.stat().st_mtime >= started - 1.0)
+    text = bench.rows_markdown(rows) + f"\nResults in {out}/ ({', '.join(written)})"
     emit(args, {"out": str(out), "rows": rows}, text)
     return 0
