@@ -56,7 +56,7 @@ def test_criteria_say_what_tol_meant():
     got = {(m, rep): solve(s, m, representation=rep).criterion
            for m, rep in (("direct", "log"), ("ordered-gs", "log"), ("4egsor", "temperature"),
                           ("4egsor", "complement"), ("mgcg", "temperature"))}
-    assert got == {("direct", "log"): "exact", ("ordered-gs", "log"): "relative change",
+    assert got == {("direct", "log"): "exact", ("ordered-gs", "log"): "estimated error",
                    ("4egsor", "temperature"): "max change",
                    ("4egsor", "complement"): "relative change",
                    ("mgcg", "temperature"): "residual"}

@@ -138,11 +138,12 @@ def solve(scene, method=None, *, omega=None, tol=None, max_iter=None, initial=No
     tol : float, optional
         Stop after the first iteration whose measure falls below ``tol``
         (``SolveResult.criterion`` says which: the largest change for the temperature's
-        relaxations, the largest relative change for the complement's and the log
-        field's sweeps, the residual over 4 for multigrid).  Default: the method's
-        (:func:`.registry.tol_help`; 1e-10, 1e-6 for the log field's sweeps, 1e-12 for
-        multigrid), at least 1e-5 by default in float32, where a given one must be at least
-        1e-6.  Not for ``direct``.
+        relaxations, the largest relative change for the complement's, the relative error
+        that change and the rate it falls at leave for the log field's sweeps
+        (:func:`.result.estimated_error`), the residual over 4 for multigrid).  Default:
+        the method's (:func:`.registry.tol_help`; 1e-10, 1e-5 for the log field's sweeps,
+        1e-12 for multigrid), at least 1e-5 by default in float32, where a given one must
+        be at least 1e-6.  Not for ``direct``.
     max_iter : int, optional
         Bound on iterations; reaching it returns ``converged=False`` (default
         :func:`default_max_iter`).  Not for ``direct``.
@@ -224,7 +225,7 @@ def _solve(scenes, opts):
         r = short[0]
         warnings.warn(NotConvergedWarning(
             f"{m.name} did not converge in {r.iterations} iterations ({crit} "
-            f"{r.max_change:.3g} > tol {r.tol:g}) for {len(short)} of {len(out)} field(s); "
+            f"{r.measure:.3g} > tol {r.tol:g}) for {len(short)} of {len(out)} field(s); "
             f"raise max_iter{' or use the direct method' if m.name != 'direct' else ''}"),
             stacklevel=3)
     return out

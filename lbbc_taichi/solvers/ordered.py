@@ -20,6 +20,13 @@ local maximum off the goal -- a cell at least as large as all its neighbours wou
 equal them all, and walls are 0 -- so once the first sweep has reached every
 connected cell, plain descent on ``-log w`` gets home from all of them.
 
+Stopping.  Every ``CHECK`` sweeps the host reads each field's largest relative change per
+sweep and stops a field once the error they leave is below ``tol``
+(:func:`.result.estimated_error`: the last change ``c`` and the rate ``rho`` it falls at,
+``c rho / (1 - rho)``), the ``estimated error`` criterion: a small change alone is no
+small error where the iteration converges slowly (an open 128^2 room stopped on a change of
+1e-6 with an error of 6e-4).
+
 On the CPU a field's sweeps run on one thread, serially; the fields of a batch
 (:func:`solve_batch`) run side by side, one per thread.  Other archs sweep the same
 units in red-black order, each colour one parallel loop.
@@ -35,7 +42,7 @@ from ..scene import GOAL
 from . import scaled
 from .grid import tile
 from .registry import Method, register
-from .result import SolveResult
+from .result import SolveResult, estimated_error
 from .stencil import FULL, Unit, block_table, place, scaled_update
 
 #: Iterations per launch between read-backs (each field stops on the device at its own).
@@ -119,22 +126,13 @@ def _unit(m: ti.template(), ex: ti.template(), tab: ti.template(), pat: ti.templ
     return big
 
 
-@ti.func
-def _finish(hmax: ti.template(), state: ti.template(), b, j, it, big, tol):
-    """Record iteration ``it``'s largest change; stop field ``b`` after the first below ``tol``."""
-    hmax[b, j] = big
-    if big < tol:
-        state[b, 0] = 1
-        state[b, 1] = it + 1
-
-
 @ti.kernel
 def _ordered(m: nd3, ex: nd3, tab: nd3, pat: nd3, order: nd2, count: nd1, hmax: nd2,
-             state: nd2, it0: ti.i32, it_end: ti.i32, j0: ti.i32, n: ti.i32, tol: float,
+             state: nd2, it0: ti.i32, it_end: ti.i32, j0: ti.i32, n: ti.i32,
              bh: ti.template(), bw: ti.template(), f64: ti.template()):
     """Iterations ``it0 .. it0+n-1`` (those below ``it_end``) of every field not yet done,
     each field serially on its own thread: units in ``order[b]`` on even iterations, in
-    reverse on odd ones."""
+    reverse on odd ones; each iteration's largest change in ``hmax[b, j0 + step]``."""
     for q in range(order.shape[0] * THREAD_STRIDE):
         if q % THREAD_STRIDE == 0:
             b = q // THREAD_STRIDE
@@ -149,13 +147,12 @@ def _ordered(m: nd3, ex: nd3, tab: nd3, pat: nd3, order: nd2, count: nd1, hmax: 
                         I = (code >> 15) & 0x7FFF
                         colour = code >> 30
                         big = ti.max(big, _unit(m, ex, tab, pat, 2 * b, colour, I, t, bh, bw, f64))
-                    _finish(hmax, state, b, j0 + step, it, big, tol)
+                    hmax[b, j0 + step] = big
 
 
 @ti.kernel
-def _red_black(m: nd3, ex: nd3, tab: nd3, pat: nd3, hmax: nd2, state: nd2, it: ti.i32,
-               j: ti.i32, tol: float, bh: ti.template(), bw: ti.template(),
-               f64: ti.template()):
+def _red_black(m: nd3, ex: nd3, tab: nd3, pat: nd3, hmax: nd2, state: nd2, j: ti.i32,
+               bh: ti.template(), bw: ti.template(), f64: ti.template()):
     """Iteration ``it`` of every field not yet done in red-black order (the parallel archs):
     each colour one parallel loop over the unit rows of every field."""
     batch, hu, t_units = hmax.shape[0], pat.shape[1], pat.shape[2]    # (no // on SPIR-V)
@@ -169,9 +166,6 @@ def _red_black(m: nd3, ex: nd3, tab: nd3, pat: nd3, hmax: nd2, state: nd2, it: t
                 for t in range(t_units):
                     big = ti.max(big, _unit(m, ex, tab, pat, 2 * b, colour, I, t, bh, bw, f64))
                 ti.atomic_max(hmax[b, j], big)
-    for b in range(batch):
-        if state[b, 0] == 0:
-            _finish(hmax, state, b, j, it, hmax[b, j], tol)
 
 
 def solve_batch(scenes, unit, tol, max_iter, initial=None, progress=None):
@@ -199,23 +193,23 @@ def solve_batch(scenes, unit, tol, max_iter, initial=None, progress=None):
     order_nd = backend.to_device(order, ti.i32)
     count = backend.to_device(np.array([len(o) for o in orders], dtype=np.int32), ti.i32)
     hmax = ti.ndarray(fdt, shape=(batch, CHECK))
-    state = ti.ndarray(ti.i32, shape=(batch, 2))
+    state = ti.ndarray(ti.i32, shape=(batch, 1))             # 1: the field is done
     ordered = arch == "cpu"
 
     def launch(it, stop):
         if ordered:
             _ordered(m, ex, tab, pat, order_nd, count, hmax, state, it, stop, 0, stop - it,
-                     tol, bh, bw, f64)
+                     bh, bw, f64)
         else:
             for k in range(it, stop):
-                _red_black(m, ex, tab, pat, hmax, state, k, k - it, tol, bh, bw, f64)
+                _red_black(m, ex, tab, pat, hmax, state, k - it, bh, bw, f64)
 
     t0 = time.perf_counter()
-    state.from_numpy(np.ones((batch, 2), dtype=np.int32))   # all done: compiles, changes nothing
+    state.from_numpy(np.ones((batch, 1), dtype=np.int32))   # all done: compiles, changes nothing
     launch(0, 1)
     ti.sync()
     compile_seconds = time.perf_counter() - t0
-    state.from_numpy(np.zeros((batch, 2), dtype=np.int32))
+    state.from_numpy(np.zeros((batch, 1), dtype=np.int32))
 
     histories = [[] for _ in scenes]
     it = 0
@@ -224,9 +218,11 @@ def solve_batch(scenes, unit, tol, max_iter, initial=None, progress=None):
         stop = min(it + CHECK, max_iter)
         launch(it, stop)
         st, hm = state.to_numpy(), hmax.to_numpy().astype(np.float64)
-        for b in np.flatnonzero(~done):
-            end = int(st[b, 1]) if st[b, 0] else stop
-            histories[b].extend(hm[b, :end - it])
+        for b in np.flatnonzero(~done):              # a field stops once the error its
+            histories[b].extend(hm[b, :stop - it])   # change and that change's rate leave
+            if estimated_error(histories[b]) < tol:  # is below tol (checked every CHECK)
+                st[b, 0] = 1
+        state.from_numpy(st)
         done = st[:, 0].astype(bool)
         it = stop
         if progress is not None:
@@ -265,6 +261,6 @@ SWEEPS = (("ordered-gs", (1, 1), "points"), ("ordered-eg", (1, 2), "1x2 groups")
           ("ordered-4eg", (2, 2), "2x2 groups (4EGSOR's unit)"))
 for name, unit, what in SWEEPS:
     register(Method(name, unit, relaxed=False, solver=solve_many, representations=("log",),
-                    tols={"log": 1e-6}, criteria={"log": "relative change"},
+                    tols={"log": 1e-5}, criteria={"log": "estimated error"},
                     description=f"ordered block Gauss-Seidel of the log field over {what}, in "
                                 "goal-distance order forward and back (red-black off the CPU)"))

@@ -20,10 +20,12 @@ METHODS = {}
 
 #: The stopping rules a tolerance can mean (``SolveResult.criterion``), each with how a
 #: summary names the measure it stopped on: the largest change of the last sweep
-#: ``max |u' - u|``, its largest relative change ``max |w' - w| / w'``, the largest
-#: residual over 4, or none (a direct solve, exact to rounding).
+#: ``max |u' - u|``, its largest relative change ``max |w' - w| / w'``, the relative error
+#: that change and the rate it falls at leave (:func:`.result.estimated_error`), the
+#: largest residual over 4, or none (a direct solve, exact to rounding).
 CRITERIA = {"max change": "max change", "relative change": "max relative change",
-            "residual": "max |r|/4", "exact": "exact"}
+            "estimated error": "estimated relative error", "residual": "max |r|/4",
+            "exact": "exact"}
 #: float32 resolves about 1e-7 of the field's range: a tolerance below this cannot be met.
 F32_TOL_FLOOR = 1e-6
 #: A default tolerance in float32 is at least this: SOR's change stalls near 1e-6 there.

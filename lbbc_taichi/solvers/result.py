@@ -8,6 +8,25 @@ from ..representation import descent_key, to_temperature
 from .registry import CRITERIA
 
 
+#: Sweeps over which :func:`estimated_error` measures the rate the change falls at.
+RATE_WINDOW = 32
+
+
+def estimated_error(history):
+    """The error an iteration whose largest change per sweep is ``history`` has left, as its
+    rate estimates it: a linear iteration's change falls by a factor ``rho`` a sweep, and
+    the sum of the changes still to come, ``c rho / (1 - rho)``, is its distance from the
+    solution (``rho`` over the last ``RATE_WINDOW`` sweeps; inf while it does not fall or
+    before there are that many)."""
+    h = np.asarray(history, dtype=np.float64)
+    if len(h) and h[-1] == 0.0:
+        return 0.0                                   # a sweep that changed nothing
+    if len(h) <= RATE_WINDOW or not (h[-1] > 0 and h[-1 - RATE_WINDOW] > 0):
+        return float("inf") if len(h) else float("nan")
+    rho = (h[-1] / h[-1 - RATE_WINDOW]) ** (1.0 / RATE_WINDOW)
+    return float(h[-1] * rho / (1.0 - rho)) if rho < 1.0 else float("inf")
+
+
 @dataclass(frozen=True, eq=False)
 class SolveResult:
     """A harmonic field and how it was computed.
@@ -90,6 +109,14 @@ class SolveResult:
         """Free-cell updates per second of solve time."""
         return self.iterations * self.free_cells / self.seconds if self.seconds > 0 else float("nan")
 
+    @property
+    def measure(self):
+        """What ``tol`` was held against at the end: :func:`estimated_error` of the history
+        for that criterion, else ``max_change``."""
+        if self.criterion == "estimated error":
+            return estimated_error(self.history)
+        return self.max_change
+
     def summary(self):
         where = (f"{self.seconds:.3f} s on {self.arch}/{self.precision} "
                  f"(+{self.compile_seconds:.2f} s compile)")
@@ -99,5 +126,5 @@ class SolveResult:
         state = "converged" if self.converged else "NOT converged (max_iter reached)"
         omega = f", omega {self.omega:.4f}" if self.omega == self.omega else ""
         return (f"{self.method}: {state} after {self.iterations} iterations, "
-                f"{CRITERIA.get(self.criterion, 'max change')} {self.max_change:.4g} (tol "
+                f"{CRITERIA.get(self.criterion, 'max change')} {self.measure:.4g} (tol "
                 f"{self.tol:g}), residual {self.residual:.2g}{omega}, {where}")
