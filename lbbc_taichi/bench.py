@@ -30,6 +30,7 @@ import statistics
 import subprocess
 import tempfile
 import sys
+import threading
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -69,7 +70,8 @@ CHECK_BOUND = {"temperature": 1e-6, "complement": 1e-3, "log": 1e-3}
 #: one sign, so ``w`` keeps its relative precision while no product underflows.
 LOG_REFERENCE_FLOOR = 1e-250
 #: A test-only fault: a method named in this variable has its fields spoiled before the
-#: check, which must then fail the row (``METHOD@K``: its ``K``-th run only).
+#: check, which must then fail the row (``METHOD@K``: its ``K``-th run only;
+#: ``METHOD~S``: each of its runs stalls ``S`` seconds instead).
 FAULT_VARIABLE = "LBBC_BENCH_FAULT"
 #: Points of a row's convergence history kept (in ``bench.json``) for the figure of its
 #: measure against seconds.
@@ -322,9 +324,19 @@ def _fault(case, u, run):
     run) or ``METHOD@K`` (its ``K``-th run only)."""
     fault = os.environ.get(FAULT_VARIABLE, "")
     method, _, at = fault.partition("@")
-    if method != case.method or (at and int(at) != run):
+    if "~" in fault or method != case.method or (at and int(at) != run):
         return u
     return u * 1.5 if case.representation != "log" else u + 1.0
+
+
+def _stall(case):
+    """Test-only: ``METHOD~S`` in :data:`FAULT_VARIABLE` makes each run of that method take
+    ``S`` seconds longer (a run its probe misjudged)."""
+    import time
+
+    method, _, seconds = os.environ.get(FAULT_VARIABLE, "").partition("~")
+    if seconds and method == case.method:
+        time.sleep(float(seconds))
 
 
 def verdict(case, scene, r, ref, run=1):
@@ -437,6 +449,7 @@ def _worker(arch):
             try:
                 f = folder / f"{_field_name(c)}.npy"
                 ref = np.load(f) if f.exists() else None
+                _stall(c)
                 if not rep:
                     rows[k], r, setup = measure(c, arch, job["quiet"], ref)
                     rows[k]["estimate_seconds"] = ahead[k]
@@ -534,11 +547,16 @@ def _run_arch(arch, cases, job, quiet, on_row, on_estimate=None):
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     # stderr goes to a file, never a pipe: a pipe nobody reads while stdout streams would
     # fill and stall the child (and so this loop) once it held 64 KiB of progress lines
+    budget = json.loads(job).get("budget")
     with tempfile.TemporaryFile("w+") as log:
         child = subprocess.Popen([sys.executable, "-m", "lbbc_taichi.bench", arch],
                                  stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                  stderr=log if quiet else None, text=True, env=env)
-        seen = set()
+        seen, stopped, timer = set(), threading.Event(), None
+
+        def stop():                         # the budget is a bound: a run past it is ended
+            stopped.set()
+            child.kill()
         try:
             child.stdin.write(job)
             child.stdin.close()
@@ -547,17 +565,31 @@ def _run_arch(arch, cases, job, quiet, on_row, on_estimate=None):
                     row = json.loads(line[4:])
                     seen.add(row["index"])
                     on_row(row)
-                elif line.startswith("EST ") and on_estimate is not None:
-                    on_estimate(arch, json.loads(line[4:]))
+                elif line.startswith("EST "):
+                    est = json.loads(line[4:])
+                    if budget:                  # the budget counts from the probe's start
+                        timer = threading.Timer(max(budget - est["probe_seconds"], 0.0), stop)
+                        timer.daemon = True
+                        timer.start()
+                    if on_estimate is not None:
+                        on_estimate(arch, est)
             code = child.wait()
         except BaseException:
             child.kill()
             child.wait()
             raise
+        finally:
+            if timer is not None:
+                timer.cancel()
         log.seek(0)
         err = log.read() if quiet else ""
     done = len(seen)
     if done < len(cases):
+        if stopped.is_set():
+            for c in cases[done:]:
+                on_row(row_for(c, arch, status=f"skipped: --budget (the arch's {budget:g} s ran "
+                                               "out during its runs)"))
+            return
         if code < 0:
             why = f"crashed ({signal.Signals(-code).name})"
         else:
@@ -572,7 +604,9 @@ def run(cases, archs=("cpu",), repeats=3, out=None, quiet=False, budget=None):
     ``out``, results are (re)written there after every row.  Each arch's child first probes
     every method (:func:`_probe`) and says on stderr how long its runs should take;
     ``budget`` (seconds per arch, the probe included) skips a case whose estimate (from the
-    probe, then from its method's last run) would not fit, in a row that says so.
+    probe, then from its method's last run) would not fit, in a row that says so, and is a
+    bound: a child still running when it runs out is ended, the cases it had not finished
+    once are rows that say so, and those it had keep the repeats they had.
 
     Returns
     -------

@@ -267,3 +267,14 @@ def test_field_figures_call_unreachable_cells_unreachable(tmp_path, monkeypatch)
     labels = [t.get_text() for t in shown["fig"].axes[0].get_legend().get_texts()]
     assert any(t.startswith("unreachable (") for t in labels), labels
     assert not any("1 - u lost" in t for t in labels), labels
+
+
+def test_the_budget_is_a_bound(monkeypatch):
+    """A run that takes far longer than its probe said (a stall of 600 s in it) is ended
+    when the arch's budget runs out: its row says so, with no time."""
+    monkeypatch.setenv(bench.FAULT_VARIABLE, "gs~600")
+    rows = bench.run(bench.plan(["fig3a"], [24], ["gs", "sor"], ["auto"]), ["cpu"],
+                     repeats=1, quiet=True, budget=5.0)
+    by = {r["method"]: r for r in rows}
+    assert by["gs"]["status"].startswith("skipped: --budget (the arch's 5 s ran out")
+    assert by["gs"]["seconds"] is None and by["sor"]["seconds"] is None
