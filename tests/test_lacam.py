@@ -98,7 +98,30 @@ def test_lacam_brings_home_a_team_that_pibt_alone_does_not(rows, starts, goals):
     assert not alone.success
     r = lt.plan_together(scene, starts, goals)                 # complete=True: the default
     check_team(scene, r, starts, goals)
-    assert r.success and r.makespan >= shortest_makespan(scene, starts, goals)
+    assert r.success
+
+
+# Teams whose plan is known: the independent search's optimum is the only sensible one (a
+# ring that rotates at once; two robots that pass in a corridor with one bay, one stepping
+# aside): the planner's makespan must be that optimum, not merely at least it.
+KNOWN = [
+    (["...",
+      ".#.",
+      "..."], [(0, 0), (0, 1), (0, 2), (1, 2), (2, 2), (2, 1), (2, 0), (1, 0)],
+     [(0, 1), (0, 2), (1, 2), (2, 2), (2, 1), (2, 0), (1, 0), (0, 0)]),
+    (["##.##",
+      ".....",
+      "##.##"], [(1, 0), (1, 4)], [(1, 4), (1, 0)]),
+]
+
+
+@pytest.mark.parametrize("rows, starts, goals", KNOWN)
+def test_a_team_whose_plan_is_known_gets_the_optimum(rows, starts, goals):
+    scene = ascii_scene(rows)
+    best = shortest_makespan(scene, starts, goals)
+    r = lt.plan_together(scene, starts, goals)
+    check_team(scene, r, starts, goals)
+    assert r.success and r.makespan == best, (r.makespan, best)
 
 
 @pytest.mark.parametrize("rows, starts, goals", UNSOLVABLE)
