@@ -95,7 +95,7 @@ def _parked(here, goals, waited):
 
 
 def plan_lifelong(scene, starts, tasks, *, steps, window=WINDOW, controller="descent", seed=0,
-                  planner=None, record_paths=True, complete=True):
+                  planner=None, record_paths=True, complete=True, moves=8):
     """Serve ``tasks`` with robots from ``starts`` for ``steps`` steps.
 
     Parameters
@@ -115,6 +115,9 @@ def plan_lifelong(scene, starts, tasks, *, steps, window=WINDOW, controller="des
     planner : Planner, optional
         The map's set-up (default: a new one of ``scene``); one of another map's walls is
         refused in one line.
+    moves : {8, 4}
+        The team's model (:func:`.agents.plan_together`): 4 is the MAPF field's up, down,
+        left, right or wait.
     complete : bool
         Once a task has waited ``JAM`` times ``H + W`` steps (robots jammed in an aisle,
         which PIBT alone may never untangle), the window goes on with LaCAM's search
@@ -126,12 +129,14 @@ def plan_lifelong(scene, starts, tasks, *, steps, window=WINDOW, controller="des
     LifelongResult
     """
     from .agents import team_conflicts
+    from .agents.conflicts import check_moves
     from .agents.swarm import _checked_starts
     from .planner import Planner
 
     name = scene.name or "scene"
     steps = count(steps, "steps", 1)
     window = count(window, "window", 1)
+    moves = check_moves(moves)
     starts = np.asarray(starts, dtype=np.int64).reshape(-1, 2)
     n = len(starts)
     if n == 0:
@@ -176,7 +181,7 @@ def plan_lifelong(scene, starts, tasks, *, steps, window=WINDOW, controller="des
         team = planner.team(here, _parked(here, goals, waited) if search else goals,
                             controller=controller, seed=seed + windows, max_steps=span,
                             record_paths=True, complete=search, time_limit=JAM_SECONDS,
-                            priorities=waited)
+                            priorities=waited, moves=moves)
         windows += 1
         ran = max(int(team.steps), 1)
         if search:                 # the search's plan up to the jammed robots' arrivals

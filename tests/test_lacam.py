@@ -10,16 +10,18 @@ from test_team import ascii_scene, check_team
 
 import lbbc_taichi as lt
 from lbbc_taichi import WALL, LbbcError
+from lbbc_taichi.agents import illegal_moves
 
 
-def _moves(scene, cell):
-    """Staying and every 8-neighbour step that enters no wall and cuts no corner."""
+def _moves(scene, cell, moves=8):
+    """Staying and every 8-neighbour step that enters no wall and cuts no corner (``moves``
+    4: the four orthogonal ones only)."""
     h, w = scene.shape
     free = scene.kind != WALL
     r, c = cell
     out = [cell]
     for dr, dc in itertools.product((-1, 0, 1), repeat=2):
-        if (dr, dc) == (0, 0):
+        if (dr, dc) == (0, 0) or (moves == 4 and dr and dc):
             continue
         rr, cc = r + dr, c + dc
         if not (0 <= rr < h and 0 <= cc < w and free[rr, cc]):
@@ -48,15 +50,16 @@ def _legal(a, b):
     return True
 
 
-def shortest_makespan(scene, starts, goals):
-    """The fewest joint steps from ``starts`` to ``goals`` (None: no plan exists)."""
+def shortest_makespan(scene, starts, goals, moves=8):
+    """The fewest joint steps from ``starts`` to ``goals`` (None: no plan exists), on the
+    model ``moves``."""
     start, goal = tuple(map(tuple, starts)), tuple(map(tuple, goals))
     seen, frontier = {start: 0}, deque([start])
     while frontier:
         a = frontier.popleft()
         if a == goal:
             return seen[a]
-        for b in itertools.product(*(_moves(scene, p) for p in a)):
+        for b in itertools.product(*(_moves(scene, p, moves) for p in a)):
             if b not in seen and _legal(a, b):
                 seen[b] = seen[a] + 1
                 frontier.append(b)
@@ -174,3 +177,33 @@ def test_cli_team_time_limit_and_incomplete(capsys):
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "time_limit" in err
     assert main(["team", str(m), str(s), "--agents", "3", "--incomplete", "--json"]) == 0
+
+
+# The MAPF field's model: up, down, left, right or wait.  Every small team above, and a
+# few that only the 4-connected model makes hard, against the same independent search.
+FOUR = SOLVABLE + UNSOLVABLE + KNOWN + [
+    (["#.##",
+      "....",
+      "#.##"], [(1, 0), (1, 3)], [(1, 3), (1, 0)]),
+    (["....",
+      ".##.",
+      "...."], [(0, 0), (0, 3), (2, 0)], [(2, 3), (2, 0), (0, 3)]),
+]
+
+
+@pytest.mark.parametrize("rows, starts, goals", FOUR)
+def test_the_four_connected_model_against_the_joint_search(rows, starts, goals):
+    """``moves=4``: a plan whenever the breadth-first search over joint configurations
+    finds one (never a diagonal, never a vertex or swap conflict), no shorter than its
+    optimum, and ``unsolvable`` exactly where it finds none."""
+    scene = ascii_scene(rows)
+    best = shortest_makespan(scene, starts, goals, moves=4)
+    r = lt.plan_together(scene, starts, goals, moves=4)
+    assert r.moves == 4 and illegal_moves(scene, r.paths, moves=4) == []
+    assert not np.any((np.abs(np.diff(r.paths, axis=0)) == 1).all(axis=2))   # no diagonal
+    check_team(scene, r, starts, goals)
+    if best is None:
+        assert not r.success and "unsolvable" in r.status
+    else:
+        assert r.success and r.makespan >= best
+        assert r.sum_of_costs == r.cost.sum() and set(np.unique(r.cost % 1)) <= {0.0}

@@ -286,3 +286,68 @@ def test_the_direction_of_a_step_inverts_the_move_tables():
     out = np.zeros(8, dtype=np.int32)
     _directions(17, out)
     assert out.tolist() == list(range(8))
+
+
+def test_the_checker_knows_which_model_a_plan_is_on():
+    """Vertex, swap and follow cases on both models; a diagonal step is a move of the
+    8-connected model only."""
+    open_ = ascii_scene(["....", "....", "...."])
+    follow = synchronous([(0, 0), (0, 1)], [(0, 1), (0, 2)])
+    vertex = synchronous([(0, 0), (0, 1)], [(0, 2), (0, 1)])
+    swap = synchronous([(0, 0), (0, 1)], [(0, 1), (0, 0)])
+    diagonal = synchronous([(0, 0), (1, 1)])
+    for moves in (4, 8):
+        assert illegal_moves(open_, follow, moves) == [] and not any(team_conflicts(follow).values())
+        assert team_conflicts(vertex)["vertex"] == [(1, 0, 1)]
+        assert team_conflicts(swap)["swap"] == [(0, 0, 1)]
+    assert illegal_moves(open_, diagonal, 8) == []
+    assert illegal_moves(open_, diagonal, 4) == [(0, 0, "a diagonal step on the 4-connected model")]
+    with pytest.raises(LbbcError, match="moves: expected 4"):
+        illegal_moves(open_, follow, 6)
+
+
+def _bfs_steps(scene, start, goal):
+    """Plain breadth-first search over up, down, left and right."""
+    free = scene.kind != WALL
+    seen, frontier = {tuple(start): 0}, [tuple(start)]
+    while frontier:
+        nxt = []
+        for r, c in frontier:
+            if (r, c) == tuple(goal):
+                return seen[(r, c)]
+            for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+                p = (r + dr, c + dc)
+                if 0 <= p[0] < free.shape[0] and 0 <= p[1] < free.shape[1] and free[p] \
+                        and p not in seen:
+                    seen[p] = seen[(r, c)] + 1
+                    nxt.append(p)
+        frontier = nxt
+    return float("inf")
+
+
+def test_the_lower_bound_is_each_models_own():
+    """``moves=4``: the sum of 4-connected BFS distances; 8: of the .scen's octile optima."""
+    m, s = MAPS["random"]
+    scene = load_scene(m)
+    team = lt.load_scenarios(s)[:40]
+    starts, goals = [q.start for q in team], [q.goal for q in team]
+    four = lt.plan_together(scene, starts, goals, moves=4)
+    assert four.lower_bound == sum(_bfs_steps(scene, a, b) for a, b in zip(starts, goals))
+    assert four.success and four.sum_of_costs >= four.lower_bound
+    eight = lt.plan_together(scene, starts, goals)
+    assert eight.lower_bound == pytest.approx(sum(q.optimal_length for q in team), rel=1e-6)
+
+
+def test_moves_on_the_team_and_lifelong_clis(capsys):
+    m, s = MAPS["random"]
+    assert main(["team", str(m), str(s), "--agents", "20", "--moves", "4", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)["summary"]
+    assert out["moves"] == 4 and out["success"] and out["lower_bound"] > 0
+    assert main(["lifelong", str(m), "--agents", "8", "--random-tasks", "30", "--steps", "40",
+                 "--moves", "4", "--json"]) == 0
+    capsys.readouterr()
+    for args in (["team", str(m), str(s), "--agents", "5"], ["lifelong", str(m), "--agents", "3",
+                                                             "--random-tasks", "5", "--steps", "5"]):
+        assert main(args + ["--moves", "6"]) == 2
+        err = capsys.readouterr().err.strip()
+        assert "\n" not in err and "moves: expected 4" in err

@@ -10,6 +10,7 @@
 
 import numpy as np
 
+from ..errors import LbbcError
 from ..scene import WALL
 
 KINDS = ("vertex", "swap", "cross")
@@ -75,9 +76,23 @@ def count_conflicts(paths):
     return {k: len(v) for k, v in team_conflicts(paths).items()}
 
 
-def illegal_moves(scene, paths):
+#: The team models: 8 (every step to one of 8 neighbours, no corner cut) or 4 (the MAPF
+#: field's own: up, down, left, right or wait).
+MOVES = (4, 8)
+
+
+def check_moves(moves):
+    """``moves`` checked: one of :data:`MOVES`, else a one-line error."""
+    if isinstance(moves, bool) or moves not in MOVES:
+        raise LbbcError(f"moves: expected 4 (up, down, left, right) or 8 (and the diagonals), "
+                        f"got {moves!r}")
+    return int(moves)
+
+
+def illegal_moves(scene, paths, moves=8):
     """``[(t, i, why), ...]``: robot ``i`` outside the grid or on a wall at step ``t``, or
-    its move from step ``t`` longer than one cell or cutting a wall's corner."""
+    its move from step ``t`` longer than one cell, cutting a wall's corner, or (``moves``
+    4) diagonal at all."""
     p = np.asarray(paths, dtype=np.int64)
     h, w = scene.shape
     bad = []
@@ -97,4 +112,41 @@ def illegal_moves(scene, paths):
                   | (scene.kind[r[:-1], c[:-1] + dc * diag] == WALL))
     for t, i in zip(*np.nonzero(cut)):
         bad.append((int(t), int(i), "a diagonal that cuts a wall's corner"))
+    if check_moves(moves) == 4:
+        for t, i in zip(*np.nonzero(diag & ~cut)):
+            bad.append((int(t), int(i), "a diagonal step on the 4-connected model"))
     return sorted(bad)
+
+
+def shortest_costs(scene, starts, goals, moves=8):
+    """Each robot's cost alone from its start to its goal on the model ``moves`` (4: a step
+    costs 1, up, down, left or right; 8: and diagonals of sqrt 2 that cut no wall's corner):
+    scipy's Dijkstra on the free cells' graph, from each distinct goal; inf where there is
+    no path."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    free = scene.kind != WALL
+    h, w = free.shape
+    index = np.full(free.shape, -1, dtype=np.int64)
+    index[free] = np.arange(int(free.sum()))
+    rows, cols, cost = [], [], []
+    steps = [(1, 0), (0, 1)] + ([(1, 1), (1, -1)] if check_moves(moves) == 8 else [])
+    for dr, dc in steps:
+        r, c = np.nonzero(free)
+        rr, cc = r + dr, c + dc
+        ok = (rr >= 0) & (rr < h) & (cc >= 0) & (cc < w)
+        r, c, rr, cc = r[ok], c[ok], rr[ok], cc[ok]
+        ok = free[rr, cc]
+        if dr and dc:                                     # no corner cut
+            ok &= free[rr, c] & free[r, cc]
+        rows.append(index[r[ok], c[ok]])
+        cols.append(index[rr[ok], cc[ok]])
+        cost.append(np.full(int(ok.sum()), np.sqrt(2.0) if dr and dc else 1.0))
+    n = int(free.sum())
+    graph = coo_matrix((np.concatenate(cost), (np.concatenate(rows), np.concatenate(cols))),
+                       shape=(n, n)).tocsr()
+    starts, goals = np.asarray(starts).reshape(-1, 2), np.asarray(goals).reshape(-1, 2)
+    distinct, which = np.unique(index[goals[:, 0], goals[:, 1]], return_inverse=True)
+    far = dijkstra(graph, directed=False, indices=distinct)
+    return far[which.ravel(), index[starts[:, 0], starts[:, 1]]]

@@ -47,7 +47,7 @@ from ..scene.regions import label_regions
 from ..solvers import solve_many
 from .behaviours import legal_moves
 from . import lacam
-from .conflicts import count_conflicts, illegal_moves
+from .conflicts import check_moves, count_conflicts, illegal_moves
 from .refine import memory_bytes as refine_bytes
 from .refine import plan_costs
 from .refine import refine as improve
@@ -59,6 +59,9 @@ from .team_result import TeamResult
 
 #: Seconds LaCAM's search may take by default, after PIBT alone stopped short.
 TIME_LIMIT = 10.0
+#: The bits of the directions up, right, down and left (0, 2, 4, 6) in a cell's legal moves
+#: (:func:`.behaviours.legal_moves`): the 4-connected model's.
+ORTHOGONAL = 0b01010101
 #: ``descent``: down the field, PIBT's pushes out of the way; ``lbbc``: and LBBC's
 #: find-slope wander for the robots of a deadlocked team.
 TEAM_CONTROLLERS = ("descent", "lbbc")
@@ -148,7 +151,8 @@ def _checked_fields(scene, fields, goals, gid, distinct):
 
 def plan_together(scene, starts, goals, *, controller="descent", fields=None, max_steps=None,
                   seed=0, patience=None, record_paths=True, memory=None, progress=None,
-                  complete=True, time_limit=None, priorities=None, refine=False, **solve_options):
+                  complete=True, time_limit=None, priorities=None, refine=False, moves=8,
+                  **solve_options):
     """Step every robot toward its own goal, one cell per step, never two on one cell.
 
     Parameters
@@ -195,6 +199,12 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
         fit: a ``RuntimeWarning``, and the plan unrefined).  On the CPU backend only (off it:
         a ``RuntimeWarning``, and the plan unrefined: on lavapipe its serial kernel was cut
         short, and a warehouse plan of 200 robots came back unrefined without a word).
+    moves : {8, 4}
+        The model: 8 (a step to any of the 8 neighbours, a diagonal cutting no wall's
+        corner, crossing no other; it costs sqrt 2) or 4, the MAPF field's own (up, down,
+        left, right or wait, each costing 1; vertex and swap conflicts).  The fields are
+        the same (the 5-point stencil is 4-connected); the descent, PIBT, the swap, LaCAM's
+        search and the refinement take only the model's moves.
     priorities : array-like (n,) of int >= 0, optional
         Each robot's PIBT priority level to start from (default 0: none has waited): a
         caller that plans in windows (:func:`.plan_lifelong`) carries how long each robot
@@ -241,6 +251,7 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
         raise LbbcError(f"{name}: starts[{dup}]: {starts[dup].tolist()} repeats starts[{orig}]; "
                         "expected distinct cells, one robot each")
     check_seed(seed)
+    moves = check_moves(moves)
     time_limit = TIME_LIMIT if time_limit is None else check_seconds(time_limit, "time_limit")
     max_steps = 8 * (h + w) if max_steps is None else count(max_steps, "max_steps", 1)
     patience = h + w if patience is None else count(patience, "patience", 1)
@@ -280,7 +291,7 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
     state = _State(scene, cost, codes[order], gcodes[order], gid[order],
                    np.random.default_rng(seed).permutation(n)[order],
                    _seed_states(n, int(seed))[order], cap, record_paths, npdt, fdt,
-                   levels[order], max_steps)
+                   levels[order], max_steps, moves)
     home = reachable[order]
     ti.sync()
     setup = time.perf_counter() - t_start
@@ -359,7 +370,7 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
         flat = flat[:, inv]
         paths = np.stack([flat // w, flat % w], axis=-1)
         conflicts = count_conflicts(paths)            # the independent check, and a guard
-        wrong = sum(conflicts.values()) + len(illegal_moves(scene, paths))
+        wrong = sum(conflicts.values()) + len(illegal_moves(scene, paths, moves))
         if wrong:
             raise LbbcError(f"team: the plan on the {backend.current()[0]} backend has {wrong} "
                             "conflicts or illegal moves; it is not returned")
@@ -368,6 +379,7 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
                       conflicts=conflicts,
                       starts=starts, goals=goals, seconds=seconds, setup_seconds=setup,
                       controller=controller, seed=int(seed), refinement=tuple(refinement),
+                      moves=moves, scene=scene,
                       contended=(1.0 - uncontended / (n * stepped)
                                  if stepped and team_resolve.UNCONTENDED_FIRST else float("nan")))
 
@@ -403,7 +415,7 @@ class _State:
     """The device arrays of one team."""
 
     def __init__(self, scene, cost, codes, gcodes, gid, rank, rng, cap, record, npdt, fdt,
-                 levels, max_steps):
+                 levels, max_steps, model=8):
         h, w = scene.shape
         n = len(codes)
 
@@ -418,6 +430,8 @@ class _State:
         kind = dev(scene.kind, ti.u8)
         moves = ti.ndarray(ti.u8, shape=scene.shape)
         legal_moves(kind, moves)
+        if model == 4:                              # the orthogonal directions' bits only
+            moves.from_numpy(moves.to_numpy() & ORTHOGONAL)
         occ = np.full(h * w, -1, dtype=np.int32)
         occ[codes] = np.arange(n, dtype=np.int32)
         who = np.empty(n, dtype=np.int32)

@@ -1,6 +1,6 @@
 """What a team's plan returns (:func:`.team.plan_together`)."""
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -33,6 +33,9 @@ class TeamResult:
     contended : float (the share of the synchronous steps' robot moves that the serial
         resolution decided, where :data:`.team_resolve.UNCONTENDED_FIRST` moved the rest in
         a parallel pass; NaN where it is off)
+    moves : int (the model the plan is on: 8, or 4 for the MAPF field's up, down, left,
+        right and wait)
+    scene : Scene (the map it was planned on, for :attr:`lower_bound`)
     """
 
     paths: np.ndarray
@@ -50,6 +53,8 @@ class TeamResult:
     seed: int
     refinement: tuple = ()
     contended: float = float("nan")
+    moves: int = 8
+    scene: object = field(default=None, repr=False)
 
     @property
     def success(self):
@@ -72,6 +77,17 @@ class TeamResult:
         return float(self.cost.sum())
 
     @property
+    def lower_bound(self):
+        """The sum over the robots of each one's shortest path alone on the map, in the
+        model's costs (:func:`.conflicts.shortest_costs`: a breadth-first search for
+        ``moves`` 4, octile with no corner cut for 8); NaN where one has none."""
+        from .conflicts import shortest_costs
+
+        if self.scene is None:
+            return float("nan")
+        return float(shortest_costs(self.scene, self.starts, self.goals, self.moves).sum())
+
+    @property
     def total_conflicts(self):
         """Conflicts of every kind together (``None`` when paths were not recorded)."""
         return None if self.conflicts is None else sum(self.conflicts.values())
@@ -85,7 +101,7 @@ class TeamResult:
         """A dict of the team's figures (for ``--json`` and the bench)."""
         return {"robots": len(self.status), "success": self.success,
                 "reached": int(self.reached.sum()), "makespan": self.makespan,
-                "steps": self.steps, "sum_of_costs": self.sum_of_costs,
+                "steps": self.steps, "sum_of_costs": self.sum_of_costs, "moves": self.moves,
                 "conflicts": self.conflicts, "seconds": self.seconds,
                 "setup_seconds": self.setup_seconds, "controller": self.controller,
                 "seed": self.seed, "refinement": [list(p) for p in self.refinement],

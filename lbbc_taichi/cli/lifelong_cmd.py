@@ -23,6 +23,9 @@ def add_args(p):
     p.add_argument("--incomplete", action="store_true",
                    help="PIBT windows only: no LaCAM search when a task has waited 2 (H + W) "
                         "steps")
+    p.add_argument("--moves", type=int, default=8, metavar="4|8",
+                   help="the model: 8 (and diagonals, the default) or 4 (up, down, left, "
+                        "right or wait: the MAPF benchmarks')")
     p.add_argument("--seed", type=seed, default=0, help="the draws' and the priorities' seed (0)")
     add_gif_arg(p, "the robots")
     add_planner_arg(p)
@@ -35,12 +38,14 @@ def run(args):
     import numpy as np
 
     from .. import backend
+    from ..agents.conflicts import check_moves
     from ..errors import LbbcError
     from ..lifelong import WINDOW, plan_lifelong
     from ..planner import Planner
     from ..scene import largest_region, load_scene, read_cells
 
     check_gif(args)
+    check_moves(args.moves)
     scene = use_planner(args, load_scene(args.map))
     region = largest_region(scene)
     if args.agents > len(region):
@@ -57,7 +62,7 @@ def run(args):
     backend.init(args.arch, args.precision)
     r = plan_lifelong(scene, starts, tasks, steps=args.steps, window=args.window or WINDOW,
                       controller=args.controller, seed=args.seed, planner=Planner(scene),
-                      complete=not args.incomplete)
+                      complete=not args.incomplete, moves=args.moves)
     if args.gif is not None:
         from ..plot import save_animation
 

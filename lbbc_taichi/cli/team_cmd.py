@@ -26,6 +26,9 @@ def add_args(p):
                         "lbbc (and LBBC's wander when the team is deadlocked)")
     p.add_argument("--max-steps", type=at_least(1), default=None,
                    help="synchronous steps at most (default 8 (H + W))")
+    p.add_argument("--moves", type=int, default=8, metavar="4|8",
+                   help="the model: 8 (and diagonals, the default) or 4 (up, down, left, "
+                        "right or wait: the MAPF benchmarks')")
     p.add_argument("--seed", type=seed, default=0, help="the priorities' tie-breaking seed (0)")
     p.add_argument("--incomplete", action="store_true",
                    help="PIBT alone: no LaCAM search where it stops short of bringing every "
@@ -45,12 +48,14 @@ def add_args(p):
 
 def run(args):
     from .. import backend
+    from ..agents.conflicts import check_moves
     from ..agents.team import plan_together
     from ..errors import LbbcError
     from ..progress import Progress
     from ..scene import Scenario, load_scene, read_cells, scenarios_for
 
     check_gif(args)
+    check_moves(args.moves)
     if (args.scen is None) == (args.robots is None):
         raise LbbcError("scen, --robots: expected a .scen file or --robots FILE, one of them")
     scene = use_planner(args, load_scene(args.map))
@@ -81,10 +86,11 @@ def run(args):
         r = plan_together(scene, [q.start for q in team], [q.goal for q in team],
                           controller=args.controller, max_steps=args.max_steps, seed=args.seed,
                           patience=args.patience, complete=not args.incomplete,
-                          time_limit=args.time_limit, refine=args.refine,
+                          time_limit=args.time_limit, refine=args.refine, moves=args.moves,
                           progress=lambda step, home: bar.update(step, f"steps, {home}/{len(team)} home"))
     known = [q.optimal_length for q in team if q.optimal_length == q.optimal_length]
-    bound = sum(known) if len(known) == len(team) else None
+    bound = (sum(known) if len(known) == len(team) and args.moves == 8   # .scen: octile
+             else r.lower_bound if args.moves == 4 else None)
     if args.gif is not None:
         from ..plot import save_animation
 
@@ -97,7 +103,7 @@ def run(args):
              "arrival": int(r.arrival[k]), "length": float(r.length[k]),
              "cost": float(r.cost[k]), "optimal": q.optimal_length} for k, q in enumerate(team)]
     c = r.conflicts
-    text = (f"{scene.name}: {len(team)} robots, {args.controller}: "
+    text = (f"{scene.name}: {len(team)} robots, {args.controller}, {args.moves}-connected: "
             f"{'success' if r.success else 'not all home'} ({int(r.reached.sum())}/{len(team)} on "
             f"their goals: {status}), makespan {r.makespan}, sum of costs {r.sum_of_costs:.1f}"
             + (f" = {r.sum_of_costs / bound:.3f} x the lower bound {bound:.1f}" if bound else
