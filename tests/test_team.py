@@ -351,3 +351,74 @@ def test_moves_on_the_team_and_lifelong_clis(capsys):
         assert main(args + ["--moves", "6"]) == 2
         err = capsys.readouterr().err.strip()
         assert "\n" not in err and "moves: expected 4" in err
+
+
+def test_a_team_plan_round_trips_through_the_mapf_result_format(tmp_path, capsys):
+    """``lbbc team --out`` writes LaCAM's format; ``lbbc check-plan`` reads it back, checks
+    it and gives the same figures, on both models."""
+    m, s = MAPS["random"]
+    for moves in (4, 8):
+        out = tmp_path / f"result-{moves}.txt"
+        assert main(["team", str(m), str(s), "--agents", "30", "--moves", str(moves), "--out",
+                     str(out), "--json"]) == 0
+        said = json.loads(capsys.readouterr().out)["summary"]
+        text = out.read_text()
+        assert text.startswith("agents=30\nmap_file=random-32-32-20.map\n") and "solution=" in text
+        assert main(["check-plan", str(m), str(out), "--json"]) == 0
+        got = json.loads(capsys.readouterr().out)
+        assert got["moves"] == moves and got["solved"] == said["success"]
+        assert got["soc"] == pytest.approx(said["sum_of_costs"])
+        assert got["makespan"] == said["makespan"]
+        assert got["soc_lb"] == pytest.approx(said["lower_bound"], rel=1e-6)
+
+
+def _result(steps, starts=None, goals=None, **header):
+    """A hand-written result file: ``steps`` as lists of ``(x, y)``."""
+    def cells(c):
+        return "".join(f"({x},{y})," for x, y in c)
+    head = {"agents": len(steps[0]), "map_file": "ascii.map", "solver": "by-hand",
+            "solved": 1, "soc": 4, "soc_lb": 4, "makespan": 2, "comp_time": 0} | header
+    lines = [f"{k}={v}" for k, v in head.items()]
+    lines += [f"starts={cells(starts or steps[0])}", f"goals={cells(goals or steps[-1])}",
+              "solution="] + [f"{t}:{cells(c)}" for t, c in enumerate(steps)]
+    return "\n".join(lines) + "\n"
+
+
+# robot 0 right twice, robot 1 up then left: 4 steps in all, as the lower bound
+GOOD = [[(0, 0), (2, 2)], [(1, 0), (2, 1)], [(2, 0), (1, 1)]]
+
+
+@pytest.mark.parametrize("text, why", [
+    (_result(GOOD), None),
+    (_result([[(0, 0), (2, 2)], [(1, 0), (2, 1)], [(2, 0), (2, 0)]], goals=[(2, 0), (1, 1)]),
+     "line 14: step 2: robots 0 and 1: a vertex conflict"),
+    (_result([[(1, 0), (2, 0)], [(2, 0), (1, 0)]], soc=2, soc_lb=2, makespan=1),
+     "line 12: step 0: robots 0 and 1: a swap conflict"),
+    (_result([[(0, 0), (2, 2)], [(1, 0), (3, 1)], [(2, 0), (3, 1)]]),
+     "line 13: steps 0 to 1: robot 1: a diagonal step on the 4-connected model"),
+    (_result([[(0, 0), (2, 2)], [(0, 1), (2, 1)], [(0, 0), (1, 1)]]),
+     "line 13: step 1: robot 0: on a wall"),
+    (_result([[(0, 0), (2, 2)], [(2, 0), (2, 1)], [(2, 0), (1, 1)]]),
+     "line 13: steps 0 to 1: robot 0: a jump of more than one cell"),
+    (_result(GOOD).replace("1:(1,0),(2,1),", "1:(1,0),"), "line 13: 1 robots at step 1; expected 2"),
+    (_result(GOOD, starts=[(3, 3), (2, 2)]), "line 12: step 0: robot 0 at (0,0), not its start (3,3)"),
+    (_result(GOOD, goals=[(3, 3), (1, 1)]), "robot 0 is not on its goal, and the file says solved=1"),
+    (_result(GOOD, soc=3), "soc=3, but the plan's is 4"),
+    (_result(GOOD, map_file="other.map"), "a plan of 'other.map'; expected one of"),
+    (_result([[(0, 0), (2, 2)], [(0, 9), (2, 1)], [(2, 0), (1, 1)]]),
+     "line 13: step 1: robot 0: outside the grid"),
+])
+def test_check_plan_finds_each_kind_of_violation_in_a_hand_written_file(tmp_path, capsys,
+                                                                          text, why):
+    rows = ["....", "#...", "....", "...."]
+    path = tmp_path / "ascii.map"
+    path.write_text("type octile\nheight 4\nwidth 4\nmap\n" + "\n".join(
+        r.replace("#", "@") for r in rows) + "\n")
+    result = tmp_path / "result.txt"
+    result.write_text(text)
+    code = main(["check-plan", str(path), str(result)])
+    out, err = capsys.readouterr()
+    if why is None:
+        assert code == 0 and "a valid plan of 2 robots" in out and "sum of costs 4" in out, err
+    else:
+        assert code == 2 and "\n" not in err.strip() and why in err, err

@@ -11,8 +11,9 @@ import warnings
 
 from .. import __version__
 from ..errors import LbbcError, LbbcWarning
-from . import (backends_cmd, bench_cmd, demo_cmd, lifelong_cmd, plan_cmd, prepare_cmd, run_cmd,
-               scan_cmd, scenarios_cmd, scene_cmd, solve_cmd, suite_cmd, team_cmd, valid_cmd)
+from . import (backends_cmd, bench_cmd, check_plan_cmd, demo_cmd, lifelong_cmd, plan_cmd,
+               prepare_cmd, run_cmd, scan_cmd, scenarios_cmd, scene_cmd, solve_cmd, suite_cmd,
+               team_cmd, valid_cmd)
 
 COMMANDS = {
     "demo": demo_cmd,
@@ -26,6 +27,7 @@ COMMANDS = {
     "valid": valid_cmd,
     "suite": suite_cmd,
     "team": team_cmd,
+    "check-plan": check_plan_cmd,
     "lifelong": lifelong_cmd,
     "scan": scan_cmd,
     "bench": bench_cmd,

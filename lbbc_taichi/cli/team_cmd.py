@@ -39,6 +39,9 @@ def add_args(p):
     p.add_argument("--refine", action="store_true",
                    help="when every robot got home, spend what remains of --time-limit "
                         "lowering the sum of costs (large-neighbourhood search; never raises it)")
+    p.add_argument("--out", metavar="RESULT",
+                   help="write the plan in the MAPF result format (LaCAM's, which its "
+                        "visualizers read; lbbc check-plan checks it)")
     add_gif_arg(p, "the team")
     add_planner_arg(p)
     add_backend_args(p)
@@ -114,4 +117,9 @@ def run(args):
             + f", conflicts {r.total_conflicts} (vertex {c['vertex']}, swap {c['swap']}, cross "
             f"{c['cross']}); {r.seconds:.2f} s stepping, {r.setup_seconds:.2f} s set-up"
             + (f"\nAnimation in {args.gif}" if args.gif else ""))
+    if args.out is not None:
+        from ..agents.plan_file import write_plan
+
+        write_plan(args.out, r, args.map)
+        text += f"\nPlan in {args.out}"
     emit(args, {"summary": summary, "robots": rows}, text)
