@@ -70,6 +70,24 @@ def write_plan(path, result, map_file, comp_time_ms=None):
     return write_text(path, plan_text(result, map_file, comp_time_ms))
 
 
+def read_header(path):
+    """The ``key=value`` lines of the result file ``path`` before ``solution=``, as strings
+    (a file that solved nothing has no step after it)."""
+    header = {}
+    try:
+        lines = Path(path).read_text().splitlines()
+    except (OSError, UnicodeDecodeError) as e:
+        raise LbbcError(f"{path}: cannot read it ({getattr(e, 'strerror', None) or e}); "
+                        "expected a MAPF result file (lbbc team --out)") from None
+    for line in lines:
+        if line.strip() == "solution=":
+            break
+        if "=" in line:
+            key, value = line.split("=", 1)
+            header[key.strip()] = value.strip()
+    return header
+
+
 def read_plan(path):
     """``(header, starts, goals, paths)`` of the result file ``path``: its ``key=value``
     lines as strings, the starts and goals ``(n, 2)`` and the steps ``(T+1, n, 2)`` as

@@ -342,6 +342,7 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
             if record_paths:
                 flat = np.concatenate([flat, more])
     arrival, cost_at, run_cost, length = (a[inv] for a in (arrival, cost_at, run_cost, length))
+    first_plan = time.perf_counter() - t_start            # the fields and set-up included
     refinement = ()
     if refine and record_paths and len(distinct) == n and (arrival >= 0).all():
         more = refine_bytes(flat, gcodes[order], w, h * w)
@@ -379,7 +380,7 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
                       conflicts=conflicts,
                       starts=starts, goals=goals, seconds=seconds, setup_seconds=setup,
                       controller=controller, seed=int(seed), refinement=tuple(refinement),
-                      moves=moves, scene=scene,
+                      moves=moves, scene=scene, first_plan_seconds=first_plan,
                       contended=(1.0 - uncontended / (n * stepped)
                                  if stepped and team_resolve.UNCONTENDED_FIRST else float("nan")))
 

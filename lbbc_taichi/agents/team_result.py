@@ -36,6 +36,8 @@ class TeamResult:
     moves : int (the model the plan is on: 8, or 4 for the MAPF field's up, down, left,
         right and wait)
     scene : Scene (the map it was planned on, for :attr:`lower_bound`)
+    first_plan_seconds : float (from the call to the plan before any refinement: the
+        fields, set-up, steps and search)
     """
 
     paths: np.ndarray
@@ -55,6 +57,7 @@ class TeamResult:
     contended: float = float("nan")
     moves: int = 8
     scene: object = field(default=None, repr=False)
+    first_plan_seconds: float = float("nan")
 
     @property
     def success(self):
