@@ -2,7 +2,7 @@
 against the lower bound, seconds, conflicts; and robot-steps per second for a big team.
 
     python bench/team.py [--repeats 3] [--big 10000 100000] [--big-1024 100000]
-                         [--big-steps 200] [--scale-only] [--out bench/results]
+                         [--big-steps 200] [--moves 8 4] [--scale-only] [--out bench/results]
 
 Teams are the first N queries of each map's ``.scen`` (N = 50, 100, 200, 300, 400 and the
 file's full count on random-32-32-20 and warehouse, 100 and 400 on maze-128), run complete
@@ -65,30 +65,32 @@ def big_map(tiles):
     return lt.Scene(kind, np.where(kind == lt.WALL, 1.0, 0.0), name=f"random512-20-0 x{tiles}^2")
 
 
-def big_team(n, steps, tiles=1):
+def big_team(n, steps, tiles=1, moves=8):
     scene = big_map(tiles)
     cells = np.unique(np.asarray(lt.random_free_cells(scene, 2 * n, seed=1)), axis=0)
     np.random.default_rng(0).shuffle(cells)
     goals = cells[n:n + 64][np.arange(n) % 64]
     r = lt.plan_together(scene, cells[:n], goals, record_paths=False, max_steps=steps,
-                         patience=steps)
-    return {"map": scene.name, "size": scene.shape[0], "robots": n, "goals": 64,
+                         patience=steps, moves=moves)
+    return {"map": scene.name, "size": scene.shape[0], "robots": n, "goals": 64, "moves": moves,
             "steps": r.steps, "seconds": r.seconds,
             "setup_seconds": r.setup_seconds, "robot_steps_per_second": r.robot_steps_per_second,
             "reached": int(r.reached.sum()), "density": n / int(np.count_nonzero(scene.free))}
 
 
-def big_teams(counts, steps, repeats, counts_1024=()):
+def big_teams(counts, steps, repeats, counts_1024=(), moves=(8,)):
     """Each count's big team (``counts`` on the 512^2 map, ``counts_1024`` on it tiled to
     1024^2), round-robin over ``repeats``: the last run's row with the medians of the
     seconds, the milliseconds a step and the robot-steps a second."""
-    cases = [(n, 1) for n in counts] + [(n, 2) for n in counts_1024]
+    cases = [(n, 1, m) for n in counts for m in moves] + [(n, 2, m) for n in counts_1024
+                                                           for m in moves]
     runs = {c: [] for c in cases}
-    big_team(1000, 5)                       # loads the kernels: no repeat times Taichi's start
+    for m in moves:
+        big_team(1000, 5, moves=m)          # loads the kernels: no repeat times Taichi's start
     for _ in range(repeats):
-        for n, tiles in cases:
-            runs[(n, tiles)].append(big_team(n, steps, tiles))
-            print("big", json.dumps(runs[(n, tiles)][-1]), file=sys.stderr, flush=True)
+        for n, tiles, m in cases:
+            runs[(n, tiles, m)].append(big_team(n, steps, tiles, m))
+            print("big", json.dumps(runs[(n, tiles, m)][-1]), file=sys.stderr, flush=True)
     out = []
     for v in runs.values():
         row = dict(v[-1])
@@ -102,10 +104,11 @@ def big_teams(counts, steps, repeats, counts_1024=()):
 def big_lines(big, repeats):
     lines = [f"Big teams on random512-20-0 and on it tiled 2 x 2 (1024^2; 64 shared goals, no "
              f"recorded paths; medians of {repeats}):", "",
-             "| map | robots | density | steps | ms / step | robot-steps / s | set-up s |",
-             "|---|---|---|---|---|---|---|"]
+             "| map | moves | robots | density | steps | ms / step | robot-steps / s | set-up s |",
+             "|---|---|---|---|---|---|---|---|"]
     for b in big:
-        lines.append(f"| {b['size']}^2 | {b['robots']:,} | {100 * b['density']:.1f} % | "
+        lines.append(f"| {b['size']}^2 | {b['moves']} | {b['robots']:,} | "
+                     f"{100 * b['density']:.1f} % | "
                      f"{b['steps']} | "
                      f"{b['ms_per_step']:.2f} | {b['robot_steps_per_second']:.3g} | "
                      f"{b['setup_seconds']:.2f} |")
@@ -140,17 +143,19 @@ def main(argv=None):
     ap.add_argument("--big-1024", type=int, nargs="*", default=[100_000])
     ap.add_argument("--big-steps", type=int, default=200)
     ap.add_argument("--scale-only", action="store_true")
+    ap.add_argument("--moves", type=int, nargs="+", default=[8], choices=(4, 8),
+                    help="the big teams' models (8: and diagonals; 4: the MAPF benchmarks')")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results"))
     a = ap.parse_args(argv)
     lt.init("cpu")
     if a.scale_only:
-        big = big_teams(a.big, a.big_steps, a.repeats, a.big_1024)
+        big = big_teams(a.big, a.big_steps, a.repeats, a.big_1024, a.moves)
         write_text(Path(a.out) / "team-scale.json", json.dumps(big, indent=1))
         text = "\n".join(["# Big teams (cpu, 2 cores)", "",
                           f"`python bench/team.py --repeats {a.repeats} --big "
                           f"{' '.join(map(str, a.big))} --big-1024 "
                           f"{' '.join(map(str, a.big_1024))} --big-steps {a.big_steps} "
-                          "--scale-only`.",
+                          f"--moves {' '.join(map(str, a.moves))} --scale-only`.",
                           ""] + big_lines(big, a.repeats))
         write_text(Path(a.out) / "team-scale.md", text)
         print(text)
@@ -172,7 +177,7 @@ def main(argv=None):
         row["seconds"] = statistics.median(x["seconds"] for x in v)
         row["setup_seconds"] = statistics.median(x["setup_seconds"] for x in v)
         rows.append({"map": k[0], "robots": k[1], "controller": k[2], "complete": k[3]} | row)
-    big = big_teams(a.big, a.big_steps, a.repeats, a.big_1024)
+    big = big_teams(a.big, a.big_steps, a.repeats, a.big_1024, a.moves)
     name, counts, steps, per = LIFELONG
     life = [lifelong(lt.load_scene(DATA / f"{name}.map"), n, steps, per, full)
             for n in counts for full in (True, False)]

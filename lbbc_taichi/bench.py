@@ -431,7 +431,7 @@ def _worker(arch):
     ahead, probe_seconds = _probe(cases)
     runs = [e * (job["repeats"] if e <= REPEAT_BELOW_SECONDS else 1) for e in ahead]
     print("EST " + json.dumps({"seconds": sum(runs) + probe_seconds, "runs": len(cases),
-                               "probe_seconds": probe_seconds}), flush=True)
+                               "probe_seconds": probe_seconds, "estimates": ahead}), flush=True)
     for rep in range(job["repeats"]):
         for k, c in enumerate(cases):
             if rep and (rows[k]["status"] != "ok" or rows[k]["seconds"] > REPEAT_BELOW_SECONDS):
@@ -552,7 +552,7 @@ def _run_arch(arch, cases, job, quiet, on_row, on_estimate=None):
         child = subprocess.Popen([sys.executable, "-m", "lbbc_taichi.bench", arch],
                                  stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                  stderr=log if quiet else None, text=True, env=env)
-        seen, stopped, timer = set(), threading.Event(), None
+        seen, stopped, timer, ahead = set(), threading.Event(), None, [None] * len(cases)
 
         def stop():                         # the budget is a bound: a run past it is ended
             stopped.set()
@@ -561,12 +561,15 @@ def _run_arch(arch, cases, job, quiet, on_row, on_estimate=None):
             child.stdin.write(job)
             child.stdin.close()
             for line in child.stdout:
+                if not line.endswith("\n"):         # cut short: the budget ended the child
+                    continue
                 if line.startswith("ROW "):
                     row = json.loads(line[4:])
                     seen.add(row["index"])
                     on_row(row)
                 elif line.startswith("EST "):
                     est = json.loads(line[4:])
+                    ahead = est.get("estimates", ahead)
                     if budget:                  # the budget counts from the probe's start
                         timer = threading.Timer(max(budget - est["probe_seconds"], 0.0), stop)
                         timer.daemon = True
@@ -586,9 +589,9 @@ def _run_arch(arch, cases, job, quiet, on_row, on_estimate=None):
     done = len(seen)
     if done < len(cases):
         if stopped.is_set():
-            for c in cases[done:]:
+            for k, c in enumerate(cases[done:], done):
                 on_row(row_for(c, arch, status=f"skipped: --budget (the arch's {budget:g} s ran "
-                                               "out during its runs)"))
+                                               "out during its runs)", estimate_seconds=ahead[k]))
             return
         if code < 0:
             why = f"crashed ({signal.Signals(-code).name})"
