@@ -347,7 +347,7 @@ def verdict(case, scene, r, ref, run=1):
     error = field_error(u, ref, case.representation, scene) if ref is not None else None
     bound = CHECK_BOUND[case.representation]
     if not r.converged:
-        return error, f"not converged ({r.iterations} iterations, {r.criterion} {r.max_change:.3g})"
+        return error, f"not converged ({r.iterations} iterations, {r.criterion} {r.measure:.3g})"
     if error is None:
         return None, "no reference"
     if not error <= bound:

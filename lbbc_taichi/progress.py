@@ -4,8 +4,6 @@ import math
 import sys
 import time
 
-import numpy as np
-
 
 class Progress:
     """``progress.update(done, note)`` redraws one stderr line, at most every ``every`` s.
@@ -65,7 +63,7 @@ class Progress:
             seconds = left.add(it, change)
             note = f"iterations, max change {change:.3g}"
             if seconds is not None:
-                note += f", about {seconds:,.0f} s left" if np.isfinite(seconds) else \
+                note += f", about {seconds:,.0f} s left" if math.isfinite(seconds) else \
                     ", no end in sight (the change does not fall)"
                 if guard is not None:
                     guard(left)
@@ -90,7 +88,7 @@ class Remaining:
         when the change does not fall."""
         now = time.perf_counter()
         self.iterations, self.change = it, change
-        if self.tol is None or not np.isfinite(change) or change <= 0:
+        if self.tol is None or not math.isfinite(change) or change <= 0:
             return None
         if self.first is None or now - self.start < self.SETTLE:
             self.first = (it, change, now)

@@ -70,41 +70,42 @@ def write_plan(path, result, map_file, comp_time_ms=None):
     return write_text(path, plan_text(result, map_file, comp_time_ms))
 
 
+def _lines(path):
+    try:
+        return Path(path).read_text().splitlines()
+    except (OSError, UnicodeDecodeError) as e:
+        raise LbbcError(f"{path}: cannot read it ({getattr(e, 'strerror', None) or e}); "
+                        "expected a MAPF result file (lbbc team --out)") from None
+
+
+def _header(lines):
+    """The ``key=value`` lines before ``solution=``, as strings, and how many lines up to
+    and with ``solution=`` (None: there is none)."""
+    header = {}
+    for k, line in enumerate(lines, 1):
+        if line.strip() == "solution=":
+            return header, k
+        if "=" in line:
+            key, value = line.split("=", 1)
+            header[key.strip()] = value.strip()
+    return header, None
+
+
 def read_header(path):
     """The ``key=value`` lines of the result file ``path`` before ``solution=``, as strings
     (a file that solved nothing has no step after it)."""
-    header = {}
-    try:
-        lines = Path(path).read_text().splitlines()
-    except (OSError, UnicodeDecodeError) as e:
-        raise LbbcError(f"{path}: cannot read it ({getattr(e, 'strerror', None) or e}); "
-                        "expected a MAPF result file (lbbc team --out)") from None
-    for line in lines:
-        if line.strip() == "solution=":
-            break
-        if "=" in line:
-            key, value = line.split("=", 1)
-            header[key.strip()] = value.strip()
-    return header
+    return _header(_lines(path))[0]
 
 
 def read_plan(path):
-    """``(header, starts, goals, paths)`` of the result file ``path``: its ``key=value``
-    lines as strings, the starts and goals ``(n, 2)`` and the steps ``(T+1, n, 2)`` as
-    ``(row, col)``; a one-line error for a file that is not one."""
-    try:
-        lines = Path(path).read_text().splitlines()
-    except (OSError, UnicodeDecodeError) as e:
-        raise LbbcError(f"{path}: cannot read it ({getattr(e, 'strerror', None) or e}); "
-                        "expected a MAPF result file (lbbc team --out)") from None
-    header, steps, k = {}, [], 0
-    for k, line in enumerate(lines, 1):
-        if line.strip() == "solution=":
-            break
-        if "=" in line:
-            key, value = line.split("=", 1)
-            header[key.strip()] = value.strip()
-    else:
+    """``(header, starts, goals, paths, line)`` of the result file ``path``: its
+    ``key=value`` lines as strings, the starts and goals ``(n, 2)`` and the steps
+    ``(T+1, n, 2)`` as ``(row, col)``, and the line number of step 0; a one-line error for a
+    file that is not one."""
+    lines = _lines(path)
+    header, k = _header(lines)
+    steps = []
+    if k is None:
         raise LbbcError(f"{path}: no 'solution=' line; expected a MAPF result file")
     try:
         n = int(header["agents"])
@@ -131,7 +132,7 @@ def read_plan(path):
     paths = np.asarray(steps, dtype=np.int64).reshape(len(steps), n, 2)
     starts = np.asarray(_cells(header["starts"]) if "starts" in header else paths[0])
     goals = np.asarray(_cells(header["goals"]) if "goals" in header else paths[-1])
-    return header, starts.reshape(n, 2), goals.reshape(n, 2), paths
+    return header, starts.reshape(n, 2), goals.reshape(n, 2), paths, k + 1
 
 
 def check_plan(scene, path, moves=None, map_file=None):
@@ -139,17 +140,18 @@ def check_plan(scene, path, moves=None, map_file=None):
     ``moves=``, else 4) and return its figures recomputed: ``{"agents", "solved", "soc",
     "soc_lb", "makespan", "moves", "conflicts"}``; a one-line :class:`LbbcError` at the
     first violation, and where a figure the file states is not the plan's."""
-    header, starts, goals, paths = read_plan(path)
-    moves = check_moves(int(header.get("moves", 4)) if moves is None else moves)
+    header, starts, goals, paths, first = read_plan(path)
+    if moves is None:
+        said = header.get("moves", "4")
+        moves = int(said) if said.isdigit() else said
+    moves = check_moves(moves)
     if map_file is not None and "map_file" in header \
             and Path(header["map_file"]).name != Path(map_file).name:
         raise LbbcError(f"{path}: map_file: a plan of {header['map_file']!r}; expected one of "
                         f"{Path(map_file).name!r}")
-    first = 1 + next(i for i, ln in enumerate(Path(path).read_text().splitlines())
-                     if ln.strip() == "solution=")
 
     def fail(t, why):
-        raise LbbcError(f"{path}: line {first + 1 + t}: step {t}: {why}")
+        raise LbbcError(f"{path}: line {first + t}: step {t}: {why}")
 
     if not np.array_equal(paths[0], starts):
         i = int(np.flatnonzero((paths[0] != starts).any(axis=1))[0])
@@ -160,7 +162,7 @@ def check_plan(scene, path, moves=None, map_file=None):
         t, i, why = min(bad, key=lambda b: (b[0] + (b[2] not in placed), b[2] not in placed))
         if why in placed:
             fail(t, f"robot {i}: {why}")
-        raise LbbcError(f"{path}: line {first + 2 + t}: steps {t} to {t + 1}: robot {i}: {why}")
+        raise LbbcError(f"{path}: line {first + 1 + t}: steps {t} to {t + 1}: robot {i}: {why}")
     found = team_conflicts(paths)
     for kind in KINDS:
         if found[kind] and (kind != "cross" or moves == 8):

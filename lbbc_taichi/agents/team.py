@@ -42,7 +42,7 @@ from ..checks import seconds as check_seconds
 from ..errors import LbbcError
 from ..representation import descent_key, field_values
 from ..scene import WALL
-from ..scene.model import require_map
+from ..scene.model import require_map, walls_digest
 from ..scene.regions import label_regions
 from ..solvers import solve_many
 from .behaviours import legal_moves
@@ -131,13 +131,13 @@ def _checked_fields(scene, fields, goals, gid, distinct):
     if len(fields) != len(goals):
         raise LbbcError(f"fields: expected one per robot ({len(goals)}), got {len(fields)}")
     open_ = scene.kind != WALL
-    seen = {}
+    seen, mine = {}, walls_digest(scene)                # the map's walls, hashed once
     for i, res in enumerate(fields):
         if id(res) not in seen:
             key = descent_key(*field_values(res))
             if key.shape != scene.shape:
                 raise LbbcError(f"fields[{i}]: expected shape {scene.shape}, got {key.shape}")
-            require_map(scene, getattr(res, "walls", ""), f"fields[{i}]")
+            require_map(scene, getattr(res, "walls", ""), f"fields[{i}]", mine=mine)
             with np.errstate(invalid="ignore"):
                 low = np.where(open_ & ~np.isnan(key), key, np.inf)
             seen[id(res)] = (low, np.unravel_index(int(np.argmin(low)), key.shape))

@@ -93,11 +93,11 @@ def walls_digest(scene):
     return map_digest((scene.kind == WALL).astype(np.uint8))
 
 
-def require_map(scene, digest, what, other=""):
+def require_map(scene, digest, what, other="", mine=None):
     """A one-line error unless ``digest`` (a field's or a planner's :func:`walls_digest`;
-    "" where it is not known) is that of ``scene``'s walls; ``other`` describes the map it
-    is of, where known."""
-    if digest and digest != walls_digest(scene):
+    "" where it is not known) is that of ``scene``'s walls (``mine``, where the caller has
+    hashed them already); ``other`` describes the map it is of, where known."""
+    if digest and digest != (walls_digest(scene) if mine is None else mine):
         h, w = scene.shape
         radius = scene.meta.get("radius")
         body = f", for a body of radius {radius:g} cells" if radius else ""

@@ -45,7 +45,8 @@ from .registry import Method, register
 from .result import SolveResult, estimated_error
 from .stencil import FULL, Unit, block_table, place, scaled_update
 
-#: Iterations per launch between read-backs (each field stops on the device at its own).
+#: Iterations per launch between read-backs, after each of which the host stops the fields
+#: whose estimated error is below tol (the kernels skip a stopped field).
 CHECK = 32
 #: Bytes a field of a batch costs per cell (storage, order, host copies, the result).
 BYTES_PER_CELL = 64
