@@ -14,7 +14,15 @@ LaCAM's result format and checked by :func:`lbbc_taichi.agents.plan_file.check_p
 check behind ``lbbc check-plan``; its figures are the ones tabled.  *first*: seconds to the
 first plan (LaCAM3's ``comp_time_initial_solution``; ours ``first_plan_seconds``, the fields
 and set-up included); *seconds*: the whole run (LaCAM3's ``comp_time``; ours the call);
-SoC / LB against the sum of 4-connected BFS distances.  Writes mapf.md and mapf.json.
+SoC / LB against the sum of 4-connected BFS distances.
+
+The second table is the SoC over time, at the checkpoints ``--at`` (seconds from the call,
+default 1 2 5 10), of the run with the longest limit: ours from its refinement's trace
+(``TeamResult.refinement``, after ``first_plan_seconds``); LaCAM3's from its runs with each
+limit (checked, as in the first table: its SoC at a time is what a user stopping it then
+gets) and its own ``checkpoints=`` (``--checkpoints-duration 1``), which hold its search's
+cost, the *sum of loss* (a robot resting on its goal costs nothing until it leaves again), not
+the SoC.  Writes mapf.md and mapf.json.
 """
 
 import argparse
@@ -54,12 +62,14 @@ def run_lacam3(exe, m, scen, n, limit, folder):
     out = Path(folder) / f"lacam3-{m.stem}-{n}-{limit}.txt"
     t0 = time.perf_counter()
     subprocess.run([str(exe), "-m", str(m), "-i", str(scen), "-N", str(n), "-t", str(limit),
-                    "-o", str(out), "-v", "0"], check=True, stdout=subprocess.DEVNULL,
-                   timeout=limit + 120)
+                    "-o", str(out), "-v", "0", "--checkpoints-duration", "1"], check=True,
+                   stdout=subprocess.DEVNULL, timeout=limit + 120)
     wall = time.perf_counter() - t0
     header = read_header(out) if out.exists() else {}
     first = float(header.get("comp_time_initial_solution", "nan")) / 1000.0
-    return out, first, wall
+    loss = [int(v) for v in header.get("checkpoints", "").split(",") if v.strip()]
+    # checkpoint k is the cost at k seconds; -1 where there was no plan yet
+    return out, first, wall, {k: v for k, v in enumerate(loss) if v >= 0}
 
 
 def run_ours(scene, m, queries, limit, folder):
@@ -69,10 +79,16 @@ def run_ours(scene, m, queries, limit, folder):
                          refine=True, time_limit=limit)
     wall = time.perf_counter() - t0
     write_plan(out, r, m, comp_time_ms=1000.0 * wall)
-    return out, r.first_plan_seconds, wall
+    trace = [(r.first_plan_seconds + s, soc) for s, soc in r.refinement]
+    if r.success and not trace:
+        trace = [(r.first_plan_seconds, r.sum_of_costs)]
+    if trace and trace[-1][1] != r.sum_of_costs:
+        raise SystemExit(f"mapf: the refinement's last SoC {trace[-1][1]} is not the plan's "
+                         f"{r.sum_of_costs}")
+    return out, r.first_plan_seconds, wall, trace
 
 
-def row(solver, name, n, limit, scene, result, first, wall, m):
+def row(solver, name, n, limit, scene, result, first, wall, m, trace):
     try:
         if read_header(result).get("solved") == "0":
             raise LbbcError("no plan in the limit")
@@ -85,7 +101,15 @@ def row(solver, name, n, limit, scene, result, first, wall, m):
             "first_seconds": first if solved else None, "seconds": wall, "soc": got["soc"],
             "soc_lb": got["soc_lb"], "soc_over_lb": (got["soc"] / got["soc_lb"]
                                                     if solved and got["soc_lb"] else None),
-            "makespan": got["makespan"] if solved else None, "check": check}
+            "makespan": got["makespan"] if solved else None, "check": check,
+            "trace": trace if solved else ([] if solver == "lbbc-taichi" else {})}
+
+
+def soc_at(trace, t):
+    """Our SoC at ``t`` seconds from the call: the last of the trace's ``(seconds, SoC)`` by
+    then (None before the first plan)."""
+    got = [soc for s, soc in trace if s <= t]
+    return got[-1] if got else None
 
 
 def fmt(v, spec):
@@ -100,6 +124,8 @@ def main():
                     choices=sorted(MAPS))
     ap.add_argument("--agents", nargs="*", type=int, default=[50, 100, 200, 300, 400, 0])
     ap.add_argument("--limits", nargs="*", type=float, default=[1.0, 10.0])
+    ap.add_argument("--at", nargs="*", type=float, default=[1.0, 2.0, 5.0, 10.0],
+                    help="the SoC-over-time table's checkpoints, seconds from the call")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results"))
     a = ap.parse_args()
     exe = lacam3(a.lacam3)
@@ -118,9 +144,9 @@ def main():
                                                           folder)),
                             ("lbbc-taichi", lambda: run_ours(scene, m, queries, limit, folder))]
                     for solver, go in (runs if k % 2 == 0 else runs[::-1]):
-                        result, first, wall = go()
+                        result, first, wall, trace = go()
                         rows.append(row(solver, name, len(queries), limit, scene, result,
-                                        first, wall, m))
+                                        first, wall, m, trace))
                         r = rows[-1]
                         print(f"{name} N={r['agents']} t={limit:g} {solver}: solved "
                               f"{r['solved']}, first {fmt(r['first_seconds'], '.2f')} s, "
@@ -143,6 +169,27 @@ def main():
                      f"{r['seconds']:.2f} | {fmt(r['soc'], '')} | {fmt(r['soc_lb'], '')} | "
                      f"{fmt(r['soc_over_lb'], '.3f')} | {fmt(r['makespan'], '')} | "
                      f"{r['check'][:60]} |")
+    top = max(a.limits)
+    at = [t for t in a.at if t <= top]
+    lines += ["", f"## SoC over time ({top:g} s runs)", "",
+              "Ours: the refinement's trace of the one run. LaCAM3 SoC: its runs with each "
+              "limit, checked. LaCAM3 loss: its own checkpoints, the sum of loss, not the SoC "
+              "(a robot resting on its goal costs nothing until it leaves again).", "",
+              "| map | N | LB | " + " | ".join(f"ours @{t:g} s" for t in at) + " | "
+              + " | ".join(f"LaCAM3 SoC @{t:g} s" for t in a.limits) + " | "
+              + " | ".join(f"LaCAM3 loss @{t:g} s" for t in at) + " |",
+              "|---|---:|---:|" + "---:|" * (2 * len(at) + len(a.limits))]
+    keyed = {(r["map"], r["agents"], r["limit"], r["solver"]): r for r in rows}
+    for (name, n, limit, solver), r in keyed.items():
+        if limit != top or solver != "lbbc-taichi":
+            continue
+        peer = keyed[name, n, top, "lacam3"]
+        lb = r["soc_lb"] or peer["soc_lb"]
+        lines.append(f"| {name} | {n} | {fmt(lb, '')} | "
+                     + " | ".join(fmt(soc_at(r["trace"], t), ".0f") for t in at) + " | "
+                     + " | ".join(fmt(keyed[name, n, v, "lacam3"]["soc"], "")
+                                  for v in a.limits) + " | "
+                     + " | ".join(fmt(peer["trace"].get(int(t)), "") for t in at) + " |")
     write_text(out / "mapf.md", "\n".join(lines) + "\n")
     print(f"wrote {out / 'mapf.md'}")
 

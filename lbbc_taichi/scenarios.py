@@ -98,26 +98,38 @@ def by_goal(indices, queries):
 
 
 def plan_groups(scene, groups, *, controller="lbbc", method=None, seed=0,
-                representation=DEFAULT, progress=None, labels=None, smooth=False, shorten=False):
+                representation=DEFAULT, progress=None, labels=None, smooth=False, shorten=False,
+                moves=8):
     """Rows of every query of ``groups`` (see :func:`by_goal`): the goals' fields from one
     :func:`solve_many`, each goal's queries planned together; a row per query, in the
     order of the groups (with ``smooth``, the curve's ``smooth_*`` figures and
-    ``smooth_ratio``, its length over the optimal one)."""
+    ``smooth_ratio``, its length over the optimal one).  The walks step on the model
+    ``moves``: on 8 a row's ``optimal`` is the query's (the ``.scen``'s octile length), on 4
+    the 4-connected shortest path's (scipy's Dijkstra, :func:`.shortest_costs`; 0 where
+    there is none, as a ``.scen`` marks the impossible); curves are measured against the
+    octile length on both."""
+    from .agents.conflicts import shortest_costs
+
     labels = label_regions(scene) if labels is None else labels
     fields = solve_many(scene, [g for g, _ in groups], method, representation=representation)
     out = []
     for done, ((goal, members), field) in enumerate(zip(groups, fields), start=1):
-        r = plan(scene.with_goal(goal), field, starts=[q.start for _, q in members],
-                 controller=controller, seed=seed, regions=labels, record_paths=False,
-                 smooth=smooth, shorten=shorten)
-        for (k, q), row in zip(members, r.rows()):
-            solved = row["status"] == "reached" and q.optimal_length > 0
+        starts = [q.start for _, q in members]
+        r = plan(scene.with_goal(goal), field, starts=starts, controller=controller, seed=seed,
+                 regions=labels, record_paths=False, smooth=smooth, shorten=shorten,
+                 moves=moves)
+        optimal = [q.optimal_length for _, q in members]
+        if moves == 4:
+            far = shortest_costs(scene, starts, [goal] * len(starts), moves=4)
+            optimal = [float(d) if np.isfinite(d) else 0.0 for d in far]
+        for (k, q), row, best in zip(members, r.rows(), optimal):
+            solved = row["status"] == "reached" and best > 0
             extra = {}
             if smooth:
                 ok = row["smooth_status"] == "reached" and q.optimal_length > 0
                 extra["smooth_ratio"] = row["smooth_length"] / q.optimal_length if ok else None
-            out.append({"query": k, **row, "goal": list(q.goal), "optimal": q.optimal_length,
-                        "ratio": row["length"] / q.optimal_length if solved else None,
+            out.append({"query": k, **row, "goal": list(q.goal), "optimal": best,
+                        "ratio": row["length"] / best if solved else None,
                         "solve_seconds": field.seconds} | extra)
         if progress:
             progress(done, len(groups))

@@ -19,9 +19,12 @@ A suite file (TOML; paths relative to it)::
     methods = ["direct"]                   # default: the representation's
     paths = ["grid", "smooth", "taut"]     # default ["grid"]: the walk only; "smooth" adds
                                            # each query's streamline, "taut" it shortened
+    moves = [8, 4]                         # default [8]: the walk's model; 4 (up, down,
+                                           # left, right) is measured against 4-connected
+                                           # shortest paths, not the .scen's octile ones
 
 One task is one map, one batch of its goals and one case (controller, representation,
-method, paths): it solves the batch's fields with :func:`solve_many`, plans their queries and
+method, paths, moves): it solves the batch's fields with :func:`solve_many`, plans their queries and
 returns one row per query.  The client writes each finished task's rows atomically to
 ``DIR/rows/<task>-<digest>.jsonl``; a rerun skips the tasks whose file is there and checks,
 so an interrupted suite resumes, and a task is idempotent, so when a worker dies and Dask
@@ -43,6 +46,7 @@ import time
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -55,18 +59,37 @@ from .scene.model import map_digest
 
 TOP_KEYS = {"maps", "cases", "batch", "seed"}
 MAP_KEYS = {"map", "scen", "limit", "queries", "sample", "buckets"}
-CASE_KEYS = {"controllers", "representations", "methods", "paths"}
+CASE_KEYS = {"controllers", "representations", "methods", "paths", "moves"}
 #: The ``paths`` a case may ask for: the grid walk alone, or with its streamline, or with
 #: the streamline pulled taut (rows gain ``smooth_*`` and ``smooth_ratio``).
 PATHS = ("grid", "smooth", "taut")
+#: A row's keys that name its case (:attr:`Case.columns`).
+CASE_COLUMNS = ("controller", "representation", "method", "paths", "moves")
 #: Goals per task unless the suite says otherwise.
 BATCH = 64
 #: Times a task the scheduler cancelled (its worker died with its map's data) is resubmitted.
 TASK_RETRIES = 3
 #: The keys every row holds first.
-ROW_KEYS = ("map", "query", "controller", "representation", "method", "paths", "status",
+ROW_KEYS = ("map", "query", "controller", "representation", "method", "paths", "moves", "status",
             "length",
             "ratio", "optimal", "clearance", "turns", "steps", "seconds")
+
+
+class Case(NamedTuple):
+    """What a task plans with: the controller, the field's representation and method (None:
+    the representation's default), the paths kept (:data:`PATHS`) and the walk's model."""
+
+    controller: str
+    representation: str
+    method: str | None
+    paths: str
+    moves: int = 8
+
+    @property
+    def columns(self):
+        """The case as its rows name it (``method`` "default" for None)."""
+        return (self.controller, self.representation, self.method or "default", self.paths,
+                self.moves)
 
 
 @dataclass(frozen=True)
@@ -89,10 +112,12 @@ class Task:
         return [k for _, members in self.groups for k, _ in members]
 
 
-def read_suite(path):
+def read_suite(path, moves=None):
     """``(maps, cases, batch, seed)`` of a suite file, every key checked: ``maps`` a list of
-    ``(name, scene, [(index, Scenario), ...])``, ``cases`` of ``(controller, representation,
-    method, paths)``.  Errors name the file and the key."""
+    ``(name, scene, [(index, Scenario), ...])``, ``cases`` of :class:`Case`; ``moves``, when
+    given, replaces the file's ``cases.moves`` (``lbbc suite --moves``).  Errors name the
+    file and the key."""
+    from .agents.conflicts import check_moves
     from .agents import CONTROLLERS
     from .scenarios import select_queries
     from .scene import load_scenarios, load_scene
@@ -127,7 +152,7 @@ def read_suite(path):
         fail(f"cases.{key}", f"unknown key; expected one of {', '.join(sorted(CASE_KEYS))}")
     lists = {}
     for key, default in (("controllers", ["lbbc"]), ("representations", [DEFAULT]),
-                         ("methods", [None]), ("paths", ["grid"])):
+                         ("methods", [None]), ("paths", ["grid"]), ("moves", [8])):
         value = cases.get(key, default)
         if not isinstance(value, list) or not value:
             fail(f"cases.{key}", f"expected a non-empty list, got {value!r}")
@@ -138,6 +163,12 @@ def read_suite(path):
     for v in lists["paths"]:
         if v not in PATHS:
             fail("cases.paths", f"unknown paths {v!r}; expected {', '.join(PATHS)}")
+    if moves is not None:
+        lists["moves"] = [moves]
+    try:
+        lists["moves"] = [check_moves(v) for v in lists["moves"]]
+    except LbbcError as e:
+        fail("cases.moves", str(e).removeprefix("moves: "))
     try:
         for r in lists["representations"]:
             check_representation(r)
@@ -180,8 +211,8 @@ def read_suite(path):
     names = [m[0] for m in maps]
     if len(set(names)) != len(names):
         fail("maps", "a map appears twice; expected each map once (merge its selections)")
-    cases = [(c, r, m, p) for c in lists["controllers"] for r in lists["representations"]
-             for m in lists["methods"] for p in lists["paths"]]
+    cases = [Case(c, r, m, p, v) for c in lists["controllers"] for r in lists["representations"]
+             for m in lists["methods"] for p in lists["paths"] for v in lists["moves"]]
     return maps, cases, batch, seed
 
 
@@ -201,7 +232,7 @@ def task_digest(map_hash, case, groups, seed):
 
 def tasks_of(maps, cases, batch, seed=0):
     """Every task of a suite, keyed
-    ``<map>-<controller>-<representation>-<method>-<paths>-bNNNN``,
+    ``<map>-<controller>-<representation>-<method>-<paths>-m<moves>-bNNNN``,
     each with its :func:`task_digest`."""
     from .scenarios import by_goal
 
@@ -210,10 +241,9 @@ def tasks_of(maps, cases, batch, seed=0):
         groups = by_goal([k for k, _ in selected], [q for _, q in selected])
         map_hash = map_digest(scene.kind)
         for case in cases:
-            controller, representation, method, paths = case
             for b in range(0, len(groups), batch):
-                key = (f"{Path(name).stem}-{controller}-{representation}-{method or 'default'}-"
-                       f"{paths}-b{b // batch:04d}")
+                key = "-".join([Path(name).stem, *case.columns[:4], f"m{case.moves}",
+                                f"b{b // batch:04d}"])
                 part = tuple(groups[b:b + batch])
                 out.append(Task(key, name, case, part,
                                 task_digest(map_hash, case, part, seed)))
@@ -229,13 +259,13 @@ def run_task(kind, name, task, seed, threads=None):
     backend.init("cpu", threads=threads)
     t0 = time.perf_counter()
     scene = Scene(kind, np.where(kind == WALL, 1.0, 0.0), name=Path(name).stem)
-    controller, representation, method, paths = task.case
-    rows = plan_groups(scene, list(task.groups), controller=controller, method=method,
-                       seed=seed, representation=representation, smooth=paths != "grid",
-                       shorten=paths == "taut")
+    case = task.case
+    rows = plan_groups(scene, list(task.groups), controller=case.controller, method=case.method,
+                       seed=seed, representation=case.representation,
+                       smooth=case.paths != "grid", shorten=case.paths == "taut",
+                       moves=case.moves)
     seconds = (time.perf_counter() - t0) / max(len(rows), 1)
-    return [{"map": name, "controller": controller, "representation": representation,
-             "method": method or "default", "paths": paths, "seconds": seconds} | row
+    return [{"map": name, **dict(zip(CASE_COLUMNS, case.columns)), "seconds": seconds} | row
             for row in rows]
 
 
@@ -255,12 +285,10 @@ def _checked_rows(out, task):
             header, *rows = [json.loads(line) for line in fh]
     except (ValueError, OSError):
         return None
-    controller, representation, method, paths = task.case
-    case = (task.map_name, controller, representation, method or "default", paths)
+    case = (task.map_name, *task.case.columns)
     if (not isinstance(header, dict) or header.get("digest") != task.digest
             or [r.get("query") for r in rows] != task.indices
-            or any((r.get("map"), r.get("controller"), r.get("representation"), r.get("method"),
-                    r.get("paths")) != case for r in rows)):
+            or any(tuple(r.get(k) for k in ("map",) + CASE_COLUMNS) != case for r in rows)):
         return None
     return rows
 
@@ -324,7 +352,8 @@ def _check_workers(client):
                             f"{here}, as here")
 
 
-def run_suite(path, *, scheduler="local", workers=None, out="lbbc-suite", progress=None):
+def run_suite(path, *, scheduler="local", workers=None, out="lbbc-suite", progress=None,
+              moves=None):
     """Run the suite file ``path`` on a Dask cluster; rows under ``out/rows``, then
     ``summary.json``, ``summary.md`` and ``ratios.png`` in ``out``.
 
@@ -335,13 +364,15 @@ def run_suite(path, *, scheduler="local", workers=None, out="lbbc-suite", progre
     progress : callable, optional
         ``progress(event, info)``: ``"plan"`` (sizes, before the start), ``"cluster"``
         (the dashboard), ``"task"`` (done, total, queries per second).
+    moves : {8, 4}, optional
+        Every case's model, in place of the file's ``cases.moves``.
 
     Returns
     -------
     dict
         The summary (also in ``summary.json``).
     """
-    maps, cases, batch, seed = read_suite(path)
+    maps, cases, batch, seed = read_suite(path, moves=moves)
     if workers is not None:
         workers = positive(workers, "workers")
     tasks = tasks_of(maps, cases, batch, seed)
@@ -423,13 +454,11 @@ def summarise(out, tasks, plan_info, seconds):
     rows = read_rows(out, tasks)
     groups = {}
     for r in rows:
-        groups.setdefault((r["map"], r["controller"], r["representation"], r["method"],
-                           r["paths"]), []).append(r)
+        groups.setdefault(tuple(r[k] for k in ("map",) + CASE_COLUMNS), []).append(r)
     entries = []
-    for (m, c, rep, meth, paths), rs in groups.items():
+    for key, rs in groups.items():
         t = totals(rs)
-        entries.append({"map": m, "controller": c, "representation": rep, "method": meth,
-                        "paths": paths, **t,
+        entries.append(dict(zip(("map",) + CASE_COLUMNS, key)) | t | {
                         "queries_per_second": len(rs) / max(sum(r["seconds"] for r in rs), 1e-9)})
     current = {_rows_file(out, t).name for t in tasks}
     stale = sorted(f.name for f in (Path(out) / "rows").glob("*.jsonl") if f.name not in current)
@@ -439,15 +468,15 @@ def summarise(out, tasks, plan_info, seconds):
     fmt = (lambda v: "-" if v is None else f"{v:.4f}")
     lines = ["# Suite summary", "", f"{len(rows)} rows from {len(tasks)} tasks; this run took "
              f"{seconds:.1f} s wall.", "",
-             "| map | controller | representation | method | paths | queries | reached % | "
+             "| map | controller | representation | method | paths | moves | queries | reached % | "
              "unreachable reported | median ratio | p90 ratio | curves reached | curve median "
              "ratio | curve p90 ratio | queries/s |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for e in entries:
         curve = (f"{e['smooth_reached']} | {fmt(e['smooth_median_ratio'])} | "
                  f"{fmt(e['smooth_p90_ratio'])}" if "smooth_reached" in e else "- | - | -")
         lines.append(f"| {e['map']} | {e['controller']} | {e['representation']} | {e['method']} | "
-                     f"{e['paths']} | "
+                     f"{e['paths']} | {e['moves']} | "
                      f"{e['queries']} | {e['reached_percent']:.1f} | {e['unreachable_reported']}/"
                      f"{e['unreachable_queries']} | {fmt(e['median_ratio'])} | {fmt(e['p90_ratio'])} | "
                      f"{curve} | {e['queries_per_second']:.1f} |")
@@ -457,9 +486,10 @@ def summarise(out, tasks, plan_info, seconds):
 
     def ratios(e):                               # a curve case plots its curves' ratios
         key = "ratio" if e["paths"] == "grid" else "smooth_ratio"
-        return [r[key] for r in groups[(e["map"], e["controller"], e["representation"],
-                                        e["method"], e["paths"])] if r[key] is not None]
+        return [r[key] for r in groups[tuple(e[k] for k in ("map",) + CASE_COLUMNS)]
+                if r[key] is not None]
 
     save_ratios({f"{e['map']}\n{e['controller']}, {e['representation']}, {e['method']}, "
-                 f"{e['paths']}": ratios(e) for e in entries}, Path(out) / "ratios.png")
+                 f"{e['paths']}, {e['moves']}-connected": ratios(e) for e in entries},
+                Path(out) / "ratios.png")
     return summary

@@ -3,6 +3,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from lbbc_taichi import WALL
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = Path(__file__).resolve().parent / "data"
@@ -109,3 +110,22 @@ def tree_log_field(scene):
     for cell in order:
         logw[cell] = np.log(ratio[cell]) + logw[parent[cell]]
     return logw
+
+
+def bfs_steps(scene, start, goal):
+    """Plain breadth-first search over up, down, left and right."""
+    free = scene.kind != WALL
+    seen, frontier = {tuple(start): 0}, [tuple(start)]
+    while frontier:
+        nxt = []
+        for r, c in frontier:
+            if (r, c) == tuple(goal):
+                return seen[(r, c)]
+            for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+                p = (r + dr, c + dc)
+                if 0 <= p[0] < free.shape[0] and 0 <= p[1] < free.shape[1] and free[p] \
+                        and p not in seen:
+                    seen[p] = seen[(r, c)] + 1
+                    nxt.append(p)
+        frontier = nxt
+    return float("inf")

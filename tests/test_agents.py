@@ -136,3 +136,31 @@ def test_scenarios_on_every_shared_map(name, controller):
             assert q["clearance"] >= 0.5 and q["turns"] >= 0
     if controller == "lbbc":
         assert summary["reached_percent"] >= (25.0 if name != "random" else 95.0)
+
+
+@pytest.mark.parametrize("controller", ["lbbc", "descent"])
+def test_moves_4_walks_only_up_down_left_right(controller):
+    """``plan(moves=4)``: every step of every walk is one of the four, on a real map with
+    its scenarios; each reached walk is at least the 4-connected BFS distance long, and
+    the same plan on 8 moves takes diagonals (the model is not a no-op)."""
+    from conftest import bfs_steps
+
+    m, s = MAPS["random"]
+    scene = load_scene(m)
+    queries = load_scenarios(s)[:12]
+    diagonal = 0
+    for q in queries:
+        goal = scene.with_goal(q.goal)
+        field = solve(goal)
+        four = plan(goal, field, starts=[q.start], controller=controller, moves=4)
+        path = np.asarray(four.paths[0])
+        steps = np.abs(np.diff(path, axis=0)).sum(axis=1)
+        assert (steps == 1).all(), q
+        assert (scene.kind[path[:, 0], path[:, 1]] != WALL).all()
+        if four.status[0] == "reached":
+            assert four.lengths[0] == len(path) - 1 >= bfs_steps(scene, q.start, q.goal)
+        eight = np.asarray(plan(goal, field, starts=[q.start], controller=controller).paths[0])
+        diagonal += int((np.abs(np.diff(eight, axis=0)).sum(axis=1) == 2).sum())
+    assert diagonal > 0
+    with pytest.raises(LbbcError, match="moves: expected 4"):
+        plan(goal, field, starts=[q.start], moves=6)

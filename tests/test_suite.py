@@ -215,6 +215,7 @@ def test_a_worker_killed_mid_suite_still_gives_every_row_once(tmp_path):
     ("[cases]\ncontrollers = ['astar']\n", "unknown controller"),
     ("[cases]\nrepresentations = []\n", "non-empty list"),
     ("[cases]\npaths = ['spline']\n", "cases.paths: unknown paths 'spline'"),
+    ("[cases]\nmoves = [6]\n", "cases.moves: expected 4"),
 ])
 def test_bad_suite_files_are_one_line_and_exit_2(tmp_path, capsys, body, match):
     assert main(["suite", str(_suite(tmp_path, body)), "--out", str(tmp_path / "o")]) == 2
@@ -246,3 +247,43 @@ def test_bad_maps_scheduler_and_workers(tmp_path, capsys, monkeypatch):
     assert main(["suite", str(good), "--workers", "1", "--out", str(tmp_path / "o2")]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "expected 0.0.0-not-here" in err
+
+
+def test_moves_4_cases_walk_the_standard_model_against_its_own_optimum(tmp_path, capsys):
+    """``cases.moves = [8, 4]``: the 8-connected rows are the plain suite's; the 4-connected
+    rows are ``plan(moves=4)``'s walks, each measured against an independent BFS distance;
+    ``lbbc suite --moves 4`` plans every case on 4; ``--moves 6`` is one line, exit 2."""
+    from conftest import bfs_steps
+
+    path = _suite(tmp_path, '[cases]\nmoves = [8, 4]\n', maps=(("random", 16),))
+    out = tmp_path / "out"
+    run_suite(path, workers=2, out=out)
+    maps, cases, batch, _ = read_suite(path)
+    assert [c.moves for c in cases] == [8, 4]
+    rows = read_rows(out, tasks_of(maps, cases, batch))
+    m, s = MAPS["random"]
+    scene = load_scene(m)
+    eight, _ = lt.run_scenarios(scene, s, limit=16)
+    by = {(r["moves"], r["query"]): r for r in rows}
+    for e in eight:
+        assert {k: by[8, e["query"]][k] for k in KEYS} == {k: e[k] for k in KEYS}
+    for q, (k, r) in zip(lt.load_scenarios(s)[:16], sorted((k, r) for k, r in by.items()
+                                                          if k[0] == 4)):
+        goal = scene.with_goal(q.goal)
+        alone = lt.plan(goal, lt.solve(goal), starts=[q.start], controller="lbbc", moves=4)
+        assert r["optimal"] == bfs_steps(scene, q.start, q.goal)
+        assert r["status"] == alone.status[0] and r["length"] == alone.lengths[0]
+        if r["status"] == "reached":
+            assert r["ratio"] == r["length"] / r["optimal"] >= 1.0
+            assert r["length"] == round(r["length"])         # unit steps only
+    summary = json.loads((out / "summary.json").read_text())
+    assert sorted(e["moves"] for e in summary["cases"]) == [4, 8]
+    assert "| 4 |" in (out / "summary.md").read_text()
+    capsys.readouterr()
+    assert main(["suite", str(path), "--out", str(tmp_path / "o4"), "--moves", "4", "--quiet",
+                 "--json"]) == 0
+    got = json.loads(capsys.readouterr().out)
+    assert [e["moves"] for e in got["cases"]] == [4] and got["rows"] == 16
+    assert main(["suite", str(path), "--out", str(tmp_path / "o6"), "--moves", "6"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "moves: expected 4" in err, err

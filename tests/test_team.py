@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 import taichi as ti
-from conftest import LARGE_MAPS, MAPS
+from conftest import LARGE_MAPS, MAPS, bfs_steps
 
 import lbbc_taichi as lt
 from lbbc_taichi import WALL, LbbcError, Scene, load_scenarios, load_scene
@@ -306,25 +306,6 @@ def test_the_checker_knows_which_model_a_plan_is_on():
         illegal_moves(open_, follow, 6)
 
 
-def _bfs_steps(scene, start, goal):
-    """Plain breadth-first search over up, down, left and right."""
-    free = scene.kind != WALL
-    seen, frontier = {tuple(start): 0}, [tuple(start)]
-    while frontier:
-        nxt = []
-        for r, c in frontier:
-            if (r, c) == tuple(goal):
-                return seen[(r, c)]
-            for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)):
-                p = (r + dr, c + dc)
-                if 0 <= p[0] < free.shape[0] and 0 <= p[1] < free.shape[1] and free[p] \
-                        and p not in seen:
-                    seen[p] = seen[(r, c)] + 1
-                    nxt.append(p)
-        frontier = nxt
-    return float("inf")
-
-
 def test_the_lower_bound_is_each_models_own():
     """``moves=4``: the sum of 4-connected BFS distances; 8: of the .scen's octile optima."""
     m, s = MAPS["random"]
@@ -332,7 +313,7 @@ def test_the_lower_bound_is_each_models_own():
     team = lt.load_scenarios(s)[:40]
     starts, goals = [q.start for q in team], [q.goal for q in team]
     four = lt.plan_together(scene, starts, goals, moves=4)
-    assert four.lower_bound == sum(_bfs_steps(scene, a, b) for a, b in zip(starts, goals))
+    assert four.lower_bound == sum(bfs_steps(scene, a, b) for a, b in zip(starts, goals))
     assert four.success and four.sum_of_costs >= four.lower_bound
     eight = lt.plan_together(scene, starts, goals)
     assert eight.lower_bound == pytest.approx(sum(q.optimal_length for q in team), rel=1e-6)

@@ -96,6 +96,11 @@ def _legal(kind: ti.template(), r, c, d):
     return ok
 
 
+#: The bits of the directions up, right, down and left (0, 2, 4, 6) in a cell's legal moves
+#: (:func:`legal_moves`): the 4-connected model's.
+ORTHOGONAL = 0b01010101
+
+
 @ti.kernel
 def legal_moves(kind: ti.types.ndarray(ndim=2), moves: ti.types.ndarray(ndim=2)):
     """``moves[r, c]`` has bit ``d`` set when the step from ``(r, c)`` in direction ``d``

@@ -16,7 +16,8 @@ from ..checks import seed as check_seed
 from ..errors import LbbcError
 from ..scene import WALL
 from ..representation import descent_key, field_values
-from .behaviours import (BEST, CLEAR, COL, HEAD, LENGTH, MOVING, N_FLOAT, N_INT, REACHED, RNG, ROW,
+from .conflicts import check_moves
+from .behaviours import (BEST, CLEAR, COL, HEAD, LENGTH, MOVING, N_FLOAT, N_INT, ORTHOGONAL, REACHED, RNG, ROW,
                          STATUS, STATUS_NAMES, STEPS, TIMEOUT, TURNS, UNREACHABLE, LAST, coldest,
                          descent_step, lbbc_step, legal_moves, load_agent, store_agent)
 from ..scene.model import require_map
@@ -216,7 +217,7 @@ def _splitmix(n, seed):
 
 def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, params=None,
          record_paths=True, regions=None, representation=None, memory=None, smooth=False,
-         shorten=False):
+         shorten=False, moves=8):
     """Move every start down the field ``u`` toward the goal.
 
     Parameters
@@ -247,6 +248,10 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
     shorten : bool
         With ``smooth``: pull each curve taut by exact line of sight against the wall
         squares (:func:`.taut.shorten_all`, a Taichi kernel); ``curves`` are then the taut ones.
+    moves : {8, 4}
+        The walk's model: 8 (any neighbour, a diagonal cutting no wall's corner) or 4 (up,
+        down, left, right: the MAPF field's); every behaviour takes only the model's moves.
+        Curves are continuous on both.
 
     Returns
     -------
@@ -275,6 +280,7 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
             raise LbbcError(f"{key}: expected True or False, got {flag!r}")
     if shorten and not smooth:
         raise LbbcError("shorten: pulls a continuous curve taut; expected smooth=True with it")
+    moves = check_moves(moves)
     p = (params or Params()).resolved(scene.shape)
     if max_steps is not None:
         p = Params(max_steps=max_steps, follow_steps=p.follow_steps,
@@ -305,6 +311,8 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
     k_nd = backend.to_device(np.ascontiguousarray(scene.kind), ti.u8)
     m_nd = ti.ndarray(ti.u8, shape=scene.shape)
     legal_moves(k_nd, m_nd)
+    if moves == 4:                              # the orthogonal directions' bits only
+        m_nd.from_numpy(m_nd.to_numpy() & ORTHOGONAL)
     c_nd, cl_nd = backend.to_device(cost.astype(npdt), fdt), backend.to_device(clear_map.astype(npdt), fdt)
     st_nd, fs_nd = backend.to_device(st, ti.i32), backend.to_device(fs.astype(npdt), fdt)
     paths = ti.ndarray(ti.i32, shape=(max(n, 1), buf_len))

@@ -45,7 +45,7 @@ from ..scene import WALL
 from ..scene.model import require_map, walls_digest
 from ..scene.regions import label_regions
 from ..solvers import solve_many
-from .behaviours import legal_moves
+from .behaviours import ORTHOGONAL, legal_moves
 from . import lacam
 from .conflicts import check_moves, count_conflicts, illegal_moves
 from .refine import memory_bytes as refine_bytes
@@ -59,9 +59,6 @@ from .team_result import TeamResult
 
 #: Seconds LaCAM's search may take by default, after PIBT alone stopped short.
 TIME_LIMIT = 10.0
-#: The bits of the directions up, right, down and left (0, 2, 4, 6) in a cell's legal moves
-#: (:func:`.behaviours.legal_moves`): the 4-connected model's.
-ORTHOGONAL = 0b01010101
 #: ``descent``: down the field, PIBT's pushes out of the way; ``lbbc``: and LBBC's
 #: find-slope wander for the robots of a deadlocked team.
 TEAM_CONTROLLERS = ("descent", "lbbc")

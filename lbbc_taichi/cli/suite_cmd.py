@@ -12,6 +12,10 @@ def add_args(p):
                         "tcp://HOST:PORT of a running 'dask scheduler'")
     p.add_argument("--workers", type=at_least(1), default=None,
                    help="worker processes of the local cluster (default: one per core)")
+    p.add_argument("--moves", type=int, default=None, metavar="4|8",
+                   help="every case's model, in place of the file's cases.moves: 8 (and "
+                        "diagonals) or 4 (up, down, left, right; measured against 4-connected "
+                        "shortest paths)")
     p.add_argument("--out", default="lbbc-suite", help="folder for rows/, summary.md, .json")
     add_quiet_arg(p)
     add_json_arg(p)
@@ -20,8 +24,12 @@ def add_args(p):
 def run(args):
     from pathlib import Path
 
+    from ..agents.conflicts import check_moves
     from ..progress import Progress
     from ..suite import run_suite
+
+    if args.moves is not None:
+        check_moves(args.moves)
 
     with Progress("suite", quiet=args.quiet or args.json, delay=0.0) as bar:
         def progress(event, info):
@@ -38,12 +46,14 @@ def run(args):
                 bar.update(info["done"], f"tasks, {info['queries_per_second']:.1f} queries/s")
 
         s = run_suite(args.suite, scheduler=args.scheduler, workers=args.workers,
-                      out=args.out, progress=None if args.quiet or args.json else progress)
+                      out=args.out, progress=None if args.quiet or args.json else progress,
+                      moves=args.moves)
     out = Path(args.out)
     def fmt(v):
         return "-" if v is None else f"{v:.4f}"
 
-    lines = [f"{e['map']} {e['controller']} {e['representation']} {e['method']} {e['paths']}: "
+    lines = [f"{e['map']} {e['controller']} {e['representation']} {e['method']} {e['paths']} "
+             f"{e['moves']}-connected: "
              f"{e['queries']} queries, reached {e['reached_percent']:.1f} %, median ratio "
              f"{fmt(e['median_ratio'])}"
              + (f"; curves median ratio {fmt(e['smooth_median_ratio'])}"
