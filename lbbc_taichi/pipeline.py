@@ -3,6 +3,7 @@
 from pathlib import Path
 
 
+from .errors import LbbcError
 from .files import json_text, write_text
 from .progress import Progress
 from .representation import DEFAULT
@@ -30,6 +31,9 @@ def run_scene(scene, out, method=None, omega=None, seed=0, swarm=300, quiet=Fals
     from .solvers import solve
 
     scene.require_goal()
+    if smooth and scene.meta.get("events"):
+        raise LbbcError(f"{scene.name or 'scene'}: smooth: curves are not drawn for a scene whose "
+                        "map changes ([[events]]); expected no --smooth with it")
     out = Path(out)
     with Progress(f"solve {scene.name}", quiet=quiet) as bar:
         field = solve(scene, method, omega=omega, progress=bar.solver_callback(),

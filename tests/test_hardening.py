@@ -240,3 +240,96 @@ def test_random_starts_are_distinct_until_the_map_runs_out():
     assert np.array_equal(lt.random_free_cells(s, 50, seed=5), few)
     with pytest.raises(LbbcError, match="seed"):
         lt.random_free_cells(s, 5, seed=-1)
+
+
+def _one_line(capsys, *needles):
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and all(n in err for n in needles), err
+    return err
+
+
+def test_outputs_are_refused_before_any_work(tmp_path, capsys, monkeypatch):
+    """A missing folder, a file where a folder must be, a suffix the help does not offer:
+    one line naming the option, exit 2, nothing made and nothing planned (the planner is
+    replaced by one that fails the test)."""
+    import lbbc_taichi.agents.team as team
+
+    def never(*a, **k):
+        raise AssertionError("planned before the output was checked")
+
+    monkeypatch.setattr(team, "plan_together", never)
+    m, s = MAPS["random"]
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    missing = tmp_path / "nonexistent" / "dir"
+    cases = [
+        (["team", str(m), str(s), "--agents", "2", "--gif", str(missing / "x.gif")],
+         ("--gif", "no such folder")),
+        (["team", str(m), str(s), "--agents", "2", "--gif", str(afile / "x.gif")],
+         ("--gif", "is a file")),
+        (["team", str(m), str(s), "--agents", "2", "--out", str(missing / "r.txt")],
+         ("--out", "no such folder")),
+        (["lifelong", str(m), "--agents", "2", "--steps", "5", "--random-tasks", "4", "--gif",
+          str(missing / "x.gif")], ("--gif", "no such folder")),
+        (["solve", FIG3A, "--size", "32", "--save", str(tmp_path / "field.txt")],
+         ("--save", "ending in .npz")),
+        (["scene", "show", FIG3A, "--out", str(tmp_path / "x.jpg")],
+         ("--out", "ending in .png or .svg")),
+        (["prepare", str(m), "--out", str(missing / "p.npz")], ("--out", "no such folder")),
+        (["bench", str(m), "--out", str(afile)], ("--out", "is a file")),
+        (["run", FIG3A, "--out", str(afile / "sub")], ("--out", "is a file")),
+        (["suite", "s.toml", "--out", str(afile)], ("--out", "is a file")),
+    ]
+    for argv, needles in cases:
+        assert main(argv) == 2, argv
+        _one_line(capsys, *needles)
+    assert not (tmp_path / "nonexistent").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]
+
+
+def test_a_huge_random_task_count_is_one_line(capsys):
+    m, _ = MAPS["random"]
+    assert main(["lifelong", str(m), "--agents", "2", "--steps", "5",
+                 "--random-tasks", "100000000000"]) == 2
+    _one_line(capsys, "--random-tasks", "100,000,000,000 tasks need", "GiB", "expected at most")
+
+
+@pytest.mark.parametrize("body, needles", [
+    ("1e9,1e9,2,2\n", ("line 1", "expected 4 integers", "'1e9,1e9,2,2'")),
+    ("a,b,c,d\n", ("line 1", "'a,b,c,d' and no line after it")),
+    ("start_row,start_col,goal_row,goal_col\n1,x,2,2\n", ("line 2", "'1,x,2,2'")),
+])
+def test_csv_lines_that_hold_no_cell_are_named(tmp_path, capsys, body, needles):
+    m, _ = MAPS["random"]
+    robots = tmp_path / "robots.csv"
+    robots.write_text(body)
+    assert main(["team", str(m), "--robots", str(robots)]) == 2
+    _one_line(capsys, str(robots), *needles)
+
+
+def test_cell_at_takes_only_finite_numbers():
+    scene = load_scene(ROS_YAML)
+    x, y = scene.point_of((10, 10))
+    assert scene.cell_at(x, y) == (10, 10)
+    for bad in ((float("nan"), 1.0), (1.0, float("inf")), ("a", 1.0), (None, 1.0)):
+        with pytest.raises(LbbcError, match="x, y: expected"):
+            scene.cell_at(*bad)
+
+
+def test_run_refuses_smooth_on_a_scene_whose_map_changes(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", str(SCENES / "door.toml"), "--smooth", "--out", str(out)]) == 2
+    _one_line(capsys, "smooth", "[[events]]")
+    assert not out.exists()
+
+
+def test_robots_that_share_a_goal_are_told_at_the_start(tmp_path, capsys):
+    m, _ = MAPS["random"]
+    scene = load_scene(m)
+    free = [tuple(int(v) for v in c) for c in np.argwhere(scene.kind == 0)[:3]]
+    robots = tmp_path / "robots.csv"
+    robots.write_text("".join(f"{a},{b},{free[2][0]},{free[2][1]}\n" for a, b in free[:2]))
+    assert main(["team", str(m), "--robots", str(robots), "--max-steps", "50",
+                 "--patience", "10", "--incomplete", "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert f"robots 0 and 1 share the goal {list(free[2])}" in err.splitlines()[0], err

@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from .common import add_json_arg, add_quiet_arg, at_least, emit, real
+from .common import add_json_arg, add_quiet_arg, at_least, emit, out_folder, real
 
 HELP = ("benchmark the solvers on scenes and real maps, every row checked against a reference "
         "before it is timed: per arch, input, representation, method and omega")
@@ -43,7 +43,7 @@ def add_args(p):
     p.add_argument("--budget", type=real, metavar="SECONDS",
                    help="per arch: skip a case whose estimate (from its method's last row, "
                         "scaled as cells^1.5) would not fit in what is left")
-    p.add_argument("--out", default="bench-results", help="folder for the results")
+    p.add_argument("--out", type=out_folder, default="bench-results", help="folder for the results")
     add_quiet_arg(p)
     add_json_arg(p)
 

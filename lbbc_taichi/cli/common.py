@@ -24,6 +24,44 @@ def at_least(minimum):
     return parse
 
 
+def out_file(*suffixes):
+    """An argparse type: a file to write, refused before any work unless it names a file
+    (not a folder) ending in one of ``suffixes`` (any, when none) in a folder that exists."""
+    from pathlib import Path
+
+    want = " or ".join(suffixes)
+
+    def parse(text):
+        path = Path(text)
+        if not path.name or path.is_dir():
+            raise argparse.ArgumentTypeError(f"{text!r} is a folder; expected a file name"
+                                             + (f" ending in {want}" if suffixes else ""))
+        if suffixes and path.suffix.lower() not in suffixes:
+            raise argparse.ArgumentTypeError(f"expected a file name ending in {want}, got {text!r}")
+        if not path.parent.is_dir():
+            what = "is a file" if path.parent.exists() else "no such folder"
+            raise argparse.ArgumentTypeError(f"{str(path.parent)!r}: {what}; expected an "
+                                             f"existing folder to write {path.name} in")
+        return text
+    parse.__name__ = f"file name ({want})" if suffixes else "file name"
+    return parse
+
+
+def out_folder(text):
+    """An argparse type: a folder to write into (made when missing), refused before any work
+    when it, or the nearest of its parents that exists, is a file."""
+    from pathlib import Path
+
+    path = Path(text)
+    for p in (path, *path.parents):
+        if p.exists():
+            if not p.is_dir():
+                raise argparse.ArgumentTypeError(
+                    f"{str(p)!r} is a file; expected a folder to write into (made when missing)")
+            break
+    return text
+
+
 def seed(text):
     """An argparse type: a seed, an integer in [0, 2^63)."""
     try:
@@ -87,17 +125,8 @@ def add_scene_args(p):
 
 
 def add_gif_arg(p, what):
-    p.add_argument("--gif", metavar="OUT", help=f"write an animation of {what} to OUT (.gif)")
-
-
-def check_gif(args):
-    """``--gif``: a file name ending in .gif, refused before any work."""
-    from pathlib import Path
-
-    from ..errors import LbbcError
-
-    if args.gif is not None and (Path(args.gif).suffix.lower() != ".gif" or Path(args.gif).is_dir()):
-        raise LbbcError(f"--gif: expected a file name ending in .gif, got {args.gif!r}")
+    p.add_argument("--gif", metavar="OUT", type=out_file(".gif"),
+                   help=f"write an animation of {what} to OUT (.gif)")
 
 
 def add_planner_arg(p):

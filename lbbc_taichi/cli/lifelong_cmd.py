@@ -2,7 +2,7 @@
 finish one (:func:`..lifelong.plan_lifelong`)."""
 
 from .common import (add_backend_args, add_gif_arg, add_json_arg, add_planner_arg, add_quiet_arg,
-                     at_least, check_free_line, check_gif, emit, seed, use_planner)
+                     at_least, check_free_line, emit, seed, use_planner)
 
 HELP = "lifelong tasks: N robots serve a queue of goals for T steps, never colliding"
 
@@ -40,11 +40,11 @@ def run(args):
     from .. import backend
     from ..agents.conflicts import check_moves
     from ..errors import LbbcError
-    from ..lifelong import WINDOW, plan_lifelong
+    from ..lifelong import BYTES_PER_TASK, WINDOW, plan_lifelong
     from ..planner import Planner
     from ..scene import largest_region, load_scene, read_cells
+    from ..scene.model import check_agents_fit
 
-    check_gif(args)
     check_moves(args.moves)
     scene = use_planner(args, load_scene(args.map))
     region = largest_region(scene)
@@ -58,6 +58,8 @@ def run(args):
         for line, cell in zip(lines, tasks):
             check_free_line(scene, args.tasks, line, cell)
     else:
+        check_agents_fit(args.random_tasks, scene.name, key="--random-tasks",
+                         per=BYTES_PER_TASK, what="tasks")
         tasks = region[rng.choice(len(region), size=args.random_tasks)]
     backend.init(args.arch, args.precision)
     r = plan_lifelong(scene, starts, tasks, steps=args.steps, window=args.window or WINDOW,

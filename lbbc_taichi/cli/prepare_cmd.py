@@ -1,14 +1,14 @@
 """``lbbc prepare MAP --out PLANNER``: set a map up once and save it (:class:`..Planner`)."""
 
 from .common import (add_backend_args, add_json_arg, add_method_arg, add_representation_arg,
-                     add_scene_args, emit, load, representation)
+                     add_scene_args, emit, load, out_file, representation)
 
 HELP = "set a map up once (its factorization) and save it for --planner"
 
 
 def add_args(p):
     add_scene_args(p)
-    p.add_argument("--out", required=True, metavar="FILE",
+    p.add_argument("--out", required=True, metavar="FILE", type=out_file(".npz"),
                    help="the planner file to write (.npz; written whole or not at all)")
     add_method_arg(p)
     add_representation_arg(p)
@@ -30,8 +30,6 @@ def run(args):
     from ..errors import LbbcError
     from ..planner import Planner
 
-    if not str(args.out).endswith(".npz"):
-        raise LbbcError(f"--out: expected a file name ending in .npz, got {args.out!r}")
     if args.planner:
         raise LbbcError("--planner: prepare makes a planner; expected no --planner with it")
     scene = load(args)

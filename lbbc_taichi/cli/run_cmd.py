@@ -3,14 +3,14 @@
 from .common import (add_backend_args, add_json_arg, add_method_arg, add_quiet_arg,
                      add_representation_arg, add_scene_args, add_starts_args, at_least,
                      check_shorten, emit,
-                     load_for_solving, representation, starts_of)
+                     load_for_solving, out_folder, representation, starts_of)
 
 HELP = "one scene end to end: field, descent and LBBC paths, figures, summary.json/.md"
 
 
 def add_args(p):
     add_scene_args(p)
-    p.add_argument("--out", default="lbbc-run", help="folder for the results (lbbc-run)")
+    p.add_argument("--out", type=out_folder, default="lbbc-run", help="folder for the results (lbbc-run)")
     add_method_arg(p)
     p.add_argument("--omega", default=None, help="sor, egsor, 4egsor only: 'auto' or a number "
                    "in (0, 2)")

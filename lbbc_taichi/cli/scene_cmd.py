@@ -1,6 +1,6 @@
 """``lbbc scene show FILE``: a summary of a scene or map and a picture of it."""
 
-from .common import add_json_arg, add_scene_args, emit, load
+from .common import add_json_arg, add_scene_args, emit, load, out_file
 
 HELP = "inspect scenes and maps"
 
@@ -9,7 +9,8 @@ def add_args(p):
     sub = p.add_subparsers(dest="action", required=True)
     show = sub.add_parser("show", help="summarise a scene and draw it")
     add_scene_args(show)
-    show.add_argument("--out", help="write a picture of the grid (PNG or SVG)")
+    show.add_argument("--out", type=out_file(".png", ".svg"),
+                      help="write a picture of the grid (PNG or SVG)")
     add_json_arg(show)
 
 

@@ -2,7 +2,7 @@
 
 from .common import (add_backend_args, add_json_arg, add_method_arg, add_omega_tol_args,
                      add_quiet_arg, add_representation_arg, add_scene_args, at_least, emit,
-                     load_for_solving, representation, solve_progress)
+                     load_for_solving, out_file, representation, solve_progress)
 
 HELP = "solve Laplace's equation on a scene"
 
@@ -14,7 +14,7 @@ def add_args(p):
     p.add_argument("--max-iter", type=at_least(1), default=None)
     add_representation_arg(p)
     add_backend_args(p)
-    p.add_argument("--save", help="write the field to this .npz")
+    p.add_argument("--save", type=out_file(".npz"), help="write the field to this .npz")
     add_quiet_arg(p)
     add_json_arg(p)
 

@@ -1,6 +1,6 @@
 """``lbbc suite SUITE.toml``: a benchmark suite on a Dask cluster, resumable."""
 
-from .common import add_json_arg, add_quiet_arg, at_least, emit
+from .common import add_json_arg, add_quiet_arg, at_least, emit, out_folder
 
 HELP = "run a suite of Moving AI scenarios (maps, cases) on a Dask cluster; rerun to resume"
 
@@ -16,7 +16,7 @@ def add_args(p):
                    help="every case's model, in place of the file's cases.moves: 8 (and "
                         "diagonals) or 4 (up, down, left, right; measured against 4-connected "
                         "shortest paths)")
-    p.add_argument("--out", default="lbbc-suite", help="folder for rows/, summary.md, .json")
+    p.add_argument("--out", type=out_folder, default="lbbc-suite", help="folder for rows/, summary.md, .json")
     add_quiet_arg(p)
     add_json_arg(p)
 

@@ -1,8 +1,10 @@
 """``lbbc team MAP SCEN --agents N``: the first N queries of a MAPF scenario as one team
 (or ``--robots FILE``: starts and goals from a CSV)."""
 
+import sys
+
 from .common import (add_backend_args, add_gif_arg, add_json_arg, add_planner_arg, add_quiet_arg,
-                     at_least, check_free_line, check_gif, emit, real, seed, use_planner)
+                     at_least, check_free_line, emit, out_file, real, seed, use_planner)
 
 HELP = "plan the first N queries of a .scen file (or a CSV of robots) as one team that never collides"
 
@@ -39,7 +41,7 @@ def add_args(p):
     p.add_argument("--refine", action="store_true",
                    help="when every robot got home, spend what remains of --time-limit "
                         "lowering the sum of costs (large-neighbourhood search; never raises it)")
-    p.add_argument("--out", metavar="RESULT",
+    p.add_argument("--out", metavar="RESULT", type=out_file(),
                    help="write the plan in the MAPF result format (LaCAM's, which its "
                         "visualizers read; lbbc check-plan checks it)")
     add_gif_arg(p, "the team")
@@ -57,7 +59,6 @@ def run(args):
     from ..progress import Progress
     from ..scene import Scenario, load_scene, read_cells, scenarios_for
 
-    check_gif(args)
     check_moves(args.moves)
     if (args.scen is None) == (args.robots is None):
         raise LbbcError("scen, --robots: expected a .scen file or --robots FILE, one of them")
@@ -84,6 +85,14 @@ def run(args):
         raise LbbcError(f"{source}: --agents {agents}: the file holds {len(queries)} "
                         f"robots; expected at most {len(queries)}")
     team = queries[:agents]
+    first = {}
+    for k, q in enumerate(team):
+        j = first.setdefault(tuple(q.goal), k)
+        if j != k:
+            print(f"team: robots {j} and {k} share the goal {list(q.goal)}: only one can stand "
+                  "on it, so the other ends 'livelock' or 'stuck' (and LaCAM's search is off)",
+                  file=sys.stderr)
+            break
     backend.init(args.arch, args.precision)
     with Progress(f"team {scene.name}", quiet=args.quiet or args.json) as bar:
         r = plan_together(scene, [q.start for q in team], [q.goal for q in team],

@@ -163,19 +163,24 @@ def read_cells(path, columns=("row", "col"), lines=False):
         text_lines = text.decode("utf-8").splitlines()
     except UnicodeDecodeError:
         raise LbbcError(f"{path}: line 1: expected text (a CSV file of {what} lines)") from None
-    cells, numbers = [], []
+    cells, numbers, header = [], [], None
     for n, ln in enumerate(text_lines, start=1):
         ln = ln.split("#", 1)[0].strip()
         if not ln:
             continue
         fields = [f.strip() for f in ln.replace(";", ",").split(",")]
         if len(fields) != len(columns) or not all(f.lstrip("-").isdigit() for f in fields):
-            if not cells and n == 1 and not any(f.lstrip("-").isdigit() for f in fields):
-                continue                                   # a header such as "row,col"
+            if not cells and header is None and all(f.isidentifier() for f in fields):
+                header = (n, ln)                           # a header such as "row,col"
+                continue
             raise LbbcError(f"{path}: line {n}: expected {len(columns)} integers {what}, got "
                             f"{ln[:40]!r}")
         cells.append([int(f) for f in fields])
         numbers.append(n)
+    if not cells and header is not None:
+        raise LbbcError(f"{path}: line {header[0]}: {header[1][:40]!r} and no line after it; "
+                        f"expected lines of {len(columns)} integers {what} (a header line first "
+                        "at most)")
     if not cells:
         raise LbbcError(f"{path}: no lines; expected lines of {what}")
     out = np.array(cells, dtype=np.int64)

@@ -43,16 +43,16 @@ def available_memory():
     return physical_memory()
 
 
-def check_agents_fit(count, source=None, key="starts"):
-    """Refuse ``count`` agents that would not fit in the memory available now, before any
-    is drawn."""
-    need = int(count) * BYTES_PER_AGENT
+def check_agents_fit(count, source=None, key="starts", per=BYTES_PER_AGENT, what="agents"):
+    """Refuse ``count`` agents (or other ``what``, ``per`` bytes each) that would not fit in
+    the memory available now, before any is drawn."""
+    need = int(count) * per
     have = int(0.8 * available_memory())           # room for the map, its field and Python
     if need > have:
-        raise LbbcError(f"{source or 'scene'}: {key}: {count:,} agents need about "
+        raise LbbcError(f"{source or 'scene'}: {key}: {count:,} {what} need about "
                         f"{need / 2**30:.1f} GiB, more than 80 % of the memory available "
                         f"({have / 2**30:.1f} GiB); "
-                        f"expected at most {have // BYTES_PER_AGENT:,}")
+                        f"expected at most {have // per:,}")
 
 
 def body_margin(walls, radius):
@@ -324,6 +324,14 @@ class Scene:
         """The cell holding the point ``(x, y)`` in metres, in the map frame of a ROS map
         (the YAML's ``origin`` is the pose of the lower-left pixel's corner)."""
         res, (x0, y0, yaw) = self._frame("x, y")
+        try:
+            x, y = float(x), float(y)
+        except (TypeError, ValueError):
+            raise LbbcError(f"{self.name or 'scene'}: x, y: expected two numbers in metres, got "
+                            f"({x!r}, {y!r})") from None
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise LbbcError(f"{self.name or 'scene'}: x, y: expected finite metres, got "
+                            f"({x:g}, {y:g})")
         dx, dy = x - x0, y - y0
         u = (math.cos(yaw) * dx + math.sin(yaw) * dy) / res      # along the image's columns
         v = (-math.sin(yaw) * dx + math.cos(yaw) * dy) / res     # up from its bottom row
