@@ -296,7 +296,7 @@ def test_a_huge_random_task_count_is_one_line(capsys):
 
 @pytest.mark.parametrize("body, needles", [
     ("1e9,1e9,2,2\n", ("line 1", "expected 4 integers", "'1e9,1e9,2,2'")),
-    ("a,b,c,d\n", ("line 1", "'a,b,c,d' and no line after it")),
+    ("a,b,c,d\n", ("line 1", "'a,b,c,d' taken for a header, and no lines after it")),
     ("start_row,start_col,goal_row,goal_col\n1,x,2,2\n", ("line 2", "'1,x,2,2'")),
 ])
 def test_csv_lines_that_hold_no_cell_are_named(tmp_path, capsys, body, needles):

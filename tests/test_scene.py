@@ -233,3 +233,25 @@ def test_clearance_is_the_exact_distance_to_the_real_wall_squares():
     assert (body.kind == lt.WALL).sum() > (room.kind == lt.WALL).sum()
     np.testing.assert_array_equal(clearance(body), clearance(room))
     assert clearance(room)[12, 12] == pytest.approx(10.5)      # 11 cells in, less a half
+
+
+def test_builder_events_take_the_scene_files_shape_tables():
+    """``SceneBuilder.event`` with the scene file's shape table builds the events that
+    ``scenes/door.toml`` does, and the ``(kind, args)`` form the same; a bad shape is one
+    line naming the key."""
+    from_file = load_scene(SCENES / "door.toml")
+    door = {"type": "rectangle", "from": [15, 21], "to": [16, 23]}
+    for shape in (door, ("rectangle", ((15, 21), (16, 23)))):
+        b = (SceneBuilder(32, name="door").outer_wall().goal((5, 5))
+             .rectangle((15, 0), (16, 20), role="wall").rectangle((15, 24), (16, 31), role="wall")
+             .event(4, "block", shape=shape).event(60, "free", shape=shape))
+        built = b.build()
+        assert np.array_equal(built.kind, from_file.kind)
+        for a, e in zip(built.meta["events"], from_file.meta["events"]):
+            assert (a["step"], a["action"]) == (e["step"], e["action"])
+            assert np.array_equal(a["cells"], e["cells"])
+    for bad, match in (({"type": "blob"}, "shape.type: expected one of"),
+                       ({"type": "rectangle", "from": [1, 1]}, "shape.to: missing"),
+                       ("rect", "shape: expected")):
+        with pytest.raises(LbbcError, match=match):
+            SceneBuilder(32).event(1, "block", shape=bad)

@@ -84,11 +84,27 @@ class SceneBuilder:
 
     def event(self, step, action, cells=(), shape=None):
         """A change of the map after ``step`` steps: ``action`` ``"block"`` or ``"free"`` of
-        ``cells`` and of a shape (``(kind, args)``: ``("rectangle", (from, to))``, as the
-        methods of the same names take them); in the built scene's ``meta["events"]``."""
+        ``cells`` and of a shape, given as a scene file's ``[[events]]`` give it
+        (``{"type": "rectangle", "from": [15, 21], "to": [16, 23]}``) or as ``(kind, args)``
+        (``("rectangle", ((15, 21), (16, 23)))``, as the methods of the same names take
+        them); in the built scene's ``meta["events"]``."""
+        from .toml_scene import SHAPE_KEYS, _Reader, _shape
+
+        where = self.source or self.name
         if action not in ("block", "free"):
-            raise LbbcError(f"{self.source or self.name}: action: {action!r}; expected 'block' "
-                            "or 'free'")
+            raise LbbcError(f"{where}: action: {action!r}; expected 'block' or 'free'")
+        if isinstance(shape, dict):                       # the scene file's form
+
+            def listed(v):
+                return [listed(x) for x in v] if isinstance(v, (list, tuple)) else v
+
+            shape = _shape(_Reader(where), {k: listed(v) for k, v in shape.items()}, "shape",
+                           self.size, roles=False)[:2]
+        elif shape is not None and not (isinstance(shape, (list, tuple)) and len(shape) == 2
+                                        and shape[0] in SHAPE_KEYS
+                                        and isinstance(shape[1], (list, tuple))):
+            raise LbbcError(f"{where}: shape: expected {{'type': 'rectangle', 'from': [r, c], "
+                            f"'to': [r, c]}} or ('rectangle', ((r, c), (r, c))), got {shape!r}")
         self._events.append((int(step), action, [tuple(c) for c in cells], shape))
         return self
 

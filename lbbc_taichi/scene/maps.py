@@ -178,9 +178,8 @@ def read_cells(path, columns=("row", "col"), lines=False):
         cells.append([int(f) for f in fields])
         numbers.append(n)
     if not cells and header is not None:
-        raise LbbcError(f"{path}: line {header[0]}: {header[1][:40]!r} and no line after it; "
-                        f"expected lines of {len(columns)} integers {what} (a header line first "
-                        "at most)")
+        raise LbbcError(f"{path}: line {header[0]}: {header[1][:40]!r} taken for a header, and "
+                        f"no lines after it; expected lines of {len(columns)} integers {what}")
     if not cells:
         raise LbbcError(f"{path}: no lines; expected lines of {what}")
     out = np.array(cells, dtype=np.int64)
