@@ -46,3 +46,11 @@ def seconds(value, key):
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
         raise LbbcError(f"{key}: expected seconds > 0, got {value!r}")
     return float(value)
+
+
+def spread(value, key):
+    """``value`` as a random spread: a finite number >= 0 (``float``)."""
+    if (isinstance(value, bool) or not isinstance(value, (int, float))
+            or not 0 <= value < float("inf")):
+        raise LbbcError(f"{key}: expected a finite number >= 0, got {value!r}")
+    return float(value)

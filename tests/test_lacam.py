@@ -6,6 +6,7 @@ from collections import deque
 
 import numpy as np
 import pytest
+from conftest import MAPS
 from test_team import ascii_scene, check_team
 
 import lbbc_taichi as lt
@@ -97,9 +98,10 @@ UNSOLVABLE = [
 def test_lacam_brings_home_a_team_that_pibt_alone_does_not(rows, starts, goals):
     scene = ascii_scene(rows)
     assert shortest_makespan(scene, starts, goals) is not None
-    alone = lt.plan_together(scene, starts, goals, complete=False)
+    # jitter=0: PIBT's fallbacks by their keys alone, the PIBT these teams were found for
+    alone = lt.plan_together(scene, starts, goals, complete=False, jitter=0)
     assert not alone.success
-    r = lt.plan_together(scene, starts, goals)                 # complete=True: the default
+    r = lt.plan_together(scene, starts, goals, jitter=0)       # complete=True: the default
     check_team(scene, r, starts, goals)
     assert r.success
 
@@ -207,3 +209,31 @@ def test_the_four_connected_model_against_the_joint_search(rows, starts, goals):
     else:
         assert r.success and r.makespan >= best
         assert r.sum_of_costs == r.cost.sum() and set(np.unique(r.cost % 1)) <= {0.0}
+
+
+def test_the_jitter_breaks_livelocks_and_keeps_a_lone_robots_descent():
+    """The fallbacks' random order (``jitter``, on by default) lets PIBT alone bring home, for
+    some seeds, the first team above that PIBT with its fallbacks by their keys alone
+    (``jitter=0``) never does; each seed's plan is the same on a rerun; a lone robot still
+    walks its field's descent (its coldest move is never jittered); a jitter that is no
+    finite number >= 0 is one line."""
+    rows, starts, goals = SOLVABLE[0]
+    scene = ascii_scene(rows)
+    plain = [lt.plan_together(scene, starts, goals, complete=False, seed=k, jitter=0).success
+             for k in range(10)]
+    jittered = [lt.plan_together(scene, starts, goals, complete=False, seed=k)
+                for k in range(10)]
+    assert not any(plain) and any(r.success for r in jittered)
+    for k in (0, 1):
+        again = lt.plan_together(scene, starts, goals, complete=False, seed=k)
+        assert np.array_equal(again.paths, jittered[k].paths)
+    m, s = MAPS["random"]
+    big = lt.load_scene(m)
+    for q in lt.load_scenarios(s)[:5]:
+        goal = big.with_goal(q.goal)
+        walk = lt.plan(goal, lt.solve(goal), starts=[q.start], controller="descent", moves=4)
+        team = lt.plan_together(big, [q.start], [q.goal], moves=4, jitter=5.0, seed=3)
+        assert np.array_equal(team.paths[:, 0], walk.paths[0]), q
+    for bad in (-0.1, float("nan"), float("inf"), "0.3", True):
+        with pytest.raises(LbbcError, match="jitter: expected a finite number >= 0"):
+            lt.plan_together(scene, starts, goals, jitter=bad)

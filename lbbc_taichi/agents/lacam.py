@@ -146,7 +146,7 @@ def search(state, goals, reachable, moves, cost, gid, w, *, stamp, time_limit, n
         _load(state.robot, state.occ, cfg_dev, lvl_dev)
         state.fixed.from_numpy(fixed)
         _rank_all(state.cost, state.moves, state.roomy, state.occ, state.cand, state.near,
-                  state.robot, 0)
+                  state.robot, 0, state.jitter)
         stamp += 1
         state.resolve(stamp)
         nxt = state.robot.to_numpy()[:, NXT].astype(np.int32)

@@ -39,6 +39,7 @@ from .. import backend
 from ..checks import count
 from ..checks import seed as check_seed
 from ..checks import seconds as check_seconds
+from ..checks import spread
 from ..errors import LbbcError
 from ..representation import descent_key, field_values
 from ..scene import WALL
@@ -59,6 +60,10 @@ from .team_result import TeamResult
 
 #: Seconds LaCAM's search may take by default, after PIBT alone stopped short.
 TIME_LIMIT = 10.0
+#: The random spread of the robots' fallback moves (:func:`.team_rank._rank`), in the
+#: descent key's units (nepers of the log field: a quarter of a cell's step along a
+#: corridor one cell wide, about a cell's in a room ten cells wide).
+JITTER = 0.3
 #: ``descent``: down the field, PIBT's pushes out of the way; ``lbbc``: and LBBC's
 #: find-slope wander for the robots of a deadlocked team.
 TEAM_CONTROLLERS = ("descent", "lbbc")
@@ -149,7 +154,7 @@ def _checked_fields(scene, fields, goals, gid, distinct):
 def plan_together(scene, starts, goals, *, controller="descent", fields=None, max_steps=None,
                   seed=0, patience=None, record_paths=True, memory=None, progress=None,
                   complete=True, time_limit=None, priorities=None, refine=False, moves=8,
-                  **solve_options):
+                  jitter=None, **solve_options):
     """Step every robot toward its own goal, one cell per step, never two on one cell.
 
     Parameters
@@ -202,6 +207,13 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
         left, right or wait, each costing 1; vertex and swap conflicts).  The fields are
         the same (the 5-point stencil is 4-connected); the descent, PIBT, the swap, LaCAM's
         search and the refinement take only the model's moves.
+    jitter : float >= 0, optional
+        The random spread of each robot's fallback moves, in the descent key's units
+        (default :data:`JITTER`): its coldest move comes first, as a lone robot's descent,
+        and the others, taken where that one is held or the robot is pushed, by their keys
+        plus a random ``[0, jitter)`` drawn each step (by ``seed``), so that robots cannot
+        push each other back and forth along one line for ever.  0: the fallbacks by their
+        keys alone, as before (a livelock that LaCAM's search must then break).
     priorities : array-like (n,) of int >= 0, optional
         Each robot's PIBT priority level to start from (default 0: none has waited): a
         caller that plans in windows (:func:`.plan_lifelong`) carries how long each robot
@@ -249,6 +261,7 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
                         "expected distinct cells, one robot each")
     check_seed(seed)
     moves = check_moves(moves)
+    jitter = JITTER if jitter is None else spread(jitter, "jitter")
     time_limit = TIME_LIMIT if time_limit is None else check_seconds(time_limit, "time_limit")
     max_steps = 8 * (h + w) if max_steps is None else count(max_steps, "max_steps", 1)
     patience = h + w if patience is None else count(patience, "patience", 1)
@@ -288,7 +301,7 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
     state = _State(scene, cost, codes[order], gcodes[order], gid[order],
                    np.random.default_rng(seed).permutation(n)[order],
                    _seed_states(n, int(seed))[order], cap, record_paths, npdt, fdt,
-                   levels[order], max_steps, moves)
+                   levels[order], max_steps, moves, jitter)
     home = reachable[order]
     ti.sync()
     setup = time.perf_counter() - t_start
@@ -413,7 +426,7 @@ class _State:
     """The device arrays of one team."""
 
     def __init__(self, scene, cost, codes, gcodes, gid, rank, rng, cap, record, npdt, fdt,
-                 levels, max_steps, model=8):
+                 levels, max_steps, model=8, jitter=0.0):
         h, w = scene.shape
         n = len(codes)
 
@@ -465,6 +478,7 @@ class _State:
         self.cand, self.near = zeros((n, 9), ti.i32), zeros((n, 9), fdt)
         self.hist = zeros(cap + 2, ti.i32)          # one bucket per priority level
         self.fixed = zeros(n, ti.i32, -1)           # no robot's next cell fixed beforehand
+        self.jitter = float(jitter)                 # the fallbacks' random order (_rank)
 
     def column(self, name):
         """One column of the robots' state on the host: ``"arrival"``, ``"length"``, ..."""
@@ -482,7 +496,7 @@ class _State:
         ``snapshot``: each robot's length walked into ``walked`` first."""
         self.counts.fill(0)                         # (a numpy array on the CPU: no copies)
         _rank_all(self.cost, self.moves, self.roomy, self.occ, self.cand, self.near, self.robot,
-                  int(wander))
+                  int(wander), self.jitter)
         self.resolve(step + 1)
         _move(self.near, self.moves, self.occ, self.robot, self.robotf, self.paths, self.counts,
               self.walked, int(snapshot), step, cap, record, self.serial)

@@ -44,12 +44,29 @@ def _block(pos, d, w):
 
 
 @ti.func
+def _uniform(robot: ti.template(), i):
+    """A number in [0, 1) from robot ``i``'s random state (xorshift32), which it advances."""
+    x = ti.cast(robot[i, RNG], ti.u32)
+    x ^= x << 13
+    x ^= x >> 17
+    x ^= x << 5
+    robot[i, RNG] = ti.cast(x, ti.i32)
+    return ti.cast(x >> 8, ti.f32) / 16777216.0
+
+
+@ti.func
 def _rank(cost: ti.template(), moves: ti.template(), robot: ti.template(), cand: ti.template(),
-          near: ti.template(), g, r, c, i, wander):
+          near: ti.template(), g, r, c, i, wander, jitter):
     """Robot ``i``'s candidates at ``(r, c)``: stay and its legal moves, coldest first (a
     stable insertion on their keys, stay first among equals), or in a random order, stay
     last; ``near[i, d]``: the key of the cell in direction ``d`` (``STAY``: its own).  The
-    order is made in local arrays (registers) and written once."""
+    order is made in local arrays (registers) and written once.
+
+    ``jitter > 0``: the coldest still comes first (a lone robot walks as the descent does),
+    but the others, which count only where it is taken or the robot is pushed, are ordered
+    by their keys plus a random ``[0, jitter)`` drawn anew each step: moves nearly as good
+    are taken in turn, so that two robots cannot push each other back and forth along the
+    same line for ever (PIBT's livelock; LaCAM3 breaks ties at random likewise)."""
     bits = ti.cast(moves[r, c], ti.i32)
     h, w = moves.shape[0], moves.shape[1]
     # every read first, side by side (an illegal neighbour's, clamped to the grid, unused)
@@ -61,11 +78,18 @@ def _rank(cost: ti.template(), moves: ti.template(), robot: ti.template(), cand:
     keys = ti.Vector([0.0] * 9)
     keys[0] = cost[g, r, c]
     near[i, STAY] = keys[0]
+    coldest, coldest_key = STAY, keys[0]
+    if jitter > 0:
+        keys[0] += jitter * _uniform(robot, i)
     n = 1
     for d in ti.static(range(8)):
         if (bits >> d) & 1 == 1:
             v = around[d]
             near[i, d] = v
+            if v < coldest_key:
+                coldest, coldest_key = d, v
+            if jitter > 0:
+                v += jitter * _uniform(robot, i)
             k = n
             if wander:
                 x = ti.cast(robot[i, RNG], ti.u32)
@@ -91,6 +115,16 @@ def _rank(cost: ti.template(), moves: ti.template(), robot: ti.template(), cand:
             if order[k] == STAY:
                 order[k] = order[n - 1]
                 order[n - 1] = STAY
+    elif jitter > 0:                            # the coldest first, the rest as drawn
+        at = 0
+        for k in range(n):
+            if order[k] == coldest:
+                at = k
+        for k in range(n):
+            j = at - k
+            if j > 0:
+                order[j] = order[j - 1]
+        order[0] = coldest
     for k in range(n):
         cand[i, k] = order[k]
     robot[i, NCAND] = n
@@ -186,7 +220,7 @@ def _reverse(cand: ti.template(), i, m):
 
 @ti.kernel
 def _rank_all(cost: nd3, moves: nd2, roomy: nd2, occ: nd1, cand: nd2, near: nd2, robot: nd2,
-              stalled: ti.i32):
+              stalled: ti.i32, jitter: ti.f32):
     """Every robot's candidates for this step, in parallel (``robot``: each robot's state,
     by the columns of :data:`COLUMNS`).  A robot that must swap places with a neighbour in
     a corridor reverses them, to back away and pull the other after it until there is room
@@ -199,7 +233,7 @@ def _rank_all(cost: nd3, moves: nd2, roomy: nd2, occ: nd1, cand: nd2, near: nd2,
     for i in range(robot.shape[0]):
         p = robot[i, POS]
         wander = stalled != 0 and robot[i, IDLE] >= STALL and p != robot[i, GOAL]
-        _rank(cost, moves, robot, cand, near, robot[i, GID], p // w, p % w, i, wander)
+        _rank(cost, moves, robot, cand, near, robot[i, GID], p // w, p % w, i, wander, jitter)
         best = cand[i, 0]
         robot[i, PARTNER] = -1
         robot[i, PENDING] = 0
