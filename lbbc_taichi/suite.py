@@ -42,6 +42,8 @@ import hashlib
 import json
 import math
 import os
+import signal
+import threading
 import time
 import tomllib
 from dataclasses import dataclass
@@ -317,8 +319,17 @@ def _client(scheduler, workers):
                         "pip install 'lbbc-taichi[suite]'") from None
     if scheduler == "local":
         workers = workers or max(1, (os.cpu_count() or 1))
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=":0", silence_logs=50)
+        # The worker processes start with Ctrl-C ignored (a disposition a child inherits, and
+        # Python keeps): the terminal's SIGINT reaches the whole process group, and only this
+        # process is to stop, closing the cluster, not every worker with its traceback.
+        main = threading.current_thread() is threading.main_thread()   # (signals: there only)
+        before = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+        try:
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=":0", silence_logs=50)
+        finally:
+            if main:
+                signal.signal(signal.SIGINT, before)
         return Client(cluster), cluster, max(1, (os.cpu_count() or 1) // workers)
     if not scheduler.startswith("tcp://"):
         raise LbbcError(f"scheduler: expected 'local' or tcp://HOST:PORT, got {scheduler!r}")
@@ -427,11 +438,26 @@ def run_suite(path, *, scheduler="local", workers=None, out="lbbc-suite", progre
                     progress("task", {"done": k, "total": len(todo),
                                       "queries_per_second": done_queries / max(elapsed, 1e-9)})
         finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
+            _close(client, cluster)
     summary = summarise(out, tasks, plan_info, time.perf_counter() - started)
     return summary
+
+
+def _close(client, cluster):
+    """Close the client and the local cluster quietly: after a Ctrl-C, Dask's own logs of
+    the tasks it cancels are not the user's news (the rows written so far are kept)."""
+    import logging
+
+    quiet = {name: logging.getLogger(name).level for name in ("distributed", "tornado", "asyncio")}
+    for name in quiet:
+        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+    try:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    finally:
+        for name, level in quiet.items():
+            logging.getLogger(name).setLevel(level)
 
 
 def read_rows(out, tasks):

@@ -333,3 +333,27 @@ def test_robots_that_share_a_goal_are_told_at_the_start(tmp_path, capsys):
                  "--patience", "10", "--incomplete", "--quiet"]) == 0
     err = capsys.readouterr().err
     assert f"robots 0 and 1 share the goal {list(free[2])}" in err.splitlines()[0], err
+
+
+def test_plan_text_gives_units_and_the_time_apart(capsys):
+    """``lbbc plan``: lengths and clearances in cells on a grid map (metres on a ROS map),
+    and the time of the field's solve and of the set-up beside the stepping's, which alone
+    was printed before (a 13 s command said "reached in 0.3 s")."""
+    assert main(["plan", FIG3A, "--size", "48", "--random-starts", "2"]) == 0
+    text = capsys.readouterr().out
+    head, *rows = text.strip().splitlines()
+    assert "s of stepping (the map and its field" in head and "solved" in head, head
+    assert "the plan's set-up" in head
+    assert rows and all(" cells, " in r and r.endswith(" cells") for r in rows), rows
+    assert main(["plan", str(ROS_YAML), "--random-starts", "1"]) == 2     # no goal: the hint
+    _one_line(capsys, "no goal", "--goal-xy X Y in metres")
+    ros = load_scene(ROS_YAML)
+    free = np.argwhere(ros.kind == 0)
+    x, y = ros.point_of(tuple(int(v) for v in free[len(free) // 2]))
+    goal = ["--goal-xy", str(x), str(y)]
+    assert main(["plan", str(ROS_YAML), "--random-starts", "1", "--json"] + goal) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["field_seconds"] > 0 and data["setup_seconds"] >= 0
+    assert main(["plan", str(ROS_YAML), "--random-starts", "1"] + goal) == 0
+    row = capsys.readouterr().out.strip().splitlines()[1]
+    assert " m: " in row and row.endswith(" m") and "cells" not in row, row

@@ -287,3 +287,26 @@ def test_moves_4_cases_walk_the_standard_model_against_its_own_optimum(tmp_path,
     assert main(["suite", str(path), "--out", str(tmp_path / "o6"), "--moves", "6"]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "moves: expected 4" in err, err
+
+
+def test_ctrl_c_stops_a_suite_in_one_line_and_keeps_its_rows(tmp_path):
+    """Ctrl-C as a terminal sends it (SIGINT to the whole process group) once a task's rows
+    are written: exit 130, "interrupted" and no worker's traceback; the rows written stay,
+    and a rerun resumes from them."""
+    path = _suite(tmp_path, maps=(("rmtst01", 60), ("random", 40)), batch=1)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-c", "import sys; from lbbc_taichi.cli import main; "
+                             "sys.exit(main())", "suite", str(path), "--out", str(out),
+                             "--workers", "2"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.monotonic() + 300
+    while not (out / "rows").is_dir() or not list((out / "rows").glob("*.jsonl")):
+        assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert err.rstrip().split("\n")[-1].split("\r")[-1] == "lbbc suite: interrupted", err
+    assert "Traceback" not in err and "Error" not in err, err
+    kept = list((out / "rows").glob("*.jsonl"))
+    assert kept and all(json.loads(f.read_text().splitlines()[0])["task"] for f in kept)

@@ -35,7 +35,10 @@ def run(args):
     from ..errors import LbbcError
     from ..solvers import solve
 
+    import time
+
     check_shorten(args)
+    t_field = time.perf_counter()
     scene = load_for_solving(args)
     starts = starts_of(args, scene)
     if args.field:
@@ -55,6 +58,7 @@ def run(args):
                       quiet=getattr(args, "json", False)) as bar:
             u = solve(scene, args.method, representation=rep,
                       progress=solve_progress(args, scene, bar, rep)).u
+    field_seconds = time.perf_counter() - t_field
     listed = len(starts) <= LISTED_AGENTS
     r = plan(scene, u, starts=starts, controller=args.controller, seed=args.seed,
              max_steps=args.max_steps, representation=rep, record_paths=listed,
@@ -65,8 +69,11 @@ def run(args):
     data = {"scene": scene.name, "controller": args.controller, "seed": args.seed,
             "representation": rep, "agents_total": len(r.status), "reached": reached,
             "agents": r.rows(paths=True, point=point, resolution=res) if listed else None,
-            "seconds": r.seconds}
-    lines = [f"{scene.name}: {args.controller}, {reached}/{len(r.status)} reached in {r.seconds:.3f} s"]
+            "seconds": r.seconds, "setup_seconds": r.setup_seconds,
+            "field_seconds": field_seconds}
+    lines = [f"{scene.name}: {args.controller}, {reached}/{len(r.status)} reached in {r.seconds:.3f} s "
+             f"of stepping (the map and its field {field_seconds:.2f} s "
+             f"{'loaded' if args.field else 'solved'}, the plan's set-up {r.setup_seconds:.2f} s)"]
     if listed:
         for a in data["agents"]:
             if args.smooth and res:
@@ -77,9 +84,9 @@ def run(args):
                              f"{a['steps']} steps, {a['turns']} turns, clearance "
                              f"{a['clearance_m']:.2f} m")
             else:
-                lines.append(f"  start {a['start']}: {a['status']}, length {a['length']:.1f}, "
+                lines.append(f"  start {a['start']}: {a['status']}, length {a['length']:.1f} cells, "
                              f"{a['steps']} steps, {a['turns']} turns, clearance "
-                             f"{a['clearance']:.1f}")
+                             f"{a['clearance']:.1f} cells")
             if args.smooth:
                 unit, k = ("m", res) if res else ("cells", 1.0)
                 lines.append(f"    smooth curve: {a['smooth_status']}, length "

@@ -375,8 +375,10 @@ class Scene:
     def require_goal(self):
         """The goal cell; a clear error when the scene has none."""
         if self.goal is None and not (self.kind == GOAL).any():
+            where = ("--goal-xy X Y in metres, or --goal ROW COL" if self.meta.get("resolution")
+                     else "--goal ROW COL")
             raise LbbcError(f"{self.name or 'scene'}: goal: the scene has no goal; expected one "
-                            "(set it in the scene file or with --goal ROW COL)")
+                            f"(set it in the scene file or with {where})")
         return self.goal
 
     def summary(self):
