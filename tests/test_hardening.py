@@ -357,3 +357,40 @@ def test_plan_text_gives_units_and_the_time_apart(capsys):
     assert main(["plan", str(ROS_YAML), "--random-starts", "1"] + goal) == 0
     row = capsys.readouterr().out.strip().splitlines()[1]
     assert " m: " in row and row.endswith(" m") and "cells" not in row, row
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".yaml", ".json"])
+def test_exported_paths_round_trip_with_the_curves_heading(tmp_path, capsys, suffix):
+    """``lbbc plan --export``: on a ROS map the taut curves in metres in the map frame (the
+    frame id as given), on a Moving AI map the walks in cells; read back, every waypoint is
+    the curve's point and its yaw the heading of the curve's next leg."""
+    from lbbc_taichi.export import read_paths
+
+    ros = load_scene(ROS_YAML)
+    free = np.argwhere(ros.kind == 0)
+    goal = ros.point_of(tuple(int(v) for v in free[len(free) // 2]))
+    out = tmp_path / f"paths{suffix}"
+    argv = ["plan", str(ROS_YAML), "--random-starts", "2", "--goal-xy", str(goal[0]),
+            str(goal[1]), "--smooth", "--shorten", "--export", str(out), "--frame-id", "odom"]
+    assert main(argv + ["--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    frame, paths = read_paths(out)
+    assert frame == "odom" and len(paths) == 2
+    for agent, way in zip(data["agents"], paths):
+        curve = np.asarray(agent["curve"], dtype=float)
+        assert np.allclose(way[:, :2], np.asarray(ros.poses_of(curve))[:, :2], atol=1e-9)
+        legs = np.diff(curve, axis=0)                  # (row, col): x along +col, y along -row
+        heading = np.arctan2(-legs[:, 0], legs[:, 1]) + ros.meta["origin"][2]
+        moved = np.hypot(legs[:, 0], legs[:, 1]) > 1e-9
+        assert moved.sum() >= 1
+        assert np.allclose(np.angle(np.exp(1j * (way[:-1, 2] - heading)))[moved], 0, atol=2e-6)
+    grid = tmp_path / f"walks{suffix}"
+    assert main(["plan", MAZE, "--goal", "1", "1", "--random-starts", "2", "--export",
+                 str(grid), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    _, walks = read_paths(grid)
+    for agent, way in zip(data["agents"], walks):
+        cells = np.asarray(agent["path"], dtype=float)
+        assert np.array_equal(way[:, 0], cells[:, 1]) and np.array_equal(way[:, 1], cells[:, 0])
+    assert main(["plan", MAZE, "--goal", "1", "1", "--export", str(tmp_path / "p.txt")]) == 2
+    _one_line(capsys, "--export", "ending in .csv or .yaml or .yml or .json")

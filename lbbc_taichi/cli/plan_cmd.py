@@ -2,7 +2,7 @@
 
 from .common import (add_backend_args, add_json_arg, add_method_arg, add_representation_arg,
                      add_scene_args, add_starts_args, at_least, check_shorten, emit,
-                     load_for_solving, representation, solve_progress, starts_of)
+                     load_for_solving, out_file, representation, solve_progress, starts_of)
 
 HELP = "plan paths from start points to the scene's goal"
 #: Above this many agents the output lists the totals, not one row per agent.
@@ -24,6 +24,12 @@ def add_args(p):
                         "clearance, turning and curvature")
     p.add_argument("--shorten", action="store_true",
                    help="with --smooth: pull each curve taut by exact line of sight")
+    p.add_argument("--export", metavar="FILE", type=out_file(".csv", ".yaml", ".yml", ".json"),
+                   help="write each robot's curve (with --smooth; else its walk) as waypoints "
+                        "x, y, yaw: metres in the map frame on ROS maps, cells (x the column) "
+                        "otherwise; .csv, .yaml (one nav_msgs/Path per robot) or .json")
+    p.add_argument("--frame-id", default="map", help="the frame the exported paths are in "
+                                                    "(default map)")
     add_method_arg(p)
     add_representation_arg(p)
     add_backend_args(p)
@@ -61,8 +67,18 @@ def run(args):
     field_seconds = time.perf_counter() - t_field
     listed = len(starts) <= LISTED_AGENTS
     r = plan(scene, u, starts=starts, controller=args.controller, seed=args.seed,
-             max_steps=args.max_steps, representation=rep, record_paths=listed,
+             max_steps=args.max_steps, representation=rep,
+             record_paths=listed or args.export is not None,
              smooth=args.smooth, shorten=args.shorten)
+    if args.export is not None:
+        import numpy as np
+
+        from ..export import write_paths
+
+        robots = [(start, r.curve_status[k] if args.smooth else r.status[k],
+                   r.curves[k] if args.smooth else r.paths[k])
+                  for k, start in enumerate(np.asarray(starts).tolist())]
+        write_paths(args.export, scene, robots, frame_id=args.frame_id)
     res = scene.meta.get("resolution")
     point = scene.point_of if res else None
     reached = sum(s == "reached" for s in r.status)
@@ -95,4 +111,7 @@ def run(args):
                              f"{a['smooth_turning']:.2f} rad, {a['fallbacks']} grid fall-backs")
     else:
         lines.append(f"  ({len(r.status)} agents: totals only, no rows above {LISTED_AGENTS})")
+    if args.export is not None:
+        lines.append(f"Paths ({'curves' if args.smooth else 'walks'}) in {args.export}")
+        data["export"] = args.export
     emit(args, data, "\n".join(lines))
