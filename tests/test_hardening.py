@@ -394,3 +394,35 @@ def test_exported_paths_round_trip_with_the_curves_heading(tmp_path, capsys, suf
         assert np.array_equal(way[:, 0], cells[:, 1]) and np.array_equal(way[:, 1], cells[:, 0])
     assert main(["plan", MAZE, "--goal", "1", "1", "--export", str(tmp_path / "p.txt")]) == 2
     _one_line(capsys, "--export", "ending in .csv or .yaml or .yml or .json")
+
+
+def test_teams_and_lifelong_take_a_body(tmp_path, capsys):
+    """``--radius-cells`` on ``lbbc team`` and ``lbbc lifelong``: every cell of every plan
+    keeps the body's radius from the walls (free in ``Scene.with_radius``); a start the body
+    cannot take is one line; ``--radius`` is metres on a ROS map only, and one too large is
+    refused in metres."""
+    from lbbc_taichi.agents.plan_file import read_plan
+
+    path = tmp_path / "open.toml"
+    path.write_text('name = "open"\nsize = 32\nouter_wall = 1\n')
+    body = load_scene(path).with_radius(2.5)
+    robots = tmp_path / "robots.csv"
+    robots.write_text("4,4,27,27\n27,27,4,4\n4,27,27,4\n")
+    out = tmp_path / "plan.txt"
+    assert main(["team", str(path), "--robots", str(robots), "--radius-cells", "2.5", "--moves",
+                 "4", "--out", str(out), "--quiet"]) == 0
+    _, _, _, paths, _ = read_plan(out)
+    cells = paths.reshape(-1, 2)
+    assert (body.kind[cells[:, 0], cells[:, 1]] != lt.WALL).all()
+    assert (paths[-1] == [[27, 27], [4, 4], [27, 4]]).all()
+    assert main(["lifelong", str(path), "--agents", "3", "--steps", "30", "--random-tasks",
+                 "6", "--radius-cells", "2.5", "--json"]) == 0
+    capsys.readouterr()
+    robots.write_text("1,1,27,27\n")
+    assert main(["team", str(path), "--robots", str(robots), "--radius-cells", "2.5"]) == 2
+    _one_line(capsys, "closer than 2.5 cells to a wall")
+    assert main(["team", str(path), "--robots", str(robots), "--radius", "0.3"]) == 2
+    _one_line(capsys, "--radius: metres need a ROS map")
+    assert main(["plan", str(ROS_YAML), "--radius", "150", "--random-starts", "1"]) == 2
+    _one_line(capsys, "--radius: 150 m leaves no room on the 19.2 x 19.2 m map",
+              "expected less than 9.6 m")

@@ -115,13 +115,41 @@ def add_scene_args(p):
                       help="set the goal cell")
     goal.add_argument("--goal-xy", type=real, nargs=2, metavar=("X", "Y"),
                       help="set the goal by its map coordinates in metres (ROS maps)")
+    add_body_args(p)
+    add_planner_arg(p)
+
+
+def add_body_args(p):
     body = p.add_mutually_exclusive_group()
     body.add_argument("--radius", type=real, metavar="M",
-                      help="a round robot of this radius in metres (ROS maps): fields and "
-                           "curves keep its centre that far from every wall")
+                      help="a round robot of this radius in metres (ROS maps): fields, walks "
+                           "and curves keep its centre that far from every wall")
     body.add_argument("--radius-cells", type=real, metavar="R",
                       help="the same in cells, on any map")
-    add_planner_arg(p)
+
+
+def with_body(args, scene):
+    """``scene`` as the configuration space of the body ``--radius`` (metres) or
+    ``--radius-cells`` give (:meth:`.Scene.with_radius`), errors in the unit given."""
+    from ..errors import LbbcError
+
+    if getattr(args, "radius", None) is not None:
+        res = scene.meta.get("resolution")
+        if not res:
+            raise LbbcError(f"{scene.name}: --radius: metres need a ROS map (its YAML's "
+                            "resolution); expected --radius-cells R on this map")
+        if not args.radius >= 0:
+            raise LbbcError(f"--radius: expected metres >= 0, got {args.radius:g}")
+        h, w = scene.shape
+        room = max(h, w) / 2 * float(res)
+        if args.radius >= room:
+            raise LbbcError(f"{scene.name}: --radius: {args.radius:g} m leaves no room on the "
+                            f"{w * float(res):g} x {h * float(res):g} m map; expected less "
+                            f"than {room:g} m")
+        return scene.with_radius(args.radius / float(res))
+    if getattr(args, "radius_cells", None) is not None:
+        return scene.with_radius(args.radius_cells)
+    return scene
 
 
 def add_gif_arg(p, what):
@@ -198,9 +226,12 @@ def check_free_line(scene, path, line, cell, what=""):
     from ..scene import WALL
 
     r, c = (int(v) for v in cell)
-    if not (0 <= r < scene.shape[0] and 0 <= c < scene.shape[1]) or scene.kind[r, c] == WALL:
-        raise LbbcError(f"{path}: line {line}: {what}{[r, c]} is not a free cell of the "
-                        f"{scene.shape[0]}x{scene.shape[1]} map; expected one")
+    if not (0 <= r < scene.shape[0] and 0 <= c < scene.shape[1]):
+        raise LbbcError(f"{path}: line {line}: {what}{[r, c]} is outside the "
+                        f"{scene.shape[0]}x{scene.shape[1]} map; expected a free cell")
+    if scene.kind[r, c] == WALL:
+        raise LbbcError(f"{path}: line {line}: {what}{scene.describe((r, c))} "
+                        f"{scene.why_blocked((r, c))}; expected a free cell")
 
 
 def add_backend_args(p):
@@ -304,18 +335,7 @@ def load(args):
         scene = scene.with_goal(tuple(args.goal))
     elif getattr(args, "goal_xy", None):
         scene = scene.with_goal(scene.cell_at(*args.goal_xy))
-    if getattr(args, "radius", None) is not None:
-        from ..errors import LbbcError
-
-        if "resolution" not in scene.meta:
-            raise LbbcError(f"{scene.name}: --radius: metres need a ROS map (its YAML's "
-                            "resolution); expected --radius-cells R on this map")
-        if not args.radius >= 0:
-            raise LbbcError(f"--radius: expected metres >= 0, got {args.radius:g}")
-        scene = scene.with_radius(args.radius / float(scene.meta["resolution"]))
-    elif getattr(args, "radius_cells", None) is not None:
-        scene = scene.with_radius(args.radius_cells)
-    return use_planner(args, scene)
+    return use_planner(args, with_body(args, scene))
 
 
 def load_for_solving(args):

@@ -1,8 +1,9 @@
 """``lbbc lifelong MAP --agents N --steps T``: robots that take the next task when they
 finish one (:func:`..lifelong.plan_lifelong`)."""
 
-from .common import (add_backend_args, add_gif_arg, add_json_arg, add_planner_arg, add_quiet_arg,
-                     at_least, check_free_line, emit, seed, use_planner)
+from .common import (add_backend_args, add_body_args, add_gif_arg, add_json_arg, add_planner_arg,
+                     add_quiet_arg,
+                     at_least, check_free_line, emit, seed, use_planner, with_body)
 
 HELP = "lifelong tasks: N robots serve a queue of goals for T steps, never colliding"
 
@@ -27,6 +28,7 @@ def add_args(p):
                    help="the model: 8 (and diagonals, the default) or 4 (up, down, left, "
                         "right or wait: the MAPF benchmarks')")
     p.add_argument("--seed", type=seed, default=0, help="the draws' and the priorities' seed (0)")
+    add_body_args(p)
     add_gif_arg(p, "the robots")
     add_planner_arg(p)
     add_quiet_arg(p)
@@ -46,7 +48,7 @@ def run(args):
     from ..scene.model import check_agents_fit
 
     check_moves(args.moves)
-    scene = use_planner(args, load_scene(args.map))
+    scene = use_planner(args, with_body(args, load_scene(args.map)))
     region = largest_region(scene)
     if args.agents > len(region):
         raise LbbcError(f"--agents {args.agents}: the map's largest region has {len(region)} "

@@ -3,8 +3,9 @@
 
 import sys
 
-from .common import (add_backend_args, add_gif_arg, add_json_arg, add_planner_arg, add_quiet_arg,
-                     at_least, check_free_line, emit, out_file, real, seed, use_planner)
+from .common import (add_backend_args, add_body_args, add_gif_arg, add_json_arg, add_planner_arg,
+                     add_quiet_arg,
+                     at_least, check_free_line, emit, out_file, real, seed, use_planner, with_body)
 
 HELP = "plan the first N queries of a .scen file (or a CSV of robots) as one team that never collides"
 
@@ -44,6 +45,7 @@ def add_args(p):
     p.add_argument("--out", metavar="RESULT", type=out_file(),
                    help="write the plan in the MAPF result format (LaCAM's, which its "
                         "visualizers read; lbbc check-plan checks it)")
+    add_body_args(p)
     add_gif_arg(p, "the team")
     add_planner_arg(p)
     add_backend_args(p)
@@ -62,7 +64,7 @@ def run(args):
     check_moves(args.moves)
     if (args.scen is None) == (args.robots is None):
         raise LbbcError("scen, --robots: expected a .scen file or --robots FILE, one of them")
-    scene = use_planner(args, load_scene(args.map))
+    scene = use_planner(args, with_body(args, load_scene(args.map)))
     if args.robots is not None:
         cells, lines = read_cells(args.robots, ("start_row", "start_col", "goal_row",
                                                 "goal_col"), lines=True)
