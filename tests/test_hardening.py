@@ -426,3 +426,39 @@ def test_teams_and_lifelong_take_a_body(tmp_path, capsys):
     assert main(["plan", str(ROS_YAML), "--radius", "150", "--random-starts", "1"]) == 2
     _one_line(capsys, "--radius: 150 m leaves no room on the 19.2 x 19.2 m map",
               "expected less than 9.6 m")
+
+
+def test_robots_and_tasks_in_metres_on_a_ros_map(tmp_path, capsys):
+    """``lbbc team --robots-xy`` and ``lbbc lifelong --tasks-xy``: metres in the map frame,
+    each the cell that holds it (the same plan as the cells' CSV); a point off the map names
+    its line; metres on a grid map are refused in one line."""
+    from lbbc_taichi.agents.plan_file import read_plan
+
+    ros = load_scene(ROS_YAML)
+    free = np.argwhere(ros.kind == 0)
+    pick = [tuple(int(v) for v in free[k]) for k in np.linspace(0, len(free) - 1, 4).astype(int)]
+    cells_csv, xy_csv = tmp_path / "cells.csv", tmp_path / "xy.csv"
+    cells_csv.write_text(f"{pick[0][0]},{pick[0][1]},{pick[1][0]},{pick[1][1]}\n"
+                         f"{pick[2][0]},{pick[2][1]},{pick[3][0]},{pick[3][1]}\n")
+    xy = [ros.point_of(c) for c in pick]
+    xy_csv.write_text("start_x,start_y,goal_x,goal_y\n"
+                      f"{xy[0][0]},{xy[0][1]},{xy[1][0]},{xy[1][1]}\n"
+                      f"{xy[2][0]},{xy[2][1]},{xy[3][0]},{xy[3][1]}\n")
+    plans = []
+    for flag, f in (("--robots", cells_csv), ("--robots-xy", xy_csv)):
+        out = tmp_path / f"{flag[2:]}.txt"
+        assert main(["team", str(ROS_YAML), flag, str(f), "--out", str(out), "--quiet"]) == 0
+        plans.append(read_plan(out)[3])
+    assert np.array_equal(*plans)
+    tasks = tmp_path / "tasks.csv"
+    tasks.write_text("".join(f"{x},{y}\n" for x, y in xy))
+    capsys.readouterr()
+    assert main(["lifelong", str(ROS_YAML), "--agents", "2", "--steps", "20", "--tasks-xy",
+                 str(tasks), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["conflicts"] == 0
+    tasks.write_text(f"{xy[0][0]},{xy[0][1]}\n500.0,2.0\n")
+    assert main(["lifelong", str(ROS_YAML), "--agents", "2", "--steps", "5", "--tasks-xy",
+                 str(tasks)]) == 2
+    _one_line(capsys, f"{tasks}: line 2: x, y: (500, 2) m is outside the map")
+    assert main(["team", MAZE, "--robots-xy", str(xy_csv)]) == 2
+    _one_line(capsys, "metres need a ROS map")

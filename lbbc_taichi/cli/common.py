@@ -219,6 +219,33 @@ def starts_of(args, scene):
     return scene.with_starts([tuple(c) for c in cells]).starts
 
 
+def read_cells_of(scene, path, columns, metres=False):
+    """``(cells, lines)`` from the CSV ``path``: integer ``columns`` (cells: ``row, col``
+    pairs), or with ``metres`` their ``x, y`` in metres on a ROS map (each pair the cell
+    :meth:`.Scene.cell_at` holds it in, an error naming the line where it is off the map)."""
+    import numpy as np
+
+    from ..errors import LbbcError
+    from ..scene import read_cells
+
+    if not metres:
+        return read_cells(path, columns, lines=True)
+    if not scene.meta.get("resolution"):
+        raise LbbcError(f"{path}: metres need a ROS map (its YAML's resolution); expected "
+                        "cells (row, col) on this map")
+    names = [c.replace("_row", "_x").replace("_col", "_y").replace("row", "x").replace("col", "y")
+             for c in columns]
+    values, lines = read_cells(path, names, lines=True, real=True)
+    cells = np.empty(values.shape, dtype=np.int64)
+    for k, (line, row) in enumerate(zip(lines, values.tolist())):
+        for j in range(0, len(row), 2):
+            try:
+                cells[k, j:j + 2] = scene.cell_at(row[j], row[j + 1])
+            except LbbcError as e:
+                raise LbbcError(f"{path}: line {line}: {str(e).split(': ', 1)[1]}") from None
+    return cells, lines
+
+
 def check_free_line(scene, path, line, cell, what=""):
     """A one-line error naming ``path``'s ``line`` unless ``cell`` (read from it) is a free
     cell of ``scene`` (``what``: "the start ", ...)."""

@@ -3,7 +3,7 @@ finish one (:func:`..lifelong.plan_lifelong`)."""
 
 from .common import (add_backend_args, add_body_args, add_gif_arg, add_json_arg, add_planner_arg,
                      add_quiet_arg,
-                     at_least, check_free_line, emit, seed, use_planner, with_body)
+                     at_least, check_free_line, emit, read_cells_of, seed, use_planner, with_body)
 
 HELP = "lifelong tasks: N robots serve a queue of goals for T steps, never colliding"
 
@@ -15,6 +15,8 @@ def add_args(p):
     tasks = p.add_mutually_exclusive_group(required=True)
     tasks.add_argument("--tasks", metavar="FILE", help="a CSV of goal cells, row,col per line: "
                                                       "the queue, in order")
+    tasks.add_argument("--tasks-xy", metavar="FILE",
+                       help="the same in metres on a ROS map: x,y per line")
     tasks.add_argument("--random-tasks", type=at_least(1), metavar="K",
                        help="K random free cells of the robots' region (with --seed)")
     p.add_argument("--steps", type=at_least(1), required=True, metavar="T")
@@ -44,7 +46,7 @@ def run(args):
     from ..errors import LbbcError
     from ..lifelong import BYTES_PER_TASK, WINDOW, plan_lifelong
     from ..planner import Planner
-    from ..scene import largest_region, load_scene, read_cells
+    from ..scene import largest_region, load_scene
     from ..scene.model import check_agents_fit
 
     check_moves(args.moves)
@@ -55,10 +57,11 @@ def run(args):
                         f"free cells; expected at most {len(region)}")
     rng = np.random.default_rng(args.seed)
     starts = region[rng.choice(len(region), size=args.agents, replace=False)]
-    if args.tasks:
-        tasks, lines = read_cells(args.tasks, lines=True)
+    if args.tasks or args.tasks_xy:
+        source = args.tasks or args.tasks_xy
+        tasks, lines = read_cells_of(scene, source, ("row", "col"), bool(args.tasks_xy))
         for line, cell in zip(lines, tasks):
-            check_free_line(scene, args.tasks, line, cell)
+            check_free_line(scene, source, line, cell)
     else:
         check_agents_fit(args.random_tasks, scene.name, key="--random-tasks",
                          per=BYTES_PER_TASK, what="tasks")

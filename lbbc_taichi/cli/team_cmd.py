@@ -5,7 +5,8 @@ import sys
 
 from .common import (add_backend_args, add_body_args, add_gif_arg, add_json_arg, add_planner_arg,
                      add_quiet_arg,
-                     at_least, check_free_line, emit, out_file, real, seed, use_planner, with_body)
+                     at_least, check_free_line, emit, out_file, read_cells_of, real, seed, use_planner,
+                     with_body)
 
 HELP = "plan the first N queries of a .scen file (or a CSV of robots) as one team that never collides"
 
@@ -17,6 +18,8 @@ def add_args(p):
     p.add_argument("--robots", metavar="FILE", default=None,
                    help="a CSV of start_row,start_col,goal_row,goal_col, one robot a line "
                         "(instead of SCEN)")
+    p.add_argument("--robots-xy", metavar="FILE", default=None,
+                   help="the same in metres on a ROS map: start_x,start_y,goal_x,goal_y")
     p.add_argument("--agents", type=at_least(1), default=None, metavar="N",
                    help="robots: the first N queries (required with SCEN; with --robots, "
                         "default all)")
@@ -59,26 +62,29 @@ def run(args):
     from ..agents.team import plan_together
     from ..errors import LbbcError
     from ..progress import Progress
-    from ..scene import Scenario, load_scene, read_cells, scenarios_for
+    from ..scene import Scenario, load_scene, scenarios_for
 
     check_moves(args.moves)
-    if (args.scen is None) == (args.robots is None):
-        raise LbbcError("scen, --robots: expected a .scen file or --robots FILE, one of them")
+    given = [v for v in (args.scen, args.robots, args.robots_xy) if v is not None]
+    if len(given) != 1:
+        raise LbbcError("scen, --robots, --robots-xy: expected a .scen file, --robots FILE or "
+                        "--robots-xy FILE, one of them")
     scene = use_planner(args, with_body(args, load_scene(args.map)))
-    if args.robots is not None:
-        cells, lines = read_cells(args.robots, ("start_row", "start_col", "goal_row",
-                                                "goal_col"), lines=True)
+    if args.scen is None:
+        source = args.robots_xy or args.robots
+        cells, lines = read_cells_of(scene, source, ("start_row", "start_col", "goal_row",
+                                                     "goal_col"), args.robots_xy is not None)
         seen = {}
         for line, (a, b, c, d) in zip(lines, cells.tolist()):
-            check_free_line(scene, args.robots, line, (a, b), "the start ")
-            check_free_line(scene, args.robots, line, (c, d), "the goal ")
+            check_free_line(scene, source, line, (a, b), "the start ")
+            check_free_line(scene, source, line, (c, d), "the goal ")
             if (a, b) in seen:
-                raise LbbcError(f"{args.robots}: line {line}: the start {[a, b]} repeats line "
+                raise LbbcError(f"{source}: line {line}: the start {[a, b]} repeats line "
                                 f"{seen[(a, b)]}'s; expected one robot a cell")
             seen[(a, b)] = line
         queries = [Scenario(0, scene.name, (int(a), int(b)), (int(c), int(d)), float("nan"))
                    for a, b, c, d in cells]
-        source, agents = args.robots, args.agents or len(queries)
+        agents = args.agents or len(queries)
     else:
         if args.agents is None:
             raise LbbcError("--agents: expected the number of robots N with a .scen file")

@@ -5,6 +5,7 @@ naming the file, the line or key, and what was expected.  Format notes:
 ``shared/maps/README.md``.
 """
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -153,11 +154,22 @@ def scenarios_for(scene, path):
     return queries
 
 
-def read_cells(path, columns=("row", "col"), lines=False):
-    """Integers from a CSV file, one line of ``columns`` each (default a cell: ``row,col``;
-    a header line and ``#`` comments are skipped); ``(n, len(columns))`` int64, and with
-    ``lines`` the file's line number of each (for errors that name the line)."""
+def read_cells(path, columns=("row", "col"), lines=False, real=False):
+    """Integers (``real``: finite numbers) from a CSV file, one line of ``columns`` each
+    (default a cell: ``row,col``; a header line and ``#`` comments are skipped);
+    ``(n, len(columns))`` int64 (float64), and with ``lines`` the file's line number of each
+    (for errors that name the line)."""
     what = ",".join(columns)
+    kind = "numbers" if real else "integers"
+
+    def number(f):
+        if not real:
+            return f.lstrip("-").isdigit()
+        try:
+            return math.isfinite(float(f))
+        except ValueError:
+            return False
+
     text = _read_bytes(path, f"a CSV file of {what} lines")
     try:
         text_lines = text.decode("utf-8").splitlines()
@@ -169,20 +181,20 @@ def read_cells(path, columns=("row", "col"), lines=False):
         if not ln:
             continue
         fields = [f.strip() for f in ln.replace(";", ",").split(",")]
-        if len(fields) != len(columns) or not all(f.lstrip("-").isdigit() for f in fields):
+        if len(fields) != len(columns) or not all(number(f) for f in fields):
             if not cells and header is None and all(f.isidentifier() for f in fields):
                 header = (n, ln)                           # a header such as "row,col"
                 continue
-            raise LbbcError(f"{path}: line {n}: expected {len(columns)} integers {what}, got "
+            raise LbbcError(f"{path}: line {n}: expected {len(columns)} {kind} {what}, got "
                             f"{ln[:40]!r}")
-        cells.append([int(f) for f in fields])
+        cells.append([float(f) if real else int(f) for f in fields])
         numbers.append(n)
     if not cells and header is not None:
         raise LbbcError(f"{path}: line {header[0]}: {header[1][:40]!r} taken for a header, and "
-                        f"no lines after it; expected lines of {len(columns)} integers {what}")
+                        f"no lines after it; expected lines of {len(columns)} {kind} {what}")
     if not cells:
         raise LbbcError(f"{path}: no lines; expected lines of {what}")
-    out = np.array(cells, dtype=np.int64)
+    out = np.array(cells, dtype=np.float64 if real else np.int64)
     return (out, numbers) if lines else out
 
 
