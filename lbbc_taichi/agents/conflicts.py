@@ -118,13 +118,11 @@ def illegal_moves(scene, paths, moves=8):
     return sorted(bad)
 
 
-def shortest_costs(scene, starts, goals, moves=8):
-    """Each robot's cost alone from its start to its goal on the model ``moves`` (4: a step
-    costs 1, up, down, left or right; 8: and diagonals of sqrt 2 that cut no wall's corner):
-    scipy's Dijkstra on the free cells' graph, from each distinct goal; inf where there is
-    no path."""
+def grid_graph(scene, moves=8):
+    """``(graph, index)``: the free cells' moves on the model ``moves`` as a sparse matrix
+    of their costs (scipy; 4: a step costs 1, up, down, left or right; 8: and diagonals of
+    sqrt 2 that cut no wall's corner), and each cell's node (-1 on a wall)."""
     from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import dijkstra
 
     free = scene.kind != WALL
     h, w = free.shape
@@ -146,7 +144,48 @@ def shortest_costs(scene, starts, goals, moves=8):
     n = int(free.sum())
     graph = coo_matrix((np.concatenate(cost), (np.concatenate(rows), np.concatenate(cols))),
                        shape=(n, n)).tocsr()
+    return graph, index
+
+
+def shortest_costs(scene, starts, goals, moves=8):
+    """Each robot's cost alone from its start to its goal on the model ``moves``
+    (:func:`grid_graph`): scipy's Dijkstra from each distinct goal; inf where there is no
+    path."""
+    from scipy.sparse.csgraph import dijkstra
+
+    graph, index = grid_graph(scene, moves)
     starts, goals = np.asarray(starts).reshape(-1, 2), np.asarray(goals).reshape(-1, 2)
     distinct, which = np.unique(index[goals[:, 0], goals[:, 1]], return_inverse=True)
     far = dijkstra(graph, directed=False, indices=distinct)
     return far[which.ravel(), index[starts[:, 0], starts[:, 1]]]
+
+
+def shortest_grid_paths(scene, goal, starts, moves=8):
+    """Each start's cheapest path to ``goal`` on the model ``moves`` (:func:`grid_graph`,
+    one Dijkstra tree from the goal, walked back from every start at once): a list of
+    ``(k, 2)`` int ``(row, col)`` cells from the start to the goal, ``None`` where there is
+    no path."""
+    from scipy.sparse.csgraph import dijkstra
+
+    graph, index = grid_graph(scene, moves)
+    cells = np.argwhere(index >= 0)
+    g = index[int(goal[0]), int(goal[1])]
+    starts = np.asarray(starts, dtype=np.int64).reshape(-1, 2)
+    if g < 0:
+        return [None] * len(starts)
+    _, pred = dijkstra(graph, directed=False, indices=g, return_predecessors=True)
+    node = index[starts[:, 0], starts[:, 1]]
+    ok = (node == g) | ((node >= 0) & (pred[np.maximum(node, 0)] >= 0))
+    walk = [np.where(ok, node, g)]
+    while (walk[-1] != g).any():                       # every start one step on, together
+        now = walk[-1]
+        walk.append(np.where(now == g, g, pred[now]))
+    steps = np.stack(walk)                             # (T, n) nodes, the goal at the end
+    out = []
+    for i in range(len(starts)):
+        if not ok[i]:
+            out.append(None)
+            continue
+        k = int(np.argmax(steps[:, i] == g)) + 1
+        out.append(cells[steps[:k, i]])
+    return out

@@ -246,8 +246,11 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
         Also follow the field's gradient continuously from every start
         (:mod:`.streamline`): ``PlanResult.curves``, ``curve_status``, ``fallbacks``.
     shorten : bool
-        With ``smooth``: pull each curve taut by exact line of sight against the wall
-        squares (:func:`.taut.shorten_all`, a Taichi kernel); ``curves`` are then the taut ones.
+        With ``smooth``: the shortest curve it can certify (:func:`.taut.shortest_certified`):
+        each curve pulled taut by exact line of sight against the wall squares
+        (:func:`.taut.shorten_all`, a Taichi kernel), and the cheapest grid path between its
+        ends pulled taut too, the shorter kept where its every segment is clear; ``curves``
+        are then the taut ones.
     moves : {8, 4}
         The walk's model: 8 (any neighbour, a diagonal cutting no wall's corner) or 4 (up,
         down, left, right: the MAPF field's); every behaviour takes only the model's moves.
@@ -343,9 +346,9 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
         curves, status, falls = _streamlines(scene, u, representation, starts, reachable,
                                              CURVE_POINTS_PER_STEP * (p.max_steps + 1), memory)
         if shorten:
-            from .taut import shorten_all
+            from .taut import shortest_certified
 
-            curves = shorten_all(scene, curves)
+            curves = shortest_certified(scene, curves, status)
     return PlanResult(paths=out_paths, status=[STATUS_NAMES[s] for s in st[:, STATUS]],
                       lengths=fs[:, LENGTH].copy(), steps=st[:, STEPS].astype(np.int64),
                       turns=st[:, TURNS].astype(np.int64), clearance=fs[:, CLEAR].copy(),

@@ -157,3 +157,45 @@ def shorten_all(scene, curves):
              backend.to_device(walls, ti.u8), float(scene.meta.get("radius", 0.0)), out)
     flat, n = b.to_numpy(), out.to_numpy()
     return [flat[f:f + k].copy() for f, k in zip(first, n)]
+
+
+def shortest_certified(scene, curves, status):
+    """The shortest curve :func:`plan` can certify for each streamline of ``curves``: the
+    streamline pulled taut (:func:`shorten_all`) and, where it reached its end, the cheapest
+    8-connected grid path between the same ends (one Dijkstra tree per end cell,
+    :func:`.conflicts.shortest_grid_paths`) pulled taut too, which follows the other side of
+    an obstacle where the flow and the shortest path part; the grid path's is kept where it
+    is shorter and every one of its segments is clear (:func:`.sight.blocked`, keeping the
+    scene's radius).  So no curve is longer than its taut streamline."""
+    from .conflicts import shortest_grid_paths
+    from .sight import blocked
+
+    taut = shorten_all(scene, curves)
+    ends = {}
+    for k, (c, s) in enumerate(zip(curves, status)):
+        if s == "reached" and len(c) > 1:
+            end = tuple(int(v) for v in np.rint(c[-1]))
+            ends.setdefault(end, []).append(k)
+    picks, grid = [], []
+    for end, members in ends.items():
+        starts = [np.rint(curves[k][0]).astype(np.int64) for k in members]
+        for k, p in zip(members, shortest_grid_paths(scene, end, starts)):
+            if p is not None and len(p) > 1 and np.allclose(p[0], curves[k][0]) \
+                    and np.allclose(p[-1], curves[k][-1]):
+                picks.append(k)
+                grid.append(p.astype(np.float64))
+    if not picks:
+        return taut
+    other = shorten_all(scene, grid)
+    a = np.concatenate([c[:-1] for c in other])
+    b = np.concatenate([c[1:] for c in other])
+    bad = blocked(scene, a, b)
+    first = np.concatenate([[0], np.cumsum([len(c) - 1 for c in other])])
+    for k, c, lo, hi in zip(picks, other, first[:-1], first[1:]):
+        if not bad[lo:hi].any() and _length(c) < _length(taut[k]) - 1e-12:
+            taut[k] = c
+    return taut
+
+
+def _length(c):
+    return float(np.hypot(*np.diff(c, axis=0).T).sum()) if len(c) > 1 else 0.0
