@@ -48,7 +48,7 @@ def write_paths(path, scene, robots, frame_id="map"):
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in SUFFIXES:
-        raise LbbcError(f"{path}: expected a file name ending in .csv, .yaml or .json")
+        raise LbbcError(f"{path}: expected a file name ending in {', '.join(SUFFIXES)}")
     units = "m" if scene.meta.get("resolution") else "cells"
     rows = [(list(start), status, waypoints(scene, pts)) for start, status, pts in robots]
     if suffix == ".csv":

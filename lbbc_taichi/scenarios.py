@@ -112,16 +112,17 @@ def plan_groups(scene, groups, *, controller="lbbc", method=None, seed=0,
 
     labels = label_regions(scene) if labels is None else labels
     fields = solve_many(scene, [g for g, _ in groups], method, representation=representation)
+    queries = [q for _, members in groups for _, q in members]
+    optimal = iter([q.optimal_length for q in queries] if moves == 8 else
+                   [float(d) if np.isfinite(d) else 0.0 for d in        # one graph, every goal
+                    shortest_costs(scene, [q.start for q in queries], [q.goal for q in queries],
+                                   moves=4)])
     out = []
     for done, ((goal, members), field) in enumerate(zip(groups, fields), start=1):
         starts = [q.start for _, q in members]
         r = plan(scene.with_goal(goal), field, starts=starts, controller=controller, seed=seed,
                  regions=labels, record_paths=False, smooth=smooth, shorten=shorten,
                  moves=moves)
-        optimal = [q.optimal_length for _, q in members]
-        if moves == 4:
-            far = shortest_costs(scene, starts, [goal] * len(starts), moves=4)
-            optimal = [float(d) if np.isfinite(d) else 0.0 for d in far]
         for (k, q), row, best in zip(members, r.rows(), optimal):
             solved = row["status"] == "reached" and best > 0
             extra = {}

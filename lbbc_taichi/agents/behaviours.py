@@ -113,6 +113,17 @@ def legal_moves(kind: ti.types.ndarray(ndim=2), moves: ti.types.ndarray(ndim=2))
         moves[r, c] = ti.cast(bits, ti.u8)
 
 
+def moves_of(kind, model=8):
+    """Every cell's legal moves' bits (:func:`legal_moves`) on the model ``model``, a new
+    ``u8`` device array the shape of ``kind`` (a device array): 8, or 4 (the orthogonal bits,
+    :data:`ORTHOGONAL`, only)."""
+    moves = ti.ndarray(ti.u8, shape=kind.shape)
+    legal_moves(kind, moves)
+    if model == 4:
+        moves.from_numpy(moves.to_numpy() & ORTHOGONAL)
+    return moves
+
+
 @ti.func
 def can_move(moves: ti.template(), r, c, d):
     """Whether the step from ``(r, c)`` in direction ``d`` is legal (see :func:`legal_moves`)."""
@@ -133,12 +144,20 @@ def coldest(moves: ti.template(), cost: ti.template(), r, c):
 
 
 @ti.func
-def rand(a: ti.template()):
-    """xorshift32 on the agent's own state; a float in [0, 1)."""
-    x = ti.cast(a.rng, ti.u32)
+def xorshift32(state):
+    """The next state of a xorshift32 generator (an ``i32`` random state, never 0), as
+    ``u32``; stored back with ``ti.cast(x, ti.i32)``."""
+    x = ti.cast(state, ti.u32)
     x ^= x << 13
     x ^= x >> 17
     x ^= x << 5
+    return x
+
+
+@ti.func
+def rand(a: ti.template()):
+    """xorshift32 on the agent's own state; a float in [0, 1)."""
+    x = xorshift32(a.rng)
     a.rng = ti.cast(x, ti.i32)
     return ti.cast(x >> 8, ti.f32) / 16777216.0
 

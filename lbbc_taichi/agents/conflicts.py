@@ -160,32 +160,29 @@ def shortest_costs(scene, starts, goals, moves=8):
     return far[which.ravel(), index[starts[:, 0], starts[:, 1]]]
 
 
-def shortest_grid_paths(scene, goal, starts, moves=8):
-    """Each start's cheapest path to ``goal`` on the model ``moves`` (:func:`grid_graph`,
-    one Dijkstra tree from the goal, walked back from every start at once): a list of
-    ``(k, 2)`` int ``(row, col)`` cells from the start to the goal, ``None`` where there is
-    no path."""
+def shortest_grid_paths(scene, starts, goals, moves=8):
+    """Each robot's cheapest path from its start to its goal on the model ``moves``
+    (:func:`grid_graph`; one Dijkstra tree per distinct goal, walked back from every start at
+    once): a list of ``(k, 2)`` int ``(row, col)`` cells from the start to the goal, ``None``
+    where there is no path."""
     from scipy.sparse.csgraph import dijkstra
 
     graph, index = grid_graph(scene, moves)
     cells = np.argwhere(index >= 0)
-    g = index[int(goal[0]), int(goal[1])]
     starts = np.asarray(starts, dtype=np.int64).reshape(-1, 2)
-    if g < 0:
-        return [None] * len(starts)
-    _, pred = dijkstra(graph, directed=False, indices=g, return_predecessors=True)
-    node = index[starts[:, 0], starts[:, 1]]
-    ok = (node == g) | ((node >= 0) & (pred[np.maximum(node, 0)] >= 0))
-    walk = [np.where(ok, node, g)]
-    while (walk[-1] != g).any():                       # every start one step on, together
+    goals = np.asarray(goals, dtype=np.int64).reshape(-1, 2)
+    node, goal = index[starts[:, 0], starts[:, 1]], index[goals[:, 0], goals[:, 1]]
+    if not len(node) or (goal < 0).all():
+        return [None] * len(node)
+    distinct, tree = np.unique(np.maximum(goal, 0), return_inverse=True)
+    _, pred = dijkstra(graph, directed=False, indices=distinct, return_predecessors=True)
+    pred = pred.reshape(len(distinct), -1)
+    tree = tree.ravel()
+    ok = (goal >= 0) & ((node == goal) | ((node >= 0) & (pred[tree, np.maximum(node, 0)] >= 0)))
+    walk = [np.where(ok, node, goal)]
+    while (walk[-1] != goal).any():                    # every start one step on, together
         now = walk[-1]
-        walk.append(np.where(now == g, g, pred[now]))
-    steps = np.stack(walk)                             # (T, n) nodes, the goal at the end
-    out = []
-    for i in range(len(starts)):
-        if not ok[i]:
-            out.append(None)
-            continue
-        k = int(np.argmax(steps[:, i] == g)) + 1
-        out.append(cells[steps[:k, i]])
-    return out
+        walk.append(np.where(now == goal, goal, pred[tree, now]))
+    steps = np.stack(walk)                             # (T, n) nodes, each goal at the end
+    return [cells[steps[:int(np.argmax(steps[:, i] == goal[i])) + 1, i]] if ok[i] else None
+            for i in range(len(node))]

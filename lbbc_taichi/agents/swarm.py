@@ -17,9 +17,9 @@ from ..errors import LbbcError
 from ..scene import WALL
 from ..representation import descent_key, field_values
 from .conflicts import check_moves
-from .behaviours import (BEST, CLEAR, COL, HEAD, LENGTH, MOVING, N_FLOAT, N_INT, ORTHOGONAL, REACHED, RNG, ROW,
+from .behaviours import (BEST, CLEAR, COL, HEAD, LENGTH, MOVING, N_FLOAT, N_INT, REACHED, RNG, ROW,
                          STATUS, STATUS_NAMES, STEPS, TIMEOUT, TURNS, UNREACHABLE, LAST, coldest,
-                         descent_step, lbbc_step, legal_moves, load_agent, store_agent)
+                         descent_step, lbbc_step, load_agent, moves_of, store_agent)
 from ..scene.model import require_map
 from ..scene.regions import clearance, goal_connected, label_regions
 
@@ -312,10 +312,7 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
     fs[:n, CLEAR] = clear_map[starts[:, 0], starts[:, 1]]
     fs[:n, BEST] = cost[starts[:, 0], starts[:, 1]]
     k_nd = backend.to_device(np.ascontiguousarray(scene.kind), ti.u8)
-    m_nd = ti.ndarray(ti.u8, shape=scene.shape)
-    legal_moves(k_nd, m_nd)
-    if moves == 4:                              # the orthogonal directions' bits only
-        m_nd.from_numpy(m_nd.to_numpy() & ORTHOGONAL)
+    m_nd = moves_of(k_nd, moves)
     c_nd, cl_nd = backend.to_device(cost.astype(npdt), fdt), backend.to_device(clear_map.astype(npdt), fdt)
     st_nd, fs_nd = backend.to_device(st, ti.i32), backend.to_device(fs.astype(npdt), fdt)
     paths = ti.ndarray(ti.i32, shape=(max(n, 1), buf_len))

@@ -162,7 +162,7 @@ def shorten_all(scene, curves):
 def shortest_certified(scene, curves, status):
     """The shortest curve :func:`plan` can certify for each streamline of ``curves``: the
     streamline pulled taut (:func:`shorten_all`) and, where it reached its end, the cheapest
-    8-connected grid path between the same ends (one Dijkstra tree per end cell,
+    8-connected grid path between the same ends (one Dijkstra tree per goal cell,
     :func:`.conflicts.shortest_grid_paths`) pulled taut too, which follows the other side of
     an obstacle where the flow and the shortest path part; the grid path's is kept where it
     is shorter and every one of its segments is clear (:func:`.sight.blocked`, keeping the
@@ -171,19 +171,15 @@ def shortest_certified(scene, curves, status):
     from .sight import blocked
 
     taut = shorten_all(scene, curves)
-    ends = {}
-    for k, (c, s) in enumerate(zip(curves, status)):
-        if s == "reached" and len(c) > 1:
-            end = tuple(int(v) for v in np.rint(c[-1]))
-            ends.setdefault(end, []).append(k)
+    ends = [k for k, (c, s) in enumerate(zip(curves, status)) if s == "reached" and len(c) > 1]
     picks, grid = [], []
-    for end, members in ends.items():
-        starts = [np.rint(curves[k][0]).astype(np.int64) for k in members]
-        for k, p in zip(members, shortest_grid_paths(scene, end, starts)):
-            if p is not None and len(p) > 1 and np.allclose(p[0], curves[k][0]) \
-                    and np.allclose(p[-1], curves[k][-1]):
-                picks.append(k)
-                grid.append(p.astype(np.float64))
+    paths = shortest_grid_paths(scene, [np.rint(curves[k][0]) for k in ends],
+                                [np.rint(curves[k][-1]) for k in ends])
+    for k, p in zip(ends, paths):
+        if p is not None and len(p) > 1 and np.allclose(p[0], curves[k][0]) \
+                and np.allclose(p[-1], curves[k][-1]):
+            picks.append(k)
+            grid.append(p.astype(np.float64))
     if not picks:
         return taut
     other = shorten_all(scene, grid)

@@ -46,7 +46,7 @@ from ..scene import WALL
 from ..scene.model import require_map, walls_digest
 from ..scene.regions import label_regions
 from ..solvers import solve_many
-from .behaviours import ORTHOGONAL, legal_moves
+from .behaviours import moves_of
 from . import lacam
 from .conflicts import check_moves, count_conflicts, illegal_moves
 from .refine import memory_bytes as refine_bytes
@@ -439,10 +439,7 @@ class _State:
             return a
 
         kind = dev(scene.kind, ti.u8)
-        moves = ti.ndarray(ti.u8, shape=scene.shape)
-        legal_moves(kind, moves)
-        if model == 4:                              # the orthogonal directions' bits only
-            moves.from_numpy(moves.to_numpy() & ORTHOGONAL)
+        moves = moves_of(kind, model)
         occ = np.full(h * w, -1, dtype=np.int32)
         occ[codes] = np.arange(n, dtype=np.int32)
         who = np.empty(n, dtype=np.int32)

@@ -5,7 +5,7 @@ lives here too."""
 
 import taichi as ti
 
-from .behaviours import can_move, d_col, d_row
+from .behaviours import can_move, d_col, d_row, xorshift32
 
 #: The longest corridor the swap test walks.
 CORRIDOR = 64
@@ -46,12 +46,15 @@ def _block(pos, d, w):
 @ti.func
 def _uniform(robot: ti.template(), i):
     """A number in [0, 1) from robot ``i``'s random state (xorshift32), which it advances."""
-    x = ti.cast(robot[i, RNG], ti.u32)
-    x ^= x << 13
-    x ^= x >> 17
-    x ^= x << 5
+    return ti.cast(_advance(robot, i) >> 8, ti.f32) / 16777216.0
+
+
+@ti.func
+def _advance(robot: ti.template(), i):
+    """Robot ``i``'s random state one step on (:func:`.behaviours.xorshift32`), as ``u32``."""
+    x = xorshift32(robot[i, RNG])
     robot[i, RNG] = ti.cast(x, ti.i32)
-    return ti.cast(x >> 8, ti.f32) / 16777216.0
+    return x
 
 
 @ti.func
@@ -92,11 +95,7 @@ def _rank(cost: ti.template(), moves: ti.template(), robot: ti.template(), cand:
                 v += jitter * _uniform(robot, i)
             k = n
             if wander:
-                x = ti.cast(robot[i, RNG], ti.u32)
-                x ^= x << 13
-                x ^= x >> 17
-                x ^= x << 5
-                robot[i, RNG] = ti.cast(x, ti.i32)
+                x = _advance(robot, i)
                 k = ti.cast((x >> 8) % ti.cast(n + 1, ti.u32), ti.i32)  # Fisher-Yates, inside out
                 order[n] = order[k]
             else:

@@ -233,8 +233,7 @@ def read_cells_of(scene, path, columns, metres=False):
     if not scene.meta.get("resolution"):
         raise LbbcError(f"{path}: metres need a ROS map (its YAML's resolution); expected "
                         "cells (row, col) on this map")
-    names = [c.replace("_row", "_x").replace("_col", "_y").replace("row", "x").replace("col", "y")
-             for c in columns]
+    names = [c.replace("row", "x").replace("col", "y") for c in columns]   # start_x, ...
     values, lines = read_cells(path, names, lines=True, real=True)
     cells = np.empty(values.shape, dtype=np.int64)
     for k, (line, row) in enumerate(zip(lines, values.tolist())):

@@ -37,11 +37,11 @@ def add_args(p):
 
 
 def run(args):
+    import time
+
     from ..agents import plan
     from ..errors import LbbcError
     from ..solvers import solve
-
-    import time
 
     check_shorten(args)
     t_field = time.perf_counter()
