@@ -177,19 +177,31 @@ def test_float32_refuses_tolerances_it_cannot_reach():
         lt.init("cpu", "f64")
 
 
-def test_smooth_curves_refuse_vulkan_in_one_line():
-    """The curves' kernel needs 64-bit exp and log, which Vulkan lacks: an error, not a
-    traceback from its compiler."""
+def test_vulkan_curves_are_the_cpus_on_the_128_maze():
+    """The curves' kernel has no exp or log (the log field in scaled arithmetic), so it runs
+    on Vulkan: the streamlines, the certified shortest curves and a body's curves on the
+    shared 128^2 maze are the CPU's, point for point."""
     if not lt.probe("vulkan")["available"]:
         pytest.skip(f"vulkan unavailable here: {lt.probe('vulkan')['reason']}")
-    scene = load_scene(SCENES / "rooms.toml", size=32)
+    scene = _middle_goal(MAPS["maze"][0])
+    body = scene.with_radius(0.5)
+    starts = lt.random_free_cells(scene, 60, seed=4)
+    runs = {}
     try:
-        lt.init("vulkan", "f64")
-        field = solve(scene)
-        with pytest.raises(LbbcError, match="smooth: the curves' kernel needs 64-bit exp"):
-            lt.plan(scene, field, starts=lt.random_free_cells(scene, 3, seed=1), smooth=True)
+        for arch in ("cpu", "vulkan"):
+            lt.init(arch, "f64")
+            field, grown = solve(scene), solve(body)
+            runs[arch] = [lt.plan(scene, field, starts=starts, smooth=True),
+                          lt.plan(scene, field, starts=starts, smooth=True, shorten=True),
+                          lt.plan(body, grown, starts=[s for s in starts if body.kind[tuple(s)] != 1],
+                                  smooth=True, shorten=True)]
     finally:
         lt.init("cpu", "f64")
+    for cpu, vk in zip(runs["cpu"], runs["vulkan"]):
+        assert cpu.curve_status == vk.curve_status and "reached" in cpu.curve_status
+        assert len(cpu.curves) == len(vk.curves) > 20
+        for a, b in zip(cpu.curves, vk.curves):
+            assert a.shape == b.shape and np.array_equal(a, b)
 
 
 def test_vulkan_teams_are_the_cpus_past_a_launchs_loop_limit(monkeypatch):

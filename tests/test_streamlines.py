@@ -231,3 +231,16 @@ def test_scenarios_rows_and_summary_with_curves(capsys):
     assert "smooth_median_ratio" in data["summary"] and "smooth_ratio" in data["queries"][0]
     assert main(["scenarios", str(m), str(s), "--limit", "3", "--shorten"]) == 2
     assert "expected --smooth" in capsys.readouterr().err
+
+
+def test_the_log_fields_scaled_values_are_its_values():
+    """``w = m 2^e`` with ``m`` in [1/2, 1), for values far below float64's range too; walls
+    (``-inf``) are 0."""
+    from lbbc_taichi.agents.streamline import ZERO_EXP, scaled
+
+    v = np.array([0.0, -1.0, -0.5, 3.7, -700.0, -5000.0, -123456.789, -np.inf])
+    m, e = scaled(v)
+    ok = np.isfinite(v)
+    assert np.all((m[ok] >= 0.5) & (m[ok] < 1.0)) and m[~ok] == 0 and e[~ok] == ZERO_EXP
+    assert np.allclose(np.log(m[ok]) + e[ok] * np.log(2.0), v[ok], rtol=1e-13, atol=1e-12)
+    assert np.allclose(m[:5] * 2.0 ** e[:5].astype(float), np.exp(v[:5]), rtol=1e-13)

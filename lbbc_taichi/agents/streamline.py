@@ -6,8 +6,11 @@ gradient, interpolated bilinearly between the cell centres' central differences
 (:func:`centre_gradients`; of ``log w`` for the log field, each neighbour's ``w`` relative
 to the cell's own, so nothing underflows).  ``V``, the value that must rise along every
 step, is the field interpolated bilinearly: ``w`` for the complement, ``-u`` for the
-temperature and, for the log field, ``log`` of ``w`` rescaled within each interpolation
-square by its largest value.  Walls hold ``w = 0``.
+temperature and, for the log field, ``w`` itself in scaled arithmetic without exp or log
+(each cell's ``w = m 2^e``, ``m`` in ``[1/2, 1)`` and ``e`` an integer, made on the host;
+the four corners rescaled by the square's largest ``e``, and two values compared by their
+binary exponents, then their mantissas), so that the same kernel runs where the device has
+no 64-bit exp or log (Vulkan).  Walls hold ``w = 0``.
 
 Steps are Heun's (the average of the directions at both ends) with an error estimate
 ``h |d1 - d2| / 2``: a step is taken when that is at most ``STEP_TOL`` cells, ``V`` grows
@@ -47,9 +50,8 @@ THREAD_STRIDE = 512
 MIN_STEP, MAX_STEP = 1e-3, 0.5
 #: The largest value a field cell holds for a wall (fast math: no infinities on the device).
 BIG = 1e300
-#: The archs whose kernels have 64-bit exp and log, which the log field's interpolation
-#: needs (Vulkan has neither: its compiler refuses the kernel).
-ARCHS = ("cpu", "cuda")
+#: The exponent that stands for ``w = 0`` (a wall; beyond every finite field's).
+ZERO_EXP = -(1 << 30)
 #: Curve states.
 RUNNING, DONE, STUCK, TIMEOUT = range(4)
 CURVE_STATUS = ("moving", "reached", "stuck", "timeout")
@@ -79,37 +81,73 @@ def centre_gradients(scene, value, outside, logscale):
     return np.ascontiguousarray(np.nan_to_num(g, nan=0.0, posinf=0.0, neginf=0.0))
 
 
+def scaled(value):
+    """``(m, e)`` with ``exp(value) = m 2^e`` (``value`` a log field), ``m`` in ``[1/2, 1)``
+    float64 and ``e`` int32; ``(0, ZERO_EXP)`` where ``value`` is ``-inf``, ``-BIG`` or
+    less (a wall)."""
+    v = np.asarray(value, dtype=np.float64)
+    ok = np.isfinite(v) & (v > -BIG)
+    e = np.where(ok, np.floor(np.where(ok, v, 0.0) / np.log(2.0)) + 1.0, 0.0)
+    with np.errstate(over="ignore", invalid="ignore"):
+        m = np.where(ok, np.exp(np.where(ok, v, 0.0) - e * np.log(2.0)), 0.0)
+    m, k = np.frexp(m)                                  # rounding may leave m at 1: renormalise
+    e = np.where(ok & (m > 0), e + k, ZERO_EXP)
+    return np.where(e > ZERO_EXP, m, 0.0), e.astype(np.int32)
+
+
 @ti.func
-def _value(val: ti.template(), r, c, outside):
-    """The field's value at a cell centre (``outside`` beyond the grid)."""
-    v = outside
+def _pow2(k):
+    """``2^k`` for an integer ``k <= 0``, exactly, from the bits (0 below the normals)."""
+    bits = ti.cast(ti.max(k + 1023, 0), ti.i64) << 52
+    return ti.select(k >= -1022, ti.bit_cast(bits, ti.f64), 0.0)
+
+
+@ti.func
+def _corner(val: ti.template(), ex: ti.template(), r, c, outside, outside_e):
+    """A cell centre's ``(value, exponent)``; ``(outside, outside_e)`` beyond the grid."""
+    v, e = outside, outside_e
     if 0 <= r < val.shape[0] and 0 <= c < val.shape[1]:
-        v = val[r, c]
-    return v
+        v, e = val[r, c], ex[r, c]
+    return v, e
 
 
 @ti.func
-def _interp(val: ti.template(), y, x, outside, logscale: ti.template()):
-    """``V``, the bilinear interpolation at ``(y, x)``; a log field is interpolated as ``w``
-    rescaled by the square's largest value and returned as ``log w``, so that squares
-    compare."""
+def _interp(val: ti.template(), ex: ti.template(), y, x, outside, outside_e,
+            logscale: ti.template()):
+    """``V``, the bilinear interpolation at ``(y, x)``, as ``(s, e)``: ``s`` itself (``e`` 0)
+    for a field of plain values; for a log field (``val`` the mantissas, ``ex`` the
+    exponents, :func:`scaled`) ``w = s 2^e``, the corners rescaled by their largest
+    exponent."""
     i0, j0 = ti.cast(ti.floor(y), ti.i32), ti.cast(ti.floor(x), ti.i32)
     fy, fx = y - i0, x - j0
-    a = _value(val, i0, j0, outside)
-    b = _value(val, i0, j0 + 1, outside)
-    c = _value(val, i0 + 1, j0, outside)
-    d = _value(val, i0 + 1, j0 + 1, outside)
-    top = 0.0
+    a, ea = _corner(val, ex, i0, j0, outside, outside_e)
+    b, eb = _corner(val, ex, i0, j0 + 1, outside, outside_e)
+    c, ec = _corner(val, ex, i0 + 1, j0, outside, outside_e)
+    d, ed = _corner(val, ex, i0 + 1, j0 + 1, outside, outside_e)
+    top = 0
     if ti.static(logscale):
-        top = ti.max(ti.max(a, b), ti.max(c, d))
-        a = ti.select(a > -BIG, ti.exp(a - top), 0.0)
-        b = ti.select(b > -BIG, ti.exp(b - top), 0.0)
-        c = ti.select(c > -BIG, ti.exp(c - top), 0.0)
-        d = ti.select(d > -BIG, ti.exp(d - top), 0.0)
-    v = (1 - fy) * ((1 - fx) * a + fx * b) + fy * ((1 - fx) * c + fx * d)
+        top = ti.max(ti.max(ea, eb), ti.max(ec, ed))
+        a, b = a * _pow2(ea - top), b * _pow2(eb - top)
+        c, d = c * _pow2(ec - top), d * _pow2(ed - top)
+    return (1 - fy) * ((1 - fx) * a + fx * b) + fy * ((1 - fx) * c + fx * d), top
+
+
+@ti.func
+def _rises(s1, e1, s0, e0, logscale: ti.template()):
+    """Whether ``V`` at the second point, ``(s1, e1)``, exceeds ``(s0, e0)``: for a log
+    field ``s 2^e`` compared by the binary exponent of the product, then its mantissa."""
+    up = s1 > s0
     if ti.static(logscale):
-        v = ti.select(v > 0.0, ti.log(ti.max(v, 1e-300)) + top, -BIG)
-    return v
+        if s1 <= 0.0:
+            up = False
+        elif s0 <= 0.0:
+            up = True
+        else:                                   # positive doubles' bits order as they do
+            b1, b0 = ti.bit_cast(s1, ti.i64), ti.bit_cast(s0, ti.i64)
+            k1, k0 = ti.cast(e1, ti.i64) + (b1 >> 52), ti.cast(e0, ti.i64) + (b0 >> 52)
+            low = (ti.cast(1, ti.i64) << 52) - 1
+            up = k1 > k0 or (k1 == k0 and (b1 & low) > (b0 & low))
+    return up
 
 
 @ti.func
@@ -147,8 +185,9 @@ def _emit(pts: ti.template(), offset: ti.template(), i, n, y, x, record: ti.temp
 
 
 @ti.kernel
-def _trace(val: nd2, grad: nd3, cost: nd2, kind: nd2, walls: nd2, moves: nd2, starts: nd2,
-           offset: nd1, pts: nd2, out: nd2, max_points: ti.i32, outside: ti.f64, radius: ti.f64,
+def _trace(val: nd2, ex: nd2, grad: nd3, cost: nd2, kind: nd2, walls: nd2, moves: nd2, starts: nd2,
+           offset: nd1, pts: nd2, out: nd2, max_points: ti.i32, outside: ti.f64,
+           outside_e: ti.i32, radius: ti.f64,
            logscale: ti.template(), record: ti.template()):
     """Every robot's streamline: ``out[i] = (points, status, fall-backs)``; with ``record``
     its points from ``pts[offset[i]]`` on."""
@@ -169,7 +208,7 @@ def _trace(val: nd2, grad: nd3, cost: nd2, kind: nd2, walls: nd2, moves: nd2, st
                     state = TIMEOUT
                 else:
                     moved = False
-                    v0 = _interp(val, y, x, outside, logscale)
+                    v0, e0 = _interp(val, ex, y, x, outside, outside_e, logscale)
                     while not moved and h >= MIN_STEP:
                         d1y, d1x, ok1 = _direction(grad, y, x)
                         if not ok1:
@@ -181,8 +220,8 @@ def _trace(val: nd2, grad: nd3, cost: nd2, kind: nd2, walls: nd2, moves: nd2, st
                             if not ok2:
                                 sy, sx = d1y, d1x
                             ny, nx = y + h * sy, x + h * sx
-                            v1 = _interp(val, ny, nx, outside, logscale)
-                            if err <= STEP_TOL and v1 > v0 and not _blocked(walls, y, x, ny, nx, radius):
+                            v1, e1 = _interp(val, ex, ny, nx, outside, outside_e, logscale)
+                            if err <= STEP_TOL and _rises(v1, e1, v0, e0, logscale) and not _blocked(walls, y, x, ny, nx, radius):
                                 y, x = ny, nx
                                 moved = True
                                 h = ti.min(MAX_STEP, GROWTH * h)
@@ -228,10 +267,6 @@ def trace(scene, key, value, outside, logscale, starts, max_points, memory=1 << 
     :meth:`.Scene.with_radius` keeps every segment ``meta["radius"]`` from the walls it
     was made from (``meta["walls"]``).
     """
-    arch, _ = backend.require()
-    if arch not in ARCHS:
-        raise LbbcError(f"smooth: the curves' kernel needs 64-bit exp and log, which {arch} "
-                        f"lacks; expected arch {' or '.join(ARCHS)}")
     starts = np.asarray(starts, dtype=np.int32).reshape(-1, 2)
     n = len(starts)
     if n == 0:
@@ -241,16 +276,23 @@ def trace(scene, key, value, outside, logscale, starts, max_points, memory=1 << 
     walls = backend.to_device(wall_mask(scene), ti.u8)
     moves = ti.ndarray(ti.u8, shape=scene.shape)
     legal_moves(kind, moves)
-    val = backend.to_device(np.where(np.isfinite(value), value, -BIG).astype(np.float64), ti.f64)
     grad = backend.to_device(centre_gradients(scene, value, outside, logscale), ti.f64)
-    outside = float(outside) if np.isfinite(outside) else -BIG
+    if logscale:
+        m, e = scaled(value)
+        (outside,), (outside_e,) = scaled([outside])
+        val, ex = backend.to_device(m, ti.f64), backend.to_device(e, ti.i32)
+    else:
+        val = backend.to_device(np.where(np.isfinite(value), value, -BIG).astype(np.float64),
+                                ti.f64)
+        ex = ti.ndarray(ti.i32, shape=(1, 1))
+        outside, outside_e = (float(outside) if np.isfinite(outside) else -BIG), 0
     cost = backend.to_device(finite_cost(key, np.float64), ti.f64)
     st = backend.to_device(starts, ti.i32)
     out = ti.ndarray(ti.i32, shape=(n, 3))
     offset = ti.ndarray(ti.i32, shape=n)
     dummy = ti.ndarray(ti.f64, shape=(1, 2))
-    _trace(val, grad, cost, kind, walls, moves, st, offset, dummy, out, max_points, outside,
-           radius, logscale, False)
+    _trace(val, ex, grad, cost, kind, walls, moves, st, offset, dummy, out, max_points,
+           float(outside), int(outside_e), radius, logscale, False)
     if not record:
         res = out.to_numpy()
         return None, [CURVE_STATUS[s] for s in res[:, 1]], res[:, 2].astype(np.int64)
@@ -262,8 +304,8 @@ def trace(scene, key, value, outside, logscale, starts, max_points, memory=1 << 
     first = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int32)
     offset.from_numpy(first)
     pts = ti.ndarray(ti.f64, shape=(max(int(counts.sum()), 1), 2))
-    _trace(val, grad, cost, kind, walls, moves, st, offset, pts, out, max_points, outside,
-           radius, logscale, True)
+    _trace(val, ex, grad, cost, kind, walls, moves, st, offset, pts, out, max_points,
+           float(outside), int(outside_e), radius, logscale, True)
     flat, res = pts.to_numpy(), out.to_numpy()
     curves = [flat[a:a + k].copy() for a, k in zip(first, counts)]
     return curves, [CURVE_STATUS[s] for s in res[:, 1]], res[:, 2].astype(np.int64)
