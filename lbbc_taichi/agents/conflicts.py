@@ -160,15 +160,17 @@ def shortest_costs(scene, starts, goals, moves=8):
     return far[which.ravel(), index[starts[:, 0], starts[:, 1]]]
 
 
-def shortest_grid_paths(scene, starts, goals, moves=8):
+def shortest_grid_paths(scene, starts, goals, moves=8, graph=None):
     """Each robot's cheapest path from its start to its goal on the model ``moves``
     (:func:`grid_graph`; one Dijkstra tree per distinct goal, walked back from every start at
-    once): a list of ``(k, 2)`` int ``(row, col)`` cells from the start to the goal, ``None``
-    where there is no path."""
+    once), or on ``graph``: a ``(graph, index)`` pair as :func:`grid_graph` returns, or a
+    ``(graph, index, points)`` triple whose nodes are the ``points`` (``(n, 2)``; ``index``
+    each cell's node).  A list of ``(k, 2)`` int ``(row, col)`` cells (or ``points``) from the
+    start to the goal, ``None`` where there is no path."""
     from scipy.sparse.csgraph import dijkstra
 
-    graph, index = grid_graph(scene, moves)
-    cells = np.argwhere(index >= 0)
+    graph, index, *points = grid_graph(scene, moves) if graph is None else graph
+    cells = points[0] if points else np.argwhere(index >= 0)
     starts = np.asarray(starts, dtype=np.int64).reshape(-1, 2)
     goals = np.asarray(goals, dtype=np.int64).reshape(-1, 2)
     node, goal = index[starts[:, 0], starts[:, 1]], index[goals[:, 0], goals[:, 1]]

@@ -13,8 +13,14 @@ vertex where the chord from the one before it leaves the corner, past the corner
 other way draws it back onto the corner), until two rounds in a row, one each way, shorten
 it by less than ``TOL`` (relative), or after ``ROUNDS``.  Each chord replaces the stretch it
 spans, so a round never lengthens the curve, and every chord is clear, so the result keeps
-``radius`` from the walls (its ends excepted, as the curve's own).  A chord may skip a stretch that goes around an
-obstacle the chord passes on the other side; it is then a different (shorter, clear) path.
+``radius`` from the walls (its ends excepted, as the curve's own).  A chord may skip a
+stretch that goes around an obstacle the chord passes on the other side; it is then a
+different (shorter, clear) path.
+
+A pulled vertex lies near the corner that holds it, not on it, and where a curve wraps a
+square's two corners the pull may hold it off both; the *corner pass* (:func:`corner_pass`)
+puts each vertex's nearby convex corners beside it and takes the shortest clear path through
+those candidates, so the curve turns at the corners themselves.
 
 A curve of length ``L`` and ``k`` points never needs more than ``ceil(L / SPACING) + k``
 points after a densification (the pulled polyline is no longer than ``L``), so each curve
@@ -159,38 +165,189 @@ def shorten_all(scene, curves):
     return [flat[f:f + k].copy() for f, k in zip(first, n)]
 
 
+#: A corner pass's candidates: the convex corners within ``REACH`` cells of each of a
+#: curve's vertices (and the vertex itself); a segment may join candidates of vertices up
+#: to ``SKIP`` apart along the curve.
+REACH, SKIP = 1.5, 3
+#: The lattice points of a window around a vertex: ``-WINDOW .. WINDOW`` from its nearest.
+WINDOW = 2
+#: At most this many candidates a vertex: itself and the window's corners.
+PER_VERTEX = 1 + (2 * WINDOW + 1) ** 2
+
+
+def convex_corners(walls):
+    """``(H + 1, W + 1)`` uint8: for each grid vertex (vertex ``(i, j)`` is the point
+    ``(i - 1/2, j - 1/2)``), 0 unless it is a *convex corner*, with exactly one wall square
+    of the four around it (the outside of the grid is wall); then ``1 + 2 a + b`` where
+    the wall square lies ``(-1)^(a+1)`` rows and ``(-1)^(b+1)`` columns away (``a``, ``b`` in
+    0, 1: 1 is up-left, 4 down-right)."""
+    pad = np.pad(np.asarray(walls, dtype=bool), 1, constant_values=True)
+    ul, ur, dl, dr = pad[:-1, :-1], pad[:-1, 1:], pad[1:, :-1], pad[1:, 1:]
+    one = (ul.astype(np.int8) + ur + dl + dr) == 1
+    code = np.select([ul, ur, dl, dr], [1, 2, 3, 4], 0)
+    return np.where(one, code, 0).astype(np.uint8)
+
+
+@ti.func
+def _corner_point(code, i, j, radius):
+    """The point a path turns at around convex corner ``(i, j)`` of ``code`` (1..4): the
+    corner itself, or for a body ``radius`` off it along each axis, away from its square."""
+    qy = ti.select(code <= 2, -1.0, 1.0)
+    qx = ti.select(code % 2 == 1, -1.0, 1.0)
+    return ti.cast(i, ti.f64) - 0.5 - radius * qy, ti.cast(j, ti.f64) - 0.5 - radius * qx
+
+
+@ti.kernel
+def _corner_pass(a: nd2, b: nd2, first: nd1, count: nd1, node: nd2, dist: nd1, parent: nd1,
+                 nfirst: nd1, corner: nd2, walls: nd2, radius: ti.f64, out: nd1):
+    """Each curve ``a[first[i] : first[i] + count[i]]`` (taut) as a chain of layers, one a
+    vertex: the vertex itself and the convex corners within ``REACH`` of it (each layer's
+    nodes in the order they project onto the curve's direction there), then the shortest
+    path from the first vertex to the last over segments that are clear and join nodes in
+    order, at most ``SKIP`` layers apart, into ``b`` from ``nfirst[i]`` (its point count in
+    ``out[i]``).  The vertices themselves are a path in that graph, so the result is never
+    longer than the curve."""
+    for q in range(first.shape[0] * THREAD_STRIDE):
+        if q % THREAD_STRIDE == 0:
+            i = q // THREAD_STRIDE
+            base, n, nb = first[i], count[i], nfirst[i]
+            m = 0                                    # the nodes: (y, x, layer)
+            for v in range(n):
+                y, x = a[base + v, 0], a[base + v, 1]
+                node[nb + m, 0], node[nb + m, 1], node[nb + m, 2] = y, x, ti.cast(v, ti.f64)
+                start = m
+                m += 1
+                if 0 < v < n - 1:
+                    ty, tx = a[base + v + 1, 0] - a[base + v - 1, 0], \
+                        a[base + v + 1, 1] - a[base + v - 1, 1]
+                    ci = ti.cast(ti.floor(y + 0.5 + 0.5), ti.i32)
+                    cj = ti.cast(ti.floor(x + 0.5 + 0.5), ti.i32)
+                    for di, dj in ti.ndrange((-WINDOW, WINDOW + 1), (-WINDOW, WINDOW + 1)):
+                        li, lj = ci + di, cj + dj
+                        if 0 <= li < corner.shape[0] and 0 <= lj < corner.shape[1]:
+                            code = ti.cast(corner[li, lj], ti.i32)
+                            if code > 0:
+                                py, px = _corner_point(code, li, lj, radius)
+                                if (py - y) ** 2 + (px - x) ** 2 <= REACH * REACH:
+                                    # insert, keeping the layer's order along (ty, tx)
+                                    key = py * ty + px * tx
+                                    k = m
+                                    while k > start and (node[nb + k - 1, 0] * ty
+                                                         + node[nb + k - 1, 1] * tx) > key:
+                                        for e in ti.static(range(3)):
+                                            node[nb + k, e] = node[nb + k - 1, e]
+                                        k -= 1
+                                    node[nb + k, 0], node[nb + k, 1] = py, px
+                                    node[nb + k, 2] = ti.cast(v, ti.f64)
+                                    m += 1
+            for k in range(m):
+                dist[nb + k] = 1e300
+                parent[nb + k] = -1
+            dist[nb] = 0.0
+            for u in range(m):
+                du = dist[nb + u]
+                if du < 1e300:
+                    lu = node[nb + u, 2]
+                    uy, ux = node[nb + u, 0], node[nb + u, 1]
+                    w = u + 1
+                    while w < m and node[nb + w, 2] <= lu + SKIP:
+                        dy, dx = node[nb + w, 0] - uy, node[nb + w, 1] - ux
+                        d = du + ti.sqrt(dy * dy + dx * dx)
+                        if d < dist[nb + w]:
+                            if not _blocked(walls, uy, ux, node[nb + w, 0], node[nb + w, 1],
+                                            radius):
+                                dist[nb + w] = d
+                                parent[nb + w] = u
+                        w += 1
+            # the path back from the last node (the curve's end), written forward; the
+            # curve itself where a segment of it is not clear (so no path reached the end)
+            k, steps = m - 1, 0
+            if dist[nb + m - 1] < 1e300:
+                while k >= 0:
+                    steps += 1
+                    k = parent[nb + k]
+                k = m - 1
+                for s in range(steps):
+                    b[nb + steps - 1 - s, 0] = node[nb + k, 0]
+                    b[nb + steps - 1 - s, 1] = node[nb + k, 1]
+                    k = parent[nb + k]
+            else:
+                steps = n
+                for s in range(n):
+                    b[nb + s, 0], b[nb + s, 1] = a[base + s, 0], a[base + s, 1]
+            out[i] = steps
+
+
+def corner_pass(scene, curves):
+    """``curves`` (taut, :func:`shorten_all`) turned at the convex corners they pass where
+    that is shorter and clear (:func:`_corner_pass`, keeping the scene's radius): a list of
+    arrays, each from the same start to the same end and never longer."""
+    pts = [np.asarray(c, dtype=np.float64).reshape(-1, 2) for c in curves]
+    if not pts:
+        return []
+    counts = np.array([len(c) for c in pts], dtype=np.int64)
+    first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    nfirst = np.concatenate([[0], np.cumsum(counts * PER_VERTEX)[:-1]])
+    nodes = int((counts * PER_VERTEX).sum())
+    if nodes >= 2**31:
+        raise ValueError(f"shorten: {nodes:,} corner candidates exceed a 32-bit index")
+    walls = wall_mask(scene)
+    a = backend.to_device(np.concatenate(pts), ti.f64)
+    b = ti.ndarray(ti.f64, shape=(nodes, 2))
+    node = ti.ndarray(ti.f64, shape=(nodes, 3))
+    dist = ti.ndarray(ti.f64, shape=nodes)
+    parent = ti.ndarray(ti.i32, shape=nodes)
+    out = ti.ndarray(ti.i32, shape=len(pts))
+    _corner_pass(a, b, backend.to_device(first.astype(np.int32), ti.i32),
+                 backend.to_device(counts.astype(np.int32), ti.i32), node, dist, parent,
+                 backend.to_device(nfirst.astype(np.int32), ti.i32),
+                 backend.to_device(convex_corners(walls), ti.u8), backend.to_device(walls, ti.u8),
+                 float(scene.meta.get("radius", 0.0)), out)
+    flat, n = b.to_numpy(), out.to_numpy()
+    return [flat[f:f + k].copy() for f, k in zip(nfirst, n)]
+
+
+def taut_curves(scene, curves):
+    """``curves`` pulled taut (:func:`shorten_all`), then turned at the convex corners they
+    pass (:func:`corner_pass`)."""
+    return corner_pass(scene, shorten_all(scene, curves))
+
+
 def shortest_certified(scene, curves, status):
     """The shortest curve :func:`plan` can certify for each streamline of ``curves``: the
-    streamline pulled taut (:func:`shorten_all`) and, where it reached its end, the cheapest
-    8-connected grid path between the same ends (one Dijkstra tree per goal cell,
-    :func:`.conflicts.shortest_grid_paths`) pulled taut too, which follows the other side of
-    an obstacle where the flow and the shortest path part; the grid path's is kept where it
-    is shorter and every one of its segments is clear (:func:`.sight.blocked`, keeping the
-    scene's radius).  So no curve is longer than its taut streamline."""
+    streamline made taut (:func:`taut_curves`) and, where it reached its end, the cheapest
+    path between the same ends on the corner graph (:mod:`.classes`; one Dijkstra tree per
+    goal cell, :func:`.conflicts.shortest_grid_paths`) made taut too, which goes round each
+    obstacle on the shortest path's side where the flow and the shortest path part; the
+    latter is kept where it is shorter and every one of its segments is clear
+    (:func:`.sight.blocked`, keeping the scene's radius).  So no curve is longer than its
+    taut streamline.  (The 8-connected grid's class as a third added nothing on the three
+    small shared maps, 100 queries each, at twice the time.)"""
+    from .classes import corner_graph
     from .conflicts import shortest_grid_paths
     from .sight import blocked
 
-    taut = shorten_all(scene, curves)
+    best = taut_curves(scene, curves)
     ends = [k for k, (c, s) in enumerate(zip(curves, status)) if s == "reached" and len(c) > 1]
-    picks, grid = [], []
     paths = shortest_grid_paths(scene, [np.rint(curves[k][0]) for k in ends],
-                                [np.rint(curves[k][-1]) for k in ends])
+                                [np.rint(curves[k][-1]) for k in ends], graph=corner_graph(scene))
+    picks, grid = [], []
     for k, p in zip(ends, paths):
         if p is not None and len(p) > 1 and np.allclose(p[0], curves[k][0]) \
                 and np.allclose(p[-1], curves[k][-1]):
             picks.append(k)
             grid.append(p.astype(np.float64))
     if not picks:
-        return taut
-    other = shorten_all(scene, grid)
+        return best
+    other = taut_curves(scene, grid)
     a = np.concatenate([c[:-1] for c in other])
     b = np.concatenate([c[1:] for c in other])
     bad = blocked(scene, a, b)
     first = np.concatenate([[0], np.cumsum([len(c) - 1 for c in other])])
     for k, c, lo, hi in zip(picks, other, first[:-1], first[1:]):
-        if not bad[lo:hi].any() and _length(c) < _length(taut[k]) - 1e-12:
-            taut[k] = c
-    return taut
+        if not bad[lo:hi].any() and _length(c) < _length(best[k]) - 1e-12:
+            best[k] = c
+    return best
 
 
 def _length(c):
