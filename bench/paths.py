@@ -1,5 +1,5 @@
 """Grid walks against streamlines and their taut (shortened) curves on the shared maps'
-queries: length against the octile optimum and a string-pulled any-angle reference, exact
+queries: length against the octile optimum and the exact any-angle optimum, exact
 clearance (and an A* path's), turning, wall contacts, and seconds per 1,000 curves.
 
     python bench/paths.py [--queries 200] [--repeats 3] [--out bench/results]
@@ -7,7 +7,8 @@ clearance (and an A* path's), turning, wall contacts, and seconds per 1,000 curv
 Per map: the first ``--queries`` queries of its ``.scen``, the default (log, direct) field
 of each distinct goal (``solve_many``), LBBC's grid walk and the streamline
 (``plan(..., smooth=True)``) from each start, and the taut curve (``shorten=True``); an
-optimal A* path of each query and its string-pulled reference (:func:`string_pulled`).
+optimal A* path of each query and the exact any-angle optimum of a point robot
+(``bench/anyangle.py``; for a body a lower bound of its optimum, so the ratios overstate).
 Lengths over the ``.scen``'s optimal
 (8-connected octile) length; clearance and turning of both paths measured alike (the grid
 walk as the polyline through its cell centres); contacts by the exact segment-against-
@@ -27,15 +28,14 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
+import anyangle  # noqa: E402
+
 import lbbc_taichi as lt  # noqa: E402
 from lbbc_taichi.agents import curves as cv  # noqa: E402
 from lbbc_taichi.files import write_text  # noqa: E402
 from lbbc_taichi.scenarios import by_goal  # noqa: E402
 
 DATA = ROOT / "tests" / "data" / "movingai"
-#: The reference's string pulling: points every REF_SPACING cells along the pulled path
-#: between rounds, at most REF_ROUNDS rounds.
-REF_SPACING, REF_ROUNDS = 0.5, 16
 MAPS = [("maze-128-128-10", "maze-128-128-10-even-2.scen"),
         ("warehouse-10-20-10-2-1", "warehouse-10-20-10-2-1-even-3.scen"),
         ("rmtst01", "rmtst01.map.scen"), ("random512-20-0", "random512-20-0.map.scen"),
@@ -63,38 +63,6 @@ def astar_paths(scene, goal, starts):
     return out
 
 
-def string_pulled(scene, path):
-    """The any-angle reference: ``path`` pulled taut by line of sight, independent of the
-    planner's kernel -- from each kept point, advance while the next point is in sight
-    (the exact line-of-sight rule, :func:`.curves.segment_clear`), then
-    again over points every ``REF_SPACING`` along the result, every other round from the far
-    end back, until two rounds in a row (one each way) stop shortening it."""
-    pts, best, idle = path, None, 0
-    for k in range(REF_ROUNDS):
-        if k % 2:                                     # every other round from the far end
-            pts = pts[::-1]
-        out, i = [pts[0]], 0
-        while i < len(pts) - 1:
-            j = i + 1
-            while j + 1 < len(pts) and cv.segment_clear(scene, pts[i], pts[j + 1]):
-                j += 1
-            out.append(pts[j])
-            i = j
-        new = np.asarray(out)[::-1] if k % 2 else np.asarray(out)
-        idle = idle + 1 if best is not None and cv.length(new) >= cv.length(best) - 1e-9 else 0
-        if best is None or cv.length(new) < cv.length(best):
-            best = new
-        if idle == 2:
-            break
-        dense = [best[:1]]                            # the next round's points
-        for a, b in zip(best[:-1], best[1:]):
-            k = max(1, int(np.ceil(np.hypot(*(b - a)) / REF_SPACING)))
-            dense.append(a + (b - a) * (np.arange(1, k + 1) / k)[:, None])
-        pts = np.concatenate(dense)
-    pts = best
-    return pts
-
-
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--queries", type=int, default=200)
@@ -114,6 +82,8 @@ def main():
         groups = by_goal(range(len(queries)), queries)
         fields = lt.solve_many(scene, [g for g, _ in groups])
         stats = {k: [] for k in ("grid", "curve", "taut", "astar", "ref")}
+        walls = scene.meta.get("walls", scene.kind == lt.WALL)
+        nodes = anyangle.corners(walls)
         over_ref = {"curve": [], "taut": []}
         from scipy.spatial import cKDTree
 
@@ -132,7 +102,7 @@ def main():
             for k, (_, q) in enumerate(members):
                 if opt[k] <= 0 or astar[k] is None:
                     continue
-                ref = string_pulled(g, astar[k])
+                _, ref = anyangle.shortest_path(walls, q.start, q.goal, nodes)
                 for key, poly in (("astar", astar[k]), ("ref", ref)):
                     turn, _ = cv.turning(poly)
                     stats[key].append((cv.length(poly) / opt[k], cv.clearance(g, poly, tree, centres),
@@ -190,11 +160,10 @@ def main():
              f"{a.queries} queries. *walk*: LBBC's grid walk; *curve*: the streamline "
              "(`plan(smooth=True)`); *taut*: the curve pulled taut (`shorten=True`); *A\\**: an "
              "optimal 8-connected path (scipy's Dijkstra tree from the goal, no corner cutting); "
-             "*ref*: that A* path string-pulled in this bench (advance while the next point is "
-             "in sight by the host's exact segment test, then again over points every "
-             f"{REF_SPACING} cells, every other round backwards, up to {REF_ROUNDS} rounds) -- "
-             "the any-angle reference, "
-             "independent of the planner's kernels.", "",
+             "*ref*: the exact any-angle optimum of a point robot (`bench/anyangle.py`: A* over "
+             "the visibility graph of the convex corners, taut turns only, sight in integers; "
+             "independent of the planner's kernels; for a body a lower bound of its optimum, "
+             "so the ratios to it overstate).", "",
              "Length over the .scen's octile optimum, and the curves' over the reference's "
              "(median, p95):", "",
              "| map | queries | reached walk / curve | walk | curve | taut | ref | curve / ref | "

@@ -60,11 +60,12 @@ def run_scene(scene, out, method=None, omega=None, seed=0, swarm=300, quiet=Fals
     if smooth:
         lbbc = plans["lbbc"]
         from .agents.curves import metrics
-        from .agents.taut import shorten_all
+        from .agents.taut import shortest_certified
 
         smooth_plan = plan(scene, field, starts=lbbc.starts, controller="lbbc", seed=seed,
                            regions=labels, smooth=True)
-        taut = shorten_all(scene, smooth_plan.curves) if shorten else None   # these curves, taut
+        taut = (shortest_certified(scene, smooth_plan.curves, smooth_plan.curve_status)
+                if shorten else None)                  # these curves, as plan(shorten=True)
         fig("curves", plot.save_curves_figure, scene, field, walks=lbbc.paths,
             curves=smooth_plan.curves, taut=taut,
             title=f"{scene.name}: LBBC walks, streamlines" + (", taut curves" if taut else ""))
@@ -98,7 +99,7 @@ def run_scene(scene, out, method=None, omega=None, seed=0, swarm=300, quiet=Fals
         "controllers": {c: {"reached": int(sum(s == "reached" for s in r.status)),
                             "agents": r.rows()} for c, r in plans.items()},
         "swarm": swarm_summary, "field": f"{prefix}field.npz", "figures": figures,
-        "curves": curves}
+        "curves": curves, "resolution": _resolution(scene)}
     write_text(out / f"{prefix}summary.json", json_text(summary))
     write_text(out / f"{prefix}summary.md", summary_markdown(summary))
     return summary
@@ -141,10 +142,16 @@ def _scripted_run(scene, field, out, method, omega, seed, swarm, prefix, represe
         "controllers": {c: {"reached": r.status.count("reached"), "agents": r.rows()}
                         for c, r in runs.items()},
         "events": runs["lbbc"].events, "swarm": swarm_summary, "field": f"{prefix}field.npz",
-        "figures": figures, "curves": None}
+        "figures": figures, "curves": None, "resolution": _resolution(scene)}
     write_text(out / f"{prefix}summary.json", json_text(summary))
     write_text(out / f"{prefix}summary.md", summary_markdown(summary))
     return summary
+
+
+def _resolution(scene):
+    """Metres a cell on a ROS map (its YAML's resolution and origin), else ``None``."""
+    meta = scene.meta
+    return float(meta["resolution"]) if "resolution" in meta and "origin" in meta else None
 
 
 def _solve_summary(field):
@@ -157,18 +164,24 @@ def _solve_summary(field):
 
 def summary_markdown(s, heading="#"):
     sv = s["solve"]
+    per_cell = s.get("resolution")                  # metres a cell on a ROS map
+    unit = "m" if per_cell else "cells"
+
+    def size(v, digits=1):                    # a length or a clearance, in the table's unit
+        return f"{v * per_cell:.{digits + 2}f}" if per_cell else f"{v:.{digits}f}"
+
     omega = f", omega {sv['omega']:.4f}" if sv["omega"] is not None and sv["omega"] == sv["omega"] else ""
     how = (f"{sv['method']}{omega}, {sv['iterations']} iterations to {sv['criterion']} "
            f"{sv['max_change']:.3g}" if sv["iterations"] else f"{sv['method']} (exact, no iterations)")
     lines = [f"{heading} {s['scene']} ({s['shape'][0]}x{s['shape'][1]}, goal {tuple(s['goal'])})", "",
              f"Field: {sv['representation']}, {how}, {sv['seconds']:.3f} s "
              f"(+{sv['compile_seconds']:.2f} s compile). Saved as `{s['field']}`.", "",
-             "| controller | start | status | length | steps | turns | clearance |",
-             "|---|---|---|---|---|---|---|"]
+             f"| controller | start | status | length ({unit}) | steps | turns | "
+             f"clearance ({unit}) |", "|---|---|---|---|---|---|---|"]
     for c, res in s["controllers"].items():
         for a in res["agents"]:
-            clear = f"{a['clearance']:.1f}" if "clearance" in a else "-"
-            lines.append(f"| {c} | {tuple(a['start'])} | {a['status']} | {a['length']:.1f} | "
+            clear = size(a["clearance"]) if "clearance" in a else "-"
+            lines.append(f"| {c} | {tuple(a['start'])} | {a['status']} | {size(a['length'])} | "
                          f"{a['steps']} | {a['turns']} | {clear} |")
     lines.append("")
     for e in s.get("events") or []:
@@ -179,15 +192,17 @@ def summary_markdown(s, heading="#"):
         lines.append("")
     if s.get("curves"):
         taut = "taut_length" in s["curves"][0]
-        lines += ["| start | LBBC walk length | curve | curve length | clearance walk / curve | "
-                  "turning walk / curve (rad) |" + (" taut length | taut turning |" if taut else ""),
+        lines += [f"| start | LBBC walk length ({unit}) | curve | curve length ({unit}) | "
+                  f"clearance walk / curve ({unit}) | turning walk / curve (rad) |"
+                  + (f" taut length ({unit}) | taut turning (rad) |" if taut else ""),
                   "|---|---|---|---|---|---|" + ("---|---|" if taut else "")]
         for c in s["curves"]:
-            lines.append(f"| {tuple(c['start'])} | {c['walk_length']:.1f} | {c['smooth_status']} | "
-                         f"{c['smooth_length']:.1f} | {c['walk_clearance']:.2f} / "
-                         f"{c['smooth_clearance']:.2f} | {c['walk_turning']:.2f} / "
-                         f"{c['smooth_turning']:.2f} |"
-                         + (f" {c['taut_length']:.1f} | {c['taut_turning']:.2f} |" if taut else ""))
+            lines.append(f"| {tuple(c['start'])} | {size(c['walk_length'])} | "
+                         f"{c['smooth_status']} | {size(c['smooth_length'])} | "
+                         f"{size(c['walk_clearance'], 2)} / {size(c['smooth_clearance'], 2)} | "
+                         f"{c['walk_turning']:.2f} / {c['smooth_turning']:.2f} |"
+                         + (f" {size(c['taut_length'])} | {c['taut_turning']:.2f} |"
+                            if taut else ""))
         lines.append("")
     names = {"field-descent": "Fig. 3(a)/(b): plain descent", "field-lbbc": "Fig. 3(c): LBBC",
              "surface": "Fig. 3(d): surface",

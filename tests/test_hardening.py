@@ -462,3 +462,41 @@ def test_robots_and_tasks_in_metres_on_a_ros_map(tmp_path, capsys):
     _one_line(capsys, f"{tasks}: line 2: x, y: (500, 2) m is outside the map")
     assert main(["team", MAZE, "--robots-xy", str(xy_csv)]) == 2
     _one_line(capsys, "metres need a ROS map")
+
+
+def test_run_tables_and_plan_rows_are_in_metres_on_a_ros_map(tmp_path):
+    """``lbbc run`` on a ROS map: its summary's tables give lengths and clearances in metres
+    (the cells' times the resolution), a grid map's in cells; ``PlanResult.rows()`` on a ROS
+    map carries metres and map-frame starts without being asked."""
+    ros = load_scene(ROS_YAML)
+    res = float(ros.meta["resolution"])
+    free = np.argwhere(ros.kind == 0)
+    x, y = ros.point_of(tuple(int(v) for v in free[len(free) // 2]))
+    sx, sy = ros.point_of(tuple(int(v) for v in free[len(free) // 3]))
+    out = tmp_path / "run"
+    assert main(["run", str(ROS_YAML), "--goal-xy", str(x), str(y), "--start-xy", str(sx),
+                 str(sy), "--smooth", "--shorten", "--swarm", "0", "--out", str(out),
+                 "--quiet"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    text = (out / "summary.md").read_text()
+    assert summary["resolution"] == res
+    assert "| length (m) |" in text and "| clearance (m) |" in text and "(cells)" not in text
+    agent = summary["controllers"]["lbbc"]["agents"][0]
+    assert agent["length_m"] == pytest.approx(agent["length"] * res, abs=1e-4)
+    row = next(r for r in text.splitlines() if r.startswith("| lbbc |"))
+    assert f"| {agent['length'] * res:.3f} |" in row, row
+    assert "curve length (m)" in text and "taut length (m)" in text
+    goal = ros.with_goal(ros.cell_at(x, y))
+    plan = lt.plan(goal, lt.solve(goal), starts=[ros.cell_at(sx, sy)], smooth=True)
+    (r,) = plan.rows()
+    assert r["start_xy"] == [sx, sy] and r["length_m"] == pytest.approx(r["length"] * res, abs=1e-4)
+    assert r["smooth_length_m"] == pytest.approx(r["smooth_length"] * res, abs=1e-4)
+    grid = tmp_path / "grid"
+    assert main(["run", FIG3A, "--size", "32", "--swarm", "0", "--out", str(grid), "--quiet"]) == 0
+    assert "| length (cells) |" in (grid / "summary.md").read_text()
+    assert "length_m" not in lt.plan(*_fig3a_and_field(), starts=[(20, 5)]).rows()[0]
+
+
+def _fig3a_and_field():
+    scene = load_scene(FIG3A, size=32)
+    return scene, lt.solve(scene)

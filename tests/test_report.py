@@ -72,7 +72,7 @@ def test_run_smooth_draws_the_curves_and_tables_them(tmp_path, capsys):
                  "--quiet"]) == 0
     s = json.loads(capsys.readouterr().out)
     _png(out / "curves.png")
-    assert len(s["curves"]) == 4 and "| start | LBBC walk length | curve |" in (
+    assert len(s["curves"]) == 4 and "| start | LBBC walk length (cells) | curve |" in (
         out / "summary.md").read_text()
     for c in s["curves"]:
         assert c["smooth_status"] == "reached" and c["walk_status"] == "reached"

@@ -139,8 +139,14 @@ class PlanResult:
         """One dict per agent: ``start, status, length, steps, turns, clearance`` (and
         ``path`` with ``paths``; with ``point``, a cell -> (x, y) function, ``start_xy``
         and ``path_xy`` in metres too; with ``resolution`` (metres a cell),
-        ``length_m`` and ``clearance_m``)."""
+        ``length_m`` and ``clearance_m``, and ``smooth_length_m`` and
+        ``smooth_clearance_m`` for curves).  On a ROS map (its YAML's resolution and origin)
+        ``point`` and ``resolution`` default to the map's: every row carries metres."""
         out = []
+        meta = getattr(self._scene, "meta", None) or {}
+        if "resolution" in meta and "origin" in meta:
+            point = self._scene.point_of if point is None else point
+            resolution = float(meta["resolution"]) if resolution is None else resolution
         smooth = self.curve_metrics() if self.curves is not None else None
         for k, s in enumerate(self.starts):
             row = {"start": [int(s[0]), int(s[1])], "status": self.status[k],
@@ -160,6 +166,9 @@ class PlanResult:
                 row |= {"smooth_status": self.curve_status[k], "fallbacks": int(self.fallbacks[k]),
                         "smooth_length": m["length"], "smooth_clearance": m["clearance"],
                         "smooth_turning": m["turning"], "smooth_curvature": m["curvature"]}
+                if resolution is not None:
+                    row["smooth_length_m"] = round(m["length"] * resolution, 4)
+                    row["smooth_clearance_m"] = round(m["clearance"] * resolution, 4)
                 if paths:
                     row["curve"] = np.round(self.curves[k], 6).tolist()
             out.append(row)
