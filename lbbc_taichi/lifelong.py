@@ -60,6 +60,8 @@ class LifelongResult:
         left to it): with ``service``, how long any task has waited, finished or not.
     searches : int
         Windows that went on with LaCAM's search (``complete``).
+    given : list of (step, robot, (row, col))
+        When, to whom and where each task was given (:meth:`open_tasks`).
     """
 
     tasks_done: int
@@ -72,6 +74,24 @@ class LifelongResult:
     windows: int
     waiting: np.ndarray = None
     searches: int = 0
+    given: list = None
+
+    def open_tasks(self, step):
+        """``(n, 2)`` float: each robot's task at ``step``, given by then and not yet
+        finished (NaN where it has none: between finishing one and being given the next, or
+        when the queue ran dry)."""
+        n = len(self.waiting)
+        out = np.full((n, 2), np.nan)
+        done = np.zeros(n, dtype=np.int64)
+        for t, i, _ in self.finished:
+            done[i] += t <= step
+        count = np.zeros(n, dtype=np.int64)
+        for t, i, cell in self.given:             # in the order given: a robot's k-th task
+            if t <= step:
+                count[i] += 1
+                if count[i] > done[i]:
+                    out[i] = cell
+        return out
 
     @property
     def longest_wait(self):
@@ -166,11 +186,13 @@ def plan_lifelong(scene, starts, tasks, *, steps, window=WINDOW, controller="des
         return queue.popleft() if queue else None
 
     here = [tuple(int(v) for v in s) for s in starts]
-    goals, assigned = [], []
+    goals, assigned, given = [], [], []
     for i in range(n):
         task = next_task(i)
         goals.append(task if task is not None else here[i])
         assigned.append(0 if task is not None else None)
+        if task is not None:
+            given.append((0, i, task))
     recorded = [np.asarray(here)[None]] if record_paths else None
     finished, service = [], []
     t, windows = 0, 0
@@ -209,6 +231,8 @@ def plan_lifelong(scene, starts, tasks, *, steps, window=WINDOW, controller="des
             task = next_task(i)
             goals[i] = task if task is not None else here[i]
             assigned[i] = t + ran if task is not None else None
+            if task is not None:
+                given.append((t + ran, i, task))
         t += ran
     seconds = time.perf_counter() - t0
     paths = np.concatenate(recorded)[:steps + 1] if record_paths else None
@@ -221,4 +245,4 @@ def plan_lifelong(scene, starts, tasks, *, steps, window=WINDOW, controller="des
                           seconds_per_step=seconds / steps, windows=windows,
                           waiting=np.array([-1 if a is None else max(0, min(t, steps) - a)
                                             for a in assigned], dtype=np.int64),
-                          searches=searches)
+                          searches=searches, given=given)

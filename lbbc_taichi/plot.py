@@ -297,9 +297,12 @@ def save_scan(scan, dest, title="iterations against omega"):
 def save_animation(scene, u, paths, dest, frames=60, fps=15, representation=None, goals=(),
                    timeline=None):
     """An animated GIF of many agents moving along their paths (Pillow writer), over the
-    field ``u`` (or the bare map when ``u`` is None), with ``goals`` marked; ``timeline``
-    (``[(step, scene), ...]``, a map that changes) draws each map's walls from its step on,
-    in red where they were not walls before."""
+    field ``u`` (or the bare map when ``u`` is None): one frame a step up to ``frames``
+    steps, beyond that ``frames`` steps spread over the run.  ``goals``: cells marked as
+    goals -- one per agent (``(n, 2)``, or a function of the step giving them, NaN where an
+    agent has none, for tasks that change), each agent then in its own colour with its goal
+    in the same colour; ``timeline`` (``[(step, scene), ...]``, a map that changes) draws
+    each map's walls from its step on, in red where they were not walls before."""
     plt = _plt()
     from matplotlib.animation import FuncAnimation, PillowWriter
 
@@ -313,13 +316,20 @@ def save_animation(scene, u, paths, dest, frames=60, fps=15, representation=None
     if u is not None:
         ax.imshow(readable(u, scene, representation)[0], cmap="viridis", interpolation="nearest")
     _decorate(ax, scene)
-    if len(goals):
-        g = np.asarray(goals)
-        ax.plot(g[:, 1], g[:, 0], "s", color="lime", markersize=size, alpha=0.6, label="goal")
-    dots = ax.plot([], [], "o", color="red", markersize=size, markeredgecolor="k",
-                   markeredgewidth=0.3, label="robot")[0]
+    goals_at = goals if callable(goals) else (lambda t, g=np.asarray(goals, float): g)
+    own = callable(goals) or (len(goals) and len(goals) == len(paths))   # one goal an agent
+    colours = (plt.get_cmap("hsv")(np.linspace(0, 1, len(paths), endpoint=False))
+               if own else "red")
+    marks = None
+    if own or len(goals):
+        g = goals_at(0).reshape(-1, 2)
+        marks = ax.scatter(g[:, 1], g[:, 0], s=(1.1 * size) ** 2, marker="s",
+                           c=colours if own else "lime", alpha=0.6, edgecolors="none",
+                           label="goal" + (" (its robot's colour)" if own else ""))
+    dots = ax.scatter(np.zeros(len(paths)), np.zeros(len(paths)), s=size ** 2, marker="o",
+                      c=colours, edgecolors="k", linewidths=0.3, label="robot", zorder=3)
     ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
-    ticks = np.linspace(0, longest - 1, frames).astype(int)
+    ticks = np.linspace(0, longest - 1, frames).round().astype(int)
     changed = None
     if timeline:
         base = scene.kind == WALL
@@ -334,8 +344,11 @@ def save_animation(scene, u, paths, dest, frames=60, fps=15, representation=None
             changed.set_data(extra.astype(float))
             changed.set_alpha(np.where(extra, 0.9, 0.0))
         pos = np.array([p[min(t, len(p) - 1)] for p in paths]) if paths else np.zeros((0, 2))
-        dots.set_data(pos[:, 1], pos[:, 0])
-        ax.set_title(f"{scene.name}: {len(paths)} agents, step {t}")
+        dots.set_offsets(pos[:, ::-1])
+        if callable(goals):
+            marks.set_offsets(goals_at(t).reshape(-1, 2)[:, ::-1])
+        every = "" if frames == longest else f" (every {(longest - 1) / max(frames - 1, 1):.3g})"
+        ax.set_title(f"{scene.name}: {len(paths)} agents, step {t}{every}")
         return (dots,)
 
     anim = FuncAnimation(fig, draw, frames=frames, blit=False)

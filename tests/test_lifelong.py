@@ -128,3 +128,43 @@ def test_a_planner_or_a_field_of_another_map_is_refused():
     # a goal is no part of a map: the field of the goal's scene is taken for the map's team
     same = lt.solve(walled.with_goal((2, 13)))
     assert lt.plan_together(walled, [(2, 2)], [(2, 13)], fields=[same]).status == ["reached"]
+
+
+def test_open_tasks_follow_the_queue_and_the_gif_shows_them(warehouse, tmp_path):
+    """``open_tasks(t)``: a robot's task from the step it is given to the step it is
+    finished, none between (the robot waits on its goal for the next window) or once the
+    queue runs dry; the lifelong GIF has one frame a step up to ``--gif-frames``, and no
+    more than that cap on a longer run."""
+    from PIL import Image
+
+    starts, tasks = _draw(warehouse, 6, 14, seed=3)
+    r = lt.plan_lifelong(warehouse, starts, tasks, steps=120, window=8)
+    assert [g[2] for g in sorted(r.given, key=lambda g: g[0])][:6] == [tuple(c) for c in tasks[:6]]
+    assert len(r.given) == min(14, 6 + r.tasks_done) and r.tasks_done >= 6
+    for step, robot, cell in r.finished:
+        assert tuple(r.open_tasks(step - 1)[robot]) == cell        # open until it is done
+        now = r.open_tasks(step)[robot]
+        assert np.isnan(now).all() or tuple(now) != cell          # then not that one
+    assert all(tuple(r.open_tasks(0)[i]) == tuple(tasks[i]) for i in range(6))
+    for steps, cap, frames in ((40, 300, 41), (120, 50, 50)):
+        gif = tmp_path / f"l{steps}.gif"
+        assert main(["lifelong", str(MAPS["warehouse"][0]), "--agents", "6", "--steps",
+                     str(steps), "--random-tasks", "14", "--gif", str(gif), "--gif-frames",
+                     str(cap), "--quiet"]) == 0
+        assert Image.open(gif).n_frames == frames
+
+
+def test_team_gif_gives_each_robot_its_colour_and_its_goal_that_colour(tmp_path):
+    """``lbbc team --gif``: the robots (and their goals' squares) in as many colours as
+    there are robots, not one red for all."""
+    from PIL import Image
+
+    m, s = MAPS["random"]
+    gif = tmp_path / "team.gif"
+    assert main(["team", str(m), str(s), "--agents", "12", "--gif", str(gif), "--quiet"]) == 0
+    im = Image.open(gif)
+    im.seek(0)
+    hsv = np.asarray(im.convert("RGB").convert("HSV")).reshape(-1, 3).astype(int)
+    vivid = hsv[(hsv[:, 1] > 150) & (hsv[:, 2] > 100)]              # saturated pixels
+    hues = np.unique(vivid[:, 0] * 12 // 256)                        # 30-degree bins
+    assert len(hues) >= 7, hues

@@ -152,9 +152,16 @@ def with_body(args, scene):
     return scene
 
 
+#: Frames of a team's or lifelong run's GIF at most, unless ``--gif-frames`` says.
+GIF_FRAMES = 300
+
+
 def add_gif_arg(p, what):
     p.add_argument("--gif", metavar="OUT", type=out_file(".gif"),
                    help=f"write an animation of {what} to OUT (.gif)")
+    p.add_argument("--gif-frames", type=at_least(1), default=GIF_FRAMES, metavar="N",
+                   help=f"the GIF's frames: one a step up to N steps, N spread over a longer "
+                        f"run ({GIF_FRAMES})")
 
 
 def add_planner_arg(p):

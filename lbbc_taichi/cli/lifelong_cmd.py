@@ -74,7 +74,7 @@ def run(args):
         from ..plot import save_animation
 
         save_animation(scene, None, [r.paths[:, i] for i in range(args.agents)], args.gif,
-                       frames=200)
+                       frames=args.gif_frames, goals=r.open_tasks)
     service = r.service
     summary = {"map": scene.name, "agents": args.agents, "steps": args.steps,
                "tasks_done": r.tasks_done, "throughput": r.throughput,

@@ -115,7 +115,7 @@ def run(args):
         from ..plot import save_animation
 
         save_animation(scene, None, [r.paths[:, i] for i in range(len(team))], args.gif,
-                       frames=200, goals=r.goals)
+                       frames=args.gif_frames, goals=r.goals)
     summary = r.summary() | {"map": scene.name, "lower_bound": bound,
                              "cost_ratio": r.sum_of_costs / bound if bound else None}
     status = ", ".join(f"{k} {v}" for k, v in summary["status"].items())
