@@ -10,6 +10,10 @@ from .representation import field_values
 from .scene import GOAL, WALL
 
 PATH_COLOURS = ("tab:red", "tab:blue", "tab:orange", "tab:purple", "tab:brown", "tab:pink")
+#: Up to this many paths, each has its own legend entry; beyond, one entry a status.
+LEGEND_PATHS = 8
+#: A map wider than this many times its height gets its colour bar below it, not beside.
+WIDE = 1.6
 
 
 def _plt():
@@ -70,12 +74,16 @@ def _decorate(ax, scene, paths=(), statuses=()):
     gr, gc = np.nonzero(scene.kind == GOAL)
     if gr.size:
         ax.plot(gc, gr, "s", color="lime", markersize=5, markeredgecolor="k", label="goal")
-    labelled = set()                                      # one legend entry per status
+    labelled = set()           # a legend entry a path (its start and status), or a status
+    each = len(paths) <= LEGEND_PATHS
     for k, p in enumerate(paths):
         p = np.asarray(p)
         col = PATH_COLOURS[k % len(PATH_COLOURS)]
         status = statuses[k] if k < len(statuses) else None
-        label = status if status not in labelled else None
+        if each:
+            label = f"from ({p[0, 0]:g}, {p[0, 1]:g})" + (f": {status}" if status else "")
+        else:
+            label = status if status not in labelled else None
         labelled.add(status)
         ax.plot(p[:, 1], p[:, 0], "-", color=col, linewidth=1.2, label=label)
         if status not in (None, "reached"):              # where it stopped, or nothing is seen
@@ -83,6 +91,24 @@ def _decorate(ax, scene, paths=(), statuses=()):
     for r, c in scene.starts:
         ax.plot(c, r, "o", color="yellow", markersize=6, markeredgecolor="k")
     _axes(ax, scene)
+
+
+def _colour_bar(fig, ax, im, scene, label):
+    """The field's colour bar: beside a map, below a wide one (:data:`WIDE`), so that the
+    map keeps its size."""
+    h, w = scene.shape
+    if w > WIDE * h:
+        fig.colorbar(im, ax=ax, orientation="horizontal", fraction=0.08, pad=0.18, aspect=40,
+                     label=label)
+    else:
+        fig.colorbar(im, ax=ax, shrink=0.8, label=label)
+
+
+def _title(ax, text, width=60):
+    """A title wrapped to ``width`` characters a line, so that a long one is not cut."""
+    import textwrap
+
+    ax.set_title("\n".join(textwrap.wrap(text, width)) or text, fontsize=10)
 
 
 def save_scene_picture(scene, dest):
@@ -115,7 +141,7 @@ def save_field_figure(scene, u, dest, paths=(), statuses=(), title=None, represe
                       vmin=0, vmax=4, interpolation="nearest")
     if np.isfinite(values).any():
         im = ax.imshow(values, cmap="viridis", interpolation="nearest")
-        fig.colorbar(im, ax=ax, shrink=0.8, label="log10(1 - u)")
+        _colour_bar(fig, ax, im, scene, "log10(1 - u)")
     _decorate(ax, scene, paths, statuses)
     handles, labels = ax.get_legend_handles_labels()
     if lost.any():
@@ -124,7 +150,7 @@ def save_field_figure(scene, u, dest, paths=(), statuses=(), title=None, represe
         handles.append(Patch(color="0.65", label=f"unreachable ({100 * cut.mean():.0f} %)"))
     if statuses or flat.any():
         ax.legend(handles=handles, loc="lower right", fontsize=7)
-    ax.set_title(title or scene.name)
+    _title(ax, title or scene.name)
     return _save(fig, dest)
 
 
@@ -136,10 +162,13 @@ def save_curves_figure(scene, u, dest, walks, curves, taut=None, title=None,
     cell units."""
     plt = _plt()
     values, _ = readable(u, scene, representation)
-    fig, ax = plt.subplots(figsize=(7, 7 * scene.shape[0] / max(scene.shape[1], 1) + 0.6))
+    from matplotlib.lines import Line2D
+
+    h, w = scene.shape
+    fig, ax = plt.subplots(figsize=(7, 7 * h / max(w, 1) + (1.6 if w > WIDE * h else 0.6)))
     if np.isfinite(values).any():
         im = ax.imshow(values, cmap="viridis", interpolation="nearest", alpha=0.85)
-        fig.colorbar(im, ax=ax, shrink=0.8, label="log10(1 - u)")
+        _colour_bar(fig, ax, im, scene, "log10(1 - u)")
     _decorate(ax, scene)
     kinds = [("grid walk", walks, "--", 0.9), ("streamline", curves, "-", 1.4)]
     if taut is not None:
@@ -148,11 +177,17 @@ def save_curves_figure(scene, u, dest, walks, curves, taut=None, title=None,
         for k, p in enumerate(lines):
             p = np.asarray(p, dtype=np.float64)
             ax.plot(p[:, 1], p[:, 0], style, color=PATH_COLOURS[k % len(PATH_COLOURS)],
-                    linewidth=width, label=label if k == 0 else None)
+                    linewidth=width)
     for p in walks:
         ax.plot(p[0][1], p[0][0], "o", color="yellow", markersize=5, markeredgecolor="k")
-    ax.legend(loc="lower right", fontsize=7)
-    ax.set_title(title or f"{scene.name}: grid walks and continuous curves")
+    handles = [Line2D([], [], linestyle=style, color="k", linewidth=width, label=label)
+               for label, _, style, width in kinds]        # the styles, in no start's colour
+    handles += [Line2D([], [], marker="o", linestyle="", color="yellow", markeredgecolor="k",
+                       label="start")]
+    handles += [h for h in ax.get_legend_handles_labels()[0]]          # the goal
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7,
+              title="one colour a start", title_fontsize=7)
+    _title(ax, title or f"{scene.name}: grid walks and continuous curves")
     return _save(fig, dest)
 
 
@@ -173,13 +208,17 @@ def save_surface(scene, u, dest, paths=(), title=None, representation=None):
     step = max(1, max(h, w) // 128)
     rr, cc = np.mgrid[0:h:step, 0:w:step]
     fig = plt.figure(figsize=(7, 5))
-    ax = fig.add_subplot(projection="3d")
+    ax = fig.add_subplot(projection="3d", computed_zorder=False)   # the paths over the surface
     ax.plot_surface(cc, rr, z[::step, ::step], cmap="viridis", linewidth=0, antialiased=False,
-                    alpha=0.8)
+                    alpha=0.6, zorder=1)
     lift = 0.02 * (np.nanmax(z) - np.nanmin(z) or 1.0)
     for k, p in enumerate(paths):
         p = np.asarray(p)
-        ax.plot(p[:, 1], p[:, 0], z[p[:, 0], p[:, 1]] + lift, color=PATH_COLOURS[k % 6], linewidth=2)
+        col = PATH_COLOURS[k % len(PATH_COLOURS)]
+        zp = z[p[:, 0], p[:, 1]] + lift
+        ax.plot(p[:, 1], p[:, 0], zp, color=col, linewidth=2.5, zorder=3)
+        ax.plot(p[:1, 1], p[:1, 0], zp[:1], "o", color="yellow", markeredgecolor="k",
+                markersize=6, zorder=4)
     ax.set_xlabel("col")
     ax.set_ylabel("row")
     ax.set_zlabel(label)
@@ -232,55 +271,100 @@ def save_iterations_vs_size(rows, dest, title="Fig. 2: iterations against size")
     return _save(fig, dest)
 
 
+def _group(r):
+    return (r["arch"], r["scene"], r["size"], str(r["goal"]), r["representation"])
+
+
+def _method_name(r):
+    return r["method"] + ("" if r["omega"] is None else f" {r['omega']}")
+
+
+def _input_name(r):
+    size = f" {r['size']}" if r.get("size") else ""
+    return f"{r['scene']}{size} {r['arch']} {r['representation']}"
+
+
 def save_seconds_by_method(rows, dest, title="seconds per method"):
-    """Bars of each checked row's seconds (set-up hatched apart from solve), one group per
-    input, goal and representation, one bar per method and omega: ``rows`` of
-    :mod:`lbbc_taichi.bench`."""
+    """Bars of each row's seconds, one group per input, goal and representation, one slot
+    per method and omega: the solve and, beside it where there is one, the set-up (hatched;
+    the direct method's factorisation, multigrid's hierarchy), on a log scale with room
+    above the tallest; a row that failed, was skipped or could not run is named in its
+    slot instead of a bar.  ``rows`` of :mod:`lbbc_taichi.bench`."""
     plt = _plt()
-    ok = [r for r in rows if r.get("status") == "ok" and r.get("seconds") is not None]
-    groups = list(dict.fromkeys((r["arch"], r["scene"], r["size"], str(r["goal"]),
-                                 r["representation"]) for r in ok))
-    fig, axes = plt.subplots(len(groups), 1, figsize=(8, 2.6 * max(len(groups), 1)),
+    groups = list(dict.fromkeys(_group(r) for r in rows))
+    fig, axes = plt.subplots(len(groups), 1, figsize=(8, 2.8 * max(len(groups), 1)),
                              squeeze=False)
+    ok = [r for r in rows if r.get("status") == "ok" and r.get("seconds") is not None]
+    top = max((r["seconds"] for r in ok), default=1.0)
+    low = min((min(r["seconds"] - (r.get("setup_seconds") or 0.0), r.get("setup_seconds")
+                   or r["seconds"]) for r in ok), default=1e-3)
     for ax, g in zip(axes[:, 0], groups):
-        mine = [r for r in ok if (r["arch"], r["scene"], r["size"], str(r["goal"]),
-                                  r["representation"]) == g]
-        names = [r["method"] + ("" if r["omega"] is None else f" {r['omega']}") for r in mine]
-        setup = [r["setup_seconds"] or 0.0 for r in mine]
-        solve = [r["seconds"] - s for r, s in zip(mine, setup)]
+        mine = [r for r in rows if _group(r) == g]
+        names = [_method_name(r) for r in mine]
         x = np.arange(len(mine))
-        ax.bar(x, solve, color="tab:blue", label="solve")
-        ax.bar(x, setup, bottom=solve, color="tab:orange", hatch="//", label="set-up")
+        for k, r in enumerate(mine):
+            if r.get("status") == "ok" and r.get("seconds") is not None:
+                setup = r.get("setup_seconds") or 0.0
+                ax.bar(k - 0.2 if setup > 0 else k, r["seconds"] - setup, width=0.4,
+                       color="tab:blue",
+                       label="solve" if "solve" not in ax.get_legend_handles_labels()[1] else None)
+                if setup > 0:
+                    ax.bar(k + 0.2, setup, width=0.4, color="tab:orange", hatch="//",
+                           label="set-up" if "set-up" not in ax.get_legend_handles_labels()[1]
+                           else None)
+            else:
+                what = str(r.get("status", "?")).split(":")[0]
+                ax.text(k, np.sqrt(max(low, 1e-6) * top), what, ha="center", va="center",
+                        rotation=90, fontsize=7, color="tab:red")
         ax.set_xticks(x, names, rotation=30, ha="right", fontsize=7)
         ax.set_yscale("log")
+        ax.set_ylim(max(low, 1e-6) / 2, top * 3)        # the tallest bar whole, room above
         ax.set_ylabel("seconds")
         arch, scene, size, goal, rep = g
         ax.set_title(f"{scene}{f' {size}' if size else ''} goal {goal}: {rep} on {arch}",
                      fontsize=9)
         ax.grid(True, axis="y", alpha=0.3)
-    axes[0, 0].legend(fontsize=7)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
     fig.suptitle(title)
     fig.tight_layout()
     return _save(fig, dest)
 
 
+#: Line styles, one a map and size in :func:`save_residual_vs_seconds`.
+LINE_STYLES = ("-", "--", ":", "-.", (0, (5, 1, 1, 1, 1, 1)), (0, (1, 3)), (0, (8, 3)))
+
+
 def save_residual_vs_seconds(rows, dest, title="convergence against time"):
     """Each checked iterative row's measure (``history``: its criterion per iteration) over
-    its seconds, so that methods whose iterations cost differently compare."""
+    its seconds, so that methods whose iterations cost differently compare: one colour a
+    method (and omega), one line style a map, size, arch and representation, each told
+    apart in its own legend."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    for r in rows:
-        h = r.get("history")
-        if r.get("status") != "ok" or not h or not r.get("seconds"):
-            continue
+    from matplotlib.lines import Line2D
+
+    fig, ax = plt.subplots(figsize=(8, 5))
+    drawn = [r for r in rows if r.get("status") == "ok" and r.get("history")
+             and r.get("seconds")]
+    methods = list(dict.fromkeys(_method_name(r) for r in drawn))
+    inputs = list(dict.fromkeys(_input_name(r) for r in drawn))
+    cmap = plt.get_cmap("tab10" if len(methods) <= 10 else "tab20")
+    for r in drawn:
+        h = r["history"]
         t = np.linspace(0.0, r["seconds"] - (r.get("setup_seconds") or 0.0), len(h) + 1)[1:]
-        size = f" {r['size']}" if r.get("size") else ""
-        ax.plot(t, h, label=f"{r['scene']}{size} {r['arch']} {r['representation']} {r['method']}"
-                            + ("" if r["omega"] is None else f" {r['omega']}"), linewidth=1)
+        m, i = methods.index(_method_name(r)), inputs.index(_input_name(r))
+        ax.plot(t, h, color=cmap(m % cmap.N), linestyle=LINE_STYLES[i % len(LINE_STYLES)],
+                linewidth=1.2)
     ax.set_yscale("log")
     ax.set_xscale("log")
-    if ax.get_lines():
-        ax.legend(fontsize=6)
+    if drawn:
+        first = ax.legend(handles=[Line2D([], [], color=cmap(k % cmap.N), label=m)
+                                   for k, m in enumerate(methods)],
+                          fontsize=7, title="method", title_fontsize=7, loc="upper right")
+        ax.add_artist(first)
+        ax.legend(handles=[Line2D([], [], color="k", linestyle=LINE_STYLES[k % len(LINE_STYLES)],
+                                  label=n) for k, n in enumerate(inputs)],
+                  fontsize=7, title="map", title_fontsize=7, loc="lower left")
     return _finish_chart(fig, ax, dest, "seconds", "change (the method's criterion)", title,
                          legend=False)
 

@@ -302,20 +302,87 @@ def test_team_robots_from_a_csv(tmp_path, capsys):
     assert main(["team", str(m)]) == 2                  # neither a .scen nor --robots
 
 
-def test_a_plan_figure_has_one_legend_entry_per_status(monkeypatch, tmp_path):
+def _figures_saved(monkeypatch):
+    """Each figure :mod:`lbbc_taichi.plot` saves, kept (a list) as it is written."""
     from lbbc_taichi import plot
 
-    seen = {}
-    real = plot._save
+    seen, real = [], plot._save
 
     def keep(fig, dest, dpi=110):
-        seen["labels"] = [t.get_text() for ax in fig.axes if ax.get_legend()
-                          for t in ax.get_legend().get_texts()]
+        seen.append(fig)
         return real(fig, dest, dpi)
 
     monkeypatch.setattr(plot, "_save", keep)
+    return seen
+
+
+def _labels(fig):
+    """Every legend's texts in ``fig`` (a second legend of an axes is one of its artists)."""
+    legends = [leg for ax in fig.axes
+               for leg in [ax.get_legend(), *[a for a in ax.artists if hasattr(a, "get_texts")]]
+               if leg]
+    return [t.get_text() for leg in legends for t in leg.get_texts()]
+
+
+def test_a_plan_figure_names_each_path_or_each_status(monkeypatch, tmp_path):
+    """Up to ``LEGEND_PATHS`` paths, each has its own legend entry (its start, its status):
+    three paths in three colours had one entry; more paths, one entry a status."""
+    from lbbc_taichi import plot
+
+    seen = _figures_saved(monkeypatch)
     s = load_scene(SCENES / "fig3b.toml", size=48)
-    r = lt.plan(s, solve(s), starts=lt.random_free_cells(s, 6, seed=1))
-    plot.save_field_figure(s, solve(s), tmp_path / "f.png", paths=r.paths,
+    field = solve(s)
+    r = lt.plan(s, field, starts=lt.random_free_cells(s, 12, seed=1))
+    plot.save_field_figure(s, field, tmp_path / "f.png", paths=r.paths[:6],
                            statuses=r.status[:5] + ["stuck"])
-    assert sorted(seen["labels"]) == ["goal", "reached", "stuck"]
+    labels = _labels(seen[-1])
+    assert len(labels) == 7 and labels.count("goal") == 1
+    assert [t.endswith(": stuck") for t in labels if t != "goal"] == [False] * 5 + [True]
+    assert f"from ({r.paths[0][0][0]}, {r.paths[0][0][1]}): reached" in labels
+    plot.save_field_figure(s, field, tmp_path / "g.png", paths=r.paths,
+                           statuses=r.status[:11] + ["stuck"])
+    assert sorted(_labels(seen[-1])) == ["goal", "reached", "stuck"]
+
+
+def _bench_row(method, size, seconds, setup=None, status="ok", history=(1e-2, 1e-5, 1e-9)):
+    return {"arch": "cpu", "scene": "fig3a", "size": size, "goal": [1, 1],
+            "representation": "temperature", "method": method, "omega": None,
+            "status": status, "seconds": seconds if status == "ok" else None,
+            "setup_seconds": setup, "history": list(history)}
+
+
+def test_bench_charts_tell_methods_sizes_and_failures_apart(monkeypatch, tmp_path):
+    """``residual-vs-seconds``: one colour a method, one line style a size, each in its own
+    legend (14 curves shared 10 colours).  ``seconds-by-method``: the set-up's bar beside
+    the solve's, the tallest bar under the top of the axis, and a row that failed or was
+    skipped named in its slot."""
+    from lbbc_taichi import plot
+
+    seen = _figures_saved(monkeypatch)
+    rows = [_bench_row(m, n, 0.1 * k + 0.01 * n + 0.1, setup=0.05 if m == "mgcg" else None)
+            for k, m in enumerate(("sor", "4egsor", "mgcg", "gs", "jacobi", "egsor", "mg"))
+            for n in (32, 64)]
+    plot.save_residual_vs_seconds(rows, tmp_path / "r.png")
+    lines = seen[-1].axes[0].get_lines()
+    assert len(lines) == 14
+    colour, style = {}, {}
+    for r, line in zip(rows, lines):
+        colour.setdefault(r["method"], set()).add(line.get_color())
+        style.setdefault(r["size"], set()).add(str(line.get_linestyle()))
+    assert all(len(v) == 1 for v in colour.values()) and len(set.union(*colour.values())) == 7
+    assert all(len(v) == 1 for v in style.values()) and style[32] != style[64]
+    assert sorted(_labels(seen[-1])) == sorted(
+        ["sor", "4egsor", "mgcg", "gs", "jacobi", "egsor", "mg", "fig3a 32 cpu temperature",
+         "fig3a 64 cpu temperature"])
+    bars = [_bench_row("direct", 32, 2.0, setup=1.5), _bench_row("sor", 32, 0.4),
+            _bench_row("jacobi", 32, None, status="failed: not converged"),
+            _bench_row("gs", 32, None, status="skipped: --budget (estimated 90 s)")]
+    plot.save_seconds_by_method(bars, tmp_path / "s.png")
+    ax = seen[-1].axes[0]
+    heights = [p.get_height() for p in ax.patches]
+    assert sorted(heights) == pytest.approx(sorted([0.5, 1.5, 0.4]))
+    solve_bar, setup_bar = ax.patches[0], ax.patches[1]
+    assert setup_bar.get_x() >= solve_bar.get_x() + solve_bar.get_width() - 1e-9   # beside
+    assert solve_bar.get_y() == 0 and setup_bar.get_y() == 0                       # not stacked
+    assert ax.get_ylim()[1] > 2 * max(heights)
+    assert [t.get_text() for t in ax.texts] == ["failed", "skipped"]

@@ -12,13 +12,11 @@ def add_args(p):
 
 
 def run(args):
-    from ..agents.streamline import ARCHS as CURVE_ARCHS
-
     rows = [dict(probe(a)) for a in ARCHS]          # probe's answers are cached: copies
     for r in rows:                # the direct method: one thread per goal on the CPU, level-
-        ok = r["available"]       # scheduled triangular solves elsewhere; curves need f64 exp
+        ok = r["available"]       # scheduled triangular solves elsewhere; curves need f64
         r["direct"] = ("serial" if r["arch"] == "cpu" else "level-scheduled") if ok else None
-        r["smooth_curves"] = bool(ok and r["arch"] in CURVE_ARCHS)
+        r["smooth_curves"] = bool(ok and r["f64"])
     lines = [f"{'arch':8} {'available':10} {'f64':5} {'direct':16} {'curves':7} note"]
     for r in rows:
         lines.append(f"{r['arch']:8} {'yes' if r['available'] else 'no':10} "
