@@ -50,17 +50,29 @@ def _axes(ax, scene):
     """Row and column axes; on a ROS map (``resolution`` in ``meta``) its x and y in metres
     (the map's unrotated frame: the origin's yaw is not drawn)."""
     h, w = scene.shape
-    ax.set_xlim(-0.5, w - 0.5)
-    ax.set_ylim(h - 0.5, -0.5)
+    free = np.argwhere(_open_part(scene))              # the map's open part, and a margin
+    if len(free):                                      # (a ROS map is mostly unknown)
+        (r0, c0), (r1, c1) = free.min(axis=0), free.max(axis=0)
+        pad = max(2, int(0.03 * max(h, w)))
+        ax.set_xlim(max(c0 - pad, 0) - 0.5, min(c1 + pad, w - 1) + 0.5)
+        ax.set_ylim(min(r1 + pad, h - 1) + 0.5, max(r0 - pad, 0) - 0.5)
+    else:
+        ax.set_xlim(-0.5, w - 0.5)
+        ax.set_ylim(h - 0.5, -0.5)
     res = scene.meta.get("resolution")
     if res:
         from matplotlib.ticker import MaxNLocator
 
         x0, y0 = (float(v) for v in scene.meta.get("origin", (0.0, 0.0))[:2])
-        xs = [x for x in MaxNLocator(6).tick_values(x0, x0 + w * res) if x0 <= x <= x0 + w * res]
-        ys = [y for y in MaxNLocator(6).tick_values(y0, y0 + h * res) if y0 <= y <= y0 + h * res]
+        (ca, cb), (ra, rb) = ax.get_xlim(), ax.get_ylim()        # the view, in metres
+        xa, xb = x0 + (ca + 0.5) * res, x0 + (cb + 0.5) * res
+        ya, yb = y0 + (h - 0.5 - ra) * res, y0 + (h - 0.5 - rb) * res
+        xs = [x for x in MaxNLocator(6).tick_values(xa, xb) if xa <= x <= xb]
+        ys = [y for y in MaxNLocator(6).tick_values(ya, yb) if ya <= y <= yb]
         ax.set_xticks([(x - x0) / res - 0.5 for x in xs], [f"{x:g}" for x in xs])
         ax.set_yticks([h - 0.5 - (y - y0) / res for y in ys], [f"{y:g}" for y in ys])
+        ax.set_xlim(ca, cb)
+        ax.set_ylim(ra, rb)
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
     else:
@@ -68,8 +80,28 @@ def _axes(ax, scene):
         ax.set_ylabel("row")
 
 
+def _open_part(scene):
+    """The cells a figure frames: those joined to the goal, or every open one without a
+    goal (a ROS map's few stray free pixels far out in its unknown area left out)."""
+    from .scene.regions import goal_connected, label_regions
+
+    if (scene.kind == GOAL).any():
+        return goal_connected(scene, label_regions(scene)) | (scene.kind == GOAL)
+    return scene.kind != WALL
+
+
 def _decorate(ax, scene, paths=(), statuses=()):
-    walls = np.ma.masked_where(scene.kind != WALL, np.ones(scene.shape))
+    original = scene.meta.get("walls")                 # a body's scene: the walls it grew from
+    if original is not None:
+        original = np.asarray(original, dtype=bool)
+        margin = (scene.kind == WALL) & ~original
+        if margin.any():
+            ax.imshow(np.ma.masked_where(~margin, np.ones(scene.shape)), cmap="Greys", vmin=0,
+                      vmax=3.0, interpolation="nearest")
+            r = float(scene.meta.get("radius", 0.0))
+            ax.plot([], [], "s", color="0.7", label=f"body margin (r {_length_text(scene, r)})")
+    solid = scene.kind == WALL if original is None else original
+    walls = np.ma.masked_where(~solid, np.ones(scene.shape))
     ax.imshow(walls, cmap="Greys", vmin=0, vmax=1.2, interpolation="nearest")
     gr, gc = np.nonzero(scene.kind == GOAL)
     if gr.size:
@@ -91,6 +123,21 @@ def _decorate(ax, scene, paths=(), statuses=()):
     for r, c in scene.starts:
         ax.plot(c, r, "o", color="yellow", markersize=6, markeredgecolor="k")
     _axes(ax, scene)
+
+
+def _length_text(scene, cells):
+    """``cells`` as a user reads it: metres on a ROS map, cells elsewhere."""
+    res = scene.meta.get("resolution")
+    return f"{cells * float(res):.3g} m" if res else f"{cells:g} cells"
+
+
+def _bodies(ax, scene, points):
+    """A body's outline, ``meta["radius"]`` round, at each of ``points`` (row, col)."""
+    from matplotlib.patches import Circle
+
+    r = float(scene.meta.get("radius", 0.0))
+    for y, x in points if r > 0 else ():
+        ax.add_patch(Circle((x, y), r, fill=False, edgecolor="k", linewidth=0.8))
 
 
 def _colour_bar(fig, ax, im, scene, label):
@@ -180,13 +227,18 @@ def save_curves_figure(scene, u, dest, walks, curves, taut=None, title=None,
                     linewidth=width)
     for p in walks:
         ax.plot(p[0][1], p[0][0], "o", color="yellow", markersize=5, markeredgecolor="k")
+    _bodies(ax, scene, [np.asarray(p, dtype=np.float64)[0] for p in walks])
     handles = [Line2D([], [], linestyle=style, color="k", linewidth=width, label=label)
                for label, _, style, width in kinds]        # the styles, in no start's colour
     handles += [Line2D([], [], marker="o", linestyle="", color="yellow", markeredgecolor="k",
                        label="start")]
     handles += [h for h in ax.get_legend_handles_labels()[0]]          # the goal
-    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7,
-              title="one colour a start", title_fontsize=7)
+    if w > WIDE * h:                                   # the colour bar below: the legend beside
+        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7,
+                  title="one colour a start", title_fontsize=7)
+    else:                                              # the colour bar beside: the legend below
+        ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.1), fontsize=7,
+                  ncol=4, title="one colour a start", title_fontsize=7)
     _title(ax, title or f"{scene.name}: grid walks and continuous curves")
     return _save(fig, dest)
 

@@ -500,3 +500,37 @@ def test_run_tables_and_plan_rows_are_in_metres_on_a_ros_map(tmp_path):
 def _fig3a_and_field():
     scene = load_scene(FIG3A, size=32)
     return scene, lt.solve(scene)
+
+
+def test_plan_figure_draws_that_plan_in_metres_with_its_body(tmp_path, monkeypatch, capsys):
+    """``lbbc plan --figure``: the plan just made, over its field -- each robot's walk,
+    streamline and taut curve, the body's outline at each start and its margin -- with
+    axes in metres on a ROS map, framed on the goal's region; a bad suffix is refused
+    before any work."""
+    from matplotlib.patches import Circle
+
+    from lbbc_taichi import plot
+
+    seen, real = [], plot._save
+    monkeypatch.setattr(plot, "_save", lambda fig, dest, dpi=110: (seen.append(fig),
+                                                                   real(fig, dest, dpi))[1])
+    ros = load_scene(ROS_YAML)
+    free = np.argwhere(ros.kind == 0)
+    x, y = ros.point_of(tuple(int(v) for v in free[len(free) // 2]))
+    out = tmp_path / "plan.png"
+    assert main(["plan", str(ROS_YAML), "--goal-xy", str(x), str(y), "--random-starts", "3",
+                 "--smooth", "--shorten", "--radius", "0.15", "--figure", str(out)]) == 0
+    assert f"Figure in {out}" in capsys.readouterr().out and out.read_bytes()[:4] == b"\x89PNG"
+    ax = seen[-1].axes[0]
+    assert ax.get_xlabel() == "x (m)" and ax.get_ylabel() == "y (m)"
+    assert sum(isinstance(p, Circle) for p in ax.patches) == 3          # a body a start
+    styles = [line.get_linestyle() for line in ax.get_lines() if len(line.get_xdata()) > 1]
+    assert styles.count("--") == 3 and styles.count("-") == 3 and styles.count(":") == 3
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "body margin (r 0.15 m)" in labels and "taut" in labels
+    c0, c1 = ax.get_xlim()
+    assert c1 - c0 < 0.6 * ros.shape[1]               # framed on the region, not the whole map
+    bad = tmp_path / "plan.jpg"
+    assert main(["plan", str(ROS_YAML), "--goal-xy", str(x), str(y), "--random-starts", "1",
+                 "--figure", str(bad)]) == 2
+    assert ".png" in capsys.readouterr().err and not bad.exists()

@@ -7,6 +7,8 @@ from .common import (add_backend_args, add_json_arg, add_method_arg, add_represe
 HELP = "plan paths from start points to the scene's goal"
 #: Above this many agents the output lists the totals, not one row per agent.
 LISTED_AGENTS = 10_000
+#: ``--figure`` draws the first this many robots.
+FIGURE_ROBOTS = 20
 
 
 def add_args(p):
@@ -30,6 +32,11 @@ def add_args(p):
                         "otherwise; .csv, .yaml (one nav_msgs/Path per robot) or .json")
     p.add_argument("--frame-id", default="map", help="the frame the exported paths are in "
                                                     "(default map)")
+    p.add_argument("--figure", metavar="OUT", type=out_file(".png", ".svg"),
+                   help=f"draw the plan over its field to OUT (.png or .svg): each robot's walk "
+                        f"and, with --smooth, its curve (and with --shorten its taut curve), the "
+                        f"body's outline and margin; metres on ROS maps; the first "
+                        f"{FIGURE_ROBOTS} robots")
     add_method_arg(p)
     add_representation_arg(p)
     add_backend_args(p)
@@ -66,10 +73,21 @@ def run(args):
                       progress=solve_progress(args, scene, bar, rep)).u
     field_seconds = time.perf_counter() - t_field
     listed = len(starts) <= LISTED_AGENTS
+    drawn = args.figure is not None
     r = plan(scene, u, starts=starts, controller=args.controller, seed=args.seed,
              max_steps=args.max_steps, representation=rep,
-             record_paths=listed or args.export is not None,
-             smooth=args.smooth, shorten=args.shorten)
+             record_paths=listed or args.export is not None or drawn,
+             smooth=args.smooth, shorten=args.shorten and not drawn)
+    streamlines = r.curves
+    if args.shorten and drawn:              # the figure shows the streamline and its taut curve
+        from dataclasses import replace
+
+        from ..agents.taut import shortest_certified
+
+        r = replace(r, curves=shortest_certified(scene, r.curves, r.curve_status),
+                    _metrics=None)
+    if drawn:
+        _figure(args.figure, scene, u, rep, r, streamlines, args)
     if args.export is not None:
         import numpy as np
 
@@ -114,4 +132,25 @@ def run(args):
     if args.export is not None:
         lines.append(f"Paths ({'curves' if args.smooth else 'walks'}) in {args.export}")
         data["export"] = args.export
+    if drawn:
+        lines.append(f"Figure in {args.figure}")
+        data["figure"] = args.figure
     emit(args, data, "\n".join(lines))
+
+
+def _figure(dest, scene, u, rep, r, streamlines, args):
+    """``lbbc plan --figure``: the first :data:`FIGURE_ROBOTS` robots' walks (and curves)
+    over the field."""
+    from .. import plot
+
+    k = min(len(r.status), FIGURE_ROBOTS)
+    shown = f" (the first {k} of {len(r.status)})" if k < len(r.status) else ""
+    reached = sum(s == "reached" for s in r.status)
+    title = f"{scene.name}: {args.controller}, {reached}/{len(r.status)} reached{shown}"
+    if args.smooth:
+        plot.save_curves_figure(scene, u, dest, walks=r.paths[:k], curves=streamlines[:k],
+                                taut=r.curves[:k] if args.shorten else None, title=title,
+                                representation=rep)
+    else:
+        plot.save_field_figure(scene, u, dest, paths=r.paths[:k], statuses=r.status[:k],
+                               title=title, representation=rep)
