@@ -534,3 +534,17 @@ def test_plan_figure_draws_that_plan_in_metres_with_its_body(tmp_path, monkeypat
     assert main(["plan", str(ROS_YAML), "--goal-xy", str(x), str(y), "--random-starts", "1",
                  "--figure", str(bad)]) == 2
     assert ".png" in capsys.readouterr().err and not bad.exists()
+
+
+def test_team_and_scenarios_texts_give_their_units(capsys):
+    """Every length a text prints carries its unit: ``lbbc scenarios``' lengths and
+    clearances in cells, ``lbbc team``'s makespan in steps and its sum of costs in cells on
+    the 8-connected model (a wait costs 1), in steps on the 4-connected one."""
+    m, s = MAPS["random"]
+    assert main(["scenarios", str(m), str(s), "--limit", "2", "--quiet"]) == 0
+    rows = capsys.readouterr().out.strip().splitlines()[:-1]
+    assert rows and all("cells, optimal " in r and r.endswith(" cells") for r in rows), rows
+    for moves, unit in (("8", "cells (a wait 1)"), ("4", "steps")):
+        assert main(["team", str(m), str(s), "--agents", "3", "--moves", moves, "--quiet"]) == 0
+        text = capsys.readouterr().out
+        assert " steps, sum of costs " in text and f" {unit} " in text, text

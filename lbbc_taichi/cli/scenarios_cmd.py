@@ -42,9 +42,9 @@ def run(args):
                                    representation=representation(args),
                                    smooth=args.smooth, shorten=args.shorten,
                                    progress=lambda done, total: bar.update(done, f"of {total}"))
-    text = [f"{o['start']} -> {o['goal']}: {o['status']}, length {o['length']:.2f}, optimal "
-            f"{o['optimal']:.2f}" + (f", ratio {o['ratio']:.3f}" if o["ratio"] else "")
-            + f", {o['turns']} turns, clearance {o['clearance']:.1f}" for o in queries]
+    text = [f"{o['start']} -> {o['goal']}: {o['status']}, length {o['length']:.2f} cells, "
+            f"optimal {o['optimal']:.2f} cells" + (f", ratio {o['ratio']:.3f}" if o["ratio"] else "")
+            + f", {o['turns']} turns, clearance {o['clearance']:.1f} cells" for o in queries]
     fmt = (lambda v: f"{v:.3f}" if v is not None else "n/a")
     text.append(f"{s['queries']} queries, {s['goals']} goals, {args.controller}: reached "
                 f"{s['reached_percent']:.1f} % of solvable; unreachable reported "

@@ -123,9 +123,11 @@ def run(args):
              "arrival": int(r.arrival[k]), "length": float(r.length[k]),
              "cost": float(r.cost[k]), "optimal": q.optimal_length} for k, q in enumerate(team)]
     c = r.conflicts
+    unit = "cells (a wait 1)" if args.moves == 8 else "steps"   # 8-connected: move lengths
     text = (f"{scene.name}: {len(team)} robots, {args.controller}, {args.moves}-connected: "
             f"{'success' if r.success else 'not all home'} ({int(r.reached.sum())}/{len(team)} on "
-            f"their goals: {status}), makespan {r.makespan}, sum of costs {r.sum_of_costs:.1f}"
+            f"their goals: {status}), makespan {r.makespan} steps, sum of costs "
+            f"{r.sum_of_costs:.1f} {unit}"
             + (f" = {r.sum_of_costs / bound:.3f} x the lower bound {bound:.1f}" if bound else
                " (no lower bound: the robots' optimal lengths are not known)" if bound is None
                else " (lower bound 0)")
