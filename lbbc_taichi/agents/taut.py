@@ -37,7 +37,7 @@ from .streamline import THREAD_STRIDE
 #: Rounds of densify-then-pull at most, the spacing (cells) of the points a densification
 #: adds, and the relative shortening below which a round counts as idle (two idle rounds in
 #: a row, one each way, end it).
-ROUNDS, SPACING, TOL = 16, 0.25, 1e-6
+ROUNDS, SPACING, TOL = 4, 0.25, 1e-6
 
 nd1 = ti.types.ndarray(ndim=1)
 nd2 = ti.types.ndarray(ndim=2)
@@ -201,7 +201,8 @@ def _corner_point(code, i, j, radius):
 def _corner_pass(a: nd2, b: nd2, first: nd1, count: nd1, node: nd2, dist: nd1, parent: nd1,
                  nfirst: nd1, corner: nd2, walls: nd2, radius: ti.f64, out: nd1):
     """Each curve ``a[first[i] : first[i] + count[i]]`` (taut) as a chain of layers, one a
-    vertex: the vertex itself and the convex corners within ``REACH`` of it (each layer's
+    vertex: the vertex itself and the convex corners within ``REACH`` of it whose squares
+    lie on the side the curve turns toward there (each layer's
     nodes in the order they project onto the curve's direction there), then the shortest
     path from the first vertex to the last over segments that are clear and join nodes in
     order, at most ``SKIP`` layers apart, into ``b`` from ``nfirst[i]`` (its point count in
@@ -220,6 +221,10 @@ def _corner_pass(a: nd2, b: nd2, first: nd1, count: nd1, node: nd2, dist: nd1, p
                 if 0 < v < n - 1:
                     ty, tx = a[base + v + 1, 0] - a[base + v - 1, 0], \
                         a[base + v + 1, 1] - a[base + v - 1, 1]
+                    # the side the curve turns toward at v: a corner it turns at has its
+                    # square on that side (0: straight on, every side)
+                    turn = (y - a[base + v - 1, 0]) * (a[base + v + 1, 1] - x) \
+                        - (x - a[base + v - 1, 1]) * (a[base + v + 1, 0] - y)
                     ci = ti.cast(ti.floor(y + 0.5 + 0.5), ti.i32)
                     cj = ti.cast(ti.floor(x + 0.5 + 0.5), ti.i32)
                     for di, dj in ti.ndrange((-WINDOW, WINDOW + 1), (-WINDOW, WINDOW + 1)):
@@ -228,7 +233,11 @@ def _corner_pass(a: nd2, b: nd2, first: nd1, count: nd1, node: nd2, dist: nd1, p
                             code = ti.cast(corner[li, lj], ti.i32)
                             if code > 0:
                                 py, px = _corner_point(code, li, lj, radius)
-                                if (py - y) ** 2 + (px - x) ** 2 <= REACH * REACH:
+                                qy = ti.select(code <= 2, -1.0, 1.0)
+                                qx = ti.select(code % 2 == 1, -1.0, 1.0)
+                                inner = ty * qx - tx * qy
+                                if (py - y) ** 2 + (px - x) ** 2 <= REACH * REACH \
+                                        and turn * inner >= 0.0:
                                     # insert, keeping the layer's order along (ty, tx)
                                     key = py * ty + px * tx
                                     k = m
@@ -307,6 +316,11 @@ def corner_pass(scene, curves):
     return [flat[f:f + k].copy() for f, k in zip(nfirst, n)]
 
 
+#: A taut streamline longer than this times the corner graph's class is not given a corner
+#: pass: the pass shortens by the pull's slack, far less.
+SLACK = 1.1
+
+
 def taut_curves(scene, curves):
     """``curves`` pulled taut (:func:`shorten_all`), then turned at the convex corners they
     pass (:func:`corner_pass`)."""
@@ -327,7 +341,7 @@ def shortest_certified(scene, curves, status):
     from .conflicts import shortest_grid_paths
     from .sight import blocked
 
-    best = taut_curves(scene, curves)
+    best = shorten_all(scene, curves)           # the corner pass where this class may win
     ends = [k for k, (c, s) in enumerate(zip(curves, status)) if s == "reached" and len(c) > 1]
     paths = shortest_grid_paths(scene, [np.rint(curves[k][0]) for k in ends],
                                 [np.rint(curves[k][-1]) for k in ends], graph=corner_graph(scene))
@@ -337,15 +351,23 @@ def shortest_certified(scene, curves, status):
                 and np.allclose(p[-1], curves[k][-1]):
             picks.append(k)
             grid.append(p.astype(np.float64))
-    if not picks:
-        return best
-    other = taut_curves(scene, grid)
-    a = np.concatenate([c[:-1] for c in other])
-    b = np.concatenate([c[1:] for c in other])
-    bad = blocked(scene, a, b)
-    first = np.concatenate([[0], np.cumsum([len(c) - 1 for c in other])])
-    for k, c, lo, hi in zip(picks, other, first[:-1], first[1:]):
-        if not bad[lo:hi].any() and _length(c) < _length(best[k]) - 1e-12:
+    won = {}                                   # curve -> the corner graph's class, clear
+    if picks:
+        other = taut_curves(scene, grid)
+        a = np.concatenate([c[:-1] for c in other])
+        b = np.concatenate([c[1:] for c in other])
+        bad = blocked(scene, a, b)
+        first = np.concatenate([[0], np.cumsum([len(c) - 1 for c in other])])
+        won = {k: c for k, c, lo, hi in zip(picks, other, first[:-1], first[1:])
+               if not bad[lo:hi].any()}
+    # the streamline's class gets its corner pass where the other does not beat it outright
+    # (the pass only shortens, and by the pull's slack, a few per cent at most: within 10 %)
+    again = [k for k in range(len(best))
+             if k not in won or _length(best[k]) < SLACK * _length(won[k])]
+    for k, c in zip(again, corner_pass(scene, [best[k] for k in again])):
+        best[k] = c
+    for k, c in won.items():
+        if _length(c) < _length(best[k]) - 1e-12:
             best[k] = c
     return best
 
