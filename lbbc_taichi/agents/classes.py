@@ -48,6 +48,14 @@ def crossed(dr, dc):
     return tuple(out)
 
 
+def vertex_squares(walls):
+    """The four squares around each grid vertex, ``(H + 1, W + 1)`` bool each: up-left,
+    up-right, down-left, down-right of vertex ``(i, j)`` (the point ``(i - 1/2, j - 1/2)``),
+    wall or not; the outside of the grid is wall."""
+    pad = np.pad(np.asarray(walls, dtype=bool), 1, constant_values=True)
+    return pad[:-1, :-1], pad[:-1, 1:], pad[1:, :-1], pad[1:, 1:]
+
+
 def steps(reach=REACH):
     """The corner graph's steps, one of each opposite pair: ``(dr, dc)`` with
     ``max(|dr|, |dc|) <= reach`` and no shorter step in the same direction."""
@@ -70,8 +78,7 @@ def corner_graph(scene, reach=REACH):
 
     vi, vj = np.meshgrid(np.arange(h + 1), np.arange(w + 1), indexing="ij")
     vi, vj = vi.ravel(), vj.ravel()
-    ul, ur = wall(vi - 1, vj - 1), wall(vi - 1, vj)
-    dl, dr_ = wall(vi, vj - 1), wall(vi, vj)
+    ul, ur, dl, dr_ = (q.ravel() for q in vertex_squares(scene.kind == WALL))
     count = ul.astype(int) + ur + dl + dr_
     open_ = (count <= 1) | ((count == 2) & (ul != dr_))     # not closed, not a pinch
     vnode = np.arange(len(vi))

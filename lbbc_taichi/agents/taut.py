@@ -181,8 +181,9 @@ def convex_corners(walls):
     of the four around it (the outside of the grid is wall); then ``1 + 2 a + b`` where
     the wall square lies ``(-1)^(a+1)`` rows and ``(-1)^(b+1)`` columns away (``a``, ``b`` in
     0, 1: 1 is up-left, 4 down-right)."""
-    pad = np.pad(np.asarray(walls, dtype=bool), 1, constant_values=True)
-    ul, ur, dl, dr = pad[:-1, :-1], pad[:-1, 1:], pad[1:, :-1], pad[1:, 1:]
+    from .classes import vertex_squares
+
+    ul, ur, dl, dr = vertex_squares(walls)
     one = (ul.astype(np.int8) + ur + dl + dr) == 1
     code = np.select([ul, ur, dl, dr], [1, 2, 3, 4], 0)
     return np.where(one, code, 0).astype(np.uint8)
@@ -202,8 +203,8 @@ def _corner_pass(a: nd2, b: nd2, first: nd1, count: nd1, node: nd2, dist: nd1, p
                  nfirst: nd1, corner: nd2, walls: nd2, radius: ti.f64, out: nd1):
     """Each curve ``a[first[i] : first[i] + count[i]]`` (taut) as a chain of layers, one a
     vertex: the vertex itself and the convex corners within ``REACH`` of it whose squares
-    lie on the side the curve turns toward there (each layer's
-    nodes in the order they project onto the curve's direction there), then the shortest
+    lie on the side the curve turns toward there (each layer's nodes in the order they
+    project onto the curve's direction there), then the shortest
     path from the first vertex to the last over segments that are clear and join nodes in
     order, at most ``SKIP`` layers apart, into ``b`` from ``nfirst[i]`` (its point count in
     ``out[i]``).  The vertices themselves are a path in that graph, so the result is never
