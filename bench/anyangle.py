@@ -19,7 +19,13 @@ segment is walked from cell to cell in doubled coordinates (cell centres odd, ve
 even), each cell entered must be free, each vertex passed open, each face run along not a
 seam.
 
-    python bench/anyangle.py [--queries 100] [--big-queries 10] [--out bench/results]
+    python bench/anyangle.py [--queries 200] [--big-queries 200] [--out bench/results]
+
+Searching many queries on one map, :func:`visibility_graph` first makes the *reduced*
+graph of the corners once (an edge wherever two corners see each other along a line tangent
+to both their squares: a shortest path uses no other between two of its turns), and the
+search follows its edges (maze512: 95,899 edges made in 14 s, then 0.015 s a query against
+24 s testing every corner at each step).
 
 :func:`shortest` answers one query; :func:`brute_force` builds the whole visibility graph
 (every pair of nodes tested) and runs scipy's Dijkstra on it, for the tests to hold the
@@ -224,26 +230,135 @@ def _search(pad, nodes, sy, sx, gy, gx):
     return best, np.array(turns[::-1], dtype=np.int64), expanded
 
 
-def shortest_path(walls, start, goal, nodes=None):
+@njit(cache=True)
+def _tangent(dy, dx, qy, qx):
+    """Whether the line through a convex corner in direction ``(dy, dx)`` keeps out of the
+    corner's square (direction ``(qy, qx)`` into it) on both sides of the corner."""
+    return dy * dx * qy * qx <= 0
+
+
+@njit(cache=True)
+def _bitangent_edges(pad, nodes):
+    """The reduced visibility graph of the convex corners, as CSR ``(indptr, indices)``:
+    ``i - j`` wherever the two see each other along a line tangent to both corners' squares
+    (a shortest path uses no other edge between two corners it turns at)."""
+    n = nodes.shape[0]
+    count = np.zeros(n, dtype=np.int64)
+    pairs = [(0, 0)]
+    pairs.pop()
+    for i in range(n):
+        iy, ix, iqy, iqx = nodes[i, 0], nodes[i, 1], nodes[i, 2], nodes[i, 3]
+        for j in range(i + 1, n):
+            dy, dx = nodes[j, 0] - iy, nodes[j, 1] - ix
+            if not (_tangent(dy, dx, iqy, iqx) and _tangent(dy, dx, nodes[j, 2], nodes[j, 3])):
+                continue
+            if sees(pad, iy, ix, nodes[j, 0], nodes[j, 1]):
+                pairs.append((i, j))
+                count[i] += 1
+                count[j] += 1
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    for i in range(n):
+        indptr[i + 1] = indptr[i] + count[i]
+    indices = np.empty(indptr[n], dtype=np.int64)
+    fill = indptr[:-1].copy()
+    for i, j in pairs:
+        indices[fill[i]] = j
+        fill[i] += 1
+        indices[fill[j]] = i
+        fill[j] += 1
+    return indptr, indices
+
+
+def visibility_graph(walls, nodes=None):
+    """``(nodes, indptr, indices)``: the convex corners (:func:`corners`) and their reduced
+    visibility graph (:func:`_bitangent_edges`), made once a map for :func:`shortest_path`
+    to search many queries in (every pair of corners tested: minutes on a 512^2 map with
+    numba, far more in plain Python)."""
+    nodes = corners(walls) if nodes is None else nodes
+    indptr, indices = _bitangent_edges(padded(walls), nodes)
+    return nodes, indptr, indices
+
+
+@njit(cache=True)
+def _search_graph(pad, nodes, indptr, indices, sy, sx, gy, gx):
+    """:func:`_search` over a precomputed reduced visibility graph: the start's corners
+    found by testing each (tangent at the corner), a corner's from its edges."""
+    n = nodes.shape[0]
+    g = np.full(n, np.inf)
+    parent = np.full(n, -1, dtype=np.int64)
+    done = np.zeros(n, dtype=np.bool_)
+    if sees(pad, sy, sx, gy, gx):
+        return math.hypot(gy - sy, gx - sx), np.zeros(0, dtype=np.int64), 0
+    heap = [(math.hypot(gy - sy, gx - sx), -1)]
+    heap.pop()
+    for k in range(n):
+        dy, dx = nodes[k, 0] - sy, nodes[k, 1] - sx
+        if _tangent(dy, dx, nodes[k, 2], nodes[k, 3]) and sees(pad, sy, sx, nodes[k, 0],
+                                                               nodes[k, 1]):
+            g[k] = math.hypot(dy, dx)
+            heapq.heappush(heap, (g[k] + math.hypot(gy - nodes[k, 0], gx - nodes[k, 1]), k))
+    best, last, expanded = np.inf, -1, 0
+    while len(heap) > 0:
+        f, u = heapq.heappop(heap)
+        if f >= best:
+            break
+        if done[u]:
+            continue
+        done[u] = True
+        expanded += 1
+        uy, ux, gu, qy, qx = nodes[u, 0], nodes[u, 1], g[u], nodes[u, 2], nodes[u, 3]
+        p = parent[u]
+        py, px = (sy, sx) if p < 0 else (nodes[p, 0], nodes[p, 1])
+        ay, ax = py - uy, px - ux
+        to_goal = gu + math.hypot(gy - uy, gx - ux)
+        if to_goal < best and _taut(ay, ax, qy, qx, gy - uy, gx - ux) \
+                and sees(pad, uy, ux, gy, gx):
+            best, last = to_goal, u
+        for e in range(indptr[u], indptr[u + 1]):
+            k = indices[e]
+            if done[k]:
+                continue
+            dy, dx = nodes[k, 0] - uy, nodes[k, 1] - ux
+            d = math.hypot(dy, dx)
+            if gu + d >= g[k] or not _taut(ay, ax, qy, qx, dy, dx):
+                continue
+            g[k] = gu + d
+            parent[k] = u
+            heapq.heappush(heap, (g[k] + math.hypot(gy - nodes[k, 0], gx - nodes[k, 1]), k))
+    turns = []
+    while last >= 0:
+        turns.append(last)
+        last = parent[last]
+    return best, np.array(turns[::-1], dtype=np.int64), expanded
+
+
+def shortest_path(walls, start, goal, nodes=None, graph=None):
     """``(length, points)``: the exact any-angle length (cells) from cell ``start``'s centre
     to ``goal``'s and the path, ``(k, 2)`` float ``(row, col)`` from the start through each
     corner it turns at to the goal; ``(inf, None)`` where there is none.  ``nodes``:
-    :func:`corners` of ``walls``, to reuse across queries."""
+    :func:`corners` of ``walls``, to reuse across queries; ``graph``: their
+    :func:`visibility_graph`, to search in instead of testing every corner at each step."""
     pad = padded(walls)
+    if graph is not None:
+        nodes = graph[0]
     nodes = corners(walls) if nodes is None else nodes
     (r0, c0), (r1, c1) = (int(v) for v in start), (int(v) for v in goal)
     if pad[r0 + 1, c0 + 1] or pad[r1 + 1, c1 + 1]:
         raise ValueError(f"start {start} or goal {goal} is on a wall")
-    length, turns, _ = _search(pad, nodes, 2 * r0 + 1, 2 * c0 + 1, 2 * r1 + 1, 2 * c1 + 1)
+    ends = (2 * r0 + 1, 2 * c0 + 1, 2 * r1 + 1, 2 * c1 + 1)
+    if graph is not None:
+        length, turns, _ = _search_graph(pad, nodes, graph[1], graph[2], *ends)
+    else:
+        length, turns, _ = _search(pad, nodes, *ends)
     if not math.isfinite(length):
         return math.inf, None
     corner = nodes[turns, :2] / 2.0 - 0.5                      # doubled vertex -> (row, col)
     return length / 2.0, np.vstack([[r0, c0], corner.reshape(-1, 2), [r1, c1]]).astype(float)
 
 
-def shortest(walls, start, goal, nodes=None):
+def shortest(walls, start, goal, nodes=None, graph=None):
     """The exact any-angle length (cells) of :func:`shortest_path`."""
-    return shortest_path(walls, start, goal, nodes)[0]
+    return shortest_path(walls, start, goal, nodes, graph)[0]
 
 
 def brute_force(walls, start, goal):
@@ -297,17 +412,21 @@ def main():
     from lbbc_taichi.scenarios import by_goal
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--queries", type=int, default=100, help="per map of under 10^5 cells")
-    ap.add_argument("--big-queries", type=int, default=10, help="per 512^2 map")
+    ap.add_argument("--queries", type=int, default=200, help="per map of under 10^5 cells")
+    ap.add_argument("--big-queries", type=int, default=200, help="per 512^2 map")
     ap.add_argument("--out", default=str(root / "bench" / "results"))
     a = ap.parse_args()
     lt.init("cpu")
     data, rows = root / "tests" / "data" / "movingai", []
-    shortest(np.zeros((3, 3), dtype=bool), (0, 0), (2, 2))     # numba compiles here, untimed
+    tiny = np.zeros((3, 3), dtype=bool)                        # numba compiles here, untimed
+    shortest(tiny, (0, 0), (2, 2), graph=visibility_graph(tiny))
     for name, scen in MAPS:
         scene = lt.load_scene(data / f"{name}.map")
         walls = scene.kind == lt.WALL
-        nodes = corners(walls)
+        t0 = time.perf_counter()
+        graph = visibility_graph(walls)
+        t_graph = time.perf_counter() - t0
+        nodes = graph[0]
         every = [q for q in lt.load_scenarios(data / scen) if q.optimal_length > 0]
         queries = spread(every, a.big_queries if walls.size >= 10**5 else a.queries)
         if not queries:
@@ -323,13 +442,14 @@ def main():
                             smooth=True)
             for k, (_, q) in enumerate(members):
                 t0 = time.perf_counter()
-                exact = shortest(walls, q.start, q.goal, nodes)
+                exact = shortest(walls, q.start, q.goal, graph=graph)
                 t_exact += time.perf_counter() - t0
                 ratio["octile"].append(q.optimal_length / exact)
                 for key, r in (("curve", curve), ("taut", taut)):
                     if r.curve_status[k] == "reached":
                         ratio[key].append(cv.length(r.curves[k]) / exact)
         row = {"map": name, "queries": len(queries), "corners": len(nodes),
+               "graph_edges": len(graph[2]) // 2, "graph_seconds": t_graph,
                "exact_seconds_per_query": t_exact / len(queries)}
         for key, v in ratio.items():
             row |= {f"{key}_reached": len(v), f"{key}_median": float(np.median(v)),
@@ -341,14 +461,16 @@ def main():
     lines = ["# Curves against the exact any-angle optimum", "",
              f"`python bench/anyangle.py --queries {a.queries} --big-queries {a.big_queries}` "
              "(cpu; the default log field by direct). Per shared map, queries spread evenly "
-             "over its .scen (short to long); the exact length by A* over the visibility "
-             "graph of the convex corners, taut turns only (this file, independent of the "
-             "kernels; the union-of-squares wall rule). Ratios to it, median / p95 / max:", "",
-             "| map | queries | corners | octile | streamline | taut | exact s / query |",
-             "|---|---:|---:|---|---|---|---:|"]
+             "over its .scen (short to long); the exact length by A* over the reduced "
+             "visibility graph of the convex corners (bitangent edges, made once a map), "
+             "taut turns only (this file, independent of the kernels; the union-of-squares "
+             "wall rule; numba). Ratios to it, median / p95 / max:", "",
+             "| map | queries | corners | bitangent edges (s to make) | octile | streamline | taut "
+             "| exact s / query |", "|---|---:|---:|---:|---|---|---|---:|"]
     for r in rows:
         cell = lambda k: f"{r[k + '_median']:.4f} / {r[k + '_p95']:.4f} / {r[k + '_max']:.4f}"  # noqa: E731
-        lines.append(f"| {r['map']} | {r['queries']} | {r['corners']:,} | {cell('octile')} | "
+        lines.append(f"| {r['map']} | {r['queries']} | {r['corners']:,} | {r['graph_edges']:,} "
+                     f"({r['graph_seconds']:.1f}) | {cell('octile')} | "
                      f"{cell('curve')} ({r['curve_reached']}) | {cell('taut')} "
                      f"({r['taut_reached']}) | {r['exact_seconds_per_query']:.3f} |")
     write_text(out / "anyangle.md", "\n".join(lines) + "\n")

@@ -83,7 +83,7 @@ def main():
         fields = lt.solve_many(scene, [g for g, _ in groups])
         stats = {k: [] for k in ("grid", "curve", "taut", "astar", "ref")}
         walls = scene.meta.get("walls", scene.kind == lt.WALL)
-        nodes = anyangle.corners(walls)
+        graph = anyangle.visibility_graph(walls)
         over_ref = {"curve": [], "taut": []}
         from scipy.spatial import cKDTree
 
@@ -102,7 +102,7 @@ def main():
             for k, (_, q) in enumerate(members):
                 if opt[k] <= 0 or astar[k] is None:
                     continue
-                _, ref = anyangle.shortest_path(walls, q.start, q.goal, nodes)
+                _, ref = anyangle.shortest_path(walls, q.start, q.goal, graph=graph)
                 for key, poly in (("astar", astar[k]), ("ref", ref)):
                     turn, _ = cv.turning(poly)
                     stats[key].append((cv.length(poly) / opt[k], cv.clearance(g, poly, tree, centres),
