@@ -78,7 +78,8 @@ def main():
         scene = lt.load_scene(DATA / f"{name}.map")
         if a.radius > 0:
             scene = scene.with_radius(a.radius)
-        queries = lt.load_scenarios(DATA / scen)[:a.queries]
+        queries = [q for q in lt.load_scenarios(DATA / scen)[:a.queries]   # a body's own
+                   if scene.kind[q.start] != lt.WALL and scene.kind[q.goal] != lt.WALL]
         groups = by_goal(range(len(queries)), queries)
         fields = lt.solve_many(scene, [g for g, _ in groups])
         stats = {k: [] for k in ("grid", "curve", "taut", "astar", "ref")}
