@@ -256,10 +256,11 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
         (:mod:`.streamline`): ``PlanResult.curves``, ``curve_status``, ``fallbacks``.
     shorten : bool
         With ``smooth``: the shortest curve it can certify (:func:`.taut.shortest_certified`):
-        each curve pulled taut by exact line of sight against the wall squares
-        (:func:`.taut.shorten_all`, a Taichi kernel), and the cheapest grid path between its
-        ends pulled taut too, the shorter kept where its every segment is clear; ``curves``
-        are then the taut ones.
+        each curve pulled taut by exact line of sight against the wall squares and turned
+        at the convex corners it passes (:func:`.taut.taut_curves`, Taichi kernels), and the
+        cheapest path between its ends on the corner graph (:mod:`.classes`) made taut too,
+        the shorter kept where its every segment is clear; ``curves`` are then the taut
+        ones.
     moves : {8, 4}
         The walk's model: 8 (any neighbour, a diagonal cutting no wall's corner) or 4 (up,
         down, left, right: the MAPF field's); every behaviour takes only the model's moves.
