@@ -80,6 +80,9 @@ def main():
             scene = scene.with_radius(a.radius)
         queries = [q for q in lt.load_scenarios(DATA / scen)[:a.queries]   # a body's own
                    if scene.kind[q.start] != lt.WALL and scene.kind[q.goal] != lt.WALL]
+        if not queries:                         # the body fits nowhere (1-cell corridors)
+            print(f"{name}: no query whose ends a body of radius {a.radius:g} fits", flush=True)
+            continue
         groups = by_goal(range(len(queries)), queries)
         fields = lt.solve_many(scene, [g for g, _ in groups])
         stats = {k: [] for k in ("grid", "curve", "taut", "astar", "ref")}
