@@ -337,7 +337,7 @@ def shortest_certified(scene, curves, status):
     latter is kept where it is shorter and every one of its segments is clear
     (:func:`.sight.blocked`, keeping the scene's radius).  So no curve is longer than its
     taut streamline.  (The 8-connected grid's class as a third added nothing on the three
-    small shared maps, 100 queries each, at twice the time.)"""
+    small shared maps, 100 queries each, at 1.3-1.5 times the time.)"""
     from .classes import corner_graph
     from .conflicts import shortest_grid_paths
     from .sight import blocked
