@@ -9,23 +9,18 @@ or a face with free space on its other side.
 
 A shortest path is a polyline that turns only at *convex corners* (grid vertices with
 exactly one wall square of the four around them), and only *tautly*: the corner's square
-lies inside the turn.  So A* over the visibility graph of the start, the goal and the convex
-corners, with the Euclidean distance to the goal as its heuristic, is exact.  A node's
-successors are generated as it is expanded: every corner not yet closed, reached along a
-line that does not cross into its square (a turn there could not be taut otherwise), with a
-taut turn at the node (its square inside the angle parent - node - corner), that improves
-on the corner's cost so far, and that it sees.  Sight is decided exactly in integers: the
-segment is walked from cell to cell in doubled coordinates (cell centres odd, vertices
-even), each cell entered must be free, each vertex passed open, each face run along not a
-seam.
+lies inside the turn; and between two of its turns it runs along a line tangent to both
+corners' squares.  So A* over the *reduced* visibility graph -- the convex corners, an edge
+wherever two see each other along such a line -- with the start and the goal, the Euclidean
+distance to the goal as its heuristic and taut turns only, is exact.
+:func:`visibility_graph` makes that graph once a map (every pair of corners tested:
+maze512's 95,899 edges in 14 s with numba), and each query then follows its edges (0.015 s a
+query there, against 24 s for a search that tested every corner at each step).  Sight is
+decided exactly in integers: the segment is walked from cell to cell in doubled coordinates
+(cell centres odd, vertices even), each cell entered must be free, each vertex passed open,
+each face run along not a seam.
 
     python bench/anyangle.py [--queries 200] [--big-queries 200] [--out bench/results]
-
-Searching many queries on one map, :func:`visibility_graph` first makes the *reduced*
-graph of the corners once (an edge wherever two corners see each other along a line tangent
-to both their squares: a shortest path uses no other between two of its turns), and the
-search follows its edges (maze512: 95,899 edges made in 14 s, then 0.015 s a query against
-24 s testing every corner at each step).
 
 :func:`shortest` answers one query; :func:`brute_force` builds the whole visibility graph
 (every pair of nodes tested) and runs scipy's Dijkstra on it, for the tests to hold the
@@ -172,65 +167,6 @@ def _taut(ay, ax, qy, qx, by, bx):
 
 
 @njit(cache=True)
-def _search(pad, nodes, sy, sx, gy, gx):
-    """A* from the doubled start to the doubled goal over ``nodes`` (:func:`corners`);
-    the length in doubled units (``inf`` where the goal cannot be reached), the corners the
-    path turns at (indices, from the start on) and the nodes expanded.  Node ``k`` is corner
-    ``k``; ``-1`` the start."""
-    n = nodes.shape[0]
-    g = np.full(n, np.inf)
-    parent = np.full(n, -1, dtype=np.int64)
-    done = np.zeros(n, dtype=np.bool_)
-    if sees(pad, sy, sx, gy, gx):
-        return math.hypot(gy - sy, gx - sx), np.zeros(0, dtype=np.int64), 0
-    best, last = np.inf, -1
-    heap = [(math.hypot(gy - sy, gx - sx), -1)]
-    expanded = 0
-    while len(heap) > 0:
-        f, u = heapq.heappop(heap)
-        if f >= best:
-            break
-        if u >= 0:
-            if done[u]:
-                continue
-            done[u] = True
-            uy, ux, gu = nodes[u, 0], nodes[u, 1], g[u]
-            p = parent[u]
-            py, px = (sy, sx) if p < 0 else (nodes[p, 0], nodes[p, 1])
-            ay, ax = py - uy, px - ux
-            qy, qx = nodes[u, 2], nodes[u, 3]
-            if gu + math.hypot(gy - uy, gx - ux) < best:
-                if _taut(ay, ax, qy, qx, gy - uy, gx - ux) and sees(pad, uy, ux, gy, gx):
-                    best, last = gu + math.hypot(gy - uy, gx - ux), u
-        else:
-            uy, ux, gu = sy, sx, 0.0
-            ay, ax, qy, qx = 0, 0, 0, 0
-        expanded += 1
-        for k in range(n):
-            if done[k]:
-                continue
-            vy, vx = nodes[k, 0], nodes[k, 1]
-            dy, dx = vy - uy, vx - ux
-            if dy * nodes[k, 2] > 0 and dx * nodes[k, 3] > 0:
-                continue                            # into its square: no taut turn there
-            d = math.hypot(dy, dx)
-            if gu + d >= g[k]:
-                continue
-            if u >= 0 and not _taut(ay, ax, qy, qx, dy, dx):
-                continue
-            if not sees(pad, uy, ux, vy, vx):
-                continue
-            g[k] = gu + d
-            parent[k] = u
-            heapq.heappush(heap, (g[k] + math.hypot(gy - vy, gx - vx), k))
-    turns = []
-    while last >= 0:
-        turns.append(last)
-        last = parent[last]
-    return best, np.array(turns[::-1], dtype=np.int64), expanded
-
-
-@njit(cache=True)
 def _tangent(dy, dx, qy, qx):
     """Whether the line through a convex corner in direction ``(dy, dx)`` keeps out of the
     corner's square (direction ``(qy, qx)`` into it) on both sides of the corner."""
@@ -272,17 +208,22 @@ def _bitangent_edges(pad, nodes):
 def visibility_graph(walls, nodes=None):
     """``(nodes, indptr, indices)``: the convex corners (:func:`corners`) and their reduced
     visibility graph (:func:`_bitangent_edges`), made once a map for :func:`shortest_path`
-    to search many queries in (every pair of corners tested: minutes on a 512^2 map with
-    numba, far more in plain Python)."""
+    to search many queries in (every pair of corners tested: a minute or so on a 512^2 map
+    with numba, far more in plain Python)."""
     nodes = corners(walls) if nodes is None else nodes
     indptr, indices = _bitangent_edges(padded(walls), nodes)
     return nodes, indptr, indices
 
 
 @njit(cache=True)
-def _search_graph(pad, nodes, indptr, indices, sy, sx, gy, gx):
-    """:func:`_search` over a precomputed reduced visibility graph: the start's corners
-    found by testing each (tangent at the corner), a corner's from its edges."""
+def _search(pad, nodes, indptr, indices, sy, sx, gy, gx):
+    """A* from the doubled start to the doubled goal over the corners ``nodes``
+    (:func:`corners`) and their reduced visibility graph ``(indptr, indices)``
+    (:func:`_bitangent_edges`): the start's successors are the corners it sees along a line
+    tangent to their squares, a corner's are its edges' other ends, each taken where the
+    turn is taut and it improves on that corner's cost.  The length in doubled units
+    (``inf`` where the goal cannot be reached), the corners the path turns at (indices, from
+    the start on) and the nodes expanded."""
     n = nodes.shape[0]
     g = np.full(n, np.inf)
     parent = np.full(n, -1, dtype=np.int64)
@@ -332,33 +273,27 @@ def _search_graph(pad, nodes, indptr, indices, sy, sx, gy, gx):
     return best, np.array(turns[::-1], dtype=np.int64), expanded
 
 
-def shortest_path(walls, start, goal, nodes=None, graph=None):
+def shortest_path(walls, start, goal, graph=None):
     """``(length, points)``: the exact any-angle length (cells) from cell ``start``'s centre
     to ``goal``'s and the path, ``(k, 2)`` float ``(row, col)`` from the start through each
-    corner it turns at to the goal; ``(inf, None)`` where there is none.  ``nodes``:
-    :func:`corners` of ``walls``, to reuse across queries; ``graph``: their
-    :func:`visibility_graph`, to search in instead of testing every corner at each step."""
+    corner it turns at to the goal; ``(inf, None)`` where there is none.  ``graph``: the
+    map's :func:`visibility_graph`, made here when not given (pass it for many queries)."""
     pad = padded(walls)
-    if graph is not None:
-        nodes = graph[0]
-    nodes = corners(walls) if nodes is None else nodes
+    nodes, indptr, indices = visibility_graph(walls) if graph is None else graph
     (r0, c0), (r1, c1) = (int(v) for v in start), (int(v) for v in goal)
     if pad[r0 + 1, c0 + 1] or pad[r1 + 1, c1 + 1]:
         raise ValueError(f"start {start} or goal {goal} is on a wall")
-    ends = (2 * r0 + 1, 2 * c0 + 1, 2 * r1 + 1, 2 * c1 + 1)
-    if graph is not None:
-        length, turns, _ = _search_graph(pad, nodes, graph[1], graph[2], *ends)
-    else:
-        length, turns, _ = _search(pad, nodes, *ends)
+    length, turns, _ = _search(pad, nodes, indptr, indices,
+                               2 * r0 + 1, 2 * c0 + 1, 2 * r1 + 1, 2 * c1 + 1)
     if not math.isfinite(length):
         return math.inf, None
     corner = nodes[turns, :2] / 2.0 - 0.5                      # doubled vertex -> (row, col)
     return length / 2.0, np.vstack([[r0, c0], corner.reshape(-1, 2), [r1, c1]]).astype(float)
 
 
-def shortest(walls, start, goal, nodes=None, graph=None):
+def shortest(walls, start, goal, graph=None):
     """The exact any-angle length (cells) of :func:`shortest_path`."""
-    return shortest_path(walls, start, goal, nodes, graph)[0]
+    return shortest_path(walls, start, goal, graph)[0]
 
 
 def brute_force(walls, start, goal):
@@ -419,18 +354,18 @@ def main():
     lt.init("cpu")
     data, rows = root / "tests" / "data" / "movingai", []
     tiny = np.zeros((3, 3), dtype=bool)                        # numba compiles here, untimed
-    shortest(tiny, (0, 0), (2, 2), graph=visibility_graph(tiny))
+    shortest(tiny, (0, 0), (2, 2))
     for name, scen in MAPS:
         scene = lt.load_scene(data / f"{name}.map")
         walls = scene.kind == lt.WALL
-        t0 = time.perf_counter()
-        graph = visibility_graph(walls)
-        t_graph = time.perf_counter() - t0
-        nodes = graph[0]
         every = [q for q in lt.load_scenarios(data / scen) if q.optimal_length > 0]
         queries = spread(every, a.big_queries if walls.size >= 10**5 else a.queries)
         if not queries:
             continue
+        t0 = time.perf_counter()
+        graph = visibility_graph(walls)
+        t_graph = time.perf_counter() - t0
+        nodes = graph[0]
         groups = by_goal(range(len(queries)), queries)
         fields = lt.solve_many(scene, [g for g, _ in groups])
         ratio = {"octile": [], "curve": [], "taut": []}

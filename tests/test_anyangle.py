@@ -70,22 +70,25 @@ def test_a_lone_corner_is_grazed_and_a_diagonal_pair_is_not():
 
 
 def test_the_search_equals_the_whole_visibility_graph():
-    """On 200 random maps (4-10 cells a side, 10-40 % wall), A* with taut turns only gives
-    the length Dijkstra gives on the visibility graph of every pair; unreachable goals are
-    ``inf`` in both."""
+    """On 200 random maps (4-11 cells a side, 10-40 % wall), A* over the reduced (bitangent)
+    visibility graph with taut turns only, the graph made once a map and searched for three
+    queries, gives the length Dijkstra gives on the visibility graph of every pair;
+    unreachable goals are ``inf`` in both."""
     rng = np.random.default_rng(7)
     unreachable = 0
     for _ in range(200):
-        h, w = (int(v) for v in rng.integers(4, 11, 2))
+        h, w = (int(v) for v in rng.integers(4, 12, 2))
         walls = rng.random((h, w)) < rng.uniform(0.1, 0.4)
         free = np.argwhere(~walls)
         if len(free) < 2:
             continue
-        s, g = (tuple(int(v) for v in free[k]) for k in rng.integers(len(free), size=2))
-        got, want = aa.shortest(walls, s, g), aa.brute_force(walls, s, g)
-        assert got == pytest.approx(want, abs=1e-9) or got == want == math.inf, \
-            (walls.astype(int).tolist(), s, g, got, want)
-        unreachable += want == math.inf
+        graph = aa.visibility_graph(walls)
+        for _ in range(3):
+            s, g = (tuple(int(v) for v in free[k]) for k in rng.integers(len(free), size=2))
+            got, want = aa.shortest(walls, s, g, graph), aa.brute_force(walls, s, g)
+            assert got == pytest.approx(want, abs=1e-9) or got == want == math.inf, \
+                (walls.astype(int).tolist(), s, g, got, want)
+            unreachable += want == math.inf
     assert unreachable > 0
 
 
@@ -106,23 +109,3 @@ def test_the_path_is_as_long_as_its_length_and_in_sight_leg_by_leg():
             assert not polygon.blocked(walls, tuple(Fraction(float(v)) for v in a),
                                        tuple(Fraction(float(v)) for v in b))
 
-
-def test_the_search_over_the_reduced_visibility_graph_equals_the_plain_one():
-    """The bitangent visibility graph, made once a map, searched per query: the same
-    lengths as the search that tests every corner at each step, and as the whole graph's
-    Dijkstra, on 100 random maps; unreachable goals are ``inf`` in all three."""
-    rng = np.random.default_rng(11)
-    for _ in range(100):
-        h, w = (int(v) for v in rng.integers(4, 12, 2))
-        walls = rng.random((h, w)) < rng.uniform(0.1, 0.4)
-        free = np.argwhere(~walls)
-        if len(free) < 2:
-            continue
-        graph = aa.visibility_graph(walls)
-        for _ in range(3):
-            s, g = (tuple(int(v) for v in free[k]) for k in rng.integers(len(free), size=2))
-            got = aa.shortest(walls, s, g, graph=graph)
-            plain, want = aa.shortest(walls, s, g), aa.brute_force(walls, s, g)
-            assert got == pytest.approx(plain, abs=1e-9) or got == plain == math.inf
-            assert got == pytest.approx(want, abs=1e-9) or got == want == math.inf, \
-                (walls.astype(int).tolist(), s, g, got, want)

@@ -43,7 +43,7 @@ def test_shortened_curves_are_clear_no_longer_than_the_taut_flow_and_no_shorter_
     the polygon test (grazing within 1e-8 cells, as the curves' other tests allow)."""
     scene = lt.load_scene(RMTST[0])
     walls = scene.kind == lt.WALL
-    nodes = aa.corners(walls)
+    graph = aa.visibility_graph(walls)
     queries = lt.load_scenarios(RMTST[1])[:40]
     shorter = 0
     for q in queries:
@@ -55,7 +55,7 @@ def test_shortened_curves_are_clear_no_longer_than_the_taut_flow_and_no_shorter_
             continue
         curve, taut = best.curves[0], shorten_all(goal, flow.curves)[0]
         assert cv.length(curve) <= cv.length(taut) + 1e-9, q
-        exact = aa.shortest(walls, q.start, q.goal, nodes)
+        exact = aa.shortest(walls, q.start, q.goal, graph)
         assert exact - 1e-9 <= cv.length(curve) <= exact * 1.005, q
         shorter += cv.length(curve) < cv.length(taut) - 1e-6
         for a, b in zip(curve[:-1], curve[1:]):
