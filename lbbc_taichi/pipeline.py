@@ -99,7 +99,7 @@ def run_scene(scene, out, method=None, omega=None, seed=0, swarm=300, quiet=Fals
         "controllers": {c: {"reached": int(sum(s == "reached" for s in r.status)),
                             "agents": r.rows()} for c, r in plans.items()},
         "swarm": swarm_summary, "field": f"{prefix}field.npz", "figures": figures,
-        "curves": curves, "resolution": _resolution(scene)}
+        "curves": curves, "resolution": scene.resolution}
     write_text(out / f"{prefix}summary.json", json_text(summary))
     write_text(out / f"{prefix}summary.md", summary_markdown(summary))
     return summary
@@ -142,16 +142,10 @@ def _scripted_run(scene, field, out, method, omega, seed, swarm, prefix, represe
         "controllers": {c: {"reached": r.status.count("reached"), "agents": r.rows()}
                         for c, r in runs.items()},
         "events": runs["lbbc"].events, "swarm": swarm_summary, "field": f"{prefix}field.npz",
-        "figures": figures, "curves": None, "resolution": _resolution(scene)}
+        "figures": figures, "curves": None, "resolution": scene.resolution}
     write_text(out / f"{prefix}summary.json", json_text(summary))
     write_text(out / f"{prefix}summary.md", summary_markdown(summary))
     return summary
-
-
-def _resolution(scene):
-    """Metres a cell on a ROS map (its YAML's resolution and origin), else ``None``."""
-    meta = scene.meta
-    return float(meta["resolution"]) if "resolution" in meta and "origin" in meta else None
 
 
 def _solve_summary(field):

@@ -127,8 +127,8 @@ def _decorate(ax, scene, paths=(), statuses=()):
 
 def _length_text(scene, cells):
     """``cells`` as a user reads it: metres on a ROS map, cells elsewhere."""
-    res = scene.meta.get("resolution")
-    return f"{cells * float(res):.3g} m" if res else f"{cells:g} cells"
+    res = scene.resolution
+    return f"{cells * res:.3g} m" if res else f"{cells:g} cells"
 
 
 def _bodies(ax, scene, points):

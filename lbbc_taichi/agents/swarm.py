@@ -143,10 +143,9 @@ class PlanResult:
         ``smooth_clearance_m`` for curves).  On a ROS map (its YAML's resolution and origin)
         ``point`` and ``resolution`` default to the map's: every row carries metres."""
         out = []
-        meta = getattr(self._scene, "meta", None) or {}
-        if "resolution" in meta and "origin" in meta:
+        if self._scene is not None and self._scene.resolution:
             point = self._scene.point_of if point is None else point
-            resolution = float(meta["resolution"]) if resolution is None else resolution
+            resolution = self._scene.resolution if resolution is None else resolution
         smooth = self.curve_metrics() if self.curves is not None else None
         for k, s in enumerate(self.starts):
             row = {"start": [int(s[0]), int(s[1])], "status": self.status[k],

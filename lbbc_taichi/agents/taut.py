@@ -190,11 +190,16 @@ def convex_corners(walls):
 
 
 @ti.func
+def _into_square(code):
+    """The direction ``(qy, qx)`` from a convex corner of ``code`` (1..4) into its square."""
+    return ti.select(code <= 2, -1.0, 1.0), ti.select(code % 2 == 1, -1.0, 1.0)
+
+
+@ti.func
 def _corner_point(code, i, j, radius):
     """The point a path turns at around convex corner ``(i, j)`` of ``code`` (1..4): the
     corner itself, or for a body ``radius`` off it along each axis, away from its square."""
-    qy = ti.select(code <= 2, -1.0, 1.0)
-    qx = ti.select(code % 2 == 1, -1.0, 1.0)
+    qy, qx = _into_square(code)
     return ti.cast(i, ti.f64) - 0.5 - radius * qy, ti.cast(j, ti.f64) - 0.5 - radius * qx
 
 
@@ -234,8 +239,7 @@ def _corner_pass(a: nd2, b: nd2, first: nd1, count: nd1, node: nd2, dist: nd1, p
                             code = ti.cast(corner[li, lj], ti.i32)
                             if code > 0:
                                 py, px = _corner_point(code, li, lj, radius)
-                                qy = ti.select(code <= 2, -1.0, 1.0)
-                                qx = ti.select(code % 2 == 1, -1.0, 1.0)
+                                qy, qx = _into_square(code)
                                 inner = ty * qx - tx * qy
                                 if (py - y) ** 2 + (px - x) ** 2 <= REACH * REACH \
                                         and turn * inner >= 0.0:

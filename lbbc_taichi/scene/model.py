@@ -190,7 +190,7 @@ class Scene:
     def describe(self, cell):
         """A cell as errors name it: ``[r, c]``, and its centre in metres on a ROS map."""
         r, c = (int(v) for v in cell)
-        if "resolution" in self.meta and "origin" in self.meta:
+        if self.resolution:
             x, y = self.point_of((r, c))
             return f"[{r}, {c}] (x {x:g} m, y {y:g} m)"
         return f"[{r}, {c}]"
@@ -311,6 +311,13 @@ class Scene:
     def with_starts(self, cells):
         """A new scene with these start points (free or goal cells)."""
         return replace(self, starts=tuple(tuple(c) for c in cells))
+
+    @property
+    def resolution(self):
+        """Metres a cell on a ROS map (a map with its YAML's resolution and origin), else
+        ``None``: a cell map."""
+        meta = self.meta
+        return float(meta["resolution"]) if "resolution" in meta and "origin" in meta else None
 
     def _frame(self, key):
         """``(resolution, (x0, y0, yaw))`` of a map with a metric frame (a ROS map)."""
