@@ -97,12 +97,11 @@ def run(args):
                    r.curves[k] if args.smooth else r.paths[k])
                   for k, start in enumerate(np.asarray(starts).tolist())]
         write_paths(args.export, scene, robots, frame_id=args.frame_id)
-    res = scene.meta.get("resolution")
-    point = scene.point_of if res else None
+    res = scene.resolution                        # rows() gives metres on a ROS map itself
     reached = sum(s == "reached" for s in r.status)
     data = {"scene": scene.name, "controller": args.controller, "seed": args.seed,
             "representation": rep, "agents_total": len(r.status), "reached": reached,
-            "agents": r.rows(paths=True, point=point, resolution=res) if listed else None,
+            "agents": r.rows(paths=True) if listed else None,
             "seconds": r.seconds, "setup_seconds": r.setup_seconds,
             "field_seconds": field_seconds}
     lines = [f"{scene.name}: {args.controller}, {reached}/{len(r.status)} reached in {r.seconds:.3f} s "
