@@ -234,13 +234,16 @@ def test_scenarios_rows_and_summary_with_curves(capsys):
 
 
 def test_the_log_fields_scaled_values_are_its_values():
-    """``w = m 2^e`` with ``m`` in [1/2, 1), for values far below float64's range too; walls
-    (``-inf``) are 0."""
-    from lbbc_taichi.agents.streamline import ZERO_EXP, scaled
+    """``w = m 2^e`` with ``m`` in [1, 2) (:func:`.scaled.from_log`, which the curves'
+    kernel reads), for values far below float64's range too; walls (``-inf``) are 0, and
+    ``to_log`` gives the logs back."""
+    from lbbc_taichi.solvers.scaled import ZERO_EXPONENT, from_log, to_log
 
     v = np.array([0.0, -1.0, -0.5, 3.7, -700.0, -5000.0, -123456.789, -np.inf])
-    m, e = scaled(v)
+    m, e = from_log(v)
     ok = np.isfinite(v)
-    assert np.all((m[ok] >= 0.5) & (m[ok] < 1.0)) and m[~ok] == 0 and e[~ok] == ZERO_EXP
+    assert np.all((m[ok] >= 1.0) & (m[ok] < 2.0)) and m[~ok] == 0 and e[~ok] == ZERO_EXPONENT
     assert np.allclose(np.log(m[ok]) + e[ok] * np.log(2.0), v[ok], rtol=1e-13, atol=1e-12)
     assert np.allclose(m[:5] * 2.0 ** e[:5].astype(float), np.exp(v[:5]), rtol=1e-13)
+    assert np.allclose(to_log(m, e)[ok], v[ok], rtol=1e-13, atol=1e-12)
+    assert to_log(m, e)[~ok] == -np.inf

@@ -7,9 +7,9 @@ gradient, interpolated bilinearly between the cell centres' central differences
 to the cell's own, so nothing underflows).  ``V``, the value that must rise along every
 step, is the field interpolated bilinearly: ``w`` for the complement, ``-u`` for the
 temperature and, for the log field, ``w`` itself in scaled arithmetic without exp or log
-(each cell's ``w = m 2^e``, ``m`` in ``[1/2, 1)`` and ``e`` an integer, made on the host;
-the four corners rescaled by the square's largest ``e``, and two values compared by their
-binary exponents, then their mantissas), so that the same kernel runs where the device has
+(each cell's ``w = m 2^e``, ``m`` in ``[1, 2)`` and ``e`` an integer, made on the host by
+:func:`.scaled.from_log`; the four corners rescaled by the square's largest ``e``, and two
+values compared by their binary exponents, then their mantissas), so that the same kernel runs where the device has
 no 64-bit exp or log (Vulkan).  Walls hold ``w = 0``.
 
 Steps are Heun's (the average of the directions at both ends) with an error estimate
@@ -34,6 +34,7 @@ import taichi as ti
 from .. import backend
 from ..errors import LbbcError
 from ..scene import GOAL, WALL
+from ..solvers.scaled import from_log, normalised, power_of_two
 from .behaviours import coldest, d_col, d_row, legal_moves
 from .sight import _blocked, wall_mask
 from .swarm import finite_cost
@@ -50,8 +51,6 @@ THREAD_STRIDE = 512
 MIN_STEP, MAX_STEP = 1e-3, 0.5
 #: The largest value a field cell holds for a wall (fast math: no infinities on the device).
 BIG = 1e300
-#: The exponent that stands for ``w = 0`` (a wall; beyond every finite field's).
-ZERO_EXP = -(1 << 30)
 #: Curve states.
 RUNNING, DONE, STUCK, TIMEOUT = range(4)
 CURVE_STATUS = ("moving", "reached", "stuck", "timeout")
@@ -81,27 +80,6 @@ def centre_gradients(scene, value, outside, logscale):
     return np.ascontiguousarray(np.nan_to_num(g, nan=0.0, posinf=0.0, neginf=0.0))
 
 
-def scaled(value):
-    """``(m, e)`` with ``exp(value) = m 2^e`` (``value`` a log field), ``m`` in ``[1/2, 1)``
-    float64 and ``e`` int32; ``(0, ZERO_EXP)`` where ``value`` is ``-inf``, ``-BIG`` or
-    less (a wall)."""
-    v = np.asarray(value, dtype=np.float64)
-    ok = np.isfinite(v) & (v > -BIG)
-    e = np.where(ok, np.floor(np.where(ok, v, 0.0) / np.log(2.0)) + 1.0, 0.0)
-    with np.errstate(over="ignore", invalid="ignore"):
-        m = np.where(ok, np.exp(np.where(ok, v, 0.0) - e * np.log(2.0)), 0.0)
-    m, k = np.frexp(m)                                  # rounding may leave m at 1: renormalise
-    e = np.where(ok & (m > 0), e + k, ZERO_EXP)
-    return np.where(e > ZERO_EXP, m, 0.0), e.astype(np.int32)
-
-
-@ti.func
-def _pow2(k):
-    """``2^k`` for an integer ``k <= 0``, exactly, from the bits (0 below the normals)."""
-    bits = ti.cast(ti.max(k + 1023, 0), ti.i64) << 52
-    return ti.select(k >= -1022, ti.bit_cast(bits, ti.f64), 0.0)
-
-
 @ti.func
 def _corner(val: ti.template(), ex: ti.template(), r, c, outside, outside_e):
     """A cell centre's ``(value, exponent)``; ``(outside, outside_e)`` beyond the grid."""
@@ -116,8 +94,8 @@ def _interp(val: ti.template(), ex: ti.template(), y, x, outside, outside_e,
             logscale: ti.template()):
     """``V``, the bilinear interpolation at ``(y, x)``, as ``(s, e)``: ``s`` itself (``e`` 0)
     for a field of plain values; for a log field (``val`` the mantissas, ``ex`` the
-    exponents, :func:`scaled`) ``w = s 2^e``, the corners rescaled by their largest
-    exponent."""
+    exponents, :func:`.scaled.from_log`) ``w = s 2^e``, the corners rescaled by their
+    largest exponent."""
     i0, j0 = ti.cast(ti.floor(y), ti.i32), ti.cast(ti.floor(x), ti.i32)
     fy, fx = y - i0, x - j0
     a, ea = _corner(val, ex, i0, j0, outside, outside_e)
@@ -127,26 +105,21 @@ def _interp(val: ti.template(), ex: ti.template(), y, x, outside, outside_e,
     top = 0
     if ti.static(logscale):
         top = ti.max(ti.max(ea, eb), ti.max(ec, ed))
-        a, b = a * _pow2(ea - top), b * _pow2(eb - top)
-        c, d = c * _pow2(ec - top), d * _pow2(ed - top)
+        a, b = a * power_of_two(ea - top, True), b * power_of_two(eb - top, True)
+        c, d = c * power_of_two(ec - top, True), d * power_of_two(ed - top, True)
     return (1 - fy) * ((1 - fx) * a + fx * b) + fy * ((1 - fx) * c + fx * d), top
 
 
 @ti.func
 def _rises(s1, e1, s0, e0, logscale: ti.template()):
     """Whether ``V`` at the second point, ``(s1, e1)``, exceeds ``(s0, e0)``: for a log
-    field ``s 2^e`` compared by the binary exponent of the product, then its mantissa."""
+    field ``s 2^e`` compared by the binary exponent of the product, then its mantissa (a
+    zero's exponent below every other's)."""
     up = s1 > s0
     if ti.static(logscale):
-        if s1 <= 0.0:
-            up = False
-        elif s0 <= 0.0:
-            up = True
-        else:                                   # positive doubles' bits order as they do
-            b1, b0 = ti.bit_cast(s1, ti.i64), ti.bit_cast(s0, ti.i64)
-            k1, k0 = ti.cast(e1, ti.i64) + (b1 >> 52), ti.cast(e0, ti.i64) + (b0 >> 52)
-            low = (ti.cast(1, ti.i64) << 52) - 1
-            up = k1 > k0 or (k1 == k0 and (b1 & low) > (b0 & low))
+        m1, k1 = normalised(s1, e1, True)
+        m0, k0 = normalised(s0, e0, True)
+        up = k1 > k0 or (k1 == k0 and m1 > m0)
     return up
 
 
@@ -278,8 +251,8 @@ def trace(scene, key, value, outside, logscale, starts, max_points, memory=1 << 
     legal_moves(kind, moves)
     grad = backend.to_device(centre_gradients(scene, value, outside, logscale), ti.f64)
     if logscale:
-        m, e = scaled(value)
-        (outside,), (outside_e,) = scaled([outside])
+        m, e = from_log(value)
+        (outside,), (outside_e,) = from_log([outside])
         val, ex = backend.to_device(m, ti.f64), backend.to_device(e, ti.i32)
     else:
         val = backend.to_device(np.where(np.isfinite(value), value, -BIG).astype(np.float64),

@@ -69,6 +69,21 @@ def from_float(x):
     return 2.0 * frac, np.where(frac > 0, e - 1, ZERO_EXPONENT).astype(np.int32)
 
 
+def from_log(log_x):
+    """``(mantissas in [1, 2), exponents)`` of the numbers whose logs are ``log_x``, made
+    without forming them (they may lie far below float64's range); a zero where ``log_x``
+    is not finite (``-inf``) or below the range of the exponents."""
+    v = np.asarray(log_x, dtype=np.float64)
+    ok = np.isfinite(v)
+    with np.errstate(over="ignore", invalid="ignore"):
+        e = np.floor(np.where(ok, v, 0.0) / np.log(2.0))
+        frac, k = np.frexp(np.exp(np.where(ok, v, 0.0) - e * np.log(2.0)))
+    e = e + k - 1                                  # the rounding may leave 2: renormalised
+    zero = ~ok | (e <= ZERO_EXPONENT)
+    return (np.where(zero, 0.0, 2.0 * frac),
+            np.where(zero, ZERO_EXPONENT, e).astype(np.int32))
+
+
 def to_log(mant, exps):
     """``log x`` of scaled numbers (``-inf`` for zeros)."""
     with np.errstate(divide="ignore"):
