@@ -13,6 +13,12 @@ The *corner graph* is a grid of the points a shortest path turns at: the grid's 
 at its Euclidean length; each free cell's centre is joined to its four corners.  Its
 cheapest path is within about 1 % of the any-angle one in any direction (``REACH`` 3), so
 it goes round each obstacle on the shortest path's side where the classes differ by more.
+
+A body cannot turn at a corner: its shortest path wraps a quarter circle about it.  Its
+class comes from the *centre graph* (:func:`centre_graph`): the free cells' centres of the
+body's scene, joined within ``REACH`` along segments that keep the radius from the walls
+(:func:`.sight.blocked`), so it too crosses an aisle at a slant, and keeps to a corridor
+exactly as wide as the body.
 """
 
 from fractions import Fraction
@@ -110,3 +116,33 @@ def corner_graph(scene, reach=REACH):
                        shape=(n, n)).tocsr()
     points = np.vstack([np.stack([vi - 0.5, vj - 0.5], axis=1), free.astype(np.float64)])
     return graph, index, points
+
+
+def centre_graph(scene, reach=REACH):
+    """``(graph, index)`` for :func:`.conflicts.shortest_grid_paths` on a body's scene
+    (:meth:`.Scene.with_radius`): each free cell's centre joined to every other within
+    ``reach`` rows and columns whose segment keeps the scene's radius from the walls it was
+    made from (:func:`.sight.blocked`), at its Euclidean length."""
+    from scipy.sparse import coo_matrix
+
+    from .sight import blocked
+
+    free = scene.kind != WALL
+    cells = np.argwhere(free)
+    index = np.full(scene.shape, -1, dtype=np.int64)
+    index[cells[:, 0], cells[:, 1]] = np.arange(len(cells))
+    h, w = scene.shape
+    rows, cols, cost = [], [], []
+    for dr, dc in steps(reach):
+        to = cells + (dr, dc)
+        ok = (to[:, 0] < h) & (to[:, 1] >= 0) & (to[:, 1] < w)
+        ok[ok] &= free[to[ok, 0], to[ok, 1]]
+        a, b = cells[ok], to[ok]
+        clear = ~blocked(scene, a, b)
+        rows.append(index[a[clear, 0], a[clear, 1]])
+        cols.append(index[b[clear, 0], b[clear, 1]])
+        cost.append(np.full(int(clear.sum()), hypot(dr, dc)))
+    n = len(cells)
+    graph = coo_matrix((np.concatenate(cost), (np.concatenate(rows), np.concatenate(cols))),
+                       shape=(n, n)).tocsr()
+    return graph, index

@@ -171,8 +171,15 @@ def shorten_all(scene, curves):
 REACH, SKIP = 1.5, 3
 #: The lattice points of a window around a vertex: ``-WINDOW .. WINDOW`` from its nearest.
 WINDOW = 2
-#: At most this many candidates a vertex: itself and the window's corners.
+#: At most this many candidates a vertex: itself and the window's corners (for a body,
+#: ``ARC_POINTS`` a corner, as many corners as fit).
 PER_VERTEX = 1 + (2 * WINDOW + 1) ** 2
+#: For a body of radius ``r``, a corner's candidates: the vertices of a polygon drawn round
+#: the quarter circle of radius ``r`` about it (away from its square) that a shortest path
+#: of the body follows there, ``ARC_POINTS`` of them from one face's side to the other's,
+#: whose sides touch the circle (so the polyline through them keeps ``r``, and is longer
+#: than the arc by ``tan(d / 2) / (d / 2)``, d the angle between them: 1.3 % for 5).
+ARC_POINTS = 5
 
 
 def convex_corners(walls):
@@ -196,11 +203,17 @@ def _into_square(code):
 
 
 @ti.func
-def _corner_point(code, i, j, radius):
-    """The point a path turns at around convex corner ``(i, j)`` of ``code`` (1..4): the
-    corner itself, or for a body ``radius`` off it along each axis, away from its square."""
+def _corner_point(code, i, j, radius, k):
+    """The ``k``-th point a path turns at around convex corner ``(i, j)`` of ``code``
+    (1..4): the corner itself, or for a body the ``k``-th of the ``ARC_POINTS`` vertices of
+    the polygon round its quarter circle (``ARC_POINTS``), from the side along its square's
+    row to the side along its column."""
     qy, qx = _into_square(code)
-    return ti.cast(i, ti.f64) - 0.5 - radius * qy, ti.cast(j, ti.f64) - 0.5 - radius * qx
+    step = 0.5 * np.pi / (ARC_POINTS - 1)
+    rho = radius * (1.0 + 1e-9) / ti.cos(0.5 * step)     # the sides just outside the circle
+    s = k * step
+    return ti.cast(i, ti.f64) - 0.5 - rho * qy * ti.sin(s), \
+        ti.cast(j, ti.f64) - 0.5 - rho * qx * ti.cos(s)
 
 
 @ti.kernel
@@ -237,12 +250,14 @@ def _corner_pass(a: nd2, b: nd2, first: nd1, count: nd1, node: nd2, dist: nd1, p
                         li, lj = ci + di, cj + dj
                         if 0 <= li < corner.shape[0] and 0 <= lj < corner.shape[1]:
                             code = ti.cast(corner[li, lj], ti.i32)
-                            if code > 0:
-                                py, px = _corner_point(code, li, lj, radius)
-                                qy, qx = _into_square(code)
-                                inner = ty * qx - tx * qy
-                                if (py - y) ** 2 + (px - x) ** 2 <= REACH * REACH \
-                                        and turn * inner >= 0.0:
+                            qy, qx = _into_square(code)
+                            inner = ty * qx - tx * qy
+                            points = ti.select(radius > 0.0, ARC_POINTS, 1)
+                            for p in range(points * ti.cast(code > 0 and turn * inner >= 0.0
+                                                            and m - start + points <= PER_VERTEX,
+                                                            ti.i32)):
+                                py, px = _corner_point(code, li, lj, radius, p)
+                                if (py - y) ** 2 + (px - x) ** 2 <= REACH * REACH:
                                     # insert, keeping the layer's order along (ty, tx)
                                     key = py * ty + px * tx
                                     k = m
@@ -342,14 +357,16 @@ def shortest_certified(scene, curves, status):
     (:func:`.sight.blocked`, keeping the scene's radius).  So no curve is longer than its
     taut streamline.  (The 8-connected grid's class as a third added nothing on the three
     small shared maps, 100 queries each, at 1.3-1.5 times the time.)"""
-    from .classes import corner_graph
+    from .classes import centre_graph, corner_graph
     from .conflicts import shortest_grid_paths
     from .sight import blocked
 
     best = shorten_all(scene, curves)           # the corner pass where this class may win
     ends = [k for k, (c, s) in enumerate(zip(curves, status)) if s == "reached" and len(c) > 1]
+    body = scene.meta.get("radius", 0.0) > 0    # a body turns round corners, not at them
     paths = shortest_grid_paths(scene, [np.rint(curves[k][0]) for k in ends],
-                                [np.rint(curves[k][-1]) for k in ends], graph=corner_graph(scene))
+                                [np.rint(curves[k][-1]) for k in ends],
+                                graph=(centre_graph if body else corner_graph)(scene))
     picks, grid = [], []
     for k, p in zip(ends, paths):
         if p is not None and len(p) > 1 and np.allclose(p[0], curves[k][0]) \
