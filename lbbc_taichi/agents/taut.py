@@ -174,12 +174,14 @@ WINDOW = 2
 #: At most this many candidates a vertex: itself and the window's corners (for a body,
 #: ``ARC_POINTS`` a corner, as many corners as fit).
 PER_VERTEX = 1 + (2 * WINDOW + 1) ** 2
-#: For a body of radius ``r``, a corner's candidates: the vertices of a polygon drawn round
-#: the quarter circle of radius ``r`` about it (away from its square) that a shortest path
-#: of the body follows there, ``ARC_POINTS`` of them from one face's side to the other's,
-#: whose sides touch the circle (so the polyline through them keeps ``r``, and is longer
-#: than the arc by ``tan(d / 2) / (d / 2)``, d the angle between them: 1.3 % for 5).
-ARC_POINTS = 5
+#: For a body of radius ``r``, a corner's candidates: ``ARC_POINTS`` points round the
+#: quarter circle of radius ``r`` about it (away from its square) that a shortest path of the
+#: body follows there: the circle's two ends (where it meets the lines along the square's
+#: faces moved out by ``r``, so a corridor exactly as wide as the body keeps them) and
+#: between them the corners of the polygon whose sides touch the circle at equal angles,
+#: so the polyline through them keeps ``r`` and is longer than the arc by
+#: ``tan(d / 2) / (d / 2)`` (d = 90 degrees / (ARC_POINTS - 2): 1.3 % for 6).
+ARC_POINTS = 6
 
 
 def convex_corners(walls):
@@ -205,13 +207,12 @@ def _into_square(code):
 @ti.func
 def _corner_point(code, i, j, radius, k):
     """The ``k``-th point a path turns at around convex corner ``(i, j)`` of ``code``
-    (1..4): the corner itself, or for a body the ``k``-th of the ``ARC_POINTS`` vertices of
-    the polygon round its quarter circle (``ARC_POINTS``), from the side along its square's
-    row to the side along its column."""
+    (1..4): the corner itself, or for a body the ``k``-th of the ``ARC_POINTS`` round its
+    quarter circle, from the end beside its square's row to the one beside its column."""
     qy, qx = _into_square(code)
-    step = 0.5 * np.pi / (ARC_POINTS - 1)
-    rho = radius * (1.0 + 1e-9) / ti.cos(0.5 * step)     # the sides just outside the circle
-    s = k * step
+    step = 0.5 * np.pi / (ARC_POINTS - 2)           # between the sides' touching points
+    s = ti.min(ti.max((k - 0.5) * step, 0.0), 0.5 * np.pi)
+    rho = ti.select(0 < k < ARC_POINTS - 1, radius / ti.cos(0.5 * step), radius)
     return ti.cast(i, ti.f64) - 0.5 - rho * qy * ti.sin(s), \
         ti.cast(j, ti.f64) - 0.5 - rho * qx * ti.cos(s)
 
