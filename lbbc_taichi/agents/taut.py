@@ -27,6 +27,8 @@ points after a densification (the pulled polyline is no longer than ``L``), so e
 gets that room in two buffers, ping-ponged between the rounds.
 """
 
+import math
+
 import numpy as np
 import taichi as ti
 
@@ -182,6 +184,10 @@ PER_VERTEX = 1 + (2 * WINDOW + 1) ** 2
 #: so the polyline through them keeps ``r`` and is longer than the arc by
 #: ``tan(d / 2) / (d / 2)`` (d = 90 degrees / (ARC_POINTS - 2): 1.3 % for 6).
 ARC_POINTS = 6
+#: Off the CPU a launch of the corner pass's relaxation spends about this many loop passes
+#: a curve: lavapipe ends a shader invocation's loops after 65,535 passes in all (a curve
+#: of 12 vertices for a body, 64 nodes, was cut short in one launch).
+RELAX_PASSES = 16384
 
 
 def convex_corners(walls):
@@ -204,30 +210,41 @@ def _into_square(code):
     return ti.select(code <= 2, -1.0, 1.0), ti.select(code % 2 == 1, -1.0, 1.0)
 
 
+def _arc_offsets(points=ARC_POINTS):
+    """``(sin s, cos s, rho / r)`` of each of a body's corner candidates
+    (:data:`ARC_POINTS`): the circle's ends, then the corners of the polygon whose sides touch
+    it every ``d`` = 90 degrees / (points - 2) (on the host: Vulkan has no 64-bit sine)."""
+    d = 0.5 * math.pi / (points - 2)
+    out = []
+    for k in range(points):
+        s = min(max((k - 0.5) * d, 0.0), 0.5 * math.pi)
+        out.append((math.sin(s), math.cos(s), 1.0 / math.cos(0.5 * d) if 0 < k < points - 1
+                    else 1.0))
+    return tuple(out)
+
+
+ARC_OFFSETS = _arc_offsets()
+
+
 @ti.func
-def _corner_point(code, i, j, radius, k):
+def _corner_point(code, i, j, radius, k: ti.template()):
     """The ``k``-th point a path turns at around convex corner ``(i, j)`` of ``code``
     (1..4): the corner itself, or for a body the ``k``-th of the ``ARC_POINTS`` round its
     quarter circle, from the end beside its square's row to the one beside its column."""
     qy, qx = _into_square(code)
-    step = 0.5 * np.pi / (ARC_POINTS - 2)           # between the sides' touching points
-    s = ti.min(ti.max((k - 0.5) * step, 0.0), 0.5 * np.pi)
-    rho = ti.select(0 < k < ARC_POINTS - 1, radius / ti.cos(0.5 * step), radius)
-    return ti.cast(i, ti.f64) - 0.5 - rho * qy * ti.sin(s), \
-        ti.cast(j, ti.f64) - 0.5 - rho * qx * ti.cos(s)
+    sin, cos, scale = ti.static(ARC_OFFSETS[k])
+    rho = radius * scale
+    return ti.cast(i, ti.f64) - 0.5 - rho * qy * sin, ti.cast(j, ti.f64) - 0.5 - rho * qx * cos
 
 
 @ti.kernel
-def _corner_pass(a: nd2, b: nd2, first: nd1, count: nd1, node: nd2, dist: nd1, parent: nd1,
-                 nfirst: nd1, corner: nd2, walls: nd2, radius: ti.f64, out: nd1):
+def _corner_nodes(a: nd2, first: nd1, count: nd1, node: nd2, dist: nd1, parent: nd1,
+                  nfirst: nd1, corner: nd2, radius: ti.f64, size: nd1):
     """Each curve ``a[first[i] : first[i] + count[i]]`` (taut) as a chain of layers, one a
     vertex: the vertex itself and the convex corners within ``REACH`` of it whose squares
-    lie on the side the curve turns toward there (each layer's nodes in the order they
-    project onto the curve's direction there), then the shortest
-    path from the first vertex to the last over segments that are clear and join nodes in
-    order, at most ``SKIP`` layers apart, into ``b`` from ``nfirst[i]`` (its point count in
-    ``out[i]``).  The vertices themselves are a path in that graph, so the result is never
-    longer than the curve."""
+    lie on the side the curve turns toward there (for a body, the ``ARC_POINTS`` round each),
+    each layer's nodes in the order they project onto the curve's direction there; into
+    ``node`` from ``nfirst[i]`` (``size[i]`` of them), none reached yet but the first."""
     for q in range(first.shape[0] * THREAD_STRIDE):
         if q % THREAD_STRIDE == 0:
             i = q // THREAD_STRIDE
@@ -254,11 +271,12 @@ def _corner_pass(a: nd2, b: nd2, first: nd1, count: nd1, node: nd2, dist: nd1, p
                             qy, qx = _into_square(code)
                             inner = ty * qx - tx * qy
                             points = ti.select(radius > 0.0, ARC_POINTS, 1)
-                            for p in range(points * ti.cast(code > 0 and turn * inner >= 0.0
-                                                            and m - start + points <= PER_VERTEX,
-                                                            ti.i32)):
+                            take = code > 0 and turn * inner >= 0.0 \
+                                and m - start + points <= PER_VERTEX
+                            for p in ti.static(range(ARC_POINTS)):
                                 py, px = _corner_point(code, li, lj, radius, p)
-                                if (py - y) ** 2 + (px - x) ** 2 <= REACH * REACH:
+                                if take and p < points \
+                                        and (py - y) ** 2 + (px - x) ** 2 <= REACH * REACH:
                                     # insert, keeping the layer's order along (ty, tx)
                                     key = py * ty + px * tx
                                     k = m
@@ -274,8 +292,26 @@ def _corner_pass(a: nd2, b: nd2, first: nd1, count: nd1, node: nd2, dist: nd1, p
                 dist[nb + k] = 1e300
                 parent[nb + k] = -1
             dist[nb] = 0.0
-            for u in range(m):
+            size[i] = m
+
+
+@ti.kernel
+def _corner_relax(node: nd2, dist: nd1, parent: nd1, nfirst: nd1, size: nd1, walls: nd2,
+                  radius: ti.f64, budget: ti.i32, progress: nd1) -> ti.i32:
+    """Each curve's chain from node ``progress[i]`` on relaxes the nodes after its own:
+    every segment that is clear and joins nodes in order at most ``SKIP`` layers apart,
+    until about ``budget`` loop passes are spent (at least one node's worth): a device may
+    end an invocation's loops early (lavapipe after 65,535 passes in all).  Returns the
+    curves not yet done."""
+    left = 0
+    for q in range(nfirst.shape[0] * THREAD_STRIDE):
+        if q % THREAD_STRIDE == 0:
+            i = q // THREAD_STRIDE
+            nb, m = nfirst[i], size[i]
+            u, work = progress[i], 0
+            while u < m and (work < budget or work == 0):
                 du = dist[nb + u]
+                work += 1
                 if du < 1e300:
                     lu = node[nb + u, 2]
                     uy, ux = node[nb + u, 0], node[nb + u, 1]
@@ -283,12 +319,33 @@ def _corner_pass(a: nd2, b: nd2, first: nd1, count: nd1, node: nd2, dist: nd1, p
                     while w < m and node[nb + w, 2] <= lu + SKIP:
                         dy, dx = node[nb + w, 0] - uy, node[nb + w, 1] - ux
                         d = du + ti.sqrt(dy * dy + dx * dx)
+                        work += 1
                         if d < dist[nb + w]:
+                            # the segment test's passes: about 3 a row of its long axis
+                            work += 3 * ti.cast(ti.max(ti.abs(dy), ti.abs(dx)) + 2 * radius
+                                                + 3.0, ti.i32)
                             if not _blocked(walls, uy, ux, node[nb + w, 0], node[nb + w, 1],
                                             radius):
                                 dist[nb + w] = d
                                 parent[nb + w] = u
                         w += 1
+                u += 1
+            progress[i] = u
+            if u < m:
+                left += 1
+    return left
+
+
+@ti.kernel
+def _corner_trace(a: nd2, b: nd2, first: nd1, count: nd1, node: nd2, dist: nd1,
+                  parent: nd1, nfirst: nd1, size: nd1, out: nd1):
+    """The shortest path from each chain's first node (the curve's start) to its last (its
+    end), into ``b`` from ``nfirst[i]`` (its point count in ``out[i]``).  The vertices
+    themselves are a path in that graph, so the result is never longer than the curve."""
+    for q in range(first.shape[0] * THREAD_STRIDE):
+        if q % THREAD_STRIDE == 0:
+            i = q // THREAD_STRIDE
+            base, n, nb, m = first[i], count[i], nfirst[i], size[i]
             # the path back from the last node (the curve's end), written forward; the
             # curve itself where a segment of it is not clear (so no path reached the end)
             k, steps = m - 1, 0
@@ -328,11 +385,19 @@ def corner_pass(scene, curves):
     dist = ti.ndarray(ti.f64, shape=nodes)
     parent = ti.ndarray(ti.i32, shape=nodes)
     out = ti.ndarray(ti.i32, shape=len(pts))
-    _corner_pass(a, b, backend.to_device(first.astype(np.int32), ti.i32),
-                 backend.to_device(counts.astype(np.int32), ti.i32), node, dist, parent,
-                 backend.to_device(nfirst.astype(np.int32), ti.i32),
-                 backend.to_device(convex_corners(walls), ti.u8), backend.to_device(walls, ti.u8),
-                 float(scene.meta.get("radius", 0.0)), out)
+    size = ti.ndarray(ti.i32, shape=len(pts))
+    first_d = backend.to_device(first.astype(np.int32), ti.i32)
+    counts_d = backend.to_device(counts.astype(np.int32), ti.i32)
+    nfirst_d = backend.to_device(nfirst.astype(np.int32), ti.i32)
+    radius = float(scene.meta.get("radius", 0.0))
+    _corner_nodes(a, first_d, counts_d, node, dist, parent, nfirst_d,
+                  backend.to_device(convex_corners(walls), ti.u8), radius, size)
+    walls_d = backend.to_device(walls, ti.u8)
+    progress = backend.to_device(np.zeros(len(pts), dtype=np.int32), ti.i32)
+    budget = 2**31 - 1 if backend.current()[0] == "cpu" else RELAX_PASSES
+    while _corner_relax(node, dist, parent, nfirst_d, size, walls_d, radius, budget, progress):
+        pass
+    _corner_trace(a, b, first_d, counts_d, node, dist, parent, nfirst_d, size, out)
     flat, n = b.to_numpy(), out.to_numpy()
     return [flat[f:f + k].copy() for f, k in zip(nfirst, n)]
 
