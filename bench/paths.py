@@ -7,8 +7,8 @@ clearance (and an A* path's), turning, wall contacts, and seconds per 1,000 curv
 Per map: the first ``--queries`` queries of its ``.scen``, the default (log, direct) field
 of each distinct goal (``solve_many``), LBBC's grid walk and the streamline
 (``plan(..., smooth=True)``) from each start, and the taut curve (``shorten=True``); an
-optimal A* path of each query and the exact any-angle optimum of a point robot
-(``bench/anyangle.py``; for a body a lower bound of its optimum, so the ratios overstate).
+optimal A* path of each query and the exact any-angle optimum (``bench/anyangle.py``; for a
+body, its own: ``bench/anyangle_body.py``).
 Lengths over the ``.scen``'s optimal
 (8-connected octile) length; clearance and turning of both paths measured alike (the grid
 walk as the polyline through its cell centres); contacts by the exact segment-against-
@@ -29,6 +29,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
 import anyangle  # noqa: E402
+import anyangle_body  # noqa: E402
 
 import lbbc_taichi as lt  # noqa: E402
 from lbbc_taichi.agents import curves as cv  # noqa: E402
@@ -87,7 +88,10 @@ def main():
         fields = lt.solve_many(scene, [g for g, _ in groups])
         stats = {k: [] for k in ("grid", "curve", "taut", "astar", "ref")}
         walls = scene.meta.get("walls", scene.kind == lt.WALL)
-        graph = anyangle.visibility_graph(walls)
+        if a.radius > 0:
+            graph = anyangle_body.tangent_graph(walls, a.radius)
+        else:
+            graph = anyangle.visibility_graph(walls)
         over_ref = {"curve": [], "taut": []}
         from scipy.spatial import cKDTree
 
@@ -106,7 +110,13 @@ def main():
             for k, (_, q) in enumerate(members):
                 if opt[k] <= 0 or astar[k] is None:
                     continue
-                _, ref = anyangle.shortest_path(walls, q.start, q.goal, graph=graph)
+                if a.radius > 0:
+                    _, ref = anyangle_body.shortest_path(walls, q.start, q.goal, a.radius,
+                                                         graph=graph)
+                else:
+                    _, ref = anyangle.shortest_path(walls, q.start, q.goal, graph=graph)
+                if ref is None:                 # reached by the planner, not by the body:
+                    raise SystemExit(f"{name}: {q}: no exact path, but the planner's")
                 for key, poly in (("astar", astar[k]), ("ref", ref)):
                     turn, _ = cv.turning(poly)
                     stats[key].append((cv.length(poly) / opt[k], cv.clearance(g, poly, tree, centres),
@@ -164,10 +174,13 @@ def main():
              f"{a.queries} queries. *walk*: LBBC's grid walk; *curve*: the streamline "
              "(`plan(smooth=True)`); *taut*: the curve pulled taut (`shorten=True`); *A\\**: an "
              "optimal 8-connected path (scipy's Dijkstra tree from the goal, no corner cutting); "
-             "*ref*: the exact any-angle optimum of a point robot (`bench/anyangle.py`: A* over "
-             "the visibility graph of the convex corners, taut turns only, sight in integers; "
-             "independent of the planner's kernels; for a body a lower bound of its optimum, "
-             "so the ratios to it overstate).", "",
+             + ("*ref*: the exact any-angle optimum of a point robot (`bench/anyangle.py`: A* "
+                "over the visibility graph of the convex corners, taut turns only, sight in "
+                "integers; independent of the planner's kernels)." if a.radius <= 0 else
+                "*ref*: the exact optimum of the body (`bench/anyangle_body.py`: A* over the "
+                "tangent graph of the convex corners' circles of the radius, clearance exact to "
+                "1e-9 cells; independent of the planner's kernels; its arcs sampled every 0.05 "
+                "radians for the clearance and turning columns)."), "",
              "Length over the .scen's octile optimum, and the curves' over the reference's "
              "(median, p95):", "",
              "| map | queries | reached walk / curve | walk | curve | taut | ref | curve / ref | "

@@ -119,30 +119,65 @@ def corner_graph(scene, reach=REACH):
 
 
 def centre_graph(scene, reach=REACH):
-    """``(graph, index)`` for :func:`.conflicts.shortest_grid_paths` on a body's scene
-    (:meth:`.Scene.with_radius`): each free cell's centre joined to every other within
+    """``(graph, index, points)`` for :func:`.conflicts.shortest_grid_paths` on a body's
+    scene (:meth:`.Scene.with_radius`): each free cell's centre joined to every other within
     ``reach`` rows and columns whose segment keeps the scene's radius from the walls it was
-    made from (:func:`.sight.blocked`), at its Euclidean length."""
+    made from (:func:`.sight.blocked`), at its Euclidean length; and round each convex
+    corner, the corner pass's points on its quarter circle (:data:`.taut.ARC_POINTS`)
+    chained in order, the ends joined to the centres of the two free cells beside the
+    corner's square, where every link keeps the radius -- the way a body turns there, which
+    in a corridor exactly its width is shorter than through the corner cell's centre, so the
+    cheapest path takes the turns a body's shortest path takes."""
     from scipy.sparse import coo_matrix
 
-    from .sight import blocked
+    from .sight import blocked, wall_mask
+    from .taut import ARC_OFFSETS, convex_corners
 
     free = scene.kind != WALL
     cells = np.argwhere(free)
     index = np.full(scene.shape, -1, dtype=np.int64)
     index[cells[:, 0], cells[:, 1]] = np.arange(len(cells))
     h, w = scene.shape
-    rows, cols, cost = [], [], []
+    seg_a, seg_b, rows, cols, cost = [], [], [], [], []
     for dr, dc in steps(reach):
         to = cells + (dr, dc)
         ok = (to[:, 0] < h) & (to[:, 1] >= 0) & (to[:, 1] < w)
         ok[ok] &= free[to[ok, 0], to[ok, 1]]
-        a, b = cells[ok], to[ok]
-        clear = ~blocked(scene, a, b)
-        rows.append(index[a[clear, 0], a[clear, 1]])
-        cols.append(index[b[clear, 0], b[clear, 1]])
-        cost.append(np.full(int(clear.sum()), hypot(dr, dc)))
-    n = len(cells)
-    graph = coo_matrix((np.concatenate(cost), (np.concatenate(rows), np.concatenate(cols))),
-                       shape=(n, n)).tocsr()
-    return graph, index
+        seg_a.append(cells[ok].astype(np.float64))
+        seg_b.append(to[ok].astype(np.float64))
+        rows.append(index[cells[ok, 0], cells[ok, 1]])
+        cols.append(index[to[ok, 0], to[ok, 1]])
+    # round each convex corner: (y, x) of its arc's points, and the cells beside its square
+    code = convex_corners(wall_mask(scene))
+    vi, vj = np.nonzero(code)
+    qy = np.where(code[vi, vj] <= 2, -1, 1)
+    qx = np.where(code[vi, vj] % 2 == 1, -1, 1)
+    radius = float(scene.meta.get("radius", 0.0))
+    arc = np.stack([np.stack([vi - 0.5 - radius * scale * qy * sin,
+                              vj - 0.5 - radius * scale * qx * cos], axis=1)
+                    for sin, cos, scale in ARC_OFFSETS], axis=1)          # (corners, k, 2)
+    side = [(vi + (qy - 1) // 2, vj - (qx + 1) // 2),        # beside the square along its row
+            (vi - (qy + 1) // 2, vj + (qx - 1) // 2)]        # and along its column
+    inside = np.ones(len(vi), dtype=bool)
+    for r, c in side:
+        inside &= (r >= 0) & (r < h) & (c >= 0) & (c < w)
+        inside[inside] &= free[r[inside], c[inside]]
+    k, n = arc.shape[1], len(cells)
+    node = n + np.arange(len(vi) * k).reshape(len(vi), k)
+    chosen = np.nonzero(inside)[0]
+    for t in range(k - 1):                                   # along the arc
+        seg_a.append(arc[chosen, t])
+        seg_b.append(arc[chosen, t + 1])
+        rows.append(node[chosen, t])
+        cols.append(node[chosen, t + 1])
+    for (r, c), t in zip(side, (0, k - 1)):                  # its ends to the cells beside
+        seg_a.append(np.stack([r[chosen], c[chosen]], axis=1).astype(np.float64))
+        seg_b.append(arc[chosen, t])
+        rows.append(index[r[chosen], c[chosen]])
+        cols.append(node[chosen, t])
+    a, b = np.concatenate(seg_a), np.concatenate(seg_b)
+    clear = ~blocked(scene, a, b)
+    graph = coo_matrix((np.hypot(*(b - a).T)[clear],
+                        (np.concatenate(rows)[clear], np.concatenate(cols)[clear])),
+                       shape=(n + node.size,) * 2).tocsr()
+    return graph, index, np.vstack([cells.astype(np.float64), arc.reshape(-1, 2)])
