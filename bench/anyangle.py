@@ -322,6 +322,19 @@ MAPS = [("maze-128-128-10", "maze-128-128-10-even-2.scen"),
         ("maze512-1-1", "maze512-1-1.map.scen")]
 
 
+def ratios(key, values):
+    """``{key}_median``, ``{key}_p95`` and ``{key}_max`` of ``values`` (none if empty)."""
+    if not len(values):
+        return {}
+    return {f"{key}_median": float(np.median(values)),
+            f"{key}_p95": float(np.percentile(values, 95)), f"{key}_max": float(max(values))}
+
+
+def ratio_cell(row, key):
+    """A table's "median / p95 / max" of :func:`ratios` in ``row``."""
+    return f"{row[key + '_median']:.4f} / {row[key + '_p95']:.4f} / {row[key + '_max']:.4f}"
+
+
 def spread(queries, k):
     """``k`` of ``queries`` spread evenly over the file (its buckets run short to long)."""
     if k >= len(queries):
@@ -387,8 +400,7 @@ def main():
                "graph_edges": len(graph[2]) // 2, "graph_seconds": t_graph,
                "exact_seconds_per_query": t_exact / len(queries)}
         for key, v in ratio.items():
-            row |= {f"{key}_reached": len(v), f"{key}_median": float(np.median(v)),
-                    f"{key}_p95": float(np.percentile(v, 95)), f"{key}_max": float(max(v))}
+            row |= {f"{key}_reached": len(v)} | ratios(key, v)
         rows.append(row)
         print(json.dumps(row), flush=True)
     out = Path(a.out)
@@ -403,10 +415,9 @@ def main():
              "| map | queries | corners | bitangent edges (s to make) | octile | streamline | taut "
              "| exact s / query |", "|---|---:|---:|---:|---|---|---|---:|"]
     for r in rows:
-        cell = lambda k: f"{r[k + '_median']:.4f} / {r[k + '_p95']:.4f} / {r[k + '_max']:.4f}"  # noqa: E731
         lines.append(f"| {r['map']} | {r['queries']} | {r['corners']:,} | {r['graph_edges']:,} "
-                     f"({r['graph_seconds']:.1f}) | {cell('octile')} | "
-                     f"{cell('curve')} ({r['curve_reached']}) | {cell('taut')} "
+                     f"({r['graph_seconds']:.1f}) | {ratio_cell(r, 'octile')} | "
+                     f"{ratio_cell(r, 'curve')} ({r['curve_reached']}) | {ratio_cell(r, 'taut')} "
                      f"({r['taut_reached']}) | {r['exact_seconds_per_query']:.3f} |")
     write_text(out / "anyangle.md", "\n".join(lines) + "\n")
     print(f"wrote {out / 'anyangle.md'}")

@@ -515,7 +515,7 @@ def main():
     import json
     import time
 
-    from anyangle import MAPS, spread
+    from anyangle import MAPS, ratio_cell, ratios, spread
 
     root = Path(__file__).resolve().parent.parent
     sys.path.insert(0, str(root))
@@ -577,11 +577,7 @@ def main():
                    "graph_seconds": t_graph, "exact_seconds_per_query": t_exact / len(queries),
                    "shorter_than_exact": int(below), "reached_but_no_exact": int(unreached)}
             for key, v in ratio.items():
-                row |= {f"{key}_reached": len(v)}
-                if v:
-                    row |= {f"{key}_median": float(np.median(v)),
-                            f"{key}_p95": float(np.percentile(v, 95)),
-                            f"{key}_max": float(max(v))}
+                row |= {f"{key}_reached": len(v)} | ratios(key, v)
             rows.append(row)
             print(json.dumps(row), flush=True)
     out = Path(a.out)
@@ -598,8 +594,8 @@ def main():
              "| map | radius | queries | corners | tangents (s to make) | streamline | taut "
              "| shorter | exact s / query |", "|---|---:|---:|---:|---:|---|---|---:|---:|"]
     for r in rows:
-        cell = lambda k: (f"{r[k + '_median']:.4f} / {r[k + '_p95']:.4f} / {r[k + '_max']:.4f} "  # noqa: E731
-                          f"({r[k + '_reached']})" if r[k + "_reached"] else "none reached")
+        cell = lambda k: (f"{ratio_cell(r, k)} ({r[k + '_reached']})"  # noqa: E731
+                          if r[k + "_reached"] else "none reached")
         lines.append(f"| {r['map']} | {r['radius']:g} | {r['queries']} | {r['corners']:,} | "
                      f"{r['tangents']:,} ({r['graph_seconds']:.1f}) | {cell('curve')} | "
                      f"{cell('taut')} | {r['shorter_than_exact']} | "
