@@ -584,7 +584,9 @@ def main():
     write_text(out / "anyangle-body.json", json.dumps(rows, indent=1) + "\n")
     lines = ["# Curves with a body against the exact optimum of that body", "",
              f"`python bench/anyangle_body.py --queries {a.queries} --radius "
-             f"{' '.join(f'{r:g}' for r in a.radius)}` (cpu; the default log field by direct, "
+             f"{' '.join(f'{r:g}' for r in a.radius)}"
+             + (f" --maps {' '.join(a.maps)}" if a.maps else "")
+             + "` (cpu; the default log field by direct, "
              "on `Scene.with_radius`). Per shared map and radius, queries spread evenly over "
              "its .scen (short to long) among those whose ends the body fits at; the exact "
              "length by A* over the tangent graph of the convex corners' circles (made once a "
