@@ -131,14 +131,14 @@ def centre_graph(scene, reach=REACH):
     from scipy.sparse import coo_matrix
 
     from .sight import blocked, wall_mask
-    from .taut import ARC_OFFSETS, convex_corners
+    from .taut import corner_arcs
 
     free = scene.kind != WALL
     cells = np.argwhere(free)
     index = np.full(scene.shape, -1, dtype=np.int64)
     index[cells[:, 0], cells[:, 1]] = np.arange(len(cells))
     h, w = scene.shape
-    seg_a, seg_b, rows, cols, cost = [], [], [], [], []
+    seg_a, seg_b, rows, cols = [], [], [], []
     for dr, dc in steps(reach):
         to = cells + (dr, dc)
         ok = (to[:, 0] < h) & (to[:, 1] >= 0) & (to[:, 1] < w)
@@ -148,14 +148,7 @@ def centre_graph(scene, reach=REACH):
         rows.append(index[cells[ok, 0], cells[ok, 1]])
         cols.append(index[to[ok, 0], to[ok, 1]])
     # round each convex corner: (y, x) of its arc's points, and the cells beside its square
-    code = convex_corners(wall_mask(scene))
-    vi, vj = np.nonzero(code)
-    qy = np.where(code[vi, vj] <= 2, -1, 1)
-    qx = np.where(code[vi, vj] % 2 == 1, -1, 1)
-    radius = float(scene.meta.get("radius", 0.0))
-    arc = np.stack([np.stack([vi - 0.5 - radius * scale * qy * sin,
-                              vj - 0.5 - radius * scale * qx * cos], axis=1)
-                    for sin, cos, scale in ARC_OFFSETS], axis=1)          # (corners, k, 2)
+    vi, vj, qy, qx, arc = corner_arcs(wall_mask(scene), float(scene.meta.get("radius", 0.0)))
     side = [(vi + (qy - 1) // 2, vj - (qx + 1) // 2),        # beside the square along its row
             (vi - (qy + 1) // 2, vj + (qx - 1) // 2)]        # and along its column
     inside = np.ones(len(vi), dtype=bool)

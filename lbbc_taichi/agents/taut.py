@@ -226,6 +226,21 @@ def _arc_offsets(points=ARC_POINTS):
 ARC_OFFSETS = _arc_offsets()
 
 
+def corner_arcs(walls, radius):
+    """On the host, each convex corner's candidates as :func:`_corner_point` makes them on
+    the device: ``(vi, vj, qy, qx, points)`` -- the corners' vertices (:func:`convex_corners`),
+    the directions into their squares and ``(corners, ARC_POINTS, 2)`` points ``(y, x)`` round
+    their quarter circles of ``radius``."""
+    code = convex_corners(walls)
+    vi, vj = np.nonzero(code)
+    qy = np.where(code[vi, vj] <= 2, -1, 1)
+    qx = np.where(code[vi, vj] % 2 == 1, -1, 1)
+    points = np.stack([np.stack([vi - 0.5 - radius * scale * qy * sin,
+                                 vj - 0.5 - radius * scale * qx * cos], axis=1)
+                       for sin, cos, scale in ARC_OFFSETS], axis=1)
+    return vi, vj, qy, qx, points
+
+
 @ti.func
 def _corner_point(code, i, j, radius, k: ti.template()):
     """The ``k``-th point a path turns at around convex corner ``(i, j)`` of ``code``
