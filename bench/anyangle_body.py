@@ -251,15 +251,14 @@ def _edges(walls, far, r, cx, cy, qx, qy):
     n = cx.shape[0]
     out = [(0, 0, 0.0, 0, 0, 0.0, 0.0)]
     out.pop()
-    reach = 2.0 * r
     for a in range(n):
         for b in range(a + 1, n):
             for sa in (-1, 1):
                 for sb in (-1, 1):
-                    if sa != sb and math.hypot(cx[b] - cx[a], cy[b] - cy[a]) < reach:
-                        continue
                     pax, pay, pbx, pby, length = _pair_tangent(cx[a], cy[a], cx[b], cy[b], r,
                                                                sa, sb)
+                    if math.isnan(pax):                  # crossing circles that overlap
+                        continue
                     la = _local(cx[a], cy[a], qx[a], qy[a], pax, pay)
                     if la < 0.0:
                         continue
@@ -274,9 +273,11 @@ def _edges(walls, far, r, cx, cy, qx, qy):
 
 
 def tangent_graph(walls, r):
-    """The map's tangent graph for radius ``r`` (cells): ``(corners, edges, far)`` with the
-    corners as float ``(k, 4)`` (x, y, qx, qy) and the edges as a structured table sorted by
-    their first circle and sense (:func:`_edges`)."""
+    """The map's tangent graph for radius ``r`` (cells), a dict: the radius, the walls and
+    :func:`far_cells`; the corners as float ``(k, 4)`` (x, y, qx, qy); and the directed
+    tangent segments (:func:`_edges`) in CSR by the node they leave (node = 2 corner +
+    (sense > 0)): ``indptr``, the node each reaches (``to``), the local angles it leaves and
+    arrives at and its ``length``."""
     walls = np.ascontiguousarray(walls, dtype=np.bool_)
     c = corners(walls)
     cx, cy = c[:, 1] / 2.0 - 0.5, c[:, 0] / 2.0 - 0.5
@@ -336,11 +337,13 @@ def _arc(walls, r, cor, node, lin, lout):
 
 @njit(cache=True)
 def _search(walls, far, r, cor, indptr, to, lfrom, lto, elen, sx, sy, gx, gy):
-    """A* over the tangent graph from ``s`` to ``g`` (x, y): the length (``inf`` where none)
-    and the states on the way (edge ids; ids past the graph's are the start's tangents),
-    from the start on."""
+    """A* over the tangent graph from ``s`` to ``g`` (x, y): the length (``inf`` where none),
+    the states on the way (edge ids; ids past the graph's are the start's tangents) from the
+    start on, each state's node and local angle of arrival, and each node's local angle of
+    its tangent to the goal (-1: none)."""
     if segment_clear(walls, far, r, sx, sy, gx, gy):
-        return math.hypot(gx - sx, gy - sy), np.zeros(0, dtype=np.int64)
+        return (math.hypot(gx - sx, gy - sy), np.zeros(0, dtype=np.int64),
+                np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0))
     starts = _ends(walls, far, r, cor, sx, sy, True)
     goals = _ends(walls, far, r, cor, gx, gy, False)
     m = to.shape[0]
@@ -401,7 +404,7 @@ def _search(walls, far, r, cor, indptr, to, lfrom, lto, elen, sx, sy, gx, gy):
     while last >= 0:
         way.append(last)
         last = parent[last]
-    return best, np.array(way[::-1], dtype=np.int64)
+    return best, np.array(way[::-1], dtype=np.int64), state_node, state_local, goal_local
 
 
 def shortest_path(walls, start, goal, r, graph=None, arc_step=0.05):
@@ -418,29 +421,26 @@ def shortest_path(walls, start, goal, r, graph=None, arc_step=0.05):
     for i, j in ((r0, c0), (r1, c1)):
         if not segment_clear(w, far, float(r), float(j), float(i), float(j), float(i)):
             return math.inf, None
-    length, way = _search(w, far, float(r), cor, graph["indptr"], graph["to"],
-                          graph["local_from"], graph["local_to"], graph["length"],
-                          float(c0), float(r0), float(c1), float(r1))
+    length, way, node, local, goal_local = _search(
+        w, far, float(r), cor, graph["indptr"], graph["to"], graph["local_from"],
+        graph["local_to"], graph["length"], float(c0), float(r0), float(c1), float(r1))
     if not math.isfinite(length):
         return math.inf, None
-    return length, _points(graph, way, (r0, c0), (r1, c1), arc_step)
+    return length, _points(graph, way, node, local, goal_local, (r0, c0), (r1, c1), arc_step)
 
 
-def _points(graph, way, start, goal, arc_step):
-    """The polyline of a path: the start, each circle's arc from its arrival to its
-    departure point (sampled), the goal."""
-    r, cor, m = graph["r"], graph["corners"], len(graph["to"])
+def _points(graph, way, node, local, goal_local, start, goal, arc_step):
+    """The polyline of a path (:func:`_search`'s states ``way``, their ``node`` and arrival
+    ``local`` angle, the nodes' ``goal_local``): the start, each circle's arc from its
+    arrival to its departure point (sampled), the goal."""
+    r, cor = graph["r"], graph["corners"]
     if len(way) == 0:
         return np.array([start, goal], dtype=float)
-    w, far = graph["walls"], graph["far"]
-    starts = _ends(w, far, r, cor, float(start[1]), float(start[0]), True)
-    goals = {node: lc for node, lc, _ in _ends(w, far, r, cor, float(goal[1]),
-                                              float(goal[0]), False)}
     pts = [np.array(start, dtype=float)]
     for k, u in enumerate(way):
-        node, lin = (graph["to"][u], graph["local_to"][u]) if u < m else starts[u - m][:2]
-        lout = graph["local_from"][way[k + 1]] if k + 1 < len(way) else goals[node]
-        c = node // 2
+        lin = local[u]
+        lout = graph["local_from"][way[k + 1]] if k + 1 < len(way) else goal_local[node[u]]
+        c = node[u] // 2
         n = max(1, int(math.ceil(abs(lout - lin) / arc_step)))
         for s in np.linspace(lin, lout, n + 1):
             x, y = _arc_point(*cor[c], r, s)
