@@ -129,14 +129,18 @@ def test_a_body_in_a_corridor_its_own_width_wraps_the_corner():
 
 
 def test_in_aisles_the_bodys_width_the_curve_takes_the_turns_that_shorten_it():
-    """The warehouse, a body of radius 0.5 from (8, 80) to (13, 66): through 1-wide aisles
-    every staircase of the same rows and columns is as long between cell centres, but each
-    turn a body takes round a corner saves ``(2 - pi / 2) r``; the optimum turns four times
-    (through the gap at column 69) where going down column 80 turns once (2.4 % longer).
-    The centre graph goes round corners as the body does, so the curve takes the optimum's
-    turns: within 0.5 % of it."""
-    base = lt.load_scene(MAPS["warehouse"][0])
-    scene = base.with_radius(0.5).with_goal((13, 66))
-    exact, _ = ab.shortest_path(base.kind == lt.WALL, (8, 80), (13, 66), 0.5)
-    best = lt.plan(scene, lt.solve(scene), starts=[(8, 80)], smooth=True, shorten=True)
+    """The warehouse's shelf array (rows 4-16, columns 62-84 of the shared map, the rest of
+    it away so the exact search stays quick in plain Python), a body of radius 0.5 from
+    (8, 80) to (13, 66): through 1-wide aisles every staircase of the same rows and columns
+    is as long between cell centres, but each turn a body takes round a corner saves
+    ``(2 - pi / 2) r``; the optimum turns four times (through the gap at column 69) where
+    going down column 80 turns once (2.4 % longer).  The centre graph goes round corners as
+    the body does, so the curve takes the optimum's turns: within 0.5 % of it."""
+    kind = lt.load_scene(MAPS["warehouse"][0]).kind[4:17, 62:85].copy()
+    walls = kind == lt.WALL
+    start, goal = (8 - 4, 80 - 62), (13 - 4, 66 - 62)
+    scene = Scene(walls.astype(np.uint8), walls.astype(float), name="aisles")
+    scene = scene.with_radius(0.5).with_goal(goal)
+    exact, _ = ab.shortest_path(walls, start, goal, 0.5)
+    best = lt.plan(scene, lt.solve(scene), starts=[start], smooth=True, shorten=True)
     assert exact - 1e-9 <= cv.length(best.curves[0]) <= 1.005 * exact
