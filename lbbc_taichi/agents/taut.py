@@ -164,7 +164,36 @@ def shorten_all(scene, curves):
              backend.to_device(room.astype(np.int32), ti.i32),
              backend.to_device(walls, ti.u8), float(scene.meta.get("radius", 0.0)), out)
     flat, n = b.to_numpy(), out.to_numpy()
-    return [flat[f:f + k].copy() for f, k in zip(first, n)]
+    pulled = [flat[f:f + k].copy() if 2 <= k <= r else np.zeros((0, 2))
+              for f, k, r in zip(first, n, room)]
+    return _checked(scene, pts, pulled)
+
+
+def _checked(scene, curves, pulled):
+    """``pulled`` where each runs from its curve's start to its curve's end along clear
+    segments (:func:`.sight.blocked`), else the curve itself, with a ``RuntimeWarning``: a
+    device may end an invocation's loops early (lavapipe after 65,535 passes in all: 48 of
+    100 curves on random512 came back cut short there), and a cut pull is not a curve."""
+    import warnings
+
+    from .sight import blocked
+
+    ok = np.array([len(p) >= 2 and np.array_equal(p[0], c[0]) and np.array_equal(p[-1], c[-1])
+                   for c, p in zip(curves, pulled)])
+    segs = [p if good else p[:0] for p, good in zip(pulled, ok)]
+    a = np.concatenate([p[:-1] for p in segs if len(p)] or [np.zeros((0, 2))])
+    b = np.concatenate([p[1:] for p in segs if len(p)] or [np.zeros((0, 2))])
+    bad = blocked(scene, a, b)
+    at = 0
+    for k, p in enumerate(segs):
+        if len(p):
+            ok[k] = not bad[at:at + len(p) - 1].any()
+            at += len(p) - 1
+    if not ok.all():
+        warnings.warn(f"shorten: {int((~ok).sum())} of {len(ok)} curves came back from the "
+                      "device unfinished or through a wall (its loops were cut short); those "
+                      "are returned as they were, not shortened", RuntimeWarning, stacklevel=3)
+    return [p if good else c for c, p, good in zip(curves, pulled, ok)]
 
 
 #: A corner pass's candidates: the convex corners within ``REACH`` cells of each of a
