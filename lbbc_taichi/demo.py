@@ -99,6 +99,9 @@ def demo(out, quick=False, quiet=False):
     cases = bench.plan(cfg["scenes"], cfg["sizes"], METHODS, (bench.PAPER_OMEGA, "auto"),
                        skip_gs_above=cfg["gs_up_to"])
     rows = bench.run(cases, ("cpu",), repeats=1, out=out / "bench", quiet=quiet)
+    from .view import write_view
+
+    write_view(out / "warehouse-summary.json", out / "view.html")
     report = out / "report.md"
     write_text(report, report_markdown(cfg, runs, rows, conv, flat, time.perf_counter() - t0, quick,
                                           real))
@@ -204,7 +207,10 @@ def report_markdown(cfg, runs, rows, conv, flat, seconds, quick, real=None):
                   f"{c['smooth_clearance']:.2f} / {c['taut_clearance']:.2f} | "
                   f"{c['walk_turning']:.2f} / {c['smooth_turning']:.2f} / "
                   f"{c['taut_turning']:.2f} |" for c in real["curves"]]
-        lines += ["", f"![continuous paths]({real['figures']['curves']})", ""]
+        lines += ["", f"![continuous paths]({real['figures']['curves']})", "",
+                  "To zoom, pan, hover the field and toggle each kind of path, open "
+                  "[view.html](view.html) in any browser (offline; `lbbc view` makes one for "
+                  "any field, plan, team or lifelong run).", ""]
     lines += ["## Per scene", "", "Summaries: `fig3a-summary.md`, `fig3b-summary.md`; fields: "
               "`fig3a-field.npz`, `fig3b-field.npz` (load with `lbbc plan SCENE --field FILE`).", ""]
     return "\n".join(lines)

@@ -38,6 +38,8 @@ def save_field(path, scene, result):
     meta["scene"] = scene.name
     meta["representation"] = getattr(result, "representation", "temperature")
     meta["code"] = code_digest()
+    if scene.resolution:                          # metres, for 'lbbc view'
+        meta["map"] = {"resolution": scene.resolution, "origin": list(scene.meta["origin"])}
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as f:
             np.savez_compressed(f, u=result.u, kind=scene.kind, values=scene.values,

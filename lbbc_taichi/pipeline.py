@@ -78,6 +78,10 @@ def run_scene(scene, out, method=None, omega=None, seed=0, swarm=300, quiet=Fals
             for row, t in zip(curves, metrics(scene, taut)):
                 row |= {"taut_status": row["smooth_status"]} | {f"taut_{k}": v
                                                                for k, v in t.items()}
+        for k, row in enumerate(curves):          # the points, for 'lbbc view'
+            row["streamline"] = [[round(float(v), 6) for v in p] for p in smooth_plan.curves[k]]
+            if taut:
+                row["taut"] = [[round(float(v), 6) for v in p] for p in taut[k]]
     if len(field.history):                            # the direct method has no iterations
         fig("convergence", plot.save_convergence, {f"{field.method} (omega {field.omega:.4f})"
                                                    if field.omega == field.omega else field.method:
@@ -97,7 +101,7 @@ def run_scene(scene, out, method=None, omega=None, seed=0, swarm=300, quiet=Fals
         "scene": scene.name, "shape": list(scene.shape), "goal": list(map(int, scene.goal)),
         "solve": _solve_summary(field),
         "controllers": {c: {"reached": int(sum(s == "reached" for s in r.status)),
-                            "agents": r.rows()} for c, r in plans.items()},
+                            "agents": r.rows(paths=True)} for c, r in plans.items()},
         "swarm": swarm_summary, "field": f"{prefix}field.npz", "figures": figures,
         "curves": curves, "resolution": scene.resolution}
     write_text(out / f"{prefix}summary.json", json_text(summary))

@@ -13,7 +13,7 @@ from .. import __version__
 from ..errors import LbbcError, LbbcWarning
 from . import (backends_cmd, bench_cmd, check_plan_cmd, demo_cmd, lifelong_cmd, plan_cmd,
                prepare_cmd, run_cmd, scan_cmd, scenarios_cmd, scene_cmd, solve_cmd, suite_cmd,
-               team_cmd, valid_cmd)
+               team_cmd, valid_cmd, view_cmd)
 
 COMMANDS = {
     "demo": demo_cmd,
@@ -31,6 +31,7 @@ COMMANDS = {
     "lifelong": lifelong_cmd,
     "scan": scan_cmd,
     "bench": bench_cmd,
+    "view": view_cmd,
 }
 
 

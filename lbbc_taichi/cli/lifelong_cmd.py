@@ -76,13 +76,18 @@ def run(args):
         save_animation(scene, None, [r.paths[:, i] for i in range(args.agents)], args.gif,
                        frames=args.gif_frames, goals=r.open_tasks)
     service = r.service
-    summary = {"map": scene.name, "agents": args.agents, "steps": args.steps,
+    from ..view import encode_steps, map_record
+
+    summary = {"output": "lifelong", "map": map_record(scene, args.map), "scene": scene.name,
+               "agents": args.agents, "steps": args.steps,
                "tasks_done": r.tasks_done, "throughput": r.throughput,
                "service_median": float(np.median(service)) if len(service) else None,
                "service_p90": float(np.percentile(service, 90)) if len(service) else None,
                "conflicts": r.conflicts, "seconds_per_step": r.seconds_per_step,
                "windows": r.windows, "longest_wait": r.longest_wait, "searches": r.searches,
-               "finished": [[int(t), int(i), [int(c) for c in g]] for t, i, g in r.finished]}
+               "finished": [[int(t), int(i), [int(c) for c in g]] for t, i, g in r.finished],
+               "given": [[int(t), int(i), [int(c) for c in g]] for t, i, g in r.given],
+               "paths": encode_steps(r.paths)}
     text = (f"{scene.name}: {args.agents} robots, {args.steps} steps: {r.tasks_done} tasks done "
             f"({r.throughput:.3f} per step), service median "
             f"{summary['service_median'] if summary['service_median'] is not None else '-'} "

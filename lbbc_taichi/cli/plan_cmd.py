@@ -46,6 +46,8 @@ def add_args(p):
 def run(args):
     import time
 
+    import numpy as np
+
     from ..agents import plan
     from ..errors import LbbcError
     from ..solvers import solve
@@ -77,9 +79,9 @@ def run(args):
     r = plan(scene, u, starts=starts, controller=args.controller, seed=args.seed,
              max_steps=args.max_steps, representation=rep,
              record_paths=listed or args.export is not None or drawn,
-             smooth=args.smooth, shorten=args.shorten and not drawn)
+             smooth=args.smooth)
     streamlines = r.curves
-    if args.shorten and drawn:              # the figure shows the streamline and its taut curve
+    if args.shorten:                   # the figure and the JSON show the streamline and its taut curve
         from dataclasses import replace
 
         from ..agents.taut import shortest_certified
@@ -89,8 +91,6 @@ def run(args):
     if drawn:
         _figure(args.figure, scene, u, rep, r, streamlines, args)
     if args.export is not None:
-        import numpy as np
-
         from ..export import write_paths
 
         robots = [(start, r.curve_status[k] if args.smooth else r.status[k],
@@ -99,7 +99,11 @@ def run(args):
         write_paths(args.export, scene, robots, frame_id=args.frame_id)
     res = scene.resolution                        # rows() gives metres on a ROS map itself
     reached = sum(s == "reached" for s in r.status)
-    data = {"scene": scene.name, "controller": args.controller, "seed": args.seed,
+    from ..view import map_record
+
+    data = {"output": "plan", "scene": scene.name, "map": map_record(scene, args.scene, args.size,
+                                                                      args.field),
+            "shorten": bool(args.shorten), "controller": args.controller, "seed": args.seed,
             "representation": rep, "agents_total": len(r.status), "reached": reached,
             "agents": r.rows(paths=True) if listed else None,
             "seconds": r.seconds, "setup_seconds": r.setup_seconds,
@@ -108,7 +112,9 @@ def run(args):
              f"of stepping (the map and its field {field_seconds:.2f} s "
              f"{'loaded' if args.field else 'solved'}, the plan's set-up {r.setup_seconds:.2f} s)"]
     if listed:
-        for a in data["agents"]:
+        for k, a in enumerate(data["agents"]):
+            if args.shorten:
+                a["streamline"] = np.round(streamlines[k], 6).tolist()
             if args.smooth and res:
                 a["curve_xy"] = scene.poses_of(a["curve"])
             if res:                                   # a ROS map: metres throughout

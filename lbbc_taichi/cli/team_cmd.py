@@ -141,4 +141,7 @@ def run(args):
 
         write_plan(args.out, r, args.map)
         text += f"\nPlan in {args.out}"
-    emit(args, {"summary": summary, "robots": rows}, text)
+    from ..view import encode_steps, map_record
+
+    emit(args, {"output": "team", "summary": summary, "robots": rows,
+                "map": map_record(scene, args.map), "paths": encode_steps(r.paths)}, text)
