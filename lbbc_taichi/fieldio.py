@@ -15,6 +15,7 @@ from .errors import LbbcError
 from .files import atomic_path, json_text
 from .provenance import code_digest
 from .representation import REPRESENTATIONS
+from .scene.model import map_record
 
 META_KEYS = ("iterations", "converged", "max_change", "omega", "method", "arch",
              "precision", "seconds", "compile_seconds", "tol", "criterion", "residual")
@@ -38,8 +39,7 @@ def save_field(path, scene, result):
     meta["scene"] = scene.name
     meta["representation"] = getattr(result, "representation", "temperature")
     meta["code"] = code_digest()
-    if scene.resolution:                          # metres, for 'lbbc view'
-        meta["map"] = {"resolution": scene.resolution, "origin": list(scene.meta["origin"])}
+    meta["map"] = map_record(scene)               # its file and metres, for 'lbbc view'
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as f:
             np.savez_compressed(f, u=result.u, kind=scene.kind, values=scene.values,

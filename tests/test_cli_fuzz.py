@@ -21,7 +21,7 @@ PARSER = build_parser()
 SUB = next(a for a in PARSER._actions if isinstance(a, argparse._SubParsersAction))
 #: Weights: commands that do real work when their options happen to be valid come rarely.
 COMMANDS = ["solve"] * 4 + ["plan"] * 4 + ["run"] * 2 + ["scenarios"] * 3 + ["valid"] * 3 + \
-           ["scan"] * 2 + ["scene"] * 2 + ["team"] * 2 + ["backends", "bench", "demo", "suite"]
+           ["scan"] * 2 + ["scene"] * 2 + ["team"] * 2 + ["view"] * 2 + ["backends", "bench", "demo", "suite"]
 NUMBERS = ["-1", "0", "1", "2", "3", "5", "16", "33", "1.5", "1.9", "2.5", "-0.5", "1e-8", "nan",
            "inf", "1e400", str(2**64), "abc", "", "1:2", "9:3", "0:40", "1.80:1.98:0.01"]
 WORDS = ["log", "temperature", "complement", "polar", "direct", "sor", "4egsor", "jacobi", "gs",

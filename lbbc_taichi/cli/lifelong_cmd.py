@@ -76,7 +76,8 @@ def run(args):
         save_animation(scene, None, [r.paths[:, i] for i in range(args.agents)], args.gif,
                        frames=args.gif_frames, goals=r.open_tasks)
     service = r.service
-    from ..view import encode_steps, map_record
+    from ..scene.model import map_record
+    from ..view import encode_steps
 
     summary = {"output": "lifelong", "map": map_record(scene, args.map), "scene": scene.name,
                "agents": args.agents, "steps": args.steps,

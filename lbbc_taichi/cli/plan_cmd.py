@@ -99,7 +99,7 @@ def run(args):
         write_paths(args.export, scene, robots, frame_id=args.frame_id)
     res = scene.resolution                        # rows() gives metres on a ROS map itself
     reached = sum(s == "reached" for s in r.status)
-    from ..view import map_record
+    from ..scene.model import map_record
 
     data = {"output": "plan", "scene": scene.name, "map": map_record(scene, args.scene, args.size,
                                                                       args.field),

@@ -141,7 +141,8 @@ def run(args):
 
         write_plan(args.out, r, args.map)
         text += f"\nPlan in {args.out}"
-    from ..view import encode_steps, map_record
+    from ..scene.model import map_record
+    from ..view import encode_steps
 
     emit(args, {"output": "team", "summary": summary, "robots": rows,
                 "map": map_record(scene, args.map), "paths": encode_steps(r.paths)}, text)

@@ -418,3 +418,25 @@ def _temps(scene):
     if vals.size == 0:
         return "none"
     return "/".join(f"{v:g}" for v in vals[:4]) + (" ..." if vals.size > 4 else "")
+
+
+def map_record(scene, file=None, size=None, field=None):
+    """What an output says of its map, for ``lbbc view`` to draw it again: the file (an
+    absolute path), its shape, the scene file's size, the goal, the body's radius, metres
+    (a ROS map's resolution and origin) and a saved field used."""
+    file = file or scene.meta.get("source") or ""
+    record = {"file": os.path.abspath(file) if file and os.path.exists(file) else str(file),
+              "shape": list(scene.shape)}
+    if size is not None:
+        record["size"] = int(size)
+    if scene.goal is not None:
+        record["goal"] = [int(v) for v in scene.goal]
+    if scene.meta.get("radius"):
+        record["radius"] = float(scene.meta["radius"])
+    if scene.resolution:
+        record |= {"resolution": scene.resolution,
+                   "origin": [float(v) for v in scene.meta["origin"]]}
+    if field:
+        record["field"] = os.path.abspath(field)
+    return record
+

@@ -384,12 +384,18 @@ def _plan(path, data, map_file):
                       f"{data.get('reached', '?')}/{len(rows)} reached")
 
 
+#: A plan's curves drawn for this many robots at most (the rest move as dots).
+LAYER_ROBOTS = 200
+
+
 def _layers(rows, curve_name):
+    """The page's curves of a plan's rows: each kind every row has, for the first
+    :data:`LAYER_ROBOTS` robots, with every robot's length."""
     layers = []
     for key, name, colour in CURVES:
         if rows and all(key in r for r in rows):
             layers.append({"name": curve_name if key == "curve" else name, "colour": colour,
-                           "robots": [r[key] for r in rows],
+                           "robots": [r[key] for r in rows[:LAYER_ROBOTS]],
                            "lengths": [_length(r[key]) for r in rows]})
     return layers
 
@@ -447,24 +453,3 @@ def _run_summary(summary_file, summary, map_file):
                        title=f"{summary.get('scene', field.stem)}: lbbc run")
     data["fleet"] = _walk_fleet(rows, summary.get("goal"))
     return data
-
-
-def map_record(scene, file, size=None, field=None):
-    """What an output says of its map, for ``lbbc view`` to draw it again: the file (an
-    absolute path), its shape, the scene file's size, the goal, the body's radius, metres
-    (a ROS map's resolution and origin) and a saved field used."""
-    record = {"file": str(Path(file).resolve()) if Path(file).exists() else str(file),
-              "shape": list(scene.shape)}
-    if size is not None:
-        record["size"] = int(size)
-    if scene.goal is not None:
-        record["goal"] = [int(v) for v in scene.goal]
-    if scene.meta.get("radius"):
-        record["radius"] = float(scene.meta["radius"])
-    frame = _frame(scene.meta)
-    if frame:
-        record |= frame
-    if field:
-        record["field"] = str(Path(field).resolve())
-    return record
-

@@ -221,7 +221,8 @@
       const ls = layer.lengths.slice().sort((a, b) => a - b);
       const len = ls.length === 1 ? `length ${number(metres(ls[0]))} ${unit()}`
         : `median length ${number(metres(ls[Math.floor(ls.length / 2)]))} ${unit()}`;
-      item(layer.colour, `${layer.name}: ${len}`, check);
+      const some = layer.robots.length < ls.length ? ` (drawn for the first ${layer.robots.length})` : "";
+      item(layer.colour, `${layer.name}: ${len}${some}`, check);
     });
     if (n) {
       item(ROBOT, "robot");
