@@ -116,12 +116,14 @@ def browser():
 def open_page(browser):
     """``open(path) -> page`` once ``window.lbbc.ready``; fails the test on any console error
     or uncaught exception."""
-    pages, errors = [], []
+    pages, errors, network = [], [], []
 
     def open_(path):
         page = browser.new_page(viewport={"width": 1100, "height": 760})
         page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
         page.on("pageerror", lambda e: errors.append(str(e)))
+        page.on("request", lambda r: None if r.url.startswith(("file:", "data:", "blob:"))
+                else network.append(r.url))             # offline: the page asks for nothing
         page.goto(path.resolve().as_uri())
         page.wait_for_function("window.lbbc && (window.lbbc.ready || window.lbbc.error)",
                                timeout=30_000)
@@ -132,7 +134,7 @@ def open_page(browser):
     yield open_
     for page in pages:
         page.close()
-    assert errors == []
+    assert errors == [] and network == []
 
 
 def _not_blank(page):
@@ -182,6 +184,21 @@ def test_field_page_on_a_ros_map_hovers_cells_in_metres_with_the_fields_value(tm
     r, c = free[len(free) // 2]
     wall = next((r, c + k) for k in range(1, 400) if scene.kind[r, c + k] == 1)  # in view
     assert _hover(page, *wall)["value"] is None
+    cell, below = (183, 242), "lbbc.cellToClient(193, 242)"
+    p0, q0 = page.evaluate(f"lbbc.cellToClient{cell}"), page.evaluate(below)
+    page.mouse.move(p0["x"], p0["y"])                  # zoom in about the mouse: its cell stays
+    page.mouse.wheel(0, -300)
+    page.wait_for_function(f"lbbc.cellToClient{cell}.y - {below}.y < -1e-9 || "
+                           f"{below}.y - {q0['y']} > 1")
+    p1, q1 = page.evaluate(f"lbbc.cellToClient{cell}"), page.evaluate(below)
+    assert (p1["x"], p1["y"]) == pytest.approx((p0["x"], p0["y"]), abs=1.5)   # whole pixels
+    assert q1["y"] - p1["y"] > 1.5 * (q0["y"] - p0["y"])          # ten cells, farther apart
+    page.mouse.down()                                  # drag: everything moves with the mouse
+    page.mouse.move(p0["x"] + 60, p0["y"] + 40, steps=5)
+    page.mouse.up()
+    p2 = page.evaluate(f"lbbc.cellToClient{cell}")
+    assert (p2["x"] - p1["x"], p2["y"] - p1["y"]) == pytest.approx((60, 40), abs=1e-6)
+    assert _hover(page, *cell)["row"] == cell[0]
     assert _distinct_colours(page, "#lbbc-colorbar") > 100         # the colour map, drawn
     assert "wall" in page.inner_text("#lbbc-legend") and "log w" in page.inner_text("#lbbc-colorbar-box")
     shown = _not_blank(page)
