@@ -3,12 +3,15 @@
 For each input (an output of `lbbc team`, `lifelong` or `plan --json`, or a saved field), the
 page is written and opened in the system's Chromium through Playwright (a window of 1280 x
 800 CSS pixels), then:
-- play: the robots played for `--seconds` at 50 steps a second, frames counted (what
-  ``window.lbbc.frames`` says, one per canvas redraw) and divided by the wall seconds;
-- pan: the map dragged in a circle for `--seconds`, one mouse move a frame, frames counted;
-- zoom: wheel events, one a frame, for `--seconds`.
+- play: the robots played for `--seconds` (at the fastest speed of the page's menu that is
+  still playing at the end), frames counted (what ``window.lbbc.frames`` says, one per canvas
+  redraw) and divided by the wall seconds;
+- pan: the map dragged round a circle, one pointer move an animation frame, from a loop in
+  the page itself (no round trip to Playwright between them), for `--seconds`;
+- zoom: one wheel notch an animation frame, in and out, likewise.
 
     python bench/view.py INPUT [INPUT ...] [--seconds 5] [--out bench/results/view.md]
+                         [--shots bench/results]
 
 A frame is counted once it is drawn; Chromium draws at most at its display rate (60 Hz
 headless), so 60 frames a second is the ceiling.
@@ -27,21 +30,32 @@ sys.path.insert(0, str(ROOT))
 from lbbc_taichi.view import write_view  # noqa: E402
 
 
-def measure(page, seconds, action):
-    """Frames a second while ``action(k)`` runs once a frame for ``seconds``."""
-    f0 = page.evaluate("lbbc.frames")
-    t0 = time.perf_counter()
-    k = 0
-    while time.perf_counter() - t0 < seconds:
-        action(k)
-        page.evaluate("new Promise(r => requestAnimationFrame(() => r()))")
-        k += 1
-    return (page.evaluate("lbbc.frames") - f0) / (time.perf_counter() - t0)
+#: In the page, for `ms` milliseconds: one input event an animation frame (a wheel notch, in
+#: and out, or a drag's move round a circle), then the redraws a second.
+IN_PAGE = """([kind, ms]) => new Promise((done) => {
+  const c = document.querySelector('#lbbc-canvas'), r = c.getBoundingClientRect();
+  const x = r.left + r.width / 2, y = r.top + r.height / 2, at = { clientX: x, clientY: y,
+    pointerId: 7, bubbles: true, cancelable: true };
+  const f0 = lbbc.frames, t0 = performance.now();
+  let k = 0;
+  if (kind === 'pan') c.dispatchEvent(new PointerEvent('pointerdown', at));
+  function step(now) {
+    if (now - t0 > ms) {
+      if (kind === 'pan') c.dispatchEvent(new PointerEvent('pointerup', at));
+      done((lbbc.frames - f0) / ((now - t0) / 1000));
+      return;
+    }
+    k += 1;
+    if (kind === 'zoom') c.dispatchEvent(new WheelEvent('wheel', { ...at, deltaY: (k >> 4) & 1 ? 40 : -40 }));
+    else c.dispatchEvent(new PointerEvent('pointermove', { ...at, clientX: x + 150 * Math.cos(k / 10),
+                                                           clientY: y + 150 * Math.sin(k / 10) }));
+    requestAnimationFrame(step);
+  }
+  requestAnimationFrame(step);
+})"""
 
 
-def bench_page(browser, source, seconds, map_file=None):
-    import math
-
+def bench_page(browser, source, seconds, map_file=None, shots=None):
     html = Path("/tmp") / f"lbbc-view-bench-{Path(source).stem}.html"
     t0 = time.perf_counter()
     data = write_view(source, html, map_file)
@@ -59,23 +73,29 @@ def bench_page(browser, source, seconds, map_file=None):
            "page_mb": round(html.stat().st_size / 1e6, 2),
            "write_s": round(write_seconds, 2), "open_s": round(open_seconds, 2)}
     if data["fleet"]:
-        page.evaluate("document.querySelector('#lbbc-speed').value = '50';"
+        speed = next(v for v in (100, 50, 20, 10, 5, 2, 1)     # still playing at the end
+                     if v * seconds <= row["steps"] or v == 1)
+        page.evaluate(f"document.querySelector('#lbbc-speed').value = '{speed}';"
                       "document.querySelector('#lbbc-speed').dispatchEvent(new Event('change'));"
                       "lbbc.setStep(0); lbbc.play()")
+        row["speed"] = speed
         f0, t0 = page.evaluate("lbbc.frames"), time.perf_counter()
         page.wait_for_timeout(1000 * seconds)
         row["play_fps"] = round((page.evaluate("lbbc.frames") - f0) / (time.perf_counter() - t0), 1)
         page.evaluate("lbbc.pause()")
+    for kind in ("pan", "zoom"):
+        row[f"{kind}_fps"] = round(page.evaluate(IN_PAGE, [kind, 1000 * seconds]), 1)
     box = page.locator("#lbbc-canvas").bounding_box()
     cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
-    page.mouse.move(cx, cy)
-    page.mouse.down()
-    row["pan_fps"] = round(measure(page, seconds, lambda k: page.mouse.move(
-        cx + 150 * math.cos(k / 10), cy + 150 * math.sin(k / 10))), 1)
-    page.mouse.up()
-    row["zoom_fps"] = round(measure(page, seconds, lambda k: page.mouse.wheel(
-        0, 60 if (k // 20) % 2 else -60)), 1)
     row["errors"] = errors
+    if shots:                                     # half way, robot 0 picked, the mouse on a cell
+        page.click("#lbbc-fit")
+        page.evaluate("lbbc.setStep(Math.floor(lbbc.steps / 2)); lbbc.select(0)")
+        page.mouse.move(cx + 40, cy + 30)
+        page.wait_for_timeout(200)
+        shot = Path(shots) / f"view-{Path(source).stem}.png"
+        page.screenshot(path=str(shot))
+        row["screenshot"] = str(shot)
     page.close()
     return row
 
@@ -86,6 +106,8 @@ def main(argv=None):
     ap.add_argument("--map", default=None)
     ap.add_argument("--seconds", type=float, default=5.0)
     ap.add_argument("--out", default=None, help="a .md to write (and .json beside it)")
+    ap.add_argument("--shots", default=None, metavar="DIR",
+                    help="a screenshot of each page (half way, robot 0 selected) in DIR")
     args = ap.parse_args(argv)
     from playwright.sync_api import sync_playwright
 
@@ -94,7 +116,7 @@ def main(argv=None):
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=exe, args=["--no-sandbox"])
         for source in args.inputs:
-            rows.append(bench_page(browser, source, args.seconds, args.map))
+            rows.append(bench_page(browser, source, args.seconds, args.map, args.shots))
             print(json.dumps(rows[-1]), flush=True)
         version = browser.version
         browser.close()

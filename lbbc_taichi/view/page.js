@@ -118,24 +118,72 @@
     for (let k = 1; k < points.length; k++) ctx.lineTo(points[k][1] + 0.5, points[k][0] + 0.5);
   }
 
+  // What does not move with the time (the map, the field, a plan's curves) is drawn into
+  // `still` once a zoom: the map's part around the view (one view's size on every side, so a
+  // drag moves that image until it runs out); a frame is that image and the robots on it.
+  const still = document.createElement("canvas"), stillCtx = still.getContext("2d");
+  let stillKey = "", region = null;              // region: CSS pixels of the map's plane
+  let zoomedAt = -1e9, settle = 0;
+  const SETTLE = 150;                            // ms after the last wheel notch
+  const paths2d = [];                            // a plan's curves of each layer, one Path2D
+
+  function covers(r, x0, y0, w, h) {
+    return r && x0 >= r.x0 && y0 >= r.y0 && x0 + w <= r.x0 + r.w && y0 + h <= r.y0 + r.h;
+  }
+
+  function drawStill(dpr, s) {
+    const cw = canvas.width / dpr, ch = canvas.height / dpr;
+    const rest = [canvas.width, canvas.height, showField, ...layerShown].join();
+    const key = `${rest}|${s}`;
+    const vx = -view.ox, vy = -view.oy;          // the view, in the map's plane
+    const mapW = W * s, mapH = H * s;
+    const need = [Math.max(vx, 0), Math.max(vy, 0)];
+    need.push(Math.max(0, Math.min(vx + cw, mapW) - need[0]), Math.max(0, Math.min(vy + ch, mapH) - need[1]));
+    if (key === stillKey && covers(region, ...need)) return;
+    if (region && performance.now() - zoomedAt < SETTLE && stillKey === `${rest}|${region.s}`) {
+      clearTimeout(settle);                      // a zoom under way: the last image, scaled,
+      settle = setTimeout(redraw, SETTLE);       // and drawn sharp once the wheel rests
+      return;
+    }
+    const m = key === stillKey ? 1 : 0.1;         // a drag ran out: room for more; a zoom: little
+    stillKey = key;
+    const x0 = Math.max(0, Math.floor(vx - m * cw)), y0 = Math.max(0, Math.floor(vy - m * ch));
+    region = { x0, y0, s, w: Math.max(1, Math.min(mapW, Math.ceil(vx + (1 + m) * cw)) - x0),
+               h: Math.max(1, Math.min(mapH, Math.ceil(vy + (1 + m) * ch)) - y0) };
+    still.width = Math.ceil(region.w * dpr); still.height = Math.ceil(region.h * dpr);
+    const g = stillCtx;
+    g.setTransform(dpr * s, 0, 0, dpr * s, -dpr * x0, -dpr * y0);
+    g.imageSmoothingEnabled = false;
+    g.drawImage(showField && fieldImage ? fieldImage : mapImage, 0, 0);
+    D.layers.forEach((layer, k) => {
+      if (!layerShown[k]) return;
+      if (!paths2d[k]) {
+        const p = new Path2D();
+        for (const points of layer.robots) {
+          if (!points.length) continue;
+          p.moveTo(points[0][1] + 0.5, points[0][0] + 0.5);
+          for (let j = 1; j < points.length; j++) p.lineTo(points[j][1] + 0.5, points[j][0] + 0.5);
+        }
+        paths2d[k] = p;
+      }
+      g.strokeStyle = layer.colour;
+      g.lineWidth = 2 / s;
+      g.stroke(paths2d[k]);
+    });
+  }
+
   function draw() {
     drawQueued = false;
     const dpr = window.devicePixelRatio || 1, s = view.s;
+    drawStill(dpr, s);
     ctx.setTransform(1, 0, 0, 1, 0, 0);
     ctx.fillStyle = "#f4f4f4";
     ctx.fillRect(0, 0, canvas.width, canvas.height);
+    const f = s / region.s;                      // 1 but while a zoom is under way
+    if (f === 1) ctx.drawImage(still, Math.round(dpr * (region.x0 + view.ox)), Math.round(dpr * (region.y0 + view.oy)));
+    else ctx.drawImage(still, dpr * (region.x0 * f + view.ox), dpr * (region.y0 * f + view.oy),
+                       still.width * f, still.height * f);
     ctx.setTransform(dpr * s, 0, 0, dpr * s, dpr * view.ox, dpr * view.oy);
-    ctx.imageSmoothingEnabled = false;
-    ctx.drawImage(showField && fieldImage ? fieldImage : mapImage, 0, 0);
-    ctx.lineJoin = "round";
-    D.layers.forEach((layer, k) => {
-      if (!layerShown[k]) return;
-      ctx.strokeStyle = layer.colour;
-      ctx.lineWidth = 2 / s;
-      ctx.beginPath();
-      layer.robots.forEach((points) => polyline(points));
-      ctx.stroke();
-    });
     if (n) drawRobots(s);
     api.frames += 1;
   }
@@ -404,13 +452,14 @@
       view.ox = mx - (mx - view.ox) * s / view.s;
       view.oy = my - (my - view.oy) * s / view.s;
       view.s = s;
+      zoomedAt = performance.now();
       hoverAt(e.clientX, e.clientY);
       redraw();
     }, { passive: false });
     let drag = null;
     canvas.addEventListener("pointerdown", (e) => {
       drag = { x: e.clientX, y: e.clientY, ox: view.ox, oy: view.oy, moved: false };
-      canvas.setPointerCapture(e.pointerId);
+      try { canvas.setPointerCapture(e.pointerId); } catch (_) { /* a script's own event */ }
       canvas.classList.add("dragging");
     });
     canvas.addEventListener("pointermove", (e) => {
@@ -432,12 +481,14 @@
     $("lbbc-prev").addEventListener("click", () => { pause(); setStep(Math.ceil(api.step) - 1); });
     $("lbbc-next").addEventListener("click", () => { pause(); setStep(Math.floor(api.step) + 1); });
     $("lbbc-speed").addEventListener("change", (e) => { speed = Number(e.target.value); });
+    $("lbbc-fit").addEventListener("click", () => { fit(); redraw(); });
     $("lbbc-field-toggle").addEventListener("change", (e) => { showField = e.target.checked; redraw(); });
     document.addEventListener("keydown", (e) => {
       if (e.target.tagName === "INPUT" && e.target.type !== "checkbox") return;
       if (e.key === " ") { e.preventDefault(); api.playing ? pause() : play(); }
       else if (e.key === "ArrowRight") { pause(); setStep(Math.floor(api.step) + 1); }
       else if (e.key === "ArrowLeft") { pause(); setStep(Math.ceil(api.step) - 1); }
+      else if (e.key === "0") { fit(); redraw(); }
     });
     new ResizeObserver(() => resize()).observe($("lbbc-stage"));
   }
