@@ -47,6 +47,13 @@ def test_demo_quick_writes_the_report_and_every_figure_it_links(tmp_path, capsys
     real = json.loads((tmp_path / "warehouse-summary.json").read_text())
     assert "![continuous paths](warehouse-curves.png)" in text and len(real["curves"]) == 6
     assert all(c["taut_length"] <= c["smooth_length"] + 1e-9 for c in real["curves"])
+    # its page: linked, and showing those six robots' walks, streamlines and taut curves
+    from lbbc_taichi.view import read_input
+
+    assert "[view.html](view.html)" in text and (tmp_path / "view.html").is_file()
+    page = read_input(tmp_path / "warehouse-summary.json")
+    assert [layer["name"] for layer in page["layers"]] == ["grid walk", "streamline", "taut curve"]
+    assert page["fleet"]["n"] == 6 and page["kind"] == "plan"
     _no_temporaries(tmp_path)
 
 
