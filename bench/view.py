@@ -29,6 +29,9 @@ sys.path.insert(0, str(ROOT))
 
 from lbbc_taichi.view import write_view  # noqa: E402
 
+CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                 "--disable-component-update", "--disable-sync", "--no-first-run"]
+
 
 #: In the page, for `ms` milliseconds: one input event an animation frame (a wheel notch, in
 #: and out, or a drag's move round a circle), then the redraws a second.
@@ -114,7 +117,7 @@ def main(argv=None):
     exe = shutil.which("chromium") or shutil.which("chromium-browser")
     rows = []
     with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=exe, args=["--no-sandbox"])
+        browser = p.chromium.launch(executable_path=exe, args=CHROMIUM_ARGS)
         for source in args.inputs:
             rows.append(bench_page(browser, source, args.seconds, args.map, args.shots))
             print(json.dumps(rows[-1]), flush=True)

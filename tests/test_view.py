@@ -20,6 +20,9 @@ from lbbc_taichi.errors import LbbcError
 from lbbc_taichi.view import decode_steps, encode_steps, log_w, read_input
 
 RANDOM_MAP, RANDOM_SCEN = MAPS["random"]
+#: Headless as root, and quiet on a closed network (no background connections, no updates).
+CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                 "--disable-component-update", "--disable-sync", "--no-first-run"]
 
 
 def test_steps_round_trip_and_refuse_what_they_are_not():
@@ -107,7 +110,7 @@ def browser():
     if exe is None:
         pytest.skip("no Chromium on this machine (apt-get install chromium)")
     with sync_api.sync_playwright() as p:
-        b = p.chromium.launch(executable_path=exe, args=["--no-sandbox"])
+        b = p.chromium.launch(executable_path=exe, args=CHROMIUM_ARGS)
         yield b
         b.close()
 
