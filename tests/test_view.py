@@ -66,6 +66,22 @@ def test_team_output_carries_its_map_and_steps_and_the_page_reads_them(tmp_path,
                            int(still.sum())]
 
 
+def test_run_folder_page_walks_its_robots_over_its_field(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", str(SCENES / "maze.toml"), "--size", "48", "--swarm", "0", "--out",
+                 str(out), "--quiet", "--smooth"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    page = read_input(out)
+    rows = summary["controllers"]["lbbc"]["agents"]
+    assert page["kind"] == "plan" and page["fleet"]["n"] == len(rows) > 0
+    steps = decode_steps(page["fleet"]["paths"])
+    for i, row in enumerate(rows):                     # each along its walk, then at its end
+        walk = np.array(row["path"])
+        assert np.array_equal(steps[:len(walk), i], walk) and (steps[len(walk):, i] == walk[-1]).all()
+    assert [layer["name"] for layer in page["layers"]] == ["grid walk", "streamline"]
+    assert page["field"]["label"].startswith("log w") and page["shape"] == summary["shape"]
+
+
 def test_view_refuses_bad_input_in_one_line_and_writes_nothing(tmp_path, capsys):
     out, data = _team(tmp_path, capsys)
     page = tmp_path / "view.html"
@@ -301,10 +317,12 @@ def test_plan_page_draws_each_kind_of_path_and_walks_its_robots(tmp_path, capsys
     legend = page.inner_text("#lbbc-legend")
     for name in ("grid walk", "streamline", "taut curve"):
         assert name in legend
-    walk = np.array(data["agents"][0]["path"])
-    for t in (0, len(walk) // 2, len(walk) - 1, len(walk) + 5):
+    walks = [np.array(a["path"]) for a in data["agents"]]
+    steps = page.evaluate("lbbc.steps")
+    assert steps == max(len(w) for w in walks) - 1
+    for t in (0, 7, steps // 2, steps, steps + 5):        # past the end: the end
         got = page.evaluate(f"lbbc.setStep({t}), lbbc.positions")
-        assert got[0] == walk[min(t, len(walk) - 1)].tolist() or t > page.evaluate("lbbc.steps")
+        assert got == [w[min(t, steps, len(w) - 1)].tolist() for w in walks]
     frames = page.evaluate("lbbc.frames")
     page.click("#lbbc-layer-0")
     page.wait_for_function(f"lbbc.frames > {frames}")
