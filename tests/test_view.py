@@ -102,6 +102,7 @@ def test_view_refuses_bad_input_in_one_line_and_writes_nothing(tmp_path, capsys)
         ([str(short)], "not a saved field"),
         ([str(tmp_path / "result.txt"), "--map", str(MAPS["maze"][0])], "result.txt"),
         ([str(tmp_path / "nothing.json")], "no such file"),
+        ([str(tmp_path / "result.txt")], "expected --map MAP"),     # its map_file not beside it
     ]
     for argv, why in cases:
         assert main(["view", *argv, "--out", str(page)]) == 2, argv

@@ -202,9 +202,12 @@ def _scene_of(record, map_file, source):
     if not file:
         raise LbbcError(f"{source}: map: the file names no map; expected --map MAP")
     path = Path(file)
-    if not path.is_file() and not path.is_absolute():
+    if not path.is_file() and not path.is_absolute() and not map_file:
         beside = Path(source).parent / path
         path = beside if beside.is_file() else path
+    if not path.is_file() and not map_file:
+        raise LbbcError(f"{source}: map: {file}: no such file (here or beside it); expected "
+                        "--map MAP")
     scene = load_scene(path, size=record.get("size") if path.suffix == ".toml" else None)
     if record.get("goal") is not None:
         scene = scene.with_goal(tuple(record["goal"]))
@@ -311,7 +314,7 @@ def _result_file(path, map_file):
     from ..agents.plan_file import check_plan, read_header, read_plan
 
     header = read_header(path)
-    scene = _scene_of({"file": map_file or header.get("map_file")}, None, path)
+    scene = _scene_of({"file": header.get("map_file")}, map_file, path)
     check_plan(scene, path, map_file=scene.meta.get("source"))
     _, starts, goals, paths, _ = read_plan(path)
     home = (paths == goals[None]).all(axis=2)
