@@ -105,8 +105,13 @@ class Case:
 
     @property
     def field_key(self):
-        """What the reference depends on: the input, its size and goal, the representation."""
-        return (self.scene, self.size, str(self.goal), self.representation)
+        """What the reference depends on: the input, its size and goal, the representation,
+        and the system the method solves (:attr:`.Method.system`)."""
+        from .solvers import get_method
+
+        system = get_method(self.method).system
+        return (self.scene, self.size, str(self.goal), self.representation) + \
+            ((system,) if system != "five-point" else ())
 
     def load(self):
         from .scene import load_scene
@@ -237,9 +242,11 @@ def reference(case):
     from .scene import label_regions
     from .scene.regions import goal_connected
 
+    from .solvers import get_method
+
     scene = case.load()
     if case.representation == "temperature":
-        return _superlu(scene.kind, scene.values, scene.outside)
+        return _superlu(scene.kind, scene.values, scene.outside, get_method(case.method).system)
     w = _superlu(scene.kind, 1.0 - scene.values, 1.0 - scene.outside)
     if case.representation == "complement":
         return w
@@ -249,10 +256,18 @@ def reference(case):
     return np.where(joined, out, -np.inf)
 
 
-def _superlu(kind, values, outside):
-    """The field of the 5-point equations by one sparse LU solve (scipy's SuperLU): free
-    cells (``kind`` 0) harmonic, fixed cells and the outside at ``values`` and
-    ``outside``."""
+#: The four neighbours of a cell's equation, per system (:attr:`.Method.system`): the
+#: 5-point stencil's; and the half-sweep's, where a cell of the half-sweep's parity
+#: (:func:`.check.half_sweep_parity`) takes its four diagonal neighbours (the rotated
+#: stencil) and every other its four neighbours.
+CROSS = ((1, 0), (-1, 0), (0, 1), (0, -1))
+DIAGONAL = ((1, 1), (1, -1), (-1, 1), (-1, -1))
+
+
+def _superlu(kind, values, outside, system="five-point"):
+    """The field of ``system``'s equations (default the 5-point ones) by one sparse LU solve
+    (scipy's SuperLU): free cells (``kind`` 0) the mean of their four neighbours, fixed
+    cells and the outside at ``values`` and ``outside``."""
     import scipy.sparse as sp
     from scipy.sparse.linalg import spsolve
 
@@ -263,9 +278,16 @@ def _superlu(kind, values, outside):
     pad_i = np.pad(index, 1, constant_values=-1)
     pad_v = np.pad(np.where(free, 0.0, values), 1, constant_values=outside)
     r, c = np.nonzero(free)
+    if system == "half-sweep":
+        from .solvers.check import half_sweep_parity
+
+        rotated = (r + c) % 2 == half_sweep_parity(kind)
+    else:
+        rotated = np.zeros(n, dtype=bool)
     rows, cols, rhs = [np.arange(n)], [np.arange(n)], np.zeros(n)
     vals = [np.full(n, 4.0)]
-    for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+    for (dr, dc), (er, ec) in zip(CROSS, DIAGONAL):
+        dr, dc = np.where(rotated, er, dr), np.where(rotated, ec, dc)
         j = pad_i[r + 1 + dr, c + 1 + dc]
         inside = j >= 0
         rows.append(index[r, c][inside])

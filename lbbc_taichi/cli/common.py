@@ -291,9 +291,10 @@ def add_method_arg(p):
     from ..solvers import available_methods
 
     p.add_argument("--method", default=None,
-                   help=f"log field: {', '.join(available_methods('log'))}; temperature and "
-                        f"complement: {', '.join(available_methods('temperature'))} (default: "
-                        "direct for the log field, 4egsor for the others)")
+                   help=f"log field: {', '.join(available_methods('log'))}; temperature: "
+                        f"{', '.join(available_methods('temperature'))}; complement: "
+                        f"{', '.join(available_methods('complement'))} (default: direct for the "
+                        "log field, 4egsor for the others)")
     p.add_argument("--force", action="store_true",
                    help=f"run an iterative method even where its estimate passes {SLOW_FACTOR}x "
                         "the direct method's (refused otherwise)")

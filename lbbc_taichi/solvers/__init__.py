@@ -12,7 +12,7 @@ from ..errors import DirectInexactWarning, DirectTooLargeWarning, LbbcError, Not
 from ..representation import DEFAULT, REPRESENTATIONS, check_representation
 from ..scene import WALL
 from ..scene.model import walls_digest
-from . import point, block, direct, multigrid  # noqa: F401,I001  (registers the methods, in order)
+from . import point, block, direct, multigrid, halfsweep  # noqa: F401,I001  (registers the methods, in order)
 from . import check, ordered  # noqa: F401  (ordered registers the log field's sweeps)
 from .omega import check_omega, optimal_omega
 from .registry import F32_TOL_FLOOR, METHODS, Method, SolveOptions, available_methods
@@ -203,7 +203,7 @@ def _solve(scenes, opts):
     def checked(pair):
         (s, r), key = pair, walls[id(pair[0])]
         try:
-            return replace(r, residual=check.verify(s, r, limit, crit), criterion=crit,
+            return replace(r, residual=check.verify(s, r, limit, crit, m.system), criterion=crit,
                            note=opts.note, walls=key)
         except LbbcError:
             if m.name != "direct" or opts.chosen:      # (a default direct is the log field's)

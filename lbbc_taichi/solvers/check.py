@@ -111,6 +111,34 @@ def residual(scene, field, representation, absolute=False, precision="f64"):
     return float(ratio.max())
 
 
+def half_sweep_parity(kind):
+    """Which cells a half-sweep iterates on (:mod:`.halfsweep`): those whose ``row + col``
+    has this parity -- 0 (even), unless every goal cell's is odd, so that the goal is always
+    among them."""
+    goal = np.argwhere(np.asarray(kind) == 2)
+    return 1 if len(goal) and (goal.sum(axis=1) % 2 == 1).all() else 0
+
+
+def half_sweep_residual(scene, u):
+    """The largest residual of the temperature ``u`` in the half-sweep's own system
+    (:mod:`.halfsweep`): at the free cells of the half-sweep's parity
+    (:func:`half_sweep_parity`), from the mean of their four diagonal neighbours; at the
+    other free cells, from the mean of their four neighbours."""
+    free = scene.kind == 0
+    if not free.any():
+        return 0.0
+    f = np.where(free, np.asarray(u, dtype=np.float64), scene.values)
+    if not np.isfinite(f[free]).all():
+        return float("inf")
+    pad = np.pad(f, 1, constant_values=scene.outside)
+    cross = (pad[:-2, 1:-1] + pad[2:, 1:-1] + pad[1:-1, :-2] + pad[1:-1, 2:]) / 4.0
+    diagonal = (pad[:-2, :-2] + pad[:-2, 2:] + pad[2:, :-2] + pad[2:, 2:]) / 4.0
+    half = np.add.outer(np.arange(scene.shape[0]), np.arange(scene.shape[1])) % 2 == \
+        half_sweep_parity(scene.kind)
+    return float(np.abs(f - np.where(half, diagonal, cross))[free].max())
+
+
+
 def bound(iterative, tol, precision):
     """The largest residual a converged solve may leave: ``SWEEP_FACTOR * tol`` plus
     rounding after iterations (whatever their criterion), rounding alone for an exact
@@ -119,11 +147,15 @@ def bound(iterative, tol, precision):
     return exact if not iterative else SWEEP_FACTOR * tol + exact
 
 
-def verify(scene, result, limit, criterion):
-    """``result``'s residual (see :func:`residual`, absolute for the absolute criteria); an
-    :class:`LbbcError` when ``result`` says it converged and the residual exceeds ``limit``."""
-    r = residual(scene, result.u, result.representation,
-                 absolute=criterion in ("max change", "residual"), precision=result.precision)
+def verify(scene, result, limit, criterion, system="five-point"):
+    """``result``'s residual in its ``system`` (see :func:`residual`, absolute for the
+    absolute criteria; :func:`half_sweep_residual`); an :class:`LbbcError` when ``result``
+    says it converged and the residual exceeds ``limit``."""
+    if system == "half-sweep":
+        r = half_sweep_residual(scene, result.u)
+    else:
+        r = residual(scene, result.u, result.representation,
+                     absolute=criterion in ("max change", "residual"), precision=result.precision)
     if result.converged and not r <= limit:
         what = "values that are not finite" if not np.isfinite(r) else f"residual {r:.3g}"
         raise LbbcError(f"{scene.name or 'scene'}: solve: the {result.method} method on "

@@ -55,6 +55,9 @@ class Method:
     criteria : dict
         What ``tol`` bounds, per representation (a key of :data:`CRITERIA`).
     description : str
+    system : str
+        The discrete system its field solves, which its check measures (:mod:`.check`):
+        ``"five-point"``, or ``"half-sweep"`` (:mod:`.halfsweep`).
     growth : float
         How its seconds grow with the free cells ``n`` on maps of one kind, as ``n^growth``
         (from the measured scaling: a relaxation at its optimal omega and a factorization
@@ -73,6 +76,7 @@ class Method:
                                                     "complement": "relative change"})
     description: str = ""
     growth: float = 1.5
+    system: str = "five-point"
 
     @property
     def iterative(self):
