@@ -10,8 +10,8 @@ page is written and opened in the system's Chromium through Playwright (a window
   the page itself (no round trip to Playwright between them), for `--seconds`;
 - zoom: one wheel notch an animation frame, in and out, likewise.
 
-    python bench/view.py INPUT [INPUT ...] [--seconds 5] [--out bench/results/view.md]
-                         [--shots bench/results]
+    python bench/view.py [INPUT ...] [--big-team N STEPS] [--seconds 5]
+                         [--out bench/results/view.md] [--shots bench/results]
 
 A frame is counted once it is drawn; Chromium draws at most at its display rate (60 Hz
 headless), so 60 frames a second is the ceiling.
@@ -59,10 +59,13 @@ IN_PAGE = """([kind, ms]) => new Promise((done) => {
 
 
 def bench_page(browser, source, seconds, map_file=None, shots=None):
-    html = Path("/tmp") / f"lbbc-view-bench-{Path(source).stem}.html"
-    t0 = time.perf_counter()
-    data = write_view(source, html, map_file)
-    write_seconds = time.perf_counter() - t0
+    if Path(source).suffix == ".html":                # a page made already
+        html, write_seconds = Path(source), float("nan")
+    else:
+        html = Path("/tmp") / f"lbbc-view-bench-{Path(source).stem}.html"
+        t0 = time.perf_counter()
+        write_view(source, html, map_file)
+        write_seconds = time.perf_counter() - t0
     page = browser.new_page(viewport={"width": 1280, "height": 800})
     errors = []
     page.on("pageerror", lambda e: errors.append(str(e)))
@@ -70,12 +73,12 @@ def bench_page(browser, source, seconds, map_file=None, shots=None):
     page.goto(html.as_uri())
     page.wait_for_function("lbbc.ready || lbbc.error", timeout=120_000)
     open_seconds = time.perf_counter() - t0
-    row = {"input": Path(source).name, "kind": data["kind"], "shape": data["shape"],
-           "robots": data["fleet"]["n"] if data["fleet"] else 0,
-           "steps": data["fleet"]["steps"] if data["fleet"] else 0,
-           "page_mb": round(html.stat().st_size / 1e6, 2),
+    kind, shape, robots, steps = page.evaluate("[lbbc.kind, lbbc.shape, lbbc.positions.length, "
+                                               "lbbc.steps]")
+    row = {"input": Path(source).name, "kind": kind, "shape": shape, "robots": robots,
+           "steps": steps, "page_mb": round(html.stat().st_size / 1e6, 2),
            "write_s": round(write_seconds, 2), "open_s": round(open_seconds, 2)}
-    if data["fleet"]:
+    if robots:
         speed = next(v for v in (100, 50, 20, 10, 5, 2, 1)     # still playing at the end
                      if v * seconds <= row["steps"] or v == 1)
         page.evaluate(f"document.querySelector('#lbbc-speed').value = '{speed}';"
@@ -96,16 +99,39 @@ def bench_page(browser, source, seconds, map_file=None, shots=None):
         page.evaluate("lbbc.setStep(Math.floor(lbbc.steps / 2)); lbbc.select(0)")
         page.mouse.move(cx + 40, cy + 30)
         page.wait_for_timeout(200)
-        shot = Path(shots) / f"view-{Path(source).stem}.png"
+        shot = Path(shots) / f"view-{Path(source).stem.removeprefix('lbbc-view-bench-')}.png"
         page.screenshot(path=str(shot))
         row["screenshot"] = str(shot)
     page.close()
     return row
 
 
+def big_team(n, steps, out):
+    """A team of ``n`` robots for ``steps`` steps on random512-20-0 (64 shared goals, PIBT
+    alone), as a page written to ``out``; the plan's seconds."""
+    import numpy as np
+
+    import lbbc_taichi as lt
+    from lbbc_taichi.files import write_text
+    from lbbc_taichi.view import page_html, team_page
+
+    scene = lt.load_scene(ROOT / "tests" / "data" / "movingai" / "random512-20-0.map")
+    cells = np.unique(np.asarray(lt.random_free_cells(scene, 2 * n, seed=1)), axis=0)
+    np.random.default_rng(0).shuffle(cells)
+    goals = cells[n:n + 64][np.arange(n) % 64]
+    t0 = time.perf_counter()
+    r = lt.plan_together(scene, cells[:n], goals, max_steps=steps, patience=steps,
+                         complete=False)
+    seconds = time.perf_counter() - t0
+    write_text(out, page_html(team_page(scene, r, f"{n} robots, {steps} steps")))
+    return seconds
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("inputs", nargs="+")
+    ap.add_argument("inputs", nargs="*")
+    ap.add_argument("--big-team", type=int, nargs=2, metavar=("N", "STEPS"), default=None,
+                    help="also a page of N robots planned for STEPS steps on random512-20-0")
     ap.add_argument("--map", default=None)
     ap.add_argument("--seconds", type=float, default=5.0)
     ap.add_argument("--out", default=None, help="a .md to write (and .json beside it)")
@@ -120,6 +146,13 @@ def main(argv=None):
         browser = p.chromium.launch(executable_path=exe, args=CHROMIUM_ARGS)
         for source in args.inputs:
             rows.append(bench_page(browser, source, args.seconds, args.map, args.shots))
+            print(json.dumps(rows[-1]), flush=True)
+        if args.big_team:
+            n, steps = args.big_team
+            html = Path("/tmp") / f"lbbc-view-bench-team-{n}x{steps}.html"
+            plan_seconds = big_team(n, steps, html)
+            rows.append(bench_page(browser, html, args.seconds, shots=args.shots)
+                        | {"plan_s": round(plan_seconds, 1)})
             print(json.dumps(rows[-1]), flush=True)
         version = browser.version
         browser.close()

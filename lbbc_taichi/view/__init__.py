@@ -286,6 +286,14 @@ def _team(path, data, map_file):
                       str(path), data.get("summary", {}))
 
 
+def team_page(scene, result, source=""):
+    """The page's data of a :class:`.TeamResult` planned on ``scene`` (its paths recorded),
+    as ``lbbc view`` makes from ``team --json``: for scripts, with :func:`page_html`."""
+    return _team_page(scene, np.asarray(result.paths), np.asarray(result.goals).tolist(),
+                      list(result.status), np.asarray(result.arrival).tolist(), source,
+                      result.summary())
+
+
 def _team_page(scene, paths, goals, status, arrival, source, summary):
     h, w = scene.shape
     n = paths.shape[1]
