@@ -517,6 +517,7 @@
     api.steps = T;
     $("lbbc-player").hidden = !D.fleet;
     $("lbbc-table-box").hidden = !D.fleet;
+    $("lbbc-hint-robots").hidden = !D.fleet;
     $("lbbc-field-toggle-label").hidden = !D.field;
     $("lbbc-colorbar-box").hidden = !D.field;
     $("lbbc-tasks").hidden = !D.tasks;
