@@ -143,3 +143,18 @@ def test_the_bench_reference_of_a_half_sweep_case_is_its_own_system():
     assert np.abs(reference(case) - own_system(case.load())).max() < 1e-12
     five = Case(str(SCENES / "fig3b.toml"), 64, "4egsor", "auto", "temperature", None)
     assert five.field_key != case.field_key
+
+
+def test_the_cli_solves_with_a_half_sweep_method_and_refuses_it_on_the_log_field(capsys):
+    from lbbc_taichi.cli import main
+
+    scene = str(SCENES / "fig3b.toml")
+    assert main(["solve", scene, "--size", "64", "--method", "hs-4egsor", "--representation",
+                 "temperature", "--quiet"]) == 0
+    assert "hs-4egsor: converged" in capsys.readouterr().out
+    assert main(["solve", scene, "--size", "64", "--method", "hs-4egsor"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "hs-4egsor does not solve the log field" in err
+    assert main(["solve", "--help"]) == 0
+    assert "temperature: jacobi, gs, sor, egsor, 4egsor, direct, mg, mgcg, hs-sor, hs-egsor, " \
+        "hs-4egsor;" in " ".join(capsys.readouterr().out.split())
