@@ -278,6 +278,21 @@ def _superlu(kind, values, outside, system="five-point"):
     pad_i = np.pad(index, 1, constant_values=-1)
     pad_v = np.pad(np.where(free, 0.0, values), 1, constant_values=outside)
     r, c = np.nonzero(free)
+    if system == "nine-point":                   # 20 on the diagonal, -4 and -1 around it
+        rows, cols, rhs = [np.arange(n)], [np.arange(n)], np.zeros(n)
+        vals = [np.full(n, 20.0)]
+        for (dr, dc), weight in zip(CROSS + DIAGONAL, (4.0,) * 4 + (1.0,) * 4):
+            j = pad_i[r + 1 + dr, c + 1 + dc]
+            inside = j >= 0
+            rows.append(index[r, c][inside])
+            cols.append(j[inside])
+            vals.append(np.full(int(inside.sum()), -weight))
+            rhs += weight * np.where(inside, 0.0, pad_v[r + 1 + dr, c + 1 + dc])
+        a = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                          shape=(n, n))
+        u = np.array(values, dtype=np.float64)
+        u[free] = spsolve(a.tocsc(), rhs)
+        return u
     if system == "half-sweep":
         from .solvers.check import half_sweep_parity
 

@@ -157,4 +157,4 @@ def test_the_cli_solves_with_a_half_sweep_method_and_refuses_it_on_the_log_field
     assert err.count("\n") == 1 and "hs-4egsor does not solve the log field" in err
     assert main(["solve", "--help"]) == 0
     assert "temperature: jacobi, gs, sor, egsor, 4egsor, direct, mg, mgcg, hs-sor, hs-egsor, " \
-        "hs-4egsor;" in " ".join(capsys.readouterr().out.split())
+        "hs-4egsor, gs9, sor9, egsor9, 4egsor9;" in " ".join(capsys.readouterr().out.split())

@@ -24,12 +24,13 @@ METHODS = [m for m in lt.available_methods() if get_method(m).solver is None]
 
 def test_registry_lists_the_relaxations_and_the_direct_method():
     assert lt.available_methods() == ["jacobi", "gs", "sor", "egsor", "4egsor", "direct", "mg",
-                                      "mgcg", "hs-sor", "hs-egsor", "hs-4egsor", "ordered-gs",
-                                      "ordered-eg", "ordered-4eg"]
+                                      "mgcg", "hs-sor", "hs-egsor", "hs-4egsor", "gs9", "sor9",
+                                      "egsor9", "4egsor9", "ordered-gs", "ordered-eg",
+                                      "ordered-4eg"]
     assert lt.available_methods("complement") == \
         ["jacobi", "gs", "sor", "egsor", "4egsor", "direct", "mg", "mgcg"]
     assert lt.available_methods("temperature") == lt.available_methods("complement") + \
-        ["hs-sor", "hs-egsor", "hs-4egsor"]
+        ["hs-sor", "hs-egsor", "hs-4egsor", "gs9", "sor9", "egsor9", "4egsor9"]
     assert METHODS == ["jacobi", "gs", "sor", "egsor", "4egsor"]
     assert get_method("direct").solver is not None and get_method("4egsor").solver is None
 

@@ -12,7 +12,7 @@ from ..errors import DirectInexactWarning, DirectTooLargeWarning, LbbcError, Not
 from ..representation import DEFAULT, REPRESENTATIONS, check_representation
 from ..scene import WALL
 from ..scene.model import walls_digest
-from . import point, block, direct, multigrid, halfsweep  # noqa: F401,I001  (registers the methods, in order)
+from . import point, block, direct, multigrid, halfsweep, ninepoint  # noqa: F401,I001  (registers the methods, in order)
 from . import check, ordered  # noqa: F401  (ordered registers the log field's sweeps)
 from .omega import check_omega, optimal_omega
 from .registry import F32_TOL_FLOOR, METHODS, Method, SolveOptions, available_methods

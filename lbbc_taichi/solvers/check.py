@@ -139,6 +139,22 @@ def half_sweep_residual(scene, u):
 
 
 
+def nine_point_residual(scene, u):
+    """The largest residual of the temperature ``u`` in the nine-point system
+    (:mod:`.ninepoint`): each free cell against ``(4 (N + S + E + W) + NE + NW + SE + SW) /
+    20``, fixed cells and the outside at their temperatures."""
+    free = scene.kind == 0
+    if not free.any():
+        return 0.0
+    f = np.where(free, np.asarray(u, dtype=np.float64), scene.values)
+    if not np.isfinite(f[free]).all():
+        return float("inf")
+    p = np.pad(f, 1, constant_values=scene.outside)
+    cross = p[:-2, 1:-1] + p[2:, 1:-1] + p[1:-1, :-2] + p[1:-1, 2:]
+    diagonal = p[:-2, :-2] + p[:-2, 2:] + p[2:, :-2] + p[2:, 2:]
+    return float(np.abs(f - (4.0 * cross + diagonal) / 20.0)[free].max())
+
+
 def bound(iterative, tol, precision):
     """The largest residual a converged solve may leave: ``SWEEP_FACTOR * tol`` plus
     rounding after iterations (whatever their criterion), rounding alone for an exact
@@ -149,10 +165,13 @@ def bound(iterative, tol, precision):
 
 def verify(scene, result, limit, criterion, system="five-point"):
     """``result``'s residual in its ``system`` (see :func:`residual`, absolute for the
-    absolute criteria; :func:`half_sweep_residual`); an :class:`LbbcError` when ``result``
-    says it converged and the residual exceeds ``limit``."""
+    absolute criteria; :func:`half_sweep_residual`, :func:`nine_point_residual`); an
+    :class:`LbbcError` when ``result`` says it converged and the residual exceeds
+    ``limit``."""
     if system == "half-sweep":
         r = half_sweep_residual(scene, result.u)
+    elif system == "nine-point":
+        r = nine_point_residual(scene, result.u)
     else:
         r = residual(scene, result.u, result.representation,
                      absolute=criterion in ("max change", "residual"), precision=result.precision)

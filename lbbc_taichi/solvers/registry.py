@@ -57,7 +57,8 @@ class Method:
     description : str
     system : str
         The discrete system its field solves, which its check measures (:mod:`.check`):
-        ``"five-point"``, or ``"half-sweep"`` (:mod:`.halfsweep`).
+        ``"five-point"``, ``"half-sweep"`` (:mod:`.halfsweep`) or ``"nine-point"``
+        (:mod:`.ninepoint`).
     growth : float
         How its seconds grow with the free cells ``n`` on maps of one kind, as ``n^growth``
         (from the measured scaling: a relaxation at its optimal omega and a factorization

@@ -1,0 +1,160 @@
+"""The nine-point methods against a direct solve of their own system built here cell by cell,
+their kernel against a numpy sweep in the same order, and their spectral radius against the
+closed form on a square."""
+
+import math
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+from conftest import SCENES
+from scipy.sparse.linalg import spsolve
+
+import lbbc_taichi as lt
+from lbbc_taichi.errors import LbbcError
+from lbbc_taichi.scene.model import FREE, GOAL, WALL, Scene
+from lbbc_taichi.solvers.ninepoint import (STENCIL9, UNITS, block_table9, jacobi_radius9, padded,
+                                           sweep_once)
+
+
+def nine_point(scene):
+    """The nine-point system's solution by SuperLU, written out cell by cell."""
+    h, w = scene.shape
+    free = [(r, c) for r in range(h) for c in range(w) if scene.kind[r, c] == FREE]
+    index = {cell: k for k, cell in enumerate(free)}
+    rows, cols, vals, rhs = [], [], [], np.zeros(len(free))
+    for k, (r, c) in enumerate(free):
+        rows.append(k), cols.append(k), vals.append(20.0)
+        for dr in (-1, 0, 1):
+            for dc in (-1, 0, 1):
+                if dr == dc == 0:
+                    continue
+                weight = 1.0 if dr and dc else 4.0
+                rr, cc = r + dr, c + dc
+                if not (0 <= rr < h and 0 <= cc < w):
+                    rhs[k] += weight * scene.outside
+                elif (rr, cc) in index:
+                    rows.append(k), cols.append(index[(rr, cc)]), vals.append(-weight)
+                else:
+                    rhs[k] += weight * scene.values[rr, cc]
+    a = sp.csc_matrix((vals, (rows, cols)), shape=(len(free), len(free)))
+    u = np.array(scene.values, dtype=np.float64)
+    u[tuple(np.array(free).T)] = spsolve(a, rhs)
+    return u
+
+
+def _random(h, w, seed):
+    rng = np.random.default_rng(seed)
+    kind = np.where(rng.random((h, w)) < 0.25, WALL, FREE).astype(np.uint8)
+    values = np.where(kind == WALL, rng.uniform(0.5, 1.0, (h, w)), 0.0)
+    kind[h // 2, w // 2], values[h // 2, w // 2] = GOAL, 0.0
+    return Scene(kind, values, goal=(h // 2, w // 2), name=f"random{h}x{w}", outside=0.9)
+
+
+CASES = {"fig3b-64": lambda: lt.load_scene(SCENES / "fig3b.toml", size=64),
+         "rooms-128": lambda: lt.load_scene(SCENES / "rooms.toml", size=128),
+         "random-45x37": lambda: _random(45, 37, 4)}
+
+
+@pytest.fixture(scope="module")
+def references():
+    return {k: (f(), nine_point(f())) for k, f in CASES.items()}
+
+
+@pytest.mark.parametrize("method", ["sor9", "egsor9", "4egsor9", "gs9"])
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_each_nine_point_method_solves_the_nine_point_system(references, method, case):
+    if method == "gs9" and case == "rooms-128":
+        pytest.skip("Gauss-Seidel at 128^2 takes about 10^5 sweeps to 1e-12: 64^2 and 45x37 show it")
+    scene, exact = references[case]
+    r = lt.solve(scene, method, representation="temperature", tol=1e-12, max_iter=200_000)
+    assert r.converged and r.method == method and r.residual <= 1e-9
+    assert np.abs(r.u - exact).max() <= 1e-8
+    fixed = scene.kind != FREE
+    assert np.array_equal(r.u[fixed], scene.values[fixed])
+    if method != "gs9":
+        assert 1.0 < r.omega < 2.0 and 0.0 < r.radius < 1.0
+
+
+def _numpy_sweep(u, kind, omega, unit):
+    """One four-colour sweep of the padded ``u`` in numpy, unit by unit, in the kernel's
+    order of every sum."""
+    bh, bw = unit
+    table = block_table9(bh, bw)
+    n_i, n_j = (u.shape[0] - 2) // bh, (u.shape[1] - 2) // bw
+    for ci, cj in ((0, 0), (0, 1), (1, 0), (1, 1)):
+        new = u.copy()
+        for i in range(ci, n_i, 2):
+            for j in range(cj, n_j, 2):
+                r0, c0 = 1 + i * bh, 1 + j * bw
+                p = sum(1 << k for k in range(bh * bw)
+                        if kind[r0 + k // bw, c0 + k % bw] == 0)
+                if p == 0:
+                    continue
+                rhs = np.zeros(bh * bw)
+                for k in range(bh * bw):
+                    r, c = divmod(k, bw)
+                    for dr, dc, weight in STENCIL9:
+                        inside = 0 <= r + dr < bh and 0 <= c + dc < bw
+                        if not inside or not (p >> ((r + dr) * bw + c + dc)) & 1:
+                            rhs[k] += weight * u[r0 + r + dr, c0 + c + dc]
+                for k in range(bh * bw):
+                    if p >> k & 1:
+                        x = 0.0
+                        for m in range(bh * bw):
+                            x += table[p, k, m] * rhs[m]
+                        old = u[r0 + k // bw, c0 + k % bw]
+                        new[r0 + k // bw, c0 + k % bw] = old + omega * (x - old)
+        u[:] = new                     # a colour's units touch none of its own colour
+    return u
+
+
+@pytest.mark.parametrize("unit", sorted(set(UNITS.values())))
+def test_the_kernel_sweeps_as_numpy_does(unit):
+    scene = _random(23, 19, 9)
+    u, kind = padded(scene, *unit)
+    rng = np.random.default_rng(1)
+    u = np.where(kind == 0, rng.random(u.shape), u)
+    expect = _numpy_sweep(u.copy(), kind, 1.7, unit)
+    got = u.copy()
+    change = sweep_once(got, kind, 1.7, unit)
+    if unit == (1, 1):
+        assert np.array_equal(got, expect)                   # bit for bit: the same sums
+        assert change == np.abs(expect - u).max()
+    else:     # Taichi compiles with fast math: the block solve's products may be fused into
+        # multiply-adds, which round once where numpy rounds twice -- at most 2 ulp of 1.0
+        assert np.abs(got - expect).max() <= 2 * np.spacing(1.0)
+        assert change == pytest.approx(np.abs(expect - u).max(), abs=2 * np.spacing(1.0))
+
+
+def test_block_tables_invert_the_nine_point_blocks():
+    full = block_table9(2, 2)[15]
+    a = np.array([[20, -4, -4, -1], [-4, 20, -1, -4], [-4, -1, 20, -4], [-1, -4, -4, 20]])
+    assert np.allclose(full @ a, np.eye(4))
+    assert np.allclose(block_table9(1, 2)[3] @ np.array([[20, -4], [-4, 20]]), np.eye(2))
+    assert np.allclose(block_table9(1, 1)[1], [[1 / 20]])
+    t = block_table9(2, 2)[0b0111]
+    assert np.allclose(t[3], 0) and np.allclose(t[:, 3], 0)
+
+
+def test_the_jacobi_radius_is_the_closed_form_on_a_square():
+    n = 24
+    kind = np.zeros((n, n), dtype=np.uint8)
+    kind[n // 2, n // 2] = GOAL
+    scene = Scene(kind, np.zeros((n, n)), goal=(n // 2, n // 2), outside=1.0)
+    everywhere = Scene(np.zeros((n, n), dtype=np.uint8), np.zeros((n, n)), outside=1.0)
+    c = math.cos(math.pi / (n + 1))
+    assert jacobi_radius9(everywhere, (1, 1)) == pytest.approx((4 * c + c * c) / 5, rel=1e-9)
+    assert jacobi_radius9(scene, (1, 1)) < (4 * c + c * c) / 5       # the goal only lowers it
+    assert jacobi_radius9(everywhere, (2, 2)) < jacobi_radius9(everywhere, (1, 2)) < \
+        jacobi_radius9(everywhere, (1, 1))
+
+
+def test_nine_point_methods_are_listed_and_refused_where_they_do_not_apply():
+    assert {"gs9", "sor9", "egsor9", "4egsor9"} <= set(lt.available_methods("temperature"))
+    scene = lt.load_scene(SCENES / "fig3b.toml", size=32)
+    for rep in ("log", "complement"):
+        with pytest.raises(LbbcError, match="does not solve the"):
+            lt.solve(scene, "4egsor9", representation=rep)
+    with pytest.raises(LbbcError, match="does not relax"):
+        lt.solve(scene, "gs9", representation="temperature", omega=1.5)
