@@ -208,11 +208,12 @@ def test_sixteen_bit_images_scale_by_their_format(tmp_path):
 
 def test_segmented_parallel_loops_give_the_serial_fields(monkeypatch):
     from lbbc_taichi.solvers import kernels
+    from lbbc_taichi.solvers.grid import tile
 
     s = load_scene(SCENES / "rooms.toml", size=96)
     serial = {m: lt.solve(s, m, representation="temperature") for m in ("sor", "4egsor", "jacobi")}
     monkeypatch.setattr(kernels, "SERIAL_CELLS", 0)
-    assert kernels.loop_form("cpu", lt.solvers.tile(s, 2, 2))[1] > 1
+    assert kernels.loop_form("cpu", tile(s, 2, 2))[1] > 1
     for m, ref in serial.items():
         r = lt.solve(s, m, representation="temperature")
         assert r.iterations == ref.iterations and np.abs(r.u - ref.u).max() <= 1e-12, m

@@ -31,6 +31,7 @@ import taichi as ti
 
 from .. import backend
 from ..scene.model import FREE
+from .kernels import serial_sweeps
 from .omega import auto_omega
 from .registry import Method, register
 from .result import SolveResult
@@ -40,9 +41,6 @@ STENCIL9 = ((-1, 0, 4.0), (1, 0, 4.0), (0, -1, 4.0), (0, 1, 4.0),
             (-1, -1, 1.0), (-1, 1, 1.0), (1, -1, 1.0), (1, 1, 1.0))
 #: Sweeps between two read-backs of the largest change.
 CHUNK = 16
-#: On the CPU, a map of fewer cells sweeps on one thread: a parallel loop's thread-pool
-#: start costs more than it saves below about this many cells.
-SERIAL_BELOW = 1_500_000
 UNITS = {"gs9": (1, 1), "sor9": (1, 1), "egsor9": (1, 2), "4egsor9": (2, 2)}
 #: The four colours of units, in the order a sweep takes them.
 COLOURS = ((0, 0), (0, 1), (1, 0), (1, 1))
@@ -75,7 +73,7 @@ def _sweep(u: ti.types.ndarray(ndim=2), kind: ti.types.ndarray(ndim=2),
            serial: ti.template()):
     """One colour ``(ci, cj)`` of units of ``bh x bw``: each unit's free cells solved
     exactly, over-relaxed by ``omega``; the largest change into ``change[it]``; ``serial``:
-    on one thread (:data:`SERIAL_BELOW`)."""
+    on one thread (:func:`.kernels.serial_sweeps`)."""
     n_i, n_j = (u.shape[0] - 2) // bh, (u.shape[1] - 2) // bw
     ti.loop_config(serialize=serial)
     for a, b in ti.ndrange((n_i - ci + 1) // 2, (n_j - cj + 1) // 2):
@@ -196,7 +194,7 @@ def solve_family(scenes, opts):
         kind_d = backend.kernel_array(kind, np.uint8)
         table = backend.kernel_array(block_table9(*unit), np.float64)
         change = backend.kernel_array(np.zeros(CHUNK), np.float64)
-        serial = arch == "cpu" and scene.kind.size < SERIAL_BELOW
+        serial = serial_sweeps(arch, scene.kind.size)
         tc = time.perf_counter()                 # compiles: omega 0 changes nothing
         _sweep(u, kind_d, table, change, 0, 0, 0, 0.0, *unit, serial)
         ti.sync()
