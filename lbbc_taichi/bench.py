@@ -200,7 +200,7 @@ def plan(scenes=DEFAULT_SCENES, sizes=(128, 256), methods=("gs", "sor", "egsor",
                     method = get_method(m)
                     if rep not in method.representations:
                         continue                       # the method does not solve it
-                    if m in ("gs", "jacobi") and skip_gs_above is not None and n is not None \
+                    if m in ("gs", "jacobi", "gs9") and skip_gs_above is not None and n is not None \
                             and n > skip_gs_above:
                         continue
                     for w in (omegas if method.relaxed else [None]):

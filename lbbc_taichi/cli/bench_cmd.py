@@ -34,7 +34,8 @@ def add_args(p):
                    help="any registered methods (default: gs sor egsor 4egsor for the "
                         "temperature; with other fields every method that solves them)")
     p.add_argument("--omega", nargs="+", default=["1.88", "auto"], dest="omegas",
-                   help="for the methods that relax (sor, egsor, 4egsor): fixed values and/or "
+                   help="for the methods that relax (sor, egsor, 4egsor and their half-sweep "
+                        "and nine-point kin): fixed values and/or "
                         "auto (default: 1.88 auto); the others run once")
     p.add_argument("--arch", nargs="+", default=["cpu"], choices=ARCHS, dest="archs")
     p.add_argument("--repeats", type=at_least(1), default=3, help="median of this many runs (3)")
