@@ -119,30 +119,11 @@ def half_sweep_parity(kind):
     return 1 if len(goal) and (goal.sum(axis=1) % 2 == 1).all() else 0
 
 
-def half_sweep_residual(scene, u):
-    """The largest residual of the temperature ``u`` in the half-sweep's own system
-    (:mod:`.halfsweep`): at the free cells of the half-sweep's parity
-    (:func:`half_sweep_parity`), from the mean of their four diagonal neighbours; at the
-    other free cells, from the mean of their four neighbours."""
-    free = scene.kind == 0
-    if not free.any():
-        return 0.0
-    f = np.where(free, np.asarray(u, dtype=np.float64), scene.values)
-    if not np.isfinite(f[free]).all():
-        return float("inf")
-    pad = np.pad(f, 1, constant_values=scene.outside)
-    cross = (pad[:-2, 1:-1] + pad[2:, 1:-1] + pad[1:-1, :-2] + pad[1:-1, 2:]) / 4.0
-    diagonal = (pad[:-2, :-2] + pad[:-2, 2:] + pad[2:, :-2] + pad[2:, 2:]) / 4.0
-    half = np.add.outer(np.arange(scene.shape[0]), np.arange(scene.shape[1])) % 2 == \
-        half_sweep_parity(scene.kind)
-    return float(np.abs(f - np.where(half, diagonal, cross))[free].max())
-
-
-
-def nine_point_residual(scene, u):
-    """The largest residual of the temperature ``u`` in the nine-point system
-    (:mod:`.ninepoint`): each free cell against ``(4 (N + S + E + W) + NE + NW + SE + SW) /
-    20``, fixed cells and the outside at their temperatures."""
+def _stencil_residual(scene, u, mean):
+    """The largest ``|u - mean(cross, diagonal)|`` over the free cells of the temperature
+    ``u``, ``cross`` and ``diagonal`` each cell's sums of its four neighbours and of its four
+    diagonal ones (fixed cells and the outside at their temperatures); ``inf`` where a free
+    cell is not finite."""
     free = scene.kind == 0
     if not free.any():
         return 0.0
@@ -152,7 +133,25 @@ def nine_point_residual(scene, u):
     p = np.pad(f, 1, constant_values=scene.outside)
     cross = p[:-2, 1:-1] + p[2:, 1:-1] + p[1:-1, :-2] + p[1:-1, 2:]
     diagonal = p[:-2, :-2] + p[:-2, 2:] + p[2:, :-2] + p[2:, 2:]
-    return float(np.abs(f - (4.0 * cross + diagonal) / 20.0)[free].max())
+    return float(np.abs(f - mean(cross, diagonal))[free].max())
+
+
+def half_sweep_residual(scene, u):
+    """The largest residual of the temperature ``u`` in the half-sweep's own system
+    (:mod:`.halfsweep`): at the free cells of the half-sweep's parity
+    (:func:`half_sweep_parity`), from the mean of their four diagonal neighbours; at the
+    other free cells, from the mean of their four neighbours."""
+    half = np.add.outer(np.arange(scene.shape[0]), np.arange(scene.shape[1])) % 2 == \
+        half_sweep_parity(scene.kind)
+    return _stencil_residual(scene, u, lambda cross, diagonal:
+                             np.where(half, diagonal, cross) / 4.0)
+
+
+def nine_point_residual(scene, u):
+    """The largest residual of the temperature ``u`` in the nine-point system
+    (:mod:`.ninepoint`): each free cell against ``(4 (N + S + E + W) + NE + NW + SE + SW) /
+    20``, fixed cells and the outside at their temperatures."""
+    return _stencil_residual(scene, u, lambda cross, diagonal: (4.0 * cross + diagonal) / 20.0)
 
 
 def bound(iterative, tol, precision):
