@@ -256,18 +256,30 @@ def reference(case):
     return np.where(joined, out, -np.inf)
 
 
-#: The four neighbours of a cell's equation, per system (:attr:`.Method.system`): the
-#: 5-point stencil's; and the half-sweep's, where a cell of the half-sweep's parity
-#: (:func:`.check.half_sweep_parity`) takes its four diagonal neighbours (the rotated
-#: stencil) and every other its four neighbours.
+#: A cell's four neighbours and its four diagonal ones: the systems' stencils
+#: (:attr:`.Method.system`, :func:`_stencil`) are made of them.
 CROSS = ((1, 0), (-1, 0), (0, 1), (0, -1))
 DIAGONAL = ((1, 1), (1, -1), (-1, 1), (-1, -1))
 
 
+def _stencil(system, r, c, kind):
+    """``(diagonal, [(dr, dc, weight), ...])`` of ``system``'s equation at the free cells
+    ``(r, c)``: each neighbour's offsets (arrays, a cell's own) and weight."""
+    if system == "nine-point":                   # 20 on the diagonal, -4 and -1 around it
+        return 20.0, [(dr, dc, 4.0) for dr, dc in CROSS] + [(dr, dc, 1.0) for dr, dc in DIAGONAL]
+    rotated = np.zeros(len(r), dtype=bool)
+    if system == "half-sweep":
+        from .solvers.check import half_sweep_parity
+
+        rotated = (r + c) % 2 == half_sweep_parity(kind)
+    return 4.0, [(np.where(rotated, er, dr), np.where(rotated, ec, dc), 1.0)
+                 for (dr, dc), (er, ec) in zip(CROSS, DIAGONAL)]
+
+
 def _superlu(kind, values, outside, system="five-point"):
-    """The field of ``system``'s equations (default the 5-point ones) by one sparse LU solve
-    (scipy's SuperLU): free cells (``kind`` 0) the mean of their four neighbours, fixed
-    cells and the outside at ``values`` and ``outside``."""
+    """The field of ``system``'s equations (default the 5-point ones, :func:`_stencil`) by
+    one sparse LU solve (scipy's SuperLU): free cells (``kind`` 0) the weighted mean of
+    their neighbours, fixed cells and the outside at ``values`` and ``outside``."""
     import scipy.sparse as sp
     from scipy.sparse.linalg import spsolve
 
@@ -278,37 +290,16 @@ def _superlu(kind, values, outside, system="five-point"):
     pad_i = np.pad(index, 1, constant_values=-1)
     pad_v = np.pad(np.where(free, 0.0, values), 1, constant_values=outside)
     r, c = np.nonzero(free)
-    if system == "nine-point":                   # 20 on the diagonal, -4 and -1 around it
-        rows, cols, rhs = [np.arange(n)], [np.arange(n)], np.zeros(n)
-        vals = [np.full(n, 20.0)]
-        for (dr, dc), weight in zip(CROSS + DIAGONAL, (4.0,) * 4 + (1.0,) * 4):
-            j = pad_i[r + 1 + dr, c + 1 + dc]
-            inside = j >= 0
-            rows.append(index[r, c][inside])
-            cols.append(j[inside])
-            vals.append(np.full(int(inside.sum()), -weight))
-            rhs += weight * np.where(inside, 0.0, pad_v[r + 1 + dr, c + 1 + dc])
-        a = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                          shape=(n, n))
-        u = np.array(values, dtype=np.float64)
-        u[free] = spsolve(a.tocsc(), rhs)
-        return u
-    if system == "half-sweep":
-        from .solvers.check import half_sweep_parity
-
-        rotated = (r + c) % 2 == half_sweep_parity(kind)
-    else:
-        rotated = np.zeros(n, dtype=bool)
+    centre, around = _stencil(system, r, c, kind)
     rows, cols, rhs = [np.arange(n)], [np.arange(n)], np.zeros(n)
-    vals = [np.full(n, 4.0)]
-    for (dr, dc), (er, ec) in zip(CROSS, DIAGONAL):
-        dr, dc = np.where(rotated, er, dr), np.where(rotated, ec, dc)
+    vals = [np.full(n, centre)]
+    for dr, dc, weight in around:
         j = pad_i[r + 1 + dr, c + 1 + dc]
         inside = j >= 0
         rows.append(index[r, c][inside])
         cols.append(j[inside])
-        vals.append(-np.ones(int(inside.sum())))
-        rhs += np.where(inside, 0.0, pad_v[r + 1 + dr, c + 1 + dc])
+        vals.append(np.full(int(inside.sum()), -weight))
+        rhs += weight * np.where(inside, 0.0, pad_v[r + 1 + dr, c + 1 + dc])
     a = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                       shape=(n, n))
     u = np.array(values, dtype=np.float64)
