@@ -435,3 +435,25 @@ def test_a_float64_planner_file_loaded_in_float32_keeps_its_small_entries(tmp_pa
         lt.init("cpu", "f64")
     assert scaled and r.method == "direct" and r.precision == "f32"
     _same_field(r.u, ref, tol=1e-5)
+
+
+def test_a_factors_nbytes_is_the_memory_it_holds():
+    """``Factor.nbytes`` (what the cache's bound counts) against the memory a new factor
+    keeps allocated, measured by tracemalloc (numpy reports its arrays to it): every array
+    counted, none twice, within the Python objects around them."""
+    import gc
+    import tracemalloc
+
+    free = lt.load_scene(MAPS["maze"][0]).kind != lt.WALL
+    direct.Factor(free)                              # compiles and caches what a first one does
+    gc.collect()
+    tracemalloc.start()
+    try:
+        before = tracemalloc.get_traced_memory()[0]
+        factor = direct.Factor(free)
+        gc.collect()
+        held = tracemalloc.get_traced_memory()[0] - before
+    finally:
+        tracemalloc.stop()
+    made = factor.nbytes - free.nbytes               # (the map's cells are the caller's array)
+    assert made <= held <= made + 64 * 1024, (made, held)

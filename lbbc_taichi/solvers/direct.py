@@ -145,8 +145,11 @@ class Factor:
 
     @property
     def nbytes(self):
-        arrays = self.arrays + [self.exponents] + (list(self._by_rows) if self._by_rows else [])
-        return int(sum(a.shape[0] for a in arrays) * (8 if self.f64 else 4) + 8 * self.index.size)
+        """Bytes of every array the factor holds, on the host or the device, each counted
+        once: ``L`` both ways, the pivots and exponents, the order and its inverse, the
+        elimination tree, the cell index and maps, the upper structure and the schedules
+        (what the factor cache's bound counts, :data:`FACTOR_CACHE_BYTES`)."""
+        return _held_bytes(vars(self), set())
 
     def _lower(self, saved=None):
         """``L``'s structure by columns on the host (CSC), each entry's value its place in
@@ -314,6 +317,31 @@ class Factor:
             for lo, hi, serial in ([(0, 0, False), (0, 0, True)] if compile_only else spans):
                 _level_rows(*coef, dinv, rows, lo, hi - lo, m, e, backward, serial,
                             self.scaled, self.f64)
+
+
+#: Bytes an element of a device array takes, by its Taichi type's name.
+_ELEMENT_BYTES = {"i32": 4, "u32": 4, "f32": 4, "i64": 8, "u64": 8, "f64": 8, "u8": 1, "i8": 1,
+                  "u16": 2, "i16": 2}
+
+
+def _held_bytes(value, seen):
+    """Bytes of the numpy arrays and Taichi ndarrays in ``value`` (nested in dicts, lists and
+    tuples), each counted once (``seen``: the ids counted already)."""
+    if id(value) in seen:
+        return 0
+    if isinstance(value, np.ndarray):
+        seen.add(id(value))
+        return int(value.nbytes) if value.base is None or id(value.base) not in seen else 0
+    if isinstance(value, dict):
+        return sum(_held_bytes(v, seen) for v in value.values())
+    if isinstance(value, (list, tuple)):
+        return sum(_held_bytes(v, seen) for v in value)
+    if isinstance(value, ti.Ndarray):
+        seen.add(id(value))
+        dtype = str(getattr(value, "dtype", "f64")).rsplit(".", 1)[-1]
+        return int(np.prod(value.shape)) * _ELEMENT_BYTES.get(dtype, 8) * \
+            int(np.prod(getattr(value, "element_shape", ()) or (1,)))
+    return 0
 
 
 def levels(lower):
