@@ -6,7 +6,7 @@ goal (a ``.scen`` beside it) or a given goal.
                                 [--methods ...] [--out FILE.md]
 
 Without ``--maps``, the Moving AI maps in ``tests/data/movingai`` and the TurtleBot3 sandbox
-(goal 183 242).
+(goal 183 242); a scene file (``.toml``, at its own size) keeps its own goal.
 """
 
 import argparse
@@ -53,10 +53,10 @@ def main(argv=None):
         s = lt.load_scene(path)
         if args.max_cells and s.kind.size > args.max_cells:
             continue
-        if goal is None:
+        if goal is None and s.goal is None:          # a map: its first query's goal
             scen = next(iter(Path(path).parent.glob(Path(path).stem + "*.scen")))
             goal = scenarios_for(s, scen)[0].goal
-        s = s.with_goal(goal)
+        s = s.with_goal(goal) if goal is not None else s   # a scene file: its own
         refs = {}
         for m in args.methods:
             system = get_method(m).system
