@@ -158,3 +158,17 @@ def test_nine_point_methods_are_listed_and_refused_where_they_do_not_apply():
             lt.solve(scene, "4egsor9", representation=rep)
     with pytest.raises(LbbcError, match="does not relax"):
         lt.solve(scene, "gs9", representation="temperature", omega=1.5)
+
+
+@pytest.mark.parametrize("unit", sorted(set(UNITS.values())))
+def test_auto_omegas_radius_estimate_is_the_eigensolves_within_3_percent(unit):
+    """``omega="auto"`` scales the five-point Lanczos radius by the leading-order ratio
+    (:data:`RADIUS_RATIO`); the exact nine-point radius comes from a sparse eigensolve.
+    Measured: 0.1-0.2 % of ``1 - mu`` off on open scenes, 1.5 % on the maze (its corridors
+    a cell or two wide are not the smooth mode the ratio assumes)."""
+    from lbbc_taichi.solvers.ninepoint import estimated_radius9
+
+    for name in ("fig3b", "rooms", "maze"):
+        scene = lt.load_scene(SCENES / f"{name}.toml", size=96)
+        exact, estimate = jacobi_radius9(scene, unit), estimated_radius9(scene, unit)
+        assert abs((1 - estimate) - (1 - exact)) <= 0.03 * (1 - exact), (name, exact, estimate)

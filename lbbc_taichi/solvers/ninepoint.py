@@ -15,8 +15,8 @@ same colour), so the units are swept in four colours, ``(I mod 2, J mod 2)`` of 
 row and column: no two units of one colour touch, even diagonally, so each colour is one
 parallel loop, and a sweep is four.  This ordering is not consistently ordered, so Young's
 formula for omega is a rule of thumb here: ``omega="auto"`` applies it (:func:`.omega.auto_omega`)
-to the nine-point (block) Jacobi spectral radius, found by a sparse eigensolve of the
-scene's own matrix (:func:`jacobi_radius9`).
+to the nine-point (block) Jacobi spectral radius, estimated from the five-point one
+(:func:`estimated_radius9`; :func:`jacobi_radius9` finds it exactly by a sparse eigensolve).
 
 The temperature only; the stopping rule is the paper's (the largest change of a sweep
 below ``tol``), and the solve checks the nine-point residual (:func:`.check.nine_point_residual`).
@@ -166,6 +166,27 @@ def jacobi_radius9(scene, unit):
     return float(min(max(1.0 - theta, 0.0), 1.0))
 
 
+#: ``(1 - mu9) / (1 - mu5)`` of a unit's (block) Jacobi radii, to leading order in the cell
+#: size: on a smooth mode the nine-point matrix gives ``6 lambda h^2`` and the five-point one
+#: ``lambda h^2``, over the row sums of the unit's diagonal block (20, 16, 11 and 4, 3, 2):
+#: 6/5, 9/8, 12/11 (measured on five scenes at 128^2: 1.184-1.199, 1.111-1.124, 1.077-1.090).
+RADIUS_RATIO = {(1, 1): 6 / 5, (1, 2): 9 / 8, (2, 2): 12 / 11}
+#: The five-point method of each unit, whose Lanczos estimate the ratio scales.
+FIVE_POINT = {(1, 1): "sor", (1, 2): "egsor", (2, 2): "4egsor"}
+
+
+def estimated_radius9(scene, unit):
+    """The nine-point (block) Jacobi radius for ``unit`` from the five-point one's Lanczos
+    estimate (:func:`.spectrum.jacobi_radius`, on the running backend) and
+    :data:`RADIUS_RATIO`: what ``omega="auto"`` uses (:func:`jacobi_radius9` finds it
+    exactly, a factorization later)."""
+    from .registry import METHODS
+    from .spectrum import jacobi_radius
+
+    mu5 = jacobi_radius(scene, METHODS[FIVE_POINT[unit]]).mu
+    return max(0.0, 1.0 - RADIUS_RATIO[unit] * (1.0 - mu5))
+
+
 def solve_family(scenes, opts):
     """One :class:`SolveResult` per scene: four-colour sweeps of the method's unit."""
     arch, precision = backend.require()
@@ -182,7 +203,7 @@ def solve_family(scenes, opts):
         if not opts.method.relaxed:
             omega = 1.0
         elif omega == "auto":
-            radius = jacobi_radius9(scene, unit)
+            radius = estimated_radius9(scene, unit)
             omega = auto_omega(radius)
             omega_seconds = time.perf_counter() - t0
         u_host, kind = padded(scene, *unit)
