@@ -1,6 +1,7 @@
 """The nine-point methods against a direct solve of their own system built here cell by cell,
 their kernel against a numpy sweep in the same order, and their spectral radius against the
-closed form on a square."""
+closed form on a square (the exact radius, by an eigensolve here, the yardstick of auto
+omega's estimate)."""
 
 import math
 
@@ -8,17 +9,18 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 from conftest import SCENES
-from scipy.sparse.linalg import spsolve
+from scipy.sparse.linalg import eigsh, spsolve
 
 import lbbc_taichi as lt
 from lbbc_taichi.errors import LbbcError
 from lbbc_taichi.scene.model import FREE, GOAL, WALL, Scene
-from lbbc_taichi.solvers.ninepoint import (STENCIL9, UNITS, block_table9, jacobi_radius9, padded,
-                                           sweep_once)
+from lbbc_taichi.solvers.ninepoint import STENCIL9, UNITS, block_table9, padded, sweep_once
 
 
-def nine_point(scene):
-    """The nine-point system's solution by SuperLU, written out cell by cell."""
+def nine_point_system(scene):
+    """``(A, rhs, free)``: the nine-point equations of the free cells, written out cell by
+    cell (20 on the diagonal, -4 and -1 to free neighbours, fixed ones and the outside on the
+    right-hand side), and the free cells in their rows' order."""
     h, w = scene.shape
     free = [(r, c) for r in range(h) for c in range(w) if scene.kind[r, c] == FREE]
     index = {cell: k for k, cell in enumerate(free)}
@@ -37,10 +39,30 @@ def nine_point(scene):
                     rows.append(k), cols.append(index[(rr, cc)]), vals.append(-weight)
                 else:
                     rhs[k] += weight * scene.values[rr, cc]
-    a = sp.csc_matrix((vals, (rows, cols)), shape=(len(free), len(free)))
+    return sp.csc_matrix((vals, (rows, cols)), shape=(len(free), len(free))), rhs, free
+
+
+def nine_point(scene):
+    """The nine-point system's solution by SuperLU."""
+    a, rhs, free = nine_point_system(scene)
     u = np.array(scene.values, dtype=np.float64)
     u[tuple(np.array(free).T)] = spsolve(a, rhs)
     return u
+
+
+def jacobi_radius9(scene, unit):
+    """The exact nine-point (block) Jacobi radius for units of ``unit``: ``1 - theta``,
+    ``theta`` the smallest eigenvalue of ``A x = theta D x`` (``D`` the units' diagonal
+    blocks of ``A``), by shift-invert Lanczos."""
+    a, _, free = nine_point_system(scene)
+    bh, bw = unit
+    cells = np.array(free)
+    block = (cells[:, 0] // bh) * (scene.shape[1] // bw + 1) + cells[:, 1] // bw
+    a = a.tocoo()
+    same = block[a.row] == block[a.col]
+    d = sp.csc_matrix((a.data[same], (a.row[same], a.col[same])), shape=a.shape)
+    theta = eigsh(a.tocsc(), k=1, M=d, sigma=0.0, which="LM", return_eigenvectors=False)[0]
+    return float(1.0 - theta)
 
 
 def _random(h, w, seed):
@@ -137,7 +159,7 @@ def test_block_tables_invert_the_nine_point_blocks():
     assert np.allclose(t[3], 0) and np.allclose(t[:, 3], 0)
 
 
-def test_the_jacobi_radius_is_the_closed_form_on_a_square():
+def test_the_exact_jacobi_radius_is_the_closed_form_on_a_square():
     n = 24
     kind = np.zeros((n, n), dtype=np.uint8)
     kind[n // 2, n // 2] = GOAL

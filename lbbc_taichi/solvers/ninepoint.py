@@ -16,7 +16,7 @@ row and column: no two units of one colour touch, even diagonally, so each colou
 parallel loop, and a sweep is four.  This ordering is not consistently ordered, so Young's
 formula for omega is a rule of thumb here: ``omega="auto"`` applies it (:func:`.omega.auto_omega`)
 to the nine-point (block) Jacobi spectral radius, estimated from the five-point one
-(:func:`estimated_radius9`; :func:`jacobi_radius9` finds it exactly by a sparse eigensolve).
+(:func:`estimated_radius9`).
 
 The temperature only; the stopping rule is the paper's (the largest change of a sweep
 below ``tol``), and the solve checks the nine-point residual (:func:`.check.nine_point_residual`).
@@ -123,49 +123,6 @@ def sweep_once(u, kind, omega, unit):
     return float(change[0])
 
 
-def matrix9(scene, free=None):
-    """``(A, index)``: the nine-point matrix of the free cells (20 on the diagonal) and each
-    cell's row (-1 where fixed)."""
-    import scipy.sparse as sp
-
-    free = scene.kind == FREE if free is None else free
-    h, w = scene.shape
-    index = np.full((h, w), -1)
-    index[free] = np.arange(int(free.sum()))
-    r, c = np.nonzero(free)
-    rows, cols, vals = [index[r, c]], [index[r, c]], [np.full(len(r), 20.0)]
-    for dr, dc, weight in STENCIL9:
-        rr, cc = r + dr, c + dc
-        ok = (rr >= 0) & (rr < h) & (cc >= 0) & (cc < w)
-        j = np.where(ok, index[np.clip(rr, 0, h - 1), np.clip(cc, 0, w - 1)], -1)
-        keep = j >= 0
-        rows.append(index[r, c][keep]), cols.append(j[keep]), vals.append(np.full(keep.sum(), -weight))
-    n = int(free.sum())
-    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                         shape=(n, n)), index
-
-
-def jacobi_radius9(scene, unit):
-    """The nine-point (block) Jacobi spectral radius of ``scene`` for units of ``unit``:
-    ``1 - theta``, ``theta`` the smallest eigenvalue of ``A x = theta D x`` (``D`` the
-    units' diagonal blocks of ``A``), by shift-invert Lanczos (scipy)."""
-    import scipy.sparse as sp
-    from scipy.sparse.linalg import eigsh
-
-    a, index = matrix9(scene)
-    if a.shape[0] < 3:
-        return 0.0
-    bh, bw = unit
-    r, c = np.nonzero(index >= 0)
-    block = (r // bh) * (scene.shape[1] // bw + 1) + c // bw
-    a = a.tocoo()
-    same = block[a.row] == block[a.col]
-    d = sp.csr_matrix((a.data[same], (a.row[same], a.col[same])), shape=a.shape)
-    theta = eigsh(a.tocsc(), k=1, M=d.tocsc(), sigma=0.0, which="LM",
-                  return_eigenvectors=False)[0]
-    return float(min(max(1.0 - theta, 0.0), 1.0))
-
-
 #: ``(1 - mu9) / (1 - mu5)`` of a unit's (block) Jacobi radii, to leading order in the cell
 #: size: on a smooth mode the nine-point matrix gives ``6 lambda h^2`` and the five-point one
 #: ``lambda h^2``, over the row sums of the unit's diagonal block (20, 16, 11 and 4, 3, 2):
@@ -178,8 +135,8 @@ FIVE_POINT = {(1, 1): "sor", (1, 2): "egsor", (2, 2): "4egsor"}
 def estimated_radius9(scene, unit):
     """The nine-point (block) Jacobi radius for ``unit`` from the five-point one's Lanczos
     estimate (:func:`.spectrum.jacobi_radius`, on the running backend) and
-    :data:`RADIUS_RATIO`: what ``omega="auto"`` uses (:func:`jacobi_radius9` finds it
-    exactly, a factorization later)."""
+    :data:`RADIUS_RATIO`: what ``omega="auto"`` uses (the tests hold it to a sparse
+    eigensolve of the nine-point matrix, which costs a factorization)."""
     from .registry import METHODS
     from .spectrum import jacobi_radius
 
@@ -194,7 +151,7 @@ def solve_family(scenes, opts):
         from ..errors import LbbcError
 
         raise LbbcError(f"precision: {opts.method.name} runs in float64; expected precision f64")
-    unit = UNITS[opts.method.name]
+    unit = opts.method.unit
     out = []
     for scene in scenes:
         t0 = time.perf_counter()
