@@ -269,9 +269,9 @@ def _stencil(system, r, c, kind):
         return 20.0, [(dr, dc, 4.0) for dr, dc in CROSS] + [(dr, dc, 1.0) for dr, dc in DIAGONAL]
     rotated = np.zeros(len(r), dtype=bool)
     if system == "half-sweep":
-        from .solvers.check import half_sweep_parity
+        from .solvers.check import half_sweep_cells
 
-        rotated = (r + c) % 2 == half_sweep_parity(kind)
+        rotated = half_sweep_cells(kind)[r, c]
     return 4.0, [(np.where(rotated, er, dr), np.where(rotated, ec, dc), 1.0)
                  for (dr, dc), (er, ec) in zip(CROSS, DIAGONAL)]
 

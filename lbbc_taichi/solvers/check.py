@@ -136,13 +136,18 @@ def _stencil_residual(scene, u, mean):
     return float(np.abs(f - mean(cross, diagonal))[free].max())
 
 
+def half_sweep_cells(kind):
+    """The cells a half-sweep iterates on: ``row + col`` of :func:`half_sweep_parity`."""
+    h, w = np.shape(kind)
+    return np.add.outer(np.arange(h), np.arange(w)) % 2 == half_sweep_parity(kind)
+
+
 def half_sweep_residual(scene, u):
     """The largest residual of the temperature ``u`` in the half-sweep's own system
     (:mod:`.halfsweep`): at the free cells of the half-sweep's parity
     (:func:`half_sweep_parity`), from the mean of their four diagonal neighbours; at the
     other free cells, from the mean of their four neighbours."""
-    half = np.add.outer(np.arange(scene.shape[0]), np.arange(scene.shape[1])) % 2 == \
-        half_sweep_parity(scene.kind)
+    half = half_sweep_cells(scene.kind)
     return _stencil_residual(scene, u, lambda cross, diagonal:
                              np.where(half, diagonal, cross) / 4.0)
 

@@ -37,10 +37,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..errors import LbbcError
-from ..scene.model import FREE, GOAL, WALL, Scene
+from ..scene.model import FREE, WALL, Scene
 from .registry import METHODS, Method, register
-from .check import half_sweep_parity
+from .check import half_sweep_cells, half_sweep_parity
 from .relax import relax
 
 #: Each half-sweep method and the full-sweep method it runs on the turned grid.
@@ -67,16 +66,15 @@ def turned(scene, parity=0):
     return Scene(kind, values, name=name, outside=scene.outside), rows, cols
 
 
-def second_pass(scene, u, parity=0):
-    """``u`` with every free cell that is not a half-sweep cell (``row + col`` not of
-    ``parity``) set, once, to the mean of its four neighbours (the outside at its
-    temperature)."""
+def second_pass(scene, u):
+    """``u`` with every free cell that is not a half-sweep cell
+    (:func:`.check.half_sweep_cells`) set, once, to the mean of its four neighbours (the
+    outside at its temperature)."""
     out = np.array(u, dtype=np.float64)
     pad = np.pad(np.where(scene.kind == FREE, out, scene.values), 1,
                  constant_values=scene.outside)
     mean = (pad[:-2, 1:-1] + pad[2:, 1:-1] + pad[1:-1, :-2] + pad[1:-1, 2:]) / 4.0
-    other = (scene.kind == FREE) & (np.add.outer(np.arange(scene.shape[0]),
-                                                 np.arange(scene.shape[1])) % 2 != parity)
+    other = (scene.kind == FREE) & ~half_sweep_cells(scene.kind)
     out[other] = mean[other]
     return out
 
@@ -88,13 +86,12 @@ def solve_family(scenes, opts):
     base = METHODS[BASE[opts.method.name]]
     for scene in scenes:
         t0 = time.perf_counter()
-        parity = half_sweep_parity(scene.kind)
-        small, rows, cols = turned(scene, parity)
+        small, rows, cols = turned(scene, half_sweep_parity(scene.kind))
         r = relax(small, replace(opts, method=base))
         u = np.array(scene.values, dtype=np.float64)
         inside = rows >= 0
         u[rows[inside], cols[inside]] = r.u[inside]
-        u = second_pass(scene, u, parity)
+        u = second_pass(scene, u)
         out.append(replace(r, u=u, method=opts.method.name,
                            seconds=time.perf_counter() - t0 - r.compile_seconds,
                            free_cells=int(np.count_nonzero(small.free))))
