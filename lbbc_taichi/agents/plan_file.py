@@ -135,12 +135,21 @@ def read_plan(path):
     return header, starts.reshape(n, 2), goals.reshape(n, 2), paths, k + 1
 
 
-def check_plan(scene, path, moves=None, map_file=None):
+def arrivals(paths, goals):
+    """``(home, arrival)`` of a plan's ``(T+1, n, 2)`` steps: whether each robot ends on its
+    goal, and the step from which it stays there (``T + 1`` where it does not)."""
+    on = (paths == goals[None]).all(axis=2)                      # (T+1, n)
+    stays = on[::-1].cumprod(axis=0)[::-1].astype(bool)          # on the goal from t on
+    return stays[-1], len(paths) - stays.sum(axis=0)
+
+
+def check_plan(scene, path, moves=None, map_file=None, plan=None):
     """Check the result file ``path`` on ``scene`` (its model ``moves``: the file's
     ``moves=``, else 4) and return its figures recomputed: ``{"agents", "solved", "soc",
     "soc_lb", "makespan", "moves", "conflicts"}``; a one-line :class:`LbbcError` at the
-    first violation, and where a figure the file states is not the plan's."""
-    header, starts, goals, paths, first = read_plan(path)
+    first violation, and where a figure the file states is not the plan's.  ``plan``: the
+    file as :func:`read_plan` read it, where the caller has."""
+    header, starts, goals, paths, first = read_plan(path) if plan is None else plan
     if moves is None:
         said = header.get("moves", "4")
         moves = int(said) if said.isdigit() else said
@@ -168,13 +177,12 @@ def check_plan(scene, path, moves=None, map_file=None):
         if found[kind] and (kind != "cross" or moves == 8):
             t, i, j = found[kind][0]
             fail(t, f"robots {i} and {j}: a {kind} conflict")
-    home = (paths == goals[None]).all(axis=2)                   # (T+1, n)
-    stays = home[::-1].cumprod(axis=0)[::-1].astype(bool)        # on the goal from t on
-    solved = bool(stays[-1].all())
+    home, arrival = arrivals(paths, goals)
+    solved = bool(home.all())
     if header.get("solved") == "1" and not solved:
-        i = int(np.flatnonzero(~stays[-1])[0])
+        i = int(np.flatnonzero(~home)[0])
         fail(len(paths) - 1, f"robot {i} is not on its goal, and the file says solved=1")
-    arrival = np.where(stays[-1], len(paths) - stays.sum(axis=0), len(paths) - 1)
+    arrival = np.where(home, arrival, len(paths) - 1)
     step = np.abs(np.diff(paths, axis=0)).sum(axis=2)           # 0 wait, 1, 2 diagonal
     cost = np.where(step == 2, np.sqrt(2.0), 1.0)
     soc = float(sum(cost[:arrival[i], i].sum() for i in range(len(arrival))))

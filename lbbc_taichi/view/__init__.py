@@ -128,13 +128,12 @@ def _waits(paths, until):
     return (still & (t < limit)).sum(axis=0)
 
 
-def _fleet(paths, goals, table, colour_by="goal"):
+def _fleet(paths, goals, table):
     """The page's robots: their steps, their goals over time (per robot ``[t0, t1, row,
     col]``, the goal held from step t0 until t1, -1 for the end) and their table."""
     paths = np.asarray(paths, dtype=np.int64)
     return {"n": int(paths.shape[1]), "steps": int(paths.shape[0] - 1),
-            "paths": encode_steps(paths), "goals": goals, "table": table,
-            "colour_by": colour_by}
+            "paths": encode_steps(paths), "goals": goals, "table": table}
 
 
 def page_data(kind, name, cells, frame=None, field=None, layers=(), fleet=None, tasks=None,
@@ -319,16 +318,15 @@ def _team_page(scene, paths, goals, status, arrival, source, summary):
 
 
 def _result_file(path, map_file):
-    from ..agents.plan_file import check_plan, read_header, read_plan
+    from ..agents.plan_file import arrivals, check_plan, read_plan
 
-    header = read_header(path)
+    plan = read_plan(path)                             # read once, checked, then shown
+    header, _, goals, paths, _ = plan
     scene = _scene_of({"file": header.get("map_file")}, map_file, path)
-    check_plan(scene, path, map_file=scene.meta.get("source"))
-    _, starts, goals, paths, _ = read_plan(path)
-    home = (paths == goals[None]).all(axis=2)
-    stays = home[::-1].cumprod(axis=0)[::-1].astype(bool)
-    arrival = np.where(stays[-1], len(paths) - stays.sum(axis=0), -1)
-    status = ["reached" if a >= 0 else "not home" for a in arrival]
+    check_plan(scene, path, map_file=scene.meta.get("source"), plan=plan)
+    home, arrival = arrivals(paths, goals)
+    arrival = np.where(home, arrival, -1)
+    status = ["reached" if h else "not home" for h in home]
     summary = {k: header[k] for k in ("makespan",) if k in header}
     if "soc" in header:
         summary["sum_of_costs"] = float(header["soc"])
@@ -360,8 +358,7 @@ def _lifelong(path, data, map_file):
             held[t0:(t1 if t1 >= 0 else last), i] = True
     waits = ((np.diff(paths, axis=0) == 0).all(axis=2) & held).sum(axis=0)
     rows = [[i, tasks[i], max(done.get(i, [-1])), int(waits[i])] for i in range(n)]
-    fleet = _fleet(paths, goals, _table(("robot", "tasks done", "last arrival", "waits"), rows),
-                   colour_by="task")
+    fleet = _fleet(paths, goals, _table(("robot", "tasks done", "last arrival", "waits"), rows))
     times = sorted(int(t) for t, _, _ in finished)
     title = (f"{scene.name}: {n} robots, {last} steps, {data.get('tasks_done', len(times))} "
              "tasks done")
