@@ -205,16 +205,16 @@
         ctx.stroke();
       }
     }
-    for (const home of [false, true]) {
-      ctx.fillStyle = home ? HOME : ROBOT;
-      ctx.beginPath();
-      for (let i = 0; i < n; i++) {
-        const g = goalOf(i, t);
-        const on = g !== null && g[0] === pos[2 * i] && g[1] === pos[2 * i + 1];
-        if (on === home) ctx.rect(pos[2 * i + 1] + 0.5 - h, pos[2 * i] + 0.5 - h, size, size);
-      }
-      ctx.fill();
+    const paths = [new Path2D(), new Path2D()];        // robots away from, and on, their goals
+    for (let i = 0; i < n; i++) {
+      const g = goalOf(i, t);
+      const on = g !== null && g[0] === pos[2 * i] && g[1] === pos[2 * i + 1];
+      paths[on ? 1 : 0].rect(pos[2 * i + 1] + 0.5 - h, pos[2 * i] + 0.5 - h, size, size);
     }
+    ctx.fillStyle = ROBOT;
+    ctx.fill(paths[0]);
+    ctx.fillStyle = HOME;
+    ctx.fill(paths[1]);
     if (i0 !== null) {
       ctx.fillStyle = PICKED;
       const e = Math.max(1.2, 7 / s);
