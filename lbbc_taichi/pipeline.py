@@ -2,6 +2,7 @@
 
 from pathlib import Path
 
+import numpy as np
 
 from .errors import LbbcError
 from .files import json_text, write_text
@@ -78,10 +79,10 @@ def run_scene(scene, out, method=None, omega=None, seed=0, swarm=300, quiet=Fals
             for row, t in zip(curves, metrics(scene, taut)):
                 row |= {"taut_status": row["smooth_status"]} | {f"taut_{k}": v
                                                                for k, v in t.items()}
-        for k, row in enumerate(curves):          # the points, for 'lbbc view'
-            row["streamline"] = [[round(float(v), 6) for v in p] for p in smooth_plan.curves[k]]
+        for k, row in enumerate(curves):          # the points, for 'lbbc view', as rows() rounds
+            row["streamline"] = np.round(smooth_plan.curves[k], 6).tolist()
             if taut:
-                row["taut"] = [[round(float(v), 6) for v in p] for p in taut[k]]
+                row["taut"] = np.round(taut[k], 6).tolist()
     if len(field.history):                            # the direct method has no iterations
         fig("convergence", plot.save_convergence, {f"{field.method} (omega {field.omega:.4f})"
                                                    if field.omega == field.omega else field.method:
