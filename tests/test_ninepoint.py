@@ -131,20 +131,65 @@ def _numpy_sweep(u, kind, omega, unit):
     return u
 
 
-@pytest.mark.parametrize("unit", sorted(set(UNITS.values())))
-def test_the_kernel_sweeps_as_numpy_does(unit):
+def _random_sweep_case(unit):
+    """A padded random scene of units of ``unit`` with random free values: ``(u, kind)``."""
     scene = _random(23, 19, 9)
     u, kind = padded(scene, *unit)
     rng = np.random.default_rng(1)
-    u = np.where(kind == 0, rng.random(u.shape), u)
+    return np.where(kind == 0, rng.random(u.shape), u), kind
+
+
+#: One sweep of each unit's kernel in a child process whose Taichi compiles without fast
+#: math (``fast_math=False``: no products fused into multiply-adds), saved for the parent.
+_STRICT_CHILD = """
+import sys
+import numpy as np, taichi as ti
+ti.init(arch=ti.cpu, default_fp=ti.f64, fast_math=False, offline_cache=False)
+from lbbc_taichi.solvers.ninepoint import sweep_once
+data = dict(np.load(sys.argv[1]))
+out = {}
+for key in [k for k in data if k.startswith("u")]:
+    unit = tuple(int(d) for d in key[1:])
+    u = data[key].copy()
+    out["change" + key[1:]] = sweep_once(u, data["kind" + key[1:]], 1.7, unit)
+    out[key] = u
+np.savez(sys.argv[2], **out)
+"""
+
+
+def test_the_kernels_sweep_bit_for_bit_as_numpy_does(tmp_path):
+    """Each unit's kernel against :func:`_numpy_sweep`, one sweep, bit for bit in float64
+    -- in a child process compiled without fast math, where Taichi rounds every product and
+    sum as numpy does."""
+    import subprocess
+    import sys
+
+    cases = {unit: _random_sweep_case(unit) for unit in sorted(set(UNITS.values()))}
+    np.savez(tmp_path / "in.npz", **{f"u{a}{b}": u for (a, b), (u, _) in cases.items()},
+             **{f"kind{a}{b}": kind for (a, b), (_, kind) in cases.items()})
+    done = subprocess.run([sys.executable, "-c", _STRICT_CHILD, str(tmp_path / "in.npz"),
+                           str(tmp_path / "out.npz")], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    got = np.load(tmp_path / "out.npz")
+    for (a, b), (u, kind) in cases.items():
+        expect = _numpy_sweep(u.copy(), kind, 1.7, (a, b))
+        assert np.array_equal(got[f"u{a}{b}"], expect), (a, b)
+        assert got[f"change{a}{b}"] == np.abs(expect - u).max(), (a, b)
+
+
+@pytest.mark.parametrize("unit", sorted(set(UNITS.values())))
+def test_the_kernel_sweeps_as_numpy_does_under_fast_math(unit):
+    """The same in this process, which compiles with fast math as the package runs: the
+    point kernel is still bit for bit; the block solve's products may be fused into
+    multiply-adds, which round once where numpy rounds twice -- at most 2 ulp of 1.0."""
+    u, kind = _random_sweep_case(unit)
     expect = _numpy_sweep(u.copy(), kind, 1.7, unit)
     got = u.copy()
     change = sweep_once(got, kind, 1.7, unit)
     if unit == (1, 1):
-        assert np.array_equal(got, expect)                   # bit for bit: the same sums
+        assert np.array_equal(got, expect)
         assert change == np.abs(expect - u).max()
-    else:     # Taichi compiles with fast math: the block solve's products may be fused into
-        # multiply-adds, which round once where numpy rounds twice -- at most 2 ulp of 1.0
+    else:
         assert np.abs(got - expect).max() <= 2 * np.spacing(1.0)
         assert change == pytest.approx(np.abs(expect - u).max(), abs=2 * np.spacing(1.0))
 
@@ -180,6 +225,39 @@ def test_nine_point_methods_are_listed_and_refused_where_they_do_not_apply():
             lt.solve(scene, "4egsor9", representation=rep)
     with pytest.raises(LbbcError, match="does not relax"):
         lt.solve(scene, "gs9", representation="temperature", omega=1.5)
+
+
+def test_stencil_9_runs_each_relaxations_nine_point_kin_and_refuses_the_rest():
+    """``stencil="9"`` is the nine-point method of the named relaxation (the same field, bit
+    for bit, as naming it); what is not built on that stencil is refused in one line, in the
+    library and on the command line (exit 2)."""
+    from lbbc_taichi.cli import main
+
+    scene = lt.load_scene(SCENES / "fig3b.toml", size=32)
+    for five, nine in (("sor", "sor9"), ("4egsor", "4egsor9")):
+        a = lt.solve(scene, five, representation="temperature", stencil="9")
+        b = lt.solve(scene, nine, representation="temperature")
+        assert a.method == nine and np.array_equal(a.u, b.u)
+    assert lt.solve(scene, representation="temperature", stencil="9").method == "4egsor9"
+    assert lt.solve(scene, "sor", representation="temperature", stencil="5").method == "sor"
+    refused = [(None, "log", "direct is not built on the nine-point stencil"),
+               ("direct", "temperature", "direct is not built on the nine-point stencil"),
+               ("mgcg", "temperature", "mgcg is not built"),
+               ("hs-4egsor", "temperature", "hs-4egsor is not built"),
+               ("sor", "log", "does not solve the log")]
+    for method, rep, message in refused:
+        with pytest.raises(LbbcError, match=message):
+            lt.solve(scene, method, representation=rep, stencil="9")
+    with pytest.raises(LbbcError, match="egsor9 is a nine-point method; expected stencil 9"):
+        lt.solve(scene, "egsor9", representation="temperature", stencil="5")
+    with pytest.raises(LbbcError, match="'7' is not a stencil"):
+        lt.solve(scene, "sor", representation="temperature", stencil="7")
+    with pytest.raises(LbbcError, match="direct is not built"):
+        lt.solve_many(scene, [(5, 5)], stencil="9")
+    toml = str(SCENES / "fig3b.toml")
+    assert main(["solve", toml, "--size", "32", "--stencil", "9"]) == 2
+    assert main(["solve", toml, "--size", "32", "--stencil", "9", "--method", "sor",
+                 "--representation", "temperature", "--quiet"]) == 0
 
 
 @pytest.mark.parametrize("unit", sorted(set(UNITS.values())))

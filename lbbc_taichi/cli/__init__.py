@@ -14,6 +14,7 @@ from ..errors import LbbcError, LbbcWarning
 from . import (backends_cmd, bench_cmd, check_plan_cmd, demo_cmd, lifelong_cmd, plan_cmd,
                prepare_cmd, run_cmd, scan_cmd, scenarios_cmd, scene_cmd, solve_cmd, suite_cmd,
                team_cmd, valid_cmd, view_cmd)
+from .common import resolve_stencil
 
 COMMANDS = {
     "demo": demo_cmd,
@@ -80,6 +81,7 @@ def main(argv=None):
         with warnings.catch_warnings():
             warnings.simplefilter("always", LbbcWarning)
             warnings.showwarning = _one_line(args.command)
+            resolve_stencil(args)
             code = args.handler(args) or 0
         sys.stdout.flush()
         return code

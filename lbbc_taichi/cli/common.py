@@ -284,7 +284,7 @@ def representation(args):
     """The representation asked for, or the default."""
     from ..representation import DEFAULT
 
-    return args.representation or DEFAULT
+    return getattr(args, "representation", None) or DEFAULT
 
 
 def add_method_arg(p):
@@ -295,9 +295,22 @@ def add_method_arg(p):
                         f"{', '.join(available_methods('temperature'))}; complement: "
                         f"{', '.join(available_methods('complement'))} (default: direct for the "
                         "log field, 4egsor for the others)")
+    p.add_argument("--stencil", choices=("5", "9"), default=None,
+                   help="the Laplacian: 9 runs --method's nine-point kin (gs, sor, egsor, 4egsor "
+                        "-> gs9 ... 4egsor9, the temperature only); default the method's own")
     p.add_argument("--force", action="store_true",
                    help=f"run an iterative method even where its estimate passes {SLOW_FACTOR}x "
                         "the direct method's (refused otherwise)")
+
+
+def resolve_stencil(args):
+    """``--stencil`` folded into ``--method`` (:func:`..solvers.on_stencil`) before a command
+    runs, so that every command taking a method honours it; a combination not built is a
+    one-line error."""
+    if getattr(args, "stencil", None) is not None:
+        from ..solvers import on_stencil
+
+        args.method = on_stencil(args.method, args.stencil, representation(args))
 
 
 #: An iterative solve whose estimate passes this many times the direct method's (and

@@ -61,14 +61,47 @@ def default_max_iter(scene, representation="temperature"):
     return max(10_000, 4 * max(h, w) ** 2)
 
 
+#: The stencils a solve may name (``stencil=``): the five-point Laplacian, or the nine-point
+#: one (:mod:`.ninepoint`), built for these methods' units.
+STENCILS = ("5", "9")
+
+
+def on_stencil(method, stencil, representation):
+    """The method that runs ``method`` (or the representation's default) on ``stencil``:
+    on ``"9"`` the five-point relaxation's nine-point kin (``sor`` -> ``sor9``, see
+    :data:`.ninepoint.KIN`); ``None`` leaves ``method`` as it is.  A combination that is not
+    built is refused in one line."""
+    if stencil is None:
+        return method
+    stencil = str(stencil)
+    if stencil not in STENCILS:
+        raise LbbcError(f"stencil: {stencil!r} is not a stencil; expected one of "
+                        f"{', '.join(STENCILS)}")
+    name = method or DEFAULT_METHOD[representation]
+    five = {nine: name for name, nine in ninepoint.KIN.items()}
+    if stencil == "5":
+        if name in five:
+            raise LbbcError(f"stencil: {name} is a nine-point method; expected stencil 9, or "
+                            f"{five[name]} on the five-point one")
+        return method
+    if name in five:
+        return name
+    if name not in ninepoint.KIN:
+        built = ", ".join(ninepoint.KIN)
+        raise LbbcError(f"stencil: {name} is not built on the nine-point stencil; expected one "
+                        f"of {built} (the temperature only)")
+    return ninepoint.KIN[name]
+
+
 def _options(scene, method, omega, tol, max_iter, initial, progress, representation,
-             memory=None):
+             memory=None, stencil=None):
     """Check a solve's arguments against ``scene``: the method checks its own options
     (:meth:`.registry.Method.check`); returns the :class:`SolveOptions`, or a one-line
     :class:`LbbcError` naming the argument."""
     from .. import backend
 
     check_representation(representation)
+    method = on_stencil(method, stencil, representation)
     note, chosen = "", method is not None
     if (method or DEFAULT_METHOD[representation]) == "direct":
         cells = int(np.count_nonzero(scene.kind != WALL))
@@ -106,7 +139,7 @@ def _options(scene, method, omega, tol, max_iter, initial, progress, representat
 
 
 def solve(scene, method=None, *, omega=None, tol=None, max_iter=None, initial=None,
-          progress=None, representation=DEFAULT):
+          progress=None, representation=DEFAULT, stencil=None):
     """Solve Laplace's equation on ``scene``: walls and goal fixed, free cells harmonic.
 
     Parameters
@@ -158,6 +191,11 @@ def solve(scene, method=None, *, omega=None, tol=None, max_iter=None, initial=No
         ``max |w' - w| / w'`` for the log field and the complement, ``max |u' - u|`` for
         the temperature.  With ``omega="auto"`` or a fixed omega above 1 the complement
         is solved in two phases (:func:`.relax.two_phases`).
+    stencil : {"5", "9"}, optional
+        The Laplacian: ``"9"`` runs the named relaxation's nine-point kin (``gs``, ``sor``,
+        ``egsor``, ``4egsor`` -> ``gs9`` ... ``4egsor9``, the temperature only,
+        :mod:`.ninepoint`); any other method on it is refused in one line.  Default: the
+        method's own (five-point but for the nine-point names).
 
     Returns
     -------
@@ -184,7 +222,8 @@ def solve(scene, method=None, *, omega=None, tol=None, max_iter=None, initial=No
     rate, so Jacobi and Gauss-Seidel (rho near 1) stop far from the solution
     at a tolerance that leaves SOR and the block methods within 1e-8.
     """
-    opts = _options(scene, method, omega, tol, max_iter, initial, progress, representation)
+    opts = _options(scene, method, omega, tol, max_iter, initial, progress, representation,
+                    stencil=stencil)
     return _solve([scene], opts)[0]
 
 
@@ -279,7 +318,7 @@ def solve_many(scene, goals, method=None, *, memory=None, **options):
         Bytes a batch may take.
     **options
         As for :func:`solve` (``omega``, ``tol``, ``max_iter``, ``representation``,
-        ``progress``).
+        ``progress``, ``stencil``).
 
     Examples
     --------
@@ -291,13 +330,13 @@ def solve_many(scene, goals, method=None, *, memory=None, **options):
     True
     """
     scenes = _goal_scenes(scene, goals)
-    known = {"omega", "tol", "max_iter", "representation", "progress"}
+    known = {"omega", "tol", "max_iter", "representation", "progress", "stencil"}
     if set(options) - known:
         raise LbbcError(f"{sorted(set(options) - known)[0]}: not an option of solve_many; "
                         f"expected {', '.join(sorted(known))} or memory")
     opts = _options(scenes[0], method, options.get("omega"), options.get("tol"),
                     options.get("max_iter"), None, options.get("progress"),
-                    options.get("representation", DEFAULT), memory)
+                    options.get("representation", DEFAULT), memory, options.get("stencil"))
     return _solve(scenes, opts)
 
 

@@ -42,6 +42,8 @@ STENCIL9 = ((-1, 0, 4.0), (1, 0, 4.0), (0, -1, 4.0), (0, 1, 4.0),
 #: Sweeps between two read-backs of the largest change.
 CHUNK = 16
 UNITS = {"gs9": (1, 1), "sor9": (1, 1), "egsor9": (1, 2), "4egsor9": (2, 2)}
+#: Each five-point relaxation's nine-point kin (``solve(..., stencil="9")``).
+KIN = {"gs": "gs9", "sor": "sor9", "egsor": "egsor9", "4egsor": "4egsor9"}
 #: The four colours of units, in the order a sweep takes them.
 COLOURS = ((0, 0), (0, 1), (1, 0), (1, 1))
 
