@@ -247,3 +247,112 @@ def test_the_log_fields_scaled_values_are_its_values():
     assert np.allclose(m[:5] * 2.0 ** e[:5].astype(float), np.exp(v[:5]), rtol=1e-13)
     assert np.allclose(to_log(m, e)[ok], v[ok], rtol=1e-13, atol=1e-12)
     assert to_log(m, e)[~ok] == -np.inf
+
+
+def _half_cell_grid(scene, value, outside, logscale):
+    """The half-cell grid of ``value`` written out node by node: which cells each node lies
+    between, the lowest wall among them if any is a wall (the outside a wall at ``outside``),
+    else their mean (of ``w`` = exp(value) for a log field, as a log)."""
+    h, w = scene.shape
+
+    def cell(r, c):
+        if 0 <= r < h and 0 <= c < w:
+            return float(value[r, c]), scene.kind[r, c] == lt.WALL
+        return float(outside), True
+
+    nodes = np.empty((2 * h + 3, 2 * w + 3))
+    for i in range(2 * h + 3):
+        for j in range(2 * w + 3):
+            rows = {i // 2 - 1, i // 2 - 1 + i % 2}
+            cols = {j // 2 - 1, j // 2 - 1 + j % 2}
+            cells = [cell(r, c) for r in rows for c in cols]
+            walls = [v for v, wall in cells if wall]
+            if walls:
+                nodes[i, j] = min(walls)
+            elif logscale:
+                nodes[i, j] = np.log(np.mean([np.exp(v) for v, _ in cells]))
+            else:
+                nodes[i, j] = np.mean([v for v, _ in cells])
+    return nodes
+
+
+@pytest.mark.parametrize("representation", ["log", "temperature", "complement"])
+def test_the_half_cell_grid_is_the_rule_written_out_node_by_node(representation):
+    """:func:`.streamline.node_values` (array operations, scaled arithmetic for the log
+    field) against the rule node by node in Python: the values, and each node's direction as the
+    unit central difference of its four neighbours."""
+    from lbbc_taichi.agents.streamline import node_values
+    from lbbc_taichi.agents.swarm import field_values
+    from lbbc_taichi.solvers.scaled import to_log
+
+    scene = load_scene(SCENES / "rooms.toml", size=20)
+    values, rep = field_values(solve(scene, representation=representation).u, representation)
+    logscale = rep == "log"
+    value = values if rep != "temperature" else -values
+    outside = {"log": -np.inf, "complement": 1.0 - scene.outside, "temperature": -scene.outside}[rep]
+    if logscale:                                   # a shallow field: exp() is exact enough here
+        assert np.nanmin(np.where(np.isfinite(value), value, np.nan)) > -600
+    expect = _half_cell_grid(scene, value, outside, logscale)
+    nm, ne, grad = node_values(scene, value, outside, logscale)
+    got = to_log(nm, ne) if logscale else nm
+    finite = np.isfinite(expect)
+    assert np.array_equal(finite, np.isfinite(got) if logscale else got > -1e299)
+    assert np.allclose(got[finite], expect[finite], rtol=0, atol=1e-12)
+    w_ = np.exp(expect) if logscale else expect
+    pad = np.pad(w_, 1, mode="edge")
+    d = np.stack([pad[2:, 1:-1] - pad[:-2, 1:-1], pad[1:-1, 2:] - pad[1:-1, :-2]], axis=-1)
+    norm = np.linalg.norm(d, axis=-1, keepdims=True)
+    scale = np.maximum.reduce([np.abs(pad[2:, 1:-1]), np.abs(pad[:-2, 1:-1]), np.abs(pad[1:-1, 2:]),
+                               np.abs(pad[1:-1, :-2]), np.abs(w_)])[..., None]
+    unit = np.where(norm > 1e-9 * np.maximum(scale, 1e-300), d / np.where(norm > 0, norm, 1), 0.0)
+    assert np.abs(grad - unit).max() < 1e-6                             # stored in float32
+
+
+def _serpentine():
+    """A corridor one cell wide that winds between walls one cell thick (free on both
+    sides), each turning round a wall's end -- two convex corners -- through a gap one cell
+    wide; the goal at its far end."""
+    kind = np.ones((17, 30), dtype=np.uint8)
+    kind[1:-1, 1:-1] = lt.FREE
+    for k, row in enumerate(range(2, 16, 2)):
+        kind[row, 1:-1] = lt.WALL
+        kind[row, 1 if k % 2 else -2] = lt.FREE            # the gap, at alternate ends
+    return Scene(kind, (kind == lt.WALL).astype(float), name="serpentine").with_goal((15, 1))
+
+
+def test_curves_keep_their_distance_from_thin_walls_and_convex_corners():
+    """The field holds the walls' value on the wall squares' faces, so a curve turning round
+    a thin wall's end keeps a distance from its convex corners (measured exactly): at least
+    a third of a cell, on every turn, with no fall-back to the grid.  (With the walls'
+    value at their centres the curves cut the corners: clearance 0.)  The harmonic field's
+    own crest through such a turn passes about 0.35 cells from the inner corner (its
+    ``r^(2/3)`` rise there against ``r^2`` at the outer one), so more is not asked."""
+    scene = _serpentine()
+    starts = [(1, 1), (1, 14), (3, 20), (7, 5), (11, 27)]
+    r = lt.plan(scene, solve(scene), starts=starts, smooth=True)
+    _check_curves(scene, r)
+    assert r.curve_status == ["reached"] * len(starts) and not r.fallbacks.any()
+    clear = [cv.clearance(scene, c) for c in r.curves]
+    assert min(clear) >= 1 / 3, clear
+
+
+def test_one_launch_with_room_records_what_counting_first_does():
+    """Curves traced with room for each (too little for some: traced again) are the curves
+    of a first launch that counts and a second that records, bit for bit."""
+    from lbbc_taichi.agents import streamline
+    from lbbc_taichi.agents.swarm import descent_key, field_values
+
+    scene = load_scene(MAPS["maze"][0])
+    scene = scene.with_goal(tuple(np.argwhere(scene.kind == 0)[100]))
+    field = solve(scene)
+    starts = lt.random_free_cells(scene, 40, seed=3)
+    values, _ = field_values(field.u, "log")
+    args = (scene, descent_key(values, "log"), values, -np.inf, True, starts, 1 << 20)
+    counted, status, falls = streamline.trace(*args)
+    sizes = np.array([len(c) for c in counted])
+    room = np.where(np.arange(len(starts)) % 2 == 0, sizes, sizes // 3)    # half too small
+    roomy, status2, falls2 = streamline.trace(*args, room=room)
+    assert status == status2 and np.array_equal(falls, falls2)
+    assert all(np.array_equal(a, b) for a, b in zip(counted, roomy))
+    planned = lt.plan(scene, field, starts=starts, smooth=True).curves
+    assert all(np.array_equal(a, b) for a, b in zip(counted, planned))

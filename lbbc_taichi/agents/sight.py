@@ -127,11 +127,43 @@ def _wall_blocks(walls: ti.template(), y0, x0, y1, x1, r, c):
 def _blocked(walls: ti.template(), y0, x0, y1, x1, radius):
     """Whether the segment is blocked by the walls ``walls`` (nonzero; the outside is wall):
     with ``radius`` 0 by the union rule (:func:`_wall_blocks`), else by coming closer than
-    ``radius`` to a wall square.  The cells tested are those of a band along it: for each
-    row (or column, along the longer axis) whose slab, widened by ``radius``, the segment
-    crosses, the columns within ``radius + 0.5`` of the stretch inside that slab (both
-    widened by a margin well above ``EPS``) -- every cell that can be that near, at a cost
-    that grows with the segment's length, not its bounding box's area."""
+    ``radius`` to a wall square.  A point robot's segment whose ends lie inside one free
+    square, or two sharing a face, is clear without a cell tested
+    (:func:`_within_two_open_squares`); any other is tested on a band of cells along it
+    (:func:`_band_blocked`)."""
+    hit = False
+    if not (radius == 0.0 and _within_two_open_squares(walls, y0, x0, y1, x1)):
+        hit = _band_blocked(walls, y0, x0, y1, x1, radius)
+    return hit
+
+
+@ti.func
+def _inside_open(walls: ti.template(), y, x, r, c):
+    """Whether ``(y, x)`` lies inside free cell ``(r, c)``'s square, ``2 EPS`` from its faces."""
+    return (not _is_wall(walls, r, c)) and ti.abs(y - r) < 0.5 - 2 * EPS and \
+        ti.abs(x - c) < 0.5 - 2 * EPS
+
+
+@ti.func
+def _within_two_open_squares(walls: ti.template(), y0, x0, y1, x1):
+    """Whether both ends lie inside free squares that are one or two sharing a face, ``2
+    EPS`` from their outer faces: the two squares make a rectangle, convex and free, so the
+    segment keeps ``2 EPS`` inside it and no part of the region (nor a margin of ``EPS``
+    round its seams and corners) can meet it -- the rule's answer, unblocked, without
+    testing a cell."""
+    r0, c0 = ti.cast(ti.floor(y0 + 0.5), ti.i32), ti.cast(ti.floor(x0 + 0.5), ti.i32)
+    r1, c1 = ti.cast(ti.floor(y1 + 0.5), ti.i32), ti.cast(ti.floor(x1 + 0.5), ti.i32)
+    return ti.abs(r1 - r0) + ti.abs(c1 - c0) <= 1 and _inside_open(walls, y0, x0, r0, c0) and \
+        _inside_open(walls, y1, x1, r1, c1)
+
+
+@ti.func
+def _band_blocked(walls: ti.template(), y0, x0, y1, x1, radius):
+    """:func:`_blocked`'s test of the cells of a band along the segment: for each row (or
+    column, along the longer axis) whose slab, widened by ``radius``, the segment crosses,
+    the columns within ``radius + 0.5`` of the stretch inside that slab (both widened by a
+    margin well above ``EPS``) -- every cell that can be that near, at a cost that grows
+    with the segment's length, not its bounding box's area."""
     hit = False
     steep = ti.abs(y1 - y0) >= ti.abs(x1 - x0)
     a0, b0, a1, b1 = y0, x0, y1, x1                       # a: the long axis

@@ -1,31 +1,36 @@
 """Continuous paths down a harmonic field: streamlines of its gradient, every robot at once.
 
 A robot at ``(y, x)`` (row, col in cell units; cell ``(r, c)`` is the square
-``[r - 0.5, r + 0.5] x [c - 0.5, c + 0.5]``) moves along the unit vector of the field's
-gradient, interpolated bilinearly between the cell centres' central differences
-(:func:`centre_gradients`; of ``log w`` for the log field, each neighbour's ``w`` relative
-to the cell's own, so nothing underflows).  ``V``, the value that must rise along every
-step, is the field interpolated bilinearly: ``w`` for the complement, ``-u`` for the
-temperature and, for the log field, ``w`` itself in scaled arithmetic without exp or log
-(each cell's ``w = m 2^e``, ``m`` in ``[1, 2)`` and ``e`` an integer, made on the host by
-:func:`.scaled.from_log`; the four corners rescaled by the square's largest ``e``, and two
-values compared by their binary exponents, then their mantissas), so that the same kernel runs where the device has
-no 64-bit exp or log (Vulkan).  Walls hold ``w = 0``.
+``[r - 0.5, r + 0.5] x [c - 0.5, c + 0.5]``) moves down the field on its *half-cell grid*
+(:func:`node_values`): nodes at every cell's centre, face midpoint and lattice point, a node
+on a wall square's boundary holding the walls' value and any other the mean of the cells it
+lies between.  ``V``, the value that must rise along every step, is that grid interpolated
+bilinearly -- the cell centres' bilinear interpolation away from walls, and the walls' value
+on the whole of every wall square, so that ``w = 0`` lies on the walls' faces, not their
+centres (a thin wall holds it on both sides; a seam or pinch is wall too).  ``V`` is ``w``
+for the complement, ``-u`` for the temperature and, for the log field, ``w`` itself in
+scaled arithmetic without exp or log (each value ``m 2^e``, made on the host by
+:func:`.scaled.from_log`; the four corners rescaled by the square's largest ``e``, two values
+compared by their binary exponents, then their mantissas), so that the same kernel runs
+where the device has no 64-bit exp or log (Vulkan).  The direction is the nodes' unit
+central differences interpolated bilinearly: next to a wall it points away from it.
 
 Steps are Heun's (the average of the directions at both ends) with an error estimate
-``h |d1 - d2| / 2``: a step is taken when that is at most ``STEP_TOL`` cells, ``V`` grows
-along it and the segment keeps off the walls (the exact line-of-sight rule of :mod:`.sight`;
-``meta["radius"]`` away from them for a body's scene); otherwise the step is halved,
-and it grows ``GROWTH`` times after each success, between ``MIN_STEP`` and ``MAX_STEP``.  Where no step below ``MIN_STEP`` works -- the gradient
-vanishes (a saddle, or a flat of the temperature field) or a corner leaves no room -- the
-robot goes to its cell's centre and takes one step of the grid's descent walk (a legal
-8-connected move to a lower key), a *fall-back* that the result counts; from there the
-streamline goes on.  Since ``V`` rises along every streamline stretch and every fall-back
-enters a cell of lower key than the last one's, a robot never loops.  It ends on the centre
-of the first goal cell it enters.
+``h |d1 - d2| / 2``: a step is taken when that is at most ``STEP_TOL`` cells, the two
+directions lie within 120 degrees, ``V`` grows along it and the segment keeps off the walls
+(the exact line-of-sight rule of :mod:`.sight`; ``meta["radius"]`` away from them for a
+body's scene); otherwise it is cut (by a half, a quarter or an eighth for too large an
+error, as the error asks, else by half), and after each success it doubles where its
+error leaves room (:func:`_grown`), between ``MIN_STEP`` and ``MAX_STEP``.  Where no step down to ``MIN_STEP`` works
+-- the gradient vanishes (a saddle, or a flat of the temperature field) or a corner leaves
+no room -- the robot goes to its cell's centre and takes one step of the grid's descent walk
+(a legal 8-connected move to a lower key), a *fall-back* that the result counts; from there
+the streamline goes on.  Since ``V`` rises along every streamline stretch and every
+fall-back enters a cell of lower key than the last one's, a robot never loops.  It ends on
+the centre of the first goal cell it enters.
 
-Two launches of the same integration: the first counts each curve's points, the second
-writes them into one buffer of exactly that size.
+One launch traces every curve and records each into the room it was given (:func:`trace`);
+a curve that needs more is traced again into exactly its size.
 """
 
 import numpy as np
@@ -41,14 +46,12 @@ from .swarm import finite_cost
 
 #: The largest error estimate a step may have, in cells.
 STEP_TOL = 0.05
-#: A taken step's successor may be this much longer.
-GROWTH = 2.0
 #: Taichi 1.7.4's CPU backend hands a parallel loop to threads in runs of 512 iterations:
 #: a loop of ``512 n`` iterations whose first of every 512 traces robot ``q // 512`` puts
 #: each robot on its own thread.
 THREAD_STRIDE = 512
 #: Step bounds, in cells.
-MIN_STEP, MAX_STEP = 1e-3, 0.5
+MIN_STEP, MAX_STEP = 1e-3, 1.0
 #: The largest value a field cell holds for a wall (fast math: no infinities on the device).
 BIG = 1e300
 #: Curve states.
@@ -60,32 +63,25 @@ nd2 = ti.types.ndarray(ndim=2)
 nd3 = ti.types.ndarray(ndim=3)
 
 
-def centre_gradients(scene, value, outside, logscale):
-    """``(H, W, 2)``: the field's central-difference gradient at each open cell's centre
-    (``grad log w`` for a log field, each neighbour's ``w`` relative to the cell's own), 0 on
-    walls and on cells the field does not reach."""
-    v = np.where(np.isfinite(value), np.asarray(value, dtype=np.float64), -np.inf)
-    pad = np.pad(v, 1, constant_values=outside if np.isfinite(outside) else -np.inf)
-    centre = pad[1:-1, 1:-1]
-    with np.errstate(invalid="ignore", over="ignore"):
-        if logscale:
-            rel = [np.exp(n - centre) for n in (pad[2:, 1:-1], pad[:-2, 1:-1], pad[1:-1, 2:],
-                                                pad[1:-1, :-2])]
-            gy, gx = 0.5 * (rel[0] - rel[1]), 0.5 * (rel[2] - rel[3])
-        else:
-            gy = 0.5 * (pad[2:, 1:-1] - pad[:-2, 1:-1])
-            gx = 0.5 * (pad[1:-1, 2:] - pad[1:-1, :-2])
-    ok = (scene.kind != WALL) & np.isfinite(centre)
-    g = np.stack([np.where(ok, gy, 0.0), np.where(ok, gx, 0.0)], axis=-1)
-    return np.ascontiguousarray(np.nan_to_num(g, nan=0.0, posinf=0.0, neginf=0.0))
+@ti.func
+def _half_square(y, x):
+    """The half-cell square holding ``(y, x)`` (:func:`node_values`' nodes): its first
+    node's index and the point's place in it, each in [0, 1)."""
+    ny, nx = 2.0 * y, 2.0 * x                  # exact, and so is each fraction below: no
+    i0, j0 = ti.cast(ti.floor(ny), ti.i32), ti.cast(ti.floor(nx), ti.i32)   # rounding a
+    return i0 + 2, j0 + 2, ny - i0, nx - j0    # device's fast math could reorder
 
 
 @ti.func
-def _corner(val: ti.template(), ex: ti.template(), r, c, outside, outside_e):
-    """A cell centre's ``(value, exponent)``; ``(outside, outside_e)`` beyond the grid."""
+def _corner(val: ti.template(), ex: ti.template(), r, c, outside, outside_e,
+            logscale: ti.template()):
+    """A node's ``(value, exponent)``; ``(outside, outside_e)`` beyond the grid (the
+    exponent read only for a log field: ``ex`` is a placeholder otherwise)."""
     v, e = outside, outside_e
     if 0 <= r < val.shape[0] and 0 <= c < val.shape[1]:
-        v, e = val[r, c], ex[r, c]
+        v = val[r, c]
+        if ti.static(logscale):
+            e = ex[r, c]
     return v, e
 
 
@@ -96,12 +92,11 @@ def _interp(val: ti.template(), ex: ti.template(), y, x, outside, outside_e,
     for a field of plain values; for a log field (``val`` the mantissas, ``ex`` the
     exponents, :func:`.scaled.from_log`) ``w = s 2^e``, the corners rescaled by their
     largest exponent."""
-    i0, j0 = ti.cast(ti.floor(y), ti.i32), ti.cast(ti.floor(x), ti.i32)
-    fy, fx = y - i0, x - j0
-    a, ea = _corner(val, ex, i0, j0, outside, outside_e)
-    b, eb = _corner(val, ex, i0, j0 + 1, outside, outside_e)
-    c, ec = _corner(val, ex, i0 + 1, j0, outside, outside_e)
-    d, ed = _corner(val, ex, i0 + 1, j0 + 1, outside, outside_e)
+    i0, j0, fy, fx = _half_square(y, x)
+    a, ea = _corner(val, ex, i0, j0, outside, outside_e, logscale)
+    b, eb = _corner(val, ex, i0, j0 + 1, outside, outside_e, logscale)
+    c, ec = _corner(val, ex, i0 + 1, j0, outside, outside_e, logscale)
+    d, ed = _corner(val, ex, i0 + 1, j0 + 1, outside, outside_e, logscale)
     top = 0
     if ti.static(logscale):
         top = ti.max(ti.max(ea, eb), ti.max(ec, ed))
@@ -125,22 +120,44 @@ def _rises(s1, e1, s0, e0, logscale: ti.template()):
 
 @ti.func
 def _direction(grad: ti.template(), y, x):
-    """The unit ascent direction at ``(y, x)``, the bilinear interpolation of the centres'
-    central-difference gradients (:func:`centre_gradients`), and whether there is one."""
-    i0, j0 = ti.cast(ti.floor(y), ti.i32), ti.cast(ti.floor(x), ti.i32)
-    fy, fx = y - i0, x - j0
+    """The unit ascent direction at ``(y, x)``, the bilinear interpolation of the half-cell
+    nodes' unit directions (:func:`node_values`), and whether there is one."""
+    i0, j0, fy, fx = _half_square(y, x)
     gy, gx = 0.0, 0.0
     for k in ti.static(range(4)):
         di, dj = ti.static(k // 2, k % 2)
         r, c = i0 + di, j0 + dj
         wgt = (fy if di else 1.0 - fy) * (fx if dj else 1.0 - fx)
         if 0 <= r < grad.shape[0] and 0 <= c < grad.shape[1]:
-            gy += wgt * grad[r, c, 0]
-            gx += wgt * grad[r, c, 1]
+            gy += wgt * ti.cast(grad[r, c, 0], ti.f64)
+            gx += wgt * ti.cast(grad[r, c, 1], ti.f64)
     norm = ti.sqrt(gy * gy + gx * gx)
     ok = norm > 1e-13
     inv = 1.0 / ti.max(norm, 1e-300)
     return ti.select(ok, gy * inv, 0.0), ti.select(ok, gx * inv, 0.0), ok
+
+
+@ti.func
+def _grown(err):
+    """What a taken step's size is multiplied by for its successor: a Heun step's error
+    grows as the square of its size, so by 2, 1.5 or 1.25 where ``err`` is at most 0.2,
+    0.35 or 0.5 of ``STEP_TOL`` (the next error then about 0.8 of it), else 1 -- chosen by
+    thresholds on the error, not a square root, so alike on every device."""
+    grow = 1.0
+    if err <= 0.2 * STEP_TOL:
+        grow = 2.0
+    elif err <= 0.35 * STEP_TOL:
+        grow = 1.5
+    elif err <= 0.5 * STEP_TOL:
+        grow = 1.25
+    return grow
+
+
+@ti.func
+def _cut(err):
+    """What a step refused for its error is multiplied by: a half where a half brings the
+    error within ``STEP_TOL`` (at most 4 times it), else a quarter, or an eighth."""
+    return ti.select(err <= 4.0 * STEP_TOL, 0.5, ti.select(err <= 16.0 * STEP_TOL, 0.25, 0.125))
 
 
 @ti.func
@@ -150,20 +167,24 @@ def _cell(y, x):
 
 @ti.func
 def _emit(pts: ti.template(), offset: ti.template(), i, n, y, x, record: ti.template()):
+    """Point ``n`` of robot ``i`` at ``(y, x)``: with ``record`` into ``pts[offset[i, 0] +
+    n]``, while ``n`` is below the robot's room, ``offset[i, 1]``.  Returns ``n + 1``."""
     if ti.static(record):
-        k = offset[i] + n
-        pts[k, 0] = y
-        pts[k, 1] = x
+        if n < offset[i, 1]:
+            k = offset[i, 0] + n
+            pts[k, 0] = y
+            pts[k, 1] = x
     return n + 1
 
 
 @ti.kernel
 def _trace(val: nd2, ex: nd2, grad: nd3, cost: nd2, kind: nd2, walls: nd2, moves: nd2, starts: nd2,
-           offset: nd1, pts: nd2, out: nd2, max_points: ti.i32, outside: ti.f64,
+           offset: nd2, pts: nd2, out: nd2, max_points: ti.i32, outside: ti.f64,
            outside_e: ti.i32, radius: ti.f64,
            logscale: ti.template(), record: ti.template()):
     """Every robot's streamline: ``out[i] = (points, status, fall-backs)``; with ``record``
-    its points from ``pts[offset[i]]`` on."""
+    its points from ``pts[offset[i, 0]]`` on, as many as its room ``offset[i, 1]`` holds
+    (the count goes on beyond it)."""
     for q in range(starts.shape[0] * THREAD_STRIDE):
         if q % THREAD_STRIDE == 0:
             i = q // THREAD_STRIDE
@@ -171,6 +192,7 @@ def _trace(val: nd2, ex: nd2, grad: nd3, cost: nd2, kind: nd2, walls: nd2, moves
             n = _emit(pts, offset, i, 0, y, x, record)
             state, falls = RUNNING, 0
             h = MAX_STEP
+            v0, e0, known = 0.0, 0, False          # V where the curve is, once known
             while state == RUNNING:
                 r, c = _cell(y, x)
                 if kind[r, c] == GOAL:
@@ -181,25 +203,30 @@ def _trace(val: nd2, ex: nd2, grad: nd3, cost: nd2, kind: nd2, walls: nd2, moves
                     state = TIMEOUT
                 else:
                     moved = False
-                    v0, e0 = _interp(val, ex, y, x, outside, outside_e, logscale)
+                    if not known:
+                        v0, e0 = _interp(val, ex, y, x, outside, outside_e, logscale)
+                    known = False
+                    d1y, d1x, ok1 = _direction(grad, y, x)
+                    if not ok1:
+                        h = 0.0
                     while not moved and h >= MIN_STEP:
-                        d1y, d1x, ok1 = _direction(grad, y, x)
-                        if not ok1:
-                            h = 0.0
+                        d2y, d2x, ok2 = _direction(grad, y + h * d1y, x + h * d1x)
+                        err = 0.5 * h * ti.sqrt((d1y - d2y) ** 2 + (d1x - d2x) ** 2)
+                        sy, sx = 0.5 * (d1y + d2y), 0.5 * (d1x + d2x)
+                        if not ok2:
+                            sy, sx = d1y, d1x
+                        ny, nx = y + h * sy, x + h * sx
+                        v1, e1 = _interp(val, ex, ny, nx, outside, outside_e, logscale)
+                        ahead = sy * sy + sx * sx >= 0.25        # d1, d2 within 120 degrees
+                        if err <= STEP_TOL and ahead and _rises(v1, e1, v0, e0, logscale) and \
+                                not _blocked(walls, y, x, ny, nx, radius):
+                            y, x, v0, e0 = ny, nx, v1, e1
+                            moved = known = True
+                            h = ti.min(MAX_STEP, h * _grown(err))
+                        elif err > STEP_TOL:
+                            h *= _cut(err)
                         else:
-                            d2y, d2x, ok2 = _direction(grad, y + h * d1y, x + h * d1x)
-                            err = 0.5 * h * ti.sqrt((d1y - d2y) ** 2 + (d1x - d2x) ** 2)
-                            sy, sx = 0.5 * (d1y + d2y), 0.5 * (d1x + d2x)
-                            if not ok2:
-                                sy, sx = d1y, d1x
-                            ny, nx = y + h * sy, x + h * sx
-                            v1, e1 = _interp(val, ex, ny, nx, outside, outside_e, logscale)
-                            if err <= STEP_TOL and _rises(v1, e1, v0, e0, logscale) and not _blocked(walls, y, x, ny, nx, radius):
-                                y, x = ny, nx
-                                moved = True
-                                h = ti.min(MAX_STEP, GROWTH * h)
-                            else:
-                                h *= 0.5
+                            h *= 0.5
                     if moved:
                         n = _emit(pts, offset, i, n, y, x, record)
                     else:                                   # the grid walk's step from the centre
@@ -228,58 +255,147 @@ def _trace(val: nd2, ex: nd2, grad: nd3, cost: nd2, kind: nd2, walls: nd2, moves
             out[i, 2] = falls
 
 
+def _scaled(values, logscale):
+    """``(mantissas, exponents)`` of an array: of ``w`` from its logs (:func:`.scaled.from_log`)
+    for a log field, else the values themselves (``-BIG`` for ``-inf``) and exponent 0."""
+    if logscale:
+        return from_log(values)
+    v = np.where(np.isfinite(values), values, -BIG).astype(np.float64)
+    return v, np.zeros(v.shape, dtype=np.int32)
+
+
+def _mean(parts, logscale):
+    """The mean of scaled numbers ``[(m, e), ...]``, at their largest exponent (rescaling by
+    powers of two is exact)."""
+    if not logscale:
+        return sum(m for m, _ in parts) / len(parts), parts[0][1]
+    top = np.maximum.reduce([e for _, e in parts])
+    return sum(np.ldexp(m, e - top) for m, e in parts) / len(parts), top
+
+
+def _lowest_wall(parts, logscale):
+    """``(wall, m, e)``: whether any of ``[(m, e, wall), ...]`` is a wall, and the lowest
+    wall's value (values from :func:`_scaled`: a log field's mantissas normalised, so
+    ordered by exponent, then mantissa)."""
+    have, low_m, low_e = np.zeros(parts[0][0].shape, dtype=bool), parts[0][0], parts[0][1]
+    for m, e, wall in parts:
+        lower = (e < low_e) | ((e == low_e) & (m < low_m)) if logscale else m < low_m
+        take = wall & (~have | lower)
+        low_m, low_e, have = np.where(take, m, low_m), np.where(take, e, low_e), have | wall
+    return have, low_m, low_e
+
+
+def node_values(scene, value, outside, logscale):
+    """``(mantissas, exponents, directions)``: the half-cell grid of ``value`` (on the
+    host, so that every device interpolates the same numbers), ``(2 H + 3, 2 W + 3)``, node
+    ``(2 i + 2, 2 j + 2)`` the centre of cell ``(i, j)``, the others every face's midpoint
+    and every lattice point, one ring of cells beyond the grid at ``outside`` (walls).
+
+    A node on the boundary of a wall square (a face or a lattice point of one) takes the
+    lowest value of the walls there; any other node the mean of the cells it lies between
+    (for a log field, of ``w``, in scaled arithmetic).  Interpolated bilinearly over the
+    half-cell squares this is the cell centres' bilinear interpolation wherever the four
+    centres round a point are open (its restriction to each half square has the same
+    corner values), and it holds the walls' value on the whole of every wall square -- so a
+    thin wall is a wall from both sides, a seam or a pinch is one too, and the field's zero
+    (for ``w``) lies on the walls' faces, not their centres.  ``directions`` (float32, a
+    unit vector each): a node's central difference over its four neighbours (the edge's own
+    node beyond the grid), 0 where it vanishes."""
+    fixed = float(outside) if np.isfinite(outside) else -np.inf
+    m, e = _scaled(np.pad(np.asarray(value, dtype=np.float64), 1, constant_values=fixed),
+                   logscale)
+    wall = np.pad(scene.kind == WALL, 1, constant_values=True)
+    h, w = m.shape
+    nm, ne = np.empty((2 * h - 1, 2 * w - 1)), np.empty((2 * h - 1, 2 * w - 1), dtype=np.int32)
+    nm[::2, ::2], ne[::2, ::2] = m, e
+    a, b, every = slice(None, -1), slice(1, None), slice(None)
+    for at, cells in (((slice(None, None, 2), slice(1, None, 2)), [(every, a), (every, b)]),
+                      ((slice(1, None, 2), slice(None, None, 2)), [(a, every), (b, every)]),
+                      ((slice(1, None, 2), slice(1, None, 2)), [(a, a), (a, b), (b, a), (b, b)])):
+        parts = [(m[c], e[c], wall[c]) for c in cells]
+        have, low_m, low_e = _lowest_wall(parts, logscale)
+        mean_m, mean_e = _mean([(pm, pe) for pm, pe, _ in parts], logscale)
+        nm[at], ne[at] = np.where(have, low_m, mean_m), np.where(have, low_e, mean_e)
+    pm, pe = np.pad(nm, 1, mode="edge"), np.pad(ne, 1, mode="edge")
+    around = [(pm[2:, 1:-1], pe[2:, 1:-1]), (pm[:-2, 1:-1], pe[:-2, 1:-1]),
+              (pm[1:-1, 2:], pe[1:-1, 2:]), (pm[1:-1, :-2], pe[1:-1, :-2])]
+    if logscale:
+        top = np.maximum.reduce([ne] + [x for _, x in around])
+        s, n, ea, wa = (np.ldexp(a, x - top) for a, x in around)
+    else:
+        s, n, ea, wa = (a for a, _ in around)
+    gy, gx = s - n, ea - wa
+    norm = np.hypot(gy, gx)
+    ok = norm > 1e-13
+    inv = np.where(ok, 1.0 / np.where(ok, norm, 1.0), 0.0)
+    d = np.stack([gy * inv, gx * inv], axis=-1).astype(np.float32)
+    return nm, ne, d
+
+
 def trace(scene, key, value, outside, logscale, starts, max_points, memory=1 << 30,
-          record=True):
+          record=True, room=None):
     """Streamlines from ``starts`` (cells): ``(curves, status, fallbacks)`` -- a list of
     ``(k, 2)`` float64 arrays, a status name and a fall-back count per robot (without
-    ``record``, only the first, counting, launch: ``curves`` is ``None``).
+    ``record``, statuses and fall-backs only: ``curves`` is ``None``).
 
     ``key`` is the field's descent key (lower toward the goal, walls high) for the grid
     walk's steps; ``value`` what rises toward the goal (``log w``, ``w`` or ``-u``) on every
     cell, walls included, ``outside`` its value beyond the grid.  A scene made by
     :meth:`.Scene.with_radius` keeps every segment ``meta["radius"]`` from the walls it
     was made from (``meta["walls"]``).
+
+    With ``room`` (points, one number a robot) one launch traces every curve and records
+    those that fit their room; those that do not, counted all the same, are traced again
+    into exactly their size.  Without it, one launch counts and a second records.  More
+    than ``memory`` bytes of points in all is an error.
     """
     starts = np.asarray(starts, dtype=np.int32).reshape(-1, 2)
     n = len(starts)
     if n == 0:
         return [], [], np.zeros(0, dtype=np.int64)
-    kind = backend.to_device(np.ascontiguousarray(scene.kind), ti.u8)
+    kind = backend.kernel_array(scene.kind, np.uint8)
     radius = float(scene.meta.get("radius", 0.0))
-    walls = backend.to_device(wall_mask(scene), ti.u8)
+    walls = backend.kernel_array(wall_mask(scene), np.uint8)
     moves = ti.ndarray(ti.u8, shape=scene.shape)
     legal_moves(kind, moves)
-    grad = backend.to_device(centre_gradients(scene, value, outside, logscale), ti.f64)
-    if logscale:
-        m, e = from_log(value)
-        (outside,), (outside_e,) = from_log([outside])
-        val, ex = backend.to_device(m, ti.f64), backend.to_device(e, ti.i32)
-    else:
-        val = backend.to_device(np.where(np.isfinite(value), value, -BIG).astype(np.float64),
-                                ti.f64)
-        ex = ti.ndarray(ti.i32, shape=(1, 1))
-        outside, outside_e = (float(outside) if np.isfinite(outside) else -BIG), 0
-    cost = backend.to_device(finite_cost(key, np.float64), ti.f64)
-    st = backend.to_device(starts, ti.i32)
-    out = ti.ndarray(ti.i32, shape=(n, 3))
-    offset = ti.ndarray(ti.i32, shape=n)
-    dummy = ti.ndarray(ti.f64, shape=(1, 2))
-    _trace(val, ex, grad, cost, kind, walls, moves, st, offset, dummy, out, max_points,
-           float(outside), int(outside_e), radius, logscale, False)
-    if not record:
-        res = out.to_numpy()
-        return None, [CURVE_STATUS[s] for s in res[:, 1]], res[:, 2].astype(np.int64)
-    counts = out.to_numpy()[:, 0].astype(np.int64)
-    if 16 * int(counts.sum()) > memory:
-        raise LbbcError(f"smooth: {len(starts)} curves of {int(counts.sum()):,} points take "
-                        f"{16 * int(counts.sum()) / 2**20:.0f} MiB, more than memory="
-                        f"{memory / 2**20:.0f} MiB; expected fewer agents or a larger memory")
-    first = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int32)
-    offset.from_numpy(first)
-    pts = ti.ndarray(ti.f64, shape=(max(int(counts.sum()), 1), 2))
-    _trace(val, ex, grad, cost, kind, walls, moves, st, offset, pts, out, max_points,
-           float(outside), int(outside_e), radius, logscale, True)
-    flat, res = pts.to_numpy(), out.to_numpy()
-    curves = [flat[a:a + k].copy() for a, k in zip(first, counts)]
-    return curves, [CURVE_STATUS[s] for s in res[:, 1]], res[:, 2].astype(np.int64)
+    nm, ne, directions = node_values(scene, value, outside, logscale)
+    val, grad = backend.kernel_array(nm, np.float64), backend.kernel_array(directions, np.float32)
+    ex = backend.kernel_array(ne if logscale else np.zeros((1, 1)), np.int32)
+    (outside,), (outside_e,) = (x.tolist() for x in _scaled(np.array([outside]), logscale))
+    cost = backend.kernel_array(finite_cost(key, np.float64), np.float64)
+    fixed = (val, ex, grad, cost, kind, walls, moves)
+    tail = (max_points, outside, outside_e, radius, logscale)
 
+    def launch(some, rooms, rec):
+        """Trace the curves from ``some``, recording each into ``rooms`` points of its own."""
+        out = ti.ndarray(ti.i32, shape=(len(some), 3))
+        first = np.concatenate([[0], np.cumsum(rooms)[:-1]])
+        offset = backend.kernel_array(np.stack([first, rooms], axis=1), np.int32)
+        pts = backend.empty((max(int(np.sum(rooms)), 1), 2), np.float64)
+        _trace(*fixed, backend.to_device(some, ti.i32), offset, pts, out, *tail, rec)
+        return backend.host(pts), first, out.to_numpy()
+
+    def too_many(total):
+        if 16 * total > memory:
+            raise LbbcError(f"smooth: {n} curves of {total:,} points take "
+                            f"{16 * total / 2**20:.0f} MiB, more than memory="
+                            f"{memory / 2**20:.0f} MiB; expected fewer agents or a larger memory")
+
+    if not record or room is None:
+        _, _, res = launch(starts, np.zeros(n, dtype=np.int64), False)
+        if not record:
+            return None, [CURVE_STATUS[s] for s in res[:, 1]], res[:, 2].astype(np.int64)
+        room = res[:, 0].astype(np.int64)
+    room = np.broadcast_to(np.asarray(room, dtype=np.int64), (n,))
+    if 16 * int(room.sum()) > memory:                 # less room; what does not fit, again
+        room = room * (memory // 16) // int(room.sum())
+    flat, first, res = launch(starts, room, True)
+    counts = res[:, 0].astype(np.int64)
+    too_many(int(counts.sum()))
+    curves = [flat[a:a + k] for a, k in zip(first, counts)]
+    again = np.flatnonzero(counts > room)
+    if len(again):
+        flat, first, _ = launch(starts[again], counts[again], True)
+        for k, a, m in zip(again, first, counts[again]):
+            curves[k] = flat[a:a + m]
+    return curves, [CURVE_STATUS[s] for s in res[:, 1]], res[:, 2].astype(np.int64)

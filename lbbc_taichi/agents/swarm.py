@@ -349,8 +349,10 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
             out_paths.append(np.stack([cells // w, cells % w], axis=1))
     curves = status = falls = None
     if smooth:
+        room = ROOM_PER_STEP * st[:n, STEPS].astype(np.int64) + ROOM_EXTRA
         curves, status, falls = _streamlines(scene, u, representation, starts, reachable,
-                                             CURVE_POINTS_PER_STEP * (p.max_steps + 1), memory)
+                                             CURVE_POINTS_PER_STEP * (p.max_steps + 1), memory,
+                                             room=room)
         if shorten:
             from .taut import shortest_certified
 
@@ -366,10 +368,15 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
 #: Points a curve may hold per step a grid walk may take (``plan``'s ``max_steps``): its
 #: steps are at most ``MAX_STEP`` and, near corners, shorter.
 CURVE_POINTS_PER_STEP = 16
+#: The room a curve gets for its points, per step of its grid walk and beyond them, in the
+#: one launch that records them all (:func:`.streamline.trace`; maze512's curves, whose
+#: 1-wide corridors turn every few cells, take about 3 a step); a curve that needs more is
+#: traced again, not cut.
+ROOM_PER_STEP, ROOM_EXTRA = 4, 64
 
 
 def _streamlines(scene, u, representation, starts, reachable, max_points, memory,
-                 record=True):
+                 record=True, room=None):
     """The curves of :func:`plan`'s ``smooth=True`` (unreachable starts: one point,
     ``unreachable``); without ``record`` only their statuses and fall-backs (``curves``
     ``None``)."""
@@ -385,7 +392,8 @@ def _streamlines(scene, u, representation, starts, reachable, max_points, memory
     key = descent_key(values, rep)
     idx = np.flatnonzero(reachable)
     curves, status, falls = trace(scene, key, value, outside, rep == "log", starts[idx],
-                                  max_points, memory, record)
+                                  max_points, memory, record,
+                                  None if room is None else np.asarray(room)[idx])
     if not record:
         out_s = np.full(len(starts), "unreachable", dtype=object)
         out_s[idx] = status
