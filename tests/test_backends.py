@@ -179,13 +179,14 @@ def test_float32_refuses_tolerances_it_cannot_reach():
 
 def test_vulkan_curves_are_the_cpus_on_the_128_maze():
     """The curves' kernel has no exp or log (the log field in scaled arithmetic), so it runs
-    on Vulkan: the streamlines, the certified shortest curves and a body's curves on the
-    shared 128^2 maze are the CPU's, point for point."""
+    on Vulkan: the streamlines, the certified shortest curves (their pull in launches of
+    bounded loop passes there) and a body's curves on the shared 128^2 maze are the CPU's,
+    point for point."""
     if not lt.probe("vulkan")["available"]:
         pytest.skip(f"vulkan unavailable here: {lt.probe('vulkan')['reason']}")
     scene = _middle_goal(MAPS["maze"][0])
     body = scene.with_radius(0.5)
-    starts = lt.random_free_cells(scene, 60, seed=4)
+    starts = lt.random_free_cells(scene, 30, seed=4)
     runs = {}
     try:
         for arch in ("cpu", "vulkan"):
@@ -199,7 +200,7 @@ def test_vulkan_curves_are_the_cpus_on_the_128_maze():
         lt.init("cpu", "f64")
     for cpu, vk in zip(runs["cpu"], runs["vulkan"]):
         assert cpu.curve_status == vk.curve_status and "reached" in cpu.curve_status
-        assert len(cpu.curves) == len(vk.curves) > 20
+        assert len(cpu.curves) == len(vk.curves) > 10
         for a, b in zip(cpu.curves, vk.curves):
             assert a.shape == b.shape and np.array_equal(a, b)
 

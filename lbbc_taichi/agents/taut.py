@@ -24,7 +24,10 @@ those candidates, so the curve turns at the corners themselves.
 
 A curve of length ``L`` and ``k`` points never needs more than ``ceil(L / SPACING) + k``
 points after a densification (the pulled polyline is no longer than ``L``), so each curve
-gets that room in two buffers, ping-ponged between the rounds.
+gets that room in two buffers, ping-ponged between the rounds.  Each curve's progress is
+state on the device (its phase, its place in it), so that off the CPU the rounds run in
+launches of bounded loop passes (a device may end an invocation's loops early) and give the
+CPU's curves, bit for bit; on the CPU one launch runs them all.
 """
 
 import math
@@ -52,95 +55,172 @@ def _dist(buf: ti.template(), i, j):
 
 
 @ti.func
-def _pull(src: ti.template(), dst: ti.template(), base, n, walls: ti.template(), radius):
-    """Greedy farthest line of sight over ``src[base : base + n]`` into ``dst`` from
-    ``base``; returns the points kept and their polyline's length."""
-    dst[base, 0], dst[base, 1] = src[base, 0], src[base, 1]
-    kept, total, i = 1, 0.0, 0
-    while i < n - 1:
-        lo, step = i + 1, 1                  # lo is in sight: a segment of the polyline
-        grow = True
-        while grow:
-            j = lo + step
-            if j < n:
-                if _blocked(walls, src[base + i, 0], src[base + i, 1], src[base + j, 0],
-                            src[base + j, 1], radius):
-                    grow = False
-                else:
-                    lo, step = j, 2 * step
-            else:
+def _segment_passes(y0, x0, y1, x1, radius):
+    """About the loop passes one segment test takes: 3 a row of its long axis."""
+    return 3 * ti.cast(ti.max(ti.abs(y1 - y0), ti.abs(x1 - x0)) + 2 * radius + 3.0, ti.i32)
+
+
+@ti.func
+def _pull_one(src: ti.template(), dst: ti.template(), base, n, i, kept, walls: ti.template(),
+              radius):
+    """One step of the greedy pull over ``src[base : base + n]``: from kept point ``i``, the
+    farthest later point in sight (doubling, then bisection), written to ``dst[base +
+    kept]``.  Returns that point's index, the chord's length and the loop passes spent."""
+    lo, step, work = i + 1, 1, 0            # lo is in sight: a segment of the polyline
+    grow = True
+    while grow:
+        j = lo + step
+        if j < n:
+            work += 1 + _segment_passes(src[base + i, 0], src[base + i, 1], src[base + j, 0],
+                                        src[base + j, 1], radius)
+            if _blocked(walls, src[base + i, 0], src[base + i, 1], src[base + j, 0],
+                        src[base + j, 1], radius):
                 grow = False
-        hi = ti.min(lo + step, n)            # known (or assumed) out of sight
-        while hi - lo > 1:
-            mid = (lo + hi) // 2
-            if _blocked(walls, src[base + i, 0], src[base + i, 1], src[base + mid, 0],
-                        src[base + mid, 1], radius):
-                hi = mid
             else:
-                lo = mid
-        dst[base + kept, 0], dst[base + kept, 1] = src[base + lo, 0], src[base + lo, 1]
-        total += _dist(src, base + i, base + lo)
-        kept += 1
-        i = lo
-    return kept, total
+                lo, step = j, 2 * step
+        else:
+            grow = False
+    hi = ti.min(lo + step, n)               # known (or assumed) out of sight
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        work += 1 + _segment_passes(src[base + i, 0], src[base + i, 1], src[base + mid, 0],
+                                    src[base + mid, 1], radius)
+        if _blocked(walls, src[base + i, 0], src[base + i, 1], src[base + mid, 0],
+                    src[base + mid, 1], radius):
+            hi = mid
+        else:
+            lo = mid
+    dst[base + kept, 0], dst[base + kept, 1] = src[base + lo, 0], src[base + lo, 1]
+    return lo, _dist(src, base + i, base + lo), work
 
 
 @ti.func
-def _densify(src: ti.template(), dst: ti.template(), base, n, room):
-    """``src[base : base + n]`` with points every ``SPACING`` along it, into ``dst``
-    (at most ``room`` points; the last segments keep fewer if it runs short)."""
-    dst[base, 0], dst[base, 1] = src[base, 0], src[base, 1]
-    m = 1
-    for k in range(n - 1):
-        a, b = base + k, base + k + 1
-        parts = ti.max(1, ti.cast(ti.ceil(_dist(src, a, b) / SPACING), ti.i32))
-        parts = ti.max(1, ti.min(parts, room - m - (n - 2 - k)))
-        for p in range(1, parts + 1):
-            t = ti.cast(p, ti.f64) / parts
-            dst[base + m, 0] = src[a, 0] + t * (src[b, 0] - src[a, 0])
-            dst[base + m, 1] = src[a, 1] + t * (src[b, 1] - src[a, 1])
-            m += 1
-    return m
+def _densify_one(src: ti.template(), dst: ti.template(), base, n, k, m, room):
+    """Segment ``k`` of ``src[base : base + n]`` cut into pieces of at most ``SPACING``
+    (fewer near the end if ``room`` runs short), their ends into ``dst`` from ``base + m``.
+    Returns the new ``m`` and the passes spent."""
+    a, b = base + k, base + k + 1
+    parts = ti.max(1, ti.cast(ti.ceil(_dist(src, a, b) / SPACING), ti.i32))
+    parts = ti.max(1, ti.min(parts, room - m - (n - 2 - k)))
+    for p in range(1, parts + 1):
+        t = ti.cast(p, ti.f64) / parts
+        dst[base + m, 0] = src[a, 0] + t * (src[b, 0] - src[a, 0])
+        dst[base + m, 1] = src[a, 1] + t * (src[b, 1] - src[a, 1])
+        m += 1
+    return m, parts + 1
 
 
 @ti.func
-def _reverse(buf: ti.template(), base, n):
-    for k in range(n // 2):
-        a, b = base + k, base + n - 1 - k
-        y, x = buf[a, 0], buf[a, 1]
-        buf[a, 0], buf[a, 1] = buf[b, 0], buf[b, 1]
-        buf[b, 0], buf[b, 1] = y, x
+def _swap(buf: ti.template(), base, n, k):
+    """Points ``k`` and ``n - 1 - k`` of ``buf[base : base + n]`` exchanged."""
+    a, b = base + k, base + n - 1 - k
+    y, x = buf[a, 0], buf[a, 1]
+    buf[a, 0], buf[a, 1] = buf[b, 0], buf[b, 1]
+    buf[b, 0], buf[b, 1] = y, x
+
+
+#: The phases of a curve's shortening (``state[i, PHASE]``): a pull from ``a`` into ``b``
+#: (the first over the curve, then one a round), ``b`` turned back after a pull from the far
+#: end, the densification of ``b`` into ``a``, ``a`` reversed before a pull from the far end,
+#: and done.
+PULL, TURN_B, DENSIFY, TURN_A, FINISHED = range(5)
+#: The columns of a curve's integer state: its phase, the points its pull has kept, the
+#: index it pulls from, the pull's input points, the points of the last round's result
+#: (``n``), the points a densification has written (``m``), the rounds done (-1 during the
+#: first pull), the idle rounds in a row, and the index a densification or a reversal has
+#: reached.
+PHASE, KEPT, AT, INPUT, N, M, ROUND, IDLE, K = range(9)
+
+
+@ti.func
+def _next_round(a: ti.template(), b: ti.template(), base, state: ti.template(), i):
+    """After a round (or the first pull): another -- its densification begun -- while fewer
+    than ``ROUNDS`` are done, fewer than two idle in a row, and the curve has a vertex to
+    move; else done."""
+    if state[i, ROUND] < ROUNDS and state[i, IDLE] < 2 and state[i, N] > 2:
+        state[i, PHASE], state[i, K], state[i, M] = DENSIFY, 0, 1
+        a[base, 0], a[base, 1] = b[base, 0], b[base, 1]
+    else:
+        state[i, PHASE] = FINISHED
+
+
+@ti.func
+def _end_round(a: ti.template(), b: ti.template(), base, state: ti.template(),
+               lengths: ti.template(), i):
+    """A round's pull (turned back if from the far end) taken as the curve: idle if it
+    shortened by less than ``TOL``."""
+    idle = state[i, IDLE]
+    state[i, IDLE] = ti.select(lengths[i, 0] >= lengths[i, 1] * (1.0 - TOL), idle + 1, 0)
+    state[i, N], lengths[i, 1] = state[i, KEPT], lengths[i, 0]
+    state[i, ROUND] += 1
+    _next_round(a, b, base, state, i)
 
 
 @ti.kernel
-def _shorten(a: nd2, b: nd2, first: nd1, count: nd1, room: nd1, walls: nd2, radius: ti.f64,
-             out: nd1):
-    """Each curve ``a[first[i] : first[i] + count[i]]`` pulled taut; the result in ``b``
-    from ``first[i]``, its point count in ``out[i]``."""
+def _shorten(a: nd2, b: nd2, first: nd1, room: nd1, walls: nd2, radius: ti.f64, state: nd2,
+             lengths: nd2, budget: ti.i32):
+    """Each curve's shortening (in ``a[first[i] :]``; its state in ``state[i]``, and in
+    ``lengths[i]`` its pull's length so far and the last round's) carried on until about
+    ``budget`` loop passes are spent, at least one step's worth: a device may end an
+    invocation's loops early (lavapipe after 65,535 passes in all).  The taut curve ends in
+    ``b`` from ``first[i]``, ``state[i, N]`` points, once every phase is ``FINISHED``."""
     for q in range(first.shape[0] * THREAD_STRIDE):
         if q % THREAD_STRIDE == 0:
             i = q // THREAD_STRIDE
-            base = first[i]
-            n, length = _pull(a, b, base, count[i], walls, radius)
-            rounds, idle = 0, 0
-            while rounds < ROUNDS and idle < 2 and n > 2:
-                m = _densify(b, a, base, n, room[i])
-                back = rounds % 2 == 0               # every other round from the far end
-                if back:
-                    _reverse(a, base, m)
-                n2, length2 = _pull(a, b, base, m, walls, radius)
-                if back:
-                    _reverse(b, base, n2)
-                idle = ti.select(length2 >= length * (1.0 - TOL), idle + 1, 0)
-                n, length = n2, length2
-                rounds += 1
-            out[i] = n
+            base, work, phase = first[i], 0, state[i, PHASE]
+            while phase != FINISHED and (work < budget or work == 0):
+                if phase == PULL:
+                    if state[i, KEPT] == 0:
+                        b[base, 0], b[base, 1] = a[base, 0], a[base, 1]
+                        state[i, KEPT], lengths[i, 0] = 1, 0.0
+                    at = state[i, AT]
+                    if at < state[i, INPUT] - 1:
+                        at, chord, spent = _pull_one(a, b, base, state[i, INPUT], at,
+                                                     state[i, KEPT], walls, radius)
+                        lengths[i, 0] += chord
+                        state[i, AT], state[i, KEPT] = at, state[i, KEPT] + 1
+                        work += spent
+                    elif state[i, ROUND] < 0:                # the first pull: the curve
+                        state[i, N], lengths[i, 1], state[i, ROUND] = state[i, KEPT], lengths[i, 0], 0
+                        _next_round(a, b, base, state, i)
+                    elif state[i, ROUND] % 2 == 0:           # from the far end: turn it back
+                        state[i, PHASE], state[i, K] = TURN_B, 0
+                    else:
+                        _end_round(a, b, base, state, lengths, i)
+                elif phase == TURN_B:
+                    k, n2 = state[i, K], state[i, KEPT]
+                    if k < n2 // 2:
+                        _swap(b, base, n2, k)
+                        state[i, K] = k + 1
+                        work += 1
+                    else:
+                        _end_round(a, b, base, state, lengths, i)
+                elif phase == DENSIFY:
+                    k = state[i, K]
+                    if k < state[i, N] - 1:
+                        m, spent = _densify_one(b, a, base, state[i, N], k, state[i, M], room[i])
+                        state[i, M], state[i, K] = m, k + 1
+                        work += spent
+                    else:                                    # every other round from the end
+                        state[i, INPUT], state[i, K] = state[i, M], 0
+                        state[i, KEPT], state[i, AT] = 0, 0
+                        state[i, PHASE] = ti.select(state[i, ROUND] % 2 == 0, TURN_A, PULL)
+                else:                                        # TURN_A
+                    k, m = state[i, K], state[i, M]
+                    if k < m // 2:
+                        _swap(a, base, m, k)
+                        state[i, K] = k + 1
+                        work += 1
+                    else:
+                        state[i, PHASE] = PULL
+                phase = state[i, PHASE]
 
 
 def shorten_all(scene, curves):
     """``curves`` (a list of ``(k, 2)`` arrays in cell units) pulled taut, keeping the
     scene's ``meta["radius"]`` from the walls it was made from (``meta["walls"]``, else its
-    own): a list of arrays, each from the same start to the same end."""
+    own): a list of arrays, each from the same start to the same end.  Off the CPU the
+    shortening runs in launches of about ``PULL_PASSES`` loop passes a curve."""
     if not curves:
         return []
     pts = [np.asarray(c, dtype=np.float64).reshape(-1, 2) for c in curves]
@@ -155,15 +235,25 @@ def shorten_all(scene, curves):
     host = np.zeros((total, 2))
     for f, c in zip(first, pts):
         host[f:f + len(c)] = c
-    walls = wall_mask(scene)
+    state = np.zeros((len(pts), 9), dtype=np.int32)
+    state[:, PHASE], state[:, INPUT], state[:, ROUND] = PULL, counts, -1
     a = backend.to_device(host, ti.f64)
     b = ti.ndarray(ti.f64, shape=(total, 2))
-    out = ti.ndarray(ti.i32, shape=len(pts))
-    _shorten(a, b, backend.to_device(first.astype(np.int32), ti.i32),
-             backend.to_device(counts.astype(np.int32), ti.i32),
-             backend.to_device(room.astype(np.int32), ti.i32),
-             backend.to_device(walls, ti.u8), float(scene.meta.get("radius", 0.0)), out)
-    flat, n = b.to_numpy(), out.to_numpy()
+    state_d = backend.to_device(state, ti.i32)
+    lengths_d = backend.to_device(np.zeros((len(pts), 2)), ti.f64)
+    args = (a, b, backend.to_device(first.astype(np.int32), ti.i32),
+            backend.to_device(room.astype(np.int32), ti.i32),
+            backend.to_device(wall_mask(scene), ti.u8), float(scene.meta.get("radius", 0.0)),
+            state_d, lengths_d)
+    budget = 2**31 - 1 if backend.current()[0] == "cpu" else PULL_PASSES
+    before = state
+    while True:                      # until every curve is done, or a launch moves none on
+        _shorten(*args, budget)      # (a step past the device's loop limit: those curves
+        now = state_d.to_numpy()     # come back unfinished, and _checked says so)
+        if (now[:, PHASE] == FINISHED).all() or np.array_equal(now, before):
+            break
+        before = now
+    flat, n = b.to_numpy(), state_d.to_numpy()[:, N]
     pulled = [flat[f:f + k].copy() if 2 <= k <= r else np.zeros((0, 2))
               for f, k, r in zip(first, n, room)]
     return _checked(scene, pts, pulled)
@@ -213,6 +303,9 @@ PER_VERTEX = 1 + (2 * WINDOW + 1) ** 2
 #: so the polyline through them keeps ``r`` and is longer than the arc by
 #: ``tan(d / 2) / (d / 2)`` (d = 90 degrees / (ARC_POINTS - 2): 1.3 % for 6).
 ARC_POINTS = 6
+#: Off the CPU a launch of the pull spends about this many loop passes a curve (the
+#: lavapipe limit, 65,535 in all, less one step's worth: up to about 2 log2(k) segment tests).
+PULL_PASSES = 16384
 #: Off the CPU a launch of the corner pass's relaxation spends about this many loop passes
 #: a curve: lavapipe ends a shader invocation's loops after 65,535 passes in all (a curve
 #: of 12 vertices for a body, 64 nodes, was cut short in one launch).
@@ -341,13 +434,11 @@ def _corner_nodes(a: nd2, first: nd1, count: nd1, node: nd2, dist: nd1, parent: 
 
 @ti.kernel
 def _corner_relax(node: nd2, dist: nd1, parent: nd1, nfirst: nd1, size: nd1, walls: nd2,
-                  radius: ti.f64, budget: ti.i32, progress: nd1) -> ti.i32:
+                  radius: ti.f64, budget: ti.i32, progress: nd1):
     """Each curve's chain from node ``progress[i]`` on relaxes the nodes after its own:
     every segment that is clear and joins nodes in order at most ``SKIP`` layers apart,
     until about ``budget`` loop passes are spent (at least one node's worth): a device may
-    end an invocation's loops early (lavapipe after 65,535 passes in all).  Returns the
-    curves not yet done."""
-    left = 0
+    end an invocation's loops early (lavapipe after 65,535 passes in all)."""
     for q in range(nfirst.shape[0] * THREAD_STRIDE):
         if q % THREAD_STRIDE == 0:
             i = q // THREAD_STRIDE
@@ -375,9 +466,6 @@ def _corner_relax(node: nd2, dist: nd1, parent: nd1, nfirst: nd1, size: nd1, wal
                         w += 1
                 u += 1
             progress[i] = u
-            if u < m:
-                left += 1
-    return left
 
 
 @ti.kernel
@@ -439,8 +527,13 @@ def corner_pass(scene, curves):
     walls_d = backend.to_device(walls, ti.u8)
     progress = backend.to_device(np.zeros(len(pts), dtype=np.int32), ti.i32)
     budget = 2**31 - 1 if backend.current()[0] == "cpu" else RELAX_PASSES
-    while _corner_relax(node, dist, parent, nfirst_d, size, walls_d, radius, budget, progress):
-        pass
+    sizes, before = size.to_numpy(), np.zeros(len(pts), dtype=np.int32)
+    while True:                      # until every chain is relaxed, or a launch moves none on
+        _corner_relax(node, dist, parent, nfirst_d, size, walls_d, radius, budget, progress)
+        now = progress.to_numpy()
+        if (now >= sizes).all() or np.array_equal(now, before):
+            break
+        before = now
     _corner_trace(a, b, first_d, counts_d, node, dist, parent, nfirst_d, size, out)
     flat, n = b.to_numpy(), out.to_numpy()
     return [flat[f:f + k].copy() for f, k in zip(nfirst, n)]
