@@ -61,6 +61,15 @@ def _segment_passes(y0, x0, y1, x1, radius):
 
 
 @ti.func
+def _probe(src: ti.template(), base, i, j, walls: ti.template(), radius):
+    """Whether points ``i`` and ``j`` of the curve at ``base`` see each other, and the loop
+    passes that took."""
+    y0, x0, y1, x1 = src[base + i, 0], src[base + i, 1], src[base + j, 0], src[base + j, 1]
+    return not _blocked(walls, y0, x0, y1, x1, radius), 1 + _segment_passes(y0, x0, y1, x1,
+                                                                            radius)
+
+
+@ti.func
 def _pull_one(src: ti.template(), dst: ti.template(), base, n, i, kept, walls: ti.template(),
               radius):
     """One step of the greedy pull over ``src[base : base + n]``: from kept point ``i``, the
@@ -70,26 +79,21 @@ def _pull_one(src: ti.template(), dst: ti.template(), base, n, i, kept, walls: t
     grow = True
     while grow:
         j = lo + step
+        grow = False
         if j < n:
-            work += 1 + _segment_passes(src[base + i, 0], src[base + i, 1], src[base + j, 0],
-                                        src[base + j, 1], radius)
-            if _blocked(walls, src[base + i, 0], src[base + i, 1], src[base + j, 0],
-                        src[base + j, 1], radius):
-                grow = False
-            else:
-                lo, step = j, 2 * step
-        else:
-            grow = False
+            seen, spent = _probe(src, base, i, j, walls, radius)
+            work += spent
+            if seen:
+                lo, step, grow = j, 2 * step, True
     hi = ti.min(lo + step, n)               # known (or assumed) out of sight
     while hi - lo > 1:
         mid = (lo + hi) // 2
-        work += 1 + _segment_passes(src[base + i, 0], src[base + i, 1], src[base + mid, 0],
-                                    src[base + mid, 1], radius)
-        if _blocked(walls, src[base + i, 0], src[base + i, 1], src[base + mid, 0],
-                    src[base + mid, 1], radius):
-            hi = mid
-        else:
+        seen, spent = _probe(src, base, i, mid, walls, radius)
+        work += spent
+        if seen:
             lo = mid
+        else:
+            hi = mid
     dst[base + kept, 0], dst[base + kept, 1] = src[base + lo, 0], src[base + lo, 1]
     return lo, _dist(src, base + i, base + lo), work
 
@@ -254,8 +258,8 @@ def shorten_all(scene, curves):
             break
         before = now
     flat, n = b.to_numpy(), state_d.to_numpy()[:, N]
-    pulled = [flat[f:f + k].copy() if 2 <= k <= r else np.zeros((0, 2))
-              for f, k, r in zip(first, n, room)]
+    pulled = [flat[f:f + k].copy() if 2 <= k <= r else (c if len(c) < 2 else np.zeros((0, 2)))
+              for f, k, r, c in zip(first, n, room, pts)]      # a point is taut as it is
     return _checked(scene, pts, pulled)
 
 
@@ -268,8 +272,8 @@ def _checked(scene, curves, pulled):
 
     from .sight import blocked
 
-    ok = np.array([len(p) >= 2 and np.array_equal(p[0], c[0]) and np.array_equal(p[-1], c[-1])
-                   for c, p in zip(curves, pulled)])
+    ok = np.array([(len(p) >= 2 or len(p) == len(c) == 1) and np.array_equal(p[0], c[0])
+                   and np.array_equal(p[-1], c[-1]) for c, p in zip(curves, pulled)])
     segs = [p if good else p[:0] for p, good in zip(pulled, ok)]
     a = np.concatenate([p[:-1] for p in segs if len(p)] or [np.zeros((0, 2))])
     b = np.concatenate([p[1:] for p in segs if len(p)] or [np.zeros((0, 2))])
