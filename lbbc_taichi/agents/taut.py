@@ -115,12 +115,18 @@ def _densify_one(src: ti.template(), dst: ti.template(), base, n, k, m, room):
 
 
 @ti.func
-def _swap(buf: ti.template(), base, n, k):
-    """Points ``k`` and ``n - 1 - k`` of ``buf[base : base + n]`` exchanged."""
-    a, b = base + k, base + n - 1 - k
-    y, x = buf[a, 0], buf[a, 1]
-    buf[a, 0], buf[a, 1] = buf[b, 0], buf[b, 1]
-    buf[b, 0], buf[b, 1] = y, x
+def _turned(buf: ti.template(), base, n, state: ti.template(), i):
+    """One step of reversing ``buf[base : base + n]``: points ``k`` and ``n - 1 - k``
+    exchanged, ``k = state[i, K]``, which moves on; whether the reversal was already done."""
+    k = state[i, K]
+    done = k >= n // 2
+    if not done:
+        a, b = base + k, base + n - 1 - k
+        y, x = buf[a, 0], buf[a, 1]
+        buf[a, 0], buf[a, 1] = buf[b, 0], buf[b, 1]
+        buf[b, 0], buf[b, 1] = y, x
+        state[i, K] = k + 1
+    return done
 
 
 #: The phases of a curve's shortening (``state[i, PHASE]``): a pull from ``a`` into ``b``
@@ -192,13 +198,9 @@ def _shorten(a: nd2, b: nd2, first: nd1, room: nd1, walls: nd2, radius: ti.f64, 
                     else:
                         _end_round(a, b, base, state, lengths, i)
                 elif phase == TURN_B:
-                    k, n2 = state[i, K], state[i, KEPT]
-                    if k < n2 // 2:
-                        _swap(b, base, n2, k)
-                        state[i, K] = k + 1
-                        work += 1
-                    else:
+                    if _turned(b, base, state[i, KEPT], state, i):
                         _end_round(a, b, base, state, lengths, i)
+                    work += 1
                 elif phase == DENSIFY:
                     k = state[i, K]
                     if k < state[i, N] - 1:
@@ -210,13 +212,9 @@ def _shorten(a: nd2, b: nd2, first: nd1, room: nd1, walls: nd2, radius: ti.f64, 
                         state[i, KEPT], state[i, AT] = 0, 0
                         state[i, PHASE] = ti.select(state[i, ROUND] % 2 == 0, TURN_A, PULL)
                 else:                                        # TURN_A
-                    k, m = state[i, K], state[i, M]
-                    if k < m // 2:
-                        _swap(a, base, m, k)
-                        state[i, K] = k + 1
-                        work += 1
-                    else:
+                    if _turned(a, base, state[i, M], state, i):
                         state[i, PHASE] = PULL
+                    work += 1
                 phase = state[i, PHASE]
 
 
