@@ -20,6 +20,11 @@ from .errors import LbbcError
 
 ARCHS = ("cpu", "vulkan", "cuda", "metal", "opengl")
 PRECISIONS = ("f64", "f32")
+#: Taichi 1.7.4's CPU backend hands a parallel loop to threads in runs of 512 iterations:
+#: a loop of ``THREAD_STRIDE n`` iterations whose first of every ``THREAD_STRIDE`` does
+#: item ``q // THREAD_STRIDE`` puts each item (a robot's curve, a batch's field, a factor's
+#: block) on a thread of its own.  The kernels that run one item a thread use it.
+THREAD_STRIDE = 512
 
 _state = {"arch": None, "precision": None, "threads": None, "generation": 0}
 

@@ -37,6 +37,7 @@ import numpy as np
 import taichi as ti
 
 from .. import backend
+from ..backend import THREAD_STRIDE
 from ..errors import LbbcError
 from ..scene import GOAL, WALL
 from ..solvers.scaled import from_log, normalised, power_of_two
@@ -46,10 +47,6 @@ from .swarm import finite_cost
 
 #: The largest error estimate a step may have, in cells.
 STEP_TOL = 0.05
-#: Taichi 1.7.4's CPU backend hands a parallel loop to threads in runs of 512 iterations:
-#: a loop of ``512 n`` iterations whose first of every 512 traces robot ``q // 512`` puts
-#: each robot on its own thread.
-THREAD_STRIDE = 512
 #: Step bounds, in cells.
 MIN_STEP, MAX_STEP = 1e-3, 1.0
 #: The largest value a field cell holds for a wall (fast math: no infinities on the device).

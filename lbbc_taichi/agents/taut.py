@@ -36,8 +36,8 @@ import numpy as np
 import taichi as ti
 
 from .. import backend
+from ..backend import THREAD_STRIDE
 from .sight import _blocked, wall_mask
-from .streamline import THREAD_STRIDE
 
 #: Rounds of densify-then-pull at most, the spacing (cells) of the points a densification
 #: adds, and the relative shortening below which a round counts as idle (two idle rounds in

@@ -30,13 +30,12 @@ import numpy as np
 import taichi as ti
 
 from .. import backend
+from ..backend import THREAD_STRIDE
 from ..scene import GOAL, WALL
 from . import scaled
 from .registry import Method, register
 from .result import SolveResult
 
-#: Taichi 1.7.4's CPU backend hands a parallel loop to threads in runs of 512 iterations.
-THREAD_STRIDE = 512
 #: A level of a scheduled triangular solve with fewer rows than this joins its neighbours
 #: in one serial launch (a launch costs more than a few rows done one after the other)...
 WIDE_LEVEL = 64

@@ -38,6 +38,7 @@ import numpy as np
 import taichi as ti
 
 from .. import backend
+from ..backend import THREAD_STRIDE
 from ..scene import GOAL
 from . import scaled
 from .grid import tile
@@ -52,10 +53,6 @@ CHECK = 32
 BYTES_PER_CELL = 64
 #: Units along each side of a grid whose positions ``unit_order`` can encode.
 MAX_UNITS = (1 << 15) - 1
-#: Taichi 1.7.4's CPU backend hands a parallel loop to threads in runs of 512 iterations:
-#: a loop of ``512 B`` iterations whose first of every 512 sweeps field ``b`` puts each
-#: field on its own thread.
-THREAD_STRIDE = 512
 
 nd1 = ti.types.ndarray(ndim=1)
 nd2 = ti.types.ndarray(ndim=2)
