@@ -15,7 +15,7 @@ import os
 import subprocess
 import sys
 
-from .checks import positive
+from .validation import positive
 from .errors import LbbcError
 
 ARCHS = ("cpu", "vulkan", "cuda", "metal", "opengl")

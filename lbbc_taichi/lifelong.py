@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .checks import count
+from .validation import count
 from .errors import LbbcError
 
 #: A task that has waited this many times ``H + W`` steps sends the next window to LaCAM's

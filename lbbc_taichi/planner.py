@@ -217,7 +217,7 @@ class Planner:
         just blocked.  A robot standing on a cell that an event blocks stops there
         (``blocked``).  Returns a :class:`ScriptedPlan`."""
         from .agents import plan
-        from .checks import count
+        from .validation import count
 
         events = list(self.scene.meta.get("events", ()) if events is None else events)
         events.sort(key=lambda e: int(e["step"]))

@@ -6,7 +6,7 @@ from collections import defaultdict
 import numpy as np
 
 from .agents import label_regions, plan
-from .checks import positive
+from .validation import positive
 from .errors import LbbcError
 from .representation import DEFAULT
 from .scene import scenarios_for

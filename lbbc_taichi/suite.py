@@ -52,7 +52,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .checks import SEED_LIMIT, is_integer, positive
+from .validation import SEED_LIMIT, is_integer, positive
 from .errors import LbbcError
 from .files import atomic_path, json_text, write_text
 from .representation import DEFAULT, check_representation

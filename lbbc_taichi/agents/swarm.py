@@ -11,8 +11,8 @@ import numpy as np
 import taichi as ti
 
 from .. import backend
-from ..checks import count
-from ..checks import seed as check_seed
+from ..validation import count
+from ..validation import seed as check_seed
 from ..errors import LbbcError
 from ..scene import WALL
 from ..representation import descent_key, field_values

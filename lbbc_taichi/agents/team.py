@@ -36,10 +36,10 @@ import numpy as np
 import taichi as ti
 
 from .. import backend
-from ..checks import count
-from ..checks import seed as check_seed
-from ..checks import seconds as check_seconds
-from ..checks import spread
+from ..validation import count
+from ..validation import seed as check_seed
+from ..validation import seconds as check_seconds
+from ..validation import spread
 from ..errors import LbbcError
 from ..representation import descent_key, field_values
 from ..scene import WALL

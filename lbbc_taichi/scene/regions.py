@@ -8,8 +8,8 @@ the regions are 4-connected components of the open cells.
 
 import numpy as np
 
-from ..checks import integer
-from ..checks import seed as check_seed
+from ..validation import integer
+from ..validation import seed as check_seed
 from ..errors import LbbcError
 from .model import FREE, GOAL, WALL, check_agents_fit
 

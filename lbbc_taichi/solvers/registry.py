@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..checks import positive
+from ..validation import positive
 from ..errors import LbbcError
 
 METHODS = {}
