@@ -15,8 +15,8 @@ import os
 import subprocess
 import sys
 
-from .validation import positive
 from .errors import LbbcError
+from .validation import positive
 
 ARCHS = ("cpu", "vulkan", "cuda", "metal", "opengl")
 PRECISIONS = ("f64", "f32")

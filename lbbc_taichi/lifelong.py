@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .validation import count
 from .errors import LbbcError
+from .validation import count
 
 #: A task that has waited this many times ``H + W`` steps sends the next window to LaCAM's
 #: search (``complete``), which may take at most ``JAM_SECONDS``.

@@ -6,11 +6,11 @@ from collections import defaultdict
 import numpy as np
 
 from .agents import label_regions, plan
-from .validation import positive
 from .errors import LbbcError
 from .representation import DEFAULT
 from .scene import scenarios_for
 from .solvers import solve_many
+from .validation import positive
 
 
 def select_queries(queries, *, limit=None, sample=None, seed=0, buckets=None, index=None):

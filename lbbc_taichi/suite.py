@@ -52,12 +52,12 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .validation import SEED_LIMIT, is_integer, positive
 from .errors import LbbcError
 from .files import atomic_path, json_text, write_text
 from .representation import DEFAULT, check_representation
 from .provenance import code_digest
 from .scene.model import map_digest
+from .validation import SEED_LIMIT, is_integer, positive
 
 TOP_KEYS = {"maps", "cases", "batch", "seed"}
 MAP_KEYS = {"map", "scen", "limit", "queries", "sample", "buckets"}

@@ -20,8 +20,8 @@ Steps are Heun's (the average of the directions at both ends) with an error esti
 directions lie within 120 degrees, ``V`` grows along it and the segment keeps off the walls
 (the exact line-of-sight rule of :mod:`.sight`; ``meta["radius"]`` away from them for a
 body's scene); otherwise it is cut (by a half, a quarter or an eighth for too large an
-error, as the error asks, else by half), and after each success it doubles where its
-error leaves room (:func:`_grown`), between ``MIN_STEP`` and ``MAX_STEP``.  Where no step down to ``MIN_STEP`` works
+error, as the error asks, else by half), and after each success it grows by 2, 1.5 or 1.25
+where its error leaves room (:func:`_grown`), between ``MIN_STEP`` and ``MAX_STEP``.  Where no step down to ``MIN_STEP`` works
 -- the gradient vanishes (a saddle, or a flat of the temperature field) or a corner leaves
 no room -- the robot goes to its cell's centre and takes one step of the grid's descent walk
 (a legal 8-connected move to a lower key), a *fall-back* that the result counts; from there
@@ -305,10 +305,11 @@ def node_values(scene, value, outside, logscale):
     h, w = m.shape
     nm, ne = np.empty((2 * h - 1, 2 * w - 1)), np.empty((2 * h - 1, 2 * w - 1), dtype=np.int32)
     nm[::2, ::2], ne[::2, ::2] = m, e
-    a, b, every = slice(None, -1), slice(1, None), slice(None)
-    for at, cells in (((slice(None, None, 2), slice(1, None, 2)), [(every, a), (every, b)]),
-                      ((slice(1, None, 2), slice(None, None, 2)), [(a, every), (b, every)]),
-                      ((slice(1, None, 2), slice(1, None, 2)), [(a, a), (a, b), (b, a), (b, b)])):
+    lo, hi, every = slice(None, -1), slice(1, None), slice(None)     # a cell, the next one
+    for at, cells in (((slice(None, None, 2), slice(1, None, 2)), [(every, lo), (every, hi)]),
+                      ((slice(1, None, 2), slice(None, None, 2)), [(lo, every), (hi, every)]),
+                      ((slice(1, None, 2), slice(1, None, 2)),
+                       [(lo, lo), (lo, hi), (hi, lo), (hi, hi)])):
         parts = [(m[c], e[c], wall[c]) for c in cells]
         have, low_m, low_e = _lowest_wall(parts, logscale)
         mean_m, mean_e = _mean([(pm, pe) for pm, pe, _ in parts], logscale)

@@ -11,8 +11,6 @@ import numpy as np
 import taichi as ti
 
 from .. import backend
-from ..validation import count
-from ..validation import seed as check_seed
 from ..errors import LbbcError
 from ..scene import WALL
 from ..representation import descent_key, field_values
@@ -22,6 +20,8 @@ from .behaviours import (BEST, CLEAR, COL, HEAD, LENGTH, MOVING, N_FLOAT, N_INT,
                          descent_step, lbbc_step, load_agent, moves_of, store_agent)
 from ..scene.model import require_map
 from ..scene.regions import clearance, goal_connected, label_regions
+from ..validation import count
+from ..validation import seed as check_seed
 
 #: ``lbbc`` steps down a descending slope first and uses the behaviours where the field has
 #: none; ``lbbc-paper`` is the paper's arbitration (:func:`.behaviours.lbbc_step`);

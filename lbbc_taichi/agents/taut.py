@@ -255,7 +255,7 @@ def shorten_all(scene, curves):
         if (now[:, PHASE] == FINISHED).all() or np.array_equal(now, before):
             break
         before = now
-    flat, n = b.to_numpy(), state_d.to_numpy()[:, N]
+    flat, n = b.to_numpy(), now[:, N]
     pulled = [flat[f:f + k].copy() if 2 <= k <= r else (c if len(c) < 2 else np.zeros((0, 2)))
               for f, k, r, c in zip(first, n, room, pts)]      # a point is taut as it is
     return _checked(scene, pts, pulled)
@@ -458,9 +458,8 @@ def _corner_relax(node: nd2, dist: nd1, parent: nd1, nfirst: nd1, size: nd1, wal
                         d = du + ti.sqrt(dy * dy + dx * dx)
                         work += 1
                         if d < dist[nb + w]:
-                            # the segment test's passes: about 3 a row of its long axis
-                            work += 3 * ti.cast(ti.max(ti.abs(dy), ti.abs(dx)) + 2 * radius
-                                                + 3.0, ti.i32)
+                            work += _segment_passes(uy, ux, node[nb + w, 0], node[nb + w, 1],
+                                                    radius)
                             if not _blocked(walls, uy, ux, node[nb + w, 0], node[nb + w, 1],
                                             radius):
                                 dist[nb + w] = d

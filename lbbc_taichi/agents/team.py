@@ -36,16 +36,16 @@ import numpy as np
 import taichi as ti
 
 from .. import backend
-from ..validation import count
-from ..validation import seed as check_seed
-from ..validation import seconds as check_seconds
-from ..validation import spread
 from ..errors import LbbcError
 from ..representation import descent_key, field_values
 from ..scene import WALL
 from ..scene.model import require_map, walls_digest
 from ..scene.regions import label_regions
 from ..solvers import solve_many
+from ..validation import count
+from ..validation import seed as check_seed
+from ..validation import seconds as check_seconds
+from ..validation import spread
 from .behaviours import moves_of
 from . import lacam
 from .conflicts import check_moves, count_conflicts, illegal_moves

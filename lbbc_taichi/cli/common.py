@@ -288,14 +288,14 @@ def representation(args):
 
 
 def add_method_arg(p):
-    from ..solvers import available_methods
+    from ..solvers import STENCILS, available_methods
 
     p.add_argument("--method", default=None,
                    help=f"log field: {', '.join(available_methods('log'))}; temperature: "
                         f"{', '.join(available_methods('temperature'))}; complement: "
                         f"{', '.join(available_methods('complement'))} (default: direct for the "
                         "log field, 4egsor for the others)")
-    p.add_argument("--stencil", choices=("5", "9"), default=None,
+    p.add_argument("--stencil", choices=STENCILS, default=None,
                    help="the Laplacian: 9 runs --method's nine-point kin (gs, sor, egsor, 4egsor "
                         "-> gs9 ... 4egsor9, the temperature only); default the method's own")
     p.add_argument("--force", action="store_true",

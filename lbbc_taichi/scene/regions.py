@@ -8,9 +8,9 @@ the regions are 4-connected components of the open cells.
 
 import numpy as np
 
+from ..errors import LbbcError
 from ..validation import integer
 from ..validation import seed as check_seed
-from ..errors import LbbcError
 from .model import FREE, GOAL, WALL, check_agents_fit
 
 

@@ -7,11 +7,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..validation import positive
 from ..errors import DirectInexactWarning, DirectTooLargeWarning, LbbcError, NotConvergedWarning
 from ..representation import DEFAULT, REPRESENTATIONS, check_representation
 from ..scene import WALL
 from ..scene.model import walls_digest
+from ..validation import positive
 from . import point, block, direct, multigrid, halfsweep, ninepoint  # noqa: F401,I001  (registers the methods, in order)
 from . import check, ordered  # noqa: F401  (ordered registers the log field's sweeps)
 from .omega import check_omega, optimal_omega
@@ -78,7 +78,7 @@ def on_stencil(method, stencil, representation):
         raise LbbcError(f"stencil: {stencil!r} is not a stencil; expected one of "
                         f"{', '.join(STENCILS)}")
     name = method or DEFAULT_METHOD[representation]
-    five = {nine: name for name, nine in ninepoint.KIN.items()}
+    five = {nine: plain for plain, nine in ninepoint.KIN.items()}
     if stencil == "5":
         if name in five:
             raise LbbcError(f"stencil: {name} is a nine-point method; expected stencil 9, or "

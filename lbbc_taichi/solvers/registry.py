@@ -13,8 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..validation import positive
 from ..errors import LbbcError
+from ..validation import positive
 
 METHODS = {}
 
