@@ -28,9 +28,8 @@ from .scenarios import run_scenarios
 from .suite import run_suite
 from .scene import (FREE, GOAL, WALL, Scenario, Scene, SceneBuilder, label_regions, load_scenarios,
                     load_scene, random_free_cells)
+from .version import __version__
 from .solvers import SolveResult, available_methods, omega_scan, solve, solve_many
-
-__version__ = "0.2.0"
 
 __all__ = ["init", "available_archs", "probe", "LbbcError", "Scene", "SceneBuilder",
            "Scenario", "load_scene", "load_scenarios", "FREE", "WALL", "GOAL", "solve",

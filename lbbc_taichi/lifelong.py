@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import LbbcError
+from .scene.model import checked_cells
 from .validation import count
 
 #: A task that has waited this many times ``H + W`` steps sends the next window to LaCAM's
@@ -154,7 +155,6 @@ def plan_lifelong(scene, starts, tasks, *, steps, window=WINDOW, controller="des
     """
     from .agents import team_conflicts
     from .agents.conflicts import check_moves
-    from .agents.swarm import _checked_starts
     from .planner import Planner
 
     name = scene.name or "scene"
@@ -169,7 +169,7 @@ def plan_lifelong(scene, starts, tasks, *, steps, window=WINDOW, controller="des
         and all(np.asarray(t).ndim == 2 for t in tasks)
 
     def cells(queue, key):                 # in the grid and free, or one line naming the cell
-        return collections.deque(map(tuple, _checked_starts(scene, queue, key=key).tolist()))
+        return collections.deque(map(tuple, checked_cells(scene, queue, key=key).tolist()))
 
     queues = ([cells(t, f"tasks[{i}]") for i, t in enumerate(tasks)] if per_robot else None)
     shared = None if per_robot else cells(tasks, "tasks")

@@ -61,7 +61,7 @@ def run_scene(scene, out, method=None, omega=None, seed=0, swarm=300, quiet=Fals
     if smooth:
         lbbc = plans["lbbc"]
         from .agents.curves import metrics
-        from .agents.taut import shortest_certified
+        from .agents.certified import shortest_certified
 
         smooth_plan = plan(scene, field, starts=lbbc.starts, controller="lbbc", seed=seed,
                            regions=labels, smooth=True)

@@ -44,6 +44,7 @@ from .provenance import code_digest
 from .representation import DEFAULT
 from .scene import WALL, Scene
 from .scene.model import require_map, walls_digest
+from .version import __version__
 
 #: Bytes of fields a planner keeps (its most recent goals').
 FIELD_CACHE_BYTES = 256 << 20
@@ -293,7 +294,6 @@ class Planner:
     def save(self, path):
         """Write the planner to ``path`` (``.npz``, written whole or not at all), each array
         with its checksum in the header."""
-        from . import __version__
         from .files import atomic_path
 
         arrays = {"walls": self.scene.kind == WALL}
@@ -353,7 +353,6 @@ def read(path, scene):
     of this package version and source (:func:`.provenance.code_digest`), of ``scene``'s
     map; every array as the checksum the header holds for it says, and the factor's a
     factor of that map (:func:`.solvers.direct.check_saved`); else a one-line error."""
-    from . import __version__
     from .solvers.direct import check_saved
 
     path = Path(path)

@@ -58,3 +58,11 @@ def to_temperature(field, representation):
     if check_representation(representation) == "temperature":
         return field
     return 1.0 - (field if representation == "complement" else np.exp(field))
+
+
+def finite_cost(key, npdt):
+    """A descent key with its infinities (walls of the log field, unreached cells) at the
+    largest finite values of the device's float type: Taichi compiles with fast math."""
+    big = float(np.finfo(npdt).max) / 4
+    return np.ascontiguousarray(np.nan_to_num(np.asarray(key, dtype=np.float64), nan=big,
+                                              posinf=big, neginf=-big))

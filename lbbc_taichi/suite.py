@@ -58,6 +58,7 @@ from .representation import DEFAULT, check_representation
 from .provenance import code_digest
 from .scene.model import map_digest
 from .validation import SEED_LIMIT, is_integer, positive
+from .version import __version__
 
 TOP_KEYS = {"maps", "cases", "batch", "seed"}
 MAP_KEYS = {"map", "scen", "limit", "queries", "sample", "buckets"}
@@ -222,8 +223,6 @@ def task_digest(map_hash, case, groups, seed):
     """A hex digest of everything a task's rows depend on: the map's cells (``map_hash``,
     :func:`map_digest`), each query (index, start, goal, optimal length), the case, the seed,
     the package version and its source's digest (:func:`.provenance.code_digest`)."""
-    from . import __version__
-
     h = hashlib.sha256(map_hash.encode())
     h.update(json.dumps({"case": list(case), "seed": seed, "version": __version__,
                          "code": code_digest(),
@@ -341,8 +340,6 @@ def _client(scheduler, workers):
 
 
 def _package_version():
-    from . import __version__
-
     return f"{__version__} (code {code_digest()})"
 
 

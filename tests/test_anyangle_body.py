@@ -14,7 +14,7 @@ from conftest import MAPS
 import lbbc_taichi as lt
 from lbbc_taichi import Scene
 from lbbc_taichi.agents import curves as cv
-from lbbc_taichi.agents.taut import ARC_POINTS
+from lbbc_taichi.agents.corners import ARC_POINTS
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "bench"))
 import anyangle as aa  # noqa: E402
@@ -113,7 +113,7 @@ def test_a_body_in_a_corridor_its_own_width_wraps_the_corner():
     """A corridor one cell wide turning a corner, a body of radius 0.5: the only way is the
     corridor's centre line with a quarter circle of radius 0.5 round the inner corner
     (length 1.5 + 1.5 + pi / 4 from centre to centre two cells either side); the shortened
-    curve goes round the polygon drawn about that quarter circle (:data:`.taut.ARC_POINTS`),
+    curve goes round the polygon drawn about that quarter circle (:data:`.corners.ARC_POINTS`),
     1.3 % longer on the arc."""
     rows = ["#####", "#...#", "#.###", "#.###", "#####"]
     kind = np.array([[c == "#" for c in row] for row in rows], dtype=np.uint8)

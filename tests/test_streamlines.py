@@ -282,7 +282,7 @@ def test_the_half_cell_grid_is_the_rule_written_out_node_by_node(representation)
     field) against the rule node by node in Python: the values, and each node's direction as the
     unit central difference of its four neighbours."""
     from lbbc_taichi.agents.streamline import node_values
-    from lbbc_taichi.agents.swarm import field_values
+    from lbbc_taichi.representation import field_values
     from lbbc_taichi.solvers.scaled import to_log
 
     scene = load_scene(SCENES / "rooms.toml", size=20)
@@ -340,7 +340,7 @@ def test_one_launch_with_room_records_what_counting_first_does():
     """Curves traced with room for each (too little for some: traced again) are the curves
     of a first launch that counts and a second that records, bit for bit."""
     from lbbc_taichi.agents import streamline
-    from lbbc_taichi.agents.swarm import descent_key, field_values
+    from lbbc_taichi.representation import descent_key, field_values
 
     scene = load_scene(MAPS["maze"][0])
     scene = scene.with_goal(tuple(np.argwhere(scene.kind == 0)[100]))

@@ -2,7 +2,8 @@
 
 from .metrics import octile_length, turns
 from ..scene.regions import clearance, label_regions
-from .swarm import CONTROLLERS, Params, PlanResult, plan
+from .behaviours import Params
+from .solo import CONTROLLERS, PlanResult, plan
 from .team import TEAM_CONTROLLERS, plan_together
 from .team_result import TeamResult
 from .conflicts import illegal_moves, team_conflicts

@@ -9,9 +9,14 @@ pulled back into it.  Headings are 0..7 clockwise from north (N, NE, E, SE, S, S
 NW).  ``cost`` is lower toward the goal (the field's descent key).
 """
 
+from dataclasses import dataclass
+
+import numpy as np
 import taichi as ti
 
+from ..errors import LbbcError
 from ..scene import GOAL, WALL
+from ..validation import count
 
 # int32 state columns
 ROW, COL, HEAD, BEHAVIOUR, COUNT, SIDE, ALT, STATUS, STEPS, TURNS, RNG, LAST = range(12)
@@ -297,3 +302,51 @@ def lbbc_step(kind: ti.template(), moves: ti.template(), cost: ti.template(), a:
             a.behaviour = KEEP_FORWARD
         else:
             find_slope(kind, moves, cost, a, clear, paths, i, turn_prob, d, slope)
+
+
+@dataclass(frozen=True)
+class Params:
+    """LBBC's parameters (defaults scale with the grid: ``None`` means "from the scene").
+
+    Attributes
+    ----------
+    max_steps : int
+        Steps before an agent times out (default ``8 * (H + W)``).
+    follow_steps : int
+        Steps of follow-wall after avoid-obstacle (default ``max(H, W)``).
+    turn_prob : float
+        Chance per wandering step (find-slope on a flat) to turn 45 degrees.
+    """
+
+    max_steps: int = None
+    follow_steps: int = None
+    turn_prob: float = 0.2
+
+    def resolved(self, shape):
+        """These parameters with the scene's defaults filled in, checked."""
+        h, w = shape
+        if isinstance(self.turn_prob, bool) or not isinstance(self.turn_prob, (int, float)) \
+                or not 0.0 <= self.turn_prob <= 1.0:
+            raise LbbcError(f"turn_prob: expected a probability in [0, 1], got {self.turn_prob!r}")
+        steps = 8 * (h + w) if self.max_steps is None else count(self.max_steps, "max_steps", 1)
+        follow = max(h, w) if self.follow_steps is None else count(self.follow_steps, "follow_steps", 1)
+        return Params(max_steps=steps, follow_steps=follow, turn_prob=float(self.turn_prob))
+
+
+def seed_states(n, seed):
+    """Per-agent xorshift states from ``(seed, index)`` (SplitMix-style), never zero."""
+    with np.errstate(over="ignore"):
+        return _splitmix(n, seed)
+
+
+def _splitmix(n, seed):
+    x = (np.arange(n, dtype=np.uint64) + np.uint64(seed) * np.uint64(0x9E3779B97F4A7C15)
+         + np.uint64(0x632BE59BD9B4E019))
+    x ^= x >> np.uint64(30)
+    x *= np.uint64(0xBF58476D1CE4E5B9)
+    x ^= x >> np.uint64(27)
+    x *= np.uint64(0x94D049BB133111EB)
+    x ^= x >> np.uint64(31)
+    s = (x & np.uint64(0xFFFFFFFF)).astype(np.uint32)
+    s[s == 0] = 1
+    return s.view(np.int32)

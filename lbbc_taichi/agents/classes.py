@@ -28,6 +28,8 @@ from math import gcd, hypot
 import numpy as np
 
 from ..scene import WALL
+from .corners import corner_arcs, vertex_squares
+from .sight import blocked, wall_mask
 
 #: How far (rows and columns) a step of the corner graph reaches.
 REACH = 3
@@ -52,14 +54,6 @@ def crossed(dr, dc):
             if lo < hi:
                 out.append((a, b))
     return tuple(out)
-
-
-def vertex_squares(walls):
-    """The four squares around each grid vertex, ``(H + 1, W + 1)`` bool each: up-left,
-    up-right, down-left, down-right of vertex ``(i, j)`` (the point ``(i - 1/2, j - 1/2)``),
-    wall or not; the outside of the grid is wall."""
-    pad = np.pad(np.asarray(walls, dtype=bool), 1, constant_values=True)
-    return pad[:-1, :-1], pad[:-1, 1:], pad[1:, :-1], pad[1:, 1:]
 
 
 def steps(reach=REACH):
@@ -123,15 +117,13 @@ def centre_graph(scene, reach=REACH):
     scene (:meth:`.Scene.with_radius`): each free cell's centre joined to every other within
     ``reach`` rows and columns whose segment keeps the scene's radius from the walls it was
     made from (:func:`.sight.blocked`), at its Euclidean length; and round each convex
-    corner, the corner pass's points on its quarter circle (:data:`.taut.ARC_POINTS`)
+    corner, the corner pass's points on its quarter circle (:data:`.corners.ARC_POINTS`)
     chained in order, the ends joined to the centres of the two free cells beside the
     corner's square, where every link keeps the radius -- the way a body turns there, which
     in a corridor exactly its width is shorter than through the corner cell's centre, so the
     cheapest path takes the turns a body's shortest path takes."""
     from scipy.sparse import coo_matrix
 
-    from .sight import blocked, wall_mask
-    from .taut import corner_arcs
 
     free = scene.kind != WALL
     cells = np.argwhere(free)

@@ -40,10 +40,10 @@ from .. import backend
 from ..backend import THREAD_STRIDE
 from ..errors import LbbcError
 from ..scene import GOAL, WALL
+from ..representation import descent_key, field_values, finite_cost
 from ..solvers.scaled import from_log, normalised, power_of_two
-from .behaviours import coldest, d_col, d_row, legal_moves
+from .behaviours import Params, coldest, d_col, d_row, legal_moves
 from .sight import _blocked, wall_mask
-from .swarm import finite_cost
 
 #: The largest error estimate a step may have, in cells.
 STEP_TOL = 0.05
@@ -397,3 +397,56 @@ def trace(scene, key, value, outside, logscale, starts, max_points, memory=1 << 
         for k, a, m in zip(again, first, counts[again]):
             curves[k] = flat[a:a + m]
     return curves, [CURVE_STATUS[s] for s in res[:, 1]], res[:, 2].astype(np.int64)
+
+
+#: Points a curve may hold per step a grid walk may take (``plan``'s ``max_steps``): its
+#: steps are at most ``MAX_STEP`` and, near corners, shorter.
+CURVE_POINTS_PER_STEP = 16
+#: The room a curve gets for its points, per step of its grid walk and beyond them, in the
+#: one launch that records them all (:func:`.streamline.trace`; maze512's curves, whose
+#: 1-wide corridors turn every few cells, take about 3 a step); a curve that needs more is
+#: traced again, not cut.
+ROOM_PER_STEP, ROOM_EXTRA = 4, 64
+
+
+def curves_from(scene, u, representation, starts, reachable, max_points, memory,
+                 record=True, room=None):
+    """The curves of :func:`plan`'s ``smooth=True`` (unreachable starts: one point,
+    ``unreachable``); without ``record`` only their statuses and fall-backs (``curves``
+    ``None``)."""
+    values, rep = field_values(u, representation)
+    if rep == "log":
+        value, outside = values, (np.log(1.0 - scene.outside) if scene.outside < 1 else -np.inf)
+    elif rep == "complement":
+        value, outside = values, 1.0 - scene.outside
+    else:
+        value, outside = -values, -scene.outside
+    key = descent_key(values, rep)
+    idx = np.flatnonzero(reachable)
+    curves, status, falls = trace(scene, key, value, outside, rep == "log", starts[idx],
+                                  max_points, memory, record,
+                                  None if room is None else np.asarray(room)[idx])
+    if not record:
+        out_s = np.full(len(starts), "unreachable", dtype=object)
+        out_s[idx] = status
+        out_f = np.zeros(len(starts), dtype=np.int64)
+        out_f[idx] = falls
+        return None, out_s.tolist(), out_f
+    out_c = [np.asarray([s], dtype=np.float64) for s in starts]
+    out_s, out_f = ["unreachable"] * len(starts), np.zeros(len(starts), dtype=np.int64)
+    for k, i in enumerate(idx):
+        out_c[i], out_s[i], out_f[i] = curves[k], status[k], falls[k]
+    return out_c, out_s, out_f
+
+
+def curve_statuses(scene, u, starts, representation=None):
+    """The status of the streamline (:func:`plan`'s ``smooth=True``) from each of
+    ``starts``, without keeping its points: a list of names (``reached``, ``stuck``,
+    ``timeout``), and the fall-back counts."""
+    scene.require_goal()
+    starts = np.asarray(starts, dtype=np.int64).reshape(-1, 2)
+    steps = Params().resolved(scene.shape).max_steps
+    _, status, falls = curves_from(scene, u, representation, starts,
+                                    np.ones(len(starts), dtype=bool),
+                                    CURVE_POINTS_PER_STEP * (steps + 1), 0, record=False)
+    return status, falls

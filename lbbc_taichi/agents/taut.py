@@ -30,13 +30,12 @@ launches of bounded loop passes (a device may end an invocation's loops early) a
 CPU's curves, bit for bit; on the CPU one launch runs them all.
 """
 
-import math
-
 import numpy as np
 import taichi as ti
 
 from .. import backend
 from ..backend import THREAD_STRIDE
+from .corners import ARC_POINTS, convex_corners, corner_point, into_square
 from .sight import _blocked, wall_mask
 
 #: Rounds of densify-then-pull at most, the spacing (cells) of the points a densification
@@ -297,14 +296,6 @@ WINDOW = 2
 #: At most this many candidates a vertex: itself and the window's corners (for a body,
 #: ``ARC_POINTS`` a corner, as many corners as fit).
 PER_VERTEX = 1 + (2 * WINDOW + 1) ** 2
-#: For a body of radius ``r``, a corner's candidates: ``ARC_POINTS`` points round the
-#: quarter circle of radius ``r`` about it (away from its square) that a shortest path of the
-#: body follows there: the circle's two ends (where it meets the lines along the square's
-#: faces moved out by ``r``, so a corridor exactly as wide as the body keeps them) and
-#: between them the corners of the polygon whose sides touch the circle at equal angles,
-#: so the polyline through them keeps ``r`` and is longer than the arc by
-#: ``tan(d / 2) / (d / 2)`` (d = 90 degrees / (ARC_POINTS - 2): 1.3 % for 6).
-ARC_POINTS = 6
 #: Off the CPU a launch of the pull spends about this many loop passes a curve (the
 #: lavapipe limit, 65,535 in all, less one step's worth: up to about 2 log2(k) segment tests).
 PULL_PASSES = 16384
@@ -312,68 +303,6 @@ PULL_PASSES = 16384
 #: a curve: lavapipe ends a shader invocation's loops after 65,535 passes in all (a curve
 #: of 12 vertices for a body, 64 nodes, was cut short in one launch).
 RELAX_PASSES = 16384
-
-
-def convex_corners(walls):
-    """``(H + 1, W + 1)`` uint8: for each grid vertex (vertex ``(i, j)`` is the point
-    ``(i - 1/2, j - 1/2)``), 0 unless it is a *convex corner*, with exactly one wall square
-    of the four around it (the outside of the grid is wall); then ``1 + 2 a + b`` where
-    the wall square lies ``(-1)^(a+1)`` rows and ``(-1)^(b+1)`` columns away (``a``, ``b`` in
-    0, 1: 1 is up-left, 4 down-right)."""
-    from .classes import vertex_squares
-
-    ul, ur, dl, dr = vertex_squares(walls)
-    one = (ul.astype(np.int8) + ur + dl + dr) == 1
-    code = np.select([ul, ur, dl, dr], [1, 2, 3, 4], 0)
-    return np.where(one, code, 0).astype(np.uint8)
-
-
-@ti.func
-def _into_square(code):
-    """The direction ``(qy, qx)`` from a convex corner of ``code`` (1..4) into its square."""
-    return ti.select(code <= 2, -1.0, 1.0), ti.select(code % 2 == 1, -1.0, 1.0)
-
-
-def _arc_offsets(points=ARC_POINTS):
-    """``(sin s, cos s, rho / r)`` of each of a body's corner candidates
-    (:data:`ARC_POINTS`): the circle's ends, then the corners of the polygon whose sides touch
-    it every ``d`` = 90 degrees / (points - 2) (on the host: Vulkan has no 64-bit sine)."""
-    d = 0.5 * math.pi / (points - 2)
-    out = []
-    for k in range(points):
-        s = min(max((k - 0.5) * d, 0.0), 0.5 * math.pi)
-        out.append((math.sin(s), math.cos(s), 1.0 / math.cos(0.5 * d) if 0 < k < points - 1
-                    else 1.0))
-    return tuple(out)
-
-
-ARC_OFFSETS = _arc_offsets()
-
-
-def corner_arcs(walls, radius):
-    """On the host, each convex corner's candidates as :func:`_corner_point` makes them on
-    the device: ``(vi, vj, qy, qx, points)`` -- the corners' vertices (:func:`convex_corners`),
-    the directions into their squares and ``(corners, ARC_POINTS, 2)`` points ``(y, x)`` round
-    their quarter circles of ``radius``."""
-    code = convex_corners(walls)
-    vi, vj = np.nonzero(code)
-    qy = np.where(code[vi, vj] <= 2, -1, 1)
-    qx = np.where(code[vi, vj] % 2 == 1, -1, 1)
-    points = np.stack([np.stack([vi - 0.5 - radius * scale * qy * sin,
-                                 vj - 0.5 - radius * scale * qx * cos], axis=1)
-                       for sin, cos, scale in ARC_OFFSETS], axis=1)
-    return vi, vj, qy, qx, points
-
-
-@ti.func
-def _corner_point(code, i, j, radius, k: ti.template()):
-    """The ``k``-th point a path turns at around convex corner ``(i, j)`` of ``code``
-    (1..4): the corner itself, or for a body the ``k``-th of the ``ARC_POINTS`` round its
-    quarter circle, from the end beside its square's row to the one beside its column."""
-    qy, qx = _into_square(code)
-    sin, cos, scale = ti.static(ARC_OFFSETS[k])
-    rho = radius * scale
-    return ti.cast(i, ti.f64) - 0.5 - rho * qy * sin, ti.cast(j, ti.f64) - 0.5 - rho * qx * cos
 
 
 @ti.kernel
@@ -407,13 +336,13 @@ def _corner_nodes(a: nd2, first: nd1, count: nd1, node: nd2, dist: nd1, parent: 
                         li, lj = ci + di, cj + dj
                         if 0 <= li < corner.shape[0] and 0 <= lj < corner.shape[1]:
                             code = ti.cast(corner[li, lj], ti.i32)
-                            qy, qx = _into_square(code)
+                            qy, qx = into_square(code)
                             inner = ty * qx - tx * qy
                             points = ti.select(radius > 0.0, ARC_POINTS, 1)
                             take = code > 0 and turn * inner >= 0.0 \
                                 and m - start + points <= PER_VERTEX
                             for p in ti.static(range(ARC_POINTS)):
-                                py, px = _corner_point(code, li, lj, radius, p)
+                                py, px = corner_point(code, li, lj, radius, p)
                                 if take and p < points \
                                         and (py - y) ** 2 + (px - x) ** 2 <= REACH * REACH:
                                     # insert, keeping the layer's order along (ty, tx)
@@ -540,63 +469,7 @@ def corner_pass(scene, curves):
     return [flat[f:f + k].copy() for f, k in zip(nfirst, n)]
 
 
-#: A taut streamline longer than this times the corner graph's class is not given a corner
-#: pass: the pass shortens by the pull's slack, far less.
-SLACK = 1.1
-
-
 def taut_curves(scene, curves):
     """``curves`` pulled taut (:func:`shorten_all`), then turned at the convex corners they
     pass (:func:`corner_pass`)."""
     return corner_pass(scene, shorten_all(scene, curves))
-
-
-def shortest_certified(scene, curves, status):
-    """The shortest curve :func:`plan` can certify for each streamline of ``curves``: the
-    streamline made taut (:func:`taut_curves`) and, where it reached its end, the cheapest
-    path between the same ends on the corner graph (:mod:`.classes`; one Dijkstra tree per
-    goal cell, :func:`.conflicts.shortest_grid_paths`) made taut too, which goes round each
-    obstacle on the shortest path's side where the flow and the shortest path part; the
-    latter is kept where it is shorter and every one of its segments is clear
-    (:func:`.sight.blocked`, keeping the scene's radius).  So no curve is longer than its
-    taut streamline.  (The 8-connected grid's class as a third added nothing on the three
-    small shared maps, 100 queries each, at 1.3-1.5 times the time.)"""
-    from .classes import centre_graph, corner_graph
-    from .conflicts import shortest_grid_paths
-    from .sight import blocked
-
-    best = shorten_all(scene, curves)           # the corner pass where this class may win
-    ends = [k for k, (c, s) in enumerate(zip(curves, status)) if s == "reached" and len(c) > 1]
-    body = scene.meta.get("radius", 0.0) > 0    # a body turns round corners, not at them
-    paths = shortest_grid_paths(scene, [np.rint(curves[k][0]) for k in ends],
-                                [np.rint(curves[k][-1]) for k in ends],
-                                graph=(centre_graph if body else corner_graph)(scene))
-    picks, grid = [], []
-    for k, p in zip(ends, paths):
-        if p is not None and len(p) > 1 and np.allclose(p[0], curves[k][0]) \
-                and np.allclose(p[-1], curves[k][-1]):
-            picks.append(k)
-            grid.append(p.astype(np.float64))
-    won = {}                                   # curve -> the corner graph's class, clear
-    if picks:
-        other = taut_curves(scene, grid)
-        a = np.concatenate([c[:-1] for c in other])
-        b = np.concatenate([c[1:] for c in other])
-        bad = blocked(scene, a, b)
-        first = np.concatenate([[0], np.cumsum([len(c) - 1 for c in other])])
-        won = {k: c for k, c, lo, hi in zip(picks, other, first[:-1], first[1:])
-               if not bad[lo:hi].any()}
-    # the streamline's class gets its corner pass where the other does not beat it outright
-    # (the pass only shortens, and by the pull's slack, a few per cent at most: within 10 %)
-    again = [k for k in range(len(best))
-             if k not in won or _length(best[k]) < SLACK * _length(won[k])]
-    for k, c in zip(again, corner_pass(scene, [best[k] for k in again])):
-        best[k] = c
-    for k, c in won.items():
-        if _length(c) < _length(best[k]) - 1e-12:
-            best[k] = c
-    return best
-
-
-def _length(c):
-    return float(np.hypot(*np.diff(c, axis=0).T).sum()) if len(c) > 1 else 0.0

@@ -37,22 +37,22 @@ import taichi as ti
 
 from .. import backend
 from ..errors import LbbcError
-from ..representation import descent_key, field_values
+from ..representation import descent_key, field_values, finite_cost
 from ..scene import WALL
-from ..scene.model import require_map, walls_digest
+from ..scene.model import checked_cells, require_map, walls_digest
 from ..scene.regions import label_regions
 from ..solvers import solve_many
 from ..validation import count
 from ..validation import seed as check_seed
 from ..validation import seconds as check_seconds
 from ..validation import spread
-from .behaviours import moves_of
+from .behaviours import moves_of, seed_states
 from . import lacam
 from .conflicts import check_moves, count_conflicts, illegal_moves
 from .refine import memory_bytes as refine_bytes
 from .refine import plan_costs
 from .refine import refine as improve
-from .swarm import PATH_MEMORY, _checked_starts, _seed_states, finite_cost
+from .solo import PATH_MEMORY
 from .team_rank import (ARRIVAL, BEST, COLUMNS, COST_AT, FLOAT_COLUMNS, GID, GOAL, IDLE, LENGTH,
                         LEVEL, NXT, POS, RNG, RUN_COST, STAY, WHO, _rank_all, _roomy, nd1, nd2)
 from . import team_resolve
@@ -243,8 +243,8 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
                         f"{', '.join(TEAM_CONTROLLERS)}")
     name = scene.name or "scene"
     h, w = scene.shape
-    starts = _checked_starts(scene, starts)
-    goals = _checked_starts(scene, goals, key="goals")
+    starts = checked_cells(scene, starts)
+    goals = checked_cells(scene, goals, key="goals")
     n, free = len(starts), int(np.count_nonzero(scene.kind != WALL))
     if n == 0:
         raise LbbcError(f"{name}: starts: none given; expected at least one robot")
@@ -300,7 +300,7 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
     cap = max_steps + int(levels.max(initial=0))
     state = _State(scene, cost, codes[order], gcodes[order], gid[order],
                    np.random.default_rng(seed).permutation(n)[order],
-                   _seed_states(n, int(seed))[order], cap, record_paths, npdt, fdt,
+                   seed_states(n, int(seed))[order], cap, record_paths, npdt, fdt,
                    levels[order], max_steps, moves, jitter)
     home = reachable[order]
     ti.sync()

@@ -10,10 +10,10 @@ import numpy as np
 import taichi as ti
 
 from .. import backend
-from ..representation import descent_key, field_values
+from ..representation import descent_key, field_values, finite_cost
 from ..scene import FREE, GOAL
 from .behaviours import coldest, d_col, d_row, legal_moves
-from .swarm import finite_cost
+from .streamline import curve_statuses
 from ..scene.regions import goal_connected
 
 nd1 = ti.types.ndarray(ndim=1)
@@ -86,8 +86,6 @@ def percent_valid(scene, field, representation=None, regions=None, smooth=False)
     if not connected.any():
         return float("nan")
     if smooth:
-        from .swarm import curve_statuses
-
         status, _ = curve_statuses(scene, field, np.argwhere(connected), representation)
         return float(100.0 * status.count("reached") / len(status))
     ends = descent_ends(scene, field, representation).ravel()

@@ -9,7 +9,7 @@ import os
 import sys
 import warnings
 
-from .. import __version__
+from ..version import __version__
 from ..errors import LbbcError, LbbcWarning
 from . import (backends_cmd, bench_cmd, check_plan_cmd, demo_cmd, lifelong_cmd, plan_cmd,
                prepare_cmd, run_cmd, scan_cmd, scenarios_cmd, scene_cmd, solve_cmd, suite_cmd,

@@ -84,7 +84,7 @@ def run(args):
     if args.shorten:                   # the figure and the JSON show the streamline and its taut curve
         from dataclasses import replace
 
-        from ..agents.taut import shortest_certified
+        from ..agents.certified import shortest_certified
 
         r = replace(r, curves=shortest_certified(scene, r.curves, r.curve_status),
                     _metrics=None)

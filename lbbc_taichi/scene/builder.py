@@ -20,6 +20,7 @@ import numpy as np
 from ..errors import LbbcError
 from . import shapes
 from .model import FREE, GOAL, WALL, Scene, check_fits
+from .tables import SHAPE_KEYS, Reader, read_shape
 
 ROLES = ("wall", "obstacle")
 
@@ -88,8 +89,6 @@ class SceneBuilder:
         (``{"type": "rectangle", "from": [15, 21], "to": [16, 23]}``) or as ``(kind, args)``
         (``("rectangle", ((15, 21), (16, 23)))``, as the methods of the same names take
         them); in the built scene's ``meta["events"]``."""
-        from .toml_scene import SHAPE_KEYS, _Reader, _shape
-
         where = self.source or self.name
         if action not in ("block", "free"):
             raise LbbcError(f"{where}: action: {action!r}; expected 'block' or 'free'")
@@ -98,7 +97,7 @@ class SceneBuilder:
             def listed(v):
                 return [listed(x) for x in v] if isinstance(v, (list, tuple)) else v
 
-            shape = _shape(_Reader(where), {k: listed(v) for k, v in shape.items()}, "shape",
+            shape = read_shape(Reader(where), {k: listed(v) for k, v in shape.items()}, "shape",
                            self.size, roles=False)[:2]
         elif shape is not None and not (isinstance(shape, (list, tuple)) and len(shape) == 2
                                         and shape[0] in SHAPE_KEYS

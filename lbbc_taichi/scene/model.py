@@ -440,3 +440,28 @@ def map_record(scene, file=None, size=None, field=None):
         record["field"] = os.path.abspath(field)
     return record
 
+
+def checked_cells(scene, starts, key="starts"):
+    """``starts`` as an ``(n, 2)`` int64 array of integer cells inside the grid and off the
+    walls, or a one-line error naming the first bad one (as ``key[k]``)."""
+    name = scene.name or "scene"
+    try:
+        a = np.asarray(starts, dtype=np.float64).reshape(-1, 2)
+    except (TypeError, ValueError):
+        raise LbbcError(f"{name}: {key}: expected (row, col) pairs of integers, got "
+                        f"{str(starts)[:60]}") from None
+    bad = np.flatnonzero(~np.all(np.isfinite(a) & (a == np.round(a)), axis=1))
+    if bad.size:
+        raise LbbcError(f"{name}: {key}[{bad[0]}]: expected integers, got {a[bad[0]].tolist()}")
+    a = a.astype(np.int64)
+    h, w = scene.shape
+    out = np.flatnonzero((a[:, 0] < 0) | (a[:, 0] >= h) | (a[:, 1] < 0) | (a[:, 1] >= w))
+    if out.size:
+        raise LbbcError(f"{name}: {key}[{out[0]}]: {a[out[0]].tolist()} is outside the {h}x{w} "
+                        f"grid; expected 0 <= row < {h}, 0 <= col < {w}")
+    walls = np.flatnonzero(scene.kind[a[:, 0], a[:, 1]] == WALL)
+    if walls.size:
+        raise LbbcError(f"{name}: {key}[{walls[0]}]: {scene.describe(a[walls[0]])} "
+                        f"{scene.why_blocked(a[walls[0]])}; "
+                        "expected a free cell")
+    return a

@@ -12,13 +12,14 @@ import taichi as ti
 
 from .. import backend
 from ..errors import LbbcError
-from ..scene import WALL
-from ..representation import descent_key, field_values
+from ..representation import descent_key, field_values, finite_cost
 from .conflicts import check_moves
+from .streamline import CURVE_POINTS_PER_STEP, ROOM_EXTRA, ROOM_PER_STEP, curves_from
 from .behaviours import (BEST, CLEAR, COL, HEAD, LENGTH, MOVING, N_FLOAT, N_INT, REACHED, RNG, ROW,
                          STATUS, STATUS_NAMES, STEPS, TIMEOUT, TURNS, UNREACHABLE, LAST, coldest,
-                         descent_step, lbbc_step, load_agent, moves_of, store_agent)
-from ..scene.model import require_map
+                         Params, descent_step, lbbc_step, load_agent, moves_of, seed_states,
+                         store_agent)
+from ..scene.model import checked_cells, require_map
 from ..scene.regions import clearance, goal_connected, label_regions
 from ..validation import count
 from ..validation import seed as check_seed
@@ -36,35 +37,6 @@ nd2 = ti.types.ndarray(ndim=2)
 
 #: Bytes the recorded paths of a plan may take unless the caller says otherwise.
 PATH_MEMORY = 1 << 30
-
-
-@dataclass(frozen=True)
-class Params:
-    """LBBC's parameters (defaults scale with the grid: ``None`` means "from the scene").
-
-    Attributes
-    ----------
-    max_steps : int
-        Steps before an agent times out (default ``8 * (H + W)``).
-    follow_steps : int
-        Steps of follow-wall after avoid-obstacle (default ``max(H, W)``).
-    turn_prob : float
-        Chance per wandering step (find-slope on a flat) to turn 45 degrees.
-    """
-
-    max_steps: int = None
-    follow_steps: int = None
-    turn_prob: float = 0.2
-
-    def resolved(self, shape):
-        """These parameters with the scene's defaults filled in, checked."""
-        h, w = shape
-        if isinstance(self.turn_prob, bool) or not isinstance(self.turn_prob, (int, float)) \
-                or not 0.0 <= self.turn_prob <= 1.0:
-            raise LbbcError(f"turn_prob: expected a probability in [0, 1], got {self.turn_prob!r}")
-        steps = 8 * (h + w) if self.max_steps is None else count(self.max_steps, "max_steps", 1)
-        follow = max(h, w) if self.follow_steps is None else count(self.follow_steps, "follow_steps", 1)
-        return Params(max_steps=steps, follow_steps=follow, turn_prob=float(self.turn_prob))
 
 
 @dataclass(frozen=True, eq=False)
@@ -204,25 +176,6 @@ def _start(moves: nd2, cost: nd2, st: nd2, paths: nd2):
         paths[i, 0] = r * moves.shape[1] + c
 
 
-def _seed_states(n, seed):
-    """Per-agent xorshift states from ``(seed, index)`` (SplitMix-style), never zero."""
-    with np.errstate(over="ignore"):
-        return _splitmix(n, seed)
-
-
-def _splitmix(n, seed):
-    x = (np.arange(n, dtype=np.uint64) + np.uint64(seed) * np.uint64(0x9E3779B97F4A7C15)
-         + np.uint64(0x632BE59BD9B4E019))
-    x ^= x >> np.uint64(30)
-    x *= np.uint64(0xBF58476D1CE4E5B9)
-    x ^= x >> np.uint64(27)
-    x *= np.uint64(0x94D049BB133111EB)
-    x ^= x >> np.uint64(31)
-    s = (x & np.uint64(0xFFFFFFFF)).astype(np.uint32)
-    s[s == 0] = 1
-    return s.view(np.int32)
-
-
 def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, params=None,
          record_paths=True, regions=None, representation=None, memory=None, smooth=False,
          shorten=False, moves=8):
@@ -254,7 +207,7 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
         Also follow the field's gradient continuously from every start
         (:mod:`.streamline`): ``PlanResult.curves``, ``curve_status``, ``fallbacks``.
     shorten : bool
-        With ``smooth``: the shortest curve it can certify (:func:`.taut.shortest_certified`):
+        With ``smooth``: the shortest curve it can certify (:func:`.certified.shortest_certified`):
         each curve pulled taut by exact line of sight against the wall squares and turned
         at the convex corners it passes (:func:`.taut.taut_curves`, Taichi kernels), and the
         cheapest path between its ends on the corner graph (:mod:`.classes`) made taut too,
@@ -285,7 +238,7 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
         raise LbbcError(f"field: expected shape {scene.shape}, got {cost.shape}")
     require_map(scene, getattr(u, "walls", ""), "field")
     scene.require_goal()
-    starts = _checked_starts(scene, scene.starts if starts is None else starts)
+    starts = checked_cells(scene, scene.starts if starts is None else starts)
     check_seed(seed)
     for key, flag in (("smooth", smooth), ("shorten", shorten)):
         if not isinstance(flag, bool):
@@ -311,7 +264,7 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
     reachable = joined[starts[:, 0], starts[:, 1]]
     st = np.zeros((max(n, 1), N_INT), dtype=np.int32)
     st[:n, ROW], st[:n, COL] = starts[:, 0], starts[:, 1]
-    st[:n, RNG] = _seed_states(n, int(seed))
+    st[:n, RNG] = seed_states(n, int(seed))
     st[:, LAST] = -1
     st[:n, STATUS] = np.where(reachable, MOVING, UNREACHABLE)
     st[n:, STATUS] = UNREACHABLE
@@ -350,11 +303,11 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
     curves = status = falls = None
     if smooth:
         room = ROOM_PER_STEP * st[:n, STEPS].astype(np.int64) + ROOM_EXTRA
-        curves, status, falls = _streamlines(scene, u, representation, starts, reachable,
+        curves, status, falls = curves_from(scene, u, representation, starts, reachable,
                                              CURVE_POINTS_PER_STEP * (p.max_steps + 1), memory,
                                              room=room)
         if shorten:
-            from .taut import shortest_certified
+            from .certified import shortest_certified
 
             curves = shortest_certified(scene, curves, status)
     return PlanResult(paths=out_paths, status=[STATUS_NAMES[s] for s in st[:, STATUS]],
@@ -365,90 +318,3 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
                       curves=curves, curve_status=status, fallbacks=falls, _scene=scene)
 
 
-#: Points a curve may hold per step a grid walk may take (``plan``'s ``max_steps``): its
-#: steps are at most ``MAX_STEP`` and, near corners, shorter.
-CURVE_POINTS_PER_STEP = 16
-#: The room a curve gets for its points, per step of its grid walk and beyond them, in the
-#: one launch that records them all (:func:`.streamline.trace`; maze512's curves, whose
-#: 1-wide corridors turn every few cells, take about 3 a step); a curve that needs more is
-#: traced again, not cut.
-ROOM_PER_STEP, ROOM_EXTRA = 4, 64
-
-
-def _streamlines(scene, u, representation, starts, reachable, max_points, memory,
-                 record=True, room=None):
-    """The curves of :func:`plan`'s ``smooth=True`` (unreachable starts: one point,
-    ``unreachable``); without ``record`` only their statuses and fall-backs (``curves``
-    ``None``)."""
-    from .streamline import trace
-
-    values, rep = field_values(u, representation)
-    if rep == "log":
-        value, outside = values, (np.log(1.0 - scene.outside) if scene.outside < 1 else -np.inf)
-    elif rep == "complement":
-        value, outside = values, 1.0 - scene.outside
-    else:
-        value, outside = -values, -scene.outside
-    key = descent_key(values, rep)
-    idx = np.flatnonzero(reachable)
-    curves, status, falls = trace(scene, key, value, outside, rep == "log", starts[idx],
-                                  max_points, memory, record,
-                                  None if room is None else np.asarray(room)[idx])
-    if not record:
-        out_s = np.full(len(starts), "unreachable", dtype=object)
-        out_s[idx] = status
-        out_f = np.zeros(len(starts), dtype=np.int64)
-        out_f[idx] = falls
-        return None, out_s.tolist(), out_f
-    out_c = [np.asarray([s], dtype=np.float64) for s in starts]
-    out_s, out_f = ["unreachable"] * len(starts), np.zeros(len(starts), dtype=np.int64)
-    for k, i in enumerate(idx):
-        out_c[i], out_s[i], out_f[i] = curves[k], status[k], falls[k]
-    return out_c, out_s, out_f
-
-
-def curve_statuses(scene, u, starts, representation=None):
-    """The status of the streamline (:func:`plan`'s ``smooth=True``) from each of
-    ``starts``, without keeping its points: a list of names (``reached``, ``stuck``,
-    ``timeout``), and the fall-back counts."""
-    scene.require_goal()
-    starts = np.asarray(starts, dtype=np.int64).reshape(-1, 2)
-    steps = Params().resolved(scene.shape).max_steps
-    _, status, falls = _streamlines(scene, u, representation, starts,
-                                    np.ones(len(starts), dtype=bool),
-                                    CURVE_POINTS_PER_STEP * (steps + 1), 0, record=False)
-    return status, falls
-
-
-def finite_cost(key, npdt):
-    """A descent key with its infinities (walls of the log field, unreached cells) at the
-    largest finite values of the device's float type: Taichi compiles with fast math."""
-    big = float(np.finfo(npdt).max) / 4
-    return np.ascontiguousarray(np.nan_to_num(np.asarray(key, dtype=np.float64), nan=big,
-                                              posinf=big, neginf=-big))
-
-
-def _checked_starts(scene, starts, key="starts"):
-    """``starts`` as an ``(n, 2)`` int64 array of integer cells inside the grid and off the
-    walls, or a one-line error naming the first bad one (as ``key[k]``)."""
-    name = scene.name or "scene"
-    try:
-        a = np.asarray(starts, dtype=np.float64).reshape(-1, 2)
-    except (TypeError, ValueError):
-        raise LbbcError(f"{name}: {key}: expected (row, col) pairs of integers, got "
-                        f"{str(starts)[:60]}") from None
-    bad = np.flatnonzero(~np.all(np.isfinite(a) & (a == np.round(a)), axis=1))
-    if bad.size:
-        raise LbbcError(f"{name}: {key}[{bad[0]}]: expected integers, got {a[bad[0]].tolist()}")
-    a = a.astype(np.int64)
-    h, w = scene.shape
-    out = np.flatnonzero((a[:, 0] < 0) | (a[:, 0] >= h) | (a[:, 1] < 0) | (a[:, 1] >= w))
-    if out.size:
-        raise LbbcError(f"{name}: {key}[{out[0]}]: {a[out[0]].tolist()} is outside the {h}x{w} "
-                        f"grid; expected 0 <= row < {h}, 0 <= col < {w}")
-    walls = np.flatnonzero(scene.kind[a[:, 0], a[:, 1]] == WALL)
-    if walls.size:
-        raise LbbcError(f"{name}: {key}[{walls[0]}]: {scene.describe(a[walls[0]])} "
-                        f"{scene.why_blocked(a[walls[0]])}; "
-                        "expected a free cell")
-    return a
