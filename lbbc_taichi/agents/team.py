@@ -31,6 +31,7 @@ closer to its goal for half of ``patience`` steps, each robot that has not come 
 
 import time
 import warnings
+from dataclasses import dataclass, replace
 
 import numpy as np
 import taichi as ti
@@ -151,6 +152,44 @@ def _checked_fields(scene, fields, goals, gid, distinct):
     return [fields[int(np.flatnonzero(gid == g)[0])] for g in range(distinct)]
 
 
+@dataclass(frozen=True)
+class TeamOptions:
+    """How a team is planned: :func:`plan_together`'s keywords (``None``: from the scene),
+    :meth:`resolved` to the values a :class:`Team` runs with, each checked."""
+
+    controller: str = "descent"
+    max_steps: int = None
+    seed: int = 0
+    patience: int = None
+    record_paths: bool = True
+    memory: int = None
+    progress: object = None
+    complete: bool = True
+    time_limit: float = None
+    priorities: object = None
+    refine: bool = False
+    moves: int = 8
+    jitter: float = None
+
+    def resolved(self, shape):
+        """These options with the scene's defaults filled in, each checked (a one-line
+        :class:`LbbcError` naming the first bad one)."""
+        if self.controller not in TEAM_CONTROLLERS:
+            raise LbbcError(f"controller: unknown controller {self.controller!r}; expected one "
+                            f"of {', '.join(TEAM_CONTROLLERS)}")
+        h, w = shape
+        check_seed(self.seed)
+        return replace(
+            self, moves=check_moves(self.moves),
+            jitter=JITTER if self.jitter is None else spread(self.jitter, "jitter"),
+            time_limit=(TIME_LIMIT if self.time_limit is None
+                        else check_seconds(self.time_limit, "time_limit")),
+            max_steps=8 * (h + w) if self.max_steps is None else count(self.max_steps,
+                                                                       "max_steps", 1),
+            patience=h + w if self.patience is None else count(self.patience, "patience", 1),
+            memory=PATH_MEMORY if self.memory is None else count(self.memory, "memory", 1))
+
+
 def plan_together(scene, starts, goals, *, controller="descent", fields=None, max_steps=None,
                   seed=0, patience=None, record_paths=True, memory=None, progress=None,
                   complete=True, time_limit=None, priorities=None, refine=False, moves=8,
@@ -238,11 +277,205 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
     >>> team.success, team.total_conflicts
     (True, 0)
     """
-    if controller not in TEAM_CONTROLLERS:
-        raise LbbcError(f"controller: unknown controller {controller!r}; expected one of "
-                        f"{', '.join(TEAM_CONTROLLERS)}")
+    options = TeamOptions(controller=controller, max_steps=max_steps, seed=seed,
+                          patience=patience, record_paths=record_paths, memory=memory,
+                          progress=progress, complete=complete, time_limit=time_limit,
+                          priorities=priorities, refine=refine, moves=moves, jitter=jitter)
+    team = Team(scene, starts, goals, options, fields=fields, **solve_options)
+    team.walk()
+    team.search()
+    team.refine()
+    return team.result()
+
+
+class Team:
+    """One team's plan, in the order of its life: set up (the robots and options checked,
+    the fields solved, the device arrays made), :meth:`walk` (PIBT's synchronous steps),
+    :meth:`search` (LaCAM's, where PIBT stopped short), :meth:`refine`, :meth:`result`.
+    Its robots are stepped grouped by goal and by cell (each field's memory stays hot):
+    ``order`` takes the caller's robots to that order, ``inv`` back; the ranks and random
+    states follow the robot, so the order changes no result."""
+
+    def __init__(self, scene, starts, goals, options, *, fields=None, **solve_options):
+        self.options = o = options.resolved(scene.shape)
+        self.scene, (h, w) = scene, scene.shape
+        self.starts, self.goals = _checked_robots(scene, starts, goals)
+        n = self.n = len(self.starts)
+        self.fdt, self.npdt = backend.float_types()
+        codes = self.starts[:, 0] * w + self.starts[:, 1]
+        self.gcodes = self.goals[:, 0] * w + self.goals[:, 1]
+        self.distinct, self.gid = np.unique(self.gcodes, return_inverse=True)
+        self.need = (4 * n * (o.max_steps + 1) * o.record_paths
+                     + len(self.distinct) * h * w * self.npdt().itemsize)
+        if self.need > o.memory:
+            raise LbbcError(f"memory: {len(self.distinct)} goal fields and {n} paths of up to "
+                            f"{o.max_steps + 1} steps take {self.need / 2**20:.0f} MiB, more "
+                            f"than memory={o.memory / 2**20:.0f} MiB; expected fewer goals, "
+                            "robots or steps, record_paths=False, or a larger memory")
+        self.t_start = time.perf_counter()
+        self.cost = self._costs(fields, solve_options)
+        labels = label_regions(scene)
+        self.reachable = (labels[self.starts[:, 0], self.starts[:, 1]]
+                          == labels[self.goals[:, 0], self.goals[:, 1]])
+        self.order = np.lexsort((codes, self.gid))
+        self.inv = np.argsort(self.order)
+        levels = np.zeros(n, dtype=np.int64)
+        if o.priorities is not None:
+            levels = np.asarray(o.priorities, dtype=np.int64).reshape(-1)
+            if levels.shape != (n,) or (levels < 0).any():
+                raise LbbcError(f"priorities: expected {n} integers >= 0, one per robot")
+        self.cap = o.max_steps + int(levels.max(initial=0))
+        order = self.order
+        self.state = _State(scene, self.cost, codes[order], self.gcodes[order], self.gid[order],
+                            np.random.default_rng(o.seed).permutation(n)[order],
+                            seed_states(n, int(o.seed))[order], self.cap, o.record_paths,
+                            self.npdt, self.fdt, levels[order], o.max_steps, o.moves, o.jitter)
+        self.home = self.reachable[order]
+        self.already_home = bool(np.all((codes == self.gcodes)[self.reachable]))
+        ti.sync()
+        self.setup = time.perf_counter() - self.t_start
+        self.searched, self.refinement, self.flat = None, (), None
+
+    def _costs(self, fields, solve_options):
+        """Each distinct goal's descent key, ``(goals, H, W)``: of ``fields`` (checked), or
+        of :func:`.solve_many`'s fields with ``solve_options``."""
+        scene, (h, w) = self.scene, self.scene.shape
+        if fields is None:
+            solved = solve_many(scene, [(int(c // w), int(c % w)) for c in self.distinct],
+                                **solve_options)
+        else:
+            if solve_options:
+                raise LbbcError(f"{sorted(solve_options)[0]}: a solve option beside fields=; "
+                                "expected one or the other")
+            solved = _checked_fields(scene, fields, self.goals, self.gid, len(self.distinct))
+        cost = np.empty((len(self.distinct), h, w), dtype=self.npdt)
+        for g, res in enumerate(solved):
+            cost[g] = finite_cost(descent_key(*field_values(res)), self.npdt)
+        return cost
+
+    def walk(self):
+        """PIBT's synchronous steps until every robot that can is home (``done``), none came
+        closer for ``patience`` steps (``stuck``) or ``max_steps`` (``timeout``)."""
+        o, state, n = self.options, self.state, self.n
+        self.t0 = time.perf_counter()
+        patience_left, step, how = o.patience, 0, "timeout"
+        uncontended = 0                       # robot-steps the parallel pass moved
+        want = int(self.reachable.sum())
+        if self.already_home:                 # home already: no step to take
+            how = "done"
+        improved = False          # state.walked: each robot's length when one last came closer
+        while how != "done" and step < o.max_steps:
+            state.step(step, self.cap, o.controller == "lbbc" and 2 * patience_left <= o.patience,
+                       o.record_paths, improved)
+            step += 1
+            at_goal, improved, alone = (int(v) for v in backend.host(state.counts))
+            uncontended += int(alone)
+            if o.progress is not None:
+                o.progress(step, int(at_goal))
+            if at_goal == n or (at_goal >= want and _reachable_home(state, self.home)):
+                how = "done"
+                break
+            patience_left = o.patience if improved else patience_left - 1
+            if patience_left == 0:
+                how = "stuck"
+                break
+        self.how, self.step, self.stepped, self.uncontended = how, step, step, uncontended
+        self.length = state.column("length").astype(np.float64)
+        walked = self.length if improved else backend.host(state.walked)
+        self.moving = (self.length > walked)[self.inv]             # moved since: a livelock
+        self.arrival = state.column("arrival").astype(np.int64)
+        self.cost_at = state.column("cost_at").astype(np.float64)
+        self.run_cost = state.column("run_cost").astype(np.float64)
+        if o.record_paths:
+            self.flat = state.paths.to_numpy()[:step + 1].astype(np.int64)
+
+    def search(self):
+        """Where PIBT stopped short of bringing home every robot that can get there, LaCAM's
+        search on from there (``complete``; robots that share a goal: none)."""
+        o = self.options
+        if self.how != "done" and o.complete and self.reachable.any() \
+                and len(self.distinct) == self.n:
+            self._search()
+        self.arrival, self.cost_at, self.run_cost, self.length = (
+            a[self.inv] for a in (self.arrival, self.cost_at, self.run_cost, self.length))
+        self.first_plan = time.perf_counter() - self.t_start   # the fields and set-up included
+
+    def _search(self):
+        o, order, w = self.options, self.order, self.scene.shape[1]
+        self.searched, configs, _ = lacam.search(
+            self.state, self.gcodes[order], self.home, self.state.moves.to_numpy(), self.cost,
+            self.gid[order], w, stamp=self.step + 1, time_limit=o.time_limit, cap=self.cap,
+            node_budget=max(1, (o.memory - self.need) // (8 * self.n + lacam.NODE_OVERHEAD)))
+        more = configs[1:]
+        if len(more):
+            self.arrival, self.cost_at, self.run_cost, self.length = _walk_on(
+                configs, self.step, w, self.gcodes[order], self.arrival, self.cost_at,
+                self.run_cost, self.length)
+            self.step += len(more)
+            if o.record_paths:
+                self.flat = np.concatenate([self.flat, more])
+
+    def refine(self):
+        """With ``refine``, where every robot got home: the plan's sum of costs lowered in
+        what remains of ``time_limit`` (:func:`.refine.refine`), else a warning why not."""
+        o, order, inv = self.options, self.order, self.inv
+        if not (o.refine and o.record_paths and len(self.distinct) == self.n
+                and (self.arrival >= 0).all()):
+            return
+        h, w = self.scene.shape
+        more = refine_bytes(self.flat, self.gcodes[order], w, h * w)
+        if not self.state.serial:
+            warnings.warn(f"refine: the refinement runs on the cpu backend only (its cheapest-"
+                          f"path kernel is one serial launch a robot, which the "
+                          f"{backend.current()[0]} backend may end early); the plan is "
+                          "returned unrefined", RuntimeWarning, stacklevel=3)
+        elif more > o.memory - self.need:
+            warnings.warn(f"refine: the plan's refinement would take {more / 2**20:.0f} MiB, "
+                          f"more than the {max(o.memory - self.need, 0) / 2**20:.0f} MiB "
+                          "memory= leaves; the plan is returned unrefined", RuntimeWarning,
+                          stacklevel=3)
+        else:
+            flat, self.refinement = improve(
+                self.flat[:, inv], self.gcodes, self.state.moves.to_numpy().ravel(), w,
+                seconds=o.time_limit - (time.perf_counter() - self.t0), seed=o.seed)
+            self.flat, self.step = flat[:, order], len(flat) - 1
+            self.arrival, cost_run, self.length = plan_costs(flat, self.gcodes, w)
+            self.cost_at = self.run_cost = cost_run
+
+    def result(self):
+        """The :class:`.TeamResult`, its paths checked by :mod:`.conflicts` (the independent
+        check): a plan with a conflict or an illegal move is an error, not a result."""
+        o, n, w = self.options, self.n, self.scene.shape[1]
+        seconds = time.perf_counter() - self.t0
+        status = ["reached" if a >= 0 else "unreachable" if not ok   # (after "solved": none)
+                  else self.searched if self.searched else "timeout" if self.how == "timeout"
+                  else "livelock" if m else "stuck"
+                  for a, ok, m in zip(self.arrival, self.reachable, self.moving)]
+        paths = np.empty((0, n, 2), dtype=np.int64)
+        conflicts = None
+        if o.record_paths:
+            flat = self.flat[:, self.inv]
+            paths = np.stack([flat // w, flat % w], axis=-1)
+            conflicts = count_conflicts(paths)            # the independent check, and a guard
+            wrong = sum(conflicts.values()) + len(illegal_moves(self.scene, paths, o.moves))
+            if wrong:
+                raise LbbcError(f"team: the plan on the {backend.current()[0]} backend has "
+                                f"{wrong} conflicts or illegal moves; it is not returned")
+        contended = (1.0 - self.uncontended / (n * self.stepped)
+                     if self.stepped and team_resolve.UNCONTENDED_FIRST else float("nan"))
+        return TeamResult(paths=paths, status=status, arrival=self.arrival, length=self.length,
+                          cost=np.where(self.arrival >= 0, self.cost_at, self.run_cost),
+                          steps=self.step, conflicts=conflicts, starts=self.starts,
+                          goals=self.goals, seconds=seconds, setup_seconds=self.setup,
+                          controller=o.controller, seed=int(o.seed),
+                          refinement=tuple(self.refinement), moves=o.moves, scene=self.scene,
+                          first_plan_seconds=self.first_plan, contended=contended)
+
+
+def _checked_robots(scene, starts, goals):
+    """``starts`` and ``goals`` as ``(n, 2)`` int64 arrays: free cells, one goal per start,
+    the starts distinct, at least one robot and no more than the free cells."""
     name = scene.name or "scene"
-    h, w = scene.shape
     starts = checked_cells(scene, starts)
     goals = checked_cells(scene, goals, key="goals")
     n, free = len(starts), int(np.count_nonzero(scene.kind != WALL))
@@ -252,150 +485,17 @@ def plan_together(scene, starts, goals, *, controller="descent", fields=None, ma
         raise LbbcError(f"{name}: starts: {n} robots on {free} free cells; expected at most {free}")
     if len(goals) != n:
         raise LbbcError(f"{name}: goals: expected one per start ({n}), got {len(goals)}")
-    codes = starts[:, 0] * w + starts[:, 1]
+    codes = starts[:, 0] * scene.shape[1] + starts[:, 1]
     uniq, first, counts_ = np.unique(codes, return_index=True, return_counts=True)
     if (counts_ > 1).any():
         dup = int(np.flatnonzero(codes == uniq[counts_ > 1][0])[1])
         orig = int(first[counts_ > 1][0])
         raise LbbcError(f"{name}: starts[{dup}]: {starts[dup].tolist()} repeats starts[{orig}]; "
                         "expected distinct cells, one robot each")
-    check_seed(seed)
-    moves = check_moves(moves)
-    jitter = JITTER if jitter is None else spread(jitter, "jitter")
-    time_limit = TIME_LIMIT if time_limit is None else check_seconds(time_limit, "time_limit")
-    max_steps = 8 * (h + w) if max_steps is None else count(max_steps, "max_steps", 1)
-    patience = h + w if patience is None else count(patience, "patience", 1)
-    memory = PATH_MEMORY if memory is None else count(memory, "memory", 1)
-    fdt, npdt = backend.float_types()
-    gcodes = goals[:, 0] * w + goals[:, 1]
-    distinct, gid = np.unique(gcodes, return_inverse=True)
-    need = 4 * n * (max_steps + 1) * record_paths + len(distinct) * h * w * npdt().itemsize
-    if need > memory:
-        raise LbbcError(f"memory: {len(distinct)} goal fields and {n} paths of up to "
-                        f"{max_steps + 1} steps take {need / 2**20:.0f} MiB, more than "
-                        f"memory={memory / 2**20:.0f} MiB; expected fewer goals, robots or steps, "
-                        "record_paths=False, or a larger memory")
-    t_start = time.perf_counter()
-    if fields is None:
-        solved = solve_many(scene, [(int(c // w), int(c % w)) for c in distinct], **solve_options)
-    else:
-        if solve_options:
-            raise LbbcError(f"{sorted(solve_options)[0]}: a solve option beside fields=; "
-                            "expected one or the other")
-        solved = _checked_fields(scene, fields, goals, gid, len(distinct))
-    cost = np.empty((len(distinct), h, w), dtype=npdt)
-    for g, res in enumerate(solved):
-        cost[g] = finite_cost(descent_key(*field_values(res)), npdt)
-    labels = label_regions(scene)
-    reachable = labels[starts[:, 0], starts[:, 1]] == labels[goals[:, 0], goals[:, 1]]
-    # Robots are stepped grouped by goal and by cell (each field's memory stays hot); the
-    # ranks and random states follow the robot, so the order changes no result.
-    order = np.lexsort((codes, gid))
-    inv = np.argsort(order)
-    levels = np.zeros(n, dtype=np.int64)
-    if priorities is not None:
-        levels = np.asarray(priorities, dtype=np.int64).reshape(-1)
-        if levels.shape != (n,) or (levels < 0).any():
-            raise LbbcError(f"priorities: expected {n} integers >= 0, one per robot")
-    cap = max_steps + int(levels.max(initial=0))
-    state = _State(scene, cost, codes[order], gcodes[order], gid[order],
-                   np.random.default_rng(seed).permutation(n)[order],
-                   seed_states(n, int(seed))[order], cap, record_paths, npdt, fdt,
-                   levels[order], max_steps, moves, jitter)
-    home = reachable[order]
-    ti.sync()
-    setup = time.perf_counter() - t_start
-    t0 = time.perf_counter()
-    patience_left, step, how = patience, 0, "timeout"
-    uncontended = 0                       # robot-steps the parallel pass moved
-    want = int(reachable.sum())
-    if np.all((codes == gcodes)[reachable]):                 # home already: no step to take
-        how = "done"
-    improved = False                # state.walked: each robot's length when one last came closer
-    while how != "done" and step < max_steps:
-        state.step(step, cap, controller == "lbbc" and 2 * patience_left <= patience,
-                   record_paths, improved)
-        step += 1
-        at_goal, improved, alone = (int(v) for v in backend.host(state.counts))
-        uncontended += int(alone)
-        if progress is not None:
-            progress(step, int(at_goal))
-        if at_goal == n or (at_goal >= want and _reachable_home(state, home)):
-            how = "done"
-            break
-        if improved:
-            patience_left = patience
-        else:
-            patience_left -= 1
-        if patience_left == 0:
-            how = "stuck"
-            break
-    stepped = step                        # the synchronous steps (a search's come after)
-    length = state.column("length").astype(np.float64)
-    walked = length if improved else backend.host(state.walked)
-    moving = (length > walked)[inv]                        # moved since: a livelock
-    arrival = state.column("arrival").astype(np.int64)
-    cost_at = state.column("cost_at").astype(np.float64)
-    run_cost = state.column("run_cost").astype(np.float64)
-    flat = state.paths.to_numpy()[:step + 1].astype(np.int64) if record_paths else None
-    searched = None
-    if how != "done" and complete and want > 0 and len(distinct) == n:
-        searched, configs, _ = lacam.search(
-            state, gcodes[order], home, state.moves.to_numpy(), cost, gid[order], w,
-            stamp=step + 1, time_limit=time_limit, cap=cap,
-            node_budget=max(1, (memory - need) // (8 * n + lacam.NODE_OVERHEAD)))
-        more = configs[1:]
-        if len(more):
-            arrival, cost_at, run_cost, length = _go_on(configs, step, w, gcodes[order],
-                                                        arrival, cost_at, run_cost, length)
-            step += len(more)
-            if record_paths:
-                flat = np.concatenate([flat, more])
-    arrival, cost_at, run_cost, length = (a[inv] for a in (arrival, cost_at, run_cost, length))
-    first_plan = time.perf_counter() - t_start            # the fields and set-up included
-    refinement = ()
-    if refine and record_paths and len(distinct) == n and (arrival >= 0).all():
-        more = refine_bytes(flat, gcodes[order], w, h * w)
-        if not state.serial:
-            warnings.warn(f"refine: the refinement runs on the cpu backend only (its cheapest-"
-                          f"path kernel is one serial launch a robot, which the "
-                          f"{backend.current()[0]} backend may end early); the plan is "
-                          "returned unrefined", RuntimeWarning, stacklevel=2)
-        elif more > memory - need:
-            warnings.warn(f"refine: the plan's refinement would take {more / 2**20:.0f} MiB, more "
-                          f"than the {max(memory - need, 0) / 2**20:.0f} MiB memory= leaves; "
-                          "the plan is returned unrefined", RuntimeWarning, stacklevel=2)
-        else:
-            flat, refinement = improve(flat[:, inv], gcodes, state.moves.to_numpy().ravel(), w,
-                                       seconds=time_limit - (time.perf_counter() - t0), seed=seed)
-            flat, step = flat[:, order], len(flat) - 1
-            arrival, cost_run, length = plan_costs(flat[:, inv], gcodes, w)
-            cost_at = run_cost = cost_run
-    seconds = time.perf_counter() - t0
-    status = ["reached" if a >= 0 else "unreachable" if not ok   # (after "solved": none)
-              else searched if searched else "timeout" if how == "timeout"
-              else "livelock" if m else "stuck" for a, ok, m in zip(arrival, reachable, moving)]
-    paths = np.empty((0, n, 2), dtype=np.int64)
-    conflicts = None
-    if record_paths:
-        flat = flat[:, inv]
-        paths = np.stack([flat // w, flat % w], axis=-1)
-        conflicts = count_conflicts(paths)            # the independent check, and a guard
-        wrong = sum(conflicts.values()) + len(illegal_moves(scene, paths, moves))
-        if wrong:
-            raise LbbcError(f"team: the plan on the {backend.current()[0]} backend has {wrong} "
-                            "conflicts or illegal moves; it is not returned")
-    return TeamResult(paths=paths, status=status, arrival=arrival, length=length,
-                      cost=np.where(arrival >= 0, cost_at, run_cost), steps=step,
-                      conflicts=conflicts,
-                      starts=starts, goals=goals, seconds=seconds, setup_seconds=setup,
-                      controller=controller, seed=int(seed), refinement=tuple(refinement),
-                      moves=moves, scene=scene, first_plan_seconds=first_plan,
-                      contended=(1.0 - uncontended / (n * stepped)
-                                 if stepped and team_resolve.UNCONTENDED_FIRST else float("nan")))
+    return starts, goals
 
 
-def _go_on(configs, step, w, goals, arrival, cost_at, run_cost, length):
+def _walk_on(configs, step, w, goals, arrival, cost_at, run_cost, length):
     """Each robot's ``arrival``, ``cost_at``, ``run_cost`` and ``length`` after it walks on
     through ``configs`` (cells as codes, the first where it stood at ``step``), by the
     rules of the team's own moves: a step costs 1, a diagonal one sqrt 2; the arrival is
