@@ -13,6 +13,7 @@ import taichi as ti
 from .. import backend
 from ..errors import LbbcError
 from ..representation import descent_key, field_values, finite_cost
+from .certified import shortest_certified
 from .conflicts import check_moves
 from .streamline import CURVE_POINTS_PER_STEP, ROOM_EXTRA, ROOM_PER_STEP, curves_from
 from .behaviours import (BEST, CLEAR, COL, HEAD, LENGTH, MOVING, N_FLOAT, N_INT, REACHED, RNG, ROW,
@@ -230,9 +231,42 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
     >>> walk.status, walk.paths[0][-1].tolist()
     (['reached'], [16, 16])
     """
+    cost, starts, p, moves, memory = _checked(scene, u, starts, controller, seed, max_steps,
+                                              params, record_paths, representation, memory,
+                                              smooth, shorten, moves)
+    t0 = time.perf_counter()
+    labels = label_regions(scene) if regions is None else regions
+    joined = goal_connected(scene, labels) | (scene.kind == 2)
+    reachable = joined[starts[:, 0], starts[:, 1]]
+    walk = _Walk(scene, cost, starts, reachable, seed, p, moves, record_paths)
+    setup = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    st, fs, launches = walk.run(controller)
+    seconds = time.perf_counter() - t0
+    curves = status = falls = None
+    if smooth:
+        room = ROOM_PER_STEP * st[:, STEPS].astype(np.int64) + ROOM_EXTRA
+        curves, status, falls = curves_from(scene, u, representation, starts, reachable,
+                                             CURVE_POINTS_PER_STEP * (p.max_steps + 1), memory,
+                                             room=room)
+        if shorten:
+            curves = shortest_certified(scene, curves, status)
+    return PlanResult(paths=walk.paths(st) if record_paths else [],
+                      status=[STATUS_NAMES[s] for s in st[:, STATUS]],
+                      lengths=fs[:, LENGTH].copy(), steps=st[:, STEPS].astype(np.int64),
+                      turns=st[:, TURNS].astype(np.int64), clearance=fs[:, CLEAR].copy(),
+                      starts=starts, seconds=seconds, setup_seconds=setup,
+                      controller=controller, params=p, seed=int(seed), launches=launches,
+                      curves=curves, curve_status=status, fallbacks=falls, _scene=scene)
+
+
+def _checked(scene, u, starts, controller, seed, max_steps, params, record_paths,
+             representation, memory, smooth, shorten, moves):
+    """:func:`plan`'s arguments checked: ``(cost, starts, params, moves, memory)``, the
+    field's descent key (its infinities finite) and the rest resolved."""
     if controller not in CONTROLLERS:
         raise LbbcError(f"controller: unknown controller {controller!r}; expected one of {', '.join(CONTROLLERS)}")
-    fdt, npdt = backend.float_types()
+    _, npdt = backend.float_types()
     cost = finite_cost(descent_key(*field_values(u, representation)), npdt)
     if cost.shape != scene.shape:
         raise LbbcError(f"field: expected shape {scene.shape}, got {cost.shape}")
@@ -251,70 +285,65 @@ def plan(scene, u, *, starts=None, controller="lbbc", seed=0, max_steps=None, pa
         p = Params(max_steps=max_steps, follow_steps=p.follow_steps,
                    turn_prob=p.turn_prob).resolved(scene.shape)
     n = len(starts)
-    h, w = scene.shape
     memory = PATH_MEMORY if memory is None else count(memory, "memory", 1)
-    buf_len = p.max_steps + 1 if record_paths else 1
+    buf_len = p.max_steps + 1
     if record_paths and 4 * n * buf_len > memory:
         raise LbbcError(f"record_paths: {n} paths of up to {buf_len} cells take "
                         f"{4 * n * buf_len / 2**20:.0f} MiB, more than memory={memory / 2**20:.0f} MiB; "
                         "expected record_paths=False, fewer agents or steps, or a larger memory")
-    t0 = time.perf_counter()
-    labels = label_regions(scene) if regions is None else regions
-    joined = goal_connected(scene, labels) | (scene.kind == 2)
-    reachable = joined[starts[:, 0], starts[:, 1]]
-    st = np.zeros((max(n, 1), N_INT), dtype=np.int32)
-    st[:n, ROW], st[:n, COL] = starts[:, 0], starts[:, 1]
-    st[:n, RNG] = seed_states(n, int(seed))
-    st[:, LAST] = -1
-    st[:n, STATUS] = np.where(reachable, MOVING, UNREACHABLE)
-    st[n:, STATUS] = UNREACHABLE
-    st[:n, STATUS][scene.kind[starts[:, 0], starts[:, 1]] == 2] = REACHED
-    fs = np.zeros((max(n, 1), N_FLOAT))
-    clear_map = clearance(scene)
-    fs[:n, CLEAR] = clear_map[starts[:, 0], starts[:, 1]]
-    fs[:n, BEST] = cost[starts[:, 0], starts[:, 1]]
-    k_nd = backend.to_device(np.ascontiguousarray(scene.kind), ti.u8)
-    m_nd = moves_of(k_nd, moves)
-    c_nd, cl_nd = backend.to_device(cost.astype(npdt), fdt), backend.to_device(clear_map.astype(npdt), fdt)
-    st_nd, fs_nd = backend.to_device(st, ti.i32), backend.to_device(fs.astype(npdt), fdt)
-    paths = ti.ndarray(ti.i32, shape=(max(n, 1), buf_len))
-    moving = ti.ndarray(ti.i32, shape=1)
-    _start(m_nd, c_nd, st_nd, paths)
-    ti.sync()
-    setup = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    launches = 0
-    while launches * CHUNK < p.max_steps + 1:
-        moving.fill(0)
-        _advance(k_nd, m_nd, c_nd, cl_nd, st_nd, fs_nd, paths, moving, CHUNK, p.max_steps,
-                 p.follow_steps, p.turn_prob, controller, npdt == np.float64)
-        launches += 1
-        if moving.to_numpy()[0] == 0:
-            break
-    st = st_nd.to_numpy()[:n]
-    fs = fs_nd.to_numpy()[:n].astype(np.float64)
-    seconds = time.perf_counter() - t0
-    out_paths = []
-    if record_paths:
-        flat = paths.to_numpy()[:n]
-        for i in range(n):
-            cells = flat[i, :min(int(st[i, STEPS]) + 1, buf_len)]
-            out_paths.append(np.stack([cells // w, cells % w], axis=1))
-    curves = status = falls = None
-    if smooth:
-        room = ROOM_PER_STEP * st[:n, STEPS].astype(np.int64) + ROOM_EXTRA
-        curves, status, falls = curves_from(scene, u, representation, starts, reachable,
-                                             CURVE_POINTS_PER_STEP * (p.max_steps + 1), memory,
-                                             room=room)
-        if shorten:
-            from .certified import shortest_certified
+    return cost, starts, p, moves, memory
 
-            curves = shortest_certified(scene, curves, status)
-    return PlanResult(paths=out_paths, status=[STATUS_NAMES[s] for s in st[:, STATUS]],
-                      lengths=fs[:, LENGTH].copy(), steps=st[:, STEPS].astype(np.int64),
-                      turns=st[:, TURNS].astype(np.int64), clearance=fs[:, CLEAR].copy(),
-                      starts=starts, seconds=seconds, setup_seconds=setup,
-                      controller=controller, params=p, seed=int(seed), launches=launches,
-                      curves=curves, curve_status=status, fallbacks=falls, _scene=scene)
+
+class _Walk:
+    """The device arrays of one :func:`plan`'s walk: every agent's state (the columns of
+    :mod:`.behaviours`), the map, the field's key and the clearance, the recorded paths."""
+
+    def __init__(self, scene, cost, starts, reachable, seed, p, moves, record):
+        fdt, npdt = backend.float_types()
+        n = self.n = len(starts)
+        self.p, self.width, self.f64 = p, scene.shape[1], npdt == np.float64
+        self.buf_len = p.max_steps + 1 if record else 1
+        st = np.zeros((max(n, 1), N_INT), dtype=np.int32)
+        st[:n, ROW], st[:n, COL] = starts[:, 0], starts[:, 1]
+        st[:n, RNG] = seed_states(n, int(seed))
+        st[:, LAST] = -1
+        st[:n, STATUS] = np.where(reachable, MOVING, UNREACHABLE)
+        st[n:, STATUS] = UNREACHABLE
+        st[:n, STATUS][scene.kind[starts[:, 0], starts[:, 1]] == 2] = REACHED
+        fs = np.zeros((max(n, 1), N_FLOAT))
+        clear_map = clearance(scene)
+        fs[:n, CLEAR] = clear_map[starts[:, 0], starts[:, 1]]
+        fs[:n, BEST] = cost[starts[:, 0], starts[:, 1]]
+        self.kind = backend.to_device(np.ascontiguousarray(scene.kind), ti.u8)
+        self.moves = moves_of(self.kind, moves)
+        self.cost = backend.to_device(cost.astype(npdt), fdt)
+        self.clear = backend.to_device(clear_map.astype(npdt), fdt)
+        self.st, self.fs = backend.to_device(st, ti.i32), backend.to_device(fs.astype(npdt), fdt)
+        self.path_cells = ti.ndarray(ti.i32, shape=(max(n, 1), self.buf_len))
+        self.moving = ti.ndarray(ti.i32, shape=1)
+        _start(self.moves, self.cost, self.st, self.path_cells)
+        ti.sync()
+
+    def run(self, controller):
+        """Launches of ``CHUNK`` steps until no agent moves or ``max_steps``: the agents'
+        int and float state on the host, ``(n, ...)`` each, and the launches."""
+        p, launches = self.p, 0
+        while launches * CHUNK < p.max_steps + 1:
+            self.moving.fill(0)
+            _advance(self.kind, self.moves, self.cost, self.clear, self.st, self.fs,
+                     self.path_cells, self.moving, CHUNK, p.max_steps, p.follow_steps,
+                     p.turn_prob, controller, self.f64)
+            launches += 1
+            if self.moving.to_numpy()[0] == 0:
+                break
+        return (self.st.to_numpy()[:self.n], self.fs.to_numpy()[:self.n].astype(np.float64),
+                launches)
+
+    def paths(self, st):
+        """Each agent's recorded cells, ``(k, 2)`` ``[row, col]``, start first."""
+        flat, w = self.path_cells.to_numpy()[:self.n], self.width
+        return [np.stack([c // w, c % w], axis=1)
+                for c in (flat[i, :min(int(st[i, STEPS]) + 1, self.buf_len)]
+                          for i in range(self.n))]
 
 
