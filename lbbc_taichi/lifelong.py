@@ -155,7 +155,6 @@ def plan_lifelong(scene, starts, tasks, *, steps, window=WINDOW, controller="des
     """
     from .agents import team_conflicts
     from .agents.conflicts import check_moves
-    from .planner import Planner
 
     name = scene.name or "scene"
     steps = count(steps, "steps", 1)
@@ -165,46 +164,20 @@ def plan_lifelong(scene, starts, tasks, *, steps, window=WINDOW, controller="des
     n = len(starts)
     if n == 0:
         raise LbbcError(f"{name}: starts: none given; expected at least one robot")
-    per_robot = isinstance(tasks, (list, tuple)) and len(tasks) == n and len(tasks) > 0 \
-        and all(np.asarray(t).ndim == 2 for t in tasks)
-
-    def cells(queue, key):                 # in the grid and free, or one line naming the cell
-        return collections.deque(map(tuple, checked_cells(scene, queue, key=key).tolist()))
-
-    queues = ([cells(t, f"tasks[{i}]") for i, t in enumerate(tasks)] if per_robot else None)
-    shared = None if per_robot else cells(tasks, "tasks")
-    if planner is None:
-        planner = Planner(scene)
-    elif not isinstance(planner, Planner):
-        raise LbbcError(f"{name}: planner: expected a Planner of the map, got "
-                        f"{type(planner).__name__}")
-    else:
-        planner.require_map(scene)
-
-    def next_task(i):
-        queue = queues[i] if queues is not None else shared
-        return queue.popleft() if queue else None
-
+    queue = _Tasks(scene, tasks, n)
+    planner = _checked_planner(scene, planner)
     here = [tuple(int(v) for v in s) for s in starts]
-    goals, assigned, given = [], [], []
-    for i in range(n):
-        task = next_task(i)
-        goals.append(task if task is not None else here[i])
-        assigned.append(0 if task is not None else None)
-        if task is not None:
-            given.append((0, i, task))
+    queue.start(here)
     recorded = [np.asarray(here)[None]] if record_paths else None
-    finished, service = [], []
-    t, windows = 0, 0
+    t, windows, searches = 0, 0, 0
     t0 = time.perf_counter()
     jam = JAM * sum(scene.shape)
-    searches = 0
     while t < steps:
         span = min(window, steps - t)
-        waited = [0 if a is None else t - a for a in assigned]    # PIBT's priorities
+        waited = [0 if a is None else t - a for a in queue.assigned]    # PIBT's priorities
         search = complete and max(waited) >= jam
         searches += search
-        team = planner.team(here, _parked(here, goals, waited) if search else goals,
+        team = planner.team(here, _parked(here, queue.goals, waited) if search else queue.goals,
                             controller=controller, seed=seed + windows, max_steps=span,
                             record_paths=True, complete=search, time_limit=JAM_SECONDS,
                             priorities=waited, moves=moves)
@@ -220,29 +193,80 @@ def plan_lifelong(scene, starts, tasks, *, steps, window=WINDOW, controller="des
         if record_paths:
             recorded.append(path[1:ran + 1])
         here = [tuple(int(v) for v in c) for c in path[ran]]
-        for i in range(n):
-            if assigned[i] is None or not 0 <= team.arrival[i] <= ran or here[i] != goals[i]:
-                continue
-            done_at = t + int(team.arrival[i])
-            if done_at > steps:                     # after the run (a search went on)
-                continue
-            finished.append((done_at, i, goals[i]))
-            service.append(done_at - assigned[i])
-            task = next_task(i)
-            goals[i] = task if task is not None else here[i]
-            assigned[i] = t + ran if task is not None else None
-            if task is not None:
-                given.append((t + ran, i, task))
+        queue.arrivals(team.arrival, here, t, ran, steps)
         t += ran
     seconds = time.perf_counter() - t0
     paths = np.concatenate(recorded)[:steps + 1] if record_paths else None
     conflicts = (sum(len(v) for v in team_conflicts(paths).values())
                  if paths is not None else 0)
-    finished.sort()
-    return LifelongResult(tasks_done=len(finished), throughput=len(finished) / steps,
-                          service=np.asarray(service, dtype=np.int64),
-                          finished=finished, paths=paths, conflicts=conflicts,
+    queue.finished.sort()
+    return LifelongResult(tasks_done=len(queue.finished), throughput=len(queue.finished) / steps,
+                          service=np.asarray(queue.service, dtype=np.int64),
+                          finished=queue.finished, paths=paths, conflicts=conflicts,
                           seconds_per_step=seconds / steps, windows=windows,
                           waiting=np.array([-1 if a is None else max(0, min(t, steps) - a)
-                                            for a in assigned], dtype=np.int64),
-                          searches=searches, given=given)
+                                            for a in queue.assigned], dtype=np.int64),
+                          searches=searches, given=queue.given)
+
+
+def _checked_planner(scene, planner):
+    """``planner``, a :class:`.Planner` of ``scene``'s map (default: a new one)."""
+    from .planner import Planner
+
+    if planner is None:
+        return Planner(scene)
+    if not isinstance(planner, Planner):
+        raise LbbcError(f"{scene.name or 'scene'}: planner: expected a Planner of the map, got "
+                        f"{type(planner).__name__}")
+    planner.require_map(scene)
+    return planner
+
+
+class _Tasks:
+    """The tasks' queue (one shared, or one a robot) and what each robot does: its goal
+    (its task's cell, or where it stands when it has none), the step it got it
+    (``assigned``; ``None``: none), and the record of tasks given and finished."""
+
+    def __init__(self, scene, tasks, n):
+        per_robot = isinstance(tasks, (list, tuple)) and len(tasks) == n and len(tasks) > 0 \
+            and all(np.asarray(t).ndim == 2 for t in tasks)
+
+        def cells(queue, key):             # in the grid and free, or one line naming the cell
+            return collections.deque(map(tuple, checked_cells(scene, queue, key=key).tolist()))
+
+        self.queues = ([cells(t, f"tasks[{i}]") for i, t in enumerate(tasks)] if per_robot
+                       else None)
+        self.shared = None if per_robot else cells(tasks, "tasks")
+        self.goals, self.assigned, self.given = [], [], []
+        self.finished, self.service = [], []
+
+    def _next(self, i):
+        queue = self.queues[i] if self.queues is not None else self.shared
+        return queue.popleft() if queue else None
+
+    def start(self, here):
+        """Each robot's first task, at step 0."""
+        for i, cell in enumerate(here):
+            task = self._next(i)
+            self.goals.append(task if task is not None else cell)
+            self.assigned.append(0 if task is not None else None)
+            if task is not None:
+                self.given.append((0, i, task))
+
+    def arrivals(self, arrival, here, t, ran, steps):
+        """After a window from step ``t`` of ``ran`` steps: each robot with a task that stands
+        on its goal (arrived at ``t + arrival``, within the run's ``steps``) has finished it
+        and takes its next."""
+        for i in range(len(here)):
+            if self.assigned[i] is None or not 0 <= arrival[i] <= ran or here[i] != self.goals[i]:
+                continue
+            done_at = t + int(arrival[i])
+            if done_at > steps:                     # after the run (a search went on)
+                continue
+            self.finished.append((done_at, i, self.goals[i]))
+            self.service.append(done_at - self.assigned[i])
+            task = self._next(i)
+            self.goals[i] = task if task is not None else here[i]
+            self.assigned[i] = t + ran if task is not None else None
+            if task is not None:
+                self.given.append((t + ran, i, task))
