@@ -120,21 +120,8 @@ def read_suite(path, moves=None):
     ``(name, scene, [(index, Scenario), ...])``, ``cases`` of :class:`Case`; ``moves``, when
     given, replaces the file's ``cases.moves`` (``lbbc suite --moves``).  Errors name the
     file and the key."""
-    from .agents.conflicts import check_moves
-    from .agents import CONTROLLERS
-    from .scenarios import select_queries
-    from .scene import load_scenarios, load_scene
-    from .solvers import get_method
-
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise LbbcError(f"{path}: no such file; expected a suite file (TOML)") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise LbbcError(f"{path}: cannot read the file ({e}); expected a suite file (TOML)") from None
-    except tomllib.TOMLDecodeError as e:
-        raise LbbcError(f"{path}: not valid TOML ({e}); expected a suite file") from None
+    data = _read_toml(path)
 
     def fail(key, expected):
         raise LbbcError(f"{path}: {key}: {expected}")
@@ -148,7 +135,35 @@ def read_suite(path, moves=None):
     entries = data.get("maps")
     if not isinstance(entries, list) or not entries or not all(isinstance(m, dict) for m in entries):
         fail("maps", "expected at least one [[maps]] table")
-    cases = data.get("cases", {})
+    lists = _case_lists(data.get("cases", {}), moves, fail)
+    maps = [_map_entry(path, f"maps[{k}]", entry, seed, fail) for k, entry in enumerate(entries)]
+    names = [m[0] for m in maps]
+    if len(set(names)) != len(names):
+        fail("maps", "a map appears twice; expected each map once (merge its selections)")
+    cases = [Case(c, r, m, p, v) for c in lists["controllers"] for r in lists["representations"]
+             for m in lists["methods"] for p in lists["paths"] for v in lists["moves"]]
+    return maps, cases, batch, seed
+
+
+def _read_toml(path):
+    """The suite file's tables, or a one-line error naming the file."""
+    try:
+        return tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise LbbcError(f"{path}: no such file; expected a suite file (TOML)") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise LbbcError(f"{path}: cannot read the file ({e}); expected a suite file (TOML)") from None
+    except tomllib.TOMLDecodeError as e:
+        raise LbbcError(f"{path}: not valid TOML ({e}); expected a suite file") from None
+
+
+def _case_lists(cases, moves, fail):
+    """The ``[cases]`` table's lists (``controllers``, ``representations``, ``methods``,
+    ``paths``, ``moves``), each checked; ``moves`` given replaces the file's."""
+    from .agents import CONTROLLERS
+    from .agents.conflicts import check_moves
+    from .solvers import get_method
+
     if not isinstance(cases, dict):
         fail("cases", "expected a [cases] table")
     for key in set(cases) - CASE_KEYS:
@@ -180,43 +195,43 @@ def read_suite(path, moves=None):
                 get_method(m)
     except LbbcError as e:
         fail("cases", str(e))
-    maps = []
-    for k, entry in enumerate(entries):
-        where = f"maps[{k}]"
-        for key in set(entry) - MAP_KEYS:
-            fail(f"{where}.{key}", f"unknown key; expected one of {', '.join(sorted(MAP_KEYS))}")
-        for key in ("map", "scen"):
-            if not isinstance(entry.get(key), str):
-                fail(f"{where}.{key}", "expected a path relative to the suite file")
-        map_path, scen_path = path.parent / entry["map"], path.parent / entry["scen"]
-        if not map_path.is_file():
-            fail(f"{where}.map", f"{entry['map']!r} does not exist (looked for {map_path})")
-        scene = load_scene(map_path)
-        other = {q.map_name for q in load_scenarios(scen_path)} - {map_path.name}
-        if other:
-            fail(f"{where}.scen", f"its queries are for {sorted(other)[0]!r}; expected {map_path.name!r}")
-        every = load_scenarios(scen_path, shape=scene.shape)
-        spans = {}
-        for key in ("queries", "buckets"):
-            value = entry.get(key)
-            if value is not None and (not isinstance(value, list) or len(value) != 2
-                                      or not all(isinstance(v, int) and not isinstance(v, bool) for v in value)):
-                fail(f"{where}.{key}", f"expected [first, stop] integers, got {value!r}")
-            spans[key] = tuple(value) if value is not None else None
-        if not every:
-            fail(f"{where}.scen", "the file holds no queries; expected at least one")
-        try:
-            picked = select_queries(every, limit=entry.get("limit"), sample=entry.get("sample"),
-                                    seed=seed, buckets=spans["buckets"], index=spans["queries"])
-        except LbbcError as e:
-            fail(where, str(e))
-        maps.append((map_path.name, scene, [(int(i), every[i]) for i in picked]))
-    names = [m[0] for m in maps]
-    if len(set(names)) != len(names):
-        fail("maps", "a map appears twice; expected each map once (merge its selections)")
-    cases = [Case(c, r, m, p, v) for c in lists["controllers"] for r in lists["representations"]
-             for m in lists["methods"] for p in lists["paths"] for v in lists["moves"]]
-    return maps, cases, batch, seed
+    return lists
+
+
+def _map_entry(path, where, entry, seed, fail):
+    """One ``[[maps]]`` table read: ``(name, scene, [(index, Scenario), ...])``, its files
+    relative to the suite file's folder, its selection of queries checked."""
+    from .scenarios import select_queries
+    from .scene import load_scenarios, load_scene
+
+    for key in set(entry) - MAP_KEYS:
+        fail(f"{where}.{key}", f"unknown key; expected one of {', '.join(sorted(MAP_KEYS))}")
+    for key in ("map", "scen"):
+        if not isinstance(entry.get(key), str):
+            fail(f"{where}.{key}", "expected a path relative to the suite file")
+    map_path, scen_path = path.parent / entry["map"], path.parent / entry["scen"]
+    if not map_path.is_file():
+        fail(f"{where}.map", f"{entry['map']!r} does not exist (looked for {map_path})")
+    scene = load_scene(map_path)
+    other = {q.map_name for q in load_scenarios(scen_path)} - {map_path.name}
+    if other:
+        fail(f"{where}.scen", f"its queries are for {sorted(other)[0]!r}; expected {map_path.name!r}")
+    every = load_scenarios(scen_path, shape=scene.shape)
+    spans = {}
+    for key in ("queries", "buckets"):
+        value = entry.get(key)
+        if value is not None and (not isinstance(value, list) or len(value) != 2
+                                  or not all(isinstance(v, int) and not isinstance(v, bool) for v in value)):
+            fail(f"{where}.{key}", f"expected [first, stop] integers, got {value!r}")
+        spans[key] = tuple(value) if value is not None else None
+    if not every:
+        fail(f"{where}.scen", "the file holds no queries; expected at least one")
+    try:
+        picked = select_queries(every, limit=entry.get("limit"), sample=entry.get("sample"),
+                                seed=seed, buckets=spans["buckets"], index=spans["queries"])
+    except LbbcError as e:
+        fail(where, str(e))
+    return map_path.name, scene, [(int(i), every[i]) for i in picked]
 
 
 def task_digest(map_hash, case, groups, seed):

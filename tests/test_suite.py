@@ -13,6 +13,7 @@ import pytest
 from conftest import MAPS
 
 import lbbc_taichi as lt
+import lbbc_taichi.suite
 from lbbc_taichi import load_scene
 from lbbc_taichi.cli import main
 from lbbc_taichi.suite import read_rows, read_suite, run_suite, tasks_of
@@ -243,7 +244,7 @@ def test_bad_maps_scheduler_and_workers(tmp_path, capsys, monkeypatch):
     assert main(["suite", str(good), "--scheduler", "tcp://127.0.0.1:9", "--out",
                  str(tmp_path / "o")]) == 2
     assert "cannot reach" in capsys.readouterr().err
-    monkeypatch.setattr(lt, "__version__", "0.0.0-not-here")      # the workers have the real one
+    monkeypatch.setattr(lbbc_taichi.suite, "__version__", "0.0.0-not-here")   # the workers: the real one
     assert main(["suite", str(good), "--workers", "1", "--out", str(tmp_path / "o2")]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "expected 0.0.0-not-here" in err
