@@ -129,7 +129,7 @@ def bench_map(scene, repeats, seed):
     cells = goal_cells(scene, repeats * (2 + sum(BATCHES) + 8), seed)
     pool = iter(rng.permutation(len(cells)).tolist())
     for rep in range(repeats):
-        direct.clear_cache()                            # a cold set-up each round
+        direct.FACTORS.clear()                            # a cold set-up each round
         t0 = time.perf_counter()
         planner = lt.Planner(scene)
         times["setup"].append(time.perf_counter() - t0)
@@ -139,7 +139,7 @@ def bench_map(scene, repeats, seed):
         with tempfile.TemporaryDirectory() as folder:       # saved, then loaded cold
             planner.save(Path(folder) / "planner.npz")
             del planner
-            direct.clear_cache()
+            direct.FACTORS.clear()
             t = time.perf_counter()
             planner = lt.Planner.load(Path(folder) / "planner.npz", scene)
             planner.field(cells[next(pool)])
@@ -184,7 +184,7 @@ def bench_map(scene, repeats, seed):
         planner.update(block=block)
         edit = time.perf_counter() - t
         mine = planner.field(goal).u
-        direct.clear_cache()
+        direct.FACTORS.clear()
         t = time.perf_counter()
         cold = lt.Planner(scene.with_edits(block=block))
         cold_s = time.perf_counter() - t
@@ -194,7 +194,7 @@ def bench_map(scene, repeats, seed):
         row[f"edit{k}"] = edit
         row[f"edit{k}_cold"] = cold_s
         row[f"edit{k}_error"] = float(np.abs(mine[fin] - ref[fin]).max()) if same else float("inf")
-        direct.clear_cache()
+        direct.FACTORS.clear()
     row["peak_mib"] = peak_mib()
     row["setup_peak_mib"] = setup_peak_mib(scene)
     return row

@@ -28,12 +28,14 @@ from .scenarios import run_scenarios
 from .suite import run_suite
 from .scene import (FREE, GOAL, WALL, Scenario, Scene, SceneBuilder, label_regions, load_scenarios,
                     load_scene, random_free_cells)
+from .solvers import (SolveResult, available_methods, factor_cache, omega_scan, solve,
+                      solve_many)
 from .version import __version__
-from .solvers import SolveResult, available_methods, omega_scan, solve, solve_many
 
 __all__ = ["init", "available_archs", "probe", "LbbcError", "Scene", "SceneBuilder",
            "Scenario", "load_scene", "load_scenarios", "FREE", "WALL", "GOAL", "solve",
-           "solve_many", "omega_scan", "available_methods", "SolveResult", "REPRESENTATIONS",
+           "solve_many", "factor_cache", "omega_scan", "available_methods", "SolveResult",
+           "REPRESENTATIONS",
            "plan", "PlanResult", "Params", "plan_together", "TeamResult", "CONTROLLERS",
            "percent_valid", "run_scenarios", "save_field", "load_field", "label_regions",
            "random_free_cells", "run_suite", "Planner", "plan_lifelong", "LifelongResult",

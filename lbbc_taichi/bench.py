@@ -336,7 +336,7 @@ def _timed(case, scene, quiet, label):
     from .solvers import direct, solve
 
     if case.method == "direct":
-        direct.clear_cache()
+        direct.FACTORS.clear()
     with Progress(label, quiet=quiet) as bar:
         r = solve(scene, case.method, omega=case.omega, progress=bar.solver_callback(),
                   representation=case.representation)

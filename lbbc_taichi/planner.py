@@ -12,7 +12,7 @@ then answers goals from it, in the style of PyAMG's ``ml = solver(A); ml.solve(b
     ['reached']
 
 Its factorization lives in the per-process cache of factorizations (keyed by the map's
-content and bounded in bytes, ``direct.FACTOR_CACHE_BYTES``), which :func:`.solve`,
+content and bounded in bytes, ``lt.factor_cache``), which :func:`.solve`,
 :func:`.solve_many`, the scenarios and the suite share, so that a planner, and every solve of
 the same map, factor it once.  The planner holds its own reference: the cache may drop it,
 the planner keeps it.  Fields it has made are kept too, newest first, up to
@@ -134,8 +134,8 @@ class Planner:
             from .solvers import direct
 
             base = scene.kind != WALL
-            self._factor = (direct.map_factor(base) if _factor is None
-                            else direct.keep(base, _factor))
+            self._factor = (direct.FACTORS.factor(base) if _factor is None
+                            else direct.FACTORS.keep(base, _factor))
 
     @property
     def factor(self):
@@ -146,7 +146,7 @@ class Planner:
         from .solvers import direct
 
         if self._factor is not None and self._factor.generation != backend.generation():
-            self._factor = direct.map_factor(self.scene.kind != WALL)
+            self._factor = direct.FACTORS.factor(self.scene.kind != WALL)
         return self._factor
 
     def __repr__(self):
@@ -172,7 +172,7 @@ class Planner:
         todo = [g for g in dict.fromkeys(goals) if g not in self._fields]
         if todo:
             if self.factor is not None:
-                direct.keep(self.scene.kind != WALL, self.factor)
+                direct.FACTORS.keep(self.scene.kind != WALL, self.factor)
             for g, r in zip(todo, solve_many(self.scene, todo, self.method,
                                              representation=self.representation,
                                              **self.options)):
@@ -453,5 +453,5 @@ def preload(path, scene):
 
     header, saved = read(path, scene)
     if saved is not None:
-        direct.offer(scene.kind != WALL, saved)
+        direct.FACTORS.offer(scene.kind != WALL, saved)
     return header

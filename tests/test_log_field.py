@@ -252,7 +252,7 @@ def test_a_factor_that_underflows_in_float64_is_factored_in_scaled_arithmetic():
     kind[[0, -1], :] = WALL
     kind[:, [0, -1]] = WALL
     scene = Scene(kind, np.where(kind == WALL, 1.0, 0.0))
-    factor = direct.map_factor(kind != WALL)
+    factor = direct.FACTORS.factor(kind != WALL)
     lower, diag, order = qdldl.Solver(direct.laplacian(factor.free, factor.index)).factors()
     assert factor.scaled and np.array_equal(order, factor.order)
     mine = factor.arrays[2] * np.exp2(factor.exponents.astype(np.float64))
@@ -276,13 +276,13 @@ def test_the_scaled_factorization_gives_the_tree_fields_on_a_perfect_maze(maze51
 
     g = maze512.with_goal((255, 255))
     plain = solve(g)
-    direct.clear_cache()
+    direct.FACTORS.clear()
     monkeypatch.setattr(direct, "EXACT_FLOOR", 1.0)
     try:
         r = solve(g)
-        assert direct.map_factor(maze512.kind != 1).scaled
+        assert direct.FACTORS.factor(maze512.kind != 1).scaled
     finally:
-        direct.clear_cache()
+        direct.FACTORS.clear()
     exact = tree_log_field(g)
     fin = np.isfinite(exact)
     assert np.array_equal(fin, np.isfinite(r.u))

@@ -34,7 +34,7 @@ def test_planner_fields_equal_solve(maze):
     planner = lt.Planner(maze)
     goals = _goals(maze, 4)
     fields = planner.fields(goals)
-    direct.clear_cache()                   # the reference factors the map anew, not from the
+    lt.factor_cache.clear()                   # the reference factors the map anew, not from the
     for goal, r in zip(goals, fields):     # planner's factor in the process cache
         _same_field(r.u, solve(maze.with_goal(goal)).u)
         assert solve(maze.with_goal(goal)).u is not r.u
@@ -83,7 +83,7 @@ def test_a_planner_outlives_a_restart_of_taichi_on_the_cpu(maze):
         last = planner.field(goals[2])
     finally:
         lt.init("cpu", "f64")
-    direct.clear_cache()
+    lt.factor_cache.clear()
     assert (first.precision, mid.precision, last.precision) == ("f64", "f32", "f64")
     for goal, r in ((goals[0], first), (goals[2], last)):
         _same_field(r.u, solve(maze.with_goal(goal)).u)
@@ -232,11 +232,11 @@ def _room_with_a_door():
 def factors(request, monkeypatch):
     """Factors as QDLDL's float64 gives them, or every one made again in scaled arithmetic
     (as a large cluttered map's is: the floor raised to 1)."""
-    direct.clear_cache()
+    lt.factor_cache.clear()
     if request.param == "scaled":
         monkeypatch.setattr(direct, "EXACT_FLOOR", 1.0)
     yield request.param
-    direct.clear_cache()
+    lt.factor_cache.clear()
 
 
 @pytest.mark.parametrize("edit", ["block", "free", "both", "cut", "reopen"])
@@ -257,7 +257,7 @@ def test_edits_equal_a_cold_set_up(edit, factors):
     else:
         planner.update(block=block, free=free)
         edited = scene.with_edits(block=block, free=free)
-    direct.clear_cache()                   # cold: not the edited factor the cache holds
+    lt.factor_cache.clear()                   # cold: not the edited factor the cache holds
     cold = solve(edited.with_goal(goal))
     _same_field(planner.field(goal).u, cold.u, tol=1e-10)
     # an edit that opens no cell the map did not have re-factors only the rows it changes
@@ -281,7 +281,7 @@ def test_edits_of_a_maze_equal_a_cold_set_up_and_save_with_their_structure(maze,
     edited = maze.with_edits(block=cells[5:])
     assert np.array_equal(planner.scene.kind, edited.kind)
     assert 0 < planner.factor.refactored_rows < planner.factor.n
-    direct.clear_cache()                   # cold: not the edited factor the cache holds
+    lt.factor_cache.clear()                   # cold: not the edited factor the cache holds
     cold = solve(edited.with_goal(goal))
     _same_field(planner.field(goal).u, cold.u, tol=1e-10)
     back = lt.Planner.load(planner.save(tmp_path / "edited.npz"), edited)
@@ -304,18 +304,27 @@ def test_bad_edits_are_one_line(maze):
 
 
 def test_the_factor_cache_is_bounded_in_bytes(monkeypatch):
-    monkeypatch.setattr(direct, "_factors", type(direct._factors)())
+    cache = direct.FactorCache()
+    monkeypatch.setattr(direct, "FACTORS", cache)       # this test's own, empty
     scenes = [lt.SceneBuilder(24 + 8 * k).outer_wall().build() for k in range(3)]
-    one = direct.map_factor(scenes[0].kind != lt.WALL)
-    monkeypatch.setattr(direct, "FACTOR_CACHE_BYTES", int(2.5 * one.nbytes))
+    one = cache.factor(scenes[0].kind != lt.WALL)
+    cache.limit = int(2.5 * one.nbytes)
     planners = [lt.Planner(s) for s in scenes]
-    held = direct.cached_factors()
-    assert sum(b for _, b in held) <= direct.FACTOR_CACHE_BYTES or len(held) == 1
+    info = cache.info()
+    held = info["factors"]
+    assert info["bytes"] == sum(b for _, b in held) and info["limit"] == cache.limit
+    assert info["bytes"] <= cache.limit or len(held) == 1
     assert held[-1][0] == planners[-1].factor.n                  # the newest stays
     assert len(held) < 3
     # a planner whose factor left the cache still answers from its own
     r = planners[0].field((5, 5))
     _same_field(r.u, solve(scenes[0].with_goal((5, 5))).u)
+    # cleared, it holds nothing, and a cold solve gives the warm one's field, bit for bit
+    warm = solve(scenes[1].with_goal((5, 5))).u
+    cache.clear()
+    assert cache.info() == {"factors": [], "bytes": 0, "limit": cache.limit, "offered": 0}
+    assert np.array_equal(solve(scenes[1].with_goal((5, 5))).u, warm)
+    assert len(cache.info()["factors"]) == 1
 
 
 def test_prepare_and_planner_on_the_cli(maze, tmp_path, capsys):

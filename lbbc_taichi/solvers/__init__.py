@@ -14,6 +14,7 @@ from ..scene.model import walls_digest
 from ..validation import positive
 from . import point, block, direct, multigrid, halfsweep, ninepoint  # noqa: F401,I001  (registers the methods, in order)
 from . import check, ordered  # noqa: F401  (ordered registers the log field's sweeps)
+from .direct import FACTORS as factor_cache
 from .omega import check_omega, optimal_omega
 from .registry import F32_TOL_FLOOR, METHODS, Method, SolveOptions, available_methods
 from .relax import relax
@@ -379,6 +380,6 @@ def omega_scan(scene, method, omegas, *, tol=None, max_iter=None, representation
     return out
 
 
-__all__ = ["solve", "solve_many", "omega_scan", "available_methods", "get_method", "SolveResult",
+__all__ = ["solve", "solve_many", "factor_cache", "omega_scan", "available_methods", "get_method", "SolveResult",
            "Method", "METHODS", "optimal_omega", "check_omega", "jacobi_radius",
            "REPRESENTATIONS", "F32_TOL_FLOOR", "default_max_iter"]

@@ -147,7 +147,7 @@ class Factor:
         """Bytes of every array the factor holds, on the host or the device, each counted
         once: ``L`` both ways, the pivots and exponents, the order and its inverse, the
         elimination tree, the cell index and maps, the upper structure and the schedules
-        (what the factor cache's bound counts, :data:`FACTOR_CACHE_BYTES`)."""
+        (what the factor cache's bound counts, :class:`FactorCache`)."""
         return _held_bytes(vars(self), set())
 
     def _lower(self, saved=None):
@@ -777,60 +777,80 @@ def estimate_seconds(cells):
     return seconds * (max(int(cells), 1) / n) ** 1.5
 
 
-#: Bytes of factorizations kept per process (on the device), by map content: the newest
-#: is always kept, older ones go first once the total passes this.  Tasks of one map on one
-#: worker, and every solve of a map in one process, share one factorization.
+#: Bytes of factorizations :data:`FACTORS` keeps by default (on the device).
 FACTOR_CACHE_BYTES = 4 << 30
-_factors = collections.OrderedDict()
 
 
 def _key(base):
     return (base.shape, hashlib.sha1(np.packbits(base).tobytes()).hexdigest(), backend.generation())
 
 
-#: Saved factors' arrays offered for maps not yet factored in this process (a planner file
-#: named on the command line, :func:`offer`), by map content.
-_offered = {}
+class FactorCache:
+    """The factorizations of one process, by map content (the open cells) and Taichi start,
+    bounded in bytes: the newest always kept, the oldest dropped first once they hold more
+    than ``limit``.  Every solve of a map in one process (a planner's, a suite task's, the
+    scenarios') shares one factorization; a factor is the map's whichever way it was made
+    (a cold set-up, an edit's, a planner file's), so no field depends on which it holds.
+    ``lt.factor_cache`` is this process's; :meth:`info` says what it holds, :meth:`clear`
+    empties it (the next solve of each map factors it cold)."""
+
+    def __init__(self, limit=FACTOR_CACHE_BYTES):
+        self.limit = limit
+        self._factors = collections.OrderedDict()
+        self._offered = {}     # saved factors' arrays for maps not yet factored, by content
+
+    def factor(self, base):
+        """The :class:`Factor` of the open cells ``base`` (a mask): the one held, or one
+        made from the arrays :meth:`offer` put here, or a fresh one; kept as the newest."""
+        key = _key(base)
+        if key not in self._factors:
+            return self.keep(base, Factor(base, saved=self._offered.pop(key[:2], None)), key)
+        self._factors.move_to_end(key)
+        return self._factors[key]
+
+    def keep(self, base, factor, key=None):
+        """Hold ``factor`` (of the open cells ``base``; ``key`` its key where the caller has
+        it) as the newest, the oldest out while they hold more than ``limit`` bytes, and the
+        factors of an earlier Taichi start (whose device arrays went with it); returns
+        ``factor``."""
+        key = _key(base) if key is None else key
+        for stale in [k for k in self._factors if k[2] != key[2]]:
+            del self._factors[stale]
+        self._factors[key] = factor
+        self._factors.move_to_end(key)
+        while len(self._factors) > 1 and self.nbytes > self.limit:
+            self._factors.popitem(last=False)
+        return factor
+
+    def offer(self, base, saved):
+        """Have the next :meth:`factor` of the open cells ``base`` take the arrays ``saved``
+        (:meth:`Factor.export`'s; a planner file named on the command line) instead of
+        factoring."""
+        self._offered[_key(base)[:2]] = saved
+
+    @property
+    def nbytes(self):
+        return sum(f.nbytes for f in self._factors.values())
+
+    def info(self):
+        """What the cache holds: ``{"factors": [(cells, bytes), ...] oldest first, "bytes",
+        "limit", "offered"}`` (saved factors waiting for their map)."""
+        return {"factors": [(f.n, f.nbytes) for f in self._factors.values()],
+                "bytes": self.nbytes, "limit": self.limit, "offered": len(self._offered)}
+
+    def clear(self):
+        """Drop every factorization and offer (a cold set-up next time: the benches time one)."""
+        self._factors.clear()
+        self._offered.clear()
+
+    def __repr__(self):
+        i = self.info()
+        return (f"FactorCache({len(i['factors'])} factors, {i['bytes'] / 2**20:.1f} MiB of "
+                f"{i['limit'] / 2**20:.0f} MiB)")
 
 
-def offer(base, saved):
-    """Have the next :func:`map_factor` of the open cells ``base`` take the arrays ``saved``
-    (:meth:`Factor.export`'s) instead of factoring."""
-    _offered[_key(base)[:2]] = saved
-
-
-def map_factor(base):
-    """The :class:`Factor` of the open cells ``base`` (a mask), from the per-process cache
-    (or from a saved factor :func:`offer` put there)."""
-    key = _key(base)
-    if key not in _factors:
-        return keep(base, Factor(base, saved=_offered.pop(key[:2], None)), key)
-    _factors.move_to_end(key)
-    return _factors[key]
-
-
-def keep(base, factor, key=None):
-    """Put ``factor`` (of the open cells ``base``; ``key`` its cache key where the caller has
-    it) in the per-process cache as its newest, the oldest out while the cache holds more
-    than ``FACTOR_CACHE_BYTES`` (the newest always stays); returns ``factor``."""
-    key = _key(base) if key is None else key
-    for stale in [k for k in _factors if k[2] != key[2]]:   # of an earlier Taichi start
-        del _factors[stale]
-    _factors[key] = factor
-    _factors.move_to_end(key)
-    while len(_factors) > 1 and sum(f.nbytes for f in _factors.values()) > FACTOR_CACHE_BYTES:
-        _factors.popitem(last=False)
-    return factor
-
-
-def clear_cache():
-    """Drop every cached factorization (a cold set-up next time: the benches time one)."""
-    _factors.clear()
-
-
-def cached_factors():
-    """``(cells, bytes)`` of each cached factorization, oldest first."""
-    return [(f.n, f.nbytes) for f in _factors.values()]
+#: This process's factorizations (``lt.factor_cache``).
+FACTORS = FactorCache()
 
 
 #: Goals a unit solve takes at a time: its work arrays (24 bytes a cell a goal) are then
@@ -845,7 +865,7 @@ def green_fields(scenes, memory):
     goals' solves ``SOLVE_CHUNK`` at a time (fewer where ``memory`` bytes allow fewer).
     Returns the fields and the seconds spent compiling."""
     base = scenes[0].kind != WALL
-    factor = map_factor(base)
+    factor = FACTORS.factor(base)
     size = max(1, min(SOLVE_CHUNK, memory // (32 * factor.n + 16 * base.size)))
     rows_at = np.flatnonzero(factor.free)            # the factor's rows' cells, flat
     blocked = np.flatnonzero(factor.free & ~base)    # cells an edit blocked (rows of their own)
@@ -894,7 +914,7 @@ def convert(logw, scene, representation):
 
 def solve_family(scenes, opts):
     """The direct method's results for ``scenes`` (one map): the map's factorization (from
-    the per-process cache, :func:`map_factor`) when each is a one-goal scene with cold
+    the per-process cache, :data:`FACTORS`) when each is a one-goal scene with cold
     walls, else one factorization per scene."""
     t0 = time.perf_counter()
     if all(green_applies(s) for s in scenes):
