@@ -46,7 +46,7 @@ sys.path.insert(0, str(ROOT / "bench"))
 import lbbc_taichi as lt  # noqa: E402
 from lbbc_taichi.files import write_text  # noqa: E402
 from lbbc_taichi.scene import largest_region  # noqa: E402
-from lbbc_taichi.solvers import direct  # noqa: E402
+from lbbc_taichi.solvers import direct, sparse  # noqa: E402
 
 DATA = ROOT / "tests" / "data"
 SHARED = ROOT.parent / "shared" / "maps"
@@ -99,7 +99,7 @@ def laplacian(scene):
     free = scene.kind != lt.WALL
     index = np.full(scene.shape, -1)
     index[free] = np.arange(int(np.count_nonzero(free)))
-    return direct.laplacian(free, index), index
+    return sparse.laplacian(free, index), index
 
 
 def peak_mib():

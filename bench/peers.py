@@ -33,24 +33,10 @@ TOL = 1e-10
 
 def system(scene):
     """The 5-point system of the free cells: (A, b, rows, cols)."""
-    import scipy.sparse as sp
+    from lbbc_taichi.solvers.sparse import system_matrix
 
-    h, w = scene.shape
-    free = scene.kind == lt.FREE
-    idx = -np.ones((h, w), dtype=np.int64)
-    idx[free] = np.arange(int(free.sum()))
-    fr, fc = np.nonzero(free)
-    n = fr.size
-    fixed = np.pad(np.where(free, 0.0, scene.values), 1, constant_values=scene.outside)
-    pidx = np.pad(idx, 1, constant_values=-1)
-    rows, cols, b = [np.arange(n)], [np.arange(n)], np.zeros(n)
-    for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)):
-        nb = pidx[fr + 1 + dr, fc + 1 + dc]
-        rows.append(np.arange(n)[nb >= 0])
-        cols.append(nb[nb >= 0])
-        b += fixed[fr + 1 + dr, fc + 1 + dc]
-    vals = np.concatenate([np.full(n, 4.0)] + [-np.ones(len(r)) for r in rows[1:]])
-    a = sp.csr_matrix((vals, (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
+    a, b, index = system_matrix(scene.kind, scene.values, scene.outside)
+    fr, fc = np.nonzero(index >= 0)
     return a, b, fr, fc
 
 

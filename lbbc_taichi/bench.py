@@ -256,52 +256,16 @@ def reference(case):
     return np.where(joined, out, -np.inf)
 
 
-#: A cell's four neighbours and its four diagonal ones: the systems' stencils
-#: (:attr:`.Method.system`, :func:`_stencil`) are made of them.
-CROSS = ((1, 0), (-1, 0), (0, 1), (0, -1))
-DIAGONAL = ((1, 1), (1, -1), (-1, 1), (-1, -1))
-
-
-def _stencil(system, r, c, kind):
-    """``(diagonal, [(dr, dc, weight), ...])`` of ``system``'s equation at the free cells
-    ``(r, c)``: each neighbour's offsets (arrays, a cell's own) and weight."""
-    if system == "nine-point":                   # 20 on the diagonal, -4 and -1 around it
-        return 20.0, [(dr, dc, 4.0) for dr, dc in CROSS] + [(dr, dc, 1.0) for dr, dc in DIAGONAL]
-    rotated = np.zeros(len(r), dtype=bool)
-    if system == "half-sweep":
-        from .solvers.check import half_sweep_cells
-
-        rotated = half_sweep_cells(kind)[r, c]
-    return 4.0, [(np.where(rotated, er, dr), np.where(rotated, ec, dc), 1.0)
-                 for (dr, dc), (er, ec) in zip(CROSS, DIAGONAL)]
-
-
 def _superlu(kind, values, outside, system="five-point"):
-    """The field of ``system``'s equations (default the 5-point ones, :func:`_stencil`) by
+    """The field of ``system``'s equations (default the 5-point ones, :func:`.sparse.system_matrix`) by
     one sparse LU solve (scipy's SuperLU): free cells (``kind`` 0) the weighted mean of
     their neighbours, fixed cells and the outside at ``values`` and ``outside``."""
-    import scipy.sparse as sp
     from scipy.sparse.linalg import spsolve
 
-    free = kind == 0
-    index = np.full(kind.shape, -1)
-    n = int(np.count_nonzero(free))
-    index[free] = np.arange(n)
-    pad_i = np.pad(index, 1, constant_values=-1)
-    pad_v = np.pad(np.where(free, 0.0, values), 1, constant_values=outside)
-    r, c = np.nonzero(free)
-    centre, around = _stencil(system, r, c, kind)
-    rows, cols, rhs = [np.arange(n)], [np.arange(n)], np.zeros(n)
-    vals = [np.full(n, centre)]
-    for dr, dc, weight in around:
-        j = pad_i[r + 1 + dr, c + 1 + dc]
-        inside = j >= 0
-        rows.append(index[r, c][inside])
-        cols.append(j[inside])
-        vals.append(np.full(int(inside.sum()), -weight))
-        rhs += weight * np.where(inside, 0.0, pad_v[r + 1 + dr, c + 1 + dc])
-    a = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                      shape=(n, n))
+    from .solvers.sparse import system_matrix
+
+    a, rhs, index = system_matrix(kind, values, outside, system)
+    free = index >= 0
     u = np.array(values, dtype=np.float64)
     u[free] = spsolve(a.tocsc(), rhs)
     return u

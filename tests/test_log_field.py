@@ -246,14 +246,14 @@ def test_a_factor_that_underflows_in_float64_is_factored_in_scaled_arithmetic():
     import qdldl
 
     from lbbc_taichi import WALL, Scene
-    from lbbc_taichi.solvers import direct
+    from lbbc_taichi.solvers import direct, sparse
 
     kind = np.tile(load_scene(LARGE_MAPS["random512"][0]).kind, (2, 2))
     kind[[0, -1], :] = WALL
     kind[:, [0, -1]] = WALL
     scene = Scene(kind, np.where(kind == WALL, 1.0, 0.0))
     factor = direct.FACTORS.factor(kind != WALL)
-    lower, diag, order = qdldl.Solver(direct.laplacian(factor.free, factor.index)).factors()
+    lower, diag, order = qdldl.Solver(sparse.laplacian(factor.free, factor.index)).factors()
     assert factor.scaled and np.array_equal(order, factor.order)
     mine = factor.arrays[2] * np.exp2(factor.exponents.astype(np.float64))
     held = -lower.data >= direct.EXACT_FLOOR

@@ -35,6 +35,7 @@ from ..scene import GOAL, WALL
 from . import scaled
 from .registry import Method, register
 from .result import SolveResult
+from .sparse import couplings, laplacian
 
 #: A level of a scheduled triangular solve with fewer rows than this joins its neighbours
 #: in one serial launch (a launch costs more than a few rows done one after the other)...
@@ -481,7 +482,7 @@ def _upper_structure(free, index, position):
     import scipy.sparse as sp
 
     n = int(np.count_nonzero(free))
-    ci, cj = _couplings(free, index)
+    ci, cj = couplings(free, index)
     keep = position[ci] < position[cj]
     ci, cj = ci[keep], cj[keep]
     a = np.concatenate([np.arange(n), ci])
@@ -601,27 +602,6 @@ def _refactor_scratch(n, npdt):
     return (np.zeros(n, dtype=npdt), np.full(n, scaled.ZERO_EXPONENT, dtype=np.int32),
             np.full(n, -1, dtype=np.int32), np.empty(n, dtype=np.int32),
             np.empty(n, dtype=np.int32))
-
-
-def laplacian(free, index):
-    """The 5-point matrix of the cells ``free`` (CSC): 4 on the diagonal, -1 between free
-    4-neighbours; ``index`` numbers the free cells (-1 elsewhere)."""
-    import scipy.sparse as sp
-
-    n = int(np.count_nonzero(free))
-    rows, cols = _couplings(free, index)
-    return sp.csc_matrix((np.concatenate([np.full(n, 4.0), -np.ones(rows.size)]),
-                          (np.concatenate([np.arange(n), rows]),
-                           np.concatenate([np.arange(n), cols]))), shape=(n, n))
-
-
-def _couplings(free, index):
-    """``(rows, cols)`` of the -1 entries of ``A``: each ordered pair of free 4-neighbours."""
-    down = free[1:, :] & free[:-1, :]
-    right = free[:, 1:] & free[:, :-1]
-    i = np.concatenate([index[1:, :][down], index[:, 1:][right]])
-    j = np.concatenate([index[:-1, :][down], index[:, :-1][right]])
-    return np.concatenate([i, j]), np.concatenate([j, i])
 
 
 @ti.func
