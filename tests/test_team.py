@@ -12,7 +12,7 @@ from conftest import LARGE_MAPS, MAPS, bfs_steps
 import lbbc_taichi as lt
 from lbbc_taichi import WALL, LbbcError, Scene, load_scenarios, load_scene
 from lbbc_taichi.agents import illegal_moves, octile_length, team_conflicts
-from lbbc_taichi.agents.team_rank import _target
+from lbbc_taichi.agents.rules import target
 from lbbc_taichi.agents.team_resolve import _direction
 from lbbc_taichi.cli import main
 
@@ -279,7 +279,7 @@ def test_robots_that_contend_with_none_move_in_parallel_as_the_serial_resolution
 def _directions(w: ti.i32, out: ti.types.ndarray()):
     for d in range(8):
         a = 5 * w + 5
-        out[d] = _direction(a, _target(a, d, w), w)
+        out[d] = _direction(a, target(a, d, w), w)
 
 
 def test_the_direction_of_a_step_inverts_the_move_tables():

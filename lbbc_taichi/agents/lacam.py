@@ -27,11 +27,9 @@ import time
 import numpy as np
 import taichi as ti
 
+from .rules import D_COL, D_ROW, legal_step
 from .team_rank import LEVEL, NXT, POS, WHO, _rank_all, nd1, nd2
 
-#: Rows and columns of the directions 0-7 (``behaviours.d_row``, ``d_col``), on the host.
-D_ROW = (-1, -1, 0, 1, 1, 1, 0, -1)
-D_COL = (0, 1, 1, 1, 0, -1, -1, -1)
 #: Bytes a search node takes besides its configuration and priorities (Python objects,
 #: the table's entry): what the node budget of a search's memory counts.
 NODE_OVERHEAD = 600
@@ -66,23 +64,6 @@ def _candidates(moves, cost, gid, cell, w):
     bits = int(moves[r, c])
     out = [cell] + [(r + D_ROW[d]) * w + c + D_COL[d] for d in range(8) if bits >> d & 1]
     return sorted(out, key=lambda u: cost[gid, u // w, u % w])
-
-
-def step_is_legal(pos, nxt, w):
-    """Whether every robot going from ``pos`` to ``nxt`` at once is a legal team step: no two
-    on one cell, no two swapping, no two diagonals across one 2x2 block."""
-    if np.unique(nxt).size != nxt.size:
-        return False
-    moved = pos != nxt
-    a, b = pos[moved], nxt[moved]
-    a, b = a.astype(np.int64), b.astype(np.int64)
-    if a.size and np.intersect1d(a * (1 << 31) + b, b * (1 << 31) + a).size:
-        return False
-    diag = (np.abs(b // w - a // w) == 1) & (np.abs(b % w - a % w) == 1)
-    block = np.minimum(a, b)[diag]                   # the top-left cell of the block ...
-    top_right = (b // w - a // w) * (b % w - a % w) < 0
-    block = np.where(top_right[diag], block - 1, block)    # ... for an anti-diagonal too
-    return np.unique(block).size == block.size
 
 
 def search(state, goals, reachable, moves, cost, gid, w, *, stamp, time_limit, node_budget,
@@ -150,7 +131,7 @@ def search(state, goals, reachable, moves, cost, gid, w, *, stamp, time_limit, n
         stamp += 1
         state.resolve(stamp)
         nxt = state.robot.to_numpy()[:, NXT].astype(np.int32)
-        if not step_is_legal(node.config, nxt, w):
+        if not legal_step(node.config, nxt, w):
             continue
         key = nxt.tobytes()
         if key in explored:

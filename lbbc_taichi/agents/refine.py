@@ -28,7 +28,7 @@ import time
 import numpy as np
 import taichi as ti
 
-from .lacam import D_COL, D_ROW
+from .rules import D_COL, D_ROW, clear_of_others
 
 #: Robots a neighbourhood takes out (Li et al.'s default).
 NEIGHBOURHOOD = 8
@@ -99,18 +99,7 @@ def _cheapest(occ: nd2, moves: nd1, togo: nd1, start: int, goal: int, horizon: i
                                 if came + ahead >= budget or legal == 0:
                                     fits = False
                                 if fits:
-                                    if j >= 0:
-                                        if occ[t, u] == j:                   # a swap
-                                            fits = False
-                                    if ti.static(diagonal):
-                                        a, b = u + D_COL[d], u + D_ROW[d] * w   # the other diagonal
-                                        ja, jb = occ[t - 1, a], occ[t - 1, b]
-                                        if ja >= 0:
-                                            if occ[t, b] == ja:              # a crossing
-                                                fits = False
-                                        if jb >= 0:
-                                            if occ[t, a] == jb:
-                                                fits = False
+                                    fits = clear_of_others(occ, t, u, d, w, j)
                                 if fits:
                                     best, how = came, d
                     now[cur, v] = best

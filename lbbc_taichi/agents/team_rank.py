@@ -1,18 +1,16 @@
 """A team step's first kernel: every robot ranks its moves, in parallel, and tests whether it
 must back away for a swap with a neighbour in a corridor (the swap of LaCAM3: Okumura,
-"Engineering LaCAM*", AAMAS 2024).  The cell and block arithmetic the other kernels share
-lives here too."""
+"Engineering LaCAM*", AAMAS 2024)."""
 
 import taichi as ti
 
 from .behaviours import can_move, d_col, d_row, xorshift32
+from .rules import STAY, target
 
 #: The longest corridor the swap test walks.
 CORRIDOR = 64
 #: Steps without coming closer before ``lbbc`` wanders.
 STALL = 16
-#: The candidate "stay": directions are 0-7.
-STAY = 8
 #: The columns of a team's per-robot integer state (``robot[i, POS]`` ...): its cell, the
 #: cell it takes next, its goal's field and cell, its candidates' count and how many it
 #: tried, its swap partner and whether that swap waits on the partner, PIBT's stack and
@@ -30,17 +28,6 @@ LENGTH, RUN_COST, COST_AT, BEST = range(len(FLOAT_COLUMNS))
 nd1 = ti.types.ndarray(ndim=1)
 nd2 = ti.types.ndarray(ndim=2)
 nd3 = ti.types.ndarray(ndim=3)
-
-
-@ti.func
-def _target(pos, d, w):
-    return pos + d_row(d) * w + d_col(d)
-
-
-@ti.func
-def _block(pos, d, w):
-    """The 2x2 block a diagonal move from ``pos`` crosses, by its top-left cell."""
-    return pos + ti.min(d_row(d), 0) * w + ti.min(d_col(d), 0)
 
 
 @ti.func
@@ -152,7 +139,7 @@ def _corridor_next(moves: ti.template(), occ: ti.template(), robot: ti.template(
     r, c = vq // w, vq % w
     for d in range(8):
         if can_move(moves, r, c, d):
-            u = _target(vq, d, w)
+            u = target(vq, d, w)
             a = occ[u]
             held = False                          # a dead end that a robot holds as its goal
             if a >= 0:                            # (Taichi's "and" does not short-circuit)
@@ -236,7 +223,7 @@ def _rank_all(cost: nd3, moves: nd2, roomy: nd2, occ: nd1, cand: nd2, near: nd2,
         best = cand[i, 0]
         robot[i, PARTNER] = -1
         robot[i, PENDING] = 0
-        v = _target(p, best, w)
+        v = target(p, best, w)
         room = 2
         if best != STAY and not wander:
             if roomy[v // w, v % w] < 3:
@@ -251,7 +238,7 @@ def _rank_all(cost: nd3, moves: nd2, roomy: nd2, occ: nd1, cand: nd2, near: nd2,
             if robot[i, PARTNER] < 0:
                 for d in range(8):
                     if robot[i, PARTNER] < 0 and can_move(moves, p // w, p % w, d):
-                        u = _target(p, d, w)
+                        u = target(p, d, w)
                         k = occ[u]
                         if k >= 0 and u != v:
                             if _swap_required(cost, moves, occ, robot, k, i, p, v, w):
@@ -269,6 +256,6 @@ def _roomy(moves: nd2, out: nd2):
         n = 0
         for d in range(8):
             if can_move(moves, r, c, d):
-                if _degree(moves, _target(r * w + c, d, w), w) >= 2:
+                if _degree(moves, target(r * w + c, d, w), w) >= 2:
                     n += 1
         out[r, c] = ti.cast(n, ti.u8)

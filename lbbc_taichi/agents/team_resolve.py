@@ -16,8 +16,9 @@ import taichi as ti
 
 from .. import backend
 from ..errors import LbbcError
-from .team_rank import (LEVEL, NCAND, NXT, ORDER, PARTNER, PENDING, POS, STACK, STAY, TRIED,
-                        WHO, _block, _reverse, _target, nd1, nd2)
+from .rules import STAY, block, free_to_enter, target
+from .team_rank import (LEVEL, NCAND, NXT, ORDER, PARTNER, PENDING, POS, STACK, TRIED, WHO,
+                        _reverse, nd1, nd2)
 
 
 @ti.func
@@ -25,23 +26,7 @@ def _take(onext: ti.template(), bnext: ti.template(), p, d, u, stamp, w):
     """Mark cell ``u`` held next, and the block a diagonal ``d`` from ``p`` crosses."""
     onext[u] = stamp
     if d != STAY and d % 2 == 1:
-        bnext[_block(p, d, w)] = stamp
-
-
-@ti.func
-def _free_to_enter(robot: ti.template(), occ: ti.template(), onext: ti.template(),
-                   bnext: ti.template(), i, d, u, stamp, w):
-    """Whether robot ``i`` may take ``u`` (direction ``d``): no robot holds it next, it
-    would swap with none, and a diagonal crosses no other diagonal."""
-    ok = onext[u] != stamp
-    j = occ[u]
-    if j >= 0 and j != i:                 # (Taichi's "and" does not short-circuit)
-        if robot[j, NXT] == robot[i, POS]:
-            ok = False
-    if d != STAY and d % 2 == 1:
-        if bnext[_block(robot[i, POS], d, w)] == stamp:
-            ok = False
-    return ok
+        bnext[block(p, d, w)] = stamp
 
 
 #: Robots that contend with none move in parallel passes before the serial resolution.  Off
@@ -75,9 +60,9 @@ def _claims(claims: ti.template(), cand: ti.template(), robot: ti.template(), i,
     for k in range(robot[i, NCAND]):
         d = cand[i, k]
         if d != STAY:
-            _claim(claims, 0, _target(p, d, w), i, mark, stamp)
+            _claim(claims, 0, target(p, d, w), i, mark, stamp)
             if d % 2 == 1:
-                _claim(claims, 1, _block(p, d, w), i, mark, stamp)
+                _claim(claims, 1, block(p, d, w), i, mark, stamp)
 
 
 @ti.func
@@ -108,14 +93,14 @@ def _uncontended(occ: ti.template(), onext: ti.template(), bnext: ti.template(),
             d = cand[i, 0]
             if state[i] == 0 and d != STAY:
                 p = robot[i, POS]
-                u = _target(p, d, w)
+                u = target(p, d, w)
                 j = occ[u]
                 alone = claims[2, u] != mark and onext[u] != stamp
                 if j >= 0:
                     settled = state[j] >= 2 and (state[j] < 2 + r or state[j] == 2 + ROUNDS)
                     alone = alone and settled and robot[j, NXT] != p
                 if d % 2 == 1:
-                    b = _block(p, d, w)
+                    b = block(p, d, w)
                     alone = alone and claims[3, b] != mark and bnext[b] != stamp
                 if alone:
                     _take(onext, bnext, p, d, u, stamp, w)
@@ -220,8 +205,12 @@ def _pibt(moves: nd2, occ: nd1, onext: nd1, bnext: nd1, cand: nd2, robot: nd2, s
                         robot[i, TRIED] += 1
                         u = robot[i, POS]
                         if d != STAY:
-                            u = _target(robot[i, POS], d, w)
-                        if _free_to_enter(robot, occ, onext, bnext, i, d, u, stamp, w):
+                            u = target(robot[i, POS], d, w)
+                        j = occ[u]
+                        its_next = -1
+                        if j >= 0 and j != i:        # (Taichi's "and" does not short-circuit)
+                            its_next = robot[j, NXT]
+                        if free_to_enter(onext, bnext, robot[i, POS], d, u, its_next, stamp, w):
                             _take(onext, bnext, robot[i, POS], d, u, stamp, w)
                             robot[i, NXT] = u
                             j = occ[u]
@@ -246,7 +235,7 @@ def _pibt(moves: nd2, occ: nd1, onext: nd1, bnext: nd1, cand: nd2, robot: nd2, s
                             dq = _direction(robot[q, POS], robot[i, POS], w)
                             crossed = False
                             if dq % 2 == 1:
-                                crossed = bnext[_block(robot[q, POS], dq, w)] == stamp
+                                crossed = bnext[block(robot[q, POS], dq, w)] == stamp
                             if not crossed:
                                 _take(onext, bnext, robot[q, POS], dq, robot[i, POS], stamp, w)
                                 robot[q, NXT] = robot[i, POS]
@@ -261,7 +250,7 @@ def _pibt(moves: nd2, occ: nd1, onext: nd1, bnext: nd1, cand: nd2, robot: nd2, s
                             p = robot[top, STACK]
                             dl = cand[p, robot[p, TRIED] - 1]
                             if dl % 2 == 1 and dl != STAY:
-                                bnext[_block(robot[p, POS], dl, w)] = 0
+                                bnext[block(robot[p, POS], dl, w)] = 0
 
 
         progress[0] = o
@@ -287,7 +276,7 @@ def _check(robot: nd2, occ: nd1, owners: nd2, moves: nd2, out: nd1):
             if q != robot[i, POS]:
                 d = _direction(robot[i, POS], q, w)
                 if d % 2 == 1:
-                    owners[1, _block(robot[i, POS], d, w)] = i
+                    owners[1, block(robot[i, POS], d, w)] = i
     for i in range(robot.shape[0]):
         p, q = robot[i, POS], robot[i, NXT]
         bad = not (0 <= q < cells)
@@ -300,7 +289,7 @@ def _check(robot: nd2, occ: nd1, owners: nd2, moves: nd2, out: nd1):
             if q != p:
                 d = _direction(p, q, w)
                 if d % 2 == 1:
-                    if owners[1, _block(p, d, w)] != i:
+                    if owners[1, block(p, d, w)] != i:
                         bad = True
         if bad:
             out[0] += 1
