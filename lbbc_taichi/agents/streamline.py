@@ -58,6 +58,13 @@ CURVE_STATUS = ("moving", "reached", "stuck", "timeout")
 nd1 = ti.types.ndarray(ndim=1)
 nd2 = ti.types.ndarray(ndim=2)
 nd3 = ti.types.ndarray(ndim=3)
+#: What every curve of one call reads: the field on the half-cell grid (``val``, and ``ex``
+#: its exponents for a log field), its unit directions (``grad``), the grid walk's key
+#: (``cost``), the cells' kinds, the wall squares and the legal moves; the field's value
+#: beyond the grid (``outside``, ``outside_e``), the body's radius and the points a curve
+#: may take.
+FieldMap = ti.types.argpack(val=nd2, ex=nd2, grad=nd3, cost=nd2, kind=nd2, walls=nd2, moves=nd2,
+                            outside=ti.f64, outside_e=ti.i32, radius=ti.f64, max_points=ti.i32)
 
 
 @ti.func
@@ -175,13 +182,11 @@ def _emit(pts: ti.template(), offset: ti.template(), i, n, y, x, record: ti.temp
 
 
 @ti.kernel
-def _trace(val: nd2, ex: nd2, grad: nd3, cost: nd2, kind: nd2, walls: nd2, moves: nd2, starts: nd2,
-           offset: nd2, pts: nd2, out: nd2, max_points: ti.i32, outside: ti.f64,
-           outside_e: ti.i32, radius: ti.f64,
-           logscale: ti.template(), record: ti.template()):
-    """Every robot's streamline: ``out[i] = (points, status, fall-backs)``; with ``record``
-    its points from ``pts[offset[i, 0]]`` on, as many as its room ``offset[i, 1]`` holds
-    (the count goes on beyond it)."""
+def _trace(m: FieldMap, starts: nd2, offset: nd2, pts: nd2, out: nd2, logscale: ti.template(),
+           record: ti.template()):
+    """Every robot's streamline on the map ``m``: ``out[i] = (points, status, fall-backs)``;
+    with ``record`` its points from ``pts[offset[i, 0]]`` on, as many as its room
+    ``offset[i, 1]`` holds (the count goes on beyond it)."""
     for q in range(starts.shape[0] * THREAD_STRIDE):
         if q % THREAD_STRIDE == 0:
             i = q // THREAD_STRIDE
@@ -192,31 +197,31 @@ def _trace(val: nd2, ex: nd2, grad: nd3, cost: nd2, kind: nd2, walls: nd2, moves
             v0, e0, known = 0.0, 0, False          # V where the curve is, once known
             while state == RUNNING:
                 r, c = _cell(y, x)
-                if kind[r, c] == GOAL:
+                if m.kind[r, c] == GOAL:
                     if y != ti.cast(r, ti.f64) or x != ti.cast(c, ti.f64):
                         n = _emit(pts, offset, i, n, ti.cast(r, ti.f64), ti.cast(c, ti.f64), record)
                     state = DONE
-                elif n >= max_points - 3:
+                elif n >= m.max_points - 3:
                     state = TIMEOUT
                 else:
                     moved = False
                     if not known:
-                        v0, e0 = _interp(val, ex, y, x, outside, outside_e, logscale)
+                        v0, e0 = _interp(m.val, m.ex, y, x, m.outside, m.outside_e, logscale)
                     known = False
-                    d1y, d1x, ok1 = _direction(grad, y, x)
+                    d1y, d1x, ok1 = _direction(m.grad, y, x)
                     if not ok1:
                         h = 0.0
                     while not moved and h >= MIN_STEP:
-                        d2y, d2x, ok2 = _direction(grad, y + h * d1y, x + h * d1x)
+                        d2y, d2x, ok2 = _direction(m.grad, y + h * d1y, x + h * d1x)
                         err = 0.5 * h * ti.sqrt((d1y - d2y) ** 2 + (d1x - d2x) ** 2)
                         sy, sx = 0.5 * (d1y + d2y), 0.5 * (d1x + d2x)
                         if not ok2:
                             sy, sx = d1y, d1x
                         ny, nx = y + h * sy, x + h * sx
-                        v1, e1 = _interp(val, ex, ny, nx, outside, outside_e, logscale)
+                        v1, e1 = _interp(m.val, m.ex, ny, nx, m.outside, m.outside_e, logscale)
                         ahead = sy * sy + sx * sx >= 0.25        # d1, d2 within 120 degrees
                         if err <= STEP_TOL and ahead and _rises(v1, e1, v0, e0, logscale) and \
-                                not _blocked(walls, y, x, ny, nx, radius):
+                                not _blocked(m.walls, y, x, ny, nx, m.radius):
                             y, x, v0, e0 = ny, nx, v1, e1
                             moved = known = True
                             h = ti.min(MAX_STEP, h * _grown(err))
@@ -231,18 +236,18 @@ def _trace(val: nd2, ex: nd2, grad: nd3, cost: nd2, kind: nd2, walls: nd2, moves
                         h = MAX_STEP
                         cy, cx = ti.cast(r, ti.f64), ti.cast(c, ti.f64)
                         if y != cy or x != cx:
-                            if _blocked(walls, y, x, cy, cx, radius):
+                            if _blocked(m.walls, y, x, cy, cx, m.radius):
                                 state = STUCK
                             else:
                                 y, x = cy, cx
                                 n = _emit(pts, offset, i, n, y, x, record)
                         if state == RUNNING:
-                            d, best = coldest(moves, cost, r, c)
+                            d, best = coldest(m.moves, m.cost, r, c)
                             ty = ti.cast(r + d_row(d), ti.f64)
                             tx = ti.cast(c + d_col(d), ti.f64)
-                            if d < 0 or best >= cost[r, c]:
+                            if d < 0 or best >= m.cost[r, c]:
                                 state = STUCK
-                            elif _blocked(walls, y, x, ty, tx, radius):
+                            elif _blocked(m.walls, y, x, ty, tx, m.radius):
                                 state = STUCK
                             else:
                                 y, x = ty, tx
@@ -361,8 +366,9 @@ def trace(scene, key, value, outside, logscale, starts, max_points, memory=1 << 
     ex = backend.kernel_array(ne if logscale else np.zeros((1, 1)), np.int32)
     (outside,), (outside_e,) = (x.tolist() for x in _scaled(np.array([outside]), logscale))
     cost = backend.kernel_array(finite_cost(key, np.float64), np.float64)
-    fixed = (val, ex, grad, cost, kind, walls, moves)
-    tail = (max_points, outside, outside_e, radius, logscale)
+    field_map = FieldMap(val=val, ex=ex, grad=grad, cost=cost, kind=kind, walls=walls,
+                         moves=moves, outside=outside, outside_e=outside_e, radius=radius,
+                         max_points=max_points)
 
     def launch(some, rooms, rec):
         """Trace the curves from ``some``, recording each into ``rooms`` points of its own."""
@@ -370,7 +376,7 @@ def trace(scene, key, value, outside, logscale, starts, max_points, memory=1 << 
         first = np.concatenate([[0], np.cumsum(rooms)[:-1]])
         offset = backend.kernel_array(np.stack([first, rooms], axis=1), np.int32)
         pts = backend.empty((max(int(np.sum(rooms)), 1), 2), np.float64)
-        _trace(*fixed, backend.to_device(some, ti.i32), offset, pts, out, *tail, rec)
+        _trace(field_map, backend.to_device(some, ti.i32), offset, pts, out, logscale, rec)
         return backend.host(pts), first, out.to_numpy()
 
     def too_many(total):
