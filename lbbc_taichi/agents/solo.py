@@ -147,25 +147,31 @@ class PlanResult:
         return out
 
 
+#: One walk's device arrays and parameters (:class:`_Walk`): the map's kinds and legal moves,
+#: the field's key, the clearance, every agent's int and float state, the recorded paths,
+#: the count of agents still moving, and LBBC's parameters.
+WalkArrays = ti.types.argpack(kind=nd2, moves=nd2, cost=nd2, clear=nd2, st=nd2, fs=nd2,
+                              paths=nd2, moving=nd1, max_steps=ti.i32, follow_steps=ti.i32,
+                              turn_prob=ti.f32)
+
+
 @ti.kernel
-def _advance(kind: nd2, moves: nd2, cost: nd2, clear: nd2, st: nd2, fs: nd2, paths: nd2, moving: nd1,
-             budget: ti.i32, max_steps: ti.i32, follow_steps: ti.i32, turn_prob: ti.f32,
-             controller: ti.template(), f64: ti.template()):
-    for i in range(st.shape[0]):
-        a = load_agent(st, fs, i, f64)
+def _advance(k: WalkArrays, budget: ti.i32, controller: ti.template(), f64: ti.template()):
+    for i in range(k.st.shape[0]):
+        a = load_agent(k.st, k.fs, i, f64)
         for _ in range(budget):
             if a.status != MOVING:
                 break
-            if a.steps >= max_steps:
+            if a.steps >= k.max_steps:
                 a.status = TIMEOUT
             elif ti.static(controller == "descent"):
-                descent_step(kind, moves, cost, a, clear, paths, i)
+                descent_step(k.kind, k.moves, k.cost, a, k.clear, k.paths, i)
             else:
-                lbbc_step(kind, moves, cost, a, clear, paths, i, follow_steps, turn_prob,
-                          controller == "lbbc-paper")
-        store_agent(st, fs, i, a)
+                lbbc_step(k.kind, k.moves, k.cost, a, k.clear, k.paths, i, k.follow_steps,
+                          k.turn_prob, controller == "lbbc-paper")
+        store_agent(k.st, k.fs, i, a)
         if a.status == MOVING:
-            moving[0] += 1
+            k.moving[0] += 1
 
 
 @ti.kernel
@@ -328,11 +334,13 @@ class _Walk:
         """Launches of ``CHUNK`` steps until no agent moves or ``max_steps``: the agents'
         int and float state on the host, ``(n, ...)`` each, and the launches."""
         p, launches = self.p, 0
+        arrays = WalkArrays(kind=self.kind, moves=self.moves, cost=self.cost, clear=self.clear,
+                            st=self.st, fs=self.fs, paths=self.path_cells, moving=self.moving,
+                            max_steps=p.max_steps, follow_steps=p.follow_steps,
+                            turn_prob=p.turn_prob)
         while launches * CHUNK < p.max_steps + 1:
             self.moving.fill(0)
-            _advance(self.kind, self.moves, self.cost, self.clear, self.st, self.fs,
-                     self.path_cells, self.moving, CHUNK, p.max_steps, p.follow_steps,
-                     p.turn_prob, controller, self.f64)
+            _advance(arrays, CHUNK, controller, self.f64)
             launches += 1
             if self.moving.to_numpy()[0] == 0:
                 break
