@@ -212,10 +212,10 @@ class Factor:
         lp, li = structure["col_indptr"], structure["col_indices"]
         coef, exps = np.zeros(li.size, dtype=npdt), np.zeros(li.size, dtype=np.int32)
         dinv, lost = np.empty(self.n, dtype=npdt), np.zeros(1, dtype=np.int32)
-        _refactor(indptr, rows, np.where(other >= 0, -1.0, 4.0).astype(npdt),
-                  tree_parents(lp, li).astype(np.int32), lp, li, coef, exps, dinv,
-                  *_refactor_scratch(self.n, npdt), np.arange(self.n, dtype=np.int32), lost,
-                  True, npdt == np.float64)
+        _refactor(_refactor_arrays(indptr, rows, np.where(other >= 0, -1.0, 4.0).astype(npdt),
+                                   tree_parents(lp, li).astype(np.int32), lp, li, coef, exps,
+                                   dinv, npdt),
+                  np.arange(self.n, dtype=np.int32), lost, True, npdt == np.float64)
         return {"col_coef": coef, "col_exponents": exps, "inverse_pivots": dinv}
 
     def export(self):
@@ -262,8 +262,9 @@ class Factor:
         if todo.size:
             lp, li, lc, dinv = out.arrays
             lost = np.zeros(1, dtype=np.int32)
-            _refactor(indptr, rows, now.astype(npdt), self.parent, lp, li, lc, out.exponents,
-                      dinv, *_refactor_scratch(self.n, npdt), todo, lost, self.scaled, self.f64)
+            _refactor(_refactor_arrays(indptr, rows, now.astype(npdt), self.parent, lp, li, lc,
+                                       out.exponents, dinv, npdt),
+                      todo, lost, self.scaled, self.f64)
             if lost[0] or lc.min(initial=0.0) < 0.0 or dinv.min(initial=1.0) <= 0.0:
                 return None              # an entry below the plain factor's range: a cold one
         out.refactored_rows = int(todo.size)
@@ -308,8 +309,10 @@ class Factor:
         ux = self.exponents
         lp, li, lc, lx = (up, ui, uc, ux) if units and self.serial else self.rows()  # (unread)
         if self.serial:
-            _substitute(lp, li, lc, lx, up, ui, uc, ux, dinv, self.parent, start, m, e,
-                        0 if compile_only else m.shape[0], self.scaled, self.f64)
+            arrays = FactorArrays(lp=lp, li=li, lc=lc, lx=lx, up=up, ui=ui, uc=uc, ux=ux,
+                                  dinv=dinv, parent=self.parent)
+            _substitute(arrays, start, m, e, 0 if compile_only else m.shape[0], self.scaled,
+                        self.f64)
             return
         for (rows, spans), coef, backward in zip(self.schedule,
                                                  ((lp, li, lc, lx), (up, ui, uc, ux)),
@@ -518,10 +521,17 @@ def _entry(coef: ti.template(), exps: ti.template(), k, scaled_factor: ti.templa
     return coef[k], e
 
 
+#: :func:`_refactor`'s arrays: the upper triangle of the matrix in the factor's order
+#: (``up, ui, ux``), the elimination tree, ``L`` by columns (``lp, li, lc, lx``) and ``D``'s
+#: inverse, and the work arrays (:func:`_refactor_scratch`).
+RefactorArrays = ti.types.argpack(up=nd1, ui=nd1, ux=nd1, parent=nd1, lp=nd1, li=nd1, lc=nd1,
+                                  lx=nd1, dinv=nd1, zm=nd1, ze=nd1, flag=nd1, pattern=nd1,
+                                  stack=nd1)
+
+
 @ti.kernel
-def _refactor(up: nd1, ui: nd1, ux: nd1, parent: nd1, lp: nd1, li: nd1, lc: nd1, lx: nd1,
-              dinv: nd1, zm: nd1, ze: nd1, flag: nd1, pattern: nd1, stack: nd1, rows: nd1,
-              lost: nd1, scaled_factor: ti.template(), f64: ti.template()):
+def _refactor(arr: RefactorArrays, rows: nd1, lost: nd1, scaled_factor: ti.template(),
+              f64: ti.template()):
     """Rows ``rows`` (ascending) of ``L`` and ``D`` again, in place, from the upper
     triangle ``up, ui, ux`` of the matrix in the factor's order (its structure the
     factor's): the up-looking ``LDL^T`` of each row -- a sparse triangular solve over the
@@ -541,59 +551,66 @@ def _refactor(up: nd1, ui: nd1, ux: nd1, parent: nd1, lp: nd1, li: nd1, lc: nd1,
         k = rows[q]
         d = 0.0
         top = 0
-        flag[k] = k
-        for p in range(up[k], up[k + 1]):
-            i = ui[p]
+        arr.flag[k] = k
+        for p in range(arr.up[k], arr.up[k + 1]):
+            i = arr.ui[p]
             if i == k:
-                d = ux[p]
+                d = arr.ux[p]
             else:
                 if ti.static(plain):
-                    zm[i] = -ux[p]
+                    arr.zm[i] = -arr.ux[p]
                 else:
-                    zm[i], ze[i] = scaled.normalised(-ux[p], 0, f64)
+                    arr.zm[i], arr.ze[i] = scaled.normalised(-arr.ux[p], 0, f64)
                 depth = 0
-                while flag[i] != k:                   # up the tree to a marked row
-                    flag[i] = k
-                    stack[depth] = i
+                while arr.flag[i] != k:                   # up the tree to a marked row
+                    arr.flag[i] = k
+                    arr.stack[depth] = i
                     depth = depth + 1
-                    i = parent[i]
+                    i = arr.parent[i]
                 while depth > 0:                      # ancestors first, in order
                     depth = depth - 1
-                    pattern[top] = stack[depth]
+                    arr.pattern[top] = arr.stack[depth]
                     top = top + 1
         for r in range(top):
-            j = pattern[top - 1 - r]                  # descendants before ancestors
-            s = lp[j]
+            j = arr.pattern[top - 1 - r]                  # descendants before ancestors
+            s = arr.lp[j]
             if ti.static(plain):
-                zj = zm[j]
-                while li[s] < k:                      # the rows above k: z_i += (-l_ij) z_j
-                    i = li[s]
-                    zm[i] = zm[i] + lc[s] * zj
+                zj = arr.zm[j]
+                while arr.li[s] < k:                      # the rows above k: z_i += (-l_ij) z_j
+                    i = arr.li[s]
+                    arr.zm[i] = arr.zm[i] + arr.lc[s] * zj
                     s = s + 1
-                kj = zj * dinv[j]                     # -l_kj
+                kj = zj * arr.dinv[j]                     # -l_kj
                 d = d - zj * kj
-                lc[s] = kj                            # (li[s] == k: the entry's place)
+                arr.lc[s] = kj                            # (arr.li[s] == k: the entry's place)
                 if kj > 0.0 and kj < ti.static(EXACT_FLOOR):
                     lost[0] = lost[0] + 1
-                zm[j] = 0.0
+                arr.zm[j] = 0.0
             else:
-                jm, je = zm[j], ze[j]
-                while li[s] < k:                      # the rows above k: z_i += (-l_ij) z_j
-                    i = li[s]
-                    cm, ce = _entry(lc, lx, s, scaled_factor)
-                    am, ae = scaled.add(zm[i], ze[i], cm * jm, ce + je, f64)
-                    zm[i], ze[i] = scaled.normalised(am, ae, f64)
+                jm, je = arr.zm[j], arr.ze[j]
+                while arr.li[s] < k:                      # the rows above k: z_i += (-l_ij) z_j
+                    i = arr.li[s]
+                    cm, ce = _entry(arr.lc, arr.lx, s, scaled_factor)
+                    am, ae = scaled.add(arr.zm[i], arr.ze[i], cm * jm, ce + je, f64)
+                    arr.zm[i], arr.ze[i] = scaled.normalised(am, ae, f64)
                     s = s + 1
-                km, ke = scaled.normalised(jm * dinv[j], je, f64)      # -l_kj
+                km, ke = scaled.normalised(jm * arr.dinv[j], je, f64)      # -l_kj
                 d = d - jm * km * scaled.power_of_two(je + ke, f64)
                 if ti.static(scaled_factor):
-                    lc[s], lx[s] = km, ke             # (li[s] == k: the entry's place)
+                    arr.lc[s], arr.lx[s] = km, ke             # (arr.li[s] == k: the entry's place)
                 else:
-                    lc[s] = km * scaled.power_of_two(ke, f64)
+                    arr.lc[s] = km * scaled.power_of_two(ke, f64)
                     if km > 0.0 and ke < floor:
                         lost[0] = lost[0] + 1
-                zm[j], ze[j] = 0.0, ti.static(scaled.ZERO_EXPONENT)
-        dinv[k] = 1.0 / d
+                arr.zm[j], arr.ze[j] = 0.0, ti.static(scaled.ZERO_EXPONENT)
+        arr.dinv[k] = 1.0 / d
+
+
+def _refactor_arrays(up, ui, ux, parent, lp, li, lc, lx, dinv, npdt):
+    """:class:`RefactorArrays` of these and fresh work arrays for ``len(dinv)`` rows."""
+    zm, ze, flag, pattern, stack = _refactor_scratch(len(dinv), npdt)
+    return RefactorArrays(up=up, ui=ui, ux=ux, parent=parent, lp=lp, li=li, lc=lc, lx=lx,
+                          dinv=dinv, zm=zm, ze=ze, flag=flag, pattern=pattern, stack=stack)
 
 
 def _refactor_scratch(n, npdt):
@@ -627,9 +644,15 @@ def _row(indptr: ti.template(), indices: ti.template(), coef: ti.template(),
     return sm, se
 
 
+#: A factor's arrays as :func:`_substitute` reads them: ``L`` by rows (``lp, li, lc, lx``)
+#: and by columns (``up, ui, uc, ux``: ``L^T`` by rows), ``D``'s inverse and the elimination
+#: tree.
+FactorArrays = ti.types.argpack(lp=nd1, li=nd1, lc=nd1, lx=nd1, up=nd1, ui=nd1, uc=nd1, ux=nd1,
+                                dinv=nd1, parent=nd1)
+
+
 @ti.kernel
-def _substitute(lp: nd1, li: nd1, lc: nd1, lx: nd1, up: nd1, ui: nd1, uc: nd1, ux: nd1,
-                dinv: nd1, parent: nd1, start: nd1, m: nd2, e: nd2, batch: ti.i32,
+def _substitute(fa: FactorArrays, start: nd1, m: nd2, e: nd2, batch: ti.i32,
                 scaled_factor: ti.template(), f64: ti.template()):
     """Overwrite each right-hand side ``b`` (a row of ``m``, ``e``) with
     ``(I + L)^-T D^-1 (I + L)^-1 b``: the forward solve row by row
@@ -639,31 +662,31 @@ def _substitute(lp: nd1, li: nd1, lc: nd1, lx: nd1, up: nd1, ui: nd1, uc: nd1, u
     (``x_i = y_i / d_i + sum_j (-l_ji) x_j``); every term is non-negative (``lc``, ``uc``
     hold minus the entries of ``L`` and ``L^T``; ``lx``, ``ux`` their exponents where the
     factor is scaled)."""
-    n = dinv.shape[0]
+    n = fa.dinv.shape[0]
     for q in range(batch * THREAD_STRIDE):
         if q % THREAD_STRIDE == 0:
             b = q // THREAD_STRIDE
             if start[b] >= 0:
                 j = start[b]
                 while j >= 0:                        # y_j is final: scatter it up its column
-                    for k in range(up[j], up[j + 1]):
-                        i = ui[k]
-                        tm, te = _term(uc, ux, k, m, e, b, j, scaled_factor)
+                    for k in range(fa.up[j], fa.up[j + 1]):
+                        i = fa.ui[k]
+                        tm, te = _term(fa.uc, fa.ux, k, m, e, b, j, scaled_factor)
                         sm, se = scaled.add(m[b, i], e[b, i], tm, te, f64)
                         xm, xe = scaled.normalised(sm, se, f64)
                         m[b, i] = xm
                         e[b, i] = xe
-                    j = parent[j]
+                    j = fa.parent[j]
             else:
                 for i in range(n):
-                    am, ae = _row(lp, li, lc, lx, m, e, b, i, m[b, i], e[b, i],
+                    am, ae = _row(fa.lp, fa.li, fa.lc, fa.lx, m, e, b, i, m[b, i], e[b, i],
                                   scaled_factor, f64)
                     xm, xe = scaled.normalised(am, ae, f64)
                     m[b, i] = xm
                     e[b, i] = xe
             for r in range(n):
                 i = n - 1 - r
-                am, ae = _row(up, ui, uc, ux, m, e, b, i, m[b, i] * dinv[i], e[b, i],
+                am, ae = _row(fa.up, fa.ui, fa.uc, fa.ux, m, e, b, i, m[b, i] * fa.dinv[i], e[b, i],
                               scaled_factor, f64)
                 xm, xe = scaled.normalised(am, ae, f64)
                 m[b, i] = xm
