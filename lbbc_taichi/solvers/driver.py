@@ -65,9 +65,11 @@ def run(scene, method, omega, tol, max_iter, initial=None, progress=None,
 
     per_launch = CHECK if serial else kernels.PARALLEL_UNROLL
 
+    arrays = kernels.SweepArrays(u=u, v=v, tab=tab, pat=pat, hmax=hmax, state=state)
+    form = kernels.SweepForm(segments, bh, bw, method.jacobi, serial, rep)
+
     def launch(it0, chunk_start, it_end):
-        kernels.sweep(u, v, tab, pat, hmax, state, it0, it_end, it0 - chunk_start, omega, tol,
-                      per_launch, segments, bh, bw, method.jacobi, serial, rep)
+        kernels.sweep(arrays, it0, it_end, it0 - chunk_start, omega, tol, per_launch, form)
 
     t0 = time.perf_counter()
     state.from_numpy(np.array([1, 0], dtype=np.int32))     # done: compiles, changes nothing

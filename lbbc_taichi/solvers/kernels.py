@@ -12,6 +12,7 @@ that iteration however rarely the host reads them back.
 """
 
 import os
+from typing import NamedTuple
 
 import taichi as ti
 
@@ -57,6 +58,22 @@ def segments_per_row(arch, rows, width, serial):
 
 nd1 = ti.types.ndarray(ndim=1)
 nd3 = ti.types.ndarray(ndim=3)
+#: A sweep's arrays: the field's two buffers (one for all but Jacobi), the block table, the
+#: units' patterns, each iteration's largest change and the run's state ``[done, iterations]``.
+SweepArrays = ti.types.argpack(u=nd3, v=nd3, tab=nd3, pat=nd3, hmax=nd1, state=nd1)
+
+
+class SweepForm(NamedTuple):
+    """What a sweep kernel is compiled for (a template: one kernel a form): row segments a
+    parallel loop takes, the unit's rows and columns, Jacobi or red-black, one serial loop
+    or parallel ones, and the representation's code (:data:`.stencil.CODES`)."""
+
+    segments: int
+    bh: int
+    bw: int
+    jacobi: bool
+    serial: bool
+    rep: int
 
 
 @ti.func
@@ -141,11 +158,10 @@ def _iteration(u: ti.template(), v: ti.template(), tab: ti.template(), pat: ti.t
 
 
 @ti.kernel
-def sweep(u: nd3, v: nd3, tab: nd3, pat: nd3, hmax: nd1, state: nd1,
-          it0: ti.i32, it_end: ti.i32, j0: ti.i32, omega: float, tol: float, n: ti.i32,
-          segments: ti.template(), bh: ti.template(), bw: ti.template(), jacobi: ti.template(),
-          serial: ti.template(), rep: ti.template()):
-    """Run iterations ``it0 .. it0+n-1`` (those below ``it_end``) unless already done.
+def sweep(a: SweepArrays, it0: ti.i32, it_end: ti.i32, j0: ti.i32, omega: float, tol: float,
+          n: ti.i32, form: ti.template()):
+    """Run iterations ``it0 .. it0+n-1`` (those below ``it_end``) unless already done, on
+    the arrays ``a``, as ``form`` says (:class:`SweepForm`).
 
     Iteration ``it0 + s`` records its largest change into ``hmax[j0 + s]``.  Jacobi
     reads ``u`` and writes ``v`` on even iterations and the other way on odd ones
@@ -153,12 +169,13 @@ def sweep(u: nd3, v: nd3, tab: nd3, pat: nd3, hmax: nd1, state: nd1,
     of one iteration, compiled once); else ``PARALLEL_UNROLL`` (``n``) iterations
     unrolled, each colour one parallel loop.
     """
-    if ti.static(serial):
+    f = ti.static(form)
+    if ti.static(f.serial):
         ti.loop_config(serialize=True)
         for s in range(n):
-            _iteration(u, v, tab, pat, hmax, state, it0 + s, it_end, j0 + s, omega, tol,
-                       s % 2 == 0, segments, bh, bw, jacobi, rep)
+            _iteration(a.u, a.v, a.tab, a.pat, a.hmax, a.state, it0 + s, it_end, j0 + s, omega,
+                       tol, s % 2 == 0, f.segments, f.bh, f.bw, f.jacobi, f.rep)
     else:
         for s in ti.static(range(PARALLEL_UNROLL)):
-            _iteration(u, v, tab, pat, hmax, state, it0 + s, it_end, j0 + s, omega, tol,
-                       s % 2 == 0, segments, bh, bw, jacobi, rep)
+            _iteration(a.u, a.v, a.tab, a.pat, a.hmax, a.state, it0 + s, it_end, j0 + s, omega,
+                       tol, s % 2 == 0, f.segments, f.bh, f.bw, f.jacobi, f.rep)
