@@ -177,6 +177,15 @@ def report_markdown(cfg, runs, rows, conv, flat, seconds, quick, real=None):
         f"![convergence]({conv})",
         "",
     ]
+    lines += _flat_section(flat) + _swarm_section(b) + (_real_section(real) if real else [])
+    lines += ["## Per scene", "", "Summaries: `fig3a-summary.md`, `fig3b-summary.md`; fields: "
+              "`fig3a-field.npz`, `fig3b-field.npz` (load with `lbbc plan SCENE --field FILE`).", ""]
+    return "\n".join(lines)
+
+
+def _flat_section(flat):
+    """The report's section on the representations: the field that never goes flat."""
+    lines = []
     lines += ["## Beyond the paper: a field that never goes flat", "",
               "A harmonic field has no local minima, so the flat that stops plain descent in "
               "Fig. 3(b) is float64's: there `u` lies within about 1e-16 of 1.0 and neighbours "
@@ -187,30 +196,39 @@ def report_markdown(cfg, runs, rows, conv, flat, seconds, quick, real=None):
     lines += [f"| {r['representation']} | {r['percent_valid']:.1f} | {', '.join(r['descent'])} | "
               f"{r['iterations']} | {r['seconds']:.3f} |" for r in flat]
     lines += ["", "![plain descent on the log field](fig3b-log-descent.png)", ""]
+    return lines
+
+
+def _swarm_section(b):
+    """The report's swarm section (none without a swarm)."""
+    lines = []
     if b["swarm"]:
         sw = b["swarm"]
         lines += ["## A swarm", "",
                   f"{sw['agents']} LBBC agents from random free cells of fig3b, all stepped "
                   f"together by one kernel: {sw['reached']} reached the goal.", "",
                   f"![swarm]({b['figures']['swarm']})", ""]
-    if real:
-        lines += ["## Continuous paths on a real map", "",
-                  f"The Moving AI warehouse map ({real['shape'][1]}x{real['shape'][0]}), the "
-                  "default (log) field, and from each start LBBC's grid walk (dashed), the "
-                  "streamline down the field (solid) and that curve pulled taut by exact line "
-                  "of sight (dotted). Clearance is the exact smallest distance to a wall square, "
-                  "turning the sum of |change of heading|.", "",
-                  "| start | walk length | curve length | taut length | clearance walk / curve / "
-                  "taut | turning walk / curve / taut (rad) |", "|---|---|---|---|---|---|"]
-        lines += [f"| {tuple(c['start'])} | {c['walk_length']:.1f} | {c['smooth_length']:.1f} | "
-                  f"{c['taut_length']:.1f} | {c['walk_clearance']:.2f} / "
-                  f"{c['smooth_clearance']:.2f} / {c['taut_clearance']:.2f} | "
-                  f"{c['walk_turning']:.2f} / {c['smooth_turning']:.2f} / "
-                  f"{c['taut_turning']:.2f} |" for c in real["curves"]]
-        lines += ["", f"![continuous paths]({real['figures']['curves']})", "",
-                  "To zoom, pan, hover the field and toggle each kind of path, open "
-                  "[view.html](view.html) in any browser (offline; `lbbc view` makes one for "
-                  "any field, plan, team or lifelong run).", ""]
-    lines += ["## Per scene", "", "Summaries: `fig3a-summary.md`, `fig3b-summary.md`; fields: "
-              "`fig3a-field.npz`, `fig3b-field.npz` (load with `lbbc plan SCENE --field FILE`).", ""]
-    return "\n".join(lines)
+    return lines
+
+
+def _real_section(real):
+    """The report's section on the continuous paths on a real map."""
+    lines = []
+    lines += ["## Continuous paths on a real map", "",
+              f"The Moving AI warehouse map ({real['shape'][1]}x{real['shape'][0]}), the "
+              "default (log) field, and from each start LBBC's grid walk (dashed), the "
+              "streamline down the field (solid) and that curve pulled taut by exact line "
+              "of sight (dotted). Clearance is the exact smallest distance to a wall square, "
+              "turning the sum of |change of heading|.", "",
+              "| start | walk length | curve length | taut length | clearance walk / curve / "
+              "taut | turning walk / curve / taut (rad) |", "|---|---|---|---|---|---|"]
+    lines += [f"| {tuple(c['start'])} | {c['walk_length']:.1f} | {c['smooth_length']:.1f} | "
+              f"{c['taut_length']:.1f} | {c['walk_clearance']:.2f} / "
+              f"{c['smooth_clearance']:.2f} / {c['taut_clearance']:.2f} | "
+              f"{c['walk_turning']:.2f} / {c['smooth_turning']:.2f} / "
+              f"{c['taut_turning']:.2f} |" for c in real["curves"]]
+    lines += ["", f"![continuous paths]({real['figures']['curves']})", "",
+              "To zoom, pan, hover the field and toggle each kind of path, open "
+              "[view.html](view.html) in any browser (offline; `lbbc view` makes one for "
+              "any field, plan, team or lifelong run).", ""]
+    return lines

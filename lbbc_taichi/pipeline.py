@@ -57,32 +57,8 @@ def run_scene(scene, out, method=None, omega=None, seed=0, swarm=300, quiet=Fals
             title=f"{scene.name}: {c} ({sum(s == 'reached' for s in r.status)}/"
                   f"{len(r.status)} reached)")
     fig("surface", plot.save_surface, scene, field, paths=plans["lbbc"].paths)
-    curves = None
-    if smooth:
-        lbbc = plans["lbbc"]
-        from .agents.curves import metrics
-        from .agents.certified import shortest_certified
-
-        smooth_plan = plan(scene, field, starts=lbbc.starts, controller="lbbc", seed=seed,
-                           regions=labels, smooth=True)
-        taut = (shortest_certified(scene, smooth_plan.curves, smooth_plan.curve_status)
-                if shorten else None)                  # these curves, as plan(shorten=True)
-        fig("curves", plot.save_curves_figure, scene, field, walks=lbbc.paths,
-            curves=smooth_plan.curves, taut=taut,
-            title=f"{scene.name}: LBBC walks, streamlines" + (", taut curves" if taut else ""))
-        walks = metrics(scene, [p.astype(float) for p in lbbc.paths])   # measured as curves
-        curves = [{"start": a["start"], "walk_status": a["status"],
-                   **{f"walk_{k}": v for k, v in w.items()},
-                   **{k: v for k, v in c.items() if k.startswith("smooth_")}}
-                  for a, w, c in zip(lbbc.rows(), walks, smooth_plan.rows())]
-        if taut:
-            for row, t in zip(curves, metrics(scene, taut)):
-                row |= {"taut_status": row["smooth_status"]} | {f"taut_{k}": v
-                                                               for k, v in t.items()}
-        for k, row in enumerate(curves):          # the points, for 'lbbc view', as rows() rounds
-            row["streamline"] = np.round(smooth_plan.curves[k], 6).tolist()
-            if taut:
-                row["taut"] = np.round(taut[k], 6).tolist()
+    curves = (_curve_rows(scene, field, plans["lbbc"], labels, seed, shorten, fig)
+              if smooth else None)
     if len(field.history):                            # the direct method has no iterations
         fig("convergence", plot.save_convergence, {f"{field.method} (omega {field.omega:.4f})"
                                                    if field.omega == field.omega else field.method:
@@ -108,6 +84,38 @@ def run_scene(scene, out, method=None, omega=None, seed=0, swarm=300, quiet=Fals
     write_text(out / f"{prefix}summary.json", json_text(summary))
     write_text(out / f"{prefix}summary.md", summary_markdown(summary))
     return summary
+
+
+def _curve_rows(scene, field, lbbc, labels, seed, shorten, fig):
+    """The summary's ``curves`` rows: each of LBBC's starts' walk (``lbbc``, measured as a
+    curve), streamline and (``shorten``) taut curve, their metrics and points; the
+    ``curves`` figure drawn by ``fig``."""
+    from . import plot
+    from .agents import plan
+    from .agents.certified import shortest_certified
+    from .agents.curves import metrics
+
+    smooth_plan = plan(scene, field, starts=lbbc.starts, controller="lbbc", seed=seed,
+                       regions=labels, smooth=True)
+    taut = (shortest_certified(scene, smooth_plan.curves, smooth_plan.curve_status)
+            if shorten else None)                  # these curves, as plan(shorten=True)
+    fig("curves", plot.save_curves_figure, scene, field, walks=lbbc.paths,
+        curves=smooth_plan.curves, taut=taut,
+        title=f"{scene.name}: LBBC walks, streamlines" + (", taut curves" if taut else ""))
+    walks = metrics(scene, [p.astype(float) for p in lbbc.paths])   # measured as curves
+    curves = [{"start": a["start"], "walk_status": a["status"],
+               **{f"walk_{k}": v for k, v in w.items()},
+               **{k: v for k, v in c.items() if k.startswith("smooth_")}}
+              for a, w, c in zip(lbbc.rows(), walks, smooth_plan.rows())]
+    if taut:
+        for row, t in zip(curves, metrics(scene, taut)):
+            row |= {"taut_status": row["smooth_status"]} | {f"taut_{k}": v
+                                                           for k, v in t.items()}
+    for k, row in enumerate(curves):          # the points, for 'lbbc view', as rows() rounds
+        row["streamline"] = np.round(smooth_plan.curves[k], 6).tolist()
+        if taut:
+            row["taut"] = np.round(taut[k], 6).tolist()
+    return curves
 
 
 def _scripted_run(scene, field, out, method, omega, seed, swarm, prefix, representation):

@@ -117,20 +117,8 @@ def search(state, goals, reachable, moves, cost, gid, w, *, stamp, time_limit, n
             i = int(node.order[depth])
             for u in _candidates(moves, cost, gid[i], node.config[i], w):
                 node.tree.append((constraint, i, u, depth + 1))
-        fixed[:] = -1
-        c = constraint
-        while c is not None and c[1] >= 0:
-            fixed[c[1]] = c[2]
-            c = c[0]
-        cfg_dev.from_numpy(node.config)
-        lvl_dev.from_numpy(node.level)
-        _load(state.robot, state.occ, cfg_dev, lvl_dev)
-        state.fixed.from_numpy(fixed)
-        _rank_all(state.cost, state.moves, state.roomy, state.occ, state.cand, state.near,
-                  state.robot, 0, state.jitter)
         stamp += 1
-        state.resolve(stamp)
-        nxt = state.robot.to_numpy()[:, NXT].astype(np.int32)
+        nxt = _constrained_step(state, node, constraint, fixed, cfg_dev, lvl_dev, stamp)
         if not legal_step(node.config, nxt, w):
             continue
         key = nxt.tobytes()
@@ -151,3 +139,22 @@ def search(state, goals, reachable, moves, cost, gid, w, *, stamp, time_limit, n
         configs.append(node.config)
         node = node.parent
     return status, np.asarray(configs[::-1], dtype=np.int64), stamp
+
+
+def _constrained_step(state, node, constraint, fixed, cfg_dev, lvl_dev, stamp):
+    """The team's next configuration from ``node`` by one PIBT step on the device (step
+    ``stamp``), each robot that ``constraint`` (a chain of ``(parent, robot, cell, depth)``)
+    names fixed on its cell; ``fixed``, ``cfg_dev`` and ``lvl_dev`` are work arrays."""
+    fixed[:] = -1
+    c = constraint
+    while c is not None and c[1] >= 0:
+        fixed[c[1]] = c[2]
+        c = c[0]
+    cfg_dev.from_numpy(node.config)
+    lvl_dev.from_numpy(node.level)
+    _load(state.robot, state.occ, cfg_dev, lvl_dev)
+    state.fixed.from_numpy(fixed)
+    _rank_all(state.cost, state.moves, state.roomy, state.occ, state.cand, state.near,
+              state.robot, 0, state.jitter)
+    state.resolve(stamp)
+    return state.robot.to_numpy()[:, NXT].astype(np.int32)

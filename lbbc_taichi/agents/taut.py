@@ -305,31 +305,37 @@ PULL_PASSES = 16384
 RELAX_PASSES = 16384
 
 
+#: The corner pass's chains: the taut curves' points (``a``, curve ``i`` from ``first[i]``,
+#: ``count[i]`` of them) and their chains of candidate nodes (``node``: y, x, layer), each
+#: node's distance from the curve's start and parent, from ``nfirst[i]`` (``size[i]`` of them).
+Chains = ti.types.argpack(a=nd2, first=nd1, count=nd1, node=nd2, dist=nd1, parent=nd1,
+                          nfirst=nd1, size=nd1)
+
+
 @ti.kernel
-def _corner_nodes(a: nd2, first: nd1, count: nd1, node: nd2, dist: nd1, parent: nd1,
-                  nfirst: nd1, corner: nd2, radius: ti.f64, size: nd1):
+def _corner_nodes(c: Chains, corner: nd2, radius: ti.f64):
     """Each curve ``a[first[i] : first[i] + count[i]]`` (taut) as a chain of layers, one a
     vertex: the vertex itself and the convex corners within ``REACH`` of it whose squares
     lie on the side the curve turns toward there (for a body, the ``ARC_POINTS`` round each),
     each layer's nodes in the order they project onto the curve's direction there; into
     ``node`` from ``nfirst[i]`` (``size[i]`` of them), none reached yet but the first."""
-    for q in range(first.shape[0] * THREAD_STRIDE):
+    for q in range(c.first.shape[0] * THREAD_STRIDE):
         if q % THREAD_STRIDE == 0:
             i = q // THREAD_STRIDE
-            base, n, nb = first[i], count[i], nfirst[i]
+            base, n, nb = c.first[i], c.count[i], c.nfirst[i]
             m = 0                                    # the nodes: (y, x, layer)
             for v in range(n):
-                y, x = a[base + v, 0], a[base + v, 1]
-                node[nb + m, 0], node[nb + m, 1], node[nb + m, 2] = y, x, ti.cast(v, ti.f64)
+                y, x = c.a[base + v, 0], c.a[base + v, 1]
+                c.node[nb + m, 0], c.node[nb + m, 1], c.node[nb + m, 2] = y, x, ti.cast(v, ti.f64)
                 start = m
                 m += 1
                 if 0 < v < n - 1:
-                    ty, tx = a[base + v + 1, 0] - a[base + v - 1, 0], \
-                        a[base + v + 1, 1] - a[base + v - 1, 1]
+                    ty, tx = c.a[base + v + 1, 0] - c.a[base + v - 1, 0], \
+                        c.a[base + v + 1, 1] - c.a[base + v - 1, 1]
                     # the side the curve turns toward at v: a corner it turns at has its
                     # square on that side (0: straight on, every side)
-                    turn = (y - a[base + v - 1, 0]) * (a[base + v + 1, 1] - x) \
-                        - (x - a[base + v - 1, 1]) * (a[base + v + 1, 0] - y)
+                    turn = (y - c.a[base + v - 1, 0]) * (c.a[base + v + 1, 1] - x) \
+                        - (x - c.a[base + v - 1, 1]) * (c.a[base + v + 1, 0] - y)
                     ci = ti.cast(ti.floor(y + 0.5 + 0.5), ti.i32)
                     cj = ti.cast(ti.floor(x + 0.5 + 0.5), ti.i32)
                     for di, dj in ti.ndrange((-WINDOW, WINDOW + 1), (-WINDOW, WINDOW + 1)):
@@ -348,82 +354,80 @@ def _corner_nodes(a: nd2, first: nd1, count: nd1, node: nd2, dist: nd1, parent: 
                                     # insert, keeping the layer's order along (ty, tx)
                                     key = py * ty + px * tx
                                     k = m
-                                    while k > start and (node[nb + k - 1, 0] * ty
-                                                         + node[nb + k - 1, 1] * tx) > key:
+                                    while k > start and (c.node[nb + k - 1, 0] * ty
+                                                         + c.node[nb + k - 1, 1] * tx) > key:
                                         for e in ti.static(range(3)):
-                                            node[nb + k, e] = node[nb + k - 1, e]
+                                            c.node[nb + k, e] = c.node[nb + k - 1, e]
                                         k -= 1
-                                    node[nb + k, 0], node[nb + k, 1] = py, px
-                                    node[nb + k, 2] = ti.cast(v, ti.f64)
+                                    c.node[nb + k, 0], c.node[nb + k, 1] = py, px
+                                    c.node[nb + k, 2] = ti.cast(v, ti.f64)
                                     m += 1
             for k in range(m):
-                dist[nb + k] = 1e300
-                parent[nb + k] = -1
-            dist[nb] = 0.0
-            size[i] = m
+                c.dist[nb + k] = 1e300
+                c.parent[nb + k] = -1
+            c.dist[nb] = 0.0
+            c.size[i] = m
 
 
 @ti.kernel
-def _corner_relax(node: nd2, dist: nd1, parent: nd1, nfirst: nd1, size: nd1, walls: nd2,
-                  radius: ti.f64, budget: ti.i32, progress: nd1):
+def _corner_relax(c: Chains, walls: nd2, radius: ti.f64, budget: ti.i32, progress: nd1):
     """Each curve's chain from node ``progress[i]`` on relaxes the nodes after its own:
     every segment that is clear and joins nodes in order at most ``SKIP`` layers apart,
     until about ``budget`` loop passes are spent (at least one node's worth): a device may
     end an invocation's loops early (lavapipe after 65,535 passes in all)."""
-    for q in range(nfirst.shape[0] * THREAD_STRIDE):
+    for q in range(c.nfirst.shape[0] * THREAD_STRIDE):
         if q % THREAD_STRIDE == 0:
             i = q // THREAD_STRIDE
-            nb, m = nfirst[i], size[i]
+            nb, m = c.nfirst[i], c.size[i]
             u, work = progress[i], 0
             while u < m and (work < budget or work == 0):
-                du = dist[nb + u]
+                du = c.dist[nb + u]
                 work += 1
                 if du < 1e300:
-                    lu = node[nb + u, 2]
-                    uy, ux = node[nb + u, 0], node[nb + u, 1]
+                    lu = c.node[nb + u, 2]
+                    uy, ux = c.node[nb + u, 0], c.node[nb + u, 1]
                     w = u + 1
-                    while w < m and node[nb + w, 2] <= lu + SKIP:
-                        dy, dx = node[nb + w, 0] - uy, node[nb + w, 1] - ux
+                    while w < m and c.node[nb + w, 2] <= lu + SKIP:
+                        dy, dx = c.node[nb + w, 0] - uy, c.node[nb + w, 1] - ux
                         d = du + ti.sqrt(dy * dy + dx * dx)
                         work += 1
-                        if d < dist[nb + w]:
-                            work += _segment_passes(uy, ux, node[nb + w, 0], node[nb + w, 1],
+                        if d < c.dist[nb + w]:
+                            work += _segment_passes(uy, ux, c.node[nb + w, 0], c.node[nb + w, 1],
                                                     radius)
-                            if not _blocked(walls, uy, ux, node[nb + w, 0], node[nb + w, 1],
+                            if not _blocked(walls, uy, ux, c.node[nb + w, 0], c.node[nb + w, 1],
                                             radius):
-                                dist[nb + w] = d
-                                parent[nb + w] = u
+                                c.dist[nb + w] = d
+                                c.parent[nb + w] = u
                         w += 1
                 u += 1
             progress[i] = u
 
 
 @ti.kernel
-def _corner_trace(a: nd2, b: nd2, first: nd1, count: nd1, node: nd2, dist: nd1,
-                  parent: nd1, nfirst: nd1, size: nd1, out: nd1):
+def _corner_trace(c: Chains, b: nd2, out: nd1):
     """The shortest path from each chain's first node (the curve's start) to its last (its
     end), into ``b`` from ``nfirst[i]`` (its point count in ``out[i]``).  The vertices
     themselves are a path in that graph, so the result is never longer than the curve."""
-    for q in range(first.shape[0] * THREAD_STRIDE):
+    for q in range(c.first.shape[0] * THREAD_STRIDE):
         if q % THREAD_STRIDE == 0:
             i = q // THREAD_STRIDE
-            base, n, nb, m = first[i], count[i], nfirst[i], size[i]
+            base, n, nb, m = c.first[i], c.count[i], c.nfirst[i], c.size[i]
             # the path back from the last node (the curve's end), written forward; the
             # curve itself where a segment of it is not clear (so no path reached the end)
             k, steps = m - 1, 0
-            if dist[nb + m - 1] < 1e300:
+            if c.dist[nb + m - 1] < 1e300:
                 while k >= 0:
                     steps += 1
-                    k = parent[nb + k]
+                    k = c.parent[nb + k]
                 k = m - 1
                 for s in range(steps):
-                    b[nb + steps - 1 - s, 0] = node[nb + k, 0]
-                    b[nb + steps - 1 - s, 1] = node[nb + k, 1]
-                    k = parent[nb + k]
+                    b[nb + steps - 1 - s, 0] = c.node[nb + k, 0]
+                    b[nb + steps - 1 - s, 1] = c.node[nb + k, 1]
+                    k = c.parent[nb + k]
             else:
                 steps = n
                 for s in range(n):
-                    b[nb + s, 0], b[nb + s, 1] = a[base + s, 0], a[base + s, 1]
+                    b[nb + s, 0], b[nb + s, 1] = c.a[base + s, 0], c.a[base + s, 1]
             out[i] = steps
 
 
@@ -452,19 +456,20 @@ def corner_pass(scene, curves):
     counts_d = backend.to_device(counts.astype(np.int32), ti.i32)
     nfirst_d = backend.to_device(nfirst.astype(np.int32), ti.i32)
     radius = float(scene.meta.get("radius", 0.0))
-    _corner_nodes(a, first_d, counts_d, node, dist, parent, nfirst_d,
-                  backend.to_device(convex_corners(walls), ti.u8), radius, size)
+    chains = Chains(a=a, first=first_d, count=counts_d, node=node, dist=dist, parent=parent,
+                    nfirst=nfirst_d, size=size)
+    _corner_nodes(chains, backend.to_device(convex_corners(walls), ti.u8), radius)
     walls_d = backend.to_device(walls, ti.u8)
     progress = backend.to_device(np.zeros(len(pts), dtype=np.int32), ti.i32)
     budget = 2**31 - 1 if backend.current()[0] == "cpu" else RELAX_PASSES
     sizes, before = size.to_numpy(), np.zeros(len(pts), dtype=np.int32)
     while True:                      # until every chain is relaxed, or a launch moves none on
-        _corner_relax(node, dist, parent, nfirst_d, size, walls_d, radius, budget, progress)
+        _corner_relax(chains, walls_d, radius, budget, progress)
         now = progress.to_numpy()
         if (now >= sizes).all() or np.array_equal(now, before):
             break
         before = now
-    _corner_trace(a, b, first_d, counts_d, node, dist, parent, nfirst_d, size, out)
+    _corner_trace(chains, b, out)
     flat, n = b.to_numpy(), out.to_numpy()
     return [flat[f:f + k].copy() for f, k in zip(nfirst, n)]
 

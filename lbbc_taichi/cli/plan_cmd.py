@@ -49,30 +49,12 @@ def run(args):
     import numpy as np
 
     from ..agents import plan
-    from ..errors import LbbcError
-    from ..solvers import solve
 
     check_shorten(args)
     t_field = time.perf_counter()
     scene = load_for_solving(args)
     starts = starts_of(args, scene)
-    if args.field:
-        from ..fieldio import load_field
-        from ..representation import check_representation
-
-        u, meta = load_field(args.field, scene)
-        rep = check_representation(meta.get("representation", "temperature"))
-        if args.representation not in (None, rep):
-            raise LbbcError(f"{args.field}: --representation: the saved field is a {rep} field; "
-                            f"expected --representation {rep} or none")
-    else:
-        from ..progress import Progress
-
-        rep = representation(args)
-        with Progress(f"{args.method or 'solve'} on {scene.name}",
-                      quiet=getattr(args, "json", False)) as bar:
-            u = solve(scene, args.method, representation=rep,
-                      progress=solve_progress(args, scene, bar, rep)).u
+    u, rep = _field(args, scene)
     field_seconds = time.perf_counter() - t_field
     listed = len(starts) <= LISTED_AGENTS
     drawn = args.figure is not None
@@ -91,16 +73,11 @@ def run(args):
     if drawn:
         _figure(args.figure, scene, u, rep, r, streamlines, args)
     if args.export is not None:
-        from ..export import write_paths
-
-        robots = [(start, r.curve_status[k] if args.smooth else r.status[k],
-                   r.curves[k] if args.smooth else r.paths[k])
-                  for k, start in enumerate(np.asarray(starts).tolist())]
-        write_paths(args.export, scene, robots, frame_id=args.frame_id)
-    res = scene.resolution                        # rows() gives metres on a ROS map itself
-    reached = sum(s == "reached" for s in r.status)
+        _export(args, scene, starts, r)
     from ..scene.model import map_record
 
+    res = scene.resolution                        # rows() gives metres on a ROS map itself
+    reached = sum(s == "reached" for s in r.status)
     data = {"output": "plan", "scene": scene.name, "map": map_record(scene, args.scene, args.size,
                                                                       args.field),
             "shorten": bool(args.shorten), "controller": args.controller, "seed": args.seed,
@@ -117,21 +94,7 @@ def run(args):
                 a["streamline"] = np.round(streamlines[k], 6).tolist()
             if args.smooth and res:
                 a["curve_xy"] = scene.poses_of(a["curve"])
-            if res:                                   # a ROS map: metres throughout
-                x, y = a["start_xy"]
-                lines.append(f"  start ({x:g}, {y:g}) m: {a['status']}, length {a['length_m']:.2f} m, "
-                             f"{a['steps']} steps, {a['turns']} turns, clearance "
-                             f"{a['clearance_m']:.2f} m")
-            else:
-                lines.append(f"  start {a['start']}: {a['status']}, length {a['length']:.1f} cells, "
-                             f"{a['steps']} steps, {a['turns']} turns, clearance "
-                             f"{a['clearance']:.1f} cells")
-            if args.smooth:
-                unit, k = ("m", res) if res else ("cells", 1.0)
-                lines.append(f"    smooth curve: {a['smooth_status']}, length "
-                             f"{a['smooth_length'] * k:.2f} {unit}, clearance "
-                             f"{a['smooth_clearance'] * k:.2f} {unit}, turning "
-                             f"{a['smooth_turning']:.2f} rad, {a['fallbacks']} grid fall-backs")
+            lines += _agent_lines(a, res, args.smooth)
     else:
         lines.append(f"  ({len(r.status)} agents: totals only, no rows above {LISTED_AGENTS})")
     if args.export is not None:
@@ -141,6 +104,61 @@ def run(args):
         lines.append(f"Figure in {args.figure}")
         data["figure"] = args.figure
     emit(args, data, "\n".join(lines))
+
+
+def _field(args, scene):
+    """``(field, representation)``: the saved field of ``--field`` (its representation the
+    one ``--representation`` names, if any), or the map's solved."""
+    from ..errors import LbbcError
+    from ..solvers import solve
+
+    if args.field:
+        from ..fieldio import load_field
+        from ..representation import check_representation
+
+        u, meta = load_field(args.field, scene)
+        rep = check_representation(meta.get("representation", "temperature"))
+        if args.representation not in (None, rep):
+            raise LbbcError(f"{args.field}: --representation: the saved field is a {rep} field; "
+                            f"expected --representation {rep} or none")
+        return u, rep
+    from ..progress import Progress
+
+    rep = representation(args)
+    with Progress(f"{args.method or 'solve'} on {scene.name}",
+                  quiet=getattr(args, "json", False)) as bar:
+        return solve(scene, args.method, representation=rep,
+                     progress=solve_progress(args, scene, bar, rep)).u, rep
+
+
+def _agent_lines(a, res, smooth):
+    """The text lines of one robot's row ``a``: in metres on a ROS map (``res``), else cells."""
+    if res:                                   # a ROS map: metres throughout
+        x, y = a["start_xy"]
+        lines = [f"  start ({x:g}, {y:g}) m: {a['status']}, length {a['length_m']:.2f} m, "
+                 f"{a['steps']} steps, {a['turns']} turns, clearance {a['clearance_m']:.2f} m"]
+    else:
+        lines = [f"  start {a['start']}: {a['status']}, length {a['length']:.1f} cells, "
+                 f"{a['steps']} steps, {a['turns']} turns, clearance {a['clearance']:.1f} cells"]
+    if smooth:
+        unit, k = ("m", res) if res else ("cells", 1.0)
+        lines.append(f"    smooth curve: {a['smooth_status']}, length "
+                     f"{a['smooth_length'] * k:.2f} {unit}, clearance "
+                     f"{a['smooth_clearance'] * k:.2f} {unit}, turning "
+                     f"{a['smooth_turning']:.2f} rad, {a['fallbacks']} grid fall-backs")
+    return lines
+
+
+def _export(args, scene, starts, r):
+    """``lbbc plan --export``: every robot's curve (``--smooth``) or walk, in one file."""
+    import numpy as np
+
+    from ..export import write_paths
+
+    robots = [(start, r.curve_status[k] if args.smooth else r.status[k],
+               r.curves[k] if args.smooth else r.paths[k])
+              for k, start in enumerate(np.asarray(starts).tolist())]
+    write_paths(args.export, scene, robots, frame_id=args.frame_id)
 
 
 def _figure(dest, scene, u, rep, r, streamlines, args):

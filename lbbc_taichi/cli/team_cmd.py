@@ -62,7 +62,7 @@ def run(args):
     from ..agents.team import plan_together
     from ..errors import LbbcError
     from ..progress import Progress
-    from ..scene import Scenario, load_scene, scenarios_for
+    from ..scene import load_scene
 
     check_moves(args.moves)
     given = [v for v in (args.scen, args.robots, args.robots_xy) if v is not None]
@@ -70,37 +70,8 @@ def run(args):
         raise LbbcError("scen, --robots, --robots-xy: expected a .scen file, --robots FILE or "
                         "--robots-xy FILE, one of them")
     scene = use_planner(args, with_body(args, load_scene(args.map)))
-    if args.scen is None:
-        source = args.robots_xy or args.robots
-        cells, lines = read_cells_of(scene, source, ("start_row", "start_col", "goal_row",
-                                                     "goal_col"), args.robots_xy is not None)
-        seen = {}
-        for line, (a, b, c, d) in zip(lines, cells.tolist()):
-            check_free_line(scene, source, line, (a, b), "the start ")
-            check_free_line(scene, source, line, (c, d), "the goal ")
-            if (a, b) in seen:
-                raise LbbcError(f"{source}: line {line}: the start {[a, b]} repeats line "
-                                f"{seen[(a, b)]}'s; expected one robot a cell")
-            seen[(a, b)] = line
-        queries = [Scenario(0, scene.name, (int(a), int(b)), (int(c), int(d)), float("nan"))
-                   for a, b, c, d in cells]
-        agents = args.agents or len(queries)
-    else:
-        if args.agents is None:
-            raise LbbcError("--agents: expected the number of robots N with a .scen file")
-        queries, source, agents = scenarios_for(scene, args.scen), args.scen, args.agents
-    if agents > len(queries):
-        raise LbbcError(f"{source}: --agents {agents}: the file holds {len(queries)} "
-                        f"robots; expected at most {len(queries)}")
-    team = queries[:agents]
-    first = {}
-    for k, q in enumerate(team):
-        j = first.setdefault(tuple(q.goal), k)
-        if j != k:
-            print(f"team: robots {j} and {k} share the goal {list(q.goal)}: only one can stand "
-                  "on it, so the other ends 'livelock' or 'stuck' (and LaCAM's search is off)",
-                  file=sys.stderr)
-            break
+    team = _robots(args, scene)
+    _warn_shared_goal(team)
     backend.init(args.arch, args.precision)
     with Progress(f"team {scene.name}", quiet=args.quiet or args.json) as bar:
         r = plan_together(scene, [q.start for q in team], [q.goal for q in team],
@@ -146,3 +117,47 @@ def run(args):
 
     emit(args, {"output": "team", "summary": summary, "robots": rows,
                 "map": map_record(scene, args.map), "paths": encode_steps(r.paths)}, text)
+
+
+def _warn_shared_goal(team):
+    """One line on stderr where two robots share a goal (only one can stand on it)."""
+    first = {}
+    for k, q in enumerate(team):
+        j = first.setdefault(tuple(q.goal), k)
+        if j != k:
+            print(f"team: robots {j} and {k} share the goal {list(q.goal)}: only one can stand "
+                  "on it, so the other ends 'livelock' or 'stuck' (and LaCAM's search is off)",
+                  file=sys.stderr)
+            return
+
+
+def _robots(args, scene):
+    """The team's queries (:class:`.Scenario`, a start and a goal each): the first
+    ``--agents`` of the ``.scen`` file, or every line of ``--robots`` (cells) or
+    ``--robots-xy`` (metres), each start and goal free and no start twice."""
+    from ..errors import LbbcError
+    from ..scene import Scenario, scenarios_for
+
+    if args.scen is None:
+        source = args.robots_xy or args.robots
+        cells, lines = read_cells_of(scene, source, ("start_row", "start_col", "goal_row",
+                                                     "goal_col"), args.robots_xy is not None)
+        seen = {}
+        for line, (a, b, c, d) in zip(lines, cells.tolist()):
+            check_free_line(scene, source, line, (a, b), "the start ")
+            check_free_line(scene, source, line, (c, d), "the goal ")
+            if (a, b) in seen:
+                raise LbbcError(f"{source}: line {line}: the start {[a, b]} repeats line "
+                                f"{seen[(a, b)]}'s; expected one robot a cell")
+            seen[(a, b)] = line
+        queries = [Scenario(0, scene.name, (int(a), int(b)), (int(c), int(d)), float("nan"))
+                   for a, b, c, d in cells]
+        agents = args.agents or len(queries)
+    else:
+        if args.agents is None:
+            raise LbbcError("--agents: expected the number of robots N with a .scen file")
+        queries, source, agents = scenarios_for(scene, args.scen), args.scen, args.agents
+    if agents > len(queries):
+        raise LbbcError(f"{source}: --agents {agents}: the file holds {len(queries)} "
+                        f"robots; expected at most {len(queries)}")
+    return queries[:agents]
