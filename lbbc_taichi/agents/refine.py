@@ -50,6 +50,8 @@ def _box(t, sr, sc, gr, gc, budget, h, w):
             ti.max(0, sc - t, gc - k), ti.min(w - 1, sc + t, gc + k))
 
 
+# arguments: launched for every robot of every neighbourhood the refinement tries, a
+# serial sweep each; an argpack costs a CPU launch more (bench/results/argpack-cpu.md).
 @ti.kernel
 def _cheapest(occ: nd2, moves: nd1, togo: nd1, start: int, goal: int, horizon: int, budget: float,
               h: int, w: int, now: nd2, arrive: nd1, pred: nd2):

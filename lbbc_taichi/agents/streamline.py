@@ -181,6 +181,8 @@ def _emit(pts: ti.template(), offset: ti.template(), i, n, y, x, record: ti.temp
     return n + 1
 
 
+# long: one thread's whole curve: the step control and the grid walk's fall-back share the
+# curve's state (y, x, h, n) in registers.
 @ti.kernel
 def _trace(m: FieldMap, starts: nd2, offset: nd2, pts: nd2, out: nd2, logscale: ti.template(),
            record: ti.template()):

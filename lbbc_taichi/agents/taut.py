@@ -165,56 +165,63 @@ def _end_round(a: ti.template(), b: ti.template(), base, state: ti.template(),
     _next_round(a, b, base, state, i)
 
 
+#: The pull's curves: the two buffers a round ping-pongs between (curve ``i`` from
+#: ``first[i]``, ``room[i]`` points of room), each curve's state and lengths, the wall squares
+#: and the radius to keep from them.
+Pulled = ti.types.argpack(a=nd2, b=nd2, first=nd1, room=nd1, state=nd2, lengths=nd2, walls=nd2,
+                          radius=ti.f64)
+
+
 @ti.kernel
-def _shorten(a: nd2, b: nd2, first: nd1, room: nd1, walls: nd2, radius: ti.f64, state: nd2,
-             lengths: nd2, budget: ti.i32):
+def _shorten(c: Pulled, budget: ti.i32):
     """Each curve's shortening (in ``a[first[i] :]``; its state in ``state[i]``, and in
     ``lengths[i]`` its pull's length so far and the last round's) carried on until about
     ``budget`` loop passes are spent, at least one step's worth: a device may end an
     invocation's loops early (lavapipe after 65,535 passes in all).  The taut curve ends in
     ``b`` from ``first[i]``, ``state[i, N]`` points, once every phase is ``FINISHED``."""
-    for q in range(first.shape[0] * THREAD_STRIDE):
+    for q in range(c.first.shape[0] * THREAD_STRIDE):
         if q % THREAD_STRIDE == 0:
             i = q // THREAD_STRIDE
-            base, work, phase = first[i], 0, state[i, PHASE]
+            base, work, phase = c.first[i], 0, c.state[i, PHASE]
             while phase != FINISHED and (work < budget or work == 0):
                 if phase == PULL:
-                    if state[i, KEPT] == 0:
-                        b[base, 0], b[base, 1] = a[base, 0], a[base, 1]
-                        state[i, KEPT], lengths[i, 0] = 1, 0.0
-                    at = state[i, AT]
-                    if at < state[i, INPUT] - 1:
-                        at, chord, spent = _pull_one(a, b, base, state[i, INPUT], at,
-                                                     state[i, KEPT], walls, radius)
-                        lengths[i, 0] += chord
-                        state[i, AT], state[i, KEPT] = at, state[i, KEPT] + 1
+                    if c.state[i, KEPT] == 0:
+                        c.b[base, 0], c.b[base, 1] = c.a[base, 0], c.a[base, 1]
+                        c.state[i, KEPT], c.lengths[i, 0] = 1, 0.0
+                    at = c.state[i, AT]
+                    if at < c.state[i, INPUT] - 1:
+                        at, chord, spent = _pull_one(c.a, c.b, base, c.state[i, INPUT], at,
+                                                     c.state[i, KEPT], c.walls, c.radius)
+                        c.lengths[i, 0] += chord
+                        c.state[i, AT], c.state[i, KEPT] = at, c.state[i, KEPT] + 1
                         work += spent
-                    elif state[i, ROUND] < 0:                # the first pull: the curve
-                        state[i, N], lengths[i, 1], state[i, ROUND] = state[i, KEPT], lengths[i, 0], 0
-                        _next_round(a, b, base, state, i)
-                    elif state[i, ROUND] % 2 == 0:           # from the far end: turn it back
-                        state[i, PHASE], state[i, K] = TURN_B, 0
+                    elif c.state[i, ROUND] < 0:              # the first pull: the curve
+                        c.state[i, N], c.state[i, ROUND] = c.state[i, KEPT], 0
+                        c.lengths[i, 1] = c.lengths[i, 0]
+                        _next_round(c.a, c.b, base, c.state, i)
+                    elif c.state[i, ROUND] % 2 == 0:           # from the far end: turn it back
+                        c.state[i, PHASE], c.state[i, K] = TURN_B, 0
                     else:
-                        _end_round(a, b, base, state, lengths, i)
+                        _end_round(c.a, c.b, base, c.state, c.lengths, i)
                 elif phase == TURN_B:
-                    if _turned(b, base, state[i, KEPT], state, i):
-                        _end_round(a, b, base, state, lengths, i)
+                    if _turned(c.b, base, c.state[i, KEPT], c.state, i):
+                        _end_round(c.a, c.b, base, c.state, c.lengths, i)
                     work += 1
                 elif phase == DENSIFY:
-                    k = state[i, K]
-                    if k < state[i, N] - 1:
-                        m, spent = _densify_one(b, a, base, state[i, N], k, state[i, M], room[i])
-                        state[i, M], state[i, K] = m, k + 1
+                    k = c.state[i, K]
+                    if k < c.state[i, N] - 1:
+                        m, spent = _densify_one(c.b, c.a, base, c.state[i, N], k, c.state[i, M], c.room[i])
+                        c.state[i, M], c.state[i, K] = m, k + 1
                         work += spent
                     else:                                    # every other round from the end
-                        state[i, INPUT], state[i, K] = state[i, M], 0
-                        state[i, KEPT], state[i, AT] = 0, 0
-                        state[i, PHASE] = ti.select(state[i, ROUND] % 2 == 0, TURN_A, PULL)
+                        c.state[i, INPUT], c.state[i, K] = c.state[i, M], 0
+                        c.state[i, KEPT], c.state[i, AT] = 0, 0
+                        c.state[i, PHASE] = ti.select(c.state[i, ROUND] % 2 == 0, TURN_A, PULL)
                 else:                                        # TURN_A
-                    if _turned(a, base, state[i, M], state, i):
-                        state[i, PHASE] = PULL
+                    if _turned(c.a, base, c.state[i, M], c.state, i):
+                        c.state[i, PHASE] = PULL
                     work += 1
-                phase = state[i, PHASE]
+                phase = c.state[i, PHASE]
 
 
 def shorten_all(scene, curves):
@@ -242,14 +249,14 @@ def shorten_all(scene, curves):
     b = ti.ndarray(ti.f64, shape=(total, 2))
     state_d = backend.to_device(state, ti.i32)
     lengths_d = backend.to_device(np.zeros((len(pts), 2)), ti.f64)
-    args = (a, b, backend.to_device(first.astype(np.int32), ti.i32),
-            backend.to_device(room.astype(np.int32), ti.i32),
-            backend.to_device(wall_mask(scene), ti.u8), float(scene.meta.get("radius", 0.0)),
-            state_d, lengths_d)
+    pulled = Pulled(a=a, b=b, first=backend.to_device(first.astype(np.int32), ti.i32),
+                    room=backend.to_device(room.astype(np.int32), ti.i32), state=state_d,
+                    lengths=lengths_d, walls=backend.to_device(wall_mask(scene), ti.u8),
+                    radius=float(scene.meta.get("radius", 0.0)))
     budget = 2**31 - 1 if backend.current()[0] == "cpu" else PULL_PASSES
     before = state
     while True:                      # until every curve is done, or a launch moves none on
-        _shorten(*args, budget)      # (a step past the device's loop limit: those curves
+        _shorten(pulled, budget)     # (a step past the device's loop limit: those curves
         now = state_d.to_numpy()     # come back unfinished, and _checked says so)
         if (now[:, PHASE] == FINISHED).all() or np.array_equal(now, before):
             break

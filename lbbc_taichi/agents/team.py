@@ -70,6 +70,8 @@ JITTER = 0.3
 TEAM_CONTROLLERS = ("descent", "lbbc")
 
 
+# arguments: launched every team step, three kernels a step; an argpack costs a CPU
+# launch more than plain arguments (bench/results/argpack-cpu.md).
 @ti.kernel
 def _move(near: nd2, moves: nd2, occ: nd1, robot: nd2, robotf: nd2, paths: nd2, counts: nd1,
           walked: nd1, snapshot: ti.i32, step: ti.i32, cap: ti.i32, record: ti.template(),

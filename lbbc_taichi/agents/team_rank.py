@@ -204,6 +204,8 @@ def _reverse(cand: ti.template(), i, m):
         cand[i, m - 1 - k] = x
 
 
+# arguments: launched every team step (and every LaCAM node); an argpack costs a CPU
+# launch more than plain arguments (bench/results/argpack-cpu.md).
 @ti.kernel
 def _rank_all(cost: nd3, moves: nd2, roomy: nd2, occ: nd1, cand: nd2, near: nd2, robot: nd2,
               stalled: ti.i32, jitter: ti.f32):

@@ -157,6 +157,8 @@ def _order(robot: nd2, hist: nd1, lo: ti.i32, hi: ti.i32):
         robot[hist[b], ORDER] = i
 
 
+# arguments: launched every team step (bench/results/argpack-cpu.md: an argpack costs a
+# CPU launch more).
 @ti.kernel
 def _uncontended_pass(moves: nd2, occ: nd1, onext: nd1, bnext: nd1, cand: nd2, robot: nd2,
                       claims: nd2, state: nd1, counts: nd1, stamp: ti.i32):
@@ -164,6 +166,10 @@ def _uncontended_pass(moves: nd2, occ: nd1, onext: nd1, bnext: nd1, cand: nd2, r
     _uncontended(occ, onext, bnext, cand, robot, claims, state, counts, stamp, moves.shape[1])
 
 
+# arguments: launched every team step (bench/results/argpack-cpu.md: an argpack costs a
+# CPU launch more).
+# long: PIBT's explicit stack on one device thread: push, pop and the swap share the
+# robot's state in registers across the loop.
 @ti.kernel
 def _pibt(moves: nd2, occ: nd1, onext: nd1, bnext: nd1, cand: nd2, robot: nd2, stamp: ti.i32,
           lo: ti.i32, budget: ti.i32, progress: nd1):

@@ -727,6 +727,8 @@ def _solve_row(indptr: ti.template(), indices: ti.template(), coef: ti.template(
     e[b, i] = xe
 
 
+# arguments: launched per level of a triangular solve off the CPU (thousands a solve);
+# each launch is mostly its arguments' cost (bench/results/argpack-cpu.md).
 @ti.kernel
 def _level_rows(indptr: nd1, indices: nd1, coef: nd1, exps: nd1, dinv: nd1, rows: nd1,
                 lo: ti.i32, count: ti.i32, m: nd2, e: nd2, backward: ti.template(),

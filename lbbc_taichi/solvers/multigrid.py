@@ -497,14 +497,21 @@ def _galerkin_term(d, q, k):
     return ()
 
 
+#: Where a level lies in the hierarchy's arrays: its points' offset, its rows and columns and
+#: its weights' offset.
+LevelShape = ti.types.struct(o=ti.i32, h=ti.i32, w=ti.i32, ow=ti.i32)
+
+
 @ti.kernel
-def _galerkin(op: ti.types.ndarray(), o: int, h: int, w: int, wts: nd1, ow: int, st: nd1,
-              oc: int, hc: int, wc: int, five: ti.template(), serial: ti.template()):
+def _galerkin(op: ti.types.ndarray(), wts: nd1, st: nd1, fine: LevelShape, coarse: LevelShape,
+              five: ti.template(), serial: ti.template()):
     """The next level's stencil ``P^T A P`` (its symmetric half): each coarse point ``a``
     gathers ``sum over q, k of P[q, a] A[q, k] P[k, a + d]`` over the terms that can be
     nonzero (:func:`_galerkin_term`).  A ``q`` on the level's ring has no weights; its ``A``
     and its neighbour's weight are read at the nearest point of the level (``r``), whose
     neighbours lie inside its arrays."""
+    o, h, w, ow = fine.o, fine.h, fine.w, fine.ow
+    oc, hc, wc = coarse.o, coarse.h, coarse.w
     W, Wc = w + 2, wc + 2
     ti.loop_config(serialize=serial)
     for I in range(1, hc + 1):
@@ -560,6 +567,8 @@ def _up_level(x: ti.template(), b: ti.template(), op: ti.template(), o, h, w, wt
         _smooth(x, b, op, o, h, w, band, spread, True, False, order)
 
 
+# arguments: launched per level per V-cycle with the level's own vectors; an argpack costs a
+# CPU launch more than plain arguments (bench/results/argpack-cpu.md).
 @ti.kernel
 def _down(x: nd1, b: nd1, op: ti.types.ndarray(), r: nd1, o: int, h: int, w: int, wts: nd1, ow: int,
           bc: nd1, oc: int, hc: int, wc: int, band: int, spread: int, five: ti.template(),
@@ -574,6 +583,7 @@ def _down(x: nd1, b: nd1, op: ti.types.ndarray(), r: nd1, o: int, h: int, w: int
         _down_level(x, b, op, r, o, h, w, wts, ow, bc, oc, hc, wc, band, spread, five, order)
 
 
+# arguments: as _down's, its way back up.
 @ti.kernel
 def _up(x: nd1, b: nd1, op: ti.types.ndarray(), o: int, h: int, w: int, wts: nd1, ow: int,
         xc: nd1, oc: int, wc: int, band: int, spread: int, five: ti.template(),
@@ -619,6 +629,8 @@ def _coarse_cycle(x: nd1, b: nd1, r: nd1, st: nd1, wts: nd1, meta: nd2, first: i
         _coarse_levels(x, b, r, st, wts, meta, first, inverse)
 
 
+# arguments: launched once a V-cycle, every CG iteration, on the CPU; an argpack costs a
+# launch more than plain arguments there (bench/results/argpack-cpu.md).
 @ti.kernel
 def _serial_cycle(e: nd1, r: nd1, mask: nd1, h: int, w: int, xc: nd1, bc: nd1, rc: nd1,
                   st: nd1, wts: nd1, meta: nd2, inverse: nd2, n: int, sums: nd1):
@@ -681,6 +693,8 @@ def _level0_residual(x: ti.template(), mask: ti.template(), q, W, sign):
     return _free(sign * (_near(x, mask, q, W, True) - 4.0 * x[q]), mask, q, True)
 
 
+# arguments: launched every CG iteration (bench/results/argpack-cpu.md: an argpack costs
+# a CPU launch more).
 @ti.kernel
 def _residual(x: nd1, mask: nd1, out: nd1, h: int, w: int, sign: float, sums: nd1, parts: nd1,
               serial: ti.template()):
@@ -720,6 +734,8 @@ def _combine(y: nd1, a: float, x: nd1, b: float, serial: ti.template()):
         y[k] = a * y[k] + b * x[k]
 
 
+# arguments: launched every CG iteration (bench/results/argpack-cpu.md: an argpack costs
+# a CPU launch more).
 @ti.kernel
 def _cg_step(x: nd1, r: nd1, p: nd1, q: nd1, n: int, alpha: float, sums: nd1, parts: nd1,
              serial: ti.template()):
@@ -832,8 +848,9 @@ class Hierarchy:
             for l in range(1, len(shapes))]
         for l, (op, o, hl, wl, ow) in enumerate(self.levels[:-1]):
             _weights(op, o, hl, wl, self.wts, ow, l == 0, serial_at(hl * wl))
-            _galerkin(op, o, hl, wl, self.wts, ow, self.st, self.levels[l + 1][1], *shapes[l + 1], l == 0,
-                      serial_at(hl * wl))
+            _galerkin(op, self.wts, self.st, LevelShape(o=o, h=hl, w=wl, ow=ow),
+                      LevelShape(o=self.levels[l + 1][1], h=shapes[l + 1][0], w=shapes[l + 1][1],
+                                 ow=0), l == 0, serial_at(hl * wl))
         self.meta = vec(np.asarray([lv[1:] for lv in self.levels[1:]]), np.int32)
         self.inverse = vec(self._coarsest_inverse(*self.levels[-1][1:4]), INNER_NP)
         # the coarse levels that run a launch each (parallel); the rest run in one

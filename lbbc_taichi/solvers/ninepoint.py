@@ -68,6 +68,8 @@ def block_table9(bh, bw):
     return table
 
 
+# arguments: launched every iteration, a colour at a time (bench/results/argpack-cpu.md:
+# an argpack costs a CPU launch more).
 @ti.kernel
 def _sweep(u: ti.types.ndarray(ndim=2), kind: ti.types.ndarray(ndim=2),
            table: ti.types.ndarray(ndim=3), change: ti.types.ndarray(ndim=1), it: ti.i32,

@@ -124,6 +124,8 @@ def _unit(m: ti.template(), ex: ti.template(), tab: ti.template(), pat: ti.templ
     return big
 
 
+# arguments: launched every chunk of iterations; an argpack costs a CPU launch more than
+# plain arguments (bench/results/argpack-cpu.md).
 @ti.kernel
 def _ordered(m: nd3, ex: nd3, tab: nd3, pat: nd3, order: nd2, count: nd1, hmax: nd2,
              state: nd2, it0: ti.i32, it_end: ti.i32, j0: ti.i32, n: ti.i32,
@@ -148,6 +150,8 @@ def _ordered(m: nd3, ex: nd3, tab: nd3, pat: nd3, order: nd2, count: nd1, hmax: 
                     hmax[b, j0 + step] = big
 
 
+# arguments: launched every iteration (bench/results/argpack-cpu.md: an argpack costs a
+# CPU launch more).
 @ti.kernel
 def _red_black(m: nd3, ex: nd3, tab: nd3, pat: nd3, hmax: nd2, state: nd2, j: ti.i32,
                bh: ti.template(), bw: ti.template(), f64: ti.template()):

@@ -113,6 +113,8 @@ def _step(v: ti.template(), tab: ti.template(), pat: ti.template(), beta: ti.tem
         beta[k + 1] = ti.sqrt(ti.max(beta[k + 1], 0.0))
 
 
+# arguments: launched every chunk of the power iteration's steps (bench/results/argpack-cpu.md:
+# an argpack costs a CPU launch more).
 @ti.kernel
 def _steps(v: nd3, tab: nd3, pat: nd3, beta: nd1, k0: ti.i32, k_end: ti.i32, n: ti.i32,
            segments: ti.template(), bh: ti.template(), bw: ti.template(), serial: ti.template()):
