@@ -83,7 +83,9 @@ class Factor:
 
     def __init__(self, free, saved=None):
         """Factor the 5-point matrix of ``free``, or take the arrays of a saved factor of it
-        (``saved``: :meth:`export`'s dict, checked against ``free``).
+        (``saved``: :meth:`export`'s dict, as :func:`check_saved` passed it), in steps:
+        factor (:meth:`_factorize`), convert to the running precision (:func:`_converted`),
+        place on the device (:meth:`_place`) and, off the CPU, schedule (:meth:`_schedule`).
 
         A factor edited in place of a cold one (:meth:`edited`) keeps the rows of the cells
         it was made for, its *structure* (``self.free``): a cell blocked since is a row of
@@ -92,8 +94,6 @@ class Factor:
         self.open = free
         if saved is not None and "structure" in saved:
             free = np.asarray(saved["structure"], dtype=bool)
-            if free.shape != self.open.shape or np.any(self.open & ~free):
-                raise ValueError("the saved factor's cells do not hold the map's open cells")
         self.free = free
         self.shape = free.shape
         self.index = np.full(free.shape, -1, dtype=np.int64)
@@ -101,47 +101,46 @@ class Factor:
         self.index[free] = np.arange(self.n)
         self._upper = None
         fresh = saved is None
-        if fresh:
-            saved = self._factorize(free)
-        self.order = np.asarray(saved["order"], dtype=np.int64)
-        if self.order.shape != (self.n,) or saved["inverse_pivots"].shape != (self.n,):
-            raise ValueError(f"the saved factor is of {saved['inverse_pivots'].shape[0]} cells, "
-                             f"the map has {self.n} free cells")
-        fdt, npdt = backend.float_types()
+        _, npdt = backend.float_types()
         self.f64 = npdt == np.float64
-        if not (fresh or self.f64) and "col_exponents" not in saved:
-            coef = np.asarray(saved["col_coef"])     # float32 from a float64 file (an edit's
-                                                     # zeros are exact)
-            if coef.min(initial=1.0, where=coef > 0.0) < np.finfo(npdt).tiny:
-                saved = saved | dict(zip(("col_coef", "col_exponents"), scaled.from_float(coef)))
+        saved = self._factorize(free) if fresh else _converted(saved, self.f64)
+        self.order = np.asarray(saved["order"], dtype=np.int64)
+        self.position = np.empty(self.n, dtype=np.int64)
+        self.position[self.order] = np.arange(self.n)      # a cell's row in the factor
         self.nnz = int(saved["col_indices"].size)
-        parent = tree_parents(saved["col_indptr"], saved["col_indices"])
-        self.parent = backend.kernel_array(parent, np.int32)
-        arch, _ = backend.require()
-        self.serial = arch == "cpu"
+        self.serial = backend.require()[0] == "cpu"
         lower = None if self.serial else self._lower(saved)
+        self._place(saved, fresh)
+        self._position = None
+        self._by_rows = None
+        if not self.serial:
+            self._schedule(lower)
+
+    def _place(self, saved, fresh):
+        """The factor's arrays on the device (:attr:`ARRAYS`, the exponents, the elimination
+        tree), one at a time, a fresh factor's host copy let go."""
+        _, npdt = backend.float_types()
+        self.parent = backend.kernel_array(tree_parents(saved["col_indptr"],
+                                                        saved["col_indices"]), np.int32)
         self.arrays = []
-        for k in self.ARRAYS:          # one at a time, a fresh factor's host copy let go
+        for k in self.ARRAYS:
             host = saved.pop(k) if fresh else saved[k]
             self.arrays.append(backend.kernel_array(
                 host, npdt if k.endswith(("coef", "pivots")) else np.int32))
             del host
         self.scaled = "col_exponents" in saved
-        if self.scaled and saved["col_exponents"].shape != (self.nnz,):
-            raise ValueError("the saved factor's exponents do not match its entries")
         self.exponents = backend.kernel_array(saved.get("col_exponents", np.zeros(1)), np.int32)
-        self.position = np.empty(self.n, dtype=np.int64)
-        self.position[self.order] = np.arange(self.n)      # a cell's row in the factor
-        self._position = None
-        self._by_rows = None
-        if not self.serial:
-            by_rows = self.rows(lower)
-            forward, backward = levels(lower)
-            self.schedule = [
-                (backend.to_device(rows.astype(np.int32), ti.i32), launches(bounds, work[rows]))
-                for (rows, bounds), work in ((forward, np.diff(backend.host(by_rows[0]))),
-                                             (backward, np.diff(lower.indptr)))]
-            self.depth = len(forward[1]) - 1
+
+    def _schedule(self, lower):
+        """Off the CPU: the level schedules of the forward and backward solves (:func:`levels`)
+        and their launches."""
+        by_rows = self.rows(lower)
+        forward, backward = levels(lower)
+        self.schedule = [
+            (backend.to_device(rows.astype(np.int32), ti.i32), launches(bounds, work[rows]))
+            for (rows, bounds), work in ((forward, np.diff(backend.host(by_rows[0]))),
+                                         (backward, np.diff(lower.indptr)))]
+        self.depth = len(forward[1]) - 1
 
     @property
     def nbytes(self):
@@ -397,6 +396,18 @@ def launches(bounds, entries):
         elif hi > lo:
             out.append((lo, hi, bool(work[hi] - work[lo] <= SERIAL_WORK)))
     return out
+
+
+def _converted(saved, f64):
+    """A saved factor's arrays for the running precision: a float64 file's entries that a
+    float32 device cannot hold (below its smallest normal number) as mantissas and
+    exponents (:func:`.scaled.from_float`; an edit's zeros are exact)."""
+    if f64 or "col_exponents" in saved:
+        return saved
+    coef = np.asarray(saved["col_coef"])
+    if coef.min(initial=1.0, where=coef > 0.0) < np.finfo(np.float32).tiny:
+        return saved | dict(zip(("col_coef", "col_exponents"), scaled.from_float(coef)))
+    return saved
 
 
 def check_saved(saved, free):
