@@ -39,11 +39,11 @@ def plain(a: nd1, b: nd1, c: nd1, d: nd1, e: nd1, f: nd1, out: nd1, k: ti.f64):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--arch", default="cpu")
-    ap.add_argument("--launches", type=int, default=3000)
-    ap.add_argument("--rounds", type=int, default=5)
-    ap.add_argument("--out", default=str(ROOT / "bench" / "results"))
+    ap = argparse.ArgumentParser(description="what a kernel's arguments cost a launch")
+    ap.add_argument("--arch", default="cpu", choices=("cpu", "vulkan", "cuda"))
+    ap.add_argument("--launches", type=int, default=3000, help="launches a round, each way")
+    ap.add_argument("--rounds", type=int, default=5, help="round-robin rounds (the median)")
+    ap.add_argument("--out", default=str(ROOT / "bench" / "results"), help="its folder")
     a = ap.parse_args(argv)
     ti.init(arch=getattr(ti, a.arch), default_fp=ti.f64, cpu_max_num_threads=1,
             offline_cache=True)
