@@ -16,7 +16,8 @@ content and bounded in bytes, ``lt.factor_cache``), which :func:`.solve`,
 :func:`.solve_many`, the scenarios and the suite share, so that a planner, and every solve of
 the same map, factor it once.  The planner holds its own reference: the cache may drop it,
 the planner keeps it.  Fields it has made are kept too, newest first, up to
-``FIELD_CACHE_BYTES``.
+``FIELD_CACHE_BYTES``; :meth:`Planner.info` says what it holds, :meth:`Planner.clear` drops
+the fields.
 
 ``save(path)`` writes one ``.npz`` (no pickle): the map's cells and content digest, the
 package version and source digest, the solve options, the factor's arrays and a checksum of
@@ -184,6 +185,19 @@ class Planner:
                 > FIELD_CACHE_BYTES:
             self._fields.popitem(last=False)
         return out
+
+    def info(self):
+        """What the planner holds: ``{"method", "factor": (cells, bytes) or None, "fields":
+        the goals whose fields it keeps (newest last), "field_bytes", "field_limit"}``."""
+        f = self._factor
+        return {"method": self.resolved_method,
+                "factor": (f.n, f.nbytes) if f is not None else None,
+                "fields": list(self._fields), "field_limit": FIELD_CACHE_BYTES,
+                "field_bytes": sum(r.u.nbytes for r in self._fields.values())}
+
+    def clear(self):
+        """Drop the fields the planner keeps (its factor stays: it is the planner's set-up)."""
+        self._fields.clear()
 
     def field(self, goal):
         """The :class:`.SolveResult` of ``goal`` (a free cell)."""

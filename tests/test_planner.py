@@ -319,6 +319,12 @@ def test_the_factor_cache_is_bounded_in_bytes(monkeypatch):
     # a planner whose factor left the cache still answers from its own
     r = planners[0].field((5, 5))
     _same_field(r.u, solve(scenes[0].with_goal((5, 5))).u)
+    # the planner says what it holds; cleared, its fields go and its factor stays
+    assert planners[0].info()["fields"] == [(5, 5)] and planners[0].info()["field_bytes"] > 0
+    assert planners[0].info()["factor"] == (planners[0].factor.n, planners[0].factor.nbytes)
+    planners[0].clear()
+    assert planners[0].info()["fields"] == [] and planners[0].info()["factor"] is not None
+    _same_field(planners[0].field((5, 5)).u, r.u)
     # cleared, it holds nothing, and a cold solve gives the warm one's field, bit for bit
     warm = solve(scenes[1].with_goal((5, 5))).u
     cache.clear()
