@@ -160,7 +160,7 @@ def report(labels, runs):
             b, a = before[section].get(k, "-"), after.get(section, {}).get(k, "-")
             lines.append(f"| {k} | `{b[:12]}` | `{a[:12]}` | {'same' if a == b else '**differs**'} |")
         lines.append("")
-    lines.insert(3, f"**{differ} case(s) differ.**\n")
+    lines.insert(4, f"**{differ} case(s) differ.**\n")
     return "\n".join(lines), differ
 
 
@@ -192,7 +192,7 @@ def main(argv=None):
     out.mkdir(parents=True, exist_ok=True)
     (out / "same-numbers.md").write_text(text + "\n")
     (out / "same-numbers.json").write_text(json.dumps(dict(zip(labels, runs)), indent=1) + "\n")
-    print(text.splitlines()[3])
+    print(text.splitlines()[4])
     return 1 if differ else 0
 
 
