@@ -1,7 +1,10 @@
-"""Every agent stepped together: one kernel launch advances all of them by ``CHUNK`` steps.
+"""Robots planned each alone (:func:`plan`): every one down the goal's field, stepped
+together -- one kernel launch advances all of them by ``CHUNK`` steps -- and, with
+``smooth``, its continuous curve (:mod:`.streamline`, made taut by :mod:`.certified`).
 
 Python only loops over launches and stops when no agent is moving; paths go to
-bounded per-agent buffers and come back with one copy.
+bounded per-agent buffers and come back with one copy.  Robots that see each other are
+:mod:`.team`'s.
 """
 
 import time
@@ -13,17 +16,17 @@ import taichi as ti
 from .. import backend
 from ..errors import LbbcError
 from ..representation import descent_key, field_values, finite_cost
-from .certified import shortest_certified
-from .conflicts import check_moves
-from .streamline import CURVE_POINTS_PER_STEP, ROOM_EXTRA, ROOM_PER_STEP, curves_from
-from .behaviours import (BEST, CLEAR, COL, HEAD, LENGTH, MOVING, N_FLOAT, N_INT, REACHED, RNG, ROW,
-                         STATUS, STATUS_NAMES, STEPS, TIMEOUT, TURNS, UNREACHABLE, LAST, coldest,
-                         Params, descent_step, lbbc_step, load_agent, moves_of, seed_states,
-                         store_agent)
 from ..scene.model import checked_cells, require_map
 from ..scene.regions import clearance, goal_connected, label_regions
 from ..validation import count
 from ..validation import seed as check_seed
+from .behaviours import (BEST, CLEAR, COL, HEAD, LAST, LENGTH, MOVING, N_FLOAT, N_INT, REACHED,
+                         RNG, ROW, STATUS, STATUS_NAMES, STEPS, TIMEOUT, TURNS, UNREACHABLE,
+                         Params, coldest, descent_step, lbbc_step, load_agent, moves_of,
+                         seed_states, store_agent)
+from .certified import shortest_certified
+from .conflicts import check_moves
+from .streamline import CURVE_POINTS_PER_STEP, ROOM_EXTRA, ROOM_PER_STEP, curves_from
 
 #: ``lbbc`` steps down a descending slope first and uses the behaviours where the field has
 #: none; ``lbbc-paper`` is the paper's arbitration (:func:`.behaviours.lbbc_step`);

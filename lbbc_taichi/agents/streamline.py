@@ -39,8 +39,8 @@ import taichi as ti
 from .. import backend
 from ..backend import THREAD_STRIDE
 from ..errors import LbbcError
-from ..scene import GOAL, WALL
 from ..representation import descent_key, field_values, finite_cost
+from ..scene import GOAL, WALL
 from ..solvers.scaled import from_log, normalised, power_of_two
 from .behaviours import Params, coldest, d_col, d_row, legal_moves
 from .sight import _blocked, wall_mask
