@@ -1,5 +1,9 @@
-"""The systems' equations as sparse matrices, on the host (scipy): built here once, for the
-direct method's factorization and for every reference that solves them another way.
+"""The systems' equations as sparse matrices, on the host (scipy), in two builders kept
+apart on purpose: :func:`laplacian` (from :func:`couplings`), the 5-point matrix the direct
+method factors, and :func:`system_matrix` (from :func:`stencil`'s weights), every system's
+``A`` and ``b`` for the references that solve them another way -- the bench's SuperLU field
+and the peers' -- so that a fault in the direct method's matrix cannot hide in its own
+yardstick.
 
 A free cell ``(r, c)``'s equation is ``centre * u[r, c] - sum weight * u[neighbour] = 0``;
 a fixed neighbour (a wall, the goal) or the outside moves to the right-hand side.  The
@@ -54,7 +58,9 @@ def stencil(system, r, c, kind):
 def system_matrix(kind, values, outside, system="five-point"):
     """``(A, b, index)`` of ``system``'s equations on the free cells of ``kind``: ``A`` (CSR)
     and ``b`` in the order of ``index`` (the free cells numbered row by row, -1 elsewhere),
-    the fixed cells at ``values`` and the outside at ``outside``."""
+    the fixed cells at ``values`` and the outside at ``outside``; built from the stencil's
+    weights alone, not from :func:`laplacian` (the references' matrix stays independent of
+    the direct method's)."""
     import scipy.sparse as sp
 
     free = kind == FREE
@@ -65,19 +71,14 @@ def system_matrix(kind, values, outside, system="five-point"):
     pad_v = np.pad(np.where(free, 0.0, values), 1, constant_values=outside)
     r, c = np.nonzero(free)
     centre, around = stencil(system, r, c, kind)
-    rhs = np.zeros(n)
-    for dr, dc, weight in around:
-        rhs += weight * np.where(pad_i[r + 1 + dr, c + 1 + dc] >= 0, 0.0,
-                                 pad_v[r + 1 + dr, c + 1 + dc])
-    if system == "five-point":
-        return laplacian(free, index).tocsr(), rhs, index
-    rows, cols, vals = [np.arange(n)], [np.arange(n)], [np.full(n, centre)]
+    rows, cols, vals, rhs = [np.arange(n)], [np.arange(n)], [np.full(n, centre)], np.zeros(n)
     for dr, dc, weight in around:
         j = pad_i[r + 1 + dr, c + 1 + dc]
         inside = j >= 0
         rows.append(index[r, c][inside])
         cols.append(j[inside])
         vals.append(np.full(int(inside.sum()), -weight))
+        rhs += weight * np.where(inside, 0.0, pad_v[r + 1 + dr, c + 1 + dc])
     a = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                       shape=(n, n))
     return a, rhs, index
