@@ -411,7 +411,7 @@ def trace(scene, key, value, outside, logscale, starts, max_points, memory=1 << 
 #: steps are at most ``MAX_STEP`` and, near corners, shorter.
 CURVE_POINTS_PER_STEP = 16
 #: The room a curve gets for its points, per step of its grid walk and beyond them, in the
-#: one launch that records them all (:func:`.streamline.trace`; maze512's curves, whose
+#: one launch that records them all (:func:`trace`; maze512's curves, whose
 #: 1-wide corridors turn every few cells, take about 3 a step); a curve that needs more is
 #: traced again, not cut.
 ROOM_PER_STEP, ROOM_EXTRA = 4, 64

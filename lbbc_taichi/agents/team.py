@@ -393,7 +393,8 @@ class Team:
 
     def search(self):
         """Where PIBT stopped short of bringing home every robot that can get there, LaCAM's
-        search on from there (``complete``; robots that share a goal: none)."""
+        search on from there (``complete``; robots that share a goal: none); then the robots'
+        arrivals, costs and lengths back in the caller's order, and the first plan's time."""
         o = self.options
         if self.how != "done" and o.complete and self.reachable.any() \
                 and len(self.distinct) == self.n:
